@@ -1,0 +1,41 @@
+# vsrc — every command a user or CI needs. `make test` is the README's test command.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
+OUT    ?= out
+
+.PHONY: install test lint format demo bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+
+format: $(STAMP)
+	$(BIN)/ruff format src tests benchmarks
+	$(BIN)/ruff check --fix src tests benchmarks
+
+test: lint
+	$(HEADLESS) $(BIN)/python -m pytest
+
+demo: $(STAMP)
+	$(HEADLESS) $(BIN)/vsrc command --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \
+	    --obstacles examples/hallway-case.csv
+	$(HEADLESS) $(BIN)/vsrc field --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \
+	    --obstacles examples/hallway-case.csv --method R3 --out $(OUT)/field-hallway.png
+	@echo "The picture of the risk field is at $(OUT)/field-hallway.png"
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_core.py --out docs/performance-core.md
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis

@@ -1,0 +1,356 @@
+"""Compiled kernel of the five laws (SPEC §3–5): one call per control tick.
+
+The kernel walks the obstacle points in two passes. Pass 1 computes every point's
+risk ``C(q)`` exactly (no pruning) and so finds the overall risk ``C_r`` and the
+riskiest point ``q*``, which fixes the local frame; along the way it copies the
+points that can matter for pass 2 into a compact candidate buffer. Pass 2 (R2 and
+R3 only) computes the directional risks over the candidates. Points come from two
+sources, evaluated as one list: a *scan* array (index ``n_map + j``) and a *static
+map* stored in a uniform grid (:mod:`vsrc.core.index`, original index kept for the
+tie-break); of the map, only the cells within the pass-2 radius are visited.
+
+Every quantity that decides a discrete choice (``C(q) > 0``, the argmax and its
+tie-break, set membership, sides, clipping) is computed with exactly the
+arithmetic of the plain reference in ``tests/core/reference.py``, so the two agree
+bit for bit on those choices and to rounding on the command. Pass 1's inner loop
+is written elementwise over chunks so that LLVM vectorises it; vector ``sqrt``
+and division are correctly rounded, like their scalar forms, so this changes no
+result.
+
+The pass-2 radius, and why pruning there is exact
+-------------------------------------------------
+Let ``R`` be the robot radius, ``d`` the field width and ``L`` the spine length.
+Let ``q`` be in ``Q_x`` and outside the capsule, ``b(q)`` its closest boundary
+point and ``w = q - b(q)``, so ``|w| = d_o(q)``. Both ``q·ŷ`` and ``b(q)·ŷ`` lie in
+the capsule's extent along ``ŷ``, whose length is ``|(e - p)·ŷ| + 2R <= L + 2R``;
+so ``|w·ŷ| <= L + 2R``. If ``C_x(q) > 0`` then ``|w·x̂| < d``, hence
+``d_o² = (w·x̂)² + (w·ŷ)² < d² + (L + 2R)²``. So every point with ``C_x > 0``
+(and, by symmetry, ``C_y > 0``) lies within ``r2 = R + sqrt(d² + (L + 2R)²)`` of
+the spine, and points inside the capsule within ``R <= r2``; the others add only
+zeros to the maxima. A margin ``m = 1e-9·(1 + |p| + L + R + d)`` [m], far above the
+rounding error of these sums, keeps the computed test conservative. The bound is
+needed: such a point can have ``d_o`` well beyond ``d`` (SPEC §5.4; a test pins one).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+METHOD_CODES = {"C": 0, "H": 1, "R1": 2, "R2": 3, "R3": 4}
+
+# Layout of the kernel's output vector.
+VX, VY, SCALE_X, SCALE_Y, RISK, RISK_X, RISK_Y = range(7)
+XAX, YAX, QSTAR = 7, 9, 11  # two slots each
+HAS_QSTAR, BAD_ROW = 13, 14
+N_OUT = 15
+
+CHUNK = 256  # points per vectorised block of pass 1
+
+
+@njit(cache=True, inline="always")
+def _closest(qx, qy, px, py, sx, sy, L2):
+    """Closest point of the spine ``p + t·s`` (t in [0, 1]) to ``q``."""
+    if L2 > 0.0:
+        t = ((qx - px) * sx + (qy - py) * sy) / L2
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+        return px + t * sx, py + t * sy
+    return px, py
+
+
+@njit(cache=True, inline="always")
+def _clip01(v):
+    if v < 0.0:
+        return 0.0
+    if v > 1.0:
+        return 1.0
+    return v
+
+
+@njit(cache=True)
+def _pass1(pts, ids, lo, hi, offset, geom, state, bufs, cand, nc, tag):
+    """Risk of every point of ``pts[lo:hi]``; returns the updated ``state`` and ``nc``.
+
+    ``state`` is (best C, its d_o, its index, q*x, q*y, first bad index). A point's
+    index is ``ids[k]`` if ``ids`` is non-empty, else ``offset + k``. ``geom`` is
+    (px, py, sx, sy, L2, R, d, r2²). If ``tag`` is not 0, every point within the
+    pass-2 radius is appended to ``cand`` at ``nc`` as ``k`` (``tag`` 1) or
+    ``-1 - k`` (``tag`` -1). ``bufs`` are four scratch arrays of CHUNK floats.
+    """
+    px, py, sx, sy, L2, R, d, r2sq = geom
+    best_c, best_do, best_i, qsx, qsy, bad = state
+    use_ids = ids.shape[0] > 0
+    den = L2 if L2 > 0.0 else 1.0  # L2 == 0: the spine is the point p, t = 0
+    tmax = 1.0 if L2 > 0.0 else 0.0
+    bx, by, bd2, bc = bufs
+    for c0 in range(lo, hi, CHUNK):
+        n = min(c0 + CHUNK, hi) - c0
+        for j in range(n):
+            bx[j] = pts[c0 + j, 0]
+            by[j] = pts[c0 + j, 1]
+        for j in range(n):  # elementwise: vectorised
+            t = ((bx[j] - px) * sx + (by[j] - py) * sy) / den
+            t = min(max(t, 0.0), tmax)
+            dx = bx[j] - (px + t * sx)
+            dy = by[j] - (py + t * sy)
+            d2 = dx * dx + dy * dy
+            bd2[j] = d2
+            bc[j] = 1.0 - (math.sqrt(d2) - R) / d  # C(q) before clipping
+        top = 0.0
+        n_finite = 0
+        for j in range(n):
+            top = max(top, bc[j])
+            n_finite += bd2[j] < np.inf
+        if n_finite != n:  # a non-finite point (or one beyond 1e154 m, which has C = 0)
+            for j in range(n):
+                if not (bd2[j] < np.inf):
+                    bc[j] = 0.0
+                    if not (math.isfinite(bx[j]) and math.isfinite(by[j])):
+                        i = ids[c0 + j] if use_ids else offset + c0 + j
+                        if bad < 0 or i < bad:
+                            bad = i
+        if tag != 0:  # branch-free append of the points within the pass-2 radius
+            for j in range(n):
+                cand[nc] = c0 + j if tag > 0 else -1 - (c0 + j)
+                nc += np.int64(bd2[j] <= r2sq)
+        if top <= 0.0 or min(top, 1.0) < best_c:
+            continue
+        for j in range(n):
+            c = bc[j]
+            if c > 0.0 and min(c, 1.0) >= best_c:
+                c = min(c, 1.0)
+                d_o = math.sqrt(bd2[j]) - R
+                i = ids[c0 + j] if use_ids else offset + c0 + j
+                if c > best_c or d_o < best_do or (d_o == best_do and i < best_i):
+                    best_c, best_do, best_i, qsx, qsy = c, d_o, i, bx[j], by[j]
+    return (best_c, best_do, best_i, qsx, qsy, bad), nc
+
+
+@njit(cache=True)
+def _pass2(scan, gpts, cand, nc, geom, frame):
+    """Directional risks over the candidates ``cand[:nc]`` (``k``: ``gpts[k]``,
+    ``-1 - k``: ``scan[k]``): (max C_x on the +x̂ and −x̂ sides, max C_y on the
+    +ŷ and −ŷ sides, any point inside the capsule).
+
+    ``frame`` is (x̂x, x̂y, ŷx, ŷy, Q_y extent lo, hi along x̂, Q_x extent lo, hi along ŷ).
+    """
+    px, py, sx, sy, L2, R, d, r2sq = geom
+    xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
+    rxp = rxn = ryp = ryn = 0.0
+    for k in range(nc):
+        i = cand[k]
+        if i >= 0:
+            qx = gpts[i, 0]
+            qy = gpts[i, 1]
+        else:
+            qx = scan[-1 - i, 0]
+            qy = scan[-1 - i, 1]
+        cx, cy = _closest(qx, qy, px, py, sx, sy, L2)
+        dx = qx - cx
+        dy = qy - cy
+        dist = math.sqrt(dx * dx + dy * dy)
+        if dist - R <= 0.0:  # inside the capsule: risk 1 on every side
+            return rxp, rxn, ryp, ryn, True
+        wx = qx - (cx + R * dx / dist)  # w = q - b(q), b(q) the closest boundary point
+        wy = qy - (cy + R * dy / dist)
+        proj_y = qx * yx + qy * yy
+        if ylo <= proj_y <= yhi:  # q in Q_x
+            wl = wx * xx + wy * xy
+            c = _clip01(1.0 - abs(wl) / d)
+            if wl > 0.0:
+                rxp = max(rxp, c)
+            else:
+                rxn = max(rxn, c)
+        proj_x = qx * xx + qy * xy
+        if xlo <= proj_x <= xhi:  # q in Q_y
+            wl = wx * yx + wy * yy
+            c = _clip01(1.0 - abs(wl) / d)
+            if wl > 0.0:
+                ryp = max(ryp, c)
+            else:
+                ryn = max(ryn, c)
+    return rxp, rxn, ryp, ryn, False
+
+
+@njit(cache=True, inline="always")
+def _cell_range(lo, hi, origin, h, n):
+    """Cells ``[i0, i1)`` of a grid axis of ``n`` cells that overlap ``[lo, hi]``.
+
+    Clamped to ``[0, n]`` in floating point first, so far-away queries never
+    overflow an integer; an empty range has ``i0 == i1``.
+    """
+    f0 = min(max((lo - origin) / h, 0.0), float(n))
+    f1 = min(max((hi - origin) / h + 1.0, 0.0), float(n))
+    i0 = int(math.floor(f0))
+    i1 = int(math.floor(f1))
+    if i1 < i0:
+        i1 = i0
+    return i0, i1
+
+
+@njit(cache=True)
+def evaluate(
+    out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
+    scan, gpts, gidx, gstart, gx0, gy0, gh, gnx, gny,
+):  # fmt: skip
+    """Evaluate law ``method`` on the scan points and the gridded map, into ``out``.
+
+    ``scan`` is (M, 2); the map is ``gpts`` (N, 2) sorted by cell, ``gidx`` their
+    original indices, ``gstart`` (gnx·gny + 1) the cell offsets, ``gx0, gy0`` the
+    grid origin [m] and ``gh`` the cell size [m]. ``out`` (N_OUT,) receives the
+    result (see the layout constants); ``out[BAD_ROW] >= 0`` flags a non-finite
+    point.
+    """
+    out[:] = 0.0
+    n_map = gpts.shape[0]
+    Px = min(max(Px, -1.0), 1.0)  # SPEC §2: each stick axis clipped to [-1, 1]
+    Py = min(max(Py, -1.0), 1.0)
+
+    # Spine and field width (SPEC §3).
+    speed = math.sqrt(vx * vx + vy * vy)
+    b = speed * speed / (2.0 * a_max)
+    ex = px
+    ey = py
+    if speed > 0.0:
+        ex = px + b * (vx / speed)
+        ey = py + b * (vy / speed)
+    sx = ex - px
+    sy = ey - py
+    L2 = sx * sx + sy * sy
+    d = d_c + s_d * speed
+    margin = 1e-9 * (1.0 + abs(px) + abs(py) + b + R + d)
+    r2 = R + math.sqrt(d * d + (b + 2.0 * R) ** 2) + margin
+    geom = (px, py, sx, sy, L2, R, d, r2 * r2)
+    collect = method >= 3
+
+    # The map cells within r2 of the spine, and the candidate buffer's capacity.
+    ix0, ix1 = _cell_range(min(px, ex) - r2, max(px, ex) + r2, gx0, gh, gnx)
+    iy0, iy1 = _cell_range(min(py, ey) - r2, max(py, ey) + r2, gy0, gh, gny)
+    capacity = scan.shape[0]
+    if n_map > 0:
+        for iy in range(iy0, iy1):
+            capacity += gstart[iy * gnx + ix1] - gstart[iy * gnx + ix0]
+    cand = np.empty(capacity + 1 if collect else 1, dtype=np.int64)
+    bufs = (np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK))
+
+    # Pass 1: overall risk and the riskiest point.
+    st = (0.0, 0.0, -1, 0.0, 0.0, -1)
+    tag = -1 if collect else 0
+    st, nc = _pass1(scan, gidx[:0], 0, scan.shape[0], n_map, geom, st, bufs, cand, 0, tag)
+    if n_map > 0:
+        for iy in range(iy0, iy1):
+            row = iy * gnx
+            lo = gstart[row + ix0]
+            hi = gstart[row + ix1]
+            st, nc = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, cand, nc, -tag)
+    C_r, _, _, qsx, qsy, bad = st
+    out[BAD_ROW] = bad
+
+    # Human scale (SPEC §5).
+    P_norm = math.sqrt(Px * Px + Py * Py)
+    S_h = min(1.0, P_norm / P_c)
+
+    out[RISK] = C_r
+    out[XAX] = 1.0
+    out[YAX + 1] = 1.0
+    out[QSTAR] = np.nan
+    out[QSTAR + 1] = np.nan
+    if C_r > 0.0:
+        out[HAS_QSTAR] = 1.0
+        out[QSTAR] = qsx
+        out[QSTAR + 1] = qsy
+
+    if method == 0:  # C
+        out[SCALE_X] = 1.0
+        out[SCALE_Y] = 1.0
+        out[VX] = S_c * Px
+        out[VY] = S_c * Py
+        return
+    if method == 1:  # H
+        out[SCALE_X] = S_h
+        out[SCALE_Y] = S_h
+        out[VX] = S_c * S_h * Px
+        out[VY] = S_c * S_h * Py
+        return
+    if method == 2:  # R1
+        s = S_h * (1.0 - C_r)
+        out[SCALE_X] = s
+        out[SCALE_Y] = s
+        out[RISK_X] = C_r
+        out[RISK_Y] = C_r
+        out[VX] = S_c * s * Px
+        out[VY] = S_c * s * Py
+        return
+    if C_r <= 0.0:  # R2, R3 with nothing within reach
+        out[SCALE_X] = S_h
+        out[SCALE_Y] = S_h
+        out[VX] = S_c * S_h * Px
+        out[VY] = S_c * S_h * Py
+        return
+
+    # Local frame (SPEC §5.1).
+    csx, csy = _closest(qsx, qsy, px, py, sx, sy, L2)
+    fx = qsx - csx
+    fy = qsy - csy
+    n = math.sqrt(fx * fx + fy * fy)
+    if n == 0.0:
+        fx = qsx - px
+        fy = qsy - py
+        n = math.sqrt(fx * fx + fy * fy)
+    if n == 0.0:
+        fx = Px
+        fy = Py
+        n = P_norm
+    if n == 0.0:
+        fx = 1.0
+        fy = 0.0
+        n = 1.0
+    xx = fx / n
+    xy = fy / n
+    yx = -xy
+    yy = xx
+    # Extents of the capsule along x̂ (for Q_y) and ŷ (for Q_x).
+    a_x = px * xx + py * xy
+    e_x = ex * xx + ey * xy
+    a_y = px * yx + py * yy
+    e_y = ex * yx + ey * yy
+    frame = (xx, xy, yx, yy, min(a_x, e_x) - R, max(a_x, e_x) + R,
+             min(a_y, e_y) - R, max(a_y, e_y) + R)  # fmt: skip
+
+    # Pass 2: directional risks (SPEC §5.2) over the candidates.
+    rxp, rxn, ryp, ryn, is_inside = _pass2(scan, gpts, cand, nc, geom, frame)
+    inside = 1.0 if is_inside else 0.0
+    Pxl = Px * xx + Py * xy
+    Pyl = Px * yx + Py * yy
+    if method == 3:  # R2: both sides count
+        C_rx = max(rxp, rxn, inside)
+        C_ry = max(ryp, ryn, inside)
+    else:  # R3: only the side the stick pushes toward
+        C_rx = 0.0
+        if Pxl > 0.0:
+            C_rx = max(rxp, inside)
+        elif Pxl < 0.0:
+            C_rx = max(rxn, inside)
+        C_ry = 0.0
+        if Pyl > 0.0:
+            C_ry = max(ryp, inside)
+        elif Pyl < 0.0:
+            C_ry = max(ryn, inside)
+    sxl = S_h * (1.0 - C_rx)
+    syl = S_h * (1.0 - C_ry)
+    out[SCALE_X] = sxl
+    out[SCALE_Y] = syl
+    out[RISK_X] = C_rx
+    out[RISK_Y] = C_ry
+    out[XAX] = xx
+    out[XAX + 1] = xy
+    out[YAX] = yx
+    out[YAX + 1] = yy
+    out[VX] = S_c * (sxl * Pxl * xx + syl * Pyl * yx)
+    out[VY] = S_c * (sxl * Pxl * xy + syl * Pyl * yy)
+    return

@@ -1,0 +1,266 @@
+"""The five rate-control laws C, H, R1, R2, R3 as pure functions (SPEC §5)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsrc.core import _kernels as K
+from vsrc.core.index import GridIndex, as_points
+from vsrc.core.params import Params
+
+__all__ = ["METHODS", "Command", "command", "evaluate"]
+
+METHODS: tuple[str, ...] = tuple(K.METHOD_CODES)
+"""The paper's method names, in the paper's order."""
+
+_DEFAULT_PARAMS = Params()
+_NO_MAP = GridIndex.empty()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Command:
+    """One tick's commanded velocity and the diagnostics behind it.
+
+    Attributes
+    ----------
+    velocity : ndarray, shape (2,)
+        Commanded velocity ``V_d`` [m/s, world frame].
+    scale_x, scale_y : float
+        Dimensionless scale along the local axes, ``S_x / S_c`` and ``S_y / S_c``
+        (``S_h·(1 - C_rx)`` for R2/R3, ``S_h·(1 - C_r)`` on both for R1, ``S_h``
+        for H, 1 for C), each in [0, 1].
+    risk : float
+        Overall risk ``C_r = max_q C(q)`` in [0, 1], computed for every method.
+    risk_x, risk_y : float
+        The risks the law used along x̂ and ŷ (``C_rx, C_ry`` for R2/R3, ``C_r``
+        for R1, 0 for C and H).
+    x_axis, y_axis : ndarray, shape (2,)
+        The local frame of R2/R3; the world axes for C, H, R1 or when no point
+        is within reach.
+    riskiest_point : ndarray, shape (2,) or None
+        ``q*`` [m], or None when no point has risk above 0.
+    status : str
+        ``"ok"``, or why the command was forced to zero (``"invalid-input: …"``).
+    """
+
+    velocity: np.ndarray
+    scale_x: float
+    scale_y: float
+    risk: float
+    risk_x: float
+    risk_y: float
+    x_axis: np.ndarray
+    y_axis: np.ndarray
+    riskiest_point: np.ndarray | None
+    status: str = "ok"
+
+    @property
+    def ok(self) -> bool:
+        """True when the law ran normally."""
+        return self.status == "ok"
+
+    @classmethod
+    def zero(cls, status: str) -> Command:
+        """The fail-safe command: zero velocity, zero scale, full risk."""
+        return cls(
+            velocity=np.zeros(2),
+            scale_x=0.0,
+            scale_y=0.0,
+            risk=1.0,
+            risk_x=1.0,
+            risk_y=1.0,
+            x_axis=np.array([1.0, 0.0]),
+            y_axis=np.array([0.0, 1.0]),
+            riskiest_point=None,
+            status=status,
+        )
+
+    @classmethod
+    def from_kernel(cls, out: np.ndarray, status: str = "ok") -> Command:
+        return cls(
+            velocity=out[K.VX : K.VY + 1].copy(),
+            scale_x=float(out[K.SCALE_X]),
+            scale_y=float(out[K.SCALE_Y]),
+            risk=float(out[K.RISK]),
+            risk_x=float(out[K.RISK_X]),
+            risk_y=float(out[K.RISK_Y]),
+            x_axis=out[K.XAX : K.XAX + 2].copy(),
+            y_axis=out[K.YAX : K.YAX + 2].copy(),
+            riskiest_point=out[K.QSTAR : K.QSTAR + 2].copy() if out[K.HAS_QSTAR] else None,
+            status=status,
+        )
+
+
+def method_code(method: str) -> int:
+    """The kernel's code for ``method``; ``ValueError`` listing the valid names."""
+    try:
+        return K.METHOD_CODES[method]
+    except (KeyError, TypeError):
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}") from None
+
+
+def as_vector(value, name: str) -> tuple[float, float]:
+    """Two finite floats from an array-like of shape (2,); ``ValueError`` naming ``name``."""
+    if type(value) is tuple and len(value) == 2:  # the common case, kept cheap
+        x, y = value
+        if type(x) in _PLAIN_NUMBERS and type(y) in _PLAIN_NUMBERS:
+            x, y = float(x), float(y)
+            if math.isfinite(x) and math.isfinite(y):
+                return x, y
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be two numbers, got {value!r}") from None
+    if a.shape != (2,):
+        raise ValueError(f"{name} must have shape (2,), got shape {a.shape}")
+    x, y = a.tolist()
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got [{x}, {y}]")
+    return x, y
+
+
+_PLAIN_NUMBERS = (float, int, np.float64)
+
+
+def clip_stick(x: float, y: float) -> tuple[float, float]:
+    """Clip each stick axis to [-1, 1] (SPEC §2), as the kernel does."""
+    return (
+        -1.0 if x < -1.0 else 1.0 if x > 1.0 else x,
+        -1.0 if y < -1.0 else 1.0 if y > 1.0 else y,
+    )
+
+
+def run_kernel(
+    code: int,
+    stick: tuple[float, float],
+    position: tuple[float, float],
+    velocity: tuple[float, float],
+    scan: np.ndarray,
+    index: GridIndex,
+    params: Params,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Call the compiled law on validated inputs; returns the kernel's output vector.
+
+    The kernel clips the stick (SPEC §2); ``velocity`` must square to a finite number.
+
+    ``out``, if given, is a float64 array of shape (N_OUT,) that receives it.
+    """
+    if not math.isfinite(velocity[0] * velocity[0] + velocity[1] * velocity[1]):
+        raise ValueError(f"velocity is too large to square, got [{velocity[0]}, {velocity[1]}]")
+    if out is None:
+        out = np.empty(K.N_OUT)
+    K.evaluate(
+        out,
+        code,
+        stick[0],
+        stick[1],
+        position[0],
+        position[1],
+        velocity[0],
+        velocity[1],
+        params.S_c,
+        params.P_c,
+        params.robot_radius,
+        params.a_max,
+        params.d_c,
+        params.s_d,
+        scan,
+        *index.kernel_args(),
+    )
+    return out
+
+
+def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
+    code = method_code(method)
+    stick = as_vector(stick, "stick")  # clipped in the kernel
+    position = as_vector(position, "position")
+    velocity = as_vector(velocity, "velocity")
+    scan = as_points(obstacles)
+    if params is None:
+        params = _DEFAULT_PARAMS
+    elif not isinstance(params, Params):
+        raise ValueError(f"params must be a vsrc.Params, got {type(params).__name__}")
+    out = run_kernel(code, stick, position, velocity, scan, _NO_MAP, params)
+    if out[K.BAD_ROW] >= 0:
+        row = int(out[K.BAD_ROW])
+        raise ValueError(f"obstacles must be finite, got {scan[row].tolist()} at row {row}")
+    return out
+
+
+def evaluate(
+    method: str,
+    stick,
+    position,
+    velocity,
+    obstacles=None,
+    params: Params | None = None,
+) -> Command:
+    """Evaluate a law and return the command with its diagnostics.
+
+    Same arguments and rules as :func:`command`; returns a :class:`Command`.
+    """
+    return Command.from_kernel(_run(method, stick, position, velocity, obstacles, params))
+
+
+def command(
+    method: str,
+    stick,
+    position,
+    velocity,
+    obstacles=None,
+    params: Params | None = None,
+) -> np.ndarray:
+    """Commanded velocity of a variable-scaling rate-control law (SPEC §5).
+
+    Parameters
+    ----------
+    method : {"C", "H", "R1", "R2", "R3"}
+        The law: constant scale, human scale, overall risk, directional risk,
+        directional risk on the pushed side only.
+    stick : array_like, shape (2,)
+        Stick deflection, each axis in [-1, 1] (values outside are clipped).
+    position : array_like, shape (2,)
+        Robot position ``p`` [m, world frame].
+    velocity : array_like, shape (2,)
+        The robot's current (actual) velocity ``V`` [m/s, world frame].
+    obstacles : array_like, shape (N, 2), optional
+        Occupied points ``Q`` [m, world frame]; N may be 0.
+    params : Params, optional
+        Law parameters; Table I defaults when omitted.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        Commanded velocity ``V_d`` [m/s, world frame].
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, a wrong shape or a non-finite number; the message
+        says which argument and what was wrong.
+
+    Notes
+    -----
+    ``V_d = S_c·S_h·[(1 - C_rx)(P·x̂)x̂ + (1 - C_ry)(P·ŷ)ŷ]`` for R2/R3 (paper
+    eqs. 8–11, 16–17), ``S_c·S_h·(1 - C_r)·P`` for R1 (eqs. 2–7), with the
+    critical region of eq. 5 and the field width of eq. 6.
+
+    Examples
+    --------
+    The SPEC §5.3 "backing away" case: R3 lets the robot leave the wall at full
+    scale, R1 does not.
+
+    >>> from vsrc import command
+    >>> q = [(0.3, 0.0), (0.3, 0.3)]
+    >>> command("R3", (-0.6, 0.2), (0, 0), (0, 0), q).round(6).tolist()
+    [-3.0, 1.0]
+    >>> command("R1", (-0.6, 0.2), (0, 0), (0, 0), q).round(6).tolist()
+    [-1.0, 0.333333]
+    >>> command("R2", (1, 0), (0, 0), (0, 0), []).tolist()  # no points: as H
+    [5.0, 0.0]
+    """
+    return _run(method, stick, position, velocity, obstacles, params)[K.VX : K.VY + 1]
