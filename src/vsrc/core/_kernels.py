@@ -134,10 +134,12 @@ def _pass1(pts, ids, lo, hi, offset, geom, state, bufs, cand, nc, tag):
 @njit(cache=True)
 def _pass2(scan, gpts, cand, nc, geom, frame):
     """Directional risks over the candidates ``cand[:nc]`` (``k``: ``gpts[k]``,
-    ``-1 - k``: ``scan[k]``): (max C_x on the +x̂ and −x̂ sides, max C_y on the
-    +ŷ and −ŷ sides, any point inside the capsule).
+    ``-1 - k``: ``scan[k]``), none of them inside the capsule: (max C_x on the +x̂
+    and −x̂ sides, max C_y on the +ŷ and −ŷ sides).
 
     ``frame`` is (x̂x, x̂y, ŷx, ŷy, Q_y extent lo, hi along x̂, Q_x extent lo, hi along ŷ).
+    A point in neither ``Q_x`` nor ``Q_y`` adds nothing and is passed over before
+    the costly part.
     """
     px, py, sx, sy, L2, R, d, r2sq = geom
     xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
@@ -150,31 +152,33 @@ def _pass2(scan, gpts, cand, nc, geom, frame):
         else:
             qx = scan[-1 - i, 0]
             qy = scan[-1 - i, 1]
+        proj_y = qx * yx + qy * yy
+        proj_x = qx * xx + qy * xy
+        in_qx = ylo <= proj_y <= yhi
+        in_qy = xlo <= proj_x <= xhi
+        if not (in_qx or in_qy):
+            continue
         cx, cy = _closest(qx, qy, px, py, sx, sy, L2)
         dx = qx - cx
         dy = qy - cy
-        dist = math.sqrt(dx * dx + dy * dy)
-        if dist - R <= 0.0:  # inside the capsule: risk 1 on every side
-            return rxp, rxn, ryp, ryn, True
+        dist = math.sqrt(dx * dx + dy * dy)  # > R: no candidate is inside
         wx = qx - (cx + R * dx / dist)  # w = q - b(q), b(q) the closest boundary point
         wy = qy - (cy + R * dy / dist)
-        proj_y = qx * yx + qy * yy
-        if ylo <= proj_y <= yhi:  # q in Q_x
+        if in_qx:
             wl = wx * xx + wy * xy
             c = _clip01(1.0 - abs(wl) / d)
             if wl > 0.0:
                 rxp = max(rxp, c)
             else:
                 rxn = max(rxn, c)
-        proj_x = qx * xx + qy * xy
-        if xlo <= proj_x <= xhi:  # q in Q_y
+        if in_qy:
             wl = wx * yx + wy * yy
             c = _clip01(1.0 - abs(wl) / d)
             if wl > 0.0:
                 ryp = max(ryp, c)
             else:
                 ryn = max(ryn, c)
-    return rxp, rxn, ryp, ryn, False
+    return rxp, rxn, ryp, ryn
 
 
 @njit(cache=True, inline="always")
@@ -248,7 +252,7 @@ def evaluate(
             lo = gstart[row + ix0]
             hi = gstart[row + ix1]
             st, nc = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, cand, nc, -tag)
-    C_r, _, _, qsx, qsy, bad = st
+    C_r, best_do, _, qsx, qsy, bad = st
     out[BAD_ROW] = bad
 
     # Human scale (SPEC §5).
@@ -322,9 +326,13 @@ def evaluate(
     frame = (xx, xy, yx, yy, min(a_x, e_x) - R, max(a_x, e_x) + R,
              min(a_y, e_y) - R, max(a_y, e_y) + R)  # fmt: skip
 
-    # Pass 2: directional risks (SPEC §5.2) over the candidates.
-    rxp, rxn, ryp, ryn, is_inside = _pass2(scan, gpts, cand, nc, geom, frame)
-    inside = 1.0 if is_inside else 0.0
+    # Pass 2: directional risks (SPEC §5.2) over the candidates. A point inside the
+    # capsule (d_o <= 0) has C = 1, the maximum, and wins every tie on C by its
+    # d_o, so there is one exactly when q* has d_o <= 0; it counts on every side.
+    inside = 1.0 if best_do <= 0.0 else 0.0
+    rxp = rxn = ryp = ryn = 0.0
+    if inside == 0.0:
+        rxp, rxn, ryp, ryn = _pass2(scan, gpts, cand, nc, geom, frame)
     Pxl = Px * xx + Py * xy
     Pyl = Px * yx + Py * yy
     if method == 3:  # R2: both sides count

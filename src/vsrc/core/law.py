@@ -20,7 +20,7 @@ _DEFAULT_PARAMS = Params()
 _NO_MAP = GridIndex.empty()
 
 
-@dataclass(frozen=True, slots=True, eq=False)
+@dataclass(slots=True, eq=False)
 class Command:
     """One tick's commanded velocity and the diagnostics behind it.
 
@@ -80,17 +80,19 @@ class Command:
 
     @classmethod
     def from_kernel(cls, out: np.ndarray, status: str = "ok") -> Command:
+        """Build from the kernel's output vector (copied: ``out`` may be reused)."""
+        v = out.tolist()
         return cls(
-            velocity=out[K.VX : K.VY + 1].copy(),
-            scale_x=float(out[K.SCALE_X]),
-            scale_y=float(out[K.SCALE_Y]),
-            risk=float(out[K.RISK]),
-            risk_x=float(out[K.RISK_X]),
-            risk_y=float(out[K.RISK_Y]),
-            x_axis=out[K.XAX : K.XAX + 2].copy(),
-            y_axis=out[K.YAX : K.YAX + 2].copy(),
-            riskiest_point=out[K.QSTAR : K.QSTAR + 2].copy() if out[K.HAS_QSTAR] else None,
-            status=status,
+            np.array(v[K.VX : K.VY + 1]),
+            v[K.SCALE_X],
+            v[K.SCALE_Y],
+            v[K.RISK],
+            v[K.RISK_X],
+            v[K.RISK_Y],
+            np.array(v[K.XAX : K.XAX + 2]),
+            np.array(v[K.YAX : K.YAX + 2]),
+            np.array(v[K.QSTAR : K.QSTAR + 2]) if v[K.HAS_QSTAR] else None,
+            status,
         )
 
 
