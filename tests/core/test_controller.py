@@ -146,3 +146,22 @@ def test_degenerate_maps(kind):
         for v in [(0, 0), (2, 1), (-3, 0)]:
             want, _ = reference_command(m, (0.7, 0.4), (0, 0), v, map_)
             np.testing.assert_allclose(ctl.step((0.7, 0.4), (0, 0), v).velocity, want, atol=TOL)
+
+
+def test_wall_map_at_speed_equals_full_scan_reference():
+    """A built-in world's walls at 1 cm, speeds up to 7 m/s: the cell bounds skip nothing that counts."""
+    from vsrc.sim.sensors import sample_walls
+    from vsrc.sim.world import load_world
+
+    walls = sample_walls(load_world("hallway-3"))
+    rng = np.random.default_rng(11)
+    controllers = {m: RateController(m, obstacles=walls) for m in METHODS}
+    lo, hi = walls.min(axis=0), walls.max(axis=0)
+    for _ in range(150):
+        position = rng.uniform(lo, hi)
+        velocity = rng.uniform(-7, 7, 2)
+        stick = rng.uniform(-1, 1, 2)
+        for m, ctl in controllers.items():
+            want, _ = reference_command(m, stick, position, velocity, walls)
+            got = ctl.step(stick, position, velocity).velocity
+            np.testing.assert_allclose(got, want, rtol=0, atol=TOL)

@@ -197,6 +197,91 @@ def _cell_range(lo, hi, origin, h, n):
     return i0, i1
 
 
+_HALF_DIAGONAL = 0.70711  # > √2/2: from a cell's centre to its corners, in cell sides
+
+
+@njit(cache=True, inline="always")
+def _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin):
+    """A lower bound [m] on the distance from any point of cell (ix, iy) to the spine."""
+    cx = gx0 + (ix + 0.5) * gh
+    cy = gy0 + (iy + 0.5) * gh
+    qx, qy = _closest(cx, cy, px, py, sx, sy, L2)
+    return math.sqrt((cx - qx) ** 2 + (cy - qy) ** 2) - _HALF_DIAGONAL * gh - margin
+
+
+@njit(cache=True)
+def _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin, st, bufs):
+    """Pass 1 over the gridded map, exactly as over all its points but faster.
+
+    Cells are visited in square rings around the robot's cell. A cell whose
+    points are all at least ``lb`` from the spine has no point with risk above
+    ``1 - (lb - R)/d``; it is skipped when that bound is below the best risk so
+    far (a tie must still be visited, for the tie-break), and the ring loop stops
+    when a whole ring is that far. ``lb`` is the distance from the cell's centre
+    to the spine less its half-diagonal and the margin, so the bound holds.
+    """
+    px, py, sx, sy, L2, R, d, r2sq = geom
+    r1 = R + d + margin  # no point farther from the spine has C > 0
+    ix0, ix1 = _cell_range(min(px, ex) - r1, max(px, ex) + r1, gx0, gh, gnx)
+    iy0, iy1 = _cell_range(min(py, ey) - r1, max(py, ey) + r1, gy0, gh, gny)
+    if ix0 >= ix1 or iy0 >= iy1:
+        return st
+    icx = int(math.floor(min(max((px - gx0) / gh, -1.0), float(gnx))))
+    icy = int(math.floor(min(max((py - gy0) / gh, -1.0), float(gny))))
+    last = max(icx - ix0, ix1 - 1 - icx, icy - iy0, iy1 - 1 - icy)
+    spine = math.sqrt(L2)
+    dummy = gidx[:1]
+    for ring in range(0, last + 1):
+        # Every cell of this ring is at least (ring - 1)·gh from p.
+        if ring >= 2 and 1.0 - ((ring - 1) * gh - spine - R - margin) / d < st[0]:
+            break
+        for iy in range(max(icy - ring, iy0), min(icy + ring, iy1 - 1) + 1):
+            edge = iy == icy - ring or iy == icy + ring
+            step = 1 if edge else 2 * ring
+            ix = icx - ring
+            while ix <= icx + ring:
+                if ix0 <= ix < ix1:
+                    c = iy * gnx + ix
+                    lo = gstart[c]
+                    hi = gstart[c + 1]
+                    if hi > lo:
+                        lb = _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin)
+                        if 1.0 - (lb - R) / d >= st[0]:
+                            st, _ = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, dummy, 0, 0)
+                ix += step if step > 0 else 1
+    return st
+
+
+@njit(cache=True)
+def _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame, r2, margin,
+                    cand, nc):  # fmt: skip
+    """Append to ``cand`` the map points of every cell within ``r2`` of the spine
+    that meets the ``Q_x`` or the ``Q_y`` slab; return the new count."""
+    px, py, sx, sy, L2, R, d, r2sq = geom
+    xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
+    reach = _HALF_DIAGONAL * gh + margin
+    for iy in range(iy0, iy1):
+        for ix in range(ix0, ix1):
+            c = iy * gnx + ix
+            lo = gstart[c]
+            hi = gstart[c + 1]
+            if hi == lo:
+                continue
+            if _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin) > r2:
+                continue
+            cx = gx0 + (ix + 0.5) * gh
+            cy = gy0 + (iy + 0.5) * gh
+            on_y = cx * yx + cy * yy
+            on_x = cx * xx + cy * xy
+            meets_qx = ylo - reach <= on_y <= yhi + reach
+            meets_qy = xlo - reach <= on_x <= xhi + reach
+            if meets_qx or meets_qy:
+                for k in range(lo, hi):
+                    cand[nc] = k
+                    nc += 1
+    return nc
+
+
 @njit(cache=True)
 def evaluate(
     out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
@@ -232,26 +317,24 @@ def evaluate(
     geom = (px, py, sx, sy, L2, R, d, r2 * r2)
     collect = method >= 3
 
-    # The map cells within r2 of the spine, and the candidate buffer's capacity.
+    # The map cells within r2 of the spine bound the candidate buffer's size.
     ix0, ix1 = _cell_range(min(px, ex) - r2, max(px, ex) + r2, gx0, gh, gnx)
     iy0, iy1 = _cell_range(min(py, ey) - r2, max(py, ey) + r2, gy0, gh, gny)
     capacity = scan.shape[0]
-    if n_map > 0:
+    if n_map > 0 and collect:
         for iy in range(iy0, iy1):
             capacity += gstart[iy * gnx + ix1] - gstart[iy * gnx + ix0]
     cand = np.empty(capacity + 1 if collect else 1, dtype=np.int64)
     bufs = (np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK))
 
-    # Pass 1: overall risk and the riskiest point.
+    # Pass 1: overall risk and the riskiest point; the scan in full, the map cell
+    # by cell outward from the robot, skipping the cells that cannot beat q*.
     st = (0.0, 0.0, -1, 0.0, 0.0, -1)
-    tag = -1 if collect else 0
-    st, nc = _pass1(scan, gidx[:0], 0, scan.shape[0], n_map, geom, st, bufs, cand, 0, tag)
+    st, nc = _pass1(scan, gidx[:0], 0, scan.shape[0], n_map, geom, st, bufs, cand, 0,
+                    -1 if collect else 0)  # fmt: skip
     if n_map > 0:
-        for iy in range(iy0, iy1):
-            row = iy * gnx
-            lo = gstart[row + ix0]
-            hi = gstart[row + ix1]
-            st, nc = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, cand, nc, -tag)
+        st = _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin,
+                        st, bufs)  # fmt: skip
     C_r, best_do, _, qsx, qsy, bad = st
     out[BAD_ROW] = bad
 
@@ -332,6 +415,9 @@ def evaluate(
     inside = 1.0 if best_do <= 0.0 else 0.0
     rxp = rxn = ryp = ryn = 0.0
     if inside == 0.0:
+        if n_map > 0:
+            nc = _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame,
+                                 r2, margin, cand, nc)  # fmt: skip
         rxp, rxn, ryp, ryn = _pass2(scan, gpts, cand, nc, geom, frame)
     Pxl = Px * xx + Py * xy
     Pyl = Px * yx + Py * yy

@@ -93,22 +93,46 @@ class RateController:
             The command and diagnostics. On bad input the velocity is zero and
             ``status`` is ``"invalid-input: <what was wrong>"``.
         """
+        status = self.step_into(self._out, stick, position, velocity, obstacles)
+        if status != "ok":
+            return Command.zero(status)
+        return Command.from_kernel(self._out)
+
+    def step_into(self, out: np.ndarray, stick, position, velocity, obstacles=None) -> str:
+        """Low-level :meth:`step` for simulators: fill ``out``, return the status.
+
+        ``out`` is a float64 array of shape ``(vsrc.core.law.N_OUT,)``; it receives
+        the command and diagnostics in the layout of :data:`vsrc.core.law.OUT`
+        (``out[OUT.VX]``, ``out[OUT.RISK]``, …). On bad input ``out`` holds the
+        fail-safe command (zero velocity, zero scale, full risk) and the status
+        says why. Never raises.
+        """
         try:
             stick = as_vector(stick, "stick")
             position = as_vector(position, "position")
             velocity = as_vector(velocity, "velocity")
             scan = as_points(obstacles, "scan")
-            out = run_kernel(
-                self._code, stick, position, velocity, scan, self._index, self.params, self._out
-            )
+            run_kernel(self._code, stick, position, velocity, scan, self._index, self.params, out)
         except ValueError as exc:
-            return Command.zero(f"invalid-input: {exc}")
+            return _fail_safe(out, f"invalid-input: {exc}")
         except Exception as exc:  # a safety filter must not crash the loop
-            return Command.zero(f"internal-error: {type(exc).__name__}: {exc}")
+            return _fail_safe(out, f"internal-error: {type(exc).__name__}: {exc}")
         if out[K.BAD_ROW] >= 0:
             row = int(out[K.BAD_ROW]) - len(self._index)
-            return Command.zero(f"invalid-input: scan must be finite, got a bad point at row {row}")
-        return Command.from_kernel(out)
+            return _fail_safe(
+                out, f"invalid-input: scan must be finite, got a bad point at row {row}"
+            )
+        return "ok"
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+def _fail_safe(out: np.ndarray, status: str) -> str:
+    """Fill ``out`` with the fail-safe command (as :meth:`Command.zero`)."""
+    out[:] = 0.0
+    out[K.RISK : K.RISK_Y + 1] = 1.0
+    out[K.XAX] = 1.0
+    out[K.YAX + 1] = 1.0
+    out[K.QSTAR : K.QSTAR + 2] = np.nan
+    return status

@@ -11,10 +11,24 @@ from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.params import Params
 
-__all__ = ["METHODS", "Command", "command", "evaluate"]
+__all__ = ["METHODS", "N_OUT", "OUT", "Command", "command", "evaluate"]
 
 METHODS: tuple[str, ...] = tuple(K.METHOD_CODES)
 """The paper's method names, in the paper's order."""
+
+N_OUT = K.N_OUT
+"""Length of the kernel's output vector (see :meth:`RateController.step_into`)."""
+
+
+class OUT:
+    """Indices into the kernel's output vector."""
+
+    VX, VY = K.VX, K.VY  # commanded velocity [m/s]
+    SCALE_X, SCALE_Y = K.SCALE_X, K.SCALE_Y
+    RISK, RISK_X, RISK_Y = K.RISK, K.RISK_X, K.RISK_Y
+    X_AXIS, Y_AXIS, RISKIEST_POINT = K.XAX, K.YAX, K.QSTAR  # two slots each
+    HAS_RISKIEST_POINT = K.HAS_QSTAR
+
 
 _DEFAULT_PARAMS = Params()
 _NO_MAP = GridIndex.empty()

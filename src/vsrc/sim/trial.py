@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from vsrc.core.controller import RateController
+from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.sim.dynamics import DT, step_robot
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
@@ -158,10 +159,11 @@ def run_trial(
     pilot.reset(world, np.random.default_rng(seed))
 
     n_ticks = int(round(max_time / DT))
-    rows = np.zeros((n_ticks, 14))  # t .. risk_y, filled as the trial runs
-    targets = np.zeros(n_ticks, dtype=np.int64)
-    buttons = np.zeros(n_ticks, dtype=bool)
+    rows: list[tuple] = []  # t .. risk_y, one tuple per tick
+    targets: list[int] = []
+    buttons: list[bool] = []
     statuses: list[str] = []
+    out = np.empty(N_OUT)
     centers = [tuple(t.center) for t in world.targets]
     radii = [t.radius for t in world.targets]
     position = (float(world.start[0]), float(world.start[1]))
@@ -169,7 +171,6 @@ def run_trial(
     target = 0
     was_down = False
     k0 = None  # the tick of the first command
-    n = 0
     completed = False
     for k in range(n_ticks):
         stick, button = pilot.act(Observation(k * DT, position, velocity, target, world))
@@ -179,17 +180,16 @@ def run_trial(
                 was_down = button
                 continue
             k0 = k
-        cmd = controller.step(stick, position, velocity)
-        v = cmd.velocity
-        rows[n] = (
+        statuses.append(controller.step_into(out, stick, position, velocity))
+        o = out.tolist()
+        v = (o[OUT.VX], o[OUT.VY])
+        rows.append((
             (k - k0) * DT, position[0], position[1], velocity[0], velocity[1],
-            stick[0], stick[1], v[0], v[1], cmd.scale_x, cmd.scale_y,
-            cmd.risk, cmd.risk_x, cmd.risk_y,
-        )  # fmt: skip
-        targets[n] = target
-        buttons[n] = button
-        statuses.append(cmd.status)
-        n += 1
+            float(stick[0]), float(stick[1]), v[0], v[1], o[OUT.SCALE_X], o[OUT.SCALE_Y],
+            o[OUT.RISK], o[OUT.RISK_X], o[OUT.RISK_Y],
+        ))  # fmt: skip
+        targets.append(target)
+        buttons.append(button)
         if button and not was_down:
             cx, cy = centers[target]
             if math.hypot(position[0] - cx, position[1] - cy) <= radii[target]:
@@ -198,14 +198,14 @@ def run_trial(
                     completed = True
                     break
         was_down = button
-        position, velocity = step_robot(position, velocity, (v[0], v[1]), params.a_max)
+        position, velocity = step_robot(position, velocity, v, params.a_max)
 
-    log = pd.DataFrame(rows[:n], columns=list(LOG_COLUMNS[:14]))
+    log = pd.DataFrame(np.array(rows).reshape(-1, 14), columns=list(LOG_COLUMNS[:14]))
     distance = distance_to_segments(log[["x", "y"]].to_numpy(), segments(world))
     log["contact"] = distance < params.robot_radius - CONTACT_TOLERANCE
     log["clearance"] = distance - params.robot_radius
-    log["target"] = targets[:n]
-    log["button"] = buttons[:n]
+    log["target"] = np.array(targets, dtype=np.int64)
+    log["button"] = np.array(buttons, dtype=bool)
     log["status"] = pd.Categorical(statuses)
     return Trial(
         log=log,
