@@ -149,7 +149,7 @@ def test_degenerate_maps(kind):
 
 
 def test_wall_map_at_speed_equals_full_scan_reference():
-    """A built-in world's walls at 1 cm, speeds up to 7 m/s: the cell bounds skip nothing that counts."""
+    """A world's walls at 1 cm, speeds up to 7 m/s: the cell bounds skip nothing that counts."""
     from vsrc.sim.sensors import sample_walls
     from vsrc.sim.world import load_world
 

@@ -1,10 +1,12 @@
-"""Drawing worlds with matplotlib (imported only when a function here is called).
+"""Drawing worlds and trials with matplotlib (imported only when a function here is called).
 
 Examples
 --------
 >>> from vsrc.sim.world import load_world
 >>> fig = world_figure(load_world("hallway-1"), show_route=True)  # doctest: +SKIP
 >>> fig.savefig("hallway-1.png", dpi=150)  # doctest: +SKIP
+>>> trial = run_trial("hallway-1", "R3", pilot)  # doctest: +SKIP
+>>> trajectory_figure(trial.world, trial.log).savefig("trial.png")  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -14,18 +16,32 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.axes import Axes
+    from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
 
     from vsrc.sim.world import World
 
-__all__ = ["draw_world", "world_figure"]
+__all__ = ["draw_trajectory", "draw_world", "trajectory_figure", "world_figure"]
 
 WALL_COLOR = "black"
 TARGET_COLOR = "tab:red"
 START_COLOR = "tab:green"
 EXIT_COLOR = "tab:blue"
 ROUTE_COLOR = "0.45"
+CONTACT_COLOR = "red"
+PRESS_COLOR = "gold"
+END_COLOR = "black"
+PATH_CMAP = "viridis"
+PATH_CASING = "0.2"
+
+# color_by -> (colorbar label, log column(s) it comes from)
+_COLOR_BY = {
+    "speed": "speed [m/s]",
+    "risk": "risk C_r",
+    "time": "time t [s]",
+}
 
 
 def _matplotlib() -> Any:
@@ -65,6 +81,13 @@ def draw_world(
     ImportError
         If matplotlib is not installed (``pip install 'vsrc[plot]'``).
     """
+    _draw_world(ax, world, show_route=show_route, robot_radius=robot_radius, label_exit=True)
+
+
+def _draw_world(
+    ax: Axes, world: World, *, show_route: bool, robot_radius: float, label_exit: bool
+) -> None:
+    """:func:`draw_world`; ``label_exit=False`` leaves out the "exit" text (a path crosses it)."""
     _matplotlib()
     from matplotlib import patheffects
     from matplotlib.patches import Circle
@@ -99,7 +122,8 @@ def draw_world(
         label="exit",
         zorder=2,
     )
-    _label_exit(ax, world)
+    if label_exit:
+        _label_exit(ax, world)
     halo = [patheffects.withStroke(linewidth=2.5, foreground="white")]
     for k, target in enumerate(world.targets, start=1):
         ax.add_patch(
@@ -255,11 +279,7 @@ def world_figure(
     _matplotlib()
     from matplotlib.figure import Figure
 
-    points = np.vstack([*world.walls, world.start[None], world.exit]) if world.walls else None
-    if points is None:
-        points = np.vstack([world.start[None], world.exit, [t.center for t in world.targets]])
-    span = np.ptp(points, axis=0) + 1.0
-    aspect = float(span[1] / span[0]) if span[0] > 0 else 1.0
+    aspect = _aspect(_extent_points(world))
     fig = Figure(figsize=(width, width * aspect * 0.85 + 1.4), layout="constrained")
     ax = fig.add_subplot()
     draw_world(ax, world, show_route=show_route, robot_radius=robot_radius)
@@ -272,3 +292,364 @@ def world_figure(
         frameon=False,
     )
     return fig
+
+
+def _extent_points(world: World) -> np.ndarray:
+    """Points whose bounding box a figure of ``world`` must show [m], shape (N, 2)."""
+    if world.walls:
+        return np.vstack([*world.walls, world.start[None], world.exit])
+    return np.vstack([world.start[None], world.exit, [t.center for t in world.targets]])
+
+
+def _aspect(points: np.ndarray) -> float:
+    """Height over width of the bounding box of ``points`` plus a 0.5 m margin each side."""
+    span = np.ptp(points, axis=0) + 1.0
+    return float(span[1] / span[0]) if span[0] > 0 else 1.0
+
+
+# --- trajectories ---------------------------------------------------------------------
+
+
+_TRAJECTORY_COLUMNS = ("t", "x", "y", "vx", "vy", "risk", "contact", "target", "button")
+
+
+def _check_log(log: pd.DataFrame) -> None:
+    missing = [c for c in _TRAJECTORY_COLUMNS if c not in log.columns]
+    if missing:
+        raise ValueError(
+            f"log is missing column(s) {', '.join(missing)}; a trial log has the columns "
+            "vsrc.sim.trial.LOG_COLUMNS"
+        )
+
+
+def _button_presses(log: pd.DataFrame, world: World) -> tuple[np.ndarray, np.ndarray]:
+    """Find the presses in a trial log and whether each reached its target.
+
+    A press is a row whose ``button`` is down while the row before had it up (the
+    first row counts as a press when its button is down). It reaches the target
+    when the robot centre is within the current target's radius, the rule of
+    :func:`vsrc.sim.trial.run_trial`.
+
+    Parameters
+    ----------
+    log : pandas.DataFrame
+        A trial log with columns ``x, y, target, button``.
+    world : World
+        The world the trial was flown in.
+
+    Returns
+    -------
+    rows : ndarray of int, shape (K,)
+        Row numbers (positions, not index labels) of the presses.
+    reached : ndarray of bool, shape (K,)
+        True where the press reached the current target.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from vsrc.sim.world import load_world
+    >>> w = load_world("hallway-1")  # target 1 at (4, 7)
+    >>> log = pd.DataFrame({"x": [3.0, 4.0, 4.0, 4.0], "y": [7.0] * 4,
+    ...                     "target": [0] * 4, "button": [True, False, True, True]})
+    >>> _button_presses(log, w)
+    (array([0, 2]), array([False,  True]))
+    """
+    down = log["button"].to_numpy(bool)
+    rows = np.flatnonzero(down & ~np.concatenate([[False], down[:-1]]))
+    targets = log["target"].to_numpy(np.int64)[rows]
+    reached = np.zeros(len(rows), dtype=bool)
+    for i, (row, k) in enumerate(zip(rows, targets, strict=True)):
+        if 0 <= k < len(world.targets):
+            target = world.targets[k]
+            p = (log["x"].iat[row], log["y"].iat[row])
+            reached[i] = np.hypot(p[0] - target.center[0], p[1] - target.center[1]) <= (
+                target.radius
+            )
+    return rows, reached
+
+
+def draw_trajectory(
+    ax: Axes,
+    world: World,
+    log: pd.DataFrame,
+    *,
+    robot_radius: float = 0.2,
+    color_by: str = "speed",
+    label: str | None = None,
+    show_route: bool = False,
+    colorbar: bool = True,
+    vmax: float | None = None,
+) -> LineCollection | None:
+    """Draw a world and the path of one trial on matplotlib axes.
+
+    On top of :func:`draw_world` (less its "exit" text, which every path to the
+    last target crosses): the path of the robot centre coloured by ``color_by``
+    (with a colorbar; a dark casing keeps light colours visible), a red × at
+    every tick in contact with a wall, a star at every button press (filled: it reached the current target;
+    hollow: it did not), and a black ring of the robot's size where the log ends.
+    The start is the world's green start disk (a ring marks the log's first
+    position too if it is elsewhere). Every artist carries a legend label that
+    says what it is and how many there are (call ``ax.legend()`` or use
+    :func:`trajectory_figure`).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on; the colorbar is added to ``ax.figure`` beside them.
+    world : World
+        The world the trial was flown in.
+    log : pandas.DataFrame
+        A trial log (:data:`vsrc.sim.trial.LOG_COLUMNS`; this uses ``t, x, y,
+        vx, vy, risk, contact, target, button``).
+    robot_radius : float
+        Robot radius R [m], for the start disk and the end ring.
+    color_by : {"speed", "risk", "time"}
+        What the path's colour shows: the robot's speed ``|(vx, vy)|`` [m/s]
+        (the segment from row k to k + 1 takes the speed of row k + 1, which is
+        the velocity that moved it), the law's overall risk ``C_r`` ∈ [0, 1] at
+        the segment's start, or the time ``t`` [s] at its start.
+    label : str, optional
+        Legend entry of the path; default ``"path (colour: speed)"`` and so on.
+    show_route : bool
+        Also draw ``world.route``.
+    colorbar : bool
+        Add a colorbar for the path's colour to the figure.
+    vmax : float, optional
+        Top of the colour scale, in the unit of ``color_by`` (the bottom is 0, or
+        the first ``t``). Default: the largest value in the log (1 for risk). Pass
+        e.g. ``S_c`` for speed so that several figures share one scale; values
+        above ``vmax`` take the top colour and the colorbar shows an arrow.
+
+    Returns
+    -------
+    matplotlib.collections.LineCollection or None
+        The path (None when the log has fewer than two rows), e.g. to share
+        its colour scale.
+
+    Raises
+    ------
+    ValueError
+        If ``color_by`` is unknown or the log lacks a column this needs.
+    ImportError
+        If matplotlib is not installed (``pip install 'vsrc[plot]'``).
+    """
+    if color_by not in _COLOR_BY:
+        raise ValueError(f"color_by must be one of {', '.join(_COLOR_BY)}, got {color_by!r}")
+    _check_log(log)
+    _matplotlib()
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Circle
+
+    _draw_world(ax, world, show_route=show_route, robot_radius=robot_radius, label_exit=False)
+    p = np.column_stack([log["x"].to_numpy(float), log["y"].to_numpy(float)])
+    path = None
+    if len(p) >= 2:
+        if color_by == "speed":
+            values = np.hypot(log["vx"].to_numpy(float), log["vy"].to_numpy(float))[1:]
+            low = 0.0
+        elif color_by == "risk":
+            values = log["risk"].to_numpy(float)[:-1]
+            low = 0.0
+        else:
+            values = log["t"].to_numpy(float)[:-1]
+            low = float(values[0])
+        top = (1.0 if color_by == "risk" else float(np.nanmax(values))) if vmax is None else vmax
+        norm = Normalize(low, max(float(top), low + 1e-9))
+        # A dark casing under the coloured line keeps its light end visible on white.
+        ax.plot(p[:, 0], p[:, 1], color=PATH_CASING, lw=3.0, solid_capstyle="round",
+                solid_joinstyle="round", label="_path casing", zorder=4.4)  # fmt: skip
+        path = LineCollection(
+            np.stack([p[:-1], p[1:]], axis=1),
+            array=values,
+            cmap=PATH_CMAP,
+            norm=norm,
+            linewidths=1.8,
+            capstyle="round",
+            joinstyle="round",
+            label=label or f"path (colour: {color_by})",
+            zorder=4.5,
+        )
+        ax.add_collection(path)
+        if colorbar:
+            above = np.nanmax(values) > norm.vmax + 1e-9 * max(1.0, abs(norm.vmax))
+            extend = "max" if above else "neither"
+            ax.figure.colorbar(
+                path, ax=ax, label=_COLOR_BY[color_by], shrink=0.9, pad=0.02, extend=extend
+            )
+    if len(p) and not np.allclose(p[0], world.start, rtol=0.0, atol=1e-9):
+        ax.add_patch(
+            Circle(p[0], robot_radius, fill=False, edgecolor=START_COLOR, lw=1.2,
+                   label="log start", zorder=6)
+        )  # fmt: skip
+    contact = log["contact"].to_numpy(bool)
+    n_contact = int(contact.sum())
+    ax.plot(
+        p[contact, 0],
+        p[contact, 1],
+        ls="none",
+        marker="x",
+        ms=5,
+        mew=1.2,
+        color=CONTACT_COLOR,
+        label=_contact_label(n_contact),
+        zorder=7,
+    )
+    rows, reached = _button_presses(log, world)
+    for hit, text in ((True, "target reached"), (False, "not in target")):
+        sel = rows[reached == hit]
+        if len(sel):
+            ax.plot(
+                p[sel, 0],
+                p[sel, 1],
+                ls="none",
+                marker="*",
+                ms=10.5,
+                mew=0.9,
+                mfc=PRESS_COLOR if hit else "none",
+                mec="black",
+                label=f"button press, {text} ({len(sel)})",
+                zorder=8,
+            )
+    if len(p):
+        ax.add_patch(
+            Circle(p[-1], robot_radius, fill=False, edgecolor=END_COLOR, lw=1.2,
+                   label="end (robot)", zorder=6)
+        )  # fmt: skip
+    ax.autoscale_view()
+    return path
+
+
+def _contact_label(n: int) -> str:
+    from vsrc.sim.dynamics import DT
+
+    return f"contact ({n} tick{'' if n == 1 else 's'}, {n * DT:.2f} s)"
+
+
+def trajectory_figure(
+    world: World,
+    log: pd.DataFrame,
+    *,
+    title: str | None = None,
+    robot_radius: float = 0.2,
+    color_by: str = "speed",
+    show_route: bool = False,
+    vmax: float | None = None,
+    width: float = 7.0,
+) -> Figure:
+    """Return a new figure of one trial's path in its world (see :func:`draw_trajectory`).
+
+    The legend sits below the axes and the colorbar to their right, so neither
+    covers the path. The figure is made without pyplot.
+
+    Parameters
+    ----------
+    world : World
+        The world the trial was flown in.
+    log : pandas.DataFrame
+        The trial log.
+    title : str, optional
+        Axes title; default the world's name.
+    robot_radius : float
+        Robot radius R [m].
+    color_by : {"speed", "risk", "time"}
+        What the path's colour shows.
+    show_route : bool
+        Also draw ``world.route``.
+    vmax : float, optional
+        Top of the colour scale (see :func:`draw_trajectory`).
+    width : float
+        Figure width [inch]; the height follows the drawing's aspect ratio.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        If ``color_by`` is unknown or the log lacks a column.
+    ImportError
+        If matplotlib is not installed (``pip install 'vsrc[plot]'``).
+    """
+    if color_by not in _COLOR_BY:
+        raise ValueError(f"color_by must be one of {', '.join(_COLOR_BY)}, got {color_by!r}")
+    _check_log(log)
+    _matplotlib()
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    _GradientHandler = _gradient_handler_class()
+    points = _extent_points(world)
+    if len(log):
+        points = np.vstack([points, log[["x", "y"]].to_numpy(float)])
+    aspect = _aspect(points)
+    fig = Figure(figsize=(width, width * aspect * 0.8 + 1.8), layout="constrained")
+    ax = fig.add_subplot()
+    draw_trajectory(
+        ax,
+        world,
+        log,
+        robot_radius=robot_radius,
+        color_by=color_by,
+        show_route=show_route,
+        vmax=vmax,
+    )
+    ax.set_title(world.name if title is None else title)
+    ax.margins(0.02)
+    handles = _legend_handles(len(world.targets), show_route and world.route is not None)
+    world_labels = {"walls", "exit", "targets", "start (robot)", "route"}
+    ours = [
+        h
+        for h in [*ax.collections, *ax.patches, *ax.lines]
+        if h.get_label() and not h.get_label().startswith("_") and h.get_label() not in world_labels
+    ]
+    ours.sort(key=lambda h: h.get_zorder())  # path, rings, contact, presses
+    handles += [_ring_proxy(h) if isinstance(h, Circle) else h for h in ours]
+    fig.legend(
+        handles=handles,
+        handler_map={LineCollection: _GradientHandler()},
+        loc="outside lower center",
+        ncols=3,
+        frameon=False,
+    )
+    return fig
+
+
+def _ring_proxy(circle):
+    """A legend entry for a ring drawn as a Circle patch: a hollow marker, not a box."""
+    from matplotlib.lines import Line2D
+
+    return Line2D(
+        [], [], ls="none", marker="o", ms=9, mfc="none", mec=circle.get_edgecolor(),
+        mew=circle.get_linewidth(), label=circle.get_label(),
+    )  # fmt: skip
+
+
+def _gradient_handler_class():
+    from matplotlib.collections import LineCollection
+    from matplotlib.legend_handler import HandlerLineCollection
+    from matplotlib.lines import Line2D
+
+    class GradientHandler(HandlerLineCollection):
+        """Legend entry of a colour-mapped path: a short line running through its colormap."""
+
+        def create_artists(
+            self, legend, orig_handle, xdescent, ydescent, width, height, fontsize, trans
+        ):
+            x = np.linspace(0.0, width, 17) - xdescent
+            y = np.full_like(x, height / 2.0 - ydescent)
+            xy = np.column_stack([x, y])
+            line = LineCollection(
+                np.stack([xy[:-1], xy[1:]], axis=1),
+                cmap=orig_handle.get_cmap(),
+                linewidths=2.5,
+                transform=trans,
+            )
+            line.set_array(np.linspace(0.0, 1.0, len(x) - 1))
+            line.set_clim(0.0, 1.0)
+            casing = Line2D(x, y, color=PATH_CASING, lw=4.0, transform=trans)
+            return [casing, line]
+
+    return GradientHandler

@@ -70,7 +70,7 @@ def carryover_counts(orders: list[list[int]]) -> np.ndarray:
 
 
 def subject_order(subject: int, methods: tuple[str, ...]) -> list[str]:
-    """The method order of ``subject`` (numbered from 1): Williams row ``(subject − 1) mod rows``."""
+    """The method order of ``subject`` (from 1): Williams row ``(subject − 1) mod rows``."""
     if subject < 1:
         raise ValueError(f"subject numbers start at 1, got {subject}")
     orders = williams_design(len(methods))
