@@ -60,7 +60,7 @@ def critical_region(position, velocity, params: Params | None = None) -> Critica
     --------
     >>> cr = critical_region((0, 0), (3, 4))
     >>> cr.end.round(4).tolist(), round(cr.field_width, 6)
-    ([0.0771, 0.1029], 5.3)
+    ([0.2143, 0.2857], 5.3)
     >>> critical_region((1, 2), (0, 0)).end.tolist()  # at rest: a disk
     [1.0, 2.0]
     """

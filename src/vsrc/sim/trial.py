@@ -148,7 +148,7 @@ def run_trial(
     >>> from vsrc.pilots import ReplayPilot
     >>> pilot = ReplayPilot(sticks=[(1.0, 0.0)] * 50, buttons=[0] * 50)
     >>> trial = run_trial("hallway-1", "R3", pilot, max_time=1.0)
-    >>> trial.completed, len(trial.log), trial.log["t"].iloc[-1]
+    >>> trial.completed, len(trial.log), float(trial.log["t"].iloc[-1])
     (False, 100, 0.99)
     """
     world = _as_world(world)
