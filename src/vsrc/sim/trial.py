@@ -19,7 +19,7 @@ from vsrc.sim.metrics import TrialMetrics, trial_metrics
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import World, load_world
 
-__all__ = ["LOG_COLUMNS", "Observation", "Pilot", "Trial", "run_trial"]
+__all__ = ["LOG_COLUMNS", "Flight", "Observation", "Pilot", "Trial", "run_trial"]
 
 LOG_COLUMNS: tuple[str, ...] = (
     "t", "x", "y", "vx", "vy", "stick_x", "stick_y", "cmd_x", "cmd_y",
@@ -97,6 +97,129 @@ def _as_world(world: World | str | os.PathLike) -> World:
     return world if isinstance(world, World) else load_world(world)
 
 
+class Flight:
+    """A trial in progress, advanced one 100 Hz tick at a time.
+
+    :func:`run_trial` drives it with a pilot; the teleoperation app drives it from
+    the joystick in real time. Both get the same physics, rules and log.
+
+    Parameters
+    ----------
+    world : World
+    method : str
+    params : Params
+    controller : RateController, optional
+        The law with the world's walls as its static map; built when omitted.
+
+    Attributes
+    ----------
+    k : int
+        Ticks simulated so far (``k·DT`` seconds since the flight was created).
+    position, velocity : (float, float)
+        The robot's state [m], [m/s].
+    target : int
+        Index of the current target.
+    started, completed : bool
+        Whether the trial has started (first non-zero stick) and ended.
+    diagnostics : list of float
+        The last tick's kernel output (``vsrc.core.law.OUT`` layout), for a HUD.
+    status : str
+        The last tick's controller status.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        method: str,
+        params: Params,
+        controller: RateController | None = None,
+    ):
+        self.world = world
+        self.method = method
+        self.params = params
+        self.controller = controller or RateController(method, params, sample_walls(world))
+        self.position = (float(world.start[0]), float(world.start[1]))
+        self.velocity = (0.0, 0.0)
+        self.target = 0
+        self.k = 0
+        self.k0: int | None = None  # the tick of the first command
+        self.started = False
+        self.completed = False
+        self.status = "ok"
+        self._out = np.empty(N_OUT)
+        self.diagnostics = [0.0] * N_OUT
+        self._was_down = False
+        self._centers = [(float(t.center[0]), float(t.center[1])) for t in world.targets]
+        self._radii = [t.radius for t in world.targets]
+        self._rows: list[tuple] = []  # t .. risk_y, one tuple per logged tick
+        self._targets: list[int] = []
+        self._buttons: list[bool] = []
+        self._statuses: list[str] = []
+
+    def observation(self) -> Observation:
+        """What the pilot sees now."""
+        return Observation(self.k * DT, self.position, self.velocity, self.target, self.world)
+
+    def tick(self, stick, button: bool) -> None:
+        """Advance one tick with this stick and button (SPEC §6, §8)."""
+        if self.completed:
+            raise RuntimeError("the trial has ended; start a new Flight")
+        k = self.k
+        self.k += 1
+        button = bool(button)
+        if not self.started:
+            if stick[0] == 0 and stick[1] == 0:
+                self._was_down = button
+                return
+            self.started = True
+            self.k0 = k
+        position, velocity = self.position, self.velocity
+        self.status = self.controller.step_into(self._out, stick, position, velocity)
+        o = self.diagnostics = self._out.tolist()
+        v = (o[OUT.VX], o[OUT.VY])
+        self._rows.append((
+            (k - self.k0) * DT, position[0], position[1], velocity[0], velocity[1],
+            float(stick[0]), float(stick[1]), v[0], v[1], o[OUT.SCALE_X], o[OUT.SCALE_Y],
+            o[OUT.RISK], o[OUT.RISK_X], o[OUT.RISK_Y],
+        ))  # fmt: skip
+        self._targets.append(self.target)
+        self._buttons.append(button)
+        self._statuses.append(self.status)
+        if button and not self._was_down:
+            cx, cy = self._centers[self.target]
+            if math.hypot(position[0] - cx, position[1] - cy) <= self._radii[self.target]:
+                self.target += 1
+                if self.target == len(self._centers):
+                    self.completed = True
+                    return
+        self._was_down = button
+        self.position, self.velocity = step_robot(position, velocity, v, self.params.a_max)
+
+    def log(self) -> pd.DataFrame:
+        """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
+        log = pd.DataFrame(np.array(self._rows).reshape(-1, 14), columns=list(LOG_COLUMNS[:14]))
+        distance = distance_to_segments(log[["x", "y"]].to_numpy(), segments(self.world))
+        log["contact"] = distance < self.params.robot_radius - CONTACT_TOLERANCE
+        log["clearance"] = distance - self.params.robot_radius
+        log["target"] = np.array(self._targets, dtype=np.int64)
+        log["button"] = np.array(self._buttons, dtype=bool)
+        log["status"] = pd.Categorical(self._statuses)
+        return log
+
+    def result(self, seed: int | None = None) -> Trial:
+        """The trial as it stands: its log, metrics and whether it completed."""
+        log = self.log()
+        return Trial(
+            log=log,
+            metrics=trial_metrics(log, self.world),
+            completed=self.completed,
+            world=self.world,
+            method=self.method,
+            seed=seed,
+            params=self.params,
+        )
+
+
 def run_trial(
     world: World | str | os.PathLike,
     method: str,
@@ -155,64 +278,11 @@ def run_trial(
     params = Params() if params is None else params
     if not (math.isfinite(max_time) and max_time > 0):
         raise ValueError(f"max_time must be a positive number of seconds, got {max_time!r}")
-    controller = RateController(method, params, obstacles=sample_walls(world))
+    flight = Flight(world, method, params)
     pilot.reset(world, np.random.default_rng(seed))
-
-    n_ticks = int(round(max_time / DT))
-    rows: list[tuple] = []  # t .. risk_y, one tuple per tick
-    targets: list[int] = []
-    buttons: list[bool] = []
-    statuses: list[str] = []
-    out = np.empty(N_OUT)
-    centers = [tuple(t.center) for t in world.targets]
-    radii = [t.radius for t in world.targets]
-    position = (float(world.start[0]), float(world.start[1]))
-    velocity = (0.0, 0.0)
-    target = 0
-    was_down = False
-    k0 = None  # the tick of the first command
-    completed = False
-    for k in range(n_ticks):
-        stick, button = pilot.act(Observation(k * DT, position, velocity, target, world))
-        button = bool(button)
-        if k0 is None:
-            if stick[0] == 0 and stick[1] == 0:
-                was_down = button
-                continue
-            k0 = k
-        statuses.append(controller.step_into(out, stick, position, velocity))
-        o = out.tolist()
-        v = (o[OUT.VX], o[OUT.VY])
-        rows.append((
-            (k - k0) * DT, position[0], position[1], velocity[0], velocity[1],
-            float(stick[0]), float(stick[1]), v[0], v[1], o[OUT.SCALE_X], o[OUT.SCALE_Y],
-            o[OUT.RISK], o[OUT.RISK_X], o[OUT.RISK_Y],
-        ))  # fmt: skip
-        targets.append(target)
-        buttons.append(button)
-        if button and not was_down:
-            cx, cy = centers[target]
-            if math.hypot(position[0] - cx, position[1] - cy) <= radii[target]:
-                target += 1
-                if target == len(centers):
-                    completed = True
-                    break
-        was_down = button
-        position, velocity = step_robot(position, velocity, v, params.a_max)
-
-    log = pd.DataFrame(np.array(rows).reshape(-1, 14), columns=list(LOG_COLUMNS[:14]))
-    distance = distance_to_segments(log[["x", "y"]].to_numpy(), segments(world))
-    log["contact"] = distance < params.robot_radius - CONTACT_TOLERANCE
-    log["clearance"] = distance - params.robot_radius
-    log["target"] = np.array(targets, dtype=np.int64)
-    log["button"] = np.array(buttons, dtype=bool)
-    log["status"] = pd.Categorical(statuses)
-    return Trial(
-        log=log,
-        metrics=trial_metrics(log, world),
-        completed=completed,
-        world=world,
-        method=method,
-        seed=seed,
-        params=params,
-    )
+    for _ in range(int(round(max_time / DT))):
+        stick, button = pilot.act(flight.observation())
+        flight.tick(stick, button)
+        if flight.completed:
+            break
+    return flight.result(seed)
