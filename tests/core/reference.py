@@ -18,7 +18,8 @@ from vsrc import Params
 def reference_command(method, stick, position, velocity, obstacles, params=None):
     """Return (V_d, diagnostics dict) for one situation, by full scan (SPEC §3–5)."""
     params = params or Params()
-    S_c, P_c, R = params.S_c, params.P_c, params.robot_radius
+    S_c, P_c = params.S_c, params.P_c
+    R = params.robot_radius + params.margin  # the region's radius, enlarged for sensor error
     P = np.clip(np.asarray(stick, dtype=float), -1.0, 1.0)  # SPEC §2: clipped
     p = np.asarray(position, dtype=float)
     V = np.asarray(velocity, dtype=float)
@@ -26,7 +27,7 @@ def reference_command(method, stick, position, velocity, obstacles, params=None)
 
     # §3 the critical region: spine p -> e, radius R, field width d.
     speed = math.sqrt(V[0] * V[0] + V[1] * V[1])
-    b = speed * speed / (2.0 * params.a_max)
+    b = speed * speed / (2.0 * params.a_max) + speed * params.latency  # + flown in the delay
     e = p + b * (V / speed) if speed > 0 else p.copy()
     s = e - p
     L2 = s[0] * s[0] + s[1] * s[1]

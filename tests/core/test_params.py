@@ -8,7 +8,7 @@ from vsrc import Params
 
 
 def test_defaults_are_table_i():
-    assert dataclasses.astuple(Params()) == (5.0, 0.5, 0.2, 35.0, 0.3, 1.0)
+    assert dataclasses.astuple(Params()) == (5.0, 0.5, 0.2, 35.0, 0.3, 1.0, 0.0, 0.0)
 
 
 def test_frozen():

@@ -44,8 +44,8 @@ METHOD_CODES = {"C": 0, "H": 1, "R1": 2, "R2": 3, "R3": 4}
 # Layout of the kernel's output vector.
 VX, VY, SCALE_X, SCALE_Y, RISK, RISK_X, RISK_Y = range(7)
 XAX, YAX, QSTAR = 7, 9, 11  # two slots each
-HAS_QSTAR, BAD_ROW = 13, 14
-N_OUT = 15
+HAS_QSTAR, BAD_ROW, LIMIT = 13, 14, 15  # LIMIT: the controller's rate-limit factor (1 here)
+N_OUT = 16
 
 CHUNK = 256  # points per vectorised block of pass 1
 
@@ -284,10 +284,13 @@ def _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame, 
 
 @njit(cache=True)
 def evaluate(
-    out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
+    out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
     scan, gpts, gidx, gstart, gx0, gy0, gh, gnx, gny,
 ):  # fmt: skip
     """Evaluate law ``method`` on the scan points and the gridded map, into ``out``.
+
+    ``R`` is the critical region's radius (robot radius plus margin) [m] and
+    ``latency`` the delay [s] whose flight distance lengthens the spine.
 
     ``scan`` is (M, 2); the map is ``gpts`` (N, 2) sorted by cell, ``gidx`` their
     original indices, ``gstart`` (gnx·gny + 1) the cell offsets, ``gx0, gy0`` the
@@ -296,13 +299,14 @@ def evaluate(
     point.
     """
     out[:] = 0.0
+    out[LIMIT] = 1.0
     n_map = gpts.shape[0]
     Px = min(max(Px, -1.0), 1.0)  # SPEC §2: each stick axis clipped to [-1, 1]
     Py = min(max(Py, -1.0), 1.0)
 
     # Spine and field width (SPEC §3).
     speed = math.sqrt(vx * vx + vy * vy)
-    b = speed * speed / (2.0 * a_max)
+    b = speed * speed / (2.0 * a_max) + speed * latency  # braking + distance flown in the delay
     ex = px
     ey = py
     if speed > 0.0:

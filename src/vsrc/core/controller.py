@@ -2,14 +2,29 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
-from vsrc.core.law import Command, as_vector, method_code, run_kernel
+from vsrc.core.law import METHODS, Command, as_vector, method_code, run_kernel
 from vsrc.core.params import Params
 
-__all__ = ["RateController"]
+__all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController"]
+
+DEFAULT_SCALE_RATE: float = 1.0
+"""Default rise limit of the rate-limited scale [1/s]: from 0 to full scale in 1 s.
+
+About four times a human's visuomotor reaction time (~0.25 s): slow enough that an
+operator sees the robot speed up and can ease off the stick before it has gained
+much, fast enough to cost little time where the risk falls gradually."""
+
+LIMITED_METHODS: dict[str, str] = {"R3-RL": "R3"}
+"""Methods that are a law plus the rate limiter at :data:`DEFAULT_SCALE_RATE`."""
+
+CONTROLLER_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
+"""Every method a :class:`RateController` runs: the paper's five and R3-RL."""
 
 
 class RateController:
@@ -17,8 +32,9 @@ class RateController:
 
     Parameters
     ----------
-    method : {"C", "H", "R1", "R2", "R3"}
-        The law (see :func:`vsrc.command`).
+    method : {"C", "H", "R1", "R2", "R3", "R3-RL"}
+        The law (see :func:`vsrc.command`); ``"R3-RL"`` is R3 with the rate
+        limiter at :data:`DEFAULT_SCALE_RATE`.
     params : Params, optional
         Law parameters; Table I defaults when omitted.
     obstacles : array_like, shape (N, 2), optional
@@ -26,6 +42,13 @@ class RateController:
         uniform grid) and every step visits only the cells that can matter, so a
         map of 10⁶ points costs about as much per step as the few hundred points
         near the robot.
+    scale_rate : float, optional
+        Rate limit [1/s] on the rise of the risk scale, for any method (see Notes);
+        None (the default, except for R3-RL) for no limit.
+    max_data_age : float, optional
+        Oldest scan [s] the law may use (see Notes); None for no check.
+    dt : float
+        Time between steps [s] when :meth:`step` is not given ``t``.
 
     Raises
     ------
@@ -35,9 +58,28 @@ class RateController:
 
     Notes
     -----
-    The points a step sees are the map followed by that step's scan: the result
-    equals :func:`vsrc.command` on ``concatenate([map, scan])``, including the
-    tie-break by lowest index.
+    *Points.* A step sees the map followed by the latest scan: the result equals
+    :func:`vsrc.command` on ``concatenate([map, scan])``, including the tie-break
+    by lowest index. A scan passed to :meth:`step` is kept and used by later steps
+    until the next one arrives; ``obstacles=None`` means "no new scan this tick",
+    while an empty array is a scan that saw nothing (free space within range).
+
+    *Stale data* (as PX4 Collision Prevention and Nav2's Collision Monitor do):
+    with ``max_data_age`` set, a step whose latest scan is older than that — or
+    that has had no scan yet — commands zero with status ``"stale-data"``, until
+    a fresh scan arrives. A sensor that returns no valid return at all should pass
+    ``None`` (no data), not an empty scan.
+
+    *Rate limiter* (the paper's proposed fix for overshoot, §IV): let
+    ``σ_law = min(1, |V_law| / |V_H|)`` be the share of H's command that the law
+    allows this tick (1 when the stick is centred). The limiter's scale ``σ``
+    follows it down at once and up at most ``scale_rate·Δt`` per step, and the
+    command is ``V_law·σ/σ_law``: the same direction, never more than the law in
+    either local axis, so the collision guarantee is kept.
+
+    *Override*: ``step(..., override=True)`` bypasses the risk scaling and the
+    stale-data stop (the paper's case of sensors seeing an obstacle that is not
+    there): the command is H's, with status ``"override"``.
 
     Examples
     --------
@@ -52,12 +94,38 @@ class RateController:
     'invalid-input: position must be finite, got [nan, 0.0]'
     """
 
-    def __init__(self, method: str, params: Params | None = None, obstacles=None):
-        self._code = method_code(method)
+    def __init__(
+        self,
+        method: str,
+        params: Params | None = None,
+        obstacles=None,
+        *,
+        scale_rate: float | None = None,
+        max_data_age: float | None = None,
+        dt: float = 0.01,
+    ):
+        if method in LIMITED_METHODS:
+            self._code = method_code(LIMITED_METHODS[method])
+            scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
+        else:
+            try:
+                self._code = method_code(method)
+            except ValueError:
+                raise ValueError(
+                    f"method must be one of {', '.join(CONTROLLER_METHODS)}, got {method!r}"
+                ) from None
         self.method = method
         self.params = Params() if params is None else params
         if not isinstance(self.params, Params):
             raise ValueError(f"params must be a vsrc.Params, got {type(self.params).__name__}")
+        for name, value in (("scale_rate", scale_rate), ("max_data_age", max_data_age)):
+            if value is not None and not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
+        self.scale_rate = scale_rate
+        self.max_data_age = max_data_age
+        self.dt = dt
         points = as_points(obstacles, "obstacles (static map)")
         bad = ~np.isfinite(points).all(axis=1)
         if bad.any():
@@ -67,13 +135,31 @@ class RateController:
             )
         self._index = GridIndex.build(points)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the held scan, the clock and the limiter's state (a new flight)."""
+        self._scan = as_points(None)
+        self._scan_time: float | None = None
+        self._now: float | None = None
+        self._sigma = 1.0
 
     @property
     def n_map_points(self) -> int:
         """Number of points in the static map."""
         return len(self._index)
 
-    def step(self, stick, position, velocity, obstacles=None) -> Command:
+    def step(
+        self,
+        stick,
+        position,
+        velocity,
+        obstacles=None,
+        *,
+        t: float | None = None,
+        scan_time: float | None = None,
+        override: bool = False,
+    ) -> Command:
         """Compute this tick's command; never raises.
 
         Parameters
@@ -85,7 +171,13 @@ class RateController:
         velocity : array_like, shape (2,)
             The robot's current velocity [m/s, world frame].
         obstacles : array_like, shape (M, 2), optional
-            This tick's live scan [m, world frame], used together with the map.
+            A new live scan [m, world frame], used with the map from now on.
+        t : float, optional
+            Time of this tick [s], any clock; default: the last tick's plus ``dt``.
+        scan_time : float, optional
+            Time the new scan was taken [s], same clock; default ``t``.
+        override : bool
+            The operator's explicit override (see the class notes).
 
         Returns
         -------
@@ -93,12 +185,24 @@ class RateController:
             The command and diagnostics. On bad input the velocity is zero and
             ``status`` is ``"invalid-input: <what was wrong>"``.
         """
-        status = self.step_into(self._out, stick, position, velocity, obstacles)
-        if status != "ok":
-            return Command.zero(status)
-        return Command.from_kernel(self._out)
+        status = self.step_into(
+            self._out, stick, position, velocity, obstacles,
+            t=t, scan_time=scan_time, override=override,
+        )  # fmt: skip
+        return Command.from_kernel(self._out, status)
 
-    def step_into(self, out: np.ndarray, stick, position, velocity, obstacles=None) -> str:
+    def step_into(
+        self,
+        out: np.ndarray,
+        stick,
+        position,
+        velocity,
+        obstacles=None,
+        *,
+        t: float | None = None,
+        scan_time: float | None = None,
+        override: bool = False,
+    ) -> str:
         """Low-level :meth:`step` for simulators: fill ``out``, return the status.
 
         ``out`` is a float64 array of shape ``(vsrc.core.law.N_OUT,)``; it receives
@@ -111,18 +215,65 @@ class RateController:
             stick = as_vector(stick, "stick")
             position = as_vector(position, "position")
             velocity = as_vector(velocity, "velocity")
-            scan = as_points(obstacles, "scan")
-            run_kernel(self._code, stick, position, velocity, scan, self._index, self.params, out)
+            elapsed = self._advance_clock(t)
+            if obstacles is not None:
+                self._scan = as_points(obstacles, "scan")
+                self._scan_time = self._now if scan_time is None else float(scan_time)
+            if override:
+                run_kernel(1, stick, position, velocity, self._scan, self._index, self.params, out)
+                return "override" if out[K.BAD_ROW] < 0 else self._bad_scan(out)
+            if self.max_data_age is not None and (
+                self._scan_time is None or self._now - self._scan_time > self.max_data_age
+            ):
+                return _fail_safe(out, "stale-data")
+            run_kernel(
+                self._code, stick, position, velocity, self._scan, self._index, self.params, out
+            )
         except ValueError as exc:
             return _fail_safe(out, f"invalid-input: {exc}")
         except Exception as exc:  # a safety filter must not crash the loop
             return _fail_safe(out, f"internal-error: {type(exc).__name__}: {exc}")
         if out[K.BAD_ROW] >= 0:
-            row = int(out[K.BAD_ROW]) - len(self._index)
-            return _fail_safe(
-                out, f"invalid-input: scan must be finite, got a bad point at row {row}"
-            )
+            return self._bad_scan(out)
+        if self.scale_rate is not None:
+            self._limit(out, stick, elapsed)
         return "ok"
+
+    def _advance_clock(self, t: float | None) -> float:
+        """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s]."""
+        if t is None:
+            elapsed = self.dt
+            self._now = 0.0 if self._now is None else self._now + self.dt
+            return elapsed
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        elapsed = self.dt if self._now is None else max(0.0, t - self._now)
+        self._now = t
+        return elapsed
+
+    def _bad_scan(self, out: np.ndarray) -> str:
+        row = int(out[K.BAD_ROW]) - len(self._index)
+        self._scan = as_points(None)  # never reuse a bad scan
+        self._scan_time = None
+        return _fail_safe(out, f"invalid-input: scan must be finite, got a bad point at row {row}")
+
+    def _limit(self, out: np.ndarray, stick: tuple[float, float], elapsed: float) -> None:
+        """Apply the rate limiter to the law's command in ``out`` (class notes)."""
+        px = min(max(stick[0], -1.0), 1.0)
+        py = min(max(stick[1], -1.0), 1.0)
+        p_norm = math.sqrt(px * px + py * py)
+        h = self.params.S_c * min(1.0, p_norm / self.params.P_c) * p_norm  # |V_H|
+        law = math.sqrt(out[K.VX] ** 2 + out[K.VY] ** 2)
+        sigma_law = min(1.0, law / h) if h > 0.0 else 1.0
+        self._sigma = min(sigma_law, self._sigma + self.scale_rate * elapsed)
+        if self._sigma < sigma_law:
+            factor = self._sigma / sigma_law
+            out[K.VX] *= factor
+            out[K.VY] *= factor
+            out[K.SCALE_X] *= factor
+            out[K.SCALE_Y] *= factor
+            out[K.LIMIT] = factor
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
@@ -135,4 +286,5 @@ def _fail_safe(out: np.ndarray, status: str) -> str:
     out[K.XAX] = 1.0
     out[K.YAX + 1] = 1.0
     out[K.QSTAR : K.QSTAR + 2] = np.nan
+    out[K.LIMIT] = 1.0
     return status

@@ -28,6 +28,7 @@ class OUT:
     RISK, RISK_X, RISK_Y = K.RISK, K.RISK_X, K.RISK_Y
     X_AXIS, Y_AXIS, RISKIEST_POINT = K.XAX, K.YAX, K.QSTAR  # two slots each
     HAS_RISKIEST_POINT = K.HAS_QSTAR
+    LIMIT = K.LIMIT  # factor the rate limiter applied to the law's command, in [0, 1]
 
 
 _DEFAULT_PARAMS = Params()
@@ -57,7 +58,12 @@ class Command:
     riskiest_point : ndarray, shape (2,) or None
         ``q*`` [m], or None when no point has risk above 0.
     status : str
-        ``"ok"``, or why the command was forced to zero (``"invalid-input: …"``).
+        ``"ok"``; ``"override"`` when the operator bypassed the risk scaling; or
+        why the command was forced to zero (``"invalid-input: …"``,
+        ``"stale-data"``, ``"internal-error: …"``).
+    limit : float
+        Factor in [0, 1] by which :class:`RateController`'s rate limiter cut the
+        law's command this tick (1: not limited).
     """
 
     velocity: np.ndarray
@@ -70,6 +76,7 @@ class Command:
     y_axis: np.ndarray
     riskiest_point: np.ndarray | None
     status: str = "ok"
+    limit: float = 1.0
 
     @property
     def ok(self) -> bool:
@@ -90,6 +97,7 @@ class Command:
             y_axis=np.array([0.0, 1.0]),
             riskiest_point=None,
             status=status,
+            limit=1.0,
         )
 
     @classmethod
@@ -107,6 +115,7 @@ class Command:
             np.array(v[K.YAX : K.YAX + 2]),
             np.array(v[K.QSTAR : K.QSTAR + 2]) if v[K.HAS_QSTAR] else None,
             status,
+            v[K.LIMIT],
         )
 
 
@@ -180,10 +189,11 @@ def run_kernel(
         velocity[1],
         params.S_c,
         params.P_c,
-        params.robot_radius,
+        params.robot_radius + params.margin,
         params.a_max,
         params.d_c,
         params.s_d,
+        params.latency,
         scan,
         *index.kernel_args(),
     )

@@ -27,6 +27,13 @@ class Params:
         Constant part of the potential-field width [m], ``> 0``.
     s_d : float
         Speed-proportional part of the field width [s], ``>= 0``.
+    latency : float
+        Sensing-plus-actuation delay [s], ``>= 0`` (like PX4's ``CP_DELAY``): the
+        critical region's spine grows by ``|V|·latency``, the distance flown before
+        a command takes effect. 0 keeps the paper's law.
+    margin : float
+        Enlargement of the critical region's radius for sensor error [m], ``>= 0``
+        (the paper's own suggestion, §V). 0 keeps the paper's law.
 
     Raises
     ------
@@ -50,6 +57,8 @@ class Params:
     a_max: float = 35.0
     d_c: float = 0.3
     s_d: float = 1.0
+    latency: float = 0.0
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -71,4 +80,6 @@ _RULES = {
     "a_max": (lambda v: v > 0, "> 0", "m/s²"),
     "d_c": (lambda v: v > 0, "> 0", "m"),
     "s_d": (lambda v: v >= 0, ">= 0", "s"),
+    "latency": (lambda v: v >= 0, ">= 0", "s"),
+    "margin": (lambda v: v >= 0, ">= 0", "m"),
 }

@@ -21,9 +21,10 @@ class CriticalRegion:
     start, end : ndarray, shape (2,)
         Spine ends ``p`` and ``e = p + b·V/|V|`` [m].
     radius : float
-        Capsule radius ``R`` [m].
+        Capsule radius ``R + margin`` [m].
     braking_distance : float
-        ``b = |V|² / (2 a_max)`` [m].
+        ``b = |V|² / (2 a_max) + |V|·latency`` [m]: braking, plus the distance flown
+        during the sensing-and-actuation delay (0 with the paper's parameters).
     field_width : float
         ``d = d_c + s_d·|V|`` [m], the width of the band where risk falls to 0.
     """
@@ -68,12 +69,12 @@ def critical_region(position, velocity, params: Params | None = None) -> Critica
     p = np.asarray(position, dtype=np.float64).reshape(2)
     v = np.asarray(velocity, dtype=np.float64).reshape(2)
     speed = math.sqrt(float(v @ v))
-    b = speed * speed / (2.0 * params.a_max)
+    b = speed * speed / (2.0 * params.a_max) + speed * params.latency
     e = p + b * v / speed if speed > 0 else p.copy()
     return CriticalRegion(
         start=p,
         end=e,
-        radius=params.robot_radius,
+        radius=params.robot_radius + params.margin,
         braking_distance=b,
         field_width=params.d_c + params.s_d * speed,
     )

@@ -1,0 +1,85 @@
+"""``vsrc study …``: simulate a study, run a real session, analyse a study directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from vsrc.sim.world import WorldError, world_names
+
+__all__ = ["study"]
+
+
+def _csv_list(value: str | None) -> tuple[str, ...] | None:
+    if value is None:
+        return None
+    items = tuple(s.strip() for s in value.split(",") if s.strip())
+    if not items:
+        raise click.BadParameter("must name at least one item, comma-separated")
+    return items
+
+
+@click.group("study")
+def study() -> None:
+    """The paper's user study: simulate it, run it with people, analyse it."""
+
+
+@study.command("simulate")
+@click.option("--subjects", type=click.IntRange(min=1), default=15, show_default=True,
+              help="Number of synthetic subjects.")  # fmt: skip
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the whole study.")
+@click.option("--methods", default=None, help="Comma-separated methods [default: C,H,R1,R2,R3].")
+@click.option("--worlds", default=None, help="Comma-separated worlds [default: hallway-1..4].")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: all cores]; results do not change.")  # fmt: skip
+@click.option("--max-time", type=click.FloatRange(min=0, min_open=True), default=300.0,
+              show_default=True, help="Time limit of one trial [s].")  # fmt: skip
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Study directory (created; resumed if it holds this study).")  # fmt: skip
+def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, no_progress, out) -> None:
+    """Run the simulated within-subject study (SPEC §10) into OUT."""
+    from vsrc.study.simulate import StudyConfig, simulate_study
+    from vsrc.study.storage import StudyDirError
+
+    try:
+        methods = _csv_list(methods)
+        worlds = _csv_list(worlds)
+        config = StudyConfig(
+            subjects=subjects,
+            seed=seed,
+            max_time=max_time,
+            **({"methods": methods} if methods else {}),
+            **({"worlds": worlds} if worlds else {"worlds": world_names()}),
+        )
+        summary = simulate_study(out, config, jobs=jobs, progress=not no_progress)
+    except (ValueError, WorldError, StudyDirError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(
+        f"{summary.n_trials} trials in {out} ({summary.n_run} run now, "
+        f"{summary.n_trials - summary.n_run} already done); "
+        f"{summary.n_completed} reached the last target."
+    )
+    if summary.n_run:
+        click.echo(
+            f"Simulated {summary.simulated_time:,.0f} s of trials in {summary.wall_time:,.1f} s "
+            f"wall time: {summary.speed:,.0f}× real time."
+        )
+
+
+@study.command("analyze")
+@click.argument("study_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Report directory [default: STUDY_DIR/report].")  # fmt: skip
+def analyze_cmd(study_dir, out) -> None:
+    """Statistics, figures and an HTML report of a study directory (SPEC §11)."""
+    from vsrc.study.report import analyze
+    from vsrc.study.storage import StudyDirError
+
+    out = out or study_dir / "report"
+    try:
+        analyze(study_dir, out)
+    except (ValueError, StudyDirError, WorldError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"Report: {out / 'report.html'} (statistics in {out / 'stats.json'})")
