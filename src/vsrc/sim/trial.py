@@ -15,6 +15,7 @@ from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.sim.dynamics import DT, step_robot
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
+from vsrc.sim.lidar import Lidar, LidarParams
 from vsrc.sim.metrics import TrialMetrics, trial_metrics
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import World, load_world
@@ -109,7 +110,14 @@ class Flight:
     method : str
     params : Params
     controller : RateController, optional
-        The law with the world's walls as its static map; built when omitted.
+        The law; built when omitted, with the world's walls sampled at 1 cm as its
+        static map (the perfect-map sensor), or, with a ``sensor``, with no map
+        and ``max_data_age`` of three scan periods.
+    sensor : LidarParams, optional
+        Fly with a simulated LIDAR instead of the perfect map: a scan every
+        ``100/rate`` ticks, handed to the controller as its live scan.
+    rng : numpy.random.Generator, optional
+        The sensor's noise and dropouts.
 
     Attributes
     ----------
@@ -133,11 +141,21 @@ class Flight:
         method: str,
         params: Params,
         controller: RateController | None = None,
+        *,
+        sensor: LidarParams | None = None,
+        rng: np.random.Generator | None = None,
     ):
         self.world = world
         self.method = method
         self.params = params
-        self.controller = controller or RateController(method, params, sample_walls(world))
+        self.lidar = None if sensor is None else Lidar(world, sensor)
+        self._rng = np.random.default_rng() if rng is None else rng
+        if controller is None:
+            if self.lidar is None:
+                controller = RateController(method, params, sample_walls(world))
+            else:
+                controller = RateController(method, params, max_data_age=3.0 / sensor.rate)
+        self.controller = controller
         self.position = (float(world.start[0]), float(world.start[1]))
         self.velocity = (0.0, 0.0)
         self.target = 0
@@ -148,6 +166,9 @@ class Flight:
         self.status = "ok"
         self._out = np.empty(N_OUT)
         self.diagnostics = [0.0] * N_OUT
+        self.override = False  # the operator's override (app: a held key or button)
+        self._scan: np.ndarray | None = None
+        self._scan_time: float | None = None
         self._was_down = False
         self._centers = [(float(t.center[0]), float(t.center[1])) for t in world.targets]
         self._radii = [t.radius for t in world.targets]
@@ -167,6 +188,9 @@ class Flight:
         k = self.k
         self.k += 1
         button = bool(button)
+        if self.lidar is not None and k % self.lidar.period_ticks == 0:
+            self._scan = self.lidar.scan(self.position, self._rng)  # the sensor runs on
+            self._scan_time = k * DT
         if not self.started:
             if stick[0] == 0 and stick[1] == 0:
                 self._was_down = button
@@ -174,7 +198,11 @@ class Flight:
             self.started = True
             self.k0 = k
         position, velocity = self.position, self.velocity
-        self.status = self.controller.step_into(self._out, stick, position, velocity)
+        scan, self._scan = self._scan, None  # a new scan goes to the controller once
+        self.status = self.controller.step_into(
+            self._out, stick, position, velocity, scan,
+            t=k * DT, scan_time=self._scan_time, override=self.override,
+        )  # fmt: skip
         o = self.diagnostics = self._out.tolist()
         v = (o[OUT.VX], o[OUT.VY])
         self._rows.append((
@@ -228,6 +256,7 @@ def run_trial(
     params: Params | None = None,
     seed: int | None = None,
     max_time: float = 300.0,
+    sensor: LidarParams | None = None,
 ) -> Trial:
     """Fly one trial and return its log and metrics.
 
@@ -252,9 +281,12 @@ def run_trial(
     params : Params, optional
         Law and robot parameters (``a_max`` is also the robot's acceleration limit).
     seed : int, optional
-        Seeds the ``numpy.random.Generator`` handed to ``pilot.reset``.
+        Seeds the pilot's ``numpy.random.Generator`` (handed to ``pilot.reset``) and
+        the sensor's, two independent streams spawned from it.
     max_time : float
         Simulated time limit [s] from the first tick; the trial is then incomplete.
+    sensor : LidarParams, optional
+        Fly with a simulated LIDAR instead of the perfect map (see :class:`Flight`).
 
     Returns
     -------
@@ -278,8 +310,9 @@ def run_trial(
     params = Params() if params is None else params
     if not (math.isfinite(max_time) and max_time > 0):
         raise ValueError(f"max_time must be a positive number of seconds, got {max_time!r}")
-    flight = Flight(world, method, params)
-    pilot.reset(world, np.random.default_rng(seed))
+    pilot_seed, sensor_seed = np.random.SeedSequence(seed).spawn(2)
+    flight = Flight(world, method, params, sensor=sensor, rng=np.random.default_rng(sensor_seed))
+    pilot.reset(world, np.random.default_rng(pilot_seed))
     for _ in range(int(round(max_time / DT))):
         stick, button = pilot.act(flight.observation())
         flight.tick(stick, button)
