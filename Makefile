@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format demo bench clean
+.PHONY: install test lint format study study-rl demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,19 @@ format: $(STAMP)
 test: lint
 	$(HEADLESS) $(BIN)/python -m pytest
 
+# The main job: the paper's 15-subject study with synthetic pilots, and its report.
+study: $(STAMP)
+	$(HEADLESS) $(BIN)/vsrc study simulate --subjects 15 --seed 0 --out $(OUT)/study
+	$(HEADLESS) $(BIN)/vsrc study analyze $(OUT)/study
+	@echo "The report is at $(OUT)/study/report/report.html"
+
+# Beyond the paper: the same study with the rate-limited R3 (R3-RL) beside the five.
+study-rl: $(STAMP)
+	$(HEADLESS) $(BIN)/vsrc study simulate --subjects 15 --seed 0 \
+	    --methods C,H,R1,R2,R3,R3-RL --out $(OUT)/study-rl
+	$(HEADLESS) $(BIN)/vsrc study analyze $(OUT)/study-rl
+	@echo "The report is at $(OUT)/study-rl/report/report.html"
+
 demo: $(STAMP)
 	$(HEADLESS) $(BIN)/vsrc command --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \
 	    --obstacles examples/hallway-case.csv
@@ -35,7 +48,8 @@ demo: $(STAMP)
 	@echo "The picture of the risk field is at $(OUT)/field-hallway.png"
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_core.py --out docs/performance-core.md
+	$(BIN)/python benchmarks/bench_core.py --out $(OUT)/bench-core.md
+	$(BIN)/python benchmarks/bench_sim.py --out $(OUT)/bench-sim.md
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis

@@ -134,6 +134,7 @@ def main(argv=None) -> str:
     table = "\n".join(rows) + "\n" + footer
     print(footer)
     if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(table)
     return table
 

@@ -145,6 +145,8 @@ def test_command_json_has_the_documented_keys_and_null_without_a_riskiest_point(
             "a_max": 35.0,
             "d_c": 0.3,
             "s_d": 1.0,
+            "latency": 0.0,
+            "margin": 0.0,
         },
     }
     r3 = out["methods"]["R3"]

@@ -6,6 +6,12 @@ Subcommands
     Evaluate the laws for one situation and print a table (or JSON).
 ``vsrc field``
     Draw the risk field of one situation (the paper's Fig. 1) to an image file.
+``vsrc simulate``
+    Fly one simulated trial (world, law, pilot) and save its log, metrics and figure.
+``vsrc worlds``
+    List the built-in worlds.
+``vsrc world show``
+    Draw one world to an image file.
 
 Shared option groups (the situation, the law parameters) are decorators below, so
 that later subcommands take the same options with the same spelling and checks.
@@ -23,7 +29,10 @@ import click
 import numpy as np
 
 from vsrc import METHODS, Command, Params, __version__, evaluate
+from vsrc.core.controller import CONTROLLER_METHODS
 from vsrc.points import load_points, write_atomic
+from vsrc.sim.lidar import parse_sensor_spec
+from vsrc.study.cli import study as study_group
 
 __all__ = ["main"]
 
@@ -61,6 +70,8 @@ _PARAM_OPTIONS = {
     "a_max": ("--a-max", "maximum acceleration a_max [m/s²]"),
     "d_c": ("--d-c", "constant part of the field width d_c [m]"),
     "s_d": ("--s-d", "speed-proportional part of the field width s_d [s]"),
+    "latency": ("--latency", "sensing + actuation delay that lengthens the critical region [s]"),
+    "margin": ("--margin", "enlargement of the critical region for sensor error [m]"),
 }
 _PARAM_DEFAULTS = {f.name: f.default for f in fields(Params)}
 
@@ -339,6 +350,16 @@ def field_cmd(stick, position, velocity, obstacles, method, out, dpi, **param_va
         raise click.ClickException(str(exc)) from None
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
+    save_figure(fig, out, dpi)
+    click.echo(str(out))
+
+
+def save_figure(fig, out: Path, dpi: int) -> None:
+    """Write a figure to ``out`` atomically, the format from the suffix (``--out``).
+
+    Creates missing parent directories; an unknown suffix is a usage error on
+    ``--out`` and writes nothing.
+    """
     fmt = out.suffix.lstrip(".").lower()
     supported = fig.canvas.get_supported_filetypes()
     if fmt not in supported:
@@ -354,8 +375,207 @@ def field_cmd(stick, position, velocity, obstacles, method, out, dpi, **param_va
         write_atomic(out, buffer.getvalue())
     except OSError as exc:
         raise click.ClickException(f"cannot write {out}: {exc}") from None
+
+
+# --- vsrc simulate -------------------------------------------------------------------
+
+
+def world_from(value: str, hint: str = "'--world'"):
+    """Load a built-in world by name or a world file by path; errors become click errors."""
+    from vsrc.sim.world import WorldError, load_world
+
+    try:
+        return load_world(value)
+    except WorldError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def pilot_from(spec: str):
+    """Build the pilot a ``--pilot`` spec names; a bad spec or file becomes a click error."""
+    from vsrc.pilots import make_pilot
+
+    try:
+        return make_pilot(spec)
+    except (ValueError, OSError) as exc:  # the messages name the spec or the file
+        raise click.BadParameter(str(exc), param_hint="'--pilot'") from None
+    except TypeError as exc:  # a pilot model given an option it does not take
+        raise click.BadParameter(f"pilot spec {spec!r}: {exc}", param_hint="'--pilot'") from None
+
+
+MAX_TIME_LIMIT = 3600.0
+"""Largest ``--max-time`` [s]: an hour, 360 000 ticks; guards against a typo running for hours."""
+
+
+def _pilot_help() -> str:
+    return (
+        "Who moves the stick: replay:FILE.csv (columns stick_x, stick_y, button; "
+        "one row per 10 ms tick) or a trial's replay:DIR/log.parquet, or a pilot model "
+        "KIND[:key=value,...] such as synthetic."
+    )
+
+
+@main.command("simulate")
+@click.option(
+    "--world",
+    "world_arg",
+    metavar="NAME|PATH",
+    required=True,
+    help="A built-in world (see `vsrc worlds`) or a world TOML file.",
+)
+@click.option(
+    "--method",
+    type=click.Choice(CONTROLLER_METHODS),
+    required=True,
+    help="The rate-control law flying the robot (R3-RL: R3 with the rate limiter).",
+)
+@click.option("--pilot", "pilot_spec", metavar="SPEC", required=True, help=_pilot_help())
+@click.option(
+    "--seed",
+    type=int,
+    default=None,
+    help="Seed of the random generator handed to the pilot. [default: none, fresh entropy]",
+)
+@click.option(
+    "--max-time",
+    type=click.FloatRange(min=0.0, min_open=True, max=MAX_TIME_LIMIT),
+    default=300.0,
+    show_default=True,
+    help="Simulated time limit [s]; a trial still running then is not completed.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Directory to write log.parquet, metrics.json and trajectory.png into "
+    "(created if needed; files of the same names are replaced).",
+)
+@click.option(
+    "--sensor",
+    "sensor_spec",
+    default=None,
+    metavar="SPEC",
+    help="'map' (every wall, the default) or "
+    "'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]'.",
+)
+@click.option(
+    "--figure/--no-figure",
+    default=True,
+    show_default=True,
+    help="Write trajectory.png (needs matplotlib).",
+)
+@param_options
+def simulate_cmd(
+    world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, **param_values
+):
+    """Fly one simulated trial and save its log, metrics and trajectory figure.
+
+    The robot starts at rest at the world's start; the trial starts at the
+    pilot's first non-zero stick and ends when the button is pressed inside the
+    last target, or at --max-time. Prints the four metrics and the files written.
+    """
+    from vsrc.sim.output import save_trial
+    from vsrc.sim.trial import run_trial
+
+    params = params_from(param_values)
+    world = world_from(world_arg)
+    pilot = pilot_from(pilot_spec)
+    try:
+        sensor = parse_sensor_spec(sensor_spec)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--sensor'") from None
+    try:
+        trial = run_trial(
+            world, method, pilot, params=params, seed=seed, max_time=max_time, sensor=sensor
+        )
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    try:
+        paths = save_trial(trial, out, figure=figure)
+    except ImportError as exc:
+        raise click.ClickException(f"{exc} (or pass --no-figure)") from None
+    except OSError as exc:
+        raise click.ClickException(f"cannot write into {out}: {exc}") from None
+    print_summary(trial, paths)
+
+
+def print_summary(trial, paths: dict[str, Path]) -> None:
+    """Print a trial's metrics with units, whether it completed, and the files written."""
+    m = trial.metrics
+    seed = "none" if trial.seed is None else str(trial.seed)
+    rows = [
+        ("t_trial", m.t_trial, "s"),
+        ("d_total", m.d_total, "m"),
+        ("t_collision", m.t_collision, "s"),
+        ("d_overshoot", m.d_overshoot, "m"),
+    ]
+    reached = int(trial.log["target"].iloc[-1]) + int(trial.completed) if len(trial.log) else 0
+    n_targets = len(trial.world.targets)
+    if trial.completed:
+        outcome = "yes"
+    elif len(trial.log) == 0:
+        outcome = "no (the pilot never moved the stick)"
+    else:
+        outcome = f"no ({reached} of {n_targets} targets reached)"
+    click.echo(f"{trial.world.name}, method {trial.method}, seed {seed}")
+    for name, value, unit in rows:
+        text = f"{value:.3f} {unit}" if math.isfinite(value) else "n/a"
+        click.echo(f"  {name:<12} {text}")
+    click.echo(f"  {'completed':<12} {outcome}")
+    for path in paths.values():
+        click.echo(f"wrote {path}")
+
+
+# --- vsrc worlds, vsrc world show ----------------------------------------------------
+
+
+@main.command("worlds")
+def worlds_cmd():
+    """List the built-in worlds, one a line: name and description."""
+    from vsrc.sim.world import load_world, world_names
+
+    names = world_names()
+    width = max((len(n) for n in names), default=0)
+    for name in names:
+        click.echo(f"{name:<{width}}  {load_world(name).description}")
+
+
+@main.group("world")
+def world_group():
+    """Look at one world (built-in name or TOML file)."""
+
+
+@world_group.command("show")
+@click.argument("world_arg", metavar="NAME|PATH")
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Image file to write (format from the suffix). [default: NAME.png, the world's name]",
+)
+@click.option("--route", is_flag=True, help="Also draw the world's route (grey dotted line).")
+@click.option(
+    "--dpi",
+    type=click.IntRange(min=10, max=2000),
+    default=200,
+    show_default=True,
+    help="Resolution of raster images [dots per inch].",
+)
+def world_show_cmd(world_arg, out, route, dpi):
+    """Draw a world (walls, start, numbered targets, exit) to an image file; print its path."""
+    world = world_from(world_arg, hint="'NAME|PATH'")
+    try:
+        from vsrc.sim.graphics import world_figure
+
+        fig = world_figure(world, show_route=route)
+    except ImportError as exc:
+        raise click.ClickException(str(exc)) from None
+    out = Path(f"{world.name}.png") if out is None else out
+    save_figure(fig, out, dpi)
     click.echo(str(out))
 
+
+# `vsrc study …` lives with the study package; its heavy imports happen inside its commands.
+main.add_command(study_group)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -385,8 +385,9 @@ def draw_trajectory(
     On top of :func:`draw_world` (less its "exit" text, which every path to the
     last target crosses): the path of the robot centre coloured by ``color_by``
     (with a colorbar; a dark casing keeps light colours visible), a red × at
-    every tick in contact with a wall, a star at every button press (filled: it reached the current target;
-    hollow: it did not), and a black ring of the robot's size where the log ends.
+    every tick in contact with a wall, a star at every button press (filled: it
+    reached the current target; hollow: it did not), and a black ring of the
+    robot's size where the log ends.
     The start is the world's green start disk (a ring marks the log's first
     position too if it is elsewhere). Every artist carries a legend label that
     says what it is and how many there are (call ``ax.legend()`` or use
@@ -596,7 +597,7 @@ def trajectory_figure(
         show_route=show_route,
         vmax=vmax,
     )
-    ax.set_title(world.name if title is None else title)
+    ax.set_title(world.name if title is None else title, fontsize="medium")
     ax.margins(0.02)
     handles = _legend_handles(len(world.targets), show_route and world.route is not None)
     world_labels = {"walls", "exit", "targets", "start (robot)", "route"}

@@ -35,10 +35,15 @@ def study() -> None:
               help="Worker processes [default: all cores]; results do not change.")  # fmt: skip
 @click.option("--max-time", type=click.FloatRange(min=0, min_open=True), default=300.0,
               show_default=True, help="Time limit of one trial [s].")  # fmt: skip
+@click.option(
+    "--sensor",
+    default=None,
+    help="'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]' [default: map].",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
-def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, no_progress, out) -> None:
+def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, sensor, no_progress, out) -> None:
     """Run the simulated within-subject study (SPEC §10) into OUT."""
     from vsrc.study.simulate import StudyConfig, simulate_study
     from vsrc.study.storage import StudyDirError
@@ -50,6 +55,7 @@ def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, no_progress, o
             subjects=subjects,
             seed=seed,
             max_time=max_time,
+            sensor=sensor,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),
         )

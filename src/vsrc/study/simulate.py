@@ -1,0 +1,299 @@
+"""Run the paper's within-subject study with synthetic pilots (SPEC §10).
+
+Each subject is a synthetic pilot drawn from the population; it flies every
+method block in its Williams order, each world twice per block in a shuffled
+order. Trials run in parallel processes; each trial's result depends only on its
+place in the study (its seed comes from ``(seed, subject, block, trial)``), so the
+results are the same whatever the number of processes. Each trial's log is saved
+the moment it ends and ``trials.csv`` rewritten; running again on the same
+directory skips the finished trials (resume).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, fields
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from vsrc import __version__
+from vsrc.core.controller import CONTROLLER_METHODS
+from vsrc.core.law import METHODS
+from vsrc.core.params import Params
+from vsrc.pilots.population import draw_population
+from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
+from vsrc.points import write_atomic
+from vsrc.sim.lidar import parse_sensor_spec
+from vsrc.sim.trial import run_trial
+from vsrc.sim.world import load_world, world_names
+from vsrc.study.protocol import TrialSpec, subject_plan
+from vsrc.study.storage import (
+    StudyDirError,
+    log_name,
+    read_protocol,
+    read_trials,
+    write_protocol,
+    write_trials,
+)
+
+__all__ = ["StudyConfig", "StudySummary", "simulate_study"]
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """The design of a simulated study.
+
+    Attributes
+    ----------
+    subjects : int
+        Number of synthetic subjects (the paper: 15).
+    seed : int
+        Seeds the population, the world orders and every trial.
+    methods : tuple of str
+        Methods in the order the Williams design numbers them.
+    worlds : tuple of str
+        World names or TOML paths.
+    repetitions : int
+        Flights of each world per method block (the paper: 2).
+    max_time : float
+        Time limit of a trial [s].
+    params : Params
+        Law and robot parameters.
+    sensor : str, optional
+        ``"lidar[:key=value,...]"`` to fly with a simulated LIDAR; None for the
+        perfect map.
+    """
+
+    subjects: int = 15
+    seed: int = 0
+    methods: tuple[str, ...] = METHODS
+    worlds: tuple[str, ...] = field(default_factory=world_names)
+    repetitions: int = 2
+    max_time: float = 300.0
+    params: Params = field(default_factory=Params)
+    sensor: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.subjects < 1:
+            raise ValueError(f"subjects must be >= 1, got {self.subjects}")
+        if not self.methods:
+            raise ValueError("methods must name at least one method")
+        if len(set(self.methods)) != len(self.methods):
+            raise ValueError(f"methods must not repeat, got {','.join(self.methods)}")
+        unknown = [m for m in self.methods if m not in CONTROLLER_METHODS]
+        if unknown:
+            known = ", ".join(CONTROLLER_METHODS)
+            raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: {known}")
+        parse_sensor_spec(self.sensor)  # raises on a bad spec
+        if not self.worlds:
+            raise ValueError("worlds must name at least one world")
+        if self.repetitions < 1:
+            raise ValueError(f"repetitions must be >= 1, got {self.repetitions}")
+        if not self.max_time > 0:
+            raise ValueError(f"max_time must be > 0 [s], got {self.max_time}")
+
+    def as_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["methods"] = list(self.methods)
+        d["worlds"] = list(self.worlds)
+        d["params"] = asdict(self.params)
+        return d
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """What a call of :func:`simulate_study` did.
+
+    Attributes
+    ----------
+    study_dir : Path
+    n_trials : int
+        Trials in the design.
+    n_run : int
+        Trials run by this call (the rest were already done).
+    n_completed : int
+        Trials of the whole study that reached the last target.
+    simulated_time : float
+        Sum of the trial durations run by this call [s].
+    wall_time : float
+        Wall-clock time of this call [s].
+    """
+
+    study_dir: Path
+    n_trials: int
+    n_run: int
+    n_completed: int
+    simulated_time: float
+    wall_time: float
+
+    @property
+    def speed(self) -> float:
+        """Simulated trial time per wall-clock second (× real time)."""
+        return self.simulated_time / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotParams]]:
+    """Every trial of the study, and each subject's pilot."""
+    population = draw_population(config.subjects, np.random.default_rng([config.seed, 0x9E0]))
+    pilots = {s: population[s - 1] for s in range(1, config.subjects + 1)}
+    specs = [
+        spec
+        for s in pilots
+        for spec in subject_plan(
+            s, config.methods, config.worlds, seed=config.seed, repetitions=config.repetitions
+        )
+    ]
+    return specs, pilots
+
+
+def _protocol(config: StudyConfig, specs: list[TrialSpec], pilots: dict) -> dict:
+    orders: dict[str, list] = {}
+    for spec in specs:
+        orders.setdefault(str(spec.subject), [])
+        if spec.trial == 1:
+            orders[str(spec.subject)].append(spec.method)
+    return {
+        "schema_version": 1,
+        "kind": "simulated",
+        "vsrc_version": __version__,
+        "config": config.as_dict(),
+        "design": "Williams (two Latin squares for an odd number of methods)",
+        "method_orders": orders,
+        "trials": [spec.as_dict() for spec in specs],
+        "pilots": {str(s): asdict(p) for s, p in pilots.items()},
+    }
+
+
+@lru_cache(maxsize=16)
+def _world(name: str):
+    return load_world(name)
+
+
+def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir: str) -> dict:
+    """Fly one planned trial, save its log, return its trials.csv row (runs in a worker)."""
+    trial = run_trial(
+        _world(spec.world),
+        spec.method,
+        SyntheticPilot(pilot),
+        params=config.params,
+        seed=spec.seed,
+        max_time=config.max_time,
+        sensor=parse_sensor_spec(config.sensor),
+    )
+    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+    buf = io.BytesIO()
+    trial.log.to_parquet(buf, index=False)
+    write_atomic(Path(study_dir) / rel, buf.getvalue())
+    return {
+        **spec.as_dict(),
+        **trial.metrics.as_dict(),
+        "completed": trial.completed,
+        "log": rel,
+        "duration": float(trial.log["t"].iloc[-1]) if len(trial.log) else 0.0,
+    }
+
+
+def simulate_study(
+    study_dir: str | os.PathLike,
+    config: StudyConfig | None = None,
+    *,
+    jobs: int | None = None,
+    progress: bool = True,
+) -> StudySummary:
+    """Run (or resume) a simulated study into ``study_dir``.
+
+    Parameters
+    ----------
+    study_dir : path
+        Created if missing. If it already holds a study, its ``protocol.json``
+        must describe the same design, and the finished trials are kept.
+    config : StudyConfig, optional
+        The design; the paper's when omitted (15 subjects, 5 methods, 4 worlds × 2).
+    jobs : int, optional
+        Worker processes (default: all cores). Results do not depend on it.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    StudySummary
+    """
+    config = StudyConfig() if config is None else config
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    study = Path(study_dir)
+    (study / "logs").mkdir(parents=True, exist_ok=True)
+    specs, pilots = plan_study(config)
+    protocol = _protocol(config, specs, pilots)
+    existing = read_protocol(study)
+    if existing is None:
+        write_protocol(study, protocol)
+    elif existing.get("config") != protocol["config"]:
+        raise StudyDirError(
+            f"{study / 'protocol.json'}: this directory holds a study with other settings "
+            f"({existing.get('config')}); use a new directory or the same settings"
+        )
+    rows: dict[tuple, dict] = {}
+    if (study / "trials.csv").exists():
+        for row in read_trials(study).to_dict("records"):
+            rows[(row["subject"], row["block"], row["trial"])] = row
+    todo = [s for s in specs if s.key not in rows or not (study / rows[s.key]["log"]).exists()]
+
+    t0 = time.perf_counter()
+    simulated = 0.0
+    bar = _progress(len(specs), len(specs) - len(todo), progress)
+    try:
+        if jobs == 1 or len(todo) <= 1:
+            for spec in todo:
+                row = _run_one(spec, pilots[spec.subject], config, str(study))
+                simulated += row.pop("duration")
+                rows[spec.key] = row
+                write_trials(study, list(rows.values()))
+                bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                pending = {
+                    pool.submit(_run_one, s, pilots[s.subject], config, str(study)): s for s in todo
+                }
+                while pending:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        spec = pending.pop(fut)
+                        row = fut.result()
+                        simulated += row.pop("duration")
+                        rows[spec.key] = row
+                        bar.update(1)
+                    write_trials(study, list(rows.values()))
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    return StudySummary(
+        study_dir=study,
+        n_trials=len(specs),
+        n_run=len(todo),
+        n_completed=sum(bool(r["completed"]) for r in rows.values()),
+        simulated_time=simulated,
+        wall_time=wall,
+    )
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        disable=not enabled,
+        unit="trial",
+        desc="simulated study",
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )

@@ -1,0 +1,268 @@
+"""``vsrc simulate``, ``vsrc worlds`` and ``vsrc world show``: files, summaries, clean errors."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from vsrc.cli import main  # noqa: E402
+from vsrc.pilots import ReplayPilot  # noqa: E402
+from vsrc.sim.output import load_trial_log, trial_record  # noqa: E402
+from vsrc.sim.trial import run_trial  # noqa: E402
+from vsrc.sim.world import load_world, world_names  # noqa: E402
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture
+def replay_csv(tmp_path) -> Path:
+    """300 ticks of full stick right, then 50 at rest (the replay then rests anyway)."""
+    path = tmp_path / "replay.csv"
+    rows = ["1,0,0"] * 300 + ["0,0,0"] * 50
+    path.write_text("stick_x,stick_y,button\n" + "\n".join(rows) + "\n")
+    return path
+
+
+# --- vsrc simulate ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["C", "R3"])
+def test_simulate_writes_the_trial_and_matches_run_trial(method, replay_csv, tmp_path):
+    out = tmp_path / "runs" / method
+    result = run(
+        "simulate",
+        "--world=hallway-1",
+        f"--method={method}",
+        f"--pilot=replay:{replay_csv}",
+        "--seed=3",
+        "--max-time=4",
+        f"--out={out}",
+    )
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == [
+        "log.parquet",
+        "metrics.json",
+        "trajectory.png",
+    ]
+    assert (out / "trajectory.png").read_bytes()[:8] == PNG
+
+    direct = run_trial("hallway-1", method, ReplayPilot.from_file(replay_csv), seed=3, max_time=4.0)
+    record = json.loads((out / "metrics.json").read_text())
+    assert record == trial_record(direct)
+    pd.testing.assert_frame_equal(load_trial_log(out), direct.log)
+
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"hallway-1, method {method}, seed 3"
+    m = direct.metrics
+    assert f"  t_trial      {m.t_trial:.3f} s" in lines
+    assert f"  d_total      {m.d_total:.3f} m" in lines
+    assert f"  t_collision  {m.t_collision:.3f} s" in lines
+    assert f"  d_overshoot  {m.d_overshoot:.3f} m" in lines
+    assert "  completed    no (0 of 4 targets reached)" in lines
+    assert lines[-3:] == [
+        f"wrote {out / 'log.parquet'}",
+        f"wrote {out / 'metrics.json'}",
+        f"wrote {out / 'trajectory.png'}",
+    ]
+
+
+def test_simulate_passes_the_law_parameters_and_can_skip_the_figure(replay_csv, tmp_path):
+    result = run(
+        "simulate",
+        "--world=hallway-2",
+        "--method=H",
+        f"--pilot=replay:{replay_csv}",
+        "--max-time=1",
+        "--S-c=2",
+        "--no-figure",
+        f"--out={tmp_path}",
+    )
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "log.parquet",
+        "metrics.json",
+        "replay.csv",
+    ]
+    record = json.loads((tmp_path / "metrics.json").read_text())
+    assert record["params"]["S_c"] == 2.0 and record["seed"] is None
+    assert load_trial_log(tmp_path)["vx"].max() == pytest.approx(2.0)  # S_c·|P| = 2 m/s
+
+
+def test_simulate_reads_a_world_file(replay_csv, tmp_path):
+    world = load_world("hallway-3")
+    path = tmp_path / "mine.toml"
+    path.write_text(world.to_toml())
+    result = run(
+        "simulate",
+        "--world",
+        path,
+        "--method=R2",
+        f"--pilot=replay:{replay_csv}",
+        "--max-time=0.5",
+        "--out",
+        tmp_path / "o",
+        "--no-figure",
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["world"] == "hallway-3"
+
+
+def simulate_error(tmp_path, **overrides):
+    options = {
+        "--world": "hallway-1",
+        "--method": "C",
+        "--pilot": "replay:unused.csv",
+        "--max-time": "1",
+        "--out": str(tmp_path / "out"),
+        **overrides,
+    }
+    args = ["simulate"]
+    for option, value in options.items():
+        args += [option, str(value)]
+    result = run(*args)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "out").exists()  # nothing written
+    return result.stderr
+
+
+def test_a_missing_replay_file_is_a_usage_error_naming_the_file(tmp_path):
+    missing = tmp_path / "nope.csv"
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{missing}"})
+    assert f"Invalid value for '--pilot': {missing}: no such replay file" in err
+
+
+def test_a_malformed_replay_file_names_the_column_and_row(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("stick_x,stick_y,button\n1,0,0\n1,abc,0\n")
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{bad}"})
+    assert "Invalid value for '--pilot'" in err
+    assert "column stick_y, data row 2: not a finite number: 'abc'" in err
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ("replay:", "pilot spec 'replay' needs a file"),
+        (":x", "has no kind"),
+        ("nosuchkind", "unknown pilot kind 'nosuchkind'; known: replay"),
+        ("nosuchkind:a=1,b", "'b' is not key=value"),
+    ],
+)
+def test_a_bad_pilot_spec_is_a_usage_error(tmp_path, spec, expected):
+    err = simulate_error(tmp_path, **{"--pilot": spec})
+    assert "Invalid value for '--pilot'" in err and expected in err
+
+
+def test_an_unknown_world_is_a_usage_error_listing_the_built_ins(tmp_path):
+    err = simulate_error(tmp_path, **{"--world": "hallway-9"})
+    assert "Invalid value for '--world': hallway-9: no built-in world 'hallway-9'" in err
+    assert "hallway-1, hallway-2, hallway-3, hallway-4" in err
+
+
+def test_a_malformed_world_file_is_a_usage_error_naming_file_and_field(tmp_path):
+    world = load_world("hallway-1")
+    path = tmp_path / "broken.toml"
+    path.write_text(world.to_toml().replace("radius = 0.2", "radius = -1", 1))
+    err = simulate_error(tmp_path, **{"--world": path})
+    assert f"Invalid value for '--world': {path}: targets[0].radius" in err
+    path.write_text("schema_version = 1\nname = [\n")
+    err = simulate_error(tmp_path, **{"--world": path})
+    assert f"Invalid value for '--world': {path}: invalid TOML" in err
+
+
+def test_an_unknown_method_is_a_usage_error(tmp_path):
+    err = simulate_error(tmp_path, **{"--method": "R4"})
+    assert "Invalid value for '--method': 'R4' is not one of 'C', 'H', 'R1', 'R2', 'R3'" in err
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "expected"),
+    [
+        ("--max-time", "0", "Invalid value for '--max-time'"),
+        ("--max-time", "1e9", "Invalid value for '--max-time'"),
+        ("--a-max", "-1", "Invalid value for '--a-max': Params.a_max must be > 0"),
+        ("--seed", "x", "Invalid value for '--seed'"),
+    ],
+)
+def test_bad_numbers_are_usage_errors(tmp_path, option, value, expected):
+    assert expected in simulate_error(tmp_path, **{option: value})
+
+
+def test_simulate_without_required_options_names_the_first_missing_one():
+    result = run("simulate", "--world", "hallway-1")
+    assert result.exit_code == 2
+    assert "Missing option '--method'" in result.stderr
+
+
+# --- vsrc worlds, vsrc world show ----------------------------------------------------
+
+
+def test_worlds_lists_every_built_in_world_with_its_description():
+    result = run("worlds")
+    assert result.exit_code == 0
+    lines = result.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == [
+        "hallway-1",
+        "hallway-2",
+        "hallway-3",
+        "hallway-4",
+    ]
+    assert list(world_names()) == [line.split()[0] for line in lines]
+    for line in lines:
+        name, description = line.split(maxsplit=1)
+        assert description == load_world(name).description
+
+
+def test_world_show_writes_a_png_and_prints_its_path(tmp_path):
+    out = tmp_path / "figs" / "h2.png"
+    result = run("world", "show", "hallway-2", "--out", out, "--route", "--dpi", "40")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == str(out)
+    assert out.read_bytes()[:8] == PNG
+    assert [p.name for p in out.parent.iterdir()] == ["h2.png"]  # no temporary file left
+
+
+def test_world_show_defaults_to_the_world_name_in_the_current_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run("world", "show", "hallway-4", "--dpi", "30")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == "hallway-4.png"
+    assert (tmp_path / "hallway-4.png").read_bytes()[:8] == PNG
+
+
+def test_world_show_reads_a_file_and_rejects_a_bad_one(tmp_path):
+    path = tmp_path / "w.toml"
+    path.write_text(load_world("hallway-1").to_toml())
+    result = run("world", "show", path, "--out", tmp_path / "w.svg")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "w.svg").read_text().lstrip().startswith("<?xml")
+    path.write_text("not toml [")
+    result = run("world", "show", path, "--out", tmp_path / "x.png")
+    assert result.exit_code == 2
+    assert f"{path}: invalid TOML" in result.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_world_show_rejects_an_unknown_world_and_an_unknown_suffix(tmp_path):
+    result = run("world", "show", "nowhere")
+    assert result.exit_code == 2 and "no built-in world 'nowhere'" in result.stderr
+    result = run("world", "show", "hallway-1", "--out", tmp_path / "a.xyz")
+    assert result.exit_code == 2 and "Invalid value for '--out'" in result.stderr
+
+
+def test_group_help_lists_the_new_subcommands():
+    result = run("--help")
+    for name in ("simulate", "worlds", "world"):
+        assert name in result.stdout
