@@ -86,6 +86,6 @@ def analyze_cmd(study_dir, out) -> None:
     out = out or study_dir / "report"
     try:
         analyze(study_dir, out)
-    except (ValueError, StudyDirError, WorldError) as exc:
+    except (ValueError, FileNotFoundError, StudyDirError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(f"Report: {out / 'report.html'} (statistics in {out / 'stats.json'})")

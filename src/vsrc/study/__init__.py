@@ -1,0 +1,50 @@
+"""The user study: statistics, figures, the report and the paper's findings.
+
+Importing this package imports neither matplotlib nor pingouin; they load when a
+figure is drawn or an ANOVA is run.
+"""
+
+from vsrc.study.paper import PAPER_FINDINGS, Comparison, Finding, compare_with_paper
+from vsrc.study.report import Study, analyze, load_study
+from vsrc.study.stats import (
+    METRICS,
+    Anova,
+    MetricStats,
+    RankingSummary,
+    StudyStats,
+    TlxSummary,
+    TTest,
+    TukeyPair,
+    paired_ttest,
+    ranking_summary,
+    rm_anova,
+    study_stats,
+    subject_means,
+    tlx_summary,
+    tukey_rm,
+)
+
+__all__ = [
+    "METRICS",
+    "PAPER_FINDINGS",
+    "Anova",
+    "Comparison",
+    "Finding",
+    "MetricStats",
+    "RankingSummary",
+    "Study",
+    "StudyStats",
+    "TTest",
+    "TlxSummary",
+    "TukeyPair",
+    "analyze",
+    "compare_with_paper",
+    "load_study",
+    "paired_ttest",
+    "ranking_summary",
+    "rm_anova",
+    "study_stats",
+    "subject_means",
+    "tlx_summary",
+    "tukey_rm",
+]

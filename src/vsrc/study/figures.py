@@ -1,0 +1,493 @@
+"""Figures of a study's analysis, drawn from :mod:`vsrc.study.stats` results.
+
+- :func:`metrics_figure` — the paper's Fig. 5: box plots of the four metrics by
+  method, each subject's mean as a jittered point, significant pairwise
+  differences as brackets.
+- :func:`trajectories_figure` — every trial's path over its world, one panel per
+  world (rows) and method (columns).
+- :func:`tlx_figure` — the paper's Fig. 6: NASA-TLX subscales and raw TLX, mean ± sd
+  per method.
+- :func:`rankings_figure` — the paper's ranking figure: per question, how many
+  subjects gave each rank to each method.
+
+matplotlib is imported only when a function here is called. Figures are built with
+the object-oriented API (``matplotlib.figure.Figure``), never through pyplot, so no
+window opens and no global figure list grows; save them with ``fig.savefig``.
+
+Examples
+--------
+>>> from vsrc.study.stats import study_stats  # doctest: +SKIP
+>>> fig = metrics_figure(study_stats(trials))  # doctest: +SKIP
+>>> fig.savefig("metrics.png", dpi=150)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vsrc.study.stats import METRIC_NAMES, METRIC_UNITS, METRICS
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from vsrc.sim.world import World
+    from vsrc.study.stats import RankingSummary, StudyStats, TlxSummary
+
+__all__ = [
+    "METHOD_COLORS",
+    "draw_metric",
+    "method_color",
+    "metrics_figure",
+    "rankings_figure",
+    "significance_brackets",
+    "stars",
+    "tlx_figure",
+    "trajectories_figure",
+]
+
+METHOD_COLORS: dict[str, str] = {
+    "C": "#4c72b0",
+    "H": "#dd8452",
+    "R1": "#c44e52",
+    "R2": "#8172b3",
+    "R3": "#55a868",
+}
+"""A fixed colour per paper method, the same in every figure."""
+
+_MORE_COLORS = ("#937860", "#da8bc3", "#8c8c8c", "#ccb974", "#64b5cd")
+
+SYMBOLS: dict[str, str] = {
+    "t_trial": r"$T_\mathrm{trial}$",
+    "d_total": r"$D_\mathrm{total}$",
+    "t_collision": r"$T_\mathrm{collision}$",
+    "d_overshoot": r"$D_\mathrm{overshoot}$",
+}
+"""The paper's symbol of each metric (mathtext)."""
+
+TLX_LABELS: dict[str, str] = {
+    "mental": "mental\ndemand",
+    "physical": "physical\ndemand",
+    "temporal": "temporal\ndemand",
+    "performance": "performance\n(0 = perfect)",
+    "effort": "effort",
+    "frustration": "frustration",
+    "raw": "raw TLX",
+}
+
+QUESTION_TITLES: dict[str, str] = {
+    "favorite": "favourite method",
+    "complex": "method for a more complicated task",
+    "quick": "method to finish a task quickly",
+}
+
+_ORDINALS = {1: "1st", 2: "2nd", 3: "3rd"}
+
+
+def _matplotlib() -> Any:
+    try:
+        import matplotlib
+    except ImportError as e:
+        raise ImportError(
+            "study figures need matplotlib; install it with: pip install 'vsrc[study]'"
+        ) from e
+    return matplotlib
+
+
+def method_color(method: str, methods: Sequence[str] = ()) -> str:
+    """The colour of ``method``: :data:`METHOD_COLORS`, or a spare one by its place.
+
+    Examples
+    --------
+    >>> method_color("R3"), method_color("R3-RL", ["C", "R3", "R3-RL"])
+    ('#55a868', '#937860')
+    """
+    if method in METHOD_COLORS:
+        return METHOD_COLORS[method]
+    extra = [m for m in methods if m not in METHOD_COLORS]
+    i = extra.index(method) if method in extra else 0
+    return _MORE_COLORS[i % len(_MORE_COLORS)]
+
+
+def stars(p: float) -> str:
+    """``***`` for p < 0.001, ``**`` for p < 0.01, ``*`` for p < 0.05, else ``n.s.``.
+
+    Examples
+    --------
+    >>> [stars(p) for p in (0.0001, 0.004, 0.03, 0.2)]
+    ['***', '**', '*', 'n.s.']
+    """
+    if p is None or not np.isfinite(p):
+        return "n.s."
+    if p < 0.001:
+        return "***"
+    if p < 0.01:
+        return "**"
+    return "*" if p < 0.05 else "n.s."
+
+
+def significance_brackets(stats: StudyStats, metric: str) -> list[tuple[str, str, float]]:
+    """The pairs to mark on a metric's panel: ``(a, b, p)`` for each significant one.
+
+    Tukey pairs that are significant after a significant rANOVA (GG-corrected, as
+    the paper tests pairs only then); for ``t_collision`` the C–H pair when the
+    paired t-test is significant.
+    """
+    m = stats.metrics[metric]
+    out = []
+    if m.anova is not None and m.anova.significant:
+        out += [(pair.a, pair.b, pair.p) for pair in m.tukey if pair.significant]
+    if m.ttest is not None and m.ttest.significant:
+        out.append((m.ttest.a, m.ttest.b, m.ttest.p))
+    return out
+
+
+def _stack(spans: list[tuple[int, int]], tops: np.ndarray, gap: float, step: float) -> list:
+    """Heights for brackets over index spans, each above the data it spans and above
+    every bracket placed before it whose span overlaps (short spans go low)."""
+    inset = 0.12
+    placed: list[tuple[float, float, float]] = []
+    heights = [0.0] * len(spans)
+    for idx in sorted(range(len(spans)), key=lambda n: (spans[n][1] - spans[n][0], spans[n][0])):
+        i, j = spans[idx]
+        lo, hi = i + inset, j - inset
+        y = float(np.nanmax(tops[i : j + 1])) + gap
+        for plo, phi, py in placed:
+            if plo <= hi and lo <= phi:
+                y = max(y, py + step)
+        placed.append((lo, hi, y))
+        heights[idx] = y
+    return heights
+
+
+def draw_metric(
+    ax: Axes,
+    stats: StudyStats,
+    metric: str,
+    *,
+    rng: np.random.Generator | None = None,
+    title: str | None = None,
+) -> None:
+    """Draw one metric's panel: box plots, subject means, significance brackets.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    stats : StudyStats
+    metric : str
+        One of :data:`~vsrc.study.stats.METRICS`.
+    rng : numpy.random.Generator, optional
+        For the horizontal jitter of the points; default seed 0.
+    title : str, optional
+        Panel title; default the metric's name.
+    """
+    _matplotlib()
+    rng = np.random.default_rng(0) if rng is None else rng
+    methods = list(stats.methods)
+    means = stats.subject_means
+    data = []
+    for m in methods:
+        v = means.loc[means["method"] == m, metric].to_numpy(dtype=float)
+        data.append(v[np.isfinite(v)])
+    present = [i for i, v in enumerate(data) if v.size]
+    if present:
+        boxes = ax.boxplot(
+            [data[i] for i in present],
+            positions=present,
+            widths=0.6,
+            patch_artist=True,
+            showfliers=False,
+            medianprops={"color": "black", "lw": 1.4},
+            whiskerprops={"color": "0.25"},
+            capprops={"color": "0.25"},
+            boxprops={"edgecolor": "0.25"},
+            zorder=2,
+        )
+        for i, patch in zip(present, boxes["boxes"], strict=True):
+            patch.set_facecolor(method_color(methods[i], methods))
+            patch.set_alpha(0.35)
+    for i in present:
+        x = i + rng.uniform(-0.17, 0.17, size=data[i].size)
+        ax.scatter(
+            x,
+            data[i],
+            s=14,
+            color=method_color(methods[i], methods),
+            edgecolor="white",
+            linewidth=0.4,
+            zorder=3,
+        )
+    ax.set_xticks(range(len(methods)), methods)
+    ax.set_xlim(-0.6, len(methods) - 0.4)
+    ax.set_xlabel("method")
+    ax.set_ylabel(f"{SYMBOLS.get(metric, metric)} [{METRIC_UNITS.get(metric, '')}]")
+    ax.set_title(title if title is not None else METRIC_NAMES.get(metric, metric))
+    ax.grid(axis="y", color="0.9", zorder=0)
+    ax.set_axisbelow(True)
+
+    values = np.concatenate([v for v in data if v.size]) if present else np.zeros(1)
+    lo, hi = float(values.min()), float(values.max())
+    if 0.0 <= lo <= 0.3 * hi:
+        lo = 0.0  # near zero anyway: show the zero line (contact, overshoot, ...)
+    if hi <= lo:  # every value the same (e.g. no overshoot at all): say so
+        ax.text(0.5, 0.5, f"all values {hi:g}", transform=ax.transAxes, ha="center",
+                va="center", color="0.4", fontsize=9)  # fmt: skip
+        hi = lo + (abs(lo) if lo != 0 else 1.0)
+    span = hi - lo
+    tops = np.array([float(v.max()) if v.size else lo for v in data])
+    pairs = [
+        (methods.index(a), methods.index(b), p)
+        for a, b, p in significance_brackets(stats, metric)
+        if a in methods and b in methods
+    ]
+    spans = [(min(i, j), max(i, j)) for i, j, _ in pairs]
+    step, gap, tick = 0.085 * span, 0.05 * span, 0.02 * span
+    heights = _stack(spans, tops, gap, step)
+    top = hi + 0.04 * span
+    for (i, j), (_, _, p), y in zip(spans, pairs, heights, strict=True):
+        (line,) = ax.plot(
+            [i + 0.12, i + 0.12, j - 0.12, j - 0.12],
+            [y - tick, y, y, y - tick],
+            color="black",
+            lw=0.9,
+            zorder=4,
+        )
+        line.set_gid("bracket")
+        ax.text((i + j) / 2, y, stars(p), ha="center", va="bottom", fontsize=9, gid="bracket")
+        top = max(top, y + 0.065 * span)
+    ax.set_ylim(lo - 0.04 * span, top)
+
+
+def metrics_figure(stats: StudyStats, *, seed: int = 0, width: float = 13.0) -> Figure:
+    """The paper's Fig. 5: the four metrics by method, with significance brackets.
+
+    Four panels (a)–(d): trial time [s], total distance [m], collision time [s],
+    overshoot distance [m]. Boxes span the quartiles of the subject means, whiskers
+    reach 1.5 IQR, each point is one subject's mean (jittered sideways). Brackets
+    join pairs that differ significantly (Tukey after a significant rANOVA; for
+    collision time, the paired t-test C vs H; for overshoot, among R1–R3 only),
+    starred by p: ``*`` < 0.05, ``**`` < 0.01, ``***`` < 0.001.
+
+    Parameters
+    ----------
+    stats : StudyStats
+        From :func:`~vsrc.study.stats.study_stats`.
+    seed : int
+        Seed of the jitter.
+    width : float
+        Figure width [inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    _matplotlib()
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, 0.34 * width), layout="constrained")
+    axes = fig.subplots(1, len(METRICS))
+    rng = np.random.default_rng(seed)
+    for letter, ax, metric in zip("abcd", axes, METRICS, strict=True):
+        draw_metric(ax, stats, metric, rng=rng, title=f"({letter}) {METRIC_NAMES[metric]}")
+    return fig
+
+
+def trajectories_figure(
+    paths: Mapping[tuple[str, str], Sequence[np.ndarray]],
+    worlds: Mapping[str, World | None],
+    methods: Sequence[str],
+    *,
+    panel_width: float = 2.9,
+) -> Figure:
+    """Every trial's path over its world: rows = worlds, columns = methods.
+
+    Parameters
+    ----------
+    paths : mapping of (world, method) to sequence of array_like, shape (N, 2)
+        Each trial's positions [m].
+    worlds : mapping of str to World or None
+        The rows, in order: each world's name and its World (None: drawn without
+        walls, e.g. when its file cannot be loaded).
+    methods : sequence of str
+        The columns, in order.
+    panel_width : float
+        Width of one panel [inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    _matplotlib()
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    from vsrc.sim.graphics import (
+        EXIT_COLOR,
+        START_COLOR,
+        TARGET_COLOR,
+        WALL_COLOR,
+        draw_world,
+    )
+
+    names = list(worlds)
+    nr, nc = max(len(names), 1), max(len(methods), 1)
+    aspects = []  # height / width of each row's world
+    for name in names or [None]:
+        w = worlds.get(name) if name is not None else None
+        pts = [xy for xy in paths.values() for xy in xy] if w is None else list(w.walls)
+        pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in pts]
+        ext = np.ptp(np.vstack(pts), axis=0) if pts else np.ones(2)
+        aspects.append(float(np.clip(ext[1] / ext[0], 0.2, 3.0)) if ext[0] > 0 else 1.0)
+    height = sum(panel_width * a + 0.45 for a in aspects) + 0.8
+    fig = Figure(figsize=(panel_width * nc + 0.7, height), layout="constrained")
+    axes = fig.subplots(
+        nr, nc, squeeze=False, sharex="row", sharey="row", gridspec_kw={"height_ratios": aspects}
+    )
+    for r, name in enumerate(names):
+        world = worlds[name]
+        for c, method in enumerate(methods):
+            ax = axes[r, c]
+            if world is not None:
+                draw_world(ax, world)
+            trials = [np.asarray(xy, dtype=float) for xy in paths.get((name, method), ())]
+            trials = [xy for xy in trials if xy.ndim == 2 and xy.shape[1] == 2 and len(xy)]
+            color = method_color(method, methods)
+            lines = LineCollection(
+                trials, colors=color, linewidths=0.6, alpha=0.35, zorder=2.5, gid="paths"
+            )
+            lines.set_in_layout(False)
+            ax.add_collection(lines, autolim=world is None)
+            if world is None:
+                ax.autoscale_view()
+            ax.set_title(f"{len(trials)} trials", loc="right", fontsize=7, color="0.3")
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=7)
+            ax.set_xlabel("x [m]" if r == nr - 1 else "", fontsize=8)
+            ax.set_ylabel(f"{name}\ny [m]" if c == 0 else "", fontsize=8)
+            if r == 0:
+                ax.set_title(method, loc="center", color=color, fontweight="bold")
+    handles = [
+        Line2D([], [], color=WALL_COLOR, lw=1.6, label="walls"),
+        Line2D([], [], color=EXIT_COLOR, lw=1.4, ls="--", label="exit"),
+        Line2D([], [], ls="", marker="o", mfc=TARGET_COLOR, mec="darkred", label="targets"),
+        Line2D([], [], ls="", marker="o", mfc=START_COLOR, mec="darkgreen", label="start"),
+        Line2D([], [], color="0.3", lw=0.8, label="trial paths (one line each)"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
+    return fig
+
+
+def tlx_figure(tlx: TlxSummary, *, width: float = 10.0) -> Figure:
+    """The paper's Fig. 6: NASA-TLX ratings per method, mean ± sd.
+
+    Seven groups of bars — the six subscales and raw TLX (their mean) — with one bar
+    per method; error bars are one standard deviation over subjects. Every scale
+    runs 0–100, lower meaning less workload (performance: 0 = perfect).
+
+    Parameters
+    ----------
+    tlx : TlxSummary
+    width : float
+        Figure width [inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    _matplotlib()
+    from matplotlib.figure import Figure
+
+    methods = list(tlx.methods)
+    scales = list(tlx.scales)
+    fig = Figure(figsize=(width, 0.42 * width), layout="constrained")
+    ax = fig.add_subplot()
+    k = max(len(methods), 1)
+    bar = 0.8 / k
+    x = np.arange(len(scales))
+    top = 100.0
+    for i, m in enumerate(methods):
+        mean = np.array([tlx.means[m][s] for s in scales], dtype=float)
+        sd = np.nan_to_num(np.array([tlx.sds[m][s] for s in scales], dtype=float))
+        ax.bar(
+            x - 0.4 + bar * (i + 0.5),
+            mean,
+            bar * 0.92,
+            yerr=sd,
+            color=method_color(m, methods),
+            error_kw={"elinewidth": 0.8, "capsize": 2, "ecolor": "0.2"},
+            label=f"{m} (n = {tlx.n[m]})",
+            zorder=2,
+        )
+        if np.isfinite(mean + sd).any():
+            top = max(top, float(np.nanmax(mean + sd)))
+    ax.axvline(len(scales) - 1.5, color="0.6", lw=0.8, ls=":")
+    ax.set_xticks(x, [TLX_LABELS.get(s, s) for s in scales])
+    ax.set_xlim(-0.6, len(scales) - 0.4)
+    ax.set_ylim(0, top * 1.04)
+    ax.set_ylabel("rating (0–100, lower = less workload)")
+    ax.set_title("NASA-TLX by method (mean ± sd over subjects)")
+    ax.grid(axis="y", color="0.9", zorder=0)
+    ax.set_axisbelow(True)
+    fig.legend(loc="outside right upper", frameon=False, title="method")
+    return fig
+
+
+def rankings_figure(rankings: RankingSummary, *, width: float = 8.0) -> Figure:
+    """The paper's ranking figure: per question, subjects giving each rank to each method.
+
+    One panel per question — (a) favourite, (b) for a more complicated task, (c) to
+    finish a task quickly — with a group of bars per method, one bar per rank
+    (1st choice darkest).
+
+    Parameters
+    ----------
+    rankings : RankingSummary
+    width : float
+        Figure width [inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    mpl = _matplotlib()
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    methods = list(rankings.methods)
+    questions = list(rankings.questions) or ["favorite"]
+    n_ranks = max(rankings.n_ranks, 1)
+    cmap = mpl.colormaps["viridis"]
+    colors = [cmap(0.05 + 0.85 * r / max(n_ranks - 1, 1)) for r in range(n_ranks)]
+    fig = Figure(figsize=(width, 2.3 * len(questions) + 0.6), layout="constrained")
+    axes = fig.subplots(len(questions), 1, squeeze=False, sharex=True)[:, 0]
+    bar = 0.8 / n_ranks
+    x = np.arange(len(methods))
+    for letter, ax, q in zip("abcdefghij", axes, questions, strict=False):
+        counts = rankings.counts.get(q, {})
+        for r in range(n_ranks):
+            heights = [counts.get(m, [0] * n_ranks)[r] for m in methods]
+            ax.bar(
+                x - 0.4 + bar * (r + 0.5),
+                heights,
+                bar * 0.92,
+                color=colors[r],
+                label=f"{_ORDINALS.get(r + 1, f'{r + 1}th')} choice",
+                zorder=2,
+            )
+        n = rankings.n_subjects.get(q, 0)
+        ax.set_ylim(0, max(n, 1) + 0.5)
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_ylabel("subjects")
+        ax.set_title(f"({letter}) {QUESTION_TITLES.get(q, q)} (n = {n})", loc="left")
+        ax.grid(axis="y", color="0.9", zorder=0)
+        ax.set_axisbelow(True)
+        ax.set_xticks(x, methods)
+        ax.tick_params(labelbottom=True)
+    axes[-1].set_xlabel("method")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", frameon=False, title="rank")
+    return fig

@@ -1,0 +1,369 @@
+"""analyze(): the files it writes, their shape, and a report page that stands alone.
+
+The study here is synthetic (no simulator): :func:`write_synthetic_study` draws
+per-trial metrics with known method effects and writes short straight-line logs
+along each world's route.
+"""
+
+import html
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from vsrc.sim.world import load_world
+from vsrc.study.paper import PAPER_FINDINGS
+from vsrc.study.report import analyze, load_study, load_trajectories
+from vsrc.study.stats import METRICS
+
+pytest.importorskip("matplotlib")
+pytest.importorskip("pingouin")
+
+METHODS = ("C", "H", "R1", "R2", "R3")
+WORLDS = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")
+
+# Mean per method of each metric [s, m, s, m]: the paper's pattern (Fig. 5), with
+# t_trial ≈ 25 s for C/H/R3, 60 s for R1 and 35 s for R2.
+EFFECTS = {
+    "t_trial": {"C": 25.0, "H": 25.5, "R1": 60.0, "R2": 35.0, "R3": 25.5},
+    "d_total": {"C": 40.0, "H": 39.6, "R1": 39.4, "R2": 43.0, "R3": 39.5},
+    "t_collision": {"C": 0.6, "H": 0.5, "R1": 0.0, "R2": 0.0, "R3": 0.0},
+    "d_overshoot": {"C": 0.0, "H": 0.0, "R1": 0.9, "R2": 0.8, "R3": 0.3},
+}
+NOISE = {"t_trial": 3.0, "d_total": 0.8, "t_collision": 0.3, "d_overshoot": 0.2}
+
+
+def write_synthetic_study(
+    directory: Path,
+    *,
+    n_subjects: int = 6,
+    methods=METHODS,
+    seed: int = 0,
+    logs_for: int = 2,
+    incomplete: int = 1,
+    tlx: bool = True,
+    rankings: bool = True,
+) -> Path:
+    """Write a study directory: trials.csv, a few logs, tlx.csv, rankings.csv, protocol.json.
+
+    Each subject flies each world twice with each method (8 trials); trial metrics
+    are the method's effect + a subject offset + noise, clipped at 0; contact and
+    overshoot are zero where the effect is. The first ``logs_for`` subjects get a
+    parquet log per trial (the world's route with a little sideways wobble, 0.1 s
+    steps); the last ``incomplete`` trials of subject 1 are marked incomplete.
+    """
+    rng = np.random.default_rng(seed)
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "logs").mkdir(exist_ok=True)
+    routes = {w: load_world(w).route for w in WORLDS}
+    rows = []
+    for s in range(1, n_subjects + 1):
+        offset = {m: rng.normal(0, NOISE[m]) for m in METRICS}
+        order = [methods[(i + s) % len(methods)] for i in range(len(methods))]
+        for block, method in enumerate(order, start=1):
+            flights = [w for w in WORLDS for _ in range(2)]
+            for trial, i in enumerate(rng.permutation(len(flights)), start=1):
+                world = flights[i]
+                row = {
+                    "subject": s,
+                    "block": block,
+                    "trial": trial,
+                    "method": method,
+                    "label": f"Method {block}",
+                    "world": world,
+                    "repetition": 1 + flights[:i].count(world),
+                    "seed": int(rng.integers(1 << 31)),
+                }
+                for m in METRICS:
+                    mean = EFFECTS[m].get(method, EFFECTS[m]["R3"])
+                    value = mean + offset[m] * (mean > 0) + rng.normal(0, NOISE[m]) * (mean > 0)
+                    row[m] = max(0.0, value)
+                row["completed"] = True
+                row["log"] = ""
+                if s <= logs_for:
+                    rel = f"logs/s{s:02d}-b{block}-t{trial}-{method}-{world}.parquet"
+                    _write_log(directory / rel, routes[world], rng)
+                    row["log"] = rel
+                rows.append(row)
+    frame = pd.DataFrame(rows)
+    if incomplete:
+        last = frame.index[frame["subject"] == 1][-incomplete:]
+        frame.loc[last, "completed"] = False
+        frame.loc[last, "t_trial"] = 300.0  # a time-out: not the task's time
+    frame.to_csv(directory / "trials.csv", index=False)
+    if tlx:
+        scales = ("mental", "physical", "temporal", "performance", "effort", "frustration")
+        t = [
+            {
+                "subject": s,
+                "block": b,
+                "method": m,
+                **{k: int(5 * rng.integers(2, 19)) for k in scales},
+            }
+            for s in range(1, n_subjects + 1)
+            for b, m in enumerate(methods, start=1)
+        ]
+        pd.DataFrame(t).to_csv(directory / "tlx.csv", index=False)
+    if rankings:
+        r = []
+        for s in range(1, n_subjects + 1):
+            for q in ("favorite", "complex", "quick"):
+                for rank, m in enumerate(rng.permutation(list(methods)), start=1):
+                    r.append({"subject": s, "question": q, "method": m, "rank": rank})
+        pd.DataFrame(r).to_csv(directory / "rankings.csv", index=False)
+    protocol = {"schema_version": 1, "kind": "simulated", "config": {"methods": list(methods)}}
+    (directory / "protocol.json").write_text(json.dumps(protocol))
+    return directory
+
+
+def _write_log(path: Path, route: np.ndarray, rng: np.random.Generator) -> None:
+    """A log along ``route``: straight segments, 5 cm steps, a small sideways wobble."""
+    pieces = []
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        n = max(2, int(np.hypot(*(b - a)) / 0.05))
+        pieces.append(a + np.linspace(0, 1, n, endpoint=False)[:, None] * (b - a))
+    xy = np.vstack([*pieces, route[-1:]]) + rng.normal(0, 0.03, size=(1, 2))
+    n = len(xy)
+    pd.DataFrame(
+        {
+            "t": np.arange(n) * 0.1,
+            "x": xy[:, 0],
+            "y": xy[:, 1],
+            "vx": np.gradient(xy[:, 0]) / 0.1,
+            "vy": np.gradient(xy[:, 1]) / 0.1,
+            "contact": np.zeros(n, dtype=bool),
+            "button": np.zeros(n, dtype=bool),
+            "target": np.zeros(n, dtype=np.int64),
+        }
+    ).to_parquet(path, index=False)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    return write_synthetic_study(tmp_path_factory.mktemp("study") / "study-a")
+
+
+@pytest.fixture(scope="module")
+def analysed(study):
+    doc = analyze(study)
+    return study, study / "report", doc
+
+
+# --- analyze --------------------------------------------------------------------------------
+
+
+def test_analyze_writes_every_file_atomically(analysed):
+    study, out, doc = analysed
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "metrics.png",
+        "rankings.png",
+        "report.html",
+        "stats.json",
+        "subject_means.csv",
+        "tlx.png",
+        "trajectories.png",
+    ]  # no temporary files left behind
+    for name in ("metrics", "trajectories", "tlx", "rankings"):
+        assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert doc["figures"] == ["metrics.png", "trajectories.png", "tlx.png", "rankings.png"]
+
+
+def test_the_returned_dict_is_stats_json_and_has_its_shape(analysed):
+    _, out, doc = analysed
+
+    def no_nan(token):
+        raise AssertionError(f"stats.json holds {token}")
+
+    assert json.loads((out / "stats.json").read_text(), parse_constant=no_nan) == doc
+    assert doc["n_subjects"] == 6
+    assert doc["methods"] == list(METHODS)
+    for name in ("t_trial", "d_total", "d_overshoot"):
+        m = doc["metrics"][name]
+        assert {"F", "df1", "df2", "p", "eps_gg", "p_gg"} <= set(m["anova"])
+        assert all({"a", "b", "diff", "se", "p", "significant"} <= set(t) for t in m["tukey"])
+    assert (
+        doc["metrics"]["t_trial"]["anova"]["df1"],
+        doc["metrics"]["t_trial"]["anova"]["df2"],
+    ) == (
+        4,
+        20,
+    )
+    assert doc["metrics"]["d_overshoot"]["anova"]["df1"] == 2
+    assert {"t", "df", "p"} <= set(doc["metrics"]["t_collision"]["ttest_C_H"])
+    assert len(doc["paper_comparison"]) == len(PAPER_FINDINGS)
+
+
+def test_incomplete_trials_are_counted_and_kept_out_of_the_time_mean(analysed):
+    study, out, doc = analysed
+    trials = pd.read_csv(study / "trials.csv")
+    assert doc["n_trials"] == len(trials) == 6 * 5 * 8
+    assert doc["n_completed"] == len(trials) - 1
+    (method,) = trials.loc[~trials["completed"], "method"]
+    assert doc["incomplete_trials"]["per_method"][method] == 1
+    means = pd.read_csv(out / "subject_means.csv")
+    row = means[(means["subject"] == 1) & (means["method"] == method)].iloc[0]
+    done = trials[(trials["subject"] == 1) & (trials["method"] == method) & trials["completed"]]
+    assert row["t_trial"] == pytest.approx(done["t_trial"].mean(), rel=1e-5)
+    assert row["n_completed"] == 7 and row["t_trial"] < 100  # the 300 s time-out is out
+
+
+def test_report_html_stands_alone_and_says_what_it_shows(analysed):
+    _, out, doc = analysed
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert page.startswith("<!DOCTYPE html>")
+    assert "<script" not in page and "<link" not in page
+    assert not re.search(r"""(src|href)=["'](?!data:)""", page)
+    images = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(images) == 4
+    import base64
+
+    assert all(base64.b64decode(i)[:4] == b"\x89PNG" for i in images)
+    for text in (
+        "Study report: study-a",
+        "6 simulated subjects",
+        "239 completed",
+        "Repeated-measures ANOVA",
+        "Tukey",
+        "paired t-test C vs H",
+        "Against the paper",
+        "simulation shows",
+        "Incomplete trials",
+        "NASA-TLX",
+        "Rankings",
+    ):
+        assert text in page, text
+    for row in doc["paper_comparison"]:
+        assert html.escape(row["claim"]) in page
+
+
+def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
+    study = write_synthetic_study(
+        tmp_path / "bare", n_subjects=3, logs_for=0, incomplete=0, tlx=False, rankings=False
+    )
+    out = tmp_path / "elsewhere"
+    doc = analyze(study, out)
+    assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.png",
+        "report.html",
+        "stats.json",
+        "subject_means.csv",
+    ]
+    assert doc["tlx"] is None and doc["rankings"] is None
+    assert not (study / "report").exists()
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "No tlx.csv" in page and "No rankings.csv" in page
+    rows = {r["key"]: r for r in doc["paper_comparison"]}
+    assert rows["tlx_no_effect"]["agrees"] == "n/a"
+    assert rows["rank_favorite_R3"]["agrees"] == "n/a"
+
+
+def test_load_study_names_the_file_and_the_problem(tmp_path):
+    with pytest.raises(FileNotFoundError, match="trials.csv"):
+        load_study(tmp_path)
+    pd.DataFrame({"subject": [1], "method": ["C"]}).to_csv(tmp_path / "trials.csv", index=False)
+    with pytest.raises(ValueError, match=r"trials\.csv: missing column\(s\) completed, t_trial"):
+        load_study(tmp_path)
+
+
+def test_missing_logs_are_counted_and_long_logs_thinned(study, tmp_path):
+    s = load_study(study)
+    trials = s.trials.copy()
+    trials.loc[trials.index[:3], "log"] = "logs/none.parquet"
+    paths, notes = load_trajectories(type(s)(s.directory, trials))
+    assert notes == ["3 trial log(s) missing: their paths are not drawn"]
+    assert sum(len(v) for v in paths.values()) == 2 * 40 - 3
+    assert all(len(xy) <= 800 and xy.shape[1] == 2 for v in paths.values() for xy in v)
+
+
+# --- the paper's findings, decided mechanically ------------------------------------------------
+
+
+def test_the_synthetic_study_agrees_with_the_paper_where_it_was_built_to(analysed):
+    rows = {r["key"]: r for r in analysed[2]["paper_comparison"]}
+    assert set(r["agrees"] for r in rows.values()) <= {"yes", "no", "partly", "n/a"}
+    for key in (
+        "time_anova",
+        "time_R1_slowest",
+        "time_R2_gt_R3",
+        "time_R3_C_H",
+        "contact_zero_R",
+        "overshoot_R1_gt_R3",
+        "overshoot_C_H_zero",
+    ):
+        assert rows[key]["agrees"] == "yes", rows[key]
+        assert rows[key]["explanation"] == ""
+    assert "R1 − C = +" in rows["time_R1_slowest"]["study"]
+
+
+def _doc(means, tukey, *, anova_sig=True, metric="t_trial", **extra):
+    """A minimal stats document for one metric."""
+    m = {
+        "means": means,
+        "n": {k: 5 for k in means},
+        "n_positive": {k: 5 * (v > 0) for k, v in means.items()},
+        "anova": {"F": 9.0, "df1": 4, "df2": 16, "p": 0.01, "eps_gg": 0.8,
+                  "p_gg": 0.01 if anova_sig else 0.2, "significant": anova_sig},
+        "tukey": [{"a": a, "b": b, "diff": means[a] - means[b], "se": 1.0, "p": p,
+                   "significant": p < 0.05} for a, b, p in tukey],
+    }  # fmt: skip
+    return {"methods": list(means), "metrics": {metric: m}, **extra}
+
+
+def _row(doc, key):
+    from vsrc.study.paper import compare_with_paper
+
+    return {r.key: r for r in compare_with_paper(doc)}[key]
+
+
+def test_a_missing_significance_or_a_wrong_sign_is_partly_or_no_with_the_numbers():
+    means = {"C": 25.0, "H": 25.0, "R1": 60.0, "R2": 30.0, "R3": 32.0}
+    tukey = [("C", "R1", 0.001), ("H", "R1", 0.001), ("R1", "R2", 0.2), ("R1", "R3", 0.001),
+             ("R2", "R3", 0.01)]  # fmt: skip
+    slow = _row(_doc(means, tukey), "time_R1_slowest")
+    assert slow.agrees == "partly"
+    assert "R1 is higher than R2 by 30 s, but not significant (Tukey p = 0.200)" in slow.explanation
+    r2 = _row(_doc(means, tukey), "time_R2_gt_R3")
+    assert r2.agrees == "no" and "R2 − R3 = -2 s" in r2.explanation
+    gated = _row(_doc(means, tukey, anova_sig=False), "time_R1_slowest")
+    assert gated.agrees == "partly" and "rANOVA was not significant" in gated.explanation
+
+
+def test_similarity_and_zero_rules():
+    means = {"C": 0.5, "H": 0.0, "R1": 0.0, "R2": 0.1, "R3": 0.0}
+    doc = _doc(means, [("C", "H", 0.01)], metric="t_collision")
+    zero = _row(doc, "contact_zero_R")
+    assert zero.agrees == "partly" and "With R2, 5 of 5 subjects" in zero.explanation
+    doc = _doc({"C": 25.0, "H": 26.0, "R3": 40.0}, [("C", "H", 0.5), ("C", "R3", 0.001),
+                                                    ("H", "R3", 0.3)])  # fmt: skip
+    similar = _row(doc, "time_R3_C_H")
+    assert similar.agrees == "partly" and "C and R3 differ significantly" in similar.explanation
+
+
+def test_c_and_h_without_any_contact_agree_with_no_difference():
+    doc = {"methods": ["C", "H"], "metrics": {"t_collision": {"ttest_C_H": {
+        "t": None, "df": 4, "p": None, "mean_diff": 0.0, "n_subjects": 5,
+        "note": "the differences C − H are identical for every subject"}}}}  # fmt: skip
+    assert _row(doc, "contact_C_H").agrees == "yes"
+
+
+def test_ranking_rules_count_ties_as_partly():
+    counts = {"favorite": {"C": [2, 1], "R3": [2, 1]}, "quick": {"C": [3, 0], "R3": [1, 2]}}
+    doc = {"methods": ["C", "R3"], "metrics": {}, "rankings": {
+        "methods": ["C", "R3"], "n_ranks": 2, "counts": counts,
+        "n_subjects": {"favorite": 3, "quick": 3}}}  # fmt: skip
+    fav = _row(doc, "rank_favorite_R3")
+    assert fav.agrees == "partly" and "a tie" in fav.explanation
+    last = _row(doc, "rank_quick_R1_last")
+    assert last.agrees == "n/a"  # R1 was not in this study
+
+
+def test_doctests_of_the_paper_module_run():
+    import doctest
+
+    from vsrc.study import paper
+
+    assert doctest.testmod(paper, raise_on_error=False).failed == 0
