@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -124,6 +125,7 @@ class GridIndex:
     def __len__(self) -> int:
         return self.points.shape[0]
 
-    def kernel_args(self) -> tuple:
+    @functools.cached_property
+    def args(self) -> tuple:
         """The arguments :func:`vsrc.core._kernels.evaluate` takes for the map."""
         return (self.points, self.ids, self.start, self.x0, self.y0, self.cell, self.nx, self.ny)

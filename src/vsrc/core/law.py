@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -158,6 +159,20 @@ def clip_stick(x: float, y: float) -> tuple[float, float]:
     )
 
 
+@functools.lru_cache(maxsize=64)
+def _kernel_params(params: Params) -> tuple[float, ...]:
+    """The law parameters in the kernel's order (region radius = robot radius + margin)."""
+    return (
+        params.S_c,
+        params.P_c,
+        params.robot_radius + params.margin,
+        params.a_max,
+        params.d_c,
+        params.s_d,
+        params.latency,
+    )
+
+
 def run_kernel(
     code: int,
     stick: tuple[float, float],
@@ -178,25 +193,7 @@ def run_kernel(
         raise ValueError(f"velocity is too large to square, got [{velocity[0]}, {velocity[1]}]")
     if out is None:
         out = np.empty(K.N_OUT)
-    K.evaluate(
-        out,
-        code,
-        stick[0],
-        stick[1],
-        position[0],
-        position[1],
-        velocity[0],
-        velocity[1],
-        params.S_c,
-        params.P_c,
-        params.robot_radius + params.margin,
-        params.a_max,
-        params.d_c,
-        params.s_d,
-        params.latency,
-        scan,
-        *index.kernel_args(),
-    )
+    K.evaluate(out, code, *stick, *position, *velocity, *_kernel_params(params), scan, *index.args)
     return out
 
 
