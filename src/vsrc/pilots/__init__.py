@@ -12,12 +12,26 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from vsrc.pilots.planning import plan_route
+from vsrc.pilots.population import draw_population
 from vsrc.pilots.replay import ReplayPilot
+from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 
-__all__ = ["ReplayPilot", "make_pilot", "parse_pilot_spec", "pilot_kinds"]
+__all__ = [
+    "PilotParams",
+    "ReplayPilot",
+    "SyntheticPilot",
+    "draw_population",
+    "make_pilot",
+    "parse_pilot_spec",
+    "pilot_kinds",
+    "plan_route",
+]
 
 # kind -> factory(**options). Filled below; a read-only registry, not plug-in state.
-_FACTORIES: dict[str, Callable[..., object]] = {}
+_FACTORIES: dict[str, Callable[..., object]] = {
+    "synthetic": SyntheticPilot.from_options,
+}
 
 
 def pilot_kinds() -> tuple[str, ...]:

@@ -1,0 +1,95 @@
+"""The population of synthetic subjects: reproducible, centred on the defaults, in range."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from vsrc.pilots import PilotParams, draw_population
+from vsrc.pilots.population import DISTRIBUTIONS
+
+
+@pytest.fixture(scope="module")
+def many() -> list[PilotParams]:
+    return draw_population(4000, np.random.default_rng(12345))
+
+
+def _column(pop: list[PilotParams], name: str) -> np.ndarray:
+    return np.array([getattr(p, name) for p in pop])
+
+
+def test_the_same_generator_state_gives_the_same_subjects():
+    a = draw_population(15, np.random.default_rng(7))
+    b = draw_population(15, np.random.default_rng(7))
+    assert a == b
+    assert a != draw_population(15, np.random.default_rng(8))
+
+
+def test_draws_are_prefix_stable():
+    assert draw_population(20, np.random.default_rng(3))[:5] == draw_population(
+        5, np.random.default_rng(3)
+    )
+
+
+def test_subjects_differ_from_each_other():
+    pop = draw_population(15, np.random.default_rng(0))
+    assert len({p.delay for p in pop}) == 15
+
+
+@pytest.mark.parametrize("name", sorted(DISTRIBUTIONS))
+def test_every_varied_field_stays_within_two_sd_of_its_default(many, name):
+    spread = DISTRIBUTIONS[name]
+    base = getattr(PilotParams(), name)
+    x = _column(many, name)
+    if spread.log:
+        lo, hi = base * np.exp(-2 * spread.sd), base * np.exp(2 * spread.sd)
+        centre, sd = np.median(np.log(x)), np.std(np.log(x))
+        assert centre == pytest.approx(np.log(base), abs=0.05 * spread.sd + 0.01)
+    else:
+        lo, hi = base - 2 * spread.sd, base + 2 * spread.sd
+        centre, sd = np.median(x), np.std(x)
+        assert centre == pytest.approx(base, abs=0.05 * spread.sd)
+    assert x.min() >= lo - 1e-12 and x.max() <= hi + 1e-12
+    # A standard normal cut at ±2 has sd 0.880.
+    assert sd == pytest.approx(0.880 * spread.sd, rel=0.05)
+
+
+def test_delays_are_those_of_young_adults(many):
+    delay = _column(many, "delay")
+    assert delay.min() >= 0.19 and delay.max() <= 0.33  # [s]
+    assert np.median(delay) == pytest.approx(0.25, abs=0.005)
+
+
+def test_boldness_ties_speed_braking_and_margins_together(many):
+    cruise = np.log(_column(many, "cruise_speed"))
+    assert np.corrcoef(cruise, np.log(_column(many, "brake_decel")))[0, 1] > 0.99
+    assert np.corrcoef(cruise, np.log(_column(many, "steer_time")))[0, 1] < -0.99
+    assert abs(np.corrcoef(cruise, np.log(_column(many, "delay")))[0, 1]) < 0.1
+
+
+def test_the_internal_model_is_not_varied(many):
+    assert {p.expected_scale for p in many} == {5.0}
+    assert {p.expected_accel for p in many} == {35.0}
+
+
+def test_fields_outside_the_distributions_keep_their_defaults(many):
+    fixed = [f.name for f in dataclasses.fields(PilotParams) if f.name not in DISTRIBUTIONS]
+    for name in fixed:
+        assert {getattr(p, name) for p in many} == {getattr(PilotParams(), name)}
+
+
+def test_an_empty_population_is_allowed():
+    assert draw_population(0, np.random.default_rng(0)) == []
+
+
+@pytest.mark.parametrize("n", [-1, 2.5, True, "3"])
+def test_a_bad_count_is_an_error(n):
+    with pytest.raises(ValueError, match="n must be an integer >= 0"):
+        draw_population(n, np.random.default_rng(0))
+
+
+def test_a_seed_instead_of_a_generator_is_an_error():
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
+        draw_population(3, 42)
