@@ -29,6 +29,7 @@ import click
 import numpy as np
 
 from vsrc import METHODS, Command, Params, __version__, evaluate
+from vsrc.app.cli import fly as fly_command
 from vsrc.core.controller import CONTROLLER_METHODS
 from vsrc.points import load_points, write_atomic
 from vsrc.sim.lidar import parse_sensor_spec
@@ -574,8 +575,10 @@ def world_show_cmd(world_arg, out, route, dpi):
     click.echo(str(out))
 
 
-# `vsrc study …` lives with the study package; its heavy imports happen inside its commands.
+# `vsrc study …` lives with the study package, `vsrc fly` with the app; their heavy
+# imports (pandas, matplotlib, pygame) happen inside the commands.
 main.add_command(study_group)
+main.add_command(fly_command)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

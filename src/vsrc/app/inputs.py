@@ -1,0 +1,565 @@
+"""Operator input behind one small interface: joystick, keyboard, replay, script.
+
+Every input is an object with three methods::
+
+    handle_event(event)  # a pygame event from the window's queue (ignore what is not yours)
+    read(now)            # -> InputState(stick, button, status); called once per 100 Hz tick
+    reset()              # a new screen or flight begins: forget held keys, restart a replay
+
+``now`` [s] is the time of the tick on the app's loop clock (it grows by exactly
+``DT`` = 0.01 s from one tick to the next). ``stick`` is the normalised deflection
+``(x, y)``, each axis in [-1, 1], x right and y forward/up; ``button`` is whether the
+"reached" button is down; ``status`` is ``"ok"`` or a short sentence for the banner
+(``"joystick disconnected"``), in which case the stick is zero.
+
+* :class:`JoystickInput` — any SDL joystick (the paper's Logitech Extreme 3D Pro);
+  hot-plug, configurable axes, inversion and dead zone; trigger = button 0.
+* :class:`KeyboardInput` — arrows or WASD, ramping to full deflection in 0.3 s; space.
+* :class:`ReplayInput` — a recorded stick and button sequence, one row per tick.
+* :class:`ScriptedInput` — the in-memory stand-in for tests: a function of time.
+
+Joysticks are reached through a *bus* (``count()``, ``open(device_index)``):
+:class:`PygameJoysticks` by default, or :class:`MemoryJoysticks`, an in-memory bus
+whose :class:`MemoryJoystick` devices a test can plug, move and unplug.
+
+Nothing here imports pygame at module import time; the classes that need it call
+:func:`require_pygame`, whose ImportError says which extra to install.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+__all__ = [
+    "DISCONNECTED",
+    "NO_JOYSTICK",
+    "OK",
+    "Input",
+    "InputState",
+    "JoystickInput",
+    "KeyboardInput",
+    "MemoryJoystick",
+    "MemoryJoysticks",
+    "PygameJoysticks",
+    "ReplayInput",
+    "ScriptedInput",
+    "apply_dead_zone",
+    "make_input",
+    "require_pygame",
+]
+
+OK = "ok"
+"""The status of an input that works."""
+
+DISCONNECTED = "joystick disconnected"
+"""The status after the joystick in use was unplugged (the stick reads zero)."""
+
+NO_JOYSTICK = "no joystick connected"
+"""The status of a joystick input that has never seen a joystick."""
+
+
+def require_pygame() -> Any:
+    """Import and return pygame (pygame-ce), or say which extra to install.
+
+    Raises
+    ------
+    ImportError
+        ``the vsrc app needs pygame-ce: pip install 'vsrc[app]'`` when it is missing.
+    """
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    try:
+        import pygame
+    except ImportError as exc:
+        raise ImportError("the vsrc app needs pygame-ce: pip install 'vsrc[app]'") from exc
+    return pygame
+
+
+@dataclass(frozen=True, slots=True)
+class InputState:
+    """One reading of an input.
+
+    Attributes
+    ----------
+    stick : (float, float)
+        Normalised deflection ``(x, y)``, each axis in [-1, 1]; x right, y forward (up
+        on the screen).
+    button : bool
+        The "reached" button is down (or was pressed since the last reading).
+    status : str
+        :data:`OK`, or why the input is not usable (then ``stick`` is zero).
+    """
+
+    stick: tuple[float, float] = (0.0, 0.0)
+    button: bool = False
+    status: str = OK
+
+    @property
+    def ok(self) -> bool:
+        """True when the input works."""
+        return self.status == OK
+
+
+class Input(Protocol):
+    """What the app needs from an input device (see the module docstring)."""
+
+    def handle_event(self, event: Any) -> None:
+        """Take note of one pygame event; ignore the ones that are not for this input."""
+
+    def read(self, now: float) -> InputState:
+        """The stick and button for the tick at loop time ``now`` [s]."""
+
+    def reset(self) -> None:
+        """Start afresh: a new screen or flight begins."""
+
+
+def apply_dead_zone(value: float, dead_zone: float) -> float:
+    """Remove a dead zone from one axis reading and rescale the rest to [-1, 1].
+
+    ``|value| <= dead_zone`` reads 0; beyond it the reading grows linearly from 0 to 1
+    at full deflection, so there is no jump at the edge of the dead zone.
+
+    Parameters
+    ----------
+    value : float
+        Raw axis reading (clipped to [-1, 1] first).
+    dead_zone : float
+        Half-width of the dead zone, in [0, 1).
+
+    Examples
+    --------
+    >>> apply_dead_zone(0.04, 0.05), apply_dead_zone(-1.0, 0.05), apply_dead_zone(0.75, 0.5)
+    (0.0, -1.0, 0.5)
+    >>> apply_dead_zone(0.3, 0.0)
+    0.3
+    """
+    v = min(max(float(value), -1.0), 1.0)
+    if abs(v) <= dead_zone:
+        return 0.0
+    return math.copysign((abs(v) - dead_zone) / (1.0 - dead_zone), v)
+
+
+# --- joysticks -------------------------------------------------------------------------------
+
+
+class PygameJoysticks:
+    """The joystick bus of SDL, through pygame's joystick module."""
+
+    def __init__(self) -> None:
+        self._pg = require_pygame()
+        self._pg.joystick.init()
+
+    def count(self) -> int:
+        """Number of joysticks connected now."""
+        return self._pg.joystick.get_count()
+
+    def open(self, device_index: int) -> Any:
+        """Open the joystick at ``device_index`` (a ``pygame.joystick.JoystickType``)."""
+        return self._pg.joystick.Joystick(device_index)
+
+
+@dataclass(eq=False)
+class MemoryJoystick:
+    """An in-memory joystick for tests: set ``axes`` and ``buttons`` by hand.
+
+    It has the methods of ``pygame.joystick.JoystickType`` that :class:`JoystickInput`
+    uses; once unplugged (``connected`` false) reading it raises, as a vanished SDL
+    device does.
+
+    Examples
+    --------
+    >>> js = MemoryJoystick(instance_id=7, axes=[0.0, -1.0])
+    >>> js.get_axis(1), js.get_button(0), js.get_numaxes()
+    (-1.0, False, 2)
+    """
+
+    instance_id: int = 0
+    name: str = "memory joystick"
+    axes: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
+    buttons: list[bool] = field(default_factory=lambda: [False] * 12)
+    connected: bool = True
+
+    def _check(self) -> None:
+        if not self.connected:
+            raise RuntimeError(f"{self.name} (instance {self.instance_id}) is unplugged")
+
+    def get_instance_id(self) -> int:
+        return self.instance_id
+
+    def get_name(self) -> str:
+        return self.name
+
+    def get_numaxes(self) -> int:
+        return len(self.axes)
+
+    def get_numbuttons(self) -> int:
+        return len(self.buttons)
+
+    def get_axis(self, i: int) -> float:
+        self._check()
+        return float(self.axes[i])
+
+    def get_button(self, i: int) -> bool:
+        self._check()
+        return bool(self.buttons[i])
+
+
+class MemoryJoysticks:
+    """An in-memory joystick bus: plug and unplug :class:`MemoryJoystick` devices.
+
+    :meth:`plug` and :meth:`unplug` return the pygame event SDL would post
+    (``JOYDEVICEADDED`` with ``device_index``, ``JOYDEVICEREMOVED`` with
+    ``instance_id``); post it or hand it to :meth:`JoystickInput.handle_event`.
+    """
+
+    def __init__(self, *joysticks: MemoryJoystick) -> None:
+        self._pg = require_pygame()
+        self.devices: list[MemoryJoystick] = list(joysticks)
+
+    def count(self) -> int:
+        return len(self.devices)
+
+    def open(self, device_index: int) -> MemoryJoystick:
+        return self.devices[device_index]
+
+    def plug(self, joystick: MemoryJoystick) -> Any:
+        """Connect a joystick; returns its ``JOYDEVICEADDED`` event."""
+        joystick.connected = True
+        self.devices.append(joystick)
+        return self._pg.event.Event(self._pg.JOYDEVICEADDED, device_index=len(self.devices) - 1)
+
+    def unplug(self, joystick: MemoryJoystick) -> Any:
+        """Disconnect a joystick; returns its ``JOYDEVICEREMOVED`` event."""
+        joystick.connected = False
+        self.devices.remove(joystick)
+        return self._pg.event.Event(self._pg.JOYDEVICEREMOVED, instance_id=joystick.instance_id)
+
+
+class JoystickInput:
+    """Stick and button from an SDL joystick, with hot-plug.
+
+    The first joystick connected (and still connected) is used. Unplugging it
+    (``JOYDEVICEREMOVED``, or a read that fails) makes the stick read zero at once
+    with status :data:`DISCONNECTED`; plugging one in (``JOYDEVICEADDED``) goes on
+    with it.
+
+    Parameters
+    ----------
+    axes : (int, int)
+        Joystick axes giving stick x and stick y.
+    invert : (bool, bool)
+        Negate the x or y axis. SDL reads a stick pushed forward as negative (so does
+        the Logitech Extreme 3D Pro), hence y is inverted by default: forward = +y.
+    dead_zone : float
+        Per-axis dead zone in [0, 1) (see :func:`apply_dead_zone`).
+    button : int
+        The joystick button that means "reached" (0 is the Extreme 3D Pro's trigger).
+    bus : object, optional
+        Where joysticks come from: ``count()`` and ``open(device_index)``;
+        :class:`PygameJoysticks` when omitted, :class:`MemoryJoysticks` in tests.
+
+    Notes
+    -----
+    A press of the button is latched: a press and release between two ticks still
+    reads as down on the next tick, so a quick click is never lost.
+    """
+
+    def __init__(
+        self,
+        *,
+        axes: tuple[int, int] = (0, 1),
+        invert: tuple[bool, bool] = (False, True),
+        dead_zone: float = 0.05,
+        button: int = 0,
+        bus: Any = None,
+    ) -> None:
+        if len(axes) != 2 or min(axes) < 0:
+            raise ValueError(f"axes must be two axis numbers >= 0, got {axes!r}")
+        if not 0.0 <= dead_zone < 1.0:
+            raise ValueError(f"dead_zone must be in [0, 1), got {dead_zone!r}")
+        if button < 0:
+            raise ValueError(f"button must be a button number >= 0, got {button!r}")
+        self._pg = require_pygame()
+        self.axes = (int(axes[0]), int(axes[1]))
+        self.invert = (bool(invert[0]), bool(invert[1]))
+        self.dead_zone = float(dead_zone)
+        self.button = int(button)
+        self.bus = PygameJoysticks() if bus is None else bus
+        self._devices: dict[int, Any] = {}  # instance id -> device, in plug order
+        self._seen_one = False
+        self._latched = False
+        for i in range(self.bus.count()):
+            self._open(i)
+
+    @property
+    def name(self) -> str | None:
+        """The name of the joystick in use, or None."""
+        device = self._active()
+        return None if device is None else device.get_name()
+
+    def _active(self) -> Any:
+        return next(iter(self._devices.values()), None)
+
+    def _open(self, device_index: int) -> None:
+        try:
+            device = self.bus.open(device_index)
+            iid = device.get_instance_id()
+        except (self._pg.error, IndexError, RuntimeError):
+            return
+        if iid not in self._devices:
+            self._devices[iid] = device
+            self._seen_one = True
+
+    def _drop(self, iid: int) -> None:
+        if self._devices and next(iter(self._devices)) == iid:
+            self._latched = False
+        self._devices.pop(iid, None)
+
+    def handle_event(self, event: Any) -> None:
+        pg = self._pg
+        if event.type == pg.JOYDEVICEADDED:
+            self._open(event.device_index)
+        elif event.type == pg.JOYDEVICEREMOVED:
+            self._drop(event.instance_id)
+        elif event.type == pg.JOYBUTTONDOWN and event.button == self.button:
+            device = self._active()
+            if device is not None and getattr(event, "instance_id", None) in (
+                None,
+                device.get_instance_id(),
+            ):
+                self._latched = True
+
+    def read(self, now: float) -> InputState:
+        device = self._active()
+        if device is None:
+            return InputState((0.0, 0.0), False, DISCONNECTED if self._seen_one else NO_JOYSTICK)
+        try:
+            raw = [device.get_axis(a) if a < device.get_numaxes() else 0.0 for a in self.axes]
+            down = self.button < device.get_numbuttons() and bool(device.get_button(self.button))
+        except (self._pg.error, RuntimeError):  # vanished before its event arrived
+            self._drop(device.get_instance_id())
+            return self.read(now)
+        stick = tuple(
+            apply_dead_zone(-v if inv else v, self.dead_zone)
+            for v, inv in zip(raw, self.invert, strict=True)
+        )
+        button = down or self._latched
+        self._latched = False
+        return InputState((stick[0], stick[1]), button, OK)
+
+    def reset(self) -> None:
+        self._latched = False
+
+
+# --- keyboard --------------------------------------------------------------------------------
+
+
+class KeyboardInput:
+    """Stick from the arrow keys or WASD, button from the space bar.
+
+    A held key moves its axis toward full deflection at a constant rate, reaching it
+    in ``ramp_time``; released, the axis returns to zero at the same rate (opposite
+    keys cancel). Holding Shift aims at ``fine`` instead of full deflection, for
+    small, precise moves.
+
+    Parameters
+    ----------
+    ramp_time : float
+        Time from rest to full deflection and back [s].
+    fine : float
+        Deflection aimed at while Shift is held, in (0, 1].
+    """
+
+    def __init__(self, *, ramp_time: float = 0.3, fine: float = 0.4) -> None:
+        if not ramp_time > 0:
+            raise ValueError(f"ramp_time must be > 0 [s], got {ramp_time!r}")
+        if not 0 < fine <= 1:
+            raise ValueError(f"fine must be in (0, 1], got {fine!r}")
+        pg = self._pg = require_pygame()
+        self.ramp_time = float(ramp_time)
+        self.fine = float(fine)
+        self._dirs = {
+            pg.K_LEFT: (0, -1), pg.K_a: (0, -1), pg.K_RIGHT: (0, 1), pg.K_d: (0, 1),
+            pg.K_UP: (1, 1), pg.K_w: (1, 1), pg.K_DOWN: (1, -1), pg.K_s: (1, -1),
+        }  # fmt: skip
+        self._shift = (pg.K_LSHIFT, pg.K_RSHIFT)
+        self.reset()
+
+    def reset(self) -> None:
+        self._held: set[int] = set()
+        self._space = False
+        self._latched = False
+        self._value = [0.0, 0.0]
+        self._last: float | None = None
+
+    def handle_event(self, event: Any) -> None:
+        pg = self._pg
+        if event.type == pg.KEYDOWN:
+            if event.key in self._dirs or event.key in self._shift:
+                self._held.add(event.key)
+            elif event.key == pg.K_SPACE:
+                self._space = self._latched = True
+        elif event.type == pg.KEYUP:
+            self._held.discard(event.key)
+            if event.key == pg.K_SPACE:
+                self._space = False
+        elif event.type == getattr(pg, "WINDOWFOCUSLOST", None):
+            self._held.clear()
+            self._space = False
+
+    def read(self, now: float) -> InputState:
+        dt = 0.0 if self._last is None else max(0.0, now - self._last)
+        self._last = now
+        reach = self.fine if any(k in self._held for k in self._shift) else 1.0
+        target = [0.0, 0.0]
+        for key in self._held:
+            if key in self._dirs:
+                axis, sign = self._dirs[key]
+                target[axis] += sign
+        step = dt / self.ramp_time
+        for axis in (0, 1):
+            goal = max(-1.0, min(1.0, target[axis])) * reach
+            v = self._value[axis]
+            self._value[axis] = min(v + step, goal) if goal > v else max(v - step, goal)
+        button = self._space or self._latched
+        self._latched = False
+        return InputState((self._value[0], self._value[1]), button, OK)
+
+
+# --- replay and script -----------------------------------------------------------------------
+
+
+class ReplayInput:
+    """Play back a recorded stick and button sequence: row ``k`` at the ``k``-th read.
+
+    After the last row the stick rests at zero (and :attr:`ended` is true); the status
+    stays ``"ok"``: the end of a recording is no trouble worth a banner.
+
+    Parameters
+    ----------
+    pilot : vsrc.pilots.ReplayPilot
+        The recording (see :meth:`from_file`).
+    """
+
+    def __init__(self, pilot: Any) -> None:
+        self.pilot = pilot
+        self.reset()
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> ReplayInput:
+        """Read a replay CSV (``stick_x, stick_y, button``) or a trial's ``log.parquet``.
+
+        Raises
+        ------
+        ValueError
+            Naming the file, the column or row and the problem.
+        """
+        from vsrc.pilots import ReplayPilot
+
+        return cls(ReplayPilot.from_file(path))
+
+    def reset(self) -> None:
+        self.pilot.reset(None, None)
+        self._k = 0
+
+    def handle_event(self, event: Any) -> None:
+        pass
+
+    @property
+    def ended(self) -> bool:
+        """Every row has been played."""
+        return self._k >= len(self.pilot)
+
+    def read(self, now: float) -> InputState:
+        stick, button = self.pilot.act(None)
+        self._k += 1
+        return InputState((float(stick[0]), float(stick[1])), bool(button), OK)
+
+
+class ScriptedInput:
+    """The in-memory stand-in for tests: the stick and button as a function of time.
+
+    Parameters
+    ----------
+    script : callable or sequence
+        ``script(now) -> (stick, button)`` or ``-> InputState``; or a sequence of
+        ``(stick, button)`` rows, row ``k`` at the ``k``-th read (zero after the end).
+    status : str
+        The status reported while the script gives no :class:`InputState` itself;
+        a test may change it (the stick then reads zero, as for a real device).
+
+    Attributes
+    ----------
+    events : list
+        Every event handed to :meth:`handle_event`, for tests to inspect.
+    reads : int
+        Reads since the last :meth:`reset`.
+
+    Examples
+    --------
+    >>> inp = ScriptedInput([((0.5, 0.0), False), ((1.0, 0.0), True)])
+    >>> [inp.read(0.01 * k) for k in range(3)]  # doctest: +NORMALIZE_WHITESPACE
+    [InputState(stick=(0.5, 0.0), button=False, status='ok'),
+     InputState(stick=(1.0, 0.0), button=True, status='ok'),
+     InputState(stick=(0.0, 0.0), button=False, status='ok')]
+    """
+
+    def __init__(self, script: Callable[[float], Any] | Sequence, *, status: str = OK) -> None:
+        self.script = script
+        self.status = status
+        self.events: list[Any] = []
+        self.reads = 0
+
+    def reset(self) -> None:
+        self.reads = 0
+
+    def handle_event(self, event: Any) -> None:
+        self.events.append(event)
+
+    def read(self, now: float) -> InputState:
+        k = self.reads
+        self.reads += 1
+        if callable(self.script):
+            value = self.script(now)
+        else:
+            value = self.script[k] if k < len(self.script) else ((0.0, 0.0), False)
+        if isinstance(value, InputState):
+            return value
+        if self.status != OK:
+            return InputState((0.0, 0.0), False, self.status)
+        stick, button = value
+        return InputState((float(stick[0]), float(stick[1])), bool(button), OK)
+
+
+def make_input(
+    spec: str,
+    *,
+    axes: tuple[int, int] = (0, 1),
+    invert: tuple[bool, bool] = (False, True),
+    dead_zone: float = 0.05,
+    button: int = 0,
+) -> Input:
+    """Build the input an ``--input`` spec names: ``joystick``, ``keyboard`` or ``replay:FILE``.
+
+    The keyword arguments configure a joystick (see :class:`JoystickInput`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown spec, or a replay file that cannot be read (the message
+        names the file and the problem).
+    """
+    kind, _, arg = spec.partition(":")
+    kind = kind.strip().lower()
+    if kind == "joystick" and not arg:
+        return JoystickInput(axes=axes, invert=invert, dead_zone=dead_zone, button=button)
+    if kind == "keyboard" and not arg:
+        return KeyboardInput()
+    if kind == "replay":
+        if not arg:
+            raise ValueError("input 'replay' needs a file: replay:FILE.csv")
+        return ReplayInput.from_file(arg)
+    raise ValueError(f"unknown input {spec!r}; use joystick, keyboard or replay:FILE.csv")

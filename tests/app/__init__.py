@@ -1,0 +1,203 @@
+"""Tests of the teleoperation app, and the helpers they share.
+
+:class:`RouteFollower` is a simple closed-loop pilot that flies a world's route
+(straight at each waypoint, slowing into each target and pressing the button there):
+it completes hallway-1 under every method, so it can stand in for a person at the
+stick, through :func:`follower_input`, in tests of the flight loop and the session.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vsrc.sim.world import World
+
+__all__ = ["RouteFollower", "SessionDriver", "drive_session", "killable_session", "record_replay"]
+
+
+class RouteFollower:
+    """A :class:`vsrc.sim.trial.Pilot` that flies the route and presses in each target.
+
+    Parameters
+    ----------
+    cruise : float
+        Speed aimed at between waypoints [m/s].
+    decel : float
+        Deceleration planned into a target [m/s²] (speed ``sqrt(2·decel·distance)``).
+    """
+
+    def __init__(self, cruise: float = 2.5, decel: float = 6.0) -> None:
+        self.cruise = cruise
+        self.decel = decel
+
+    def reset(self, world: World, rng=None) -> None:
+        route = (
+            world.route
+            if world.route is not None
+            else np.vstack([world.start] + [t.center for t in world.targets])
+        )
+        self.route = [tuple(map(float, p)) for p in route]
+        self.centers = [tuple(map(float, t.center)) for t in world.targets]
+        self.i = 1
+        self.last_target = 0
+        self.pressed = False
+
+    def act(self, obs) -> tuple[tuple[float, float], bool]:
+        if obs.target > self.last_target:  # the press counted: on to the next waypoint
+            self.last_target = obs.target
+            self.i += 1
+            self.pressed = False
+        if obs.target >= len(self.centers) or self.i >= len(self.route):
+            return (0.0, 0.0), False
+        (px, py), (vx, vy) = obs.position, obs.velocity
+        wx, wy = self.route[self.i]
+        is_target = math.dist((wx, wy), self.centers[obs.target]) < 1e-6
+        d = math.hypot(wx - px, wy - py)
+        if not is_target and d < 0.25:
+            self.i += 1
+            return self.act(obs)
+        if is_target and d < 0.1 and math.hypot(vx, vy) < 0.3:
+            press = not self.pressed
+            self.pressed = True
+            return (0.0, 0.0), press
+        self.pressed = False
+        speed = min(self.cruise, math.sqrt(2 * self.decel * d)) if is_target else self.cruise
+        ux, uy = ((wx - px) / d, (wy - py) / d) if d > 0 else (0.0, 0.0)
+        dvx, dvy = ux * speed, uy * speed
+        sx, sy = (2 * dvx - vx) / 5.0, (2 * dvy - vy) / 5.0
+        m = max(abs(sx), abs(sy), 1.0)
+        return (sx / m, sy / m), False
+
+
+def record_replay(path, world="hallway-1", method="C", max_time=120.0) -> int:
+    """Fly ``world`` with a :class:`RouteFollower` and save its sticks as a replay CSV.
+
+    Returns the number of rows (ticks). The flight is deterministic, so replaying
+    the file under the same method flies the same trial.
+    """
+    from vsrc.sim.trial import run_trial
+
+    trial = run_trial(world, method, RouteFollower(), max_time=max_time)
+    assert trial.completed, f"the route follower did not finish {world} under {method}"
+    frame = trial.log[["stick_x", "stick_y", "button"]].astype({"button": int})
+    frame.to_csv(path, index=False, float_format="%.17g")
+    return len(frame)
+
+
+class SessionDriver:
+    """Drives a study session the way a subject would, for tests.
+
+    The stick: a :class:`RouteFollower` per flight (through a ScriptedInput that
+    reads the session's ``flight``). The rest by posted pygame key events: Enter on
+    every message card once it has been up ``wait`` frames; on each TLX form the
+    ratings of :meth:`tlx_values`; on each ranking form "Method 2 first" (Down,
+    then Enter until complete, then Enter on Continue).
+
+    Parameters
+    ----------
+    stop_after_first_trial : bool
+        Block forever once ``trials.csv`` exists (a test then kills the process).
+    """
+
+    def __init__(self, *, wait: int = 10, stop_after_first_trial: bool = False) -> None:
+        self.wait = wait
+        self.stop_after_first_trial = stop_after_first_trial
+        self.session = None
+        self.screens: list = []  # every screen shown, in order (kept alive: ids stay unique)
+        self._frames: dict[int, int] = {}
+        self._followers: dict[int, RouteFollower] = {}
+
+    @staticmethod
+    def tlx_values(block: int) -> dict[str, int]:
+        """The ratings the driver gives in block ``block`` (a different set per block)."""
+        from vsrc.app.forms import TLX_SCALES
+
+        return {s: 50 + 5 * ((i + block) % 5) for i, s in enumerate(TLX_SCALES)}
+
+    def hook(self, session) -> None:
+        self.session = session
+
+    def script(self, now: float):
+        flight = None if self.session is None else self.session.flight
+        if flight is None or flight.completed:
+            return (0.0, 0.0), False
+        follower = self._followers.get(id(flight))
+        if follower is None:
+            follower = self._followers[id(flight)] = RouteFollower()
+            follower.reset(flight.world)
+            self._flight_refs = getattr(self, "_flight_refs", []) + [flight]
+        return follower.act(flight.observation())
+
+    def on_frame(self, display, screen) -> None:
+        import pygame
+
+        from vsrc.app.fly import MessageScreen
+        from vsrc.app.forms import RankingForm, TlxForm
+
+        if self.stop_after_first_trial and (self.session.study / "trials.csv").exists():
+            import time
+
+            time.sleep(600)  # wait to be killed
+        key = id(screen)
+        if key not in self._frames:
+            self.screens.append(screen)
+        n = self._frames[key] = self._frames.get(key, 0) + 1
+        if n != self.wait:
+            return
+
+        def post(*keys):
+            for k in keys:
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=k, mod=0, unicode=""))
+                pygame.event.post(pygame.event.Event(pygame.KEYUP, key=k, mod=0, unicode=""))
+
+        if isinstance(screen, MessageScreen):
+            post(pygame.K_RETURN)
+        elif isinstance(screen, TlxForm):
+            block = int(screen.label.split()[-1])
+            for value in self.tlx_values(block).values():
+                post(pygame.K_RIGHT, *[pygame.K_RIGHT] * ((value - 50) // 5), pygame.K_DOWN)
+            post(pygame.K_RETURN)
+        elif isinstance(screen, RankingForm):
+            post(pygame.K_DOWN, *[pygame.K_RETURN] * len(screen.labels), pygame.K_RETURN)
+
+
+def drive_session(study_dir, config, *, frame_dt: float = 0.05, **driver_options):
+    """Run a headless session with a :class:`SessionDriver`; its result, driver and display."""
+    from vsrc.app.inputs import ScriptedInput
+    from vsrc.app.session import run_session
+
+    driver = SessionDriver(**driver_options)
+    seen = {}
+
+    def on_frame(display, screen):
+        seen["display"] = display
+        driver.on_frame(display, screen)
+
+    result = run_session(
+        study_dir,
+        config,
+        ScriptedInput(driver.script),
+        input_name="scripted",
+        headless=True,
+        frame_dt=frame_dt,
+        on_frame=on_frame,
+        max_frames=20000,
+        record_text=True,
+        session_hook=driver.hook,
+    )
+    return result, driver, seen["display"]
+
+
+def killable_session(study_dir) -> None:
+    """The short session of the resume test, blocking once its first trial is saved.
+
+    Run it in a subprocess (``python -c "from tests.app import killable_session; ..."``)
+    and kill that.
+    """
+    from vsrc.app.session import SessionConfig
+
+    config = SessionConfig(subject=1, methods=("R3", "C"), worlds=("hallway-1",),
+                           repetitions=1, practice_seconds=1.0)  # fmt: skip
+    drive_session(study_dir, config, stop_after_first_trial=True)
