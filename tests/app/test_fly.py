@@ -237,3 +237,47 @@ def test_message_cards_show_the_joystick_banner_too():
         display.close()
     assert screen.state.status == "no joystick connected"
     assert banner_text(screen.state.status) in display.text.seen
+
+
+def test_holding_v_overrides_the_risk_scaling_and_it_is_logged_and_shown():
+    """V down after frame 3, up after frame 8: those ticks log status "override"."""
+    banners = []
+
+    def on_frame(display, screen):
+        banners.append(screen.banner)
+        if display.frames == 3:
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_v, mod=0))
+        if display.frames == 8:
+            pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_v, mod=0))
+        if display.frames == 12:
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_q, mod=0))
+
+    inputs = ScriptedInput(lambda now: ((0.5, 0.5), False))
+    display, flight, screen = flight_screen(inputs, method="R3", max_frames=50, on_frame=on_frame)
+    try:
+        display.run(screen)
+    finally:
+        display.close()
+    status = flight.log()["status"].astype(str).tolist()
+    assert "override" in status and status[0] == "ok" and status[-1] == "ok"
+    first, last = status.index("override"), len(status) - 1 - status[::-1].index("override")
+    assert set(status[first : last + 1]) == {"override"}  # one held stretch
+    assert any(b and b.startswith("OVERRIDE") for b in banners)
+
+
+def test_stale_data_shows_a_banner():
+    display, flight, screen = flight_screen(ScriptedInput(lambda now: ((0.5, 0.0), False)))
+    display.close()
+    flight.started = True
+    flight.status = "stale-data"
+    assert screen.banner.startswith("STOPPED: obstacle data is stale")
+    flight.status = "ok"
+    assert screen.banner is None
+
+
+def test_joystick_override_button_is_read():
+    stick = MemoryJoystick()
+    js = JoystickInput(bus=MemoryJoysticks(stick))
+    assert not js.read(0.0).override
+    stick.buttons[1] = True
+    assert js.read(0.01).override

@@ -130,8 +130,11 @@ def _fmt(value: float, unit: str) -> str:
               "(and trajectory.png with matplotlib), as `vsrc simulate` does.")  # fmt: skip
 @click.option("--max-time", type=click.FloatRange(min=0, min_open=True), default=300.0,
               show_default=True, help="Time limit from the first command [s].")  # fmt: skip
+@click.option("--sensor", "sensor_spec", default=None, metavar="SPEC",
+              help="'map' (every wall, the default) or "
+              "'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]'.")  # fmt: skip
 def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
-        hud, overlay, headless, frames, screenshot, log_dir, max_time):  # fmt: skip
+        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec):  # fmt: skip
     """Fly one trial in a window: an overhead view, physics at 100 Hz.
 
     Fly the green robot to the red targets in order; press the button (trigger,
@@ -147,6 +150,12 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
         world = load_world(world_arg)
     except WorldError as exc:
         raise click.BadParameter(str(exc), param_hint="'--world'") from None
+    from vsrc.sim.lidar import parse_sensor_spec
+
+    try:
+        sensor = parse_sensor_spec(sensor_spec)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--sensor'") from None
     try:
         from vsrc.app.fly import fly as fly_world
 
@@ -164,6 +173,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
             size=size,
             max_time=max_time,
             fps=fps,
+            sensor=sensor,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None

@@ -40,6 +40,7 @@ from vsrc.app.render import COLORS, Renderer, Text, draw_banner, draw_card
 from vsrc.core.params import Params
 from vsrc.points import write_atomic
 from vsrc.sim.dynamics import DT
+from vsrc.sim.lidar import LidarParams
 from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import World, load_world
 
@@ -289,6 +290,15 @@ def banner_text(status: str) -> str | None:
     return f"Input: {status}"
 
 
+# The safety filter's states a pilot must see at once (the controller's status).
+_FILTER_BANNERS = {
+    "stale-data": "STOPPED: obstacle data is stale — waiting for a fresh scan",
+    "override": "OVERRIDE — risk scaling bypassed (release V / thumb button to end)",
+    "invalid-input": "STOPPED: the safety filter rejected its input",
+    "internal-error": "STOPPED: safety filter error",
+}
+
+
 class FlightScreen:
     """A flight in progress: ticks at 100 Hz from the loop clock, draws every frame.
 
@@ -349,7 +359,7 @@ class FlightScreen:
         self.time_limit = time_limit
         self.finish_key = finish_key
         if hints is None:
-            hints = "H: HUD   O: overlay   Q/Esc: quit" if toggles else ""
+            hints = "H: HUD   O: overlay   V (hold): override   Q/Esc: quit" if toggles else ""
         self.hints = hints
         self.done = False
         self.outcome: str | None = None
@@ -360,6 +370,7 @@ class FlightScreen:
         self._acc = 0.0
         self._last = 0.0
         self._t = 0.0
+        self._v_held = False  # the V key: the operator's override, while held
 
     def start(self, display: Display, now: float) -> None:
         self.display = display
@@ -373,6 +384,9 @@ class FlightScreen:
 
     def handle_event(self, event: Any) -> bool:
         pg = self.renderer.pg
+        if event.type in (pg.KEYDOWN, pg.KEYUP) and event.key == pg.K_v:
+            self._v_held = event.type == pg.KEYDOWN
+            return True
         if event.type != pg.KEYDOWN:
             return False
         if self.toggles and event.key == pg.K_h:
@@ -405,6 +419,7 @@ class FlightScreen:
                 break
             self.state = self.display.inputs.read(self._t)
             self._t += DT
+            flight.override = self._v_held or self.state.override
             flight.tick(self.state.stick, self.state.button)
             ran += 1
             self.ticks += 1
@@ -422,8 +437,11 @@ class FlightScreen:
 
     @property
     def banner(self) -> str | None:
-        """The banner shown now (the input's trouble), or None."""
-        return banner_text(self.state.status)
+        """The banner shown now (the input's or the safety filter's state), or None."""
+        text = banner_text(self.state.status)
+        if text is None and self.flight.started:
+            text = _FILTER_BANNERS.get(self.flight.status.split(":")[0])
+        return text
 
     def draw(self, surface: Any) -> None:
         self.renderer.draw(
@@ -600,6 +618,7 @@ def fly(
     frame_dt: float = FRAME_DT,
     fps: float | None = None,
     on_frame: Callable[[Display, Screen], None] | None = None,
+    sensor: LidarParams | None = None,
 ) -> FlyResult:
     """Fly one trial in a window (``vsrc fly``): the flight, then its metrics.
 
@@ -632,6 +651,9 @@ def fly(
         Frame rate cap [frames/s]; the display's refresh rate by default.
     on_frame : callable, optional
         ``on_frame(display, screen)`` after every frame.
+    sensor : LidarParams, optional
+        Fly on a simulated LIDAR instead of the perfect map; a stale scan stops the
+        robot and the banner says so.
 
     Returns
     -------
@@ -639,7 +661,7 @@ def fly(
     """
     world = world if isinstance(world, World) else load_world(world)
     params = Params() if params is None else params
-    flight = Flight(world, method, params)
+    flight = Flight(world, method, params, sensor=sensor)
     warm_up(world, method, params)
     display = Display(
         inputs,

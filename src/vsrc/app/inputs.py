@@ -91,11 +91,14 @@ class InputState:
         The "reached" button is down (or was pressed since the last reading).
     status : str
         :data:`OK`, or why the input is not usable (then ``stick`` is zero).
+    override : bool
+        The operator holds the override button (bypass the risk scaling).
     """
 
     stick: tuple[float, float] = (0.0, 0.0)
     button: bool = False
     status: str = OK
+    override: bool = False
 
     @property
     def ok(self) -> bool:
@@ -257,6 +260,8 @@ class JoystickInput:
         Per-axis dead zone in [0, 1) (see :func:`apply_dead_zone`).
     button : int
         The joystick button that means "reached" (0 is the Extreme 3D Pro's trigger).
+    override_button : int
+        The button that, held, overrides the risk scaling (1: the thumb button).
     bus : object, optional
         Where joysticks come from: ``count()`` and ``open(device_index)``;
         :class:`PygameJoysticks` when omitted, :class:`MemoryJoysticks` in tests.
@@ -274,6 +279,7 @@ class JoystickInput:
         invert: tuple[bool, bool] = (False, True),
         dead_zone: float = 0.05,
         button: int = 0,
+        override_button: int = 1,
         bus: Any = None,
     ) -> None:
         if len(axes) != 2 or min(axes) < 0:
@@ -287,6 +293,7 @@ class JoystickInput:
         self.invert = (bool(invert[0]), bool(invert[1]))
         self.dead_zone = float(dead_zone)
         self.button = int(button)
+        self.override_button = int(override_button)
         self.bus = PygameJoysticks() if bus is None else bus
         self._devices: dict[int, Any] = {}  # instance id -> device, in plug order
         self._seen_one = False
@@ -338,7 +345,11 @@ class JoystickInput:
             return InputState((0.0, 0.0), False, DISCONNECTED if self._seen_one else NO_JOYSTICK)
         try:
             raw = [device.get_axis(a) if a < device.get_numaxes() else 0.0 for a in self.axes]
-            down = self.button < device.get_numbuttons() and bool(device.get_button(self.button))
+            n_buttons = device.get_numbuttons()
+            down = self.button < n_buttons and bool(device.get_button(self.button))
+            held = self.override_button < n_buttons and bool(
+                device.get_button(self.override_button)
+            )
         except (self._pg.error, RuntimeError):  # vanished before its event arrived
             self._drop(device.get_instance_id())
             return self.read(now)
@@ -348,7 +359,7 @@ class JoystickInput:
         )
         button = down or self._latched
         self._latched = False
-        return InputState((stick[0], stick[1]), button, OK)
+        return InputState((stick[0], stick[1]), button, OK, held)
 
     def reset(self) -> None:
         self._latched = False
