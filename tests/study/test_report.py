@@ -367,3 +367,19 @@ def test_doctests_of_the_paper_module_run():
     from vsrc.study import paper
 
     assert doctest.testmod(paper, raise_on_error=False).failed == 0
+
+
+def test_a_study_with_r3_and_r3_rl_gets_the_rate_limit_section(tmp_path):
+    """Both R3 and R3-RL present: a table of their means and changes, and the exit close-up."""
+    study_dir = write_synthetic_study(tmp_path / "rl", n_subjects=4, methods=("C", "R3", "R3-RL"),
+                                      tlx=False, rankings=False)  # fmt: skip
+    doc = analyze(study_dir)
+    page = (study_dir / "report" / "report.html").read_text()
+    assert "Rate-limited scale: R3 against R3-RL" in page
+    assert "exit.png" in doc["figures"] and (study_dir / "report" / "exit.png").stat().st_size
+    assert set(doc["overshoot_share"]) == {"C", "R3", "R3-RL"}
+    assert all(0.0 <= v <= 1.0 for v in doc["overshoot_share"].values())
+    without = write_synthetic_study(tmp_path / "plain", n_subjects=3, methods=("C", "R3"),
+                                    tlx=False, rankings=False)  # fmt: skip
+    analyze(without)
+    assert "R3-RL" not in (without / "report" / "report.html").read_text()

@@ -491,3 +491,59 @@ def rankings_figure(rankings: RankingSummary, *, width: float = 8.0) -> Figure:
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside right upper", frameon=False, title="rank")
     return fig
+
+
+def exit_figure(
+    paths: Mapping[tuple[str, str], Sequence[np.ndarray]],
+    worlds: Mapping[str, World | None],
+    methods: Sequence[str],
+    *,
+    half_width: float = 2.5,
+    panel_width: float = 3.2,
+) -> Figure:
+    """Close-ups of the hallway exit: every trial's path under each of ``methods``.
+
+    One panel per world with a known World, centred on the exit segment's midpoint,
+    ``half_width`` [m] each way; the methods' paths overlaid in their colours. This
+    is where the paper saw the overshoot of the last target (§IV) and where a
+    rate-limited scale should make a difference.
+    """
+    _matplotlib()
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    from vsrc.sim.graphics import draw_world
+
+    names = [n for n, w in worlds.items() if w is not None]
+    fig = Figure(figsize=(panel_width * max(len(names), 1), panel_width + 0.9),
+                 layout="constrained")  # fmt: skip
+    axes = fig.subplots(1, max(len(names), 1), squeeze=False)[0]
+    for ax, name in zip(axes, names, strict=False):
+        world = worlds[name]
+        draw_world(ax, world)
+        mid = world.exit.mean(axis=0)
+        for method in methods:
+            trials = [np.asarray(xy, dtype=float) for xy in paths.get((name, method), ())]
+            trials = [xy for xy in trials if xy.ndim == 2 and len(xy)]
+            ax.add_collection(
+                LineCollection(
+                    trials,
+                    colors=method_color(method, methods),
+                    linewidths=0.7,
+                    alpha=0.45,
+                    zorder=2.5,
+                ),  # fmt: skip
+                autolim=False,
+            )
+        ax.set_xlim(mid[0] - half_width, mid[0] + half_width)
+        ax.set_ylim(mid[1] - half_width, mid[1] + half_width)
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    handles = [Line2D([], [], color=method_color(m, methods), lw=1.5, label=m) for m in methods]
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
+               title="trial paths at the hallway exit; last target in red")  # fmt: skip
+    return fig

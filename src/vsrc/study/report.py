@@ -383,6 +383,49 @@ def _notes_of(doc: dict) -> list[str]:
     return list(dict.fromkeys(notes))
 
 
+def _rate_limit_section(doc: dict, exit_png: bytes | None) -> list[str]:
+    """R3 against R3-RL (the paper's proposed fix for overshoot), from the numbers."""
+    rows = []
+    for metric, unit in (("t_trial", "s"), ("d_total", "m"), ("d_overshoot", "m")):
+        means = doc["metrics"].get(metric, {}).get("means", {})
+        a, b = means.get("R3"), means.get("R3-RL")
+        change = "—"
+        if a is not None and b is not None and a != 0:
+            change = f"{100 * (b - a) / a:+.1f} %"
+        elif a == 0 and b == 0:
+            change = "no change (both 0)"
+        pair = next(
+            (t for t in doc["metrics"].get(metric, {}).get("tukey", [])
+             if {t["a"], t["b"]} == {"R3", "R3-RL"}),
+            None,
+        )  # fmt: skip
+        rows.append([f"{metric} [{unit}]", _f(a), _f(b), change,
+                     _p(pair["p"]) if pair else "—"])  # fmt: skip
+    share = doc.get("overshoot_share", {})
+    parts = [
+        "<h2>Rate-limited scale: R3 against R3-RL</h2>",
+        "<p>R3-RL is R3 whose risk scale may fall at once but rise at most 1 per second "
+        "(the paper's proposed fix for the overshoot at the hallway exit). Means over "
+        "subjects; the change is R3-RL relative to R3; p from the Tukey comparison.</p>",
+        _table(["metric", "R3", "R3-RL", "change", "Tukey p"], rows),
+    ]
+    if share:
+        parts.append(
+            "<p>Trials that overshot the last target: "
+            + ", ".join(f"{_e(m)} {100 * v:.0f} %" for m, v in share.items())
+            + ".</p>"
+        )
+    if exit_png:
+        parts.append(
+            _figure(
+                exit_png,
+                "paths at the hallway exit, R3 and R3-RL",
+                "<b>Fig. 3.</b> Every trial's path near the hallway exit under R3 and R3-RL.",
+            )  # fmt: skip
+        )
+    return parts
+
+
 def render_html(
     doc: dict,
     comparisons: Sequence[Comparison],
@@ -551,6 +594,10 @@ def render_html(
             ),
         ]
 
+    # --- the rate-limited scale against R3
+    if "R3" in methods and "R3-RL" in methods:
+        parts += _rate_limit_section(doc, figures.get("exit"))
+
     # --- questionnaires
     tlx = doc.get("tlx")
     parts.append("<h2>NASA-TLX</h2>")
@@ -676,6 +723,8 @@ def analyze(
         pngs["trajectories"] = _png(
             lambda: fg.trajectories_figure(paths, worlds, stats.methods), dpi
         )
+    if paths and {"R3", "R3-RL"} <= set(stats.methods):
+        pngs["exit"] = _png(lambda: fg.exit_figure(paths, worlds, ["R3", "R3-RL"]), dpi)
     if stats.tlx is not None:
         pngs["tlx"] = _png(lambda: fg.tlx_figure(stats.tlx), dpi)
     if stats.rankings is not None:
@@ -685,6 +734,12 @@ def analyze(
     doc = stats.to_dict()
     doc["notes"] = [*doc["notes"], *path_notes, *world_notes]
     doc["paper_comparison"] = [c.as_dict() for c in comparisons]
+    done = study.trials[study.trials["completed"].astype(bool)]
+    doc["overshoot_share"] = {
+        m: float((done.loc[done["method"] == m, "d_overshoot"] > 0).mean())
+        for m in stats.methods
+        if (done["method"] == m).any()
+    }
     doc["figures"] = [f"{name}.png" for name in pngs]
 
     for name, png in pngs.items():
