@@ -133,3 +133,17 @@ def test_replaying_a_log_under_another_method():
     assert again.completed
     other = run_trial(OPEN, "R1", ReplayPilot(first.log[["stick_x", "stick_y"]].to_numpy()))
     assert len(other.log) >= 1
+
+
+def test_log_diagnostics_are_the_controllers():
+    """Each row's cmd, scales and risks are what RateController.step gives for its state."""
+    from vsrc import RateController
+    from vsrc.sim.sensors import sample_walls
+
+    trial = run_trial("hallway-1", "R3", ReplayPilot([(0.7, 0.4)] * 300), max_time=3.0)
+    ctl = RateController("R3", obstacles=sample_walls(trial.world))
+    for _, row in trial.log.iloc[::37].iterrows():
+        cmd = ctl.step((row.stick_x, row.stick_y), (row.x, row.y), (row.vx, row.vy))
+        got = [row.cmd_x, row.cmd_y, row.scale_x, row.scale_y, row.risk, row.risk_x, row.risk_y]
+        want = [*cmd.velocity, cmd.scale_x, cmd.scale_y, cmd.risk, cmd.risk_x, cmd.risk_y]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

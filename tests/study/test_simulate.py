@@ -49,12 +49,17 @@ def test_a_second_run_resumes_and_redoes_only_what_is_missing(serial, tmp_path):
     before = pd.read_csv(tmp_path / "trials.csv")
     again = simulate_study(tmp_path, SMALL, jobs=1, progress=False)
     assert again.n_run == 0
-    # Lose one log and one row (as a crash between trials would): only those are redone.
+    # A crash as the index was being refreshed: rows missing from trials.csv come back
+    # from the trials' own row files, without flying them again.
+    before.drop(index=[0, 3]).to_csv(tmp_path / "trials.csv", index=False)
+    assert simulate_study(tmp_path, SMALL, jobs=1, progress=False).n_run == 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "trials.csv"), before)
+    # A crash mid-trial (no log, no row file) and a lost log: only those are flown again.
     (tmp_path / before["log"][1]).unlink()
-    trials = before.drop(index=2)
-    trials.to_csv(tmp_path / "trials.csv", index=False)
-    third = simulate_study(tmp_path, SMALL, jobs=1, progress=False)
-    assert third.n_run == 2
+    (tmp_path / before["log"][2]).with_suffix(".json").unlink()
+    (tmp_path / before["log"][2]).unlink()
+    before.drop(index=2).to_csv(tmp_path / "trials.csv", index=False)
+    assert simulate_study(tmp_path, SMALL, jobs=1, progress=False).n_run == 2
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "trials.csv"), before)
 
 

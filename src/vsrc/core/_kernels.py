@@ -50,7 +50,7 @@ N_OUT = 16
 CHUNK = 256  # points per vectorised block of pass 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _closest(qx, qy, px, py, sx, sy, L2):
     """Closest point of the spine ``p + t·s`` (t in [0, 1]) to ``q``."""
     if L2 > 0.0:
@@ -63,7 +63,7 @@ def _closest(qx, qy, px, py, sx, sy, L2):
     return px, py
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clip01(v):
     if v < 0.0:
         return 0.0
@@ -72,7 +72,7 @@ def _clip01(v):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _pass1(pts, ids, lo, hi, offset, geom, state, bufs, cand, nc, tag):
     """Risk of every point of ``pts[lo:hi]``; returns the updated ``state`` and ``nc``.
 
@@ -131,7 +131,7 @@ def _pass1(pts, ids, lo, hi, offset, geom, state, bufs, cand, nc, tag):
     return (best_c, best_do, best_i, qsx, qsy, bad), nc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pass2(scan, gpts, cand, nc, geom, frame):
     """Directional risks over the candidates ``cand[:nc]`` (``k``: ``gpts[k]``,
     ``-1 - k``: ``scan[k]``), none of them inside the capsule: (max C_x on the +x̂
@@ -143,6 +143,7 @@ def _pass2(scan, gpts, cand, nc, geom, frame):
     """
     px, py, sx, sy, L2, R, d, r2sq = geom
     xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
+    inv_d = 1.0 / d
     rxp = rxn = ryp = ryn = 0.0
     for k in range(nc):
         i = cand[k]
@@ -161,19 +162,22 @@ def _pass2(scan, gpts, cand, nc, geom, frame):
         cx, cy = _closest(qx, qy, px, py, sx, sy, L2)
         dx = qx - cx
         dy = qy - cy
-        dist = math.sqrt(dx * dx + dy * dy)  # > R: no candidate is inside
-        wx = qx - (cx + R * dx / dist)  # w = q - b(q), b(q) the closest boundary point
-        wy = qy - (cy + R * dy / dist)
+        # w = q - b(q), b(q) the closest boundary point; dist > R: no candidate is
+        # inside. Here (unlike pass 1) no discrete choice hangs on the last bit, so
+        # one division serves both axes: C_x, C_y differ from the reference's by ulps.
+        f = R / math.sqrt(dx * dx + dy * dy)
+        wx = qx - (cx + dx * f)
+        wy = qy - (cy + dy * f)
         if in_qx:
             wl = wx * xx + wy * xy
-            c = _clip01(1.0 - abs(wl) / d)
+            c = _clip01(1.0 - abs(wl) * inv_d)
             if wl > 0.0:
                 rxp = max(rxp, c)
             else:
                 rxn = max(rxn, c)
         if in_qy:
             wl = wx * yx + wy * yy
-            c = _clip01(1.0 - abs(wl) / d)
+            c = _clip01(1.0 - abs(wl) * inv_d)
             if wl > 0.0:
                 ryp = max(ryp, c)
             else:
@@ -181,7 +185,7 @@ def _pass2(scan, gpts, cand, nc, geom, frame):
     return rxp, rxn, ryp, ryn
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _cell_range(lo, hi, origin, h, n):
     """Cells ``[i0, i1)`` of a grid axis of ``n`` cells that overlap ``[lo, hi]``.
 
@@ -197,20 +201,34 @@ def _cell_range(lo, hi, origin, h, n):
     return i0, i1
 
 
-_HALF_DIAGONAL = 0.70711  # > √2/2: from a cell's centre to its corners, in cell sides
+@njit(cache=True, inline="always", error_model="numpy")
+def _cell_bound(gbox, c, px, py, sx, sy, L2, margin):
+    """A lower bound [m] on the distance from any point of cell ``c`` to the spine.
 
-
-@njit(cache=True, inline="always")
-def _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin):
-    """A lower bound [m] on the distance from any point of cell (ix, iy) to the spine."""
-    cx = gx0 + (ix + 0.5) * gh
-    cy = gy0 + (iy + 0.5) * gh
+    ``gbox[c]`` is the bounding box (x0, x1, y0, y1) of the cell's points; every point
+    is within half its diagonal of its centre.
+    """
+    x0, x1, y0, y1 = gbox[c, 0], gbox[c, 1], gbox[c, 2], gbox[c, 3]
+    cx = 0.5 * (x0 + x1)
+    cy = 0.5 * (y0 + y1)
+    half = 0.5 * math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
     qx, qy = _closest(cx, cy, px, py, sx, sy, L2)
-    return math.sqrt((cx - qx) ** 2 + (cy - qy) ** 2) - _HALF_DIAGONAL * gh - margin
+    return math.sqrt((cx - qx) ** 2 + (cy - qy) ** 2) - half - margin
 
 
-@njit(cache=True)
-def _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin, st, bufs):
+@njit(cache=True, inline="always", error_model="numpy")
+def _box_meets(gbox, c, ux, uy, lo, hi, margin):
+    """Whether the projections on (ux, uy) of cell ``c``'s points can meet [lo, hi]."""
+    x0, x1, y0, y1 = gbox[c, 0], gbox[c, 1], gbox[c, 2], gbox[c, 3]
+    a = x0 * ux if ux >= 0 else x1 * ux
+    b = x1 * ux if ux >= 0 else x0 * ux
+    a += y0 * uy if uy >= 0 else y1 * uy
+    b += y1 * uy if uy >= 0 else y0 * uy
+    return a - margin <= hi and b + margin >= lo
+
+
+@njit(cache=True, error_model="numpy")
+def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin, st, bufs):
     """Pass 1 over the gridded map, exactly as over all its points but faster.
 
     Cells are visited in square rings around the robot's cell. A cell whose
@@ -218,7 +236,8 @@ def _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin,
     ``1 - (lb - R)/d``; it is skipped when that bound is below the best risk so
     far (a tie must still be visited, for the tie-break), and the ring loop stops
     when a whole ring is that far. ``lb`` is the distance from the cell's centre
-    to the spine less its half-diagonal and the margin, so the bound holds.
+    to the spine less its half-diagonal and the margin, so the bound holds (the box
+    of the cell's own points, not the cell: far tighter for walls).
     """
     px, py, sx, sy, L2, R, d, r2sq = geom
     r1 = R + d + margin  # no point farther from the spine has C > 0
@@ -245,21 +264,20 @@ def _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin,
                     lo = gstart[c]
                     hi = gstart[c + 1]
                     if hi > lo:
-                        lb = _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin)
+                        lb = _cell_bound(gbox, c, px, py, sx, sy, L2, margin)
                         if 1.0 - (lb - R) / d >= st[0]:
                             st, _ = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, dummy, 0, 0)
                 ix += step if step > 0 else 1
     return st
 
 
-@njit(cache=True)
-def _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame, r2, margin,
+@njit(cache=True, error_model="numpy")
+def _map_candidates(gpts, gstart, gbox, gnx, ix0, ix1, iy0, iy1, geom, frame, r2, margin,
                     cand, nc):  # fmt: skip
-    """Append to ``cand`` the map points of every cell within ``r2`` of the spine
-    that meets the ``Q_x`` or the ``Q_y`` slab; return the new count."""
+    """Append to ``cand`` the map points in the ``Q_x`` or the ``Q_y`` slab, from the
+    cells within ``r2`` of the spine whose points' box meets a slab; return the count."""
     px, py, sx, sy, L2, R, d, r2sq = geom
     xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
-    reach = _HALF_DIAGONAL * gh + margin
     for iy in range(iy0, iy1):
         for ix in range(ix0, ix1):
             c = iy * gnx + ix
@@ -267,25 +285,26 @@ def _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame, 
             hi = gstart[c + 1]
             if hi == lo:
                 continue
-            if _cell_bound(ix, iy, gx0, gy0, gh, px, py, sx, sy, L2, margin) > r2:
+            if not (
+                _box_meets(gbox, c, yx, yy, ylo, yhi, margin)
+                or _box_meets(gbox, c, xx, xy, xlo, xhi, margin)
+            ):
                 continue
-            cx = gx0 + (ix + 0.5) * gh
-            cy = gy0 + (iy + 0.5) * gh
-            on_y = cx * yx + cy * yy
-            on_x = cx * xx + cy * xy
-            meets_qx = ylo - reach <= on_y <= yhi + reach
-            meets_qy = xlo - reach <= on_x <= xhi + reach
-            if meets_qx or meets_qy:
-                for k in range(lo, hi):
+            if _cell_bound(gbox, c, px, py, sx, sy, L2, margin) <= r2:
+                for k in range(lo, hi):  # keep the points in a slab (same test as _pass2)
+                    qx = gpts[k, 0]
+                    qy = gpts[k, 1]
+                    proj_y = qx * yx + qy * yy
+                    proj_x = qx * xx + qy * xy
                     cand[nc] = k
-                    nc += 1
+                    nc += np.int64((ylo <= proj_y <= yhi) or (xlo <= proj_x <= xhi))
     return nc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def evaluate(
     out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
-    scan, gpts, gidx, gstart, gx0, gy0, gh, gnx, gny,
+    scan, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
 ):  # fmt: skip
     """Evaluate law ``method`` on the scan points and the gridded map, into ``out``.
 
@@ -293,7 +312,8 @@ def evaluate(
     ``latency`` the delay [s] whose flight distance lengthens the spine.
 
     ``scan`` is (M, 2); the map is ``gpts`` (N, 2) sorted by cell, ``gidx`` their
-    original indices, ``gstart`` (gnx·gny + 1) the cell offsets, ``gx0, gy0`` the
+    original indices, ``gstart`` (gnx·gny + 1) the cell offsets, ``gbox`` (gnx·gny,
+    4) each cell's points' bounding box (x0, x1, y0, y1), ``gx0, gy0`` the
     grid origin [m] and ``gh`` the cell size [m]. ``out`` (N_OUT,) receives the
     result (see the layout constants); ``out[BAD_ROW] >= 0`` flags a non-finite
     point.
@@ -337,8 +357,8 @@ def evaluate(
     st, nc = _pass1(scan, gidx[:0], 0, scan.shape[0], n_map, geom, st, bufs, cand, 0,
                     -1 if collect else 0)  # fmt: skip
     if n_map > 0:
-        st = _map_pass1(gpts, gidx, gstart, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin,
-                        st, bufs)  # fmt: skip
+        st = _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey,
+                        margin, st, bufs)  # fmt: skip
     C_r, best_do, _, qsx, qsy, bad = st
     out[BAD_ROW] = bad
 
@@ -420,8 +440,8 @@ def evaluate(
     rxp = rxn = ryp = ryn = 0.0
     if inside == 0.0:
         if n_map > 0:
-            nc = _map_candidates(gstart, gx0, gy0, gh, gnx, ix0, ix1, iy0, iy1, geom, frame,
-                                 r2, margin, cand, nc)  # fmt: skip
+            nc = _map_candidates(gpts, gstart, gbox, gnx, ix0, ix1, iy0, iy1, geom, frame, r2,
+                                 margin, cand, nc)  # fmt: skip
         rxp, rxn, ryp, ryn = _pass2(scan, gpts, cand, nc, geom, frame)
     Pxl = Px * xx + Py * xy
     Pyl = Px * yx + Py * yy

@@ -8,7 +8,7 @@ import numpy as np
 
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
-from vsrc.core.law import METHODS, Command, as_vector, method_code, run_kernel
+from vsrc.core.law import METHODS, Command, as_vector, kernel_params, method_code, run_kernel
 from vsrc.core.params import Params
 
 __all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController"]
@@ -134,6 +134,7 @@ class RateController:
                 f"obstacles (static map) must be finite, got {points[row].tolist()} at row {row}"
             )
         self._index = GridIndex.build(points)
+        self._kp = kernel_params(self.params)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
         self.reset()
 
@@ -220,14 +221,14 @@ class RateController:
                 self._scan = as_points(obstacles, "scan")
                 self._scan_time = self._now if scan_time is None else float(scan_time)
             if override:
-                run_kernel(1, stick, position, velocity, self._scan, self._index, self.params, out)
+                run_kernel(1, stick, position, velocity, self._scan, self._index, self._kp, out)
                 return "override" if out[K.BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
                 self._scan_time is None or self._now - self._scan_time > self.max_data_age
             ):
                 return _fail_safe(out, "stale-data")
             run_kernel(
-                self._code, stick, position, velocity, self._scan, self._index, self.params, out
+                self._code, stick, position, velocity, self._scan, self._index, self._kp, out
             )
         except ValueError as exc:
             return _fail_safe(out, f"invalid-input: {exc}")

@@ -58,6 +58,9 @@ class GridIndex:
         Each sorted point's index in the original array (kept for the tie-break).
     start : ndarray of int64, shape (nx·ny + 1,)
         ``points[start[c]:start[c + 1]]`` lie in cell ``c = iy·nx + ix``.
+    box : ndarray, shape (nx·ny, 4)
+        Bounding box ``(x0, x1, y0, y1)`` of each cell's points [m] (empty cells:
+        ``(inf, -inf, inf, -inf)``); the kernel's cell bounds use it.
     x0, y0 : float
         Grid origin [m]. ``cell`` : float — cell side [m]. ``nx, ny`` : int.
     """
@@ -65,6 +68,7 @@ class GridIndex:
     points: np.ndarray
     ids: np.ndarray
     start: np.ndarray
+    box: np.ndarray
     x0: float
     y0: float
     cell: float
@@ -97,10 +101,21 @@ class GridIndex:
         counts = np.bincount(key, minlength=nx * ny)
         start = np.zeros(nx * ny + 1, dtype=np.int64)
         np.cumsum(counts, out=start[1:])
+        sorted_points = np.ascontiguousarray(points[order])
+        box = np.empty((nx * ny, 4))
+        box[:, 0::2] = np.inf
+        box[:, 1::2] = -np.inf
+        full = np.flatnonzero(counts)
+        firsts = start[full]
+        for col, (axis, reduce) in enumerate(
+            [(0, np.minimum), (0, np.maximum), (1, np.minimum), (1, np.maximum)]
+        ):
+            box[full, col] = reduce.reduceat(sorted_points[:, axis], firsts)
         return cls(
-            points=np.ascontiguousarray(points[order]),
+            points=sorted_points,
             ids=order.astype(np.int64),
             start=start,
+            box=box,
             x0=x0,
             y0=y0,
             cell=cell,
@@ -115,6 +130,7 @@ class GridIndex:
             points=np.zeros((0, 2)),
             ids=np.zeros(0, dtype=np.int64),
             start=np.zeros(1, dtype=np.int64),
+            box=np.zeros((0, 4)),
             x0=0.0,
             y0=0.0,
             cell=1.0,
@@ -128,4 +144,7 @@ class GridIndex:
     @functools.cached_property
     def args(self) -> tuple:
         """The arguments :func:`vsrc.core._kernels.evaluate` takes for the map."""
-        return (self.points, self.ids, self.start, self.x0, self.y0, self.cell, self.nx, self.ny)
+        return (
+            self.points, self.ids, self.start, self.box, self.x0, self.y0, self.cell, self.nx,
+            self.ny,
+        )  # fmt: skip

@@ -160,7 +160,7 @@ def clip_stick(x: float, y: float) -> tuple[float, float]:
 
 
 @functools.lru_cache(maxsize=64)
-def _kernel_params(params: Params) -> tuple[float, ...]:
+def kernel_params(params: Params) -> tuple[float, ...]:
     """The law parameters in the kernel's order (region radius = robot radius + margin)."""
     return (
         params.S_c,
@@ -180,20 +180,20 @@ def run_kernel(
     velocity: tuple[float, float],
     scan: np.ndarray,
     index: GridIndex,
-    params: Params,
+    kparams: tuple[float, ...],
     out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Call the compiled law on validated inputs; returns the kernel's output vector.
 
-    The kernel clips the stick (SPEC §2); ``velocity`` must square to a finite number.
-
-    ``out``, if given, is a float64 array of shape (N_OUT,) that receives it.
+    ``kparams`` is :func:`kernel_params` of the law's Params. The kernel clips the
+    stick (SPEC §2); ``velocity`` must square to a finite number. ``out``, if given,
+    is a float64 array of shape (N_OUT,) that receives it.
     """
     if not math.isfinite(velocity[0] * velocity[0] + velocity[1] * velocity[1]):
         raise ValueError(f"velocity is too large to square, got [{velocity[0]}, {velocity[1]}]")
     if out is None:
         out = np.empty(K.N_OUT)
-    K.evaluate(out, code, *stick, *position, *velocity, *_kernel_params(params), scan, *index.args)
+    K.evaluate(out, code, *stick, *position, *velocity, *kparams, scan, *index.args)
     return out
 
 
@@ -207,7 +207,7 @@ def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
         params = _DEFAULT_PARAMS
     elif not isinstance(params, Params):
         raise ValueError(f"params must be a vsrc.Params, got {type(params).__name__}")
-    out = run_kernel(code, stick, position, velocity, scan, _NO_MAP, params)
+    out = run_kernel(code, stick, position, velocity, scan, _NO_MAP, kernel_params(params))
     if out[K.BAD_ROW] >= 0:
         row = int(out[K.BAD_ROW])
         raise ValueError(f"obstacles must be finite, got {scan[row].tolist()} at row {row}")

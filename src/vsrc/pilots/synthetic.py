@@ -331,7 +331,7 @@ class SyntheticPilot:
         if not isinstance(self.params, PilotParams):
             raise ValueError(f"params must be a PilotParams, got {type(self.params).__name__}")
         self._world: World | None = None
-        self._leg_cache: list[_Leg] = []
+        self._leg_caches: dict[int, tuple[World, list[_Leg]]] = {}  # per world: its legs
         self._rng: np.random.Generator | None = None
 
     def __repr__(self) -> str:
@@ -417,10 +417,11 @@ class SyntheticPilot:
             The trial's generator; ``None`` makes an unseeded one.
         """
         p = self.params
-        if world is not self._world:
-            self._leg_cache = _legs(world, p)
-            self._world = world
-        self._legs = [leg.data for leg in self._leg_cache]
+        cached = self._leg_caches.get(id(world))
+        if cached is None or cached[0] is not world:  # (the world is kept: ids stay unique)
+            cached = self._leg_caches[id(world)] = (world, _legs(world, p))
+        self._world = world
+        self._legs = [leg.data for leg in cached[1]]
         self._walls = [
             (ax, ay, bx - ax, by - ay, max((bx - ax) ** 2 + (by - ay) ** 2, 1e-300))
             for ax, ay, bx, by in segments(world).tolist()

@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import pandas as pd
 
 from vsrc.core.controller import RateController
-from vsrc.core.law import N_OUT, OUT
+from vsrc.core.law import N_OUT
 from vsrc.core.params import Params
 from vsrc.sim.dynamics import DT, step_robot
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
@@ -30,11 +30,11 @@ LOG_COLUMNS: tuple[str, ...] = (
 """Columns of a trial log, one row per 100 Hz tick (see :func:`run_trial`)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
+class Observation(NamedTuple):
     """What a pilot sees each tick: what a subject sees on the screen.
 
-    It never carries the method, its scale factors or its risks.
+    It never carries the method, its scale factors or its risks. (Immutable; a
+    named tuple because one is made every 10 ms tick and it is cheap to make.)
 
     Attributes
     ----------
@@ -170,6 +170,8 @@ class Flight:
         self._scan: np.ndarray | None = None
         self._scan_time: float | None = None
         self._was_down = False
+        self._segments = segments(world)
+        self._a_max = params.a_max
         self._centers = [(float(t.center[0]), float(t.center[1])) for t in world.targets]
         self._radii = [t.radius for t in world.targets]
         self._rows: list[tuple] = []  # t .. risk_y, one tuple per logged tick
@@ -204,12 +206,13 @@ class Flight:
             t=k * DT, scan_time=self._scan_time, override=self.override,
         )  # fmt: skip
         o = self.diagnostics = self._out.tolist()
-        v = (o[OUT.VX], o[OUT.VY])
+        # The kernel's first seven slots are cmd_x, cmd_y, scale_x, scale_y, risk, risk_x,
+        # risk_y: the log's columns 7..13 in that order.
         self._rows.append((
             (k - self.k0) * DT, position[0], position[1], velocity[0], velocity[1],
-            float(stick[0]), float(stick[1]), v[0], v[1], o[OUT.SCALE_X], o[OUT.SCALE_Y],
-            o[OUT.RISK], o[OUT.RISK_X], o[OUT.RISK_Y],
+            float(stick[0]), float(stick[1]), *o[:7],
         ))  # fmt: skip
+        v = (o[0], o[1])
         self._targets.append(self.target)
         self._buttons.append(button)
         self._statuses.append(self.status)
@@ -221,18 +224,19 @@ class Flight:
                     self.completed = True
                     return
         self._was_down = button
-        self.position, self.velocity = step_robot(position, velocity, v, self.params.a_max)
+        self.position, self.velocity = step_robot(position, velocity, v, self._a_max)
 
     def log(self) -> pd.DataFrame:
         """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
-        log = pd.DataFrame(np.array(self._rows).reshape(-1, 14), columns=list(LOG_COLUMNS[:14]))
-        distance = distance_to_segments(log[["x", "y"]].to_numpy(), segments(self.world))
-        log["contact"] = distance < self.params.robot_radius - CONTACT_TOLERANCE
-        log["clearance"] = distance - self.params.robot_radius
-        log["target"] = np.array(self._targets, dtype=np.int64)
-        log["button"] = np.array(self._buttons, dtype=bool)
-        log["status"] = pd.Categorical(self._statuses)
-        return log
+        rows = np.array(self._rows, dtype=np.float64).reshape(-1, 14)
+        columns = {name: rows[:, i] for i, name in enumerate(LOG_COLUMNS[:14])}
+        distance = distance_to_segments(rows[:, 1:3], self._segments)
+        columns["contact"] = distance < self.params.robot_radius - CONTACT_TOLERANCE
+        columns["clearance"] = distance - self.params.robot_radius
+        columns["target"] = np.array(self._targets, dtype=np.int64)
+        columns["button"] = np.array(self._buttons, dtype=bool)
+        columns["status"] = pd.Categorical(self._statuses)
+        return pd.DataFrame(columns)
 
     def result(self, seed: int | None = None) -> Trial:
         """The trial as it stands: its log, metrics and whether it completed."""
@@ -257,6 +261,7 @@ def run_trial(
     seed: int | None = None,
     max_time: float = 300.0,
     sensor: LidarParams | None = None,
+    controller: RateController | None = None,
 ) -> Trial:
     """Fly one trial and return its log and metrics.
 
@@ -287,6 +292,9 @@ def run_trial(
         Simulated time limit [s] from the first tick; the trial is then incomplete.
     sensor : LidarParams, optional
         Fly with a simulated LIDAR instead of the perfect map (see :class:`Flight`).
+    controller : RateController, optional
+        A controller to reuse across trials (its map built once), for ``method``
+        and ``params``; it is reset first. Built from the world when omitted.
 
     Returns
     -------
@@ -311,7 +319,16 @@ def run_trial(
     if not (math.isfinite(max_time) and max_time > 0):
         raise ValueError(f"max_time must be a positive number of seconds, got {max_time!r}")
     pilot_seed, sensor_seed = np.random.SeedSequence(seed).spawn(2)
-    flight = Flight(world, method, params, sensor=sensor, rng=np.random.default_rng(sensor_seed))
+    if controller is not None:
+        if controller.method != method or controller.params != params:
+            raise ValueError(
+                f"controller runs {controller.method} with {controller.params}, "
+                f"not {method} with {params}"
+            )
+        controller.reset()
+    flight = Flight(
+        world, method, params, controller, sensor=sensor, rng=np.random.default_rng(sensor_seed)
+    )
     pilot.reset(world, np.random.default_rng(pilot_seed))
     for _ in range(int(round(max_time / DT))):
         stick, button = pilot.act(flight.observation())

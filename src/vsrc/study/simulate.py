@@ -7,11 +7,18 @@ place in the study (its seed comes from ``(seed, subject, block, trial)``), so t
 results are the same whatever the number of processes. Each trial's log is saved
 the moment it ends and ``trials.csv`` rewritten; running again on the same
 directory skips the finished trials (resume).
+
+Each trial's log and row are written (atomically) by the worker the moment the
+trial ends (``logs/NAME.parquet``, ``logs/NAME.json``); ``trials.csv``, the index
+of all rows, is rewritten at most once a second and at the end, and rebuilt from
+the row files on resume.
 """
 
 from __future__ import annotations
 
 import io
+import json
+import math
 import os
 import sys
 import time
@@ -23,13 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from vsrc import __version__
-from vsrc.core.controller import CONTROLLER_METHODS
+from vsrc.core.controller import CONTROLLER_METHODS, RateController
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.pilots.population import draw_population
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.points import write_atomic
 from vsrc.sim.lidar import parse_sensor_spec
+from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world, world_names
 from vsrc.study.protocol import TrialSpec, subject_plan
@@ -38,11 +46,14 @@ from vsrc.study.storage import (
     log_name,
     read_protocol,
     read_trials,
+    write_json,
     write_protocol,
     write_trials,
 )
 
 __all__ = ["StudyConfig", "StudySummary", "simulate_study"]
+
+_INDEX_EVERY = 1.0  # [s] between rewrites of trials.csv (each trial's own files are immediate)
 
 
 @dataclass(frozen=True)
@@ -175,28 +186,72 @@ def _world(name: str):
     return load_world(name)
 
 
+@lru_cache(maxsize=64)
+def _controller(world: str, method: str, params: Params, sensor: str | None) -> RateController:
+    """One controller per world, method and parameters in each worker process (building
+    the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial."""
+    lidar = parse_sensor_spec(sensor)
+    if lidar is not None:
+        return RateController(method, params, max_data_age=3.0 / lidar.rate)
+    return RateController(method, params, sample_walls(_world(world)))
+
+
+@lru_cache(maxsize=64)
+def _pilot(params: PilotParams) -> SyntheticPilot:
+    """One pilot per subject in each worker, so its route geometry is built once per
+    world; ``reset`` starts every trial afresh."""
+    return SyntheticPilot(params)
+
+
 def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir: str) -> dict:
-    """Fly one planned trial, save its log, return its trials.csv row (runs in a worker)."""
+    """Fly one planned trial, save its log and its row, return the row (runs in a worker).
+
+    The log (``logs/NAME.parquet``) and then the row (``logs/NAME.json``) are each
+    written atomically the moment the trial ends: a row file means a complete trial.
+    """
     trial = run_trial(
         _world(spec.world),
         spec.method,
-        SyntheticPilot(pilot),
+        _pilot(pilot),
         params=config.params,
         seed=spec.seed,
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
+        controller=_controller(spec.world, spec.method, config.params, config.sensor),
     )
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     buf = io.BytesIO()
     trial.log.to_parquet(buf, index=False)
     write_atomic(Path(study_dir) / rel, buf.getvalue())
-    return {
+    row = {
         **spec.as_dict(),
         **trial.metrics.as_dict(),
         "completed": trial.completed,
         "log": rel,
         "duration": float(trial.log["t"].iloc[-1]) if len(trial.log) else 0.0,
     }
+    write_json(Path(study_dir) / _row_name(rel), row)
+    return row
+
+
+def _row_name(log: str) -> str:
+    return str(Path(log).with_suffix(".json"))
+
+
+def _saved_rows(study: Path, specs: list[TrialSpec]) -> dict[tuple, dict]:
+    """The finished trials on disk: rows in trials.csv, then row files it lacks."""
+    rows: dict[tuple, dict] = {}
+    if (study / "trials.csv").exists():
+        for row in read_trials(study).to_dict("records"):
+            rows[(row["subject"], row["block"], row["trial"])] = row
+    for spec in specs:
+        rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+        row_file = study / _row_name(rel)
+        if spec.key not in rows and row_file.exists() and (study / rel).exists():
+            row = json.loads(row_file.read_text())
+            row.pop("duration", None)
+            rows[spec.key] = {k: (math.nan if v is None else v) for k, v in row.items()}
+    return {k: r for k, r in rows.items() if (study / r["log"]).exists()}
 
 
 def simulate_study(
@@ -241,23 +296,23 @@ def simulate_study(
             f"{study / 'protocol.json'}: this directory holds a study with other settings "
             f"({existing.get('config')}); use a new directory or the same settings"
         )
-    rows: dict[tuple, dict] = {}
-    if (study / "trials.csv").exists():
-        for row in read_trials(study).to_dict("records"):
-            rows[(row["subject"], row["block"], row["trial"])] = row
-    todo = [s for s in specs if s.key not in rows or not (study / rows[s.key]["log"]).exists()]
+    rows = _saved_rows(study, specs)
+    todo = [s for s in specs if s.key not in rows]
 
     t0 = time.perf_counter()
     simulated = 0.0
     bar = _progress(len(specs), len(specs) - len(todo), progress)
+    last_index = time.perf_counter()
     try:
         if jobs == 1 or len(todo) <= 1:
-            for spec in todo:
-                row = _run_one(spec, pilots[spec.subject], config, str(study))
+            results = (_run_one(spec, pilots[spec.subject], config, str(study)) for spec in todo)
+            for spec, row in zip(todo, results, strict=True):
                 simulated += row.pop("duration")
                 rows[spec.key] = row
-                write_trials(study, list(rows.values()))
                 bar.update(1)
+                if time.perf_counter() - last_index > _INDEX_EVERY:
+                    write_trials(study, list(rows.values()))
+                    last_index = time.perf_counter()
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 pending = {
@@ -271,9 +326,12 @@ def simulate_study(
                         simulated += row.pop("duration")
                         rows[spec.key] = row
                         bar.update(1)
-                    write_trials(study, list(rows.values()))
+                    if time.perf_counter() - last_index > _INDEX_EVERY:
+                        write_trials(study, list(rows.values()))
+                        last_index = time.perf_counter()
     finally:
         bar.close()
+        write_trials(study, list(rows.values()))  # the index, complete up to here
     wall = time.perf_counter() - t0
     return StudySummary(
         study_dir=study,
