@@ -20,6 +20,21 @@ from vsrc.core import (
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    """``vsrc.load_world`` and ``vsrc.run_trial``, imported on first use so that
+    ``import vsrc`` in a control loop loads only the core (not pandas)."""
+    if name == "load_world":
+        from vsrc.sim.world import load_world
+
+        return load_world
+    if name == "run_trial":
+        from vsrc.sim.trial import run_trial
+
+        return run_trial
+    raise AttributeError(f"module 'vsrc' has no attribute {name!r}")
+
+
 __all__ = [
     "METHODS",
     "Command",
@@ -30,4 +45,6 @@ __all__ = [
     "command",
     "critical_region",
     "evaluate",
+    "load_world",
+    "run_trial",
 ]
