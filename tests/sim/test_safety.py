@@ -17,7 +17,7 @@ from vsrc.sim.world import world_names
 @pytest.mark.parametrize("world", world_names())
 def test_risk_methods_never_touch_a_wall_and_c_h_do(world):
     seen = {m: [] for m in ("C", "H", "R1", "R2", "R3")}
-    for name, pilot in adversarial_pilots(seed=hash(world) % 1000):
+    for name, pilot in adversarial_pilots(seed=world_names().index(world)):
         for method in seen:
             log = run_trial(world, method, pilot, max_time=30.0).log
             seen[method].append((name, bool(log["contact"].any()), float(log["clearance"].min())))
