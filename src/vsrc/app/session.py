@@ -47,13 +47,12 @@ import pandas as pd
 from vsrc import __version__
 from vsrc.app.forms import RANKING_QUESTIONS, TLX_SCALES, RankingForm, TlxForm
 from vsrc.app.inputs import Input
-from vsrc.core.controller import CONTROLLER_METHODS
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.points import write_atomic
 from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import load_world, world_names
-from vsrc.study.protocol import TrialSpec, subject_order, subject_plan
+from vsrc.study.protocol import TrialSpec, check_design, subject_order, subject_plan
 from vsrc.study.storage import (
     StudyDirError,
     log_name,
@@ -125,19 +124,7 @@ class SessionConfig:
         object.__setattr__(self, "worlds", tuple(self.worlds))
         if self.subject < 1:
             raise ValueError(f"subject numbers start at 1, got {self.subject}")
-        if not self.methods:
-            raise ValueError("methods must name at least one method")
-        if len(set(self.methods)) != len(self.methods):
-            raise ValueError(f"methods must not repeat, got {','.join(self.methods)}")
-        unknown = [m for m in self.methods if m not in CONTROLLER_METHODS]
-        if unknown:
-            raise ValueError(
-                f"unknown method(s) {', '.join(unknown)}; known: {', '.join(CONTROLLER_METHODS)}"
-            )
-        if not self.worlds:
-            raise ValueError("worlds must name at least one world")
-        if self.repetitions < 1:
-            raise ValueError(f"repetitions must be >= 1, got {self.repetitions}")
+        check_design(self.methods, self.worlds, self.repetitions)
         if not (math.isfinite(self.practice_seconds) and self.practice_seconds >= 0):
             raise ValueError(f"practice_seconds must be >= 0 [s], got {self.practice_seconds}")
         if not (math.isfinite(self.max_time) and self.max_time > 0):

@@ -8,6 +8,7 @@ import numpy as np
 
 __all__ = [
     "TrialSpec",
+    "check_design",
     "carryover_counts",
     "position_counts",
     "subject_order",
@@ -15,6 +16,24 @@ __all__ = [
     "trial_seed",
     "williams_design",
 ]
+
+
+def check_design(methods: tuple[str, ...], worlds: tuple[str, ...], repetitions: int) -> None:
+    """``ValueError`` saying what is wrong with a study's methods, worlds or repetitions."""
+    from vsrc.core.controller import CONTROLLER_METHODS
+
+    if not methods:
+        raise ValueError("methods must name at least one method")
+    if len(set(methods)) != len(methods):
+        raise ValueError(f"methods must not repeat, got {','.join(methods)}")
+    unknown = [m for m in methods if m not in CONTROLLER_METHODS]
+    if unknown:
+        known = ", ".join(CONTROLLER_METHODS)
+        raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: {known}")
+    if not worlds:
+        raise ValueError("worlds must name at least one world")
+    if repetitions < 1:
+        raise ValueError(f"repetitions must be >= 1, got {repetitions}")
 
 
 def williams_design(k: int) -> list[list[int]]:

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from vsrc import __version__
-from vsrc.core.controller import CONTROLLER_METHODS, RateController
+from vsrc.core.controller import RateController
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.pilots.population import draw_population
@@ -40,7 +40,7 @@ from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world, world_names
-from vsrc.study.protocol import TrialSpec, subject_plan
+from vsrc.study.protocol import TrialSpec, check_design, subject_plan
 from vsrc.study.storage import (
     StudyDirError,
     log_name,
@@ -93,14 +93,7 @@ class StudyConfig:
     def __post_init__(self) -> None:
         if self.subjects < 1:
             raise ValueError(f"subjects must be >= 1, got {self.subjects}")
-        if not self.methods:
-            raise ValueError("methods must name at least one method")
-        if len(set(self.methods)) != len(self.methods):
-            raise ValueError(f"methods must not repeat, got {','.join(self.methods)}")
-        unknown = [m for m in self.methods if m not in CONTROLLER_METHODS]
-        if unknown:
-            known = ", ".join(CONTROLLER_METHODS)
-            raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: {known}")
+        check_design(self.methods, self.worlds, self.repetitions)
         parse_sensor_spec(self.sensor)  # raises on a bad spec
         if not self.worlds:
             raise ValueError("worlds must name at least one world")
@@ -304,31 +297,13 @@ def simulate_study(
     bar = _progress(len(specs), len(specs) - len(todo), progress)
     last_index = time.perf_counter()
     try:
-        if jobs == 1 or len(todo) <= 1:
-            results = (_run_one(spec, pilots[spec.subject], config, str(study)) for spec in todo)
-            for spec, row in zip(todo, results, strict=True):
-                simulated += row.pop("duration")
-                rows[spec.key] = row
-                bar.update(1)
-                if time.perf_counter() - last_index > _INDEX_EVERY:
-                    write_trials(study, list(rows.values()))
-                    last_index = time.perf_counter()
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                pending = {
-                    pool.submit(_run_one, s, pilots[s.subject], config, str(study)): s for s in todo
-                }
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        spec = pending.pop(fut)
-                        row = fut.result()
-                        simulated += row.pop("duration")
-                        rows[spec.key] = row
-                        bar.update(1)
-                    if time.perf_counter() - last_index > _INDEX_EVERY:
-                        write_trials(study, list(rows.values()))
-                        last_index = time.perf_counter()
+        for spec, row in _flown(todo, pilots, config, study, jobs):
+            simulated += row.pop("duration")
+            rows[spec.key] = row
+            bar.update(1)
+            if time.perf_counter() - last_index > _INDEX_EVERY:
+                write_trials(study, list(rows.values()))
+                last_index = time.perf_counter()
     finally:
         bar.close()
         write_trials(study, list(rows.values()))  # the index, complete up to here
@@ -341,6 +316,21 @@ def simulate_study(
         simulated_time=simulated,
         wall_time=wall,
     )
+
+
+def _flown(todo: list[TrialSpec], pilots: dict, config: StudyConfig, study: Path, jobs: int):
+    """Yield ``(spec, row)`` as each trial of ``todo`` ends: in this process, or in
+    ``jobs`` worker processes (in the order they finish)."""
+    if jobs == 1 or len(todo) <= 1:
+        for spec in todo:
+            yield spec, _run_one(spec, pilots[spec.subject], config, str(study))
+        return
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pending = {pool.submit(_run_one, s, pilots[s.subject], config, str(study)): s for s in todo}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield pending.pop(fut), fut.result()
 
 
 def _progress(total: int, initial: int, enabled: bool):
