@@ -281,7 +281,7 @@ class RateController:
 
 
 def _fail_safe(out: np.ndarray, status: str) -> str:
-    """Fill ``out`` with the fail-safe command (as :meth:`Command.zero`)."""
+    """Fill ``out`` with the fail-safe command: zero velocity and scale, full risk."""
     out[:] = 0.0
     out[K.RISK : K.RISK_Y + 1] = 1.0
     out[K.XAX] = 1.0

@@ -85,23 +85,6 @@ class Command:
         return self.status == "ok"
 
     @classmethod
-    def zero(cls, status: str) -> Command:
-        """The fail-safe command: zero velocity, zero scale, full risk."""
-        return cls(
-            velocity=np.zeros(2),
-            scale_x=0.0,
-            scale_y=0.0,
-            risk=1.0,
-            risk_x=1.0,
-            risk_y=1.0,
-            x_axis=np.array([1.0, 0.0]),
-            y_axis=np.array([0.0, 1.0]),
-            riskiest_point=None,
-            status=status,
-            limit=1.0,
-        )
-
-    @classmethod
     def from_kernel(cls, out: np.ndarray, status: str = "ok") -> Command:
         """Build from the kernel's output vector (copied: ``out`` may be reused)."""
         v = out.tolist()
@@ -149,14 +132,6 @@ def as_vector(value, name: str) -> tuple[float, float]:
 
 
 _PLAIN_NUMBERS = (float, int, np.float64)
-
-
-def clip_stick(x: float, y: float) -> tuple[float, float]:
-    """Clip each stick axis to [-1, 1] (SPEC §2), as the kernel does."""
-    return (
-        -1.0 if x < -1.0 else 1.0 if x > 1.0 else x,
-        -1.0 if y < -1.0 else 1.0 if y > 1.0 else y,
-    )
 
 
 @functools.lru_cache(maxsize=64)
