@@ -512,10 +512,8 @@ class ScriptedInput:
     Examples
     --------
     >>> inp = ScriptedInput([((0.5, 0.0), False), ((1.0, 0.0), True)])
-    >>> [inp.read(0.01 * k) for k in range(3)]  # doctest: +NORMALIZE_WHITESPACE
-    [InputState(stick=(0.5, 0.0), button=False, status='ok'),
-     InputState(stick=(1.0, 0.0), button=True, status='ok'),
-     InputState(stick=(0.0, 0.0), button=False, status='ok')]
+    >>> [(s.stick, s.button, s.status) for s in (inp.read(0.01 * k) for k in range(3))]
+    [((0.5, 0.0), False, 'ok'), ((1.0, 0.0), True, 'ok'), ((0.0, 0.0), False, 'ok')]
     """
 
     def __init__(self, script: Callable[[float], Any] | Sequence, *, status: str = OK) -> None:
