@@ -50,6 +50,7 @@ from vsrc.app.inputs import Input
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.points import write_atomic
+from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import load_world, world_names
 from vsrc.study.protocol import TrialSpec, check_design, subject_order, subject_plan
@@ -418,9 +419,7 @@ class StudySession:
         Returns the log's path relative to the study directory.
         """
         rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-        buffer = io.BytesIO()
-        trial.log.to_parquet(buffer, index=False)
-        write_atomic(self.study / rel, buffer.getvalue())
+        write_atomic(self.study / rel, log_parquet_bytes(trial.log))
         rows = []
         if (self.study / "trials.csv").exists():
             rows = [

@@ -59,6 +59,7 @@ from vsrc.sim.trial import LOG_COLUMNS, Trial
 __all__ = [
     "FIGURE_FILE",
     "LOG_DTYPES",
+    "log_parquet_bytes",
     "LOG_FILE",
     "METRICS_FILE",
     "METRICS_SCHEMA_VERSION",
@@ -147,7 +148,7 @@ def save_trial(trial: Trial, out_dir: str | os.PathLike, *, figure: bool = True)
     """
     out = Path(out_dir)
     png = _figure_png(trial) if figure else None
-    log_bytes = _parquet_bytes(trial.log)
+    log_bytes = log_parquet_bytes(trial.log)
     record = trial_record(trial)
     text = json.dumps(record, indent=2, allow_nan=False) + "\n"
     out.mkdir(parents=True, exist_ok=True)
@@ -199,19 +200,35 @@ def load_trial_log(path: str | os.PathLike) -> pd.DataFrame:
     if missing:
         raise ValueError(f"{path}: not a trial log, missing column(s) {', '.join(missing)}")
     frame = frame[list(LOG_COLUMNS)]
-    if not isinstance(frame["status"].dtype, pd.CategoricalDtype):
-        # parquet keeps a categorical only when it has categories: an empty log's
-        # status comes back as plain strings
-        frame = frame.assign(status=frame["status"].astype("category"))
+    # As Flight.log makes it: a categorical with sorted categories (parquet gives them
+    # in order of appearance, or plain strings for an empty log).
+    frame = frame.assign(status=pd.Categorical(frame["status"].astype(str).tolist()))
     try:
         return frame.astype(LOG_DTYPES)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{path}: a column has the wrong type for a trial log: {exc}") from None
 
 
-def _parquet_bytes(log: pd.DataFrame) -> bytes:
+def log_parquet_bytes(log: pd.DataFrame) -> bytes:
+    """A trial log as the bytes of a Parquet file (read back by :func:`load_trial_log`).
+
+    Built straight from the columns' arrays (``status`` as a dictionary column, which
+    reads back as a categorical) and written with snappy but without dictionary
+    pages or statistics: a 100 Hz log of floats gains nothing from either, and this
+    takes about a quarter of the time of ``DataFrame.to_parquet``.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {}
+    for name in log.columns:
+        values = log[name]
+        if isinstance(values.dtype, pd.CategoricalDtype):
+            columns[name] = pa.DictionaryArray.from_pandas(values)
+        else:
+            columns[name] = pa.array(values.to_numpy())
     buffer = io.BytesIO()
-    log.to_parquet(buffer, engine="pyarrow", index=False)
+    pq.write_table(pa.table(columns), buffer, use_dictionary=False, write_statistics=False)
     return buffer.getvalue()
 
 

@@ -16,7 +16,6 @@ the row files on resume.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -37,6 +36,7 @@ from vsrc.pilots.population import draw_population
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.points import write_atomic
 from vsrc.sim.lidar import parse_sensor_spec
+from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world, world_names
@@ -213,9 +213,7 @@ def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir
         controller=_controller(spec.world, spec.method, config.params, config.sensor),
     )
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-    buf = io.BytesIO()
-    trial.log.to_parquet(buf, index=False)
-    write_atomic(Path(study_dir) / rel, buf.getvalue())
+    write_atomic(Path(study_dir) / rel, log_parquet_bytes(trial.log))
     row = {
         **spec.as_dict(),
         **trial.metrics.as_dict(),
