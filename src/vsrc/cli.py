@@ -427,7 +427,7 @@ def _pilot_help() -> str:
     "--method",
     type=click.Choice(CONTROLLER_METHODS),
     required=True,
-    help="The rate-control law flying the robot (R3-RL: R3 with the rate limiter).",
+    help="The rate-control law flying the robot (R1-RL, R2-RL, R3-RL: with the rate limiter).",
 )
 @click.option("--pilot", "pilot_spec", metavar="SPEC", required=True, help=_pilot_help())
 @click.option(

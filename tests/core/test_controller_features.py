@@ -18,10 +18,27 @@ WALL = np.column_stack([np.linspace(-3, 3, 601), np.full(601, 0.45)])  # a wall 
 # --- rate limiter -------------------------------------------------------------------
 
 
-def test_r3_rl_is_r3_with_the_default_rate():
-    assert "R3-RL" in CONTROLLER_METHODS
-    ctl = RateController("R3-RL")
-    assert ctl.scale_rate == DEFAULT_SCALE_RATE == 1.0
+@pytest.mark.parametrize("method", ["R1", "R2", "R3"])
+def test_rl_method_is_its_law_with_the_default_rate(method):
+    """X-RL steps exactly like X with scale_rate = DEFAULT_SCALE_RATE, from the same state."""
+    assert f"{method}-RL" in CONTROLLER_METHODS
+    limited = RateController(f"{method}-RL", obstacles=WALL)
+    assert limited.scale_rate == DEFAULT_SCALE_RATE == 0.25
+    explicit = RateController(method, obstacles=WALL, scale_rate=0.25)
+    plain = RateController(method, obstacles=WALL)
+    rise = False
+    for k in range(60):  # pushed at the wall, then far from it: the limiter acts on the way out
+        y = 0.2 if k < 20 else -3.0
+        args = ((0.3, 1.0), (0.0, y), (0.5, 1.0))
+        a, b = limited.step(*args, t=0.01 * k), explicit.step(*args, t=0.01 * k)
+        c = plain.step(*args, t=0.01 * k)
+        np.testing.assert_array_equal(a.velocity, b.velocity)
+        assert np.hypot(*a.velocity) <= np.hypot(*c.velocity) + 1e-12
+        rise |= bool(np.hypot(*a.velocity) < np.hypot(*c.velocity) - 1e-6)
+    assert rise  # the path made the limiter bite at least once
+
+
+def test_unknown_method_is_named():
     with pytest.raises(ValueError, match="R3-RL"):
         RateController("R4")
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vsrc.pilots import PilotParams, draw_population
-from vsrc.pilots.population import DISTRIBUTIONS
+from vsrc.pilots.population import DISTRIBUTIONS, population_center
 
 
 @pytest.fixture(scope="module")
@@ -93,3 +93,42 @@ def test_a_bad_count_is_an_error(n):
 def test_a_seed_instead_of_a_generator_is_an_error():
     with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
         draw_population(3, 42)
+
+
+def test_a_moved_centre_moves_every_subject_by_the_same_factor():
+    """Subject k of a population around another centre has the same individual factors."""
+    center = population_center("delay=0.3,brake_decel=6,press_fraction=0.6")
+    base = draw_population(20, np.random.default_rng(4))
+    moved = draw_population(20, np.random.default_rng(4), center)
+    for b, m in zip(base, moved, strict=True):
+        assert m.delay == pytest.approx(b.delay * 0.3 / 0.25)
+        assert m.brake_decel == pytest.approx(b.brake_decel * 6 / 4)
+        assert m.press_fraction == pytest.approx(b.press_fraction + 0.1)  # a linear spread
+        assert m.lag == b.lag and m.expected_scale == b.expected_scale
+
+
+def test_a_centre_near_a_bound_is_cut_at_the_bound():
+    moved = draw_population(200, np.random.default_rng(0), population_center("delay=0.48"))
+    delays = np.array([p.delay for p in moved])
+    assert delays.max() == 0.5 and (delays == 0.5).any() and delays.min() < 0.48
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("speed=3", "unknown option 'speed'"),
+        ("delay=fast", "is not a number"),
+        ("delay", "use field=value"),
+        ("seed=2", "seed picks one subject"),
+        ("cruise_speed=-1", "cruise_speed must be > 0"),
+    ],
+)
+def test_a_bad_population_spec_names_what_is_wrong(spec, message):
+    with pytest.raises(ValueError, match=message) as info:
+        population_center(spec)
+    assert repr(spec) in str(info.value)
+
+
+def test_a_centre_must_be_pilot_params():
+    with pytest.raises(ValueError, match="center must be a PilotParams"):
+        draw_population(2, np.random.default_rng(0), {"delay": 0.3})

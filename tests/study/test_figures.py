@@ -205,6 +205,60 @@ def test_rankings_figure_has_three_panels_of_rank_counts():
     assert legend[:3] == ["1st choice", "2nd choice", "3rd choice"]
 
 
+PROFILE_METHODS = ("C", "H", "R1", "R1-RL")
+
+
+def _profiles():
+    """Binned exit profiles by hand: σ of C 2 (above the axis), H 1, R1 0.3 then 1 past
+    the exit, R1-RL a ramp; speed 1 m/s for all."""
+    from vsrc.study.exitprofile import binned_profile
+
+    s = np.linspace(-2.9, 1.4, 200)
+    sigma = {"C": np.full_like(s, 2.0), "H": np.ones_like(s), "R1": np.where(s < 0, 0.3, 1.0),
+             "R1-RL": np.clip(0.3 + 0.5 * s, 0.3, 1.0)}  # fmt: skip
+    return {
+        m: binned_profile([pd.DataFrame({"s": s, "sigma": v, "speed": np.ones_like(s)})])
+        for m, v in sigma.items()
+    }
+
+
+def test_exit_profile_figure_has_two_labelled_panels_and_marks_the_exit_and_target():
+    """σ on top (0 to at least 1.05), speed below, a shared x axis in metres past the exit;
+    one median line per method (dashed for -RL), the exit at 0, the target span, a legend
+    outside the axes, and triangles on the top edge for medians above the σ axis."""
+    fig = fg.exit_profile_figure(_profiles(), PROFILE_METHODS, target_spans=[(0.8, 1.2)] * 2)
+    top, bottom = fig.axes
+    assert top.get_ylabel() == "risk scale σ = |V| / |V_0| [1]"
+    assert bottom.get_ylabel() == "speed [m/s]"
+    assert bottom.get_xlabel() == "distance past the hallway exit [m]"
+    assert top.get_ylim()[0] == 0.0 and 1.05 <= top.get_ylim()[1] <= 1.6
+    assert bottom.get_xlim() == pytest.approx((-3.0, 1.5))
+    lines = [
+        ln for ln in top.lines if ln.get_label() in {f"{m} (1 trial)" for m in PROFILE_METHODS}
+    ]
+    assert [ln.get_color() for ln in lines] == [fg.method_color(m, PROFILE_METHODS)
+                                               for m in PROFILE_METHODS]  # fmt: skip
+    assert [ln.get_linestyle() for ln in lines] == ["-", "-", "-", "--"]
+    for ax in (top, bottom):
+        exits = [ln for ln in ax.lines if ln.get_gid() == "exit"]
+        assert len(exits) == 1 and exits[0].get_xdata()[0] == 0.0
+        assert len([p for p in ax.patches if p.get_gid() == "target"]) == 1  # equal spans once
+    assert any(t.get_text().strip() == "exit" for t in top.texts)
+    off = [c for c in top.collections if c.get_gid() == "off-scale"]
+    assert len(off) == 1 and np.allclose(off[0].get_offsets()[:, 1], top.get_ylim()[1])
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend[:4] == [f"{m} (1 trial)" for m in PROFILE_METHODS]
+    assert "last target" in legend and any(text.startswith("median above") for text in legend)
+
+
+def test_exit_profile_figure_keeps_sigma_to_1_05_when_no_median_exceeds_it():
+    profiles = _profiles()
+    del profiles["C"]
+    fig = fg.exit_profile_figure(profiles, PROFILE_METHODS)
+    assert fig.axes[0].get_ylim() == (0.0, 1.05)
+    assert not [p for p in fig.axes[0].patches if p.get_gid() == "target"]  # no span given
+
+
 def test_nothing_is_clipped_at_the_figure_edge(stats):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -217,6 +271,7 @@ def test_nothing_is_clipped_at_the_figure_edge(stats):
         fg.tlx_figure(tlx_summary(_tlx_frame())),
         fg.rankings_figure(ranking_summary(rankings)),
         fg.trajectories_figure({("hallway-3", "C"): [world.route]}, {"hallway-3": world}, "CH"),
+        fg.exit_profile_figure(_profiles(), PROFILE_METHODS, target_spans=[(0.8, 1.2)]),
     ]
     for fig in figs:
         canvas = FigureCanvasAgg(fig)

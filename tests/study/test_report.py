@@ -2,7 +2,8 @@
 
 The study here is synthetic (no simulator): :func:`write_synthetic_study` draws
 per-trial metrics with known method effects and writes short straight-line logs
-along each world's route.
+along each world's route, with a stick and a command whose risk scale σ is known
+(:data:`SIGMA_INSIDE` in the hallway, rising to 1 past the exit).
 """
 
 import html
@@ -13,10 +14,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats as scipy_stats
 
+from vsrc import Params
 from vsrc.sim.world import load_world
+from vsrc.study.exitprofile import exit_axis
 from vsrc.study.paper import PAPER_FINDINGS
-from vsrc.study.report import analyze, load_study, load_trajectories
+from vsrc.study.report import (
+    analyze,
+    load_logs,
+    load_study,
+    load_trajectories,
+    load_worlds,
+    study_params,
+)
 from vsrc.study.stats import METRICS
 
 pytest.importorskip("matplotlib")
@@ -35,6 +46,20 @@ EFFECTS = {
 }
 NOISE = {"t_trial": 3.0, "d_total": 0.8, "t_collision": 0.3, "d_overshoot": 0.2}
 
+SIGMA_INSIDE = 0.4
+"""σ of the synthetic logs of the R methods before the exit (C and H: 1 everywhere)."""
+
+
+def synthetic_sigma(method: str, s: np.ndarray) -> np.ndarray:
+    """The synthetic logs' risk scale at distance ``s`` [m] past the exit: 1 for C and H;
+    for X, SIGMA_INSIDE before the exit and 1 after (a jump); for X-RL a ramp of
+    0.6 per metre from SIGMA_INSIDE after the exit."""
+    if not method.startswith("R"):
+        return np.ones_like(s)
+    if method.endswith("-RL"):
+        return np.clip(SIGMA_INSIDE + 0.6 * s, SIGMA_INSIDE, 1.0)
+    return np.where(s < 0, SIGMA_INSIDE, 1.0)
+
 
 def write_synthetic_study(
     directory: Path,
@@ -46,6 +71,7 @@ def write_synthetic_study(
     incomplete: int = 1,
     tlx: bool = True,
     rankings: bool = True,
+    profile_columns: bool = True,
 ) -> Path:
     """Write a study directory: trials.csv, a few logs, tlx.csv, rankings.csv, protocol.json.
 
@@ -53,12 +79,14 @@ def write_synthetic_study(
     are the method's effect + a subject offset + noise, clipped at 0; contact and
     overshoot are zero where the effect is. The first ``logs_for`` subjects get a
     parquet log per trial (the world's route with a little sideways wobble, 0.1 s
-    steps); the last ``incomplete`` trials of subject 1 are marked incomplete.
+    steps); the last ``incomplete`` trials of subject 1 are marked incomplete. With
+    ``profile_columns`` the logs have the stick, command and target columns (σ as
+    :func:`synthetic_sigma`), without them only ``t, x, y, vx, vy, contact, button``.
     """
     rng = np.random.default_rng(seed)
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "logs").mkdir(exist_ok=True)
-    routes = {w: load_world(w).route for w in WORLDS}
+    worlds = {w: load_world(w) for w in WORLDS}
     rows = []
     for s in range(1, n_subjects + 1):
         offset = {m: rng.normal(0, NOISE[m]) for m in METRICS}
@@ -85,7 +113,7 @@ def write_synthetic_study(
                 row["log"] = ""
                 if s <= logs_for:
                     rel = f"logs/s{s:02d}-b{block}-t{trial}-{method}-{world}.parquet"
-                    _write_log(directory / rel, routes[world], rng)
+                    _write_log(directory / rel, worlds[world], method, rng, profile_columns)
                     row["log"] = rel
                 rows.append(row)
     frame = pd.DataFrame(rows)
@@ -119,26 +147,44 @@ def write_synthetic_study(
     return directory
 
 
-def _write_log(path: Path, route: np.ndarray, rng: np.random.Generator) -> None:
-    """A log along ``route``: straight segments, 5 cm steps, a small sideways wobble."""
+def _write_log(path: Path, world, method: str, rng: np.random.Generator, profile: bool) -> None:
+    """A log along the world's route: straight segments, 5 cm steps, a small sideways
+    offset; the stick points along the path at full deflection and the command is
+    ``synthetic_sigma · S_c · stick`` (Table I's S_c = 5 m/s)."""
+    route = world.route
     pieces = []
     for a, b in zip(route[:-1], route[1:], strict=True):
         n = max(2, int(np.hypot(*(b - a)) / 0.05))
         pieces.append(a + np.linspace(0, 1, n, endpoint=False)[:, None] * (b - a))
     xy = np.vstack([*pieces, route[-1:]]) + rng.normal(0, 0.03, size=(1, 2))
     n = len(xy)
-    pd.DataFrame(
-        {
-            "t": np.arange(n) * 0.1,
-            "x": xy[:, 0],
-            "y": xy[:, 1],
-            "vx": np.gradient(xy[:, 0]) / 0.1,
-            "vy": np.gradient(xy[:, 1]) / 0.1,
-            "contact": np.zeros(n, dtype=bool),
-            "button": np.zeros(n, dtype=bool),
-            "target": np.zeros(n, dtype=np.int64),
-        }
-    ).to_parquet(path, index=False)
+    columns = {
+        "t": np.arange(n) * 0.1,
+        "x": xy[:, 0],
+        "y": xy[:, 1],
+        "vx": np.gradient(xy[:, 0]) / 0.1,
+        "vy": np.gradient(xy[:, 1]) / 0.1,
+        "contact": np.zeros(n, dtype=bool),
+        "button": np.zeros(n, dtype=bool),
+    }
+    if profile:
+        step = np.gradient(xy, axis=0)
+        stick = step / np.linalg.norm(step, axis=1, keepdims=True)
+        m, e = exit_axis(world)
+        cmd = 5.0 * synthetic_sigma(method, (xy - m) @ e)[:, None] * stick
+        columns |= {"stick_x": stick[:, 0], "stick_y": stick[:, 1], "cmd_x": cmd[:, 0],
+                    "cmd_y": cmd[:, 1], "target": _targets(xy, world)}  # fmt: skip
+    pd.DataFrame(columns).to_parquet(path, index=False)
+
+
+def _targets(xy: np.ndarray, world) -> np.ndarray:
+    """The log's ``target`` column: the index of the target not yet reached at each row."""
+    out, k = np.zeros(len(xy), dtype=np.int64), 0
+    for i, p in enumerate(xy):
+        out[i] = k
+        if k < len(world.targets) and np.hypot(*(p - world.targets[k].center)) <= 0.2:
+            k += 1
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +205,7 @@ def test_analyze_writes_every_file_atomically(analysed):
     study, out, doc = analysed
     names = sorted(p.name for p in out.iterdir())
     assert names == [
+        "exit_profile.png",
         "metrics.png",
         "rankings.png",
         "report.html",
@@ -167,9 +214,15 @@ def test_analyze_writes_every_file_atomically(analysed):
         "tlx.png",
         "trajectories.png",
     ]  # no temporary files left behind
-    for name in ("metrics", "trajectories", "tlx", "rankings"):
+    for name in ("metrics", "trajectories", "exit_profile", "tlx", "rankings"):
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert doc["figures"] == ["metrics.png", "trajectories.png", "tlx.png", "rankings.png"]
+    assert doc["figures"] == [
+        "metrics.png",
+        "trajectories.png",
+        "exit_profile.png",
+        "tlx.png",
+        "rankings.png",
+    ]
 
 
 def test_the_returned_dict_is_stats_json_and_has_its_shape(analysed):
@@ -218,7 +271,7 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
     assert "<script" not in page and "<link" not in page
     assert not re.search(r"""(src|href)=["'](?!data:)""", page)
     images = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
-    assert len(images) == 4
+    assert len(images) == 5
     import base64
 
     assert all(base64.b64decode(i)[:4] == b"\x89PNG" for i in images)
@@ -383,3 +436,103 @@ def test_a_study_with_r3_and_r3_rl_gets_the_rate_limit_section(tmp_path):
                                     tlx=False, rankings=False)  # fmt: skip
     analyze(without)
     assert "R3-RL" not in (without / "report" / "report.html").read_text()
+
+
+def _figure_numbers(page: str) -> list[int]:
+    return [int(n) for n in re.findall(r"<b>Fig\. (\d+)\.</b>", page)]
+
+
+def test_every_x_and_x_rl_pair_gets_a_block_and_the_exit_profile(tmp_path):
+    """R1/R1-RL and R3/R3-RL: one row block each, the exit close-up of all four, the
+    exit profile of every method in stats.json and on the page, figures numbered 1, 2, …"""
+    methods = ("C", "R1", "R1-RL", "R3", "R3-RL")
+    study_dir = write_synthetic_study(tmp_path / "pairs", n_subjects=3, methods=methods,
+                                      tlx=False, rankings=False)  # fmt: skip
+    doc = analyze(study_dir)
+    page = (study_dir / "report" / "report.html").read_text()
+    assert "<h2>Rate-limited scale: R1 against R1-RL, R3 against R3-RL</h2>" in page
+    assert "<b>R1 → R1-RL</b>" in page and "<b>R3 → R3-RL</b>" in page
+    assert "paths at the hallway exit, R1, R1-RL, R3, R3-RL" in page
+    assert "a jump of σ at 0 is what the limiter removes" in page
+    assert "Scale at the hallway exit" not in page  # the profile sits in the pair section
+    assert doc["figures"] == ["metrics.png", "trajectories.png", "exit.png", "exit_profile.png"]
+    assert _figure_numbers(page) == [1, 2, 3, 4]
+    profile = doc["exit_profile"]
+    assert list(profile) == list(methods)
+    keys = {"s", "sigma_median", "sigma_q1", "sigma_q3", "speed_median", "n"}
+    assert all(keys <= set(p) for p in profile.values())
+    s = np.array(profile["C"]["s"])
+    assert s.tolist() == pytest.approx(np.arange(-2.875, 1.5, 0.25).tolist())
+
+    def sigma(method, centre):  # the median σ of the bin with that centre
+        return profile[method]["sigma_median"][int(np.argmin(abs(s - centre)))]
+
+    # synthetic_sigma: C 1; R1, R3 0.4 before the exit and 1 after; -RL a ramp
+    assert sigma("C", -1.125) == pytest.approx(1.0) and sigma("C", 0.625) == pytest.approx(1.0)
+    assert sigma("R1", -0.125) == pytest.approx(SIGMA_INSIDE)
+    assert sigma("R1", 0.375) == pytest.approx(1.0)
+    assert sigma("R1-RL", 0.375) == pytest.approx(SIGMA_INSIDE + 0.6 * 0.375, abs=0.03)
+    assert profile["R3"]["n"][int(np.argmin(abs(s - 0.125)))] > 0
+    assert (study_dir / "report" / "exit_profile.png").stat().st_size
+    assert any("Table I defaults" in n for n in doc["notes"])  # no params in protocol.json
+    # The paired test of each X-RL against X, from the subject means beside the report.
+    assert set(doc["rate_limited"]) == {"R1-RL", "R3-RL"}
+    means = pd.read_csv(study_dir / "report" / "subject_means.csv")
+    x = means[means["method"] == "R3"].set_index("subject")["t_trial"]
+    y = means[means["method"] == "R3-RL"].set_index("subject")["t_trial"].loc[x.index]
+    d = (y - x).to_numpy()
+    t = d.mean() / (d.std(ddof=1) / np.sqrt(len(d)))
+    test = doc["rate_limited"]["R3-RL"]["t_trial"]
+    # (subject_means.csv keeps 6 significant digits)
+    assert test["n"] == 3 and test["t"] == pytest.approx(t, rel=1e-3)
+    assert test["p"] == pytest.approx(2 * scipy_stats.t.sf(abs(t), len(d) - 1), rel=1e-3)
+    assert "paired t p" in page
+    assert doc["scale_rate"] == 0.25 and "rise at most 0.25 per second" in page
+
+
+def test_a_study_without_rate_limited_methods_still_shows_the_exit_profile(analysed):
+    """No X-RL: the exit profile gets a section of its own after the trajectories."""
+    _, out, doc = analysed
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "Rate-limited scale" not in page
+    assert page.index("<h2>Trajectories") < page.index("<h2>Scale at the hallway exit")
+    assert page.index("<h2>Scale at the hallway exit") < page.index("<h2>NASA-TLX")
+    assert "a flat σ ≈ 1 means there is no jump to limit" in page
+    assert list(doc["exit_profile"]) == list(METHODS)
+    assert _figure_numbers(page) == [1, 2, 3, 4, 5]
+
+
+def test_logs_without_stick_columns_give_paths_but_no_profile(tmp_path):
+    """Old logs (no stick, command, target): paths are read, profiles left out, a note says so."""
+    study_dir = write_synthetic_study(tmp_path / "old", n_subjects=2, logs_for=1, tlx=False,
+                                      rankings=False, profile_columns=False)  # fmt: skip
+    s = load_study(study_dir)
+    worlds, _ = load_worlds(WORLDS, study_dir)
+    logs = load_logs(s, worlds)
+    assert sum(len(v) for v in logs.paths.values()) == 40 and logs.profiles == {}
+    assert logs.notes == [
+        "40 trial log(s) without the columns x, y, vx, vy, stick_x, stick_y, cmd_x, cmd_y, "
+        "target: left out of the exit profile"
+    ]
+    assert load_logs(s).notes == []  # no worlds given: paths only, nothing to miss
+
+
+def test_study_params_come_from_the_protocol_or_fall_back_with_a_note(study):
+    s = load_study(study)
+    params, notes = study_params(s)
+    assert params == Params() and "Table I defaults" in notes[0]
+    recorded = type(s)(s.directory, s.trials, protocol={"config": {"params": {"S_c": 2.5}}})
+    assert study_params(recorded) == (Params(S_c=2.5), [])
+    bad = type(s)(s.directory, s.trials, protocol={"config": {"params": {"P_c": -1}}})
+    params, notes = study_params(bad)
+    assert params == Params() and "P_c must be > 0" in notes[0]
+
+
+def test_the_scale_rate_comes_from_the_protocol_or_is_the_default(study):
+    from vsrc.study.report import study_scale_rate
+
+    s = load_study(study)
+    assert study_scale_rate(s) == 0.25  # the default
+    for recorded, expected in ((1.0, 1.0), (None, 0.25), ("fast", 0.25), (-2, 0.25)):
+        other = type(s)(s.directory, s.trials, protocol={"config": {"scale_rate": recorded}})
+        assert study_scale_rate(other) == expected

@@ -1,6 +1,7 @@
 """The simulated study: files, resume, and results independent of --jobs (SPEC §10)."""
 
 import json
+from dataclasses import replace
 
 import pandas as pd
 import pytest
@@ -79,12 +80,82 @@ def test_refuses_a_directory_holding_another_study(serial):
         ({"methods": ("C", "C")}, "must not repeat"),
         ({"sensor": "sonar"}, "sensor must be"),
         ({"max_time": 0}, "max_time must be > 0"),
+        ({"population": "speed=3"}, "unknown option 'speed'"),
+        ({"scale_rate": 0.0}, "scale_rate must be a number > 0 [1/s], got 0.0"),
+        ({"scale_rate": float("inf")}, "scale_rate must be a number > 0"),
+        ({"population": "delay=0.9"}, "PilotParams.delay must be <= 0.5"),
     ],
 )
 def test_bad_configs_say_what_is_wrong(kwargs, message):
     with pytest.raises(ValueError) as info:
         StudyConfig(**kwargs)
     assert message in str(info.value)
+
+
+def test_population_moves_every_subject_and_is_part_of_the_design(serial, tmp_path):
+    """--population shifts the median subject; each subject keeps its own factors."""
+    from dataclasses import replace
+
+    from vsrc.study.simulate import plan_study
+
+    moved = replace(SMALL, population="delay=0.3,correction_gain=2")
+    _, base = plan_study(SMALL)
+    _, pilots = plan_study(moved)
+    for s in base:
+        assert pilots[s].delay == pytest.approx(base[s].delay * 0.3 / 0.25)
+        assert pilots[s].correction_gain == pytest.approx(base[s].correction_gain * 2.0)
+        assert pilots[s].cruise_speed == base[s].cruise_speed
+    d, _ = serial
+    with pytest.raises(StudyDirError, match="other settings"):  # not resumable as the old one
+        simulate_study(d, moved, jobs=1, progress=False)
+
+
+def test_scale_rate_reaches_only_the_rate_limited_methods():
+    from vsrc.core.controller import DEFAULT_SCALE_RATE
+    from vsrc.core.params import Params
+    from vsrc.study.simulate import _controller
+
+    assert _controller("hallway-1", "R1-RL", Params(), None, 0.25).scale_rate == 0.25
+    assert _controller("hallway-1", "R3-RL", Params(), None, None).scale_rate == DEFAULT_SCALE_RATE
+    assert _controller("hallway-1", "R1", Params(), None, 0.25).scale_rate is None
+    lidar = _controller("hallway-1", "R2-RL", Params(), "lidar:rate=10", 0.5)
+    assert lidar.scale_rate == 0.5 and lidar.max_data_age == pytest.approx(0.3)
+
+
+def test_the_study_records_the_rate_its_rate_limited_methods_run_at():
+    from vsrc.core.controller import DEFAULT_SCALE_RATE
+
+    assert StudyConfig(methods=("C", "R3")).scale_rate is None  # nothing to limit
+    assert StudyConfig(methods=("C", "R3")).as_dict()["scale_rate"] is None
+    assert StudyConfig(methods=("R3", "R3-RL")).scale_rate == DEFAULT_SCALE_RATE
+    assert StudyConfig(methods=("R3", "R3-RL"), scale_rate=2).scale_rate == 2.0
+
+
+def test_a_rate_limited_study_from_before_the_rate_was_recorded_ran_at_1_per_s(tmp_path):
+    """Such a study resumes only as scale_rate=1 (the old default), not as today's."""
+    config = StudyConfig(subjects=1, seed=5, methods=("R3", "R3-RL"), worlds=("hallway-1",),
+                         repetitions=1, max_time=1.0, scale_rate=1.0)  # fmt: skip
+    simulate_study(tmp_path, config, jobs=1, progress=False)
+    protocol = json.loads((tmp_path / "protocol.json").read_text())
+    del protocol["config"]["scale_rate"]
+    (tmp_path / "protocol.json").write_text(json.dumps(protocol))
+    assert simulate_study(tmp_path, config, jobs=1, progress=False).n_run == 0
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(tmp_path, replace(config, scale_rate=None), jobs=1, progress=False)
+
+
+def test_a_study_from_before_the_newer_options_resumes(serial, tmp_path):
+    """A protocol.json without the later config keys is the same study as their defaults."""
+    import shutil
+
+    d, _ = serial
+    old = tmp_path / "old"
+    shutil.copytree(d, old)
+    protocol = json.loads((old / "protocol.json").read_text())
+    for key in ("population", "sensor", "scale_rate"):
+        del protocol["config"][key]
+    (old / "protocol.json").write_text(json.dumps(protocol))
+    assert simulate_study(old, SMALL, jobs=1, progress=False).n_run == 0
 
 
 def test_cli_simulate_and_analyze(tmp_path):
@@ -104,5 +175,7 @@ def test_cli_simulate_and_analyze(tmp_path):
     assert (out / "report" / "report.html").exists()
     result = runner.invoke(main, ["study", "simulate", "--methods", "C,X", "--out", str(out)])
     assert result.exit_code != 0 and "unknown method(s) X" in result.output
+    result = runner.invoke(main, ["study", "simulate", "--population", "delay", "--out", str(out)])
+    assert result.exit_code != 0 and "population spec 'delay'" in result.output
     result = runner.invoke(main, ["study", "analyze", str(tmp_path)])
     assert result.exit_code != 0 and "trials.csv" in result.output

@@ -13,18 +13,26 @@ from vsrc.core.params import Params
 
 __all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController"]
 
-DEFAULT_SCALE_RATE: float = 1.0
-"""Default rise limit of the rate-limited scale [1/s]: from 0 to full scale in 1 s.
+DEFAULT_SCALE_RATE: float = 0.25
+"""Default rise limit of the rate-limited scale [1/s]: from 0 to full scale in 4 s.
 
-About four times a human's visuomotor reaction time (~0.25 s): slow enough that an
-operator sees the robot speed up and can ease off the stick before it has gained
-much, fast enough to cost little time where the risk falls gradually."""
+Chosen from the simulated sweep of ``docs/overshoot.md`` (``make overshoot``): the
+fastest rate of 0.125, 0.25, 0.5, 1 and 2 /s at which R3-RL cuts R3's exit overshoot
+by at least a third, where the synthetic subjects overshoot, while trial time grows
+by at most 10 % (measured: −93 %, +4 %; on a held-out seed −82 %, +6 %). At 1 /s, the
+first choice (four reaction times), the limiter barely acts at the hallway exit,
+because R1's scale there already recovers at about that rate.
 
-LIMITED_METHODS: dict[str, str] = {"R3-RL": "R3"}
-"""Methods that are a law plus the rate limiter at :data:`DEFAULT_SCALE_RATE`."""
+"""
+LIMITED_METHODS: dict[str, str] = {"R1-RL": "R1", "R2-RL": "R2", "R3-RL": "R3"}
+"""Methods that are a risk law plus the rate limiter at :data:`DEFAULT_SCALE_RATE`.
+
+``R3-RL`` is the paper's proposed fix (SPEC §12); ``R1-RL`` and ``R2-RL`` put the same
+limiter on the other risk laws, so a study can test it where the scale does jump (C and
+H have no risk scale to limit)."""
 
 CONTROLLER_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
-"""Every method a :class:`RateController` runs: the paper's five and R3-RL."""
+"""Every method a :class:`RateController` runs: the paper's five and R1-RL, R2-RL, R3-RL."""
 
 
 class RateController:
@@ -32,9 +40,9 @@ class RateController:
 
     Parameters
     ----------
-    method : {"C", "H", "R1", "R2", "R3", "R3-RL"}
+    method : {"C", "H", "R1", "R2", "R3", "R1-RL", "R2-RL", "R3-RL"}
         The law (see :func:`vsrc.command`); ``"R3-RL"`` is R3 with the rate
-        limiter at :data:`DEFAULT_SCALE_RATE`.
+        limiter at :data:`DEFAULT_SCALE_RATE` (likewise ``"R1-RL"``, ``"R2-RL"``).
     params : Params, optional
         Law parameters; Table I defaults when omitted.
     obstacles : array_like, shape (N, 2), optional
@@ -44,7 +52,7 @@ class RateController:
         near the robot.
     scale_rate : float, optional
         Rate limit [1/s] on the rise of the risk scale, for any method (see Notes);
-        None (the default, except for R3-RL) for no limit.
+        None (the default, except for the ``-RL`` methods) for no limit.
     max_data_age : float, optional
         Oldest scan [s] the law may use (see Notes); None for no check.
     dt : float

@@ -32,14 +32,14 @@ True
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from vsrc.pilots.synthetic import PilotParams
+from vsrc.pilots.synthetic import _RANGES, PilotParams
 
-__all__ = ["DISTRIBUTIONS", "Spread", "draw_population"]
+__all__ = ["DISTRIBUTIONS", "Spread", "draw_population", "population_center"]
 
 _CUT = 2.0  # truncation of every factor [standard deviations]
 
@@ -91,7 +91,9 @@ DISTRIBUTIONS: dict[str, Spread] = {
 _OWN = [name for name, s in DISTRIBUTIONS.items() if s.factor == "own"]
 
 
-def draw_population(n: int, rng: np.random.Generator) -> list[PilotParams]:
+def draw_population(
+    n: int, rng: np.random.Generator, center: PilotParams | None = None
+) -> list[PilotParams]:
     """Draw ``n`` individual synthetic subjects.
 
     Parameters
@@ -100,11 +102,16 @@ def draw_population(n: int, rng: np.random.Generator) -> list[PilotParams]:
         Number of subjects, ``≥ 0``.
     rng : numpy.random.Generator
         The only source of randomness; the same state gives the same subjects.
+    center : PilotParams, optional
+        The median subject the population is drawn around; the :class:`PilotParams`
+        defaults when omitted. A sensitivity analysis moves it (``vsrc study
+        simulate --population``); each subject keeps the same factors, so subject
+        ``k`` of two populations differs only by the move of the centre.
 
     Returns
     -------
     list of PilotParams
-        One per subject; fields not in :data:`DISTRIBUTIONS` keep their defaults.
+        One per subject; fields not in :data:`DISTRIBUTIONS` keep ``center``'s values.
 
     Raises
     ------
@@ -116,18 +123,21 @@ def draw_population(n: int, rng: np.random.Generator) -> list[PilotParams]:
     Each factor is ``z = Φ⁻¹(U)`` with ``U`` uniform on ``[Φ(−2), Φ(2)]`` (a standard
     normal truncated at ±2 by inversion, so every subject uses the same number of
     draws); a field is ``default · exp(sign · sd · z)`` (log scale) or ``default +
-    sign · sd · z`` (linear). One row of ``1 + len(own factors)`` uniforms per
-    subject, boldness first.
+    sign · sd · z`` (linear), cut at the field's upper bound (``delay ≤ 0.5 s``,
+    ``press_fraction ≤ 1``) when a moved centre lies near it. One row of
+    ``1 + len(own factors)`` uniforms per subject, boldness first.
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
         raise ValueError(f"n must be an integer >= 0 (subjects), got {n!r}")
     n = int(n)
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if center is not None and not isinstance(center, PilotParams):
+        raise ValueError(f"center must be a PilotParams, got {type(center).__name__}")
     lo, hi = ndtr(-_CUT), ndtr(_CUT)
     u = rng.random((n, 1 + len(_OWN)))
     z = ndtri(lo + (hi - lo) * u)
-    defaults = PilotParams()
+    defaults = PilotParams() if center is None else center
     out = []
     for row in z:
         factors = {"boldness": row[0]}
@@ -140,6 +150,52 @@ def draw_population(n: int, rng: np.random.Generator) -> list[PilotParams]:
                 continue
             zf = own[f.name] if spread.factor == "own" else factors[spread.factor]
             shift = spread.sign * spread.sd * float(zf)
-            values[f.name] = base * float(np.exp(shift)) if spread.log else base + shift
-        out.append(PilotParams(**values))
+            value = base * float(np.exp(shift)) if spread.log else base + shift
+            values[f.name] = min(value, _RANGES[f.name][2])  # a centre near a bound
+        out.append(replace(defaults, **values))
     return out
+
+
+def population_center(spec: str | None) -> PilotParams:
+    """The median subject a ``--population`` spec names: ``field=value,...``.
+
+    Parameters
+    ----------
+    spec : str or None
+        Comma-separated :class:`PilotParams` fields and values (in the field's unit);
+        None or ``""`` for the defaults.
+
+    Raises
+    ------
+    ValueError
+        For an unknown field, a value that is not a number in range, or a malformed
+        item; the message names it.
+
+    Examples
+    --------
+    >>> population_center("delay=0.35, correction_gain=3").delay
+    0.35
+    >>> population_center(None) == PilotParams()
+    True
+    >>> population_center("seed=3")
+    Traceback (most recent call last):
+    ...
+    ValueError: population spec 'seed=3': seed picks one subject, not a population centre
+    """
+    if spec is None or not spec.strip():
+        return PilotParams()
+    from vsrc.pilots import parse_pilot_spec
+    from vsrc.pilots.synthetic import SyntheticPilot
+
+    try:
+        _, options = parse_pilot_spec(f"synthetic:{spec}")
+    except ValueError:
+        raise ValueError(f"population spec {spec!r}: use field=value,field=value") from None
+    if "seed" in options:
+        raise ValueError(
+            f"population spec {spec!r}: seed picks one subject, not a population centre"
+        )
+    try:
+        return SyntheticPilot.from_options(**options).params
+    except ValueError as e:
+        raise ValueError(f"population spec {spec!r}: {e}") from None

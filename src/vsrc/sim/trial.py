@@ -280,7 +280,7 @@ def run_trial(
     Parameters
     ----------
     world : World, or a built-in name or TOML path
-    method : {"C", "H", "R1", "R2", "R3", "R3-RL"}
+    method : {"C", "H", "R1", "R2", "R3", "R1-RL", "R2-RL", "R3-RL"}
     pilot : Pilot
         Any object with ``reset(world, rng)`` and ``act(obs) -> (stick, button)``.
     params : Params, optional

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from vsrc.app.cli import run as run_session_command
+from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
 
 __all__ = ["study"]
@@ -41,10 +42,36 @@ def study() -> None:
     default=None,
     help="'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]' [default: map].",
 )
+@click.option(
+    "--scale-rate",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Rise limit of the R1-RL, R2-RL, R3-RL risk scale [1/s] "
+    f"[default: {DEFAULT_SCALE_RATE:g}].",
+)
+@click.option(
+    "--population",
+    default=None,
+    metavar="FIELD=VALUE,...",
+    help="Move the centre of the synthetic population, e.g. 'delay=0.35,correction_gain=3' "
+    "(PilotParams fields; docs/pilot.md) [default: the documented median subject].",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
-def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, sensor, no_progress, out) -> None:
+def simulate_cmd(
+    subjects,
+    seed,
+    methods,
+    worlds,
+    jobs,
+    max_time,
+    sensor,
+    scale_rate,
+    population,
+    no_progress,
+    out,
+) -> None:
     """Run the simulated within-subject study (SPEC §10) into OUT."""
     from vsrc.study.simulate import StudyConfig, simulate_study
     from vsrc.study.storage import StudyDirError
@@ -57,6 +84,8 @@ def simulate_cmd(subjects, seed, methods, worlds, jobs, max_time, sensor, no_pro
             seed=seed,
             max_time=max_time,
             sensor=sensor,
+            scale_rate=scale_rate,
+            population=population,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),
         )

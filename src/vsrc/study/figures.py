@@ -9,6 +9,9 @@
   per method.
 - :func:`rankings_figure` — the paper's ranking figure: per question, how many
   subjects gave each rank to each method.
+- :func:`exit_figure` — close-ups of the hallway exit: every trial's path there.
+- :func:`exit_profile_figure` — the risk scale and the speed against distance
+  past the hallway exit (:mod:`vsrc.study.exitprofile`), per method.
 
 matplotlib is imported only when a function here is called. Figures are built with
 the object-oriented API (``matplotlib.figure.Figure``), never through pyplot, so no
@@ -35,11 +38,14 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from vsrc.sim.world import World
+    from vsrc.study.exitprofile import ExitProfile
     from vsrc.study.stats import RankingSummary, StudyStats, TlxSummary
 
 __all__ = [
     "METHOD_COLORS",
     "draw_metric",
+    "exit_figure",
+    "exit_profile_figure",
     "method_color",
     "metrics_figure",
     "rankings_figure",
@@ -500,6 +506,7 @@ def exit_figure(
     *,
     half_width: float = 2.5,
     panel_width: float = 3.2,
+    color_order: Sequence[str] | None = None,
 ) -> Figure:
     """Close-ups of the hallway exit: every trial's path under each of ``methods``.
 
@@ -507,6 +514,26 @@ def exit_figure(
     ``half_width`` [m] each way; the methods' paths overlaid in their colours. This
     is where the paper saw the overshoot of the last target (§IV) and where a
     rate-limited scale should make a difference.
+
+    Parameters
+    ----------
+    paths : mapping of (world, method) to sequence of array_like, shape (N, 2)
+        Each trial's positions [m].
+    worlds : mapping of str to World or None
+        The panels, in order; worlds that are None are skipped.
+    methods : sequence of str
+        The methods whose paths are drawn.
+    half_width : float
+        Half the side of each close-up [m].
+    panel_width : float
+        Width of one panel [inch].
+    color_order : sequence of str, optional
+        The study's methods, so that spare colours (:func:`method_color`) match the
+        other figures; default ``methods``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     _matplotlib()
     from matplotlib.collections import LineCollection
@@ -515,6 +542,7 @@ def exit_figure(
 
     from vsrc.sim.graphics import draw_world
 
+    palette = list(methods if color_order is None else color_order)
     names = [n for n, w in worlds.items() if w is not None]
     fig = Figure(figsize=(panel_width * max(len(names), 1), panel_width + 0.9),
                  layout="constrained")  # fmt: skip
@@ -529,7 +557,7 @@ def exit_figure(
             ax.add_collection(
                 LineCollection(
                     trials,
-                    colors=method_color(method, methods),
+                    colors=method_color(method, palette),
                     linewidths=0.7,
                     alpha=0.45,
                     zorder=2.5,
@@ -543,7 +571,128 @@ def exit_figure(
         ax.set_xlabel("x [m]", fontsize=8)
         ax.set_ylabel("y [m]", fontsize=8)
         ax.tick_params(labelsize=7)
-    handles = [Line2D([], [], color=method_color(m, methods), lw=1.5, label=m) for m in methods]
+    handles = [Line2D([], [], color=method_color(m, palette), lw=1.5, label=m) for m in methods]
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
                title="trial paths at the hallway exit; last target in red")  # fmt: skip
+    return fig
+
+
+def _profile_band(ax: Axes, x: np.ndarray, mid, lo, hi, color: str, label: str, ls: str) -> None:
+    """One method's median line and its inter-quartile band on ``ax``."""
+    ax.fill_between(x, lo, hi, color=color, alpha=0.18, lw=0, zorder=2)
+    ax.plot(x, mid, color=color, lw=1.6, ls=ls, marker="o", ms=2.8, label=label, zorder=3)
+
+
+def _mark_off_scale(ax: Axes, x: np.ndarray, y: np.ndarray, top: float, color: str) -> bool:
+    """Triangles at the top edge where ``y`` is above ``top``; True if any."""
+    above = np.isfinite(y) & (y > top)
+    if above.any():
+        ax.scatter(x[above], np.full(above.sum(), top), marker="^", s=22, color=color,
+                   clip_on=False, zorder=4, gid="off-scale")  # fmt: skip
+    return bool(above.any())
+
+
+def _sigma_top(profiles: Sequence[ExitProfile], cap: float = 1.6) -> float:
+    """1.05, raised to show every median σ up to ``cap`` (σ is ≤ 1 for every law but
+    may exceed it in logs from elsewhere, e.g. a law the analysis does not know)."""
+    medians = [p.sigma_median[np.isfinite(p.sigma_median)] for p in profiles]
+    high = max((float(m.max()) for m in medians if m.size), default=0.0)
+    return float(np.clip(1.05 * high, 1.05, cap))
+
+
+def exit_profile_figure(
+    profiles_by_method: Mapping[str, ExitProfile],
+    methods: Sequence[str],
+    *,
+    target_spans: Sequence[tuple[float, float]] = (),
+    sigma_top: float | None = None,
+    width: float = 8.5,
+) -> Figure:
+    """The risk scale and the speed against distance past the hallway exit, per method.
+
+    Two panels sharing the x axis ``s`` (distance past the exit along ``ê``, the
+    direction from the exit's midpoint to the last target [m]): on top the risk
+    scale ``σ = |V| / |V_0|`` [1] (the commanded speed as a share of the same law's
+    without risk, :func:`vsrc.study.exitprofile.risk_scale`), below the robot's
+    speed [m/s]. For each method: the median over the pooled ticks of every trial's
+    last leg (line; dashed for the rate-limited ``-RL`` methods) and the
+    inter-quartile range (band). A dashed vertical line marks the exit (``s = 0``), a
+    red span each world's last target (centre ± radius), a dotted line σ = 1 (no risk
+    scaling: C and H). A jump of σ at 0 is what a rate limiter removes; a flat σ ≈ 1
+    means there is no jump to limit. A median above the σ axis is marked by a
+    triangle on its top edge.
+
+    Parameters
+    ----------
+    profiles_by_method : mapping of str to ExitProfile
+        From :func:`vsrc.study.exitprofile.binned_profile`, by method.
+    methods : sequence of str
+        The methods to draw, in order (missing ones are skipped); also fixes the
+        spare colours (:func:`method_color`).
+    target_spans : sequence of (float, float)
+        Where last targets lie along ``s`` [m]
+        (:func:`vsrc.study.exitprofile.target_span`); equal spans are drawn once,
+        none when empty.
+    sigma_top : float, optional
+        Upper limit of the σ axis [1]; default 1.05, raised up to 1.6 to show
+        medians above 1.
+    width : float
+        Figure width [inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    _matplotlib()
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    from vsrc.sim.graphics import TARGET_COLOR
+
+    fig = Figure(figsize=(width, 0.68 * width), layout="constrained")
+    ax_sigma, ax_speed = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1.15, 1]})
+    drawn = [m for m in methods if m in profiles_by_method]
+    if sigma_top is None:
+        sigma_top = _sigma_top([profiles_by_method[m] for m in drawn])
+    off_scale = False
+    speed_top = 0.0
+    for m in drawn:
+        p = profiles_by_method[m]
+        color = method_color(m, methods)
+        ls = "--" if m.endswith("-RL") else "-"
+        label = f"{m} ({p.trials} trial{'' if p.trials == 1 else 's'})"
+        _profile_band(ax_sigma, p.s, p.sigma_median, p.sigma_q1,
+                      np.minimum(p.sigma_q3, sigma_top), color, label, ls)  # fmt: skip
+        off_scale |= _mark_off_scale(ax_sigma, p.s, p.sigma_median, sigma_top, color)
+        _profile_band(ax_speed, p.s, p.speed_median, p.speed_q1, p.speed_q3, color, label, ls)
+        if np.isfinite(p.speed_q3).any():
+            speed_top = max(speed_top, float(np.nanmax(p.speed_q3)))
+    spans = sorted({(round(lo, 3), round(hi, 3)) for lo, hi in target_spans})
+    for ax in (ax_sigma, ax_speed):
+        for lo, hi in spans:
+            ax.axvspan(lo, hi, color=TARGET_COLOR, alpha=0.12, lw=0, zorder=1, gid="target")
+        ax.axvline(0.0, color="0.25", ls="--", lw=1.0, zorder=1.5, gid="exit")
+        ax.grid(color="0.92", zorder=0)
+        ax.set_axisbelow(True)
+    ax_sigma.axhline(1.0, color="0.45", ls=":", lw=0.9, zorder=1.5)
+    ax_sigma.text(0.0, 0.02, " exit", transform=ax_sigma.get_xaxis_transform(), ha="left",
+                  va="bottom", fontsize=8, color="0.25")  # fmt: skip
+    if drawn:
+        edges = profiles_by_method[drawn[0]].edges
+        ax_speed.set_xlim(float(edges[0]), float(edges[-1]))
+    ax_sigma.set_ylim(0.0, sigma_top)
+    ax_sigma.set_ylabel("risk scale σ = |V| / |V_0| [1]")
+    ax_sigma.set_title("Scale and speed on the last leg (median; band: quartiles)",
+                       loc="left", fontsize=10)  # fmt: skip
+    ax_speed.set_ylim(0.0, speed_top * 1.08 if speed_top > 0 else 1.0)
+    ax_speed.set_ylabel("speed [m/s]")
+    ax_speed.set_xlabel("distance past the hallway exit [m]")
+    handles, labels = ax_sigma.get_legend_handles_labels()
+    if spans:
+        handles.append(Patch(color=TARGET_COLOR, alpha=0.25, label="last target"))
+    if off_scale:
+        handles.append(ax_sigma.scatter([], [], marker="^", s=22, color="0.3",
+                                        label=f"median above {sigma_top:.2f}"))  # fmt: skip
+    fig.legend(handles=handles, loc="outside right upper", frameon=False, title="method",
+               fontsize=8, title_fontsize=9)  # fmt: skip
     return fig

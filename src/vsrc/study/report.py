@@ -9,6 +9,7 @@ study directory (the same layout for simulated and real studies)::
     DIR/tlx.csv         optional: subject, block, method and the six TLX subscales
     DIR/rankings.csv    optional: subject, question, method, rank
     DIR/protocol.json   optional: the method order (``methods`` or ``config.methods``)
+                        and the laws' parameters (``config.params``)
 
 and writes to the report directory (default ``DIR/report``)::
 
@@ -16,6 +17,9 @@ and writes to the report directory (default ``DIR/report``)::
     subject_means.csv   each subject's mean of each metric per method
     metrics.png         the paper's Fig. 5
     trajectories.png    every trial's path, per world and method (when logs exist)
+    exit.png            paths at the hallway exit under each X and X-RL (when both exist)
+    exit_profile.png    risk scale and speed against distance past the exit, per method
+                        (when logs with stick and command columns exist)
     tlx.png             NASA-TLX (when tlx.csv exists)
     rankings.png        the rankings (when rankings.csv exists)
     report.html         one self-contained page: figures embedded, no external files
@@ -32,14 +36,22 @@ import json
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from vsrc.core.params import Params
 from vsrc.points import write_atomic
+from vsrc.study.exitprofile import (
+    PROFILE_COLUMNS,
+    ExitProfile,
+    binned_profile,
+    exit_profile,
+    target_span,
+)
 from vsrc.study.paper import Comparison, compare_with_paper
 from vsrc.study.stats import (
     ALPHA,
@@ -47,11 +59,26 @@ from vsrc.study.stats import (
     METRIC_NAMES,
     METRIC_UNITS,
     METRICS,
+    jsonable,
     study_methods,
     study_stats,
 )
 
-__all__ = ["Study", "analyze", "load_study", "load_trajectories", "load_worlds", "render_html"]
+__all__ = [
+    "Study",
+    "TrialLogs",
+    "analyze",
+    "exit_profiles",
+    "load_logs",
+    "load_study",
+    "load_trajectories",
+    "load_worlds",
+    "rate_limited_pairs",
+    "rate_limited_tests",
+    "study_scale_rate",
+    "render_html",
+    "study_params",
+]
 
 _MAX_PATH_POINTS = 800
 
@@ -161,6 +188,15 @@ def _world_order(study: Study) -> list[str]:
     return list(study_methods(present, study.declared_worlds or present))
 
 
+def _logged_worlds(study: Study) -> list[str]:
+    """The study's worlds (in order) that have at least one trial with a log."""
+    trials = study.trials
+    if "log" not in trials.columns:
+        return []
+    logged = set(trials.loc[trials["log"].notna(), "world"].astype(str))
+    return [w for w in _world_order(study) if w in logged]
+
+
 def load_worlds(names: Iterable[str], study_dir: str | os.PathLike) -> tuple[dict, list[str]]:
     """Load each world by built-in name or by path (relative paths from the study).
 
@@ -187,6 +223,151 @@ def load_worlds(names: Iterable[str], study_dir: str | os.PathLike) -> tuple[dic
     return worlds, notes
 
 
+def study_params(study: Study) -> tuple[Params, list[str]]:
+    """The laws' parameters the study ran with, from ``protocol.json``'s ``config.params``.
+
+    Returns
+    -------
+    params : Params
+        The recorded parameters, or the Table I defaults when the protocol records
+        none (or records values Params rejects).
+    notes : list of str
+        Empty when the recorded parameters were used, else one note saying why not.
+    """
+    p = study.protocol or {}
+    recorded = (p.get("config") or {}).get("params", p.get("params"))
+    if not isinstance(recorded, dict):
+        return Params(), ["protocol.json records no law parameters: the exit profile uses "
+                          "the Table I defaults (Params())"]  # fmt: skip
+    known = {f.name for f in fields(Params)}
+    try:
+        return Params(**{k: v for k, v in recorded.items() if k in known}), []
+    except (TypeError, ValueError) as e:
+        return Params(), [f"protocol.json's law parameters rejected ({e}): the exit profile "
+                          "uses the Table I defaults (Params())"]  # fmt: skip
+
+
+def study_scale_rate(study: Study) -> float:
+    """The rise limit [1/s] of the study's rate-limited methods, from ``protocol.json``
+    (``config.scale_rate``); :data:`~vsrc.core.controller.DEFAULT_SCALE_RATE` when it
+    records none."""
+    from vsrc.core.controller import DEFAULT_SCALE_RATE
+
+    rate = ((study.protocol or {}).get("config") or {}).get("scale_rate")
+    if isinstance(rate, int | float) and not isinstance(rate, bool) and math.isfinite(rate):
+        return float(rate) if rate > 0 else DEFAULT_SCALE_RATE
+    return DEFAULT_SCALE_RATE
+
+
+@dataclass(frozen=True)
+class TrialLogs:
+    """What :func:`load_logs` took from the trial logs, by ``(world, method)``.
+
+    Attributes
+    ----------
+    paths : dict of (str, str) to list of ndarray, shape (N, 2)
+        Each trial's positions [m], thinned to at most 800 points.
+    profiles : dict of (str, str) to list of pandas.DataFrame
+        Each trial's :func:`~vsrc.study.exitprofile.exit_profile` (columns ``s``,
+        ``sigma``, ``speed``), for trials whose world loaded and whose log has the
+        stick and command columns.
+    notes : list of str
+        Logs that are missing, unreadable or without those columns, counted.
+    """
+
+    paths: dict[tuple[str, str], list[np.ndarray]]
+    profiles: dict[tuple[str, str], list[pd.DataFrame]]
+    notes: list[str]
+
+
+def _read_log(path: Path, wanted: Sequence[str]) -> pd.DataFrame:
+    """The columns of ``wanted`` that the parquet log has, in one read."""
+    import pyarrow.parquet as pq
+
+    log = pq.ParquetFile(path)
+    names = set(log.schema_arrow.names)
+    return log.read(columns=[c for c in wanted if c in names]).to_pandas()
+
+
+def _thin(xy: np.ndarray) -> np.ndarray:
+    if len(xy) <= _MAX_PATH_POINTS:
+        return xy
+    return xy[np.unique(np.linspace(0, len(xy) - 1, _MAX_PATH_POINTS).astype(int))]
+
+
+def load_logs(
+    study: Study,
+    worlds: dict | None = None,
+    params: Params | None = None,
+    *,
+    progress: bool = False,
+) -> TrialLogs:
+    """Read every trial's log once: its path and, where possible, its exit profile.
+
+    Parameters
+    ----------
+    study : Study
+    worlds : dict of str to World or None, optional
+        From :func:`load_worlds`; a trial gets an exit profile only when its world
+        is here and not None. None: paths only.
+    params : Params, optional
+        The laws' parameters for the profile's risk scale (:func:`study_params`);
+        Table I defaults if omitted.
+    progress : bool
+        Show a progress bar (tqdm) while reading.
+
+    Returns
+    -------
+    TrialLogs
+        Only the columns needed are read: ``x, y`` and, for a trial with a world,
+        :data:`~vsrc.study.exitprofile.PROFILE_COLUMNS`.
+    """
+    trials = study.trials
+    if "log" not in trials.columns or "world" not in trials.columns:
+        return TrialLogs({}, {}, ["no log column in trials.csv: no trajectories"])
+    worlds = worlds or {}
+    rows = trials[trials["log"].notna()]
+    rows_iter: Iterable = rows.itertuples(index=False)
+    if progress:
+        from tqdm import tqdm
+
+        rows_iter = tqdm(rows_iter, total=len(rows), desc="reading logs", unit="log")
+    paths: dict[tuple[str, str], list[np.ndarray]] = {}
+    profiles: dict[tuple[str, str], list[pd.DataFrame]] = {}
+    missing, unreadable, bare = 0, 0, 0
+    for row in rows_iter:
+        path = study.directory / str(row.log)
+        key = (str(row.world), str(row.method))
+        world = worlds.get(key[0])
+        if not path.is_file():
+            missing += 1
+            continue
+        try:
+            log = _read_log(path, PROFILE_COLUMNS if world is not None else ("x", "y"))
+            xy = log[["x", "y"]].to_numpy(dtype=float)
+        except Exception:  # noqa: BLE001 - any unreadable log is skipped and counted
+            unreadable += 1
+            continue
+        paths.setdefault(key, []).append(_thin(xy))
+        if world is None:
+            continue
+        if set(PROFILE_COLUMNS) <= set(log.columns):
+            profiles.setdefault(key, []).append(exit_profile(log, world, params, key[1]))
+        else:
+            bare += 1
+    notes = []
+    if missing:
+        notes.append(f"{missing} trial log(s) missing: their paths are not drawn")
+    if unreadable:
+        notes.append(f"{unreadable} trial log(s) unreadable (no x, y columns?): not drawn")
+    if bare:
+        notes.append(
+            f"{bare} trial log(s) without the columns {', '.join(PROFILE_COLUMNS)}: "
+            "left out of the exit profile"
+        )
+    return TrialLogs(paths, profiles, notes)
+
+
 def load_trajectories(
     study: Study, *, progress: bool = False
 ) -> tuple[dict[tuple[str, str], list[np.ndarray]], list[str]]:
@@ -204,39 +385,104 @@ def load_trajectories(
         Positions [m].
     notes : list of str
         Logs that are missing or unreadable, counted.
-    """
-    trials = study.trials
-    if "log" not in trials.columns or "world" not in trials.columns:
-        return {}, ["no log column in trials.csv: no trajectories"]
-    rows = trials[trials["log"].notna()]
-    rows_iter: Iterable = rows.itertuples(index=False)
-    if progress:
-        from tqdm import tqdm
 
-        rows_iter = tqdm(rows_iter, total=len(rows), desc="reading logs", unit="log")
-    paths: dict[tuple[str, str], list[np.ndarray]] = {}
-    missing, unreadable = 0, 0
-    for row in rows_iter:
-        path = study.directory / str(row.log)
-        if not path.is_file():
-            missing += 1
-            continue
-        try:
-            log = pd.read_parquet(path, columns=["x", "y"])
-        except Exception:  # noqa: BLE001 - any unreadable log is skipped and counted
-            unreadable += 1
-            continue
-        xy = log.to_numpy(dtype=float)
-        if len(xy) > _MAX_PATH_POINTS:
-            keep = np.unique(np.r_[np.linspace(0, len(xy) - 1, _MAX_PATH_POINTS).astype(int)])
-            xy = xy[keep]
-        paths.setdefault((str(row.world), str(row.method)), []).append(xy)
-    notes = []
-    if missing:
-        notes.append(f"{missing} trial log(s) missing: their paths are not drawn")
-    if unreadable:
-        notes.append(f"{unreadable} trial log(s) unreadable (no x, y columns?): not drawn")
-    return paths, notes
+    See Also
+    --------
+    load_logs : the paths and the exit profiles in one read.
+    """
+    logs = load_logs(study, progress=progress)
+    return logs.paths, logs.notes
+
+
+def exit_profiles(
+    profiles: dict[tuple[str, str], list[pd.DataFrame]], methods: Sequence[str]
+) -> dict[str, ExitProfile]:
+    """Each method's trials, pooled over the worlds and binned (default bins).
+
+    Parameters
+    ----------
+    profiles : dict of (world, method) to list of pandas.DataFrame
+        :attr:`TrialLogs.profiles`.
+    methods : sequence of str
+        The order of the result; methods without a profile are left out.
+
+    Returns
+    -------
+    dict of str to ExitProfile
+        From :func:`~vsrc.study.exitprofile.binned_profile`.
+    """
+    out = {}
+    for m in methods:
+        frames = [f for (_, method), fs in profiles.items() if method == m for f in fs]
+        if frames:
+            out[m] = binned_profile(frames)
+    return out
+
+
+def rate_limited_pairs(methods: Sequence[str]) -> list[tuple[str, str]]:
+    """Every ``(X, X-RL)`` with both present, in the order of ``X`` in ``methods``.
+
+    Examples
+    --------
+    >>> rate_limited_pairs(["C", "R1", "R3", "R3-RL", "R1-RL", "R2-RL"])
+    [('R1', 'R1-RL'), ('R3', 'R3-RL')]
+    """
+    present = set(methods)
+    return [(m, f"{m}-RL") for m in methods if f"{m}-RL" in present]
+
+
+def rate_limited_tests(
+    subject_means: pd.DataFrame, pairs: Sequence[tuple[str, str]]
+) -> dict[str, dict[str, dict]]:
+    """A paired t-test over subjects of X-RL against X, per pair and metric.
+
+    Tukey's comparisons answer for every pair of methods at once; this is the direct
+    test of the one question a rate-limited method asks (the change it makes to its
+    own law), and the only one for ``d_overshoot``, which Tukey leaves out.
+
+    Returns
+    -------
+    dict
+        ``{"X-RL": {metric: {"n", "mean_x", "mean_rl", "t", "p"}}}`` over the
+        subjects with both methods; ``t`` and ``p`` are None when every paired
+        difference is the same (e.g. no overshoot under either).
+
+    Examples
+    --------
+    >>> means = pd.DataFrame({"subject": [1, 1, 2, 2, 3, 3],
+    ...                       "method": ["R1", "R1-RL"] * 3,
+    ...                       "t_trial": [20.0, 21.0, 22.0, 22.5, 21.0, 22.5],
+    ...                       "d_total": 25.0, "d_overshoot": 0.0})
+    >>> r = rate_limited_tests(means, [("R1", "R1-RL")])["R1-RL"]
+    >>> r["t_trial"]["mean_rl"], round(r["t_trial"]["p"], 4), r["d_overshoot"]["p"]
+    (22.0, 0.0742, None)
+    """
+    from scipy import stats as sps
+
+    out: dict[str, dict[str, dict]] = {}
+    for base, limited in pairs:
+        x = subject_means[subject_means["method"] == base].set_index("subject")
+        y = subject_means[subject_means["method"] == limited].set_index("subject")
+        both = x.index.intersection(y.index)
+        tests = {}
+        for metric in ("t_trial", "d_total", "d_overshoot"):
+            a = x.loc[both, metric].to_numpy(dtype=float)
+            b = y.loc[both, metric].to_numpy(dtype=float)
+            ok = np.isfinite(a) & np.isfinite(b)
+            a, b = a[ok], b[ok]
+            t = p = None
+            if len(a) > 1 and np.ptp(b - a) > 0:
+                res = sps.ttest_rel(b, a)
+                t, p = float(res.statistic), float(res.pvalue)
+            tests[metric] = {
+                "n": int(len(a)),
+                "mean_x": float(a.mean()) if len(a) else None,
+                "mean_rl": float(b.mean()) if len(b) else None,
+                "t": t,
+                "p": p,
+            }
+        out[limited] = tests
+    return out
 
 
 # --- HTML -----------------------------------------------------------------------------------
@@ -383,31 +629,96 @@ def _notes_of(doc: dict) -> list[str]:
     return list(dict.fromkeys(notes))
 
 
-def _rate_limit_section(doc: dict, exit_png: bytes | None) -> list[str]:
-    """R3 against R3-RL (the paper's proposed fix for overshoot), from the numbers."""
+class _Figures:
+    """Figures of the page, numbered in the order they are placed (absent ones skipped)."""
+
+    def __init__(self, pngs: dict[str, bytes]) -> None:
+        self.pngs = pngs
+        self.count = 0
+
+    def __call__(self, name: str, alt: str, caption: str) -> str:
+        if not self.pngs.get(name):
+            return ""
+        self.count += 1
+        return _figure(self.pngs[name], alt, f"<b>Fig. {self.count}.</b> {caption}")
+
+
+_EXIT_PROFILE_ALT = "risk scale and speed past the hallway exit, per method"
+_EXIT_PROFILE_CAPTION = (
+    "The risk scale σ = |V| / |V_0| (top: the commanded speed as a share of what the same "
+    "law would command with no risk for the same stick, V_0 = S_c·S_h·P, or S_c·P for C; "
+    "C and H are 1, a risk law its scale) and "
+    "the robot's speed (bottom) against the distance past the hallway exit, along the "
+    "direction from the exit's midpoint to the last target, on every trial's last leg, "
+    "pooled over worlds and subjects: median over the 100 Hz ticks in 0.25 m bins (line; "
+    "dashed: rate-limited methods) and quartiles (band); ticks with |V_0| &lt; 0.05 m/s "
+    "(stick near centre) are left out of σ. Dashed line: the exit; red: the last target; "
+    "triangles: medians above the σ axis. <b>Reading it:</b> a jump of σ at 0 is what the "
+    "limiter removes; a flat σ ≈ 1 means there is no jump to limit."
+)
+
+
+def _exit_profile_table(profile: dict, methods: Sequence[str], from_s: float = -0.5) -> str:
+    """σ's median per method in the bins from ``from_s`` [m] on (where any method has data)."""
+    methods = [m for m in methods if m in profile]
+    if not methods:
+        return ""
+    s = profile[methods[0]]["s"]
+    has_data = [
+        any(profile[m]["sigma_median"][i] is not None for m in methods) for i in range(len(s))
+    ]
+    cols = [i for i, x in enumerate(s) if x >= from_s and has_data[i]]
+
+    def cell(x: float | None) -> str:
+        return "–" if x is None else f"{x:.2f}"
+
+    rows = [[_e(m), *(cell(profile[m]["sigma_median"][i]) for i in cols)] for m in methods]
+    return (
+        '<p class="note">Median σ [1] by distance past the exit (bin centres [m]); '
+        "the numbers behind the top panel, also in stats.json (exit_profile).</p>"
+        + _table(["method", *(f"{s[i]:+.3f}" for i in cols)], rows)
+    )
+
+
+def _pair_rows(doc: dict, a: str, b: str) -> list[list[str]]:
+    """The rows of one (X, X-RL) block: each metric's means, change and Tukey p."""
     rows = []
-    for metric, unit in (("t_trial", "s"), ("d_total", "m"), ("d_overshoot", "m")):
-        means = doc["metrics"].get(metric, {}).get("means", {})
-        a, b = means.get("R3"), means.get("R3-RL")
+    for metric in ("t_trial", "d_total", "d_overshoot"):
+        m = doc["metrics"].get(metric, {})
+        means = m.get("means", {})
+        x, y = means.get(a), means.get(b)
         change = "—"
-        if a is not None and b is not None and a != 0:
-            change = f"{100 * (b - a) / a:+.1f} %"
-        elif a == 0 and b == 0:
+        if x is not None and y is not None and x != 0:
+            change = f"{100 * (y - x) / x:+.1f} %"
+        elif x == 0 and y == 0:
             change = "no change (both 0)"
-        pair = next(
-            (t for t in doc["metrics"].get(metric, {}).get("tukey", [])
-             if {t["a"], t["b"]} == {"R3", "R3-RL"}),
-            None,
-        )  # fmt: skip
-        rows.append([f"{metric} [{unit}]", _f(a), _f(b), change,
-                     _p(pair["p"]) if pair else "—"])  # fmt: skip
+        pair = next((t for t in m.get("tukey", []) if {t["a"], t["b"]} == {a, b}), None)
+        paired = (doc.get("rate_limited") or {}).get(b, {}).get(metric) or {}
+        label = f"<b>{_e(a)} → {_e(b)}</b>" if not rows else ""
+        cells = [_f(x), _f(y), change, _p(pair["p"]) if pair else "—",
+                 _p(paired["p"]) if paired.get("p") is not None else "—"]  # fmt: skip
+        rows.append([label, f"{metric} [{METRIC_UNITS[metric]}]", *cells])
+    return rows
+
+
+def _rate_limit_section(doc: dict, pairs: Sequence[tuple[str, str]], fig: _Figures) -> list[str]:
+    """Each X against X-RL (the paper's proposed fix for overshoot), from the numbers."""
+    title = ", ".join(f"{_e(a)} against {_e(b)}" for a, b in pairs)
+    limited = ", ".join(_e(b) for _, b in pairs)
+    rows = [row for a, b in pairs for row in _pair_rows(doc, a, b)]
     share = doc.get("overshoot_share", {})
     parts = [
-        "<h2>Rate-limited scale: R3 against R3-RL</h2>",
-        "<p>R3-RL is R3 whose risk scale may fall at once but rise at most 1 per second "
-        "(the paper's proposed fix for the overshoot at the hallway exit). Means over "
-        "subjects; the change is R3-RL relative to R3; p from the Tukey comparison.</p>",
-        _table(["metric", "R3", "R3-RL", "change", "Tukey p"], rows),
+        f"<h2>Rate-limited scale: {title}</h2>",
+        "<p>X-RL is law X with a rate-limited risk scale: the scale may fall at once but "
+        f"rise at most {doc.get('scale_rate', 1.0):g} per second (the paper's proposed fix "
+        "for the overshoot at the "
+        f"hallway exit); here {limited}. Means over subjects; the change is X-RL relative "
+        "to X; p from the Tukey comparison of all methods, and from a paired t-test of "
+        "X-RL against X over subjects (the only test of d_overshoot here; — where every "
+        "paired difference is the same, e.g. no overshoot under either).</p>",
+        _table(
+            ["pair", "metric", "X", "X-RL", "change", "Tukey p", "paired t p"], rows, num_from=2
+        ),  # fmt: skip
     ]
     if share:
         parts.append(
@@ -415,15 +726,32 @@ def _rate_limit_section(doc: dict, exit_png: bytes | None) -> list[str]:
             + ", ".join(f"{_e(m)} {100 * v:.0f} %" for m, v in share.items())
             + ".</p>"
         )
-    if exit_png:
-        parts.append(
-            _figure(
-                exit_png,
-                "paths at the hallway exit, R3 and R3-RL",
-                "<b>Fig. 3.</b> Every trial's path near the hallway exit under R3 and R3-RL.",
-            )  # fmt: skip
+    shown = ", ".join(_e(m) for pair in pairs for m in pair)
+    parts.append(
+        fig(
+            "exit",
+            f"paths at the hallway exit, {shown}",
+            f"Every trial's path near the hallway exit under {shown}.",
         )
+    )
+    parts.append(fig("exit_profile", _EXIT_PROFILE_ALT, _EXIT_PROFILE_CAPTION))
+    if fig.pngs.get("exit_profile"):
+        parts.append(_exit_profile_table(doc.get("exit_profile") or {}, doc["methods"]))
     return parts
+
+
+def _exit_profile_section(doc: dict, fig: _Figures) -> list[str]:
+    """The exit profile on its own, for a study without rate-limited methods."""
+    if not fig.pngs.get("exit_profile"):
+        return []
+    return [
+        "<h2>Scale at the hallway exit</h2>",
+        "<p>The paper saw subjects overshoot the last target just past the hallway exit, "
+        "where the risk scale jumps up as the hallway opens. This shows whether the scale "
+        "does jump there under each method.</p>",
+        fig("exit_profile", _EXIT_PROFILE_ALT, _EXIT_PROFILE_CAPTION),
+        _exit_profile_table(doc.get("exit_profile") or {}, doc["methods"]),
+    ]
 
 
 def render_html(
@@ -443,8 +771,9 @@ def render_html(
     comparisons : sequence of Comparison
         From :func:`~vsrc.study.paper.compare_with_paper`.
     figures : dict of str to bytes
-        PNG data by name (``metrics``, ``trajectories``, ``tlx``, ``rankings``);
-        missing names are left out.
+        PNG data by name (``metrics``, ``trajectories``, ``exit``, ``exit_profile``,
+        ``tlx``, ``rankings``); missing names are left out. Figures are numbered in
+        the order they appear.
     title : str
         The study's name.
     kind : str
@@ -457,6 +786,7 @@ def render_html(
     """
     methods = doc["methods"]
     metrics = doc["metrics"]
+    fig = _Figures(figures)
     n_trials, n_done = doc.get("n_trials", 0), doc.get("n_completed", 0)
     share = 100 * n_done / n_trials if n_trials else math.nan
     who = "simulated subjects" if kind == "simulated" else "subjects"
@@ -490,10 +820,10 @@ def render_html(
     # --- performance
     parts += [
         "<h2>Performance</h2>",
-        _figure(
-            figures.get("metrics"),
+        fig(
+            "metrics",
             "box plots of the four metrics by method",
-            "<b>Fig. 1.</b> (a) trial time, (b) total distance, (c) collision time, (d) "
+            "(a) trial time, (b) total distance, (c) collision time, (d) "
             "overshoot distance, by method. Boxes: quartiles of the subject means, "
             "whiskers 1.5 IQR, points: one subject's mean each. Brackets: significant "
             "pairwise differences (Tukey's test after a significant rANOVA; collision time: "
@@ -585,28 +915,31 @@ def render_html(
     if figures.get("trajectories"):
         parts += [
             "<h2>Trajectories</h2>",
-            _figure(
-                figures["trajectories"],
+            fig(
+                "trajectories",
                 "every trial's path per world and method",
-                "<b>Fig. 2.</b> Every trial's path (thin lines) over its world; rows: worlds, "
+                "Every trial's path (thin lines) over its world; rows: worlds, "
                 "columns: methods. Targets in red, numbered in visiting order; the exit "
                 "dashed; the start in green.",
             ),
         ]
 
-    # --- the rate-limited scale against R3
-    if "R3" in methods and "R3-RL" in methods:
-        parts += _rate_limit_section(doc, figures.get("exit"))
+    # --- the scale at the exit: each X against X-RL, or the profile alone
+    pairs = rate_limited_pairs(methods)
+    if pairs:
+        parts += _rate_limit_section(doc, pairs, fig)
+    else:
+        parts += _exit_profile_section(doc, fig)
 
     # --- questionnaires
     tlx = doc.get("tlx")
     parts.append("<h2>NASA-TLX</h2>")
     if tlx:
         parts.append(
-            _figure(
-                figures.get("tlx"),
+            fig(
+                "tlx",
                 "NASA-TLX bars per method",
-                "<b>Fig. 3.</b> NASA-TLX ratings per method, mean ± sd over subjects; raw "
+                "NASA-TLX ratings per method, mean ± sd over subjects; raw "
                 "TLX is the mean of the six subscales. Lower is less workload "
                 "(performance: 0 = perfect).",
             )
@@ -630,10 +963,10 @@ def render_html(
     parts.append("<h2>Rankings</h2>")
     if rk:
         parts.append(
-            _figure(
-                figures.get("rankings"),
+            fig(
+                "rankings",
                 "ranking histograms",
-                "<b>Fig. 4.</b> How many subjects gave each rank to each method: (a) "
+                "How many subjects gave each rank to each method: (a) "
                 "favourite, (b) for a more complicated task, (c) to finish a task quickly.",
             )
         )
@@ -696,7 +1029,11 @@ def analyze(
     dict
         The ``stats.json`` document (as ``json.load`` would return it): the shape of
         :meth:`~vsrc.study.stats.StudyStats.to_dict` plus ``paper_comparison`` (one
-        row per finding), ``figures`` (the PNG files written) and the notes.
+        row per finding), ``exit_profile`` (per method with profiled logs,
+        :meth:`~vsrc.study.exitprofile.ExitProfile.to_dict`: bin centres ``s`` [m],
+        ``sigma_median``, ``sigma_q1``, ``sigma_q3`` [1], ``speed_median``,
+        ``speed_q1``, ``speed_q3`` [m/s], ``n``, ``n_sigma``, ``n_trials``; NaN as
+        null), ``overshoot_share``, ``figures`` (the PNG files written) and the notes.
 
     Raises
     ------
@@ -714,17 +1051,29 @@ def analyze(
         )
     except ValueError as e:
         raise ValueError(f"{study.directory}: {e}") from None
-    paths, path_notes = load_trajectories(study, progress=progress)
-    world_names = [w for w in _world_order(study) if any(k[0] == w for k in paths)]
-    worlds, world_notes = load_worlds(world_names, study.directory)
+    worlds, world_notes = load_worlds(_logged_worlds(study), study.directory)
+    params, param_notes = study_params(study)
+    logs = load_logs(study, worlds, params, progress=progress)
+    paths = logs.paths
+    drawn = {w: world for w, world in worlds.items() if any(k[0] == w for k in paths)}
+    profiles = exit_profiles(logs.profiles, stats.methods)
+    pairs = rate_limited_pairs(stats.methods)
 
     pngs: dict[str, bytes] = {"metrics": _png(lambda: fg.metrics_figure(stats), dpi)}
     if paths:
         pngs["trajectories"] = _png(
-            lambda: fg.trajectories_figure(paths, worlds, stats.methods), dpi
+            lambda: fg.trajectories_figure(paths, drawn, stats.methods), dpi
         )
-    if paths and {"R3", "R3-RL"} <= set(stats.methods):
-        pngs["exit"] = _png(lambda: fg.exit_figure(paths, worlds, ["R3", "R3-RL"]), dpi)
+    if paths and pairs:
+        shown = [m for pair in pairs for m in pair]
+        pngs["exit"] = _png(
+            lambda: fg.exit_figure(paths, drawn, shown, color_order=stats.methods), dpi
+        )
+    if profiles:
+        spans = [target_span(worlds[w]) for w in dict.fromkeys(w for w, _ in logs.profiles)]
+        pngs["exit_profile"] = _png(
+            lambda: fg.exit_profile_figure(profiles, stats.methods, target_spans=spans), dpi
+        )
     if stats.tlx is not None:
         pngs["tlx"] = _png(lambda: fg.tlx_figure(stats.tlx), dpi)
     if stats.rankings is not None:
@@ -732,7 +1081,12 @@ def analyze(
 
     comparisons = compare_with_paper(stats)
     doc = stats.to_dict()
-    doc["notes"] = [*doc["notes"], *path_notes, *world_notes]
+    doc["notes"] = [*doc["notes"], *logs.notes, *world_notes]
+    if profiles:
+        doc["notes"] += param_notes
+    doc["exit_profile"] = {m: p.to_dict() for m, p in profiles.items()}
+    doc["rate_limited"] = jsonable(rate_limited_tests(stats.subject_means, pairs))
+    doc["scale_rate"] = study_scale_rate(study)
     doc["paper_comparison"] = [c.as_dict() for c in comparisons]
     done = study.trials[study.trials["completed"].astype(bool)]
     doc["overshoot_share"] = {

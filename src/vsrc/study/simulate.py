@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from vsrc import __version__
-from vsrc.core.controller import RateController
+from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateController
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
-from vsrc.pilots.population import draw_population
+from vsrc.pilots.population import draw_population, population_center
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.points import write_atomic
 from vsrc.sim.lidar import parse_sensor_spec
@@ -52,6 +52,20 @@ from vsrc.study.storage import (
 )
 
 __all__ = ["StudyConfig", "StudySummary", "simulate_study"]
+
+_NEWER_DEFAULTS = {"sensor": None, "population": None}
+"""Config keys added after the first release, as a study that predates them has them."""
+_OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recorded
+
+
+def _upgraded(config: dict) -> dict:
+    """A ``protocol.json`` config as this version would write it for the same study."""
+    config = {**_NEWER_DEFAULTS, **config}
+    if "scale_rate" not in config:
+        limited = any(m in LIMITED_METHODS for m in config.get("methods", ()))
+        config["scale_rate"] = _OLD_SCALE_RATE if limited else None
+    return config
+
 
 _INDEX_EVERY = 1.0  # [s] between rewrites of trials.csv (each trial's own files are immediate)
 
@@ -79,6 +93,17 @@ class StudyConfig:
     sensor : str, optional
         ``"lidar[:key=value,...]"`` to fly with a simulated LIDAR; None for the
         perfect map.
+    scale_rate : float, optional
+        Rise limit [1/s] of the rate-limited methods' risk scale (``R1-RL``,
+        ``R2-RL``, ``R3-RL``); None for
+        :data:`~vsrc.core.controller.DEFAULT_SCALE_RATE`. Stored as the rate used when
+        the study has such a method, else as None. The paper's five laws are never
+        limited.
+    population : str, optional
+        ``"field=value,..."``: move the centre of the synthetic population (the
+        median subject, :func:`~vsrc.pilots.population.population_center`) for a
+        sensitivity analysis of the operator model; None for the documented
+        defaults (``docs/pilot.md``).
     """
 
     subjects: int = 15
@@ -89,12 +114,27 @@ class StudyConfig:
     max_time: float = 300.0
     params: Params = field(default_factory=Params)
     sensor: str | None = None
+    scale_rate: float | None = None
+    population: str | None = None
 
     def __post_init__(self) -> None:
         if self.subjects < 1:
             raise ValueError(f"subjects must be >= 1, got {self.subjects}")
         check_design(self.methods, self.worlds, self.repetitions)
         parse_sensor_spec(self.sensor)  # raises on a bad spec
+        population_center(self.population)  # raises on a bad spec
+        if self.scale_rate is not None and not (
+            isinstance(self.scale_rate, int | float)
+            and math.isfinite(self.scale_rate)
+            and self.scale_rate > 0
+        ):
+            raise ValueError(f"scale_rate must be a number > 0 [1/s], got {self.scale_rate!r}")
+        # Record the rate the -RL methods run at (so protocol.json says it, and a
+        # change of the default cannot resume a study made with another), and none
+        # for a study without them.
+        limited = any(m in LIMITED_METHODS for m in self.methods)
+        rate = DEFAULT_SCALE_RATE if self.scale_rate is None else float(self.scale_rate)
+        object.__setattr__(self, "scale_rate", rate if limited else None)
         if not self.worlds:
             raise ValueError("worlds must name at least one world")
         if self.repetitions < 1:
@@ -144,7 +184,11 @@ class StudySummary:
 
 def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotParams]]:
     """Every trial of the study, and each subject's pilot."""
-    population = draw_population(config.subjects, np.random.default_rng([config.seed, 0x9E0]))
+    population = draw_population(
+        config.subjects,
+        np.random.default_rng([config.seed, 0x9E0]),
+        population_center(config.population),
+    )
     pilots = {s: population[s - 1] for s in range(1, config.subjects + 1)}
     specs = [
         spec
@@ -180,13 +224,16 @@ def _world(name: str):
 
 
 @lru_cache(maxsize=64)
-def _controller(world: str, method: str, params: Params, sensor: str | None) -> RateController:
+def _controller(
+    world: str, method: str, params: Params, sensor: str | None, scale_rate: float | None
+) -> RateController:
     """One controller per world, method and parameters in each worker process (building
     the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial."""
+    rate = scale_rate if method in LIMITED_METHODS else None
     lidar = parse_sensor_spec(sensor)
     if lidar is not None:
-        return RateController(method, params, max_data_age=3.0 / lidar.rate)
-    return RateController(method, params, sample_walls(_world(world)))
+        return RateController(method, params, max_data_age=3.0 / lidar.rate, scale_rate=rate)
+    return RateController(method, params, sample_walls(_world(world)), scale_rate=rate)
 
 
 @lru_cache(maxsize=64)
@@ -210,7 +257,9 @@ def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir
         seed=spec.seed,
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
-        controller=_controller(spec.world, spec.method, config.params, config.sensor),
+        controller=_controller(
+            spec.world, spec.method, config.params, config.sensor, config.scale_rate
+        ),
     )
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     write_atomic(Path(study_dir) / rel, log_parquet_bytes(trial.log))
@@ -282,7 +331,7 @@ def simulate_study(
     existing = read_protocol(study)
     if existing is None:
         write_protocol(study, protocol)
-    elif existing.get("config") != protocol["config"]:
+    elif _upgraded(existing.get("config") or {}) != protocol["config"]:
         raise StudyDirError(
             f"{study / 'protocol.json'}: this directory holds a study with other settings "
             f"({existing.get('config')}); use a new directory or the same settings"
