@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format study study-rl demo bench clean
+.PHONY: install test lint format study study-rl overshoot demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,12 +17,12 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks experiments
+	$(BIN)/ruff format --check src tests benchmarks experiments
 
 format: $(STAMP)
-	$(BIN)/ruff format src tests benchmarks
-	$(BIN)/ruff check --fix src tests benchmarks
+	$(BIN)/ruff format src tests benchmarks experiments
+	$(BIN)/ruff check --fix src tests benchmarks experiments
 
 test: lint
 	$(HEADLESS) $(BIN)/python -m pytest
@@ -39,6 +39,11 @@ study-rl: $(STAMP)
 	    --methods C,H,R1,R2,R3,R3-RL --out $(OUT)/study-rl
 	$(HEADLESS) $(BIN)/vsrc study analyze $(OUT)/study-rl
 	@echo "The report is at $(OUT)/study-rl/report/report.html"
+
+# Does the rate limiter cut the exit overshoot, and for which operators? (docs/overshoot.md)
+overshoot: $(STAMP)
+	$(HEADLESS) $(BIN)/python experiments/overshoot.py --out-dir $(OUT)/overshoot
+	@echo "The tables are in $(OUT)/overshoot/overshoot.md"
 
 demo: $(STAMP)
 	$(HEADLESS) $(BIN)/vsrc command --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \

@@ -1,0 +1,223 @@
+"""Does the rate limiter cut the overshoot at the hallway exit, and for which operators?
+
+Run with ``make overshoot`` (or ``python experiments/overshoot.py --out-dir out/overshoot``).
+For each operator population below it simulates the paper's study (15 subjects, 4 worlds
+× 2, Williams orders) with every risk law beside its rate-limited twin, and tabulates per
+method the mean ``d_overshoot`` (the mean over subjects of each subject's mean), the
+share of trials that overshoot at all, and ``t_trial``; for each pair X / X-RL the change
+and a paired t-test over subjects. Every study directory is kept and resumed, so a run
+that is stopped goes on where it was.
+
+The populations move the centre of the synthetic population (``vsrc study simulate
+--population``) along the operator traits that decide whether a scale jump at the exit
+turns into an overshoot; each is a plausible human, not a fit to the paper:
+
+* ``default`` — the documented median young adult (``docs/pilot.md``);
+* ``slow`` — ``delay=0.35``: a slow visuomotor reaction (top of the 0.2–0.35 s range);
+* ``adapting`` — ``correction_gain=3``: re-learns the stick gain in about 0.3 s;
+* ``slow-adapting`` — both: pushes hard where the robot is slow, sees a surge late;
+* ``late-braking`` — ``brake_decel=8,homing_time=0.2``: brakes late and hard;
+* ``sloppy`` — ``motor_noise=0.15,lag=0.2``: a noisy, sluggish hand.
+
+Three parts, every study 15 subjects:
+
+1. every population, :data:`METHODS` (each risk law and its rate-limited twin) at the
+   default rate :data:`~vsrc.core.controller.DEFAULT_SCALE_RATE`, seed 0;
+2. the limiter's rate: every population, R1, R1-RL, R3, R3-RL at each of
+   :data:`RATES` (``--scale-rate``), seed 0 (the default rate comes from part 1);
+3. a held-out check of the default rate (chosen from part 2): the issue's own
+   design, ``--methods C,H,R1,R2,R3,R3-RL``, every population, seed 1.
+
+Nothing is asserted; the findings are recorded in ``docs/overshoot.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from vsrc.core.controller import DEFAULT_SCALE_RATE
+from vsrc.study.simulate import StudyConfig, simulate_study
+from vsrc.study.storage import read_trials
+
+POPULATIONS: dict[str, str | None] = {
+    "default": None,
+    "slow": "delay=0.35",
+    "adapting": "correction_gain=3",
+    "slow-adapting": "delay=0.35,correction_gain=3",
+    "late-braking": "brake_decel=8,homing_time=0.2",
+    "sloppy": "motor_noise=0.15,lag=0.2",
+}
+"""Name → ``--population`` spec of each operator population."""
+
+METHODS = ("C", "H", "R1", "R1-RL", "R2", "R2-RL", "R3", "R3-RL")
+RATES = (0.125, 0.25, 0.5, 1.0, 2.0)
+"""Rise limits [1/s] of the rate sweep (part 2)."""
+RATE_METHODS = ("R1", "R1-RL", "R3", "R3-RL")
+CHECK_METHODS = ("C", "H", "R1", "R2", "R3", "R3-RL")
+"""The issue's design (``vsrc study simulate --methods C,H,R1,R2,R3,R3-RL``), part 3."""
+CHECK_SEED = 1
+PAIRS = (("R1", "R1-RL"), ("R2", "R2-RL"), ("R3", "R3-RL"))
+
+
+def summarize(trials: pd.DataFrame) -> tuple[pd.DataFrame, list[dict]]:
+    """Per-method means over subjects, and each X / X-RL pair's change and paired test.
+
+    Only completed trials count (as in the study's analysis of ``t_trial``).
+    """
+    done = trials[trials["completed"].astype(bool)]
+    per_subject = done.groupby(["method", "subject"])[["d_overshoot", "t_trial"]].mean()
+    share = done.assign(over=done["d_overshoot"] > 0).groupby("method")["over"].mean()
+    table = per_subject.groupby("method").mean().assign(share=share)
+    pairs = []
+    for base, limited in PAIRS:
+        if base not in table.index or limited not in table.index:
+            continue
+        a, b = per_subject.loc[base], per_subject.loc[limited]
+        a, b = a.align(b, join="inner", axis=0)
+        row = {"pair": f"{base} → {limited}"}
+        for metric in ("d_overshoot", "t_trial"):
+            ma, mb = a[metric].mean(), b[metric].mean()
+            row[f"{metric}_change"] = (mb - ma) / ma if ma > 0 else float("nan")
+            diff = (b[metric] - a[metric]).to_numpy()
+            row[f"{metric}_p"] = (
+                float(stats.ttest_rel(b[metric], a[metric]).pvalue)
+                if len(diff) > 1 and np.ptp(diff) > 0
+                else float("nan")
+            )
+        pairs.append(row)
+    return table.reindex([m for m in METHODS if m in table.index]), pairs
+
+
+def _pct(x: float) -> str:
+    return "—" if not np.isfinite(x) else f"{100 * x:+.0f} %"
+
+
+def _p(x: float) -> str:
+    return "—" if not np.isfinite(x) else ("< 0.001" if x < 0.001 else f"{x:.3f}")
+
+
+def markdown(results: dict[str, tuple[pd.DataFrame, list[dict]]], seconds: float) -> str:
+    lines = [
+        "# Overshoot at the hallway exit, by operator population",
+        "",
+        f"15 subjects × 8 trials per method, seed 0, rate-limited methods at "
+        f"{DEFAULT_SCALE_RATE:g}/s; {platform.node()}, {seconds:.0f} s for all three parts. "
+        "d_overshoot in mm (mean over subjects of the subject means); share: trials "
+        "with any overshoot.",
+        "",
+    ]
+    for name, (table, pairs) in results.items():
+        spec = POPULATIONS[name] or "the defaults"
+        lines += [f"## {name} ({spec})", "", "| method | d_overshoot [mm] | share | t_trial [s] |",
+                  "|---|---|---|---|"]  # fmt: skip
+        for m, r in table.iterrows():
+            lines.append(
+                f"| {m} | {1000 * r.d_overshoot:.1f} | {100 * r.share:.0f} % | {r.t_trial:.2f} |"
+            )
+        lines += ["", "| pair | d_overshoot change | p | t_trial change | p |",
+                  "|---|---|---|---|---|"]  # fmt: skip
+        for row in pairs:
+            lines.append(
+                f"| {row['pair']} | {_pct(row['d_overshoot_change'])} | {_p(row['d_overshoot_p'])}"
+                f" | {_pct(row['t_trial_change'])} | {_p(row['t_trial_p'])} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def rate_markdown(
+    rates: dict[tuple[str, float], tuple[pd.DataFrame, list[dict]]], title: str, note: str
+) -> str:
+    """A table of each X-RL's means and change against X, per population and rate."""
+    lines = [f"## {title}", "", note,
+             "d_overshoot in mm (share of trials); the change of X-RL against X, paired t p.",
+             "",
+             "| population | rate [1/s] | pair | d_overshoot X → X-RL | change | p "
+             "| t_trial X → X-RL [s] | change | p |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for (name, rate), (table, pairs) in rates.items():
+        for row in pairs:
+            x, y = row["pair"].split(" → ")
+            if x not in table.index or y not in table.index:
+                continue
+            a, b = table.loc[x], table.loc[y]
+            lines.append(
+                f"| {name} | {rate:g} | {row['pair']} | {1000 * a.d_overshoot:.1f} "
+                f"({100 * a.share:.0f} %) → {1000 * b.d_overshoot:.1f} ({100 * b.share:.0f} %) "
+                f"| {_pct(row['d_overshoot_change'])} | {_p(row['d_overshoot_p'])} "
+                f"| {a.t_trial:.2f} → {b.t_trial:.2f} | {_pct(row['t_trial_change'])} "
+                f"| {_p(row['t_trial_p'])} |"
+            )
+    return "\n".join([*lines, ""])
+
+
+def main(argv=None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out-dir", type=Path, default=Path("out/overshoot"),
+                    help="where the study directories and overshoot.md go")  # fmt: skip
+    ap.add_argument("--subjects", type=int, default=15)
+    ap.add_argument("--only", default=None, help="comma-separated population names")
+    ap.add_argument("--jobs", type=int, default=None)
+    args = ap.parse_args(argv)
+    names = args.only.split(",") if args.only else list(POPULATIONS)
+    unknown = [n for n in names if n not in POPULATIONS]
+    if unknown:
+        ap.error(f"unknown population(s) {', '.join(unknown)}; known: {', '.join(POPULATIONS)}")
+    t0 = time.perf_counter()
+
+    def run(dirname: str, **config) -> tuple[pd.DataFrame, list[dict]]:
+        study = args.out_dir / dirname
+        simulate_study(study, StudyConfig(subjects=args.subjects, **config), jobs=args.jobs,
+                       progress=False)  # fmt: skip
+        print(f"{dirname}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
+        return summarize(read_trials(study))
+
+    default = DEFAULT_SCALE_RATE
+    results = {
+        name: run(name, seed=0, methods=METHODS, population=POPULATIONS[name], scale_rate=default)
+        for name in names
+    }
+    rates = {}
+    for name in names:
+        for rate in RATES:
+            if rate == default:  # part 1's study, its R1 and R3 pairs
+                table, pairs = results[name]
+                rows = [p for p in pairs if p["pair"].startswith(("R1 ", "R3 "))]
+                rates[name, rate] = (
+                    table.reindex([m for m in RATE_METHODS if m in table.index]),
+                    rows,
+                )
+                continue
+            rates[name, rate] = run(f"{name}-rate-{rate:g}", seed=0, methods=RATE_METHODS,
+                                    population=POPULATIONS[name], scale_rate=rate)  # fmt: skip
+    checks = {
+        (name, default): run(
+            f"{name}-check",
+            seed=CHECK_SEED,
+            methods=CHECK_METHODS,
+            population=POPULATIONS[name],
+            scale_rate=default,
+        )  # fmt: skip
+        for name in names
+    }
+    text = "\n".join([
+        markdown(results, time.perf_counter() - t0),
+        rate_markdown(rates, "The limiter's rate", "R1, R1-RL, R3, R3-RL; seed 0.\n"),
+        rate_markdown(checks, "Held-out check of the default rate",
+                      f"The issue's design ({', '.join(CHECK_METHODS)}), seed {CHECK_SEED}.\n"),
+    ])  # fmt: skip
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    (args.out_dir / "overshoot.md").write_text(text + "\n")
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()
