@@ -40,10 +40,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from vsrc.core.controller import DEFAULT_SCALE_RATE
+from vsrc.study.report import rate_limited_pairs, rate_limited_tests
 from vsrc.study.simulate import StudyConfig, simulate_study
+from vsrc.study.stats import subject_means
 from vsrc.study.storage import read_trials
 
 POPULATIONS: dict[str, str | None] = {
@@ -63,36 +64,31 @@ RATE_METHODS = ("R1", "R1-RL", "R3", "R3-RL")
 CHECK_METHODS = ("C", "H", "R1", "R2", "R3", "R3-RL")
 """The issue's design (``vsrc study simulate --methods C,H,R1,R2,R3,R3-RL``), part 3."""
 CHECK_SEED = 1
-PAIRS = (("R1", "R1-RL"), ("R2", "R2-RL"), ("R3", "R3-RL"))
 
 
 def summarize(trials: pd.DataFrame) -> tuple[pd.DataFrame, list[dict]]:
     """Per-method means over subjects, and each X / X-RL pair's change and paired test.
 
-    Only completed trials count (as in the study's analysis of ``t_trial``).
+    The means and tests are the study analysis's own (:func:`subject_means`, completed
+    trials only for these metrics; :func:`rate_limited_tests`).
     """
+    means = subject_means(trials)
     done = trials[trials["completed"].astype(bool)]
-    per_subject = done.groupby(["method", "subject"])[["d_overshoot", "t_trial"]].mean()
     share = done.assign(over=done["d_overshoot"] > 0).groupby("method")["over"].mean()
-    table = per_subject.groupby("method").mean().assign(share=share)
-    pairs = []
-    for base, limited in PAIRS:
-        if base not in table.index or limited not in table.index:
-            continue
-        a, b = per_subject.loc[base], per_subject.loc[limited]
-        a, b = a.align(b, join="inner", axis=0)
+    table = means.groupby("method")[["d_overshoot", "t_trial"]].mean().assign(share=share)
+    present = [m for m in METHODS if m in table.index]
+    pairs = rate_limited_pairs(present)
+    tests = rate_limited_tests(means, pairs)
+    rows = []
+    for base, limited in pairs:
         row = {"pair": f"{base} → {limited}"}
         for metric in ("d_overshoot", "t_trial"):
-            ma, mb = a[metric].mean(), b[metric].mean()
-            row[f"{metric}_change"] = (mb - ma) / ma if ma > 0 else float("nan")
-            diff = (b[metric] - a[metric]).to_numpy()
-            row[f"{metric}_p"] = (
-                float(stats.ttest_rel(b[metric], a[metric]).pvalue)
-                if len(diff) > 1 and np.ptp(diff) > 0
-                else float("nan")
-            )
-        pairs.append(row)
-    return table.reindex([m for m in METHODS if m in table.index]), pairs
+            test = tests[limited][metric]
+            ma, mb = test["mean_x"], test["mean_rl"]
+            row[f"{metric}_change"] = (mb - ma) / ma if ma else float("nan")
+            row[f"{metric}_p"] = float("nan") if test["p"] is None else test["p"]
+        rows.append(row)
+    return table.reindex(present), rows
 
 
 def _pct(x: float) -> str:
@@ -108,7 +104,8 @@ def markdown(results: dict[str, tuple[pd.DataFrame, list[dict]]], seconds: float
         "# Overshoot at the hallway exit, by operator population",
         "",
         f"15 subjects × 8 trials per method, seed 0, rate-limited methods at "
-        f"{DEFAULT_SCALE_RATE:g}/s; {platform.node()}, {seconds:.0f} s for all three parts. "
+        f"{DEFAULT_SCALE_RATE:g}/s; {platform.node()}, {seconds:.0f} s for this run of all "
+        "three parts (studies already finished are read, not run again). "
         "d_overshoot in mm (mean over subjects of the subject means); share: trials "
         "with any overshoot.",
         "",

@@ -14,7 +14,8 @@ _spec.loader.exec_module(overshoot)
 
 
 def _trials(rows):
-    return pd.DataFrame(rows, columns=["subject", "method", "d_overshoot", "t_trial", "completed"])
+    columns = ["subject", "method", "d_overshoot", "t_trial", "completed"]
+    return pd.DataFrame(rows, columns=columns).assign(d_total=25.0, t_collision=0.0)
 
 
 def test_means_over_subject_means_share_and_paired_change():

@@ -19,11 +19,10 @@ DEFAULT_SCALE_RATE: float = 0.25
 Chosen from the simulated sweep of ``docs/overshoot.md`` (``make overshoot``): the
 fastest rate of 0.125, 0.25, 0.5, 1 and 2 /s at which R3-RL cuts R3's exit overshoot
 by at least a third, where the synthetic subjects overshoot, while trial time grows
-by at most 10 % (measured: −93 %, +4 %; on a held-out seed −82 %, +6 %). At 1 /s, the
+by at most 10 % (measured: −92 %, +4 %; on a held-out seed −82 %, +6 %). At 1 /s, the
 first choice (four reaction times), the limiter barely acts at the hallway exit,
-because R1's scale there already recovers at about that rate.
+because R1's scale there already recovers at about that rate."""
 
-"""
 LIMITED_METHODS: dict[str, str] = {"R1-RL": "R1", "R2-RL": "R2", "R3-RL": "R3"}
 """Methods that are a risk law plus the rate limiter at :data:`DEFAULT_SCALE_RATE`.
 

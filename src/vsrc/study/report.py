@@ -75,9 +75,9 @@ __all__ = [
     "load_worlds",
     "rate_limited_pairs",
     "rate_limited_tests",
-    "study_scale_rate",
     "render_html",
     "study_params",
+    "study_scale_rate",
 ]
 
 _MAX_PATH_POINTS = 800

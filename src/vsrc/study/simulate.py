@@ -125,6 +125,7 @@ class StudyConfig:
         population_center(self.population)  # raises on a bad spec
         if self.scale_rate is not None and not (
             isinstance(self.scale_rate, int | float)
+            and not isinstance(self.scale_rate, bool)
             and math.isfinite(self.scale_rate)
             and self.scale_rate > 0
         ):
