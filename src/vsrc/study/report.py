@@ -653,7 +653,7 @@ _EXIT_PROFILE_CAPTION = (
     "pooled over worlds and subjects: median over the 100 Hz ticks in 0.25 m bins (line; "
     "dashed: rate-limited methods) and quartiles (band); ticks with |V_0| &lt; 0.05 m/s "
     "(stick near centre) are left out of σ. Dashed line: the exit; red: the last target; "
-    "triangles: medians above the σ axis. <b>Reading it:</b> a jump of σ at 0 is what the "
+    "triangles, if any: medians above the σ axis. <b>Reading it:</b> a jump of σ at 0 is what the "
     "limiter removes; a flat σ ≈ 1 means there is no jump to limit."
 )
 
