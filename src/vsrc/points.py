@@ -28,16 +28,15 @@ x,y
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import math
 import os
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
-__all__ = ["HEADER", "load_points", "save_points", "write_atomic"]
+from vsrc.files import write_atomic
+
+__all__ = ["HEADER", "load_points", "save_points"]
 
 HEADER: tuple[str, str] = ("x", "y")
 """The column names every obstacle CSV starts with."""
@@ -128,40 +127,6 @@ def save_points(path: str | os.PathLike, points) -> None:
     lines = [",".join(HEADER)]
     lines.extend(f"{x!r},{y!r}" for x, y in q.tolist())
     write_atomic(path, "\n".join(lines) + "\n")
-
-
-def write_atomic(path: str | os.PathLike, data: bytes | str) -> None:
-    """Write ``data`` to ``path`` so that the file is either old or complete.
-
-    Writes a temporary file next to ``path``, flushes it to disk, then moves it
-    over ``path`` with :func:`os.replace`. A new file gets mode 0644; an existing
-    file keeps its mode. ``str`` data is written as UTF-8.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The destination; its directory must exist.
-    data : bytes or str
-        The whole content.
-    """
-    target = Path(path)
-    payload = data.encode("utf-8") if isinstance(data, str) else data
-    try:
-        mode = target.stat().st_mode & 0o7777
-    except FileNotFoundError:
-        mode = 0o644
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(payload)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def _number(text: str, name: str, line: int, field: str) -> float:

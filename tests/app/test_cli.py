@@ -11,7 +11,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 pygame = pytest.importorskip("pygame")
 
 from tests.app import record_replay  # noqa: E402
-from vsrc.app.cli import fly, run  # noqa: E402
+from vsrc.cli.app import fly, run  # noqa: E402
 
 
 @pytest.fixture(scope="module")

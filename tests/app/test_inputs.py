@@ -35,7 +35,7 @@ def key(kind, k):
 def test_importing_the_app_loads_no_pygame():
     """``import vsrc.app`` and its CLI module leave pygame unloaded (lazy import)."""
     code = (
-        "import sys, vsrc, vsrc.app, vsrc.app.cli, vsrc.app.session;"
+        "import sys, vsrc, vsrc.app, vsrc.cli.app, vsrc.app.session;"
         "print(any(m.startswith('pygame') for m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

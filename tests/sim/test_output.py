@@ -159,7 +159,7 @@ def test_a_failed_log_write_leaves_no_metrics_json(trial_c, tmp_path, monkeypatc
 
 
 def test_write_atomic_removes_its_temporary_file_when_the_write_fails(tmp_path, monkeypatch):
-    from vsrc.points import write_atomic
+    from vsrc.files import write_atomic
 
     def boom(src, dst):
         raise OSError("replace failed")

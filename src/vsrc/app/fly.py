@@ -38,7 +38,7 @@ from typing import Any, Protocol
 from vsrc.app.inputs import DISCONNECTED, NO_JOYSTICK, Input, InputState, require_pygame
 from vsrc.app.render import COLORS, Renderer, Text, draw_banner, draw_card
 from vsrc.core.params import Params
-from vsrc.points import write_atomic
+from vsrc.files import write_atomic
 from vsrc.sim.dynamics import DT
 from vsrc.sim.lidar import LidarParams
 from vsrc.sim.trial import Flight, Trial

@@ -49,7 +49,7 @@ from vsrc.app.forms import RANKING_QUESTIONS, TLX_SCALES, RankingForm, TlxForm
 from vsrc.app.inputs import Input
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
-from vsrc.points import write_atomic
+from vsrc.files import write_atomic
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import load_world, world_names

@@ -53,7 +53,7 @@ from typing import Any
 
 import pandas as pd
 
-from vsrc.points import write_atomic
+from vsrc.files import write_atomic
 from vsrc.sim.trial import LOG_COLUMNS, Trial
 
 __all__ = [

@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from vsrc.core.params import Params
-from vsrc.points import write_atomic
+from vsrc.files import write_atomic
 from vsrc.study.exitprofile import (
     PROFILE_COLUMNS,
     ExitProfile,

@@ -32,9 +32,9 @@ from vsrc import __version__
 from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateController
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
+from vsrc.files import write_atomic
 from vsrc.pilots.population import draw_population, population_center
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
-from vsrc.points import write_atomic
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from vsrc.points import write_atomic
+from vsrc.files import write_atomic
 
 __all__ = [
     "TRIAL_COLUMNS",

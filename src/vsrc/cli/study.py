@@ -6,7 +6,6 @@ from pathlib import Path
 
 import click
 
-from vsrc.app.cli import run as run_session_command
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
 
@@ -119,6 +118,3 @@ def analyze_cmd(study_dir, out) -> None:
     except (ValueError, FileNotFoundError, StudyDirError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(f"Report: {out / 'report.html'} (statistics in {out / 'stats.json'})")
-
-
-study.add_command(run_session_command)

@@ -1,0 +1,198 @@
+"""Option types and groups shared by every ``vsrc`` subcommand.
+
+The situation (``--stick``, ``--position``, ``--velocity``, ``--obstacles``), the law
+parameters (one option per :class:`vsrc.Params` field), worlds, pilots and figure
+files: each spelled and checked once, so every command takes them the same way.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import fields
+from pathlib import Path
+
+import click
+import numpy as np
+
+from vsrc import Command, Params, evaluate
+from vsrc.files import write_atomic
+from vsrc.points import load_points
+
+# --- shared option types and groups ------------------------------------------------
+
+
+class Vector2(click.ParamType):
+    """A click type for ``X,Y``: two finite numbers separated by a comma."""
+
+    name = "X,Y"
+
+    def convert(self, value, param, ctx) -> tuple[float, float]:
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).split(",")
+        if len(parts) != 2:
+            self.fail(f"{value!r} is not X,Y (two numbers separated by a comma)", param, ctx)
+        try:
+            x, y = (float(part) for part in parts)
+        except ValueError:
+            self.fail(f"{value!r} is not X,Y (two numbers separated by a comma)", param, ctx)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self.fail(f"{value!r} must be two finite numbers", param, ctx)
+        return x, y
+
+
+VECTOR2 = Vector2()
+
+# Params field -> (option, help text); the defaults shown are Params' own.
+_PARAM_OPTIONS = {
+    "S_c": ("--S-c", "constant scale factor S_c [m/s per unit stick]"),
+    "P_c": ("--P-c", "stick deflection P_c below which S_h falls off [stick units]"),
+    "robot_radius": ("--robot-radius", "robot radius R [m]"),
+    "a_max": ("--a-max", "maximum acceleration a_max [m/s²]"),
+    "d_c": ("--d-c", "constant part of the field width d_c [m]"),
+    "s_d": ("--s-d", "speed-proportional part of the field width s_d [s]"),
+    "latency": ("--latency", "sensing + actuation delay that lengthens the critical region [s]"),
+    "margin": ("--margin", "enlargement of the critical region for sensor error [m]"),
+}
+_PARAM_DEFAULTS = {f.name: f.default for f in fields(Params)}
+
+
+def situation_options(f):
+    """Add ``--stick``, ``--position``, ``--velocity`` and ``--obstacles`` to a command."""
+    options = [
+        click.option(
+            "--stick",
+            type=VECTOR2,
+            required=True,
+            help="Stick deflection P, each axis in [-1, 1] (clipped).",
+        ),
+        click.option(
+            "--position",
+            type=VECTOR2,
+            required=True,
+            help="Robot position p [m, world frame].",
+        ),
+        click.option(
+            "--velocity",
+            type=VECTOR2,
+            required=True,
+            help="The robot's current velocity V [m/s, world frame].",
+        ),
+        click.option(
+            "--obstacles",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            default=None,
+            help="Obstacle points Q: a CSV with header x,y [m, world frame]. Default: none.",
+        ),
+    ]
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def param_options(f):
+    """Add one option per :class:`vsrc.Params` field (Table I defaults)."""
+    for name, (flag, text) in reversed(_PARAM_OPTIONS.items()):
+        f = click.option(
+            flag,
+            name,
+            type=float,
+            default=None,
+            help=f"{text[0].upper()}{text[1:]}. [default: {_PARAM_DEFAULTS[name]:g}]",
+        )(f)
+    return f
+
+
+def params_from(values: dict) -> Params:
+    """Build :class:`vsrc.Params` from the parsed param options (None = default).
+
+    Pops the options from ``values``; a rule broken becomes a click error naming
+    the option.
+    """
+    given = {name: values.pop(name) for name in _PARAM_OPTIONS}
+    given = {name: v for name, v in given.items() if v is not None}
+    try:
+        return Params(**given)
+    except ValueError as exc:
+        bad = next((n for n in given if f"Params.{n} " in str(exc)), None)
+        hint = f"'{_PARAM_OPTIONS[bad][0]}'" if bad else None
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def obstacles_from(path: Path | None) -> np.ndarray:
+    """Load the ``--obstacles`` CSV (no file: zero points); errors become click errors."""
+    if path is None:
+        return np.zeros((0, 2))
+    try:
+        return load_points(path)
+    except (ValueError, OSError, UnicodeDecodeError) as exc:
+        raise click.BadParameter(str(exc), param_hint="'--obstacles'") from None
+
+
+def warn_if_clipped(stick: tuple[float, float]) -> None:
+    """Tell the user (on stderr) when the laws will clip the stick to [-1, 1]."""
+    clipped = tuple(min(max(v, -1.0), 1.0) for v in stick)
+    if clipped != stick:
+        click.echo(
+            f"warning: --stick {stick[0]:g},{stick[1]:g} is outside [-1, 1]; "
+            f"the laws clip it to {clipped[0]:g},{clipped[1]:g}",
+            err=True,
+        )
+
+
+def evaluate_or_fail(method: str, stick, position, velocity, obstacles, params) -> Command:
+    """:func:`vsrc.evaluate`, with a library ``ValueError`` as a clean click error."""
+    try:
+        return evaluate(method, stick, position, velocity, obstacles, params)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def save_figure(fig, out: Path, dpi: int) -> None:
+    """Write a figure to ``out`` atomically, the format from the suffix (``--out``).
+
+    Creates missing parent directories; an unknown suffix is a usage error on
+    ``--out`` and writes nothing.
+    """
+    fmt = out.suffix.lstrip(".").lower()
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        raise click.BadParameter(
+            f"cannot tell the image format from {str(out)!r}; "
+            f"use one of the suffixes {', '.join('.' + s for s in sorted(supported))}",
+            param_hint="'--out'",
+        )
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, dpi=dpi)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(out, buffer.getvalue())
+    except OSError as exc:
+        raise click.ClickException(f"cannot write {out}: {exc}") from None
+
+
+def world_from(value: str, hint: str = "'--world'"):
+    """Load a built-in world by name or a world file by path; errors become click errors."""
+    from vsrc.sim.world import WorldError, load_world
+
+    try:
+        return load_world(value)
+    except WorldError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def pilot_from(spec: str):
+    """Build the pilot a ``--pilot`` spec names; a bad spec or file becomes a click error."""
+    from vsrc.pilots import make_pilot
+
+    try:
+        return make_pilot(spec)
+    except (ValueError, OSError) as exc:  # the messages name the spec or the file
+        raise click.BadParameter(str(exc), param_hint="'--pilot'") from None
+    except TypeError as exc:  # a pilot model given an option it does not take
+        raise click.BadParameter(f"pilot spec {spec!r}: {exc}", param_hint="'--pilot'") from None
+
+
+MAX_TIME_LIMIT = 3600.0
+"""Largest ``--max-time`` [s]: an hour, 360 000 ticks; guards against a typo running for hours."""
