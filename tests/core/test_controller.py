@@ -110,7 +110,8 @@ def test_step_fails_safe_with_a_status_and_never_raises(args, status):
     ctl = RateController("R3", obstacles=[(0.5, 0.5)])
     cmd = ctl.step(*args)
     assert cmd.velocity.tolist() == [0.0, 0.0]
-    assert cmd.status.startswith(status), cmd.status
+    assert cmd.message.startswith(status), cmd.message
+    assert cmd.status == "invalid-input"
     assert not cmd.ok
     assert ctl.step((1, 0), (0, 0), (0, 0)).ok  # and the next good tick works
 
@@ -118,7 +119,8 @@ def test_step_fails_safe_with_a_status_and_never_raises(args, status):
 def test_bad_scan_status_names_the_row():
     cmd = RateController("R1", obstacles=[(5, 5)] * 3).step((1, 0), (0, 0), (0, 0),
                                                               [(1, 1), (1, np.nan)])  # fmt: skip
-    assert cmd.status == "invalid-input: scan must be finite, got a bad point at row 1"
+    assert cmd.status == "invalid-input"
+    assert cmd.detail == "scan must be finite, got a bad point at row 1"
 
 
 def test_construction_rejects_bad_maps_and_methods():

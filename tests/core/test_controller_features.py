@@ -158,10 +158,14 @@ def test_held_scan_is_used_until_the_next_one():
     assert ctl.step((1, 0), (0, 0), (0, 0), np.zeros((0, 2))).risk == 0.0
 
 
-def test_scan_time_in_the_future_of_t_is_fresh_and_bad_time_fails_safe():
+def test_scan_time_in_the_future_of_t_and_bad_time_fail_safe():
+    """A scan stamped after the step's own time is refused (it was "fresh" before issue 10)."""
     ctl = RateController("R3", max_data_age=0.1)
-    assert ctl.step((1, 0), (0, 0), (0, 0), [], t=1.0, scan_time=1.05).status == "ok"
-    assert ctl.step((1, 0), (0, 0), (0, 0), t=math.nan).status.startswith("invalid-input: t")
+    cmd = ctl.step((1, 0), (0, 0), (0, 0), [], t=1.0, scan_time=1.05)
+    assert cmd.status == "invalid-input" and cmd.detail.startswith("scan_time must not be after t")
+    assert cmd.velocity.tolist() == [0.0, 0.0]
+    cmd = ctl.step((1, 0), (0, 0), (0, 0), t=math.nan)
+    assert cmd.status == "invalid-input" and cmd.detail.startswith("t must be finite")
 
 
 # --- override ------------------------------------------------------------------------
@@ -180,4 +184,4 @@ def test_override_bypasses_stale_data_but_not_bad_input():
     ctl = RateController("R3", max_data_age=0.1)
     assert ctl.step((1, 0), (0, 0), (0, 0), override=True).status == "override"
     bad = ctl.step((math.nan, 0), (0, 0), (0, 0), override=True)
-    assert bad.status.startswith("invalid-input") and bad.velocity.tolist() == [0.0, 0.0]
+    assert bad.status == "invalid-input" and bad.velocity.tolist() == [0.0, 0.0]

@@ -440,7 +440,7 @@ class FlightScreen:
         """The banner shown now (the input's or the safety filter's state), or None."""
         text = banner_text(self.state.status)
         if text is None and self.flight.started:
-            text = _FILTER_BANNERS.get(self.flight.status.split(":")[0])
+            text = _FILTER_BANNERS.get(self.flight.status)
         return text
 
     def draw(self, surface: Any) -> None:

@@ -116,7 +116,7 @@ def command_json(cmd: Command) -> dict:
         "x_axis": cmd.x_axis.tolist(),
         "y_axis": cmd.y_axis.tolist(),
         "riskiest_point": None if cmd.riskiest_point is None else cmd.riskiest_point.tolist(),
-        "status": cmd.status,
+        "status": cmd.status.value,
     }
 
 

@@ -39,7 +39,9 @@ import math
 import numpy as np
 from numba import njit
 
-METHOD_CODES = {"C": 0, "H": 1, "R1": 2, "R2": 3, "R3": 4}
+# The kernel's code of each law (the ``method`` argument of :func:`evaluate`).
+C_CODE, H_CODE, R1_CODE, R2_CODE, R3_CODE = range(5)
+METHOD_CODES = {"C": C_CODE, "H": H_CODE, "R1": R1_CODE, "R2": R2_CODE, "R3": R3_CODE}
 
 # Layout of the kernel's output vector.
 VX, VY, SCALE_X, SCALE_Y, RISK, RISK_X, RISK_Y = range(7)
@@ -339,7 +341,7 @@ def evaluate(
     margin = 1e-9 * (1.0 + abs(px) + abs(py) + b + R + d)
     r2 = R + math.sqrt(d * d + (b + 2.0 * R) ** 2) + margin
     geom = (px, py, sx, sy, L2, R, d, r2 * r2)
-    collect = method >= 3
+    collect = method >= R2_CODE
 
     # The map cells within r2 of the spine bound the candidate buffer's size.
     ix0, ix1 = _cell_range(min(px, ex) - r2, max(px, ex) + r2, gx0, gh, gnx)
@@ -376,19 +378,19 @@ def evaluate(
         out[QSTAR] = qsx
         out[QSTAR + 1] = qsy
 
-    if method == 0:  # C
+    if method == C_CODE:
         out[SCALE_X] = 1.0
         out[SCALE_Y] = 1.0
         out[VX] = S_c * Px
         out[VY] = S_c * Py
         return
-    if method == 1:  # H
+    if method == H_CODE:
         out[SCALE_X] = S_h
         out[SCALE_Y] = S_h
         out[VX] = S_c * S_h * Px
         out[VY] = S_c * S_h * Py
         return
-    if method == 2:  # R1
+    if method == R1_CODE:
         s = S_h * (1.0 - C_r)
         out[SCALE_X] = s
         out[SCALE_Y] = s
@@ -445,7 +447,7 @@ def evaluate(
         rxp, rxn, ryp, ryn = _pass2(scan, gpts, cand, nc, geom, frame)
     Pxl = Px * xx + Py * xy
     Pyl = Px * yx + Py * yy
-    if method == 3:  # R2: both sides count
+    if method == R2_CODE:  # both sides count
         C_rx = max(rxp, rxn, inside)
         C_ry = max(ryp, ryn, inside)
     else:  # R3: only the side the stick pushes toward

@@ -10,8 +10,9 @@ from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.law import METHODS, Command, as_vector, kernel_params, method_code, run_kernel
 from vsrc.core.params import Params
+from vsrc.core.status import Status
 
-__all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController"]
+__all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController", "Status"]
 
 DEFAULT_SCALE_RATE: float = 0.25
 """Default rise limit of the rate-limited scale [1/s]: from 0 to full scale in 4 s.
@@ -60,8 +61,9 @@ class RateController:
     Raises
     ------
     ValueError
-        At construction, for an unknown method, bad parameters or a bad map
-        (wrong shape, non-finite points). :meth:`step` never raises.
+        At construction, for an unknown method, bad parameters, an argument of
+        the wrong type, or a bad map (wrong shape, non-finite points, points
+        beyond ±10⁹ m); the message names the argument. :meth:`step` never raises.
 
     Notes
     -----
@@ -71,11 +73,19 @@ class RateController:
     until the next one arrives; ``obstacles=None`` means "no new scan this tick",
     while an empty array is a scan that saw nothing (free space within range).
 
+    *Time* is the caller's monotonic clock (``t``), or ``dt`` per step when
+    ``t`` is not given. A step whose ``t`` is not a finite number, or is earlier
+    than the latest step's, is refused: zero command, status
+    :attr:`Status.INVALID_INPUT` and the clock left where it was, so a clock that
+    jumps back cannot make old data look new. Call :meth:`reset` after restarting
+    the clock. A scan's ``scan_time`` must be finite and not after ``t``.
+
     *Stale data* (as PX4 Collision Prevention and Nav2's Collision Monitor do):
     with ``max_data_age`` set, a step whose latest scan is older than that — or
-    that has had no scan yet — commands zero with status ``"stale-data"``, until
-    a fresh scan arrives. A sensor that returns no valid return at all should pass
-    ``None`` (no data), not an empty scan.
+    that has had no scan yet — commands zero with status
+    :attr:`Status.STALE_DATA`, until a fresh scan arrives. A sensor that returns no
+    valid return at all should pass ``None`` (no data), not an empty scan. The
+    scan is copied when it is taken, so the caller may reuse its buffer.
 
     *Rate limiter* (the paper's proposed fix for overshoot, §IV): let
     ``σ_law = min(1, |V_law| / |V_H|)`` be the share of H's command that the law
@@ -86,7 +96,9 @@ class RateController:
 
     *Override*: ``step(..., override=True)`` bypasses the risk scaling and the
     stale-data stop (the paper's case of sensors seeing an obstacle that is not
-    there): the command is H's, with status ``"override"``.
+    there): the command is H's, with status :attr:`Status.OVERRIDE`. Only a real
+    bool counts: ``override="no"`` (or any other non-bool) is refused as invalid
+    input, a zero command.
 
     Examples
     --------
@@ -96,9 +108,10 @@ class RateController:
     >>> ctl = RateController("R3", obstacles=wall)
     >>> cmd = ctl.step(stick=(1.0, 0.5), position=(0.0, 0.0), velocity=(2.0, 1.0))
     >>> cmd.status, bool(cmd.velocity[1] < 2.5)  # pushing toward the wall: slowed
-    ('ok', True)
-    >>> ctl.step((0.0, 0.0), (float("nan"), 0.0), (0.0, 0.0)).status
-    'invalid-input: position must be finite, got [nan, 0.0]'
+    (<Status.OK: 'ok'>, True)
+    >>> bad = ctl.step((0.0, 0.0), (float("nan"), 0.0), (0.0, 0.0))
+    >>> bad.status, bad.detail
+    (<Status.INVALID_INPUT: 'invalid-input'>, 'position must be finite, got [nan, 0.0]')
     """
 
     def __init__(
@@ -111,7 +124,7 @@ class RateController:
         max_data_age: float | None = None,
         dt: float = 0.01,
     ):
-        if method in LIMITED_METHODS:
+        if isinstance(method, str) and method in LIMITED_METHODS:
             self._code = method_code(LIMITED_METHODS[method])
             scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
         else:
@@ -125,28 +138,23 @@ class RateController:
         self.params = Params() if params is None else params
         if not isinstance(self.params, Params):
             raise ValueError(f"params must be a vsrc.Params, got {type(self.params).__name__}")
-        for name, value in (("scale_rate", scale_rate), ("max_data_age", max_data_age)):
-            if value is not None and not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if not (math.isfinite(dt) and dt > 0):
+        self.scale_rate = _optional_number("scale_rate", scale_rate, "1/s")
+        self.max_data_age = _optional_number("max_data_age", max_data_age, "s")
+        if dt is None or _optional_number("dt", dt, "s") == 0.0:
             raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
-        self.scale_rate = scale_rate
-        self.max_data_age = max_data_age
-        self.dt = dt
-        points = as_points(obstacles, "obstacles (static map)")
-        bad = ~np.isfinite(points).all(axis=1)
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"obstacles (static map) must be finite, got {points[row].tolist()} at row {row}"
-            )
-        self._index = GridIndex.build(points)
+        self.dt = float(dt)
+        self._index = GridIndex.build(_map_points(obstacles))
         self._kp = kernel_params(self.params)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
+        self.detail = ""
         self.reset()
 
     def reset(self) -> None:
-        """Forget the held scan, the clock and the limiter's state (a new flight)."""
+        """Forget the held scan, the clock and the limiter's state (a new flight).
+
+        Also the way back after the clock that feeds ``t`` was restarted: until
+        then every step earlier than the latest one is refused.
+        """
         self._scan = as_points(None)
         self._scan_time: float | None = None
         self._now: float | None = None
@@ -179,25 +187,30 @@ class RateController:
         velocity : array_like, shape (2,)
             The robot's current velocity [m/s, world frame].
         obstacles : array_like, shape (M, 2), optional
-            A new live scan [m, world frame], used with the map from now on.
+            A new live scan [m, world frame], used with the map from now on. It is
+            copied: changing the array afterwards changes nothing.
         t : float, optional
-            Time of this tick [s], any clock; default: the last tick's plus ``dt``.
+            Time of this tick [s], any monotonic clock; default: the last tick's
+            plus ``dt``. A ``t`` earlier than the latest one is refused (see Notes
+            of the class).
         scan_time : float, optional
-            Time the new scan was taken [s], same clock; default ``t``.
+            Time the new scan was taken [s], same clock, finite and not after
+            ``t``; default ``t``.
         override : bool
-            The operator's explicit override (see the class notes).
+            The operator's explicit override (see the class notes); only a real
+            ``bool`` (``True``/``False``, or a numpy bool) is accepted.
 
         Returns
         -------
         Command
-            The command and diagnostics. On bad input the velocity is zero and
-            ``status`` is ``"invalid-input: <what was wrong>"``.
+            The command and diagnostics. On bad input the velocity is zero, the
+            status :attr:`Status.INVALID_INPUT` and ``detail`` says what was wrong.
         """
         status = self.step_into(
             self._out, stick, position, velocity, obstacles,
             t=t, scan_time=scan_time, override=override,
         )  # fmt: skip
-        return Command.from_kernel(self._out, status)
+        return Command.from_kernel(self._out, status, self.detail)
 
     def step_into(
         self,
@@ -210,61 +223,91 @@ class RateController:
         t: float | None = None,
         scan_time: float | None = None,
         override: bool = False,
-    ) -> str:
+    ) -> Status:
         """Low-level :meth:`step` for simulators: fill ``out``, return the status.
 
         ``out`` is a float64 array of shape ``(vsrc.core.law.N_OUT,)``; it receives
         the command and diagnostics in the layout of :data:`vsrc.core.law.OUT`
-        (``out[OUT.VX]``, ``out[OUT.RISK]``, …). On bad input ``out`` holds the
-        fail-safe command (zero velocity, zero scale, full risk) and the status
-        says why. Never raises.
+        (``out[OUT.VX]``, ``out[OUT.RISK]``, …). On a status other than ``OK`` and
+        ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity, zero
+        scale, full risk) and :attr:`detail` says why. Never raises.
         """
+        self.detail = ""
         try:
             stick = as_vector(stick, "stick")
             position = as_vector(position, "position")
             velocity = as_vector(velocity, "velocity")
+            if type(override) is not bool and not isinstance(override, np.bool_):
+                raise ValueError(f"override must be a bool, got {override!r}")
             elapsed = self._advance_clock(t)
             if obstacles is not None:
-                self._scan = as_points(obstacles, "scan")
-                self._scan_time = self._now if scan_time is None else float(scan_time)
+                self._take_scan(obstacles, scan_time)
+            elif scan_time is not None:
+                _check_scan_time(scan_time, self._now)
             if override:
-                run_kernel(1, stick, position, velocity, self._scan, self._index, self._kp, out)
-                return "override" if out[K.BAD_ROW] < 0 else self._bad_scan(out)
+                run_kernel(K.H_CODE, stick, position, velocity, self._scan, self._index, self._kp,
+                           out)  # fmt: skip
+                return Status.OVERRIDE if out[K.BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
                 self._scan_time is None or self._now - self._scan_time > self.max_data_age
             ):
-                return _fail_safe(out, "stale-data")
+                return self._fail_safe(out, Status.STALE_DATA)
             run_kernel(
                 self._code, stick, position, velocity, self._scan, self._index, self._kp, out
             )
         except ValueError as exc:
-            return _fail_safe(out, f"invalid-input: {exc}")
+            return self._fail_safe(out, Status.INVALID_INPUT, str(exc))
         except Exception as exc:  # a safety filter must not crash the loop
-            return _fail_safe(out, f"internal-error: {type(exc).__name__}: {exc}")
+            return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
         if out[K.BAD_ROW] >= 0:
             return self._bad_scan(out)
         if self.scale_rate is not None:
             self._limit(out, stick, elapsed)
-        return "ok"
+        return Status.OK
 
     def _advance_clock(self, t: float | None) -> float:
-        """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s]."""
+        """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s].
+
+        ``ValueError`` (the step is refused, the clock unchanged) for a ``t`` that
+        is not a finite number or is earlier than the latest step's.
+        """
         if t is None:
-            elapsed = self.dt
             self._now = 0.0 if self._now is None else self._now + self.dt
-            return elapsed
-        t = float(t)
-        if not math.isfinite(t):
-            raise ValueError(f"t must be finite, got {t}")
-        elapsed = self.dt if self._now is None else max(0.0, t - self._now)
+            return self.dt
+        t = _time("t", t)
+        if self._now is None:
+            self._now = t
+            return self.dt
+        if t < self._now:
+            raise ValueError(
+                f"t went backwards: {t!r} s is earlier than the latest step's {self._now!r} s "
+                "(call reset() after restarting the clock)"
+            )
+        elapsed = t - self._now
         self._now = t
         return elapsed
 
-    def _bad_scan(self, out: np.ndarray) -> str:
+    def _take_scan(self, obstacles, scan_time) -> None:
+        """Hold a copy of a new scan and its time (refused: the held scan is dropped)."""
+        self._scan = as_points(None)  # a refused scan leaves nothing behind to reuse
+        self._scan_time = None
+        stamp = self._now if scan_time is None else _check_scan_time(scan_time, self._now)
+        self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
+        self._scan_time = stamp
+
+    def _bad_scan(self, out: np.ndarray) -> Status:
         row = int(out[K.BAD_ROW]) - len(self._index)
         self._scan = as_points(None)  # never reuse a bad scan
         self._scan_time = None
-        return _fail_safe(out, f"invalid-input: scan must be finite, got a bad point at row {row}")
+        return self._fail_safe(
+            out, Status.INVALID_INPUT, f"scan must be finite, got a bad point at row {row}"
+        )
+
+    def _fail_safe(self, out: np.ndarray, status: Status, detail: str = "") -> Status:
+        """Fill ``out`` with the fail-safe command; record ``detail``; return ``status``."""
+        fail_safe(out)
+        self.detail = detail
+        return status
 
     def _limit(self, out: np.ndarray, stick: tuple[float, float], elapsed: float) -> None:
         """Apply the rate limiter to the law's command in ``out`` (class notes)."""
@@ -287,12 +330,68 @@ class RateController:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
 
 
-def _fail_safe(out: np.ndarray, status: str) -> str:
-    """Fill ``out`` with the fail-safe command: zero velocity and scale, full risk."""
+MAX_COORDINATE: float = 1e9
+"""Largest absolute map coordinate [m] a controller accepts (a million kilometres)."""
+
+
+def fail_safe(out: np.ndarray) -> None:
+    """Fill a kernel output vector with the fail-safe command: zero velocity and
+    scale, full risk, the world frame, no riskiest point."""
     out[:] = 0.0
     out[K.RISK : K.RISK_Y + 1] = 1.0
     out[K.XAX] = 1.0
     out[K.YAX + 1] = 1.0
     out[K.QSTAR : K.QSTAR + 2] = np.nan
     out[K.LIMIT] = 1.0
-    return status
+
+
+def _optional_number(name: str, value, unit: str) -> float | None:
+    """``value`` as a float ``>= 0`` (None stays None); ``ValueError`` naming ``name``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
+    return value
+
+
+def _time(name: str, value) -> float:
+    """A finite time [s] from a plain number; ``ValueError`` naming ``name`` otherwise."""
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.integer | np.floating
+    ):
+        raise ValueError(f"{name} must be a finite number [s], got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite [s], got {value!r}")
+    return value
+
+
+def _check_scan_time(scan_time, now: float | None) -> float:
+    """A scan's time [s]: finite and not after the step's own time ``now``."""
+    stamp = _time("scan_time", scan_time)
+    if now is not None and stamp > now:
+        raise ValueError(f"scan_time must not be after t: {stamp!r} s > {now!r} s")
+    return stamp
+
+
+def _map_points(obstacles) -> np.ndarray:
+    """The static map as (N, 2) finite points within ``MAX_COORDINATE``; ``ValueError``."""
+    try:
+        points = as_points(obstacles, "obstacles (static map)")
+    except ValueError:
+        raise
+    except Exception as exc:  # e.g. OverflowError from a huge integer
+        raise ValueError(
+            f"obstacles (static map) must be numbers of shape (N, 2) [m]: {exc}"
+        ) from None
+    bad = ~(np.isfinite(points).all(axis=1) & (np.abs(points) <= MAX_COORDINATE).all(axis=1))
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"obstacles (static map) must be finite and within ±{MAX_COORDINATE:g} m, "
+            f"got {points[row].tolist()} at row {row}"
+        )
+    return points

@@ -11,6 +11,7 @@ import numpy as np
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.params import Params
+from vsrc.core.status import Status
 
 __all__ = ["METHODS", "N_OUT", "OUT", "Command", "command", "evaluate"]
 
@@ -58,13 +59,17 @@ class Command:
         is within reach.
     riskiest_point : ndarray, shape (2,) or None
         ``q*`` [m], or None when no point has risk above 0.
-    status : str
-        ``"ok"``; ``"override"`` when the operator bypassed the risk scaling; or
-        why the command was forced to zero (``"invalid-input: …"``,
-        ``"stale-data"``, ``"internal-error: …"``).
+    status : Status
+        :attr:`Status.OK`; :attr:`Status.OVERRIDE` when the operator bypassed the
+        risk scaling; or why the command was forced to zero
+        (:attr:`Status.INVALID_INPUT`, :attr:`Status.STALE_DATA`,
+        :attr:`Status.INTERNAL_ERROR`). A ``str`` enum: ``status == "ok"`` works.
     limit : float
         Factor in [0, 1] by which :class:`RateController`'s rate limiter cut the
         law's command this tick (1: not limited).
+    detail : str
+        What was wrong, for a status other than ``OK`` and ``OVERRIDE`` (``""``
+        otherwise), e.g. ``"position must be finite, got [nan, 0.0]"``.
     """
 
     velocity: np.ndarray
@@ -76,16 +81,22 @@ class Command:
     x_axis: np.ndarray
     y_axis: np.ndarray
     riskiest_point: np.ndarray | None
-    status: str = "ok"
+    status: Status = Status.OK
     limit: float = 1.0
+    detail: str = ""
 
     @property
     def ok(self) -> bool:
         """True when the law ran normally."""
-        return self.status == "ok"
+        return self.status is Status.OK
+
+    @property
+    def message(self) -> str:
+        """The status and its detail in one line: ``"invalid-input: stick must …"``."""
+        return f"{self.status}: {self.detail}" if self.detail else str(self.status)
 
     @classmethod
-    def from_kernel(cls, out: np.ndarray, status: str = "ok") -> Command:
+    def from_kernel(cls, out: np.ndarray, status: Status = Status.OK, detail: str = "") -> Command:
         """Build from the kernel's output vector (copied: ``out`` may be reused)."""
         v = out.tolist()
         return cls(
@@ -100,6 +111,7 @@ class Command:
             np.array(v[K.QSTAR : K.QSTAR + 2]) if v[K.HAS_QSTAR] else None,
             status,
             v[K.LIMIT],
+            detail,
         )
 
 

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from vsrc.pilots.params import PilotParams, parse_options
 from vsrc.pilots.planning import plan_route
 from vsrc.pilots.population import draw_population
 from vsrc.pilots.replay import ReplayPilot
-from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
+from vsrc.pilots.synthetic import SyntheticPilot
 
 __all__ = [
     "PilotParams",
@@ -59,12 +60,10 @@ def parse_pilot_spec(spec: str) -> tuple[str, str | dict[str, str]]:
         if not rest:
             raise ValueError("pilot spec 'replay' needs a file: replay:FILE.csv")
         return kind, rest
-    options: dict[str, str] = {}
-    for item in filter(None, (s.strip() for s in rest.split(","))):
-        key, eq, value = item.partition("=")
-        if not eq or not key.strip():
-            raise ValueError(f"pilot spec {spec!r}: {item!r} is not key=value")
-        options[key.strip()] = value.strip()
+    try:
+        options = parse_options(rest, "pilot spec")
+    except ValueError as exc:
+        raise ValueError(str(exc).replace(repr(rest), repr(spec), 1)) from None
     return kind, options
 
 

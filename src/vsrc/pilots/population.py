@@ -37,7 +37,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from vsrc.pilots.synthetic import _RANGES, PilotParams
+from vsrc.pilots.params import FIELD_RANGES, PilotParams, params_from_options, parse_options
 
 __all__ = ["DISTRIBUTIONS", "Spread", "draw_population", "population_center"]
 
@@ -151,7 +151,7 @@ def draw_population(
             zf = own[f.name] if spread.factor == "own" else factors[spread.factor]
             shift = spread.sign * spread.sd * float(zf)
             value = base * float(np.exp(shift)) if spread.log else base + shift
-            values[f.name] = min(value, _RANGES[f.name][2])  # a centre near a bound
+            values[f.name] = min(value, FIELD_RANGES[f.name][2])  # a centre near a bound
         out.append(replace(defaults, **values))
     return out
 
@@ -184,11 +184,8 @@ def population_center(spec: str | None) -> PilotParams:
     """
     if spec is None or not spec.strip():
         return PilotParams()
-    from vsrc.pilots import parse_pilot_spec
-    from vsrc.pilots.synthetic import SyntheticPilot
-
     try:
-        _, options = parse_pilot_spec(f"synthetic:{spec}")
+        options = parse_options(spec, "population spec")
     except ValueError:
         raise ValueError(f"population spec {spec!r}: use field=value,field=value") from None
     if "seed" in options:
@@ -196,6 +193,6 @@ def population_center(spec: str | None) -> PilotParams:
             f"population spec {spec!r}: seed picks one subject, not a population centre"
         )
     try:
-        return SyntheticPilot.from_options(**options).params
+        return params_from_options(PilotParams(), options)
     except ValueError as e:
-        raise ValueError(f"population spec {spec!r}: {e}") from None
+        raise ValueError(f"population spec {spec!r}: synthetic pilot: {e}") from None

@@ -11,8 +11,9 @@ import numpy as np
 import pandas as pd
 
 from vsrc.core.controller import RateController
-from vsrc.core.law import N_OUT
+from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
+from vsrc.core.status import Status
 from vsrc.sim.dynamics import DT, step_robot
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
 from vsrc.sim.lidar import Lidar, LidarParams
@@ -28,6 +29,17 @@ LOG_COLUMNS: tuple[str, ...] = (
     "target", "button", "status",
 )  # fmt: skip
 """Columns of a trial log, one row per 100 Hz tick (see :func:`run_trial`)."""
+
+_KERNEL_COLUMNS: dict[str, int] = {
+    "cmd_x": OUT.VX, "cmd_y": OUT.VY, "scale_x": OUT.SCALE_X, "scale_y": OUT.SCALE_Y,
+    "risk": OUT.RISK, "risk_x": OUT.RISK_X, "risk_y": OUT.RISK_Y,
+}  # fmt: skip
+"""The log columns copied from the law's output vector, and their slots in it."""
+_ROW_COLUMNS: tuple[str, ...] = (
+    "t", "x", "y", "vx", "vy", "stick_x", "stick_y", *_KERNEL_COLUMNS,
+)  # fmt: skip
+"""The float columns a :class:`Flight` records per tick, in their order in a row."""
+_SLOTS = tuple(_KERNEL_COLUMNS.values())
 
 
 class Observation(NamedTuple):
@@ -131,8 +143,8 @@ class Flight:
         Whether the trial has started (first non-zero stick) and ended.
     diagnostics : list of float
         The last tick's kernel output (``vsrc.core.law.OUT`` layout), for a HUD.
-    status : str
-        The last tick's controller status.
+    status : Status
+        The last tick's controller status (``detail``: what was wrong, if anything).
     """
 
     def __init__(
@@ -163,7 +175,8 @@ class Flight:
         self.k0: int | None = None  # the tick of the first command
         self.started = False
         self.completed = False
-        self.status = "ok"
+        self.status = Status.OK
+        self.detail = ""
         self._out = np.empty(N_OUT)
         self.diagnostics = [0.0] * N_OUT
         self.override = False  # the operator's override (app: a held key or button)
@@ -205,14 +218,13 @@ class Flight:
             self._out, stick, position, velocity, scan,
             t=k * DT, scan_time=self._scan_time, override=self.override,
         )  # fmt: skip
+        self.detail = self.controller.detail
         o = self.diagnostics = self._out.tolist()
-        # The kernel's first seven slots are cmd_x, cmd_y, scale_x, scale_y, risk, risk_x,
-        # risk_y: the log's columns 7..13 in that order.
         self._rows.append((
             (k - self.k0) * DT, position[0], position[1], velocity[0], velocity[1],
-            float(stick[0]), float(stick[1]), *o[:7],
+            float(stick[0]), float(stick[1]), *(o[i] for i in _SLOTS),
         ))  # fmt: skip
-        v = (o[0], o[1])
+        v = (o[OUT.VX], o[OUT.VY])
         self._targets.append(self.target)
         self._buttons.append(button)
         self._statuses.append(self.status)
@@ -228,14 +240,14 @@ class Flight:
 
     def log(self) -> pd.DataFrame:
         """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
-        rows = np.array(self._rows, dtype=np.float64).reshape(-1, 14)
-        columns = {name: rows[:, i] for i, name in enumerate(LOG_COLUMNS[:14])}
+        rows = np.array(self._rows, dtype=np.float64).reshape(-1, len(_ROW_COLUMNS))
+        columns = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
         distance = distance_to_segments(rows[:, 1:3], self._segments)
         columns["contact"] = distance < self.params.robot_radius - CONTACT_TOLERANCE
         columns["clearance"] = distance - self.params.robot_radius
         columns["target"] = np.array(self._targets, dtype=np.int64)
         columns["button"] = np.array(self._buttons, dtype=bool)
-        columns["status"] = pd.Categorical(self._statuses)
+        columns["status"] = pd.Categorical([s.value for s in self._statuses])
         return pd.DataFrame(columns)
 
     def result(self, seed: int | None = None) -> Trial:

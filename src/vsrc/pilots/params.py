@@ -1,0 +1,197 @@
+"""The parameters of one synthetic operator (:class:`PilotParams`) and their rules.
+
+Shared by the pilot model (:mod:`vsrc.pilots.synthetic`) and the population
+(:mod:`vsrc.pilots.population`), which both import this module and nothing of each
+other's internals: the field ranges (:data:`FIELD_RANGES`) and units
+(:data:`FIELD_UNITS`) live here once, with the parser of ``key=value`` options.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+__all__ = ["FIELD_RANGES", "FIELD_UNITS", "PilotParams", "params_from_options", "parse_options"]
+
+
+@dataclass(frozen=True, slots=True)
+class PilotParams:
+    """One synthetic operator; defaults are a median young adult (see ``docs/pilot.md``).
+
+    Attributes
+    ----------
+    delay : float
+        Perception-to-action delay [s], ``0 ≤ delay ≤ 0.5``; rounded to whole ticks.
+        Visuomotor reaction time to a continuously visible display, 0.2–0.3 s.
+    lag : float
+        Neuromuscular time constant of the hand on the stick [s], ``≥ 0``; a first-order
+        low-pass (0.1–0.2 s).
+    motor_noise : float
+        Signal-dependent motor noise: standard deviation of the stick per unit of
+        intended deflection [1], ``≥ 0`` (Harris & Wolpert 1998).
+    tremor : float
+        Constant part of the fast stick noise [stick units], ``≥ 0``.
+    drift : float
+        Slow drift of the hand per unit of intended deflection [1], ``≥ 0``: an
+        Ornstein–Uhlenbeck process with a 1 s correlation time, times ``|stick|``
+        (a centred, spring-returned stick does not drift).
+    position_noise : float
+        Standard deviation of the perceived position [m], ``≥ 0``.
+    speed_weber : float
+        Weber fraction of perceived velocity [1], ``≥ 0``.
+    cruise_speed : float
+        Preferred speed in open space [m/s], ``> 0``.
+    steer_time : float
+        Speed cap near walls: ``clearance / steer_time`` [s], ``> 0`` (steering law).
+    brake_decel : float
+        Deceleration planned before targets and corners [m/s²], ``> 0``.
+    homing_time : float
+        Time constant of the final approach to a target [s], ``> 0``. The pilot never
+        uses less than ``1.25·delay``, which keeps its delayed loop stable.
+    look_time : float
+        Look-ahead time of the pure-pursuit steering [s], ``> 0``: the pilot heads for
+        the route point ``max(0.3 m, speed·look_time)`` ahead (at least
+        ``1.25·delay``, like ``homing_time``).
+    correction_gain : float
+        Rate at which the push-harder gain adapts to a seen velocity error [1/s],
+        ``≥ 0``; 0 makes a pilot that never adapts.
+    correction_memory : float
+        Time constant over which the gain relaxes back to 1 [s], ``> 0``.
+    press_speed : float
+        Speed below which the pilot counts itself stopped [m/s], ``> 0``: both the
+        seen speed and its estimate of the speed now.
+    press_fraction : float
+        Fraction of the target radius within which it believes it is inside [1],
+        ``0 < press_fraction ≤ 1``.
+    press_duration : float
+        How long the button is held [s], ``> 0``.
+    expected_scale : float
+        The internal model's stick-to-velocity scale [m/s per unit stick], ``> 0``;
+        the paper's ``S_c``.
+    expected_accel : float
+        The internal model's acceleration limit of the robot [m/s²], ``> 0``; the
+        paper's ``a_max``.
+
+    Raises
+    ------
+    ValueError
+        If a field is not a finite number in its range; the message names it.
+    """
+
+    delay: float = 0.25
+    lag: float = 0.12
+    motor_noise: float = 0.05
+    tremor: float = 0.005
+    drift: float = 0.05
+    position_noise: float = 0.01
+    speed_weber: float = 0.08
+    cruise_speed: float = 3.5
+    steer_time: float = 0.1
+    brake_decel: float = 4.0
+    homing_time: float = 0.3
+    look_time: float = 0.35
+    correction_gain: float = 1.0
+    correction_memory: float = 3.0
+    press_speed: float = 0.15
+    press_fraction: float = 0.5
+    press_duration: float = 0.15
+    expected_scale: float = 5.0
+    expected_accel: float = 35.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"PilotParams.{f.name} must be a number, got {value!r}")
+            value = float(value)
+            low, low_open, high = FIELD_RANGES[f.name]
+            unit = FIELD_UNITS[f.name]
+            if not math.isfinite(value):
+                raise ValueError(f"PilotParams.{f.name} must be finite, got {value!r}")
+            if (value <= low) if low_open else (value < low):
+                rule = f"> {low:g}" if low_open else f">= {low:g}"
+                raise ValueError(f"PilotParams.{f.name} must be {rule} {unit}, got {value!r}")
+            if value > high:
+                raise ValueError(f"PilotParams.{f.name} must be <= {high:g} {unit}, got {value!r}")
+            object.__setattr__(self, f.name, value)
+
+
+# field -> (low, low bound open?, high)
+FIELD_RANGES: dict[str, tuple[float, bool, float]] = {
+    "delay": (0.0, False, 0.5),
+    "lag": (0.0, False, 2.0),
+    "motor_noise": (0.0, False, math.inf),
+    "tremor": (0.0, False, math.inf),
+    "drift": (0.0, False, math.inf),
+    "position_noise": (0.0, False, math.inf),
+    "speed_weber": (0.0, False, math.inf),
+    "cruise_speed": (0.0, True, math.inf),
+    "steer_time": (0.0, True, math.inf),
+    "brake_decel": (0.0, True, math.inf),
+    "homing_time": (0.0, True, math.inf),
+    "look_time": (0.0, True, math.inf),
+    "correction_gain": (0.0, False, math.inf),
+    "correction_memory": (0.0, True, math.inf),
+    "press_speed": (0.0, True, math.inf),
+    "press_fraction": (0.0, True, 1.0),
+    "press_duration": (0.0, True, math.inf),
+    "expected_scale": (0.0, True, math.inf),
+    "expected_accel": (0.0, True, math.inf),
+}
+FIELD_UNITS: dict[str, str] = {
+    "delay": "[s]", "lag": "[s]", "motor_noise": "[1]", "tremor": "[stick units]", "drift": "[1]",
+    "position_noise": "[m]", "speed_weber": "[1]", "cruise_speed": "[m/s]",
+    "steer_time": "[s]", "brake_decel": "[m/s²]", "homing_time": "[s]",
+    "look_time": "[s]", "correction_gain": "[1/s]", "correction_memory": "[s]",
+    "press_speed": "[m/s]", "press_fraction": "[1]", "press_duration": "[s]",
+    "expected_scale": "[m/s per unit stick]", "expected_accel": "[m/s²]",
+}  # fmt: skip
+
+
+def parse_options(text: str, what: str) -> dict[str, str]:
+    """Split ``"key=value,key=value"`` into a dict of strings; ``ValueError`` naming ``what``.
+
+    Examples
+    --------
+    >>> parse_options("delay=0.3, lag=0.1", "population spec")
+    {'delay': '0.3', 'lag': '0.1'}
+    """
+    options: dict[str, str] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise ValueError(f"{what} {text!r}: {item!r} is not key=value")
+        options[key.strip()] = value.strip()
+    return options
+
+
+def params_from_options(
+    base: PilotParams, options: dict[str, str], *, extra_keys: tuple[str, ...] = ()
+) -> PilotParams:
+    """``base`` with the fields ``options`` names set from their text (``"0.3"``).
+
+    ``ValueError`` naming the option for an unknown key, a value that is not a number
+    or one out of its field's range. ``extra_keys`` are listed as known in the message
+    (keys the caller handles itself, such as ``seed``).
+
+    Examples
+    --------
+    >>> params_from_options(PilotParams(), {"delay": "0.3"}).delay
+    0.3
+    """
+    names = [f.name for f in fields(PilotParams)]
+    values: dict[str, float] = {}
+    for key, text in options.items():
+        if key not in names:
+            known = ", ".join((*extra_keys, *names))
+            raise ValueError(f"unknown option {key!r}={text!r}; known: {known}")
+        try:
+            values[key] = float(str(text).strip())
+        except ValueError:
+            raise ValueError(f"option {key}={text!r} is not a number") from None
+    try:
+        return replace(base, **values)
+    except ValueError as e:
+        key = next((k for k in values if f".{k} " in str(e)), None)
+        shown = f"{key}={options[key]!r}: " if key else ""
+        raise ValueError(f"option {shown}{e}") from None
