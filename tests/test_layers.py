@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "app": 4,
     "adapters": 5,
     "envs": 5,
+    "config": 2,  # configuration files: Params and the population
     "cli": 6,
 }
 """Layer of each top-level module or subpackage of ``vsrc``."""

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import click
 
+from vsrc.cli.options import param_options, params_from
 from vsrc.core.controller import CONTROLLER_METHODS
 
 __all__ = ["fly", "run"]
@@ -133,8 +134,10 @@ def _fmt(value: float, unit: str) -> str:
 @click.option("--sensor", "sensor_spec", default=None, metavar="SPEC",
               help="'map' (every wall, the default) or "
               "'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]'.")  # fmt: skip
+@param_options
 def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
-        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec):  # fmt: skip
+        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec,
+        **param_values):  # fmt: skip
     """Fly one trial in a window: an overhead view, physics at 100 Hz.
 
     Fly the green robot to the red targets in order; press the button (trigger,
@@ -143,6 +146,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
     """
     from vsrc.sim.world import WorldError, load_world
 
+    params = params_from(param_values)
     _check_headless(headless, frames, "nobody can press Q in a headless run")
     if screenshot is not None and screenshot.suffix.lower() != ".png":
         raise click.BadParameter("the screenshot must be a .png file", param_hint="'--screenshot'")
@@ -174,6 +178,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
             max_time=max_time,
             fps=fps,
             sensor=sensor,
+            params=params,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None
@@ -236,10 +241,11 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
     default=None,
     help="Stop after N frames, as if quit (the session can be resumed).",
 )
+@param_options
 def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, invert_x, invert_y,
         dead_zone, button, size, fps, practice_seconds, practice_world, max_time, headless,
-        frames):  # fmt: skip
-    """Run one subject's study session (SPEC §10), or resume it.
+        frames, **param_values):  # fmt: skip
+    """Run one subject's study session (docs/method.md §10), or resume it.
 
     Practice, then every method block in the subject's Williams order (methods shown
     only as "Method 1" ... "Method 5"), NASA-TLX after each block, three rankings at
@@ -250,6 +256,7 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
     from vsrc.sim.world import WorldError, world_names
     from vsrc.study.storage import StudyDirError
 
+    params = params_from(param_values)
     _check_headless(headless, frames, "nobody can press the button in a headless session")
     try:
         from vsrc.app.session import SessionConfig, run_session
@@ -263,6 +270,7 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
             practice_seconds=practice_seconds,
             practice_world=practice_world,
             max_time=max_time,
+            params=params,
         )
         inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button)
         result = run_session(

@@ -16,6 +16,7 @@ import click
 import numpy as np
 
 from vsrc import Command, Params, evaluate
+from vsrc.config import Config, ConfigError, load_config
 from vsrc.files import write_atomic
 from vsrc.points import load_points
 
@@ -92,7 +93,11 @@ def situation_options(f):
 
 
 def param_options(f):
-    """Add one option per :class:`vsrc.Params` field (Table I defaults)."""
+    """Add ``--config FILE.toml`` and one option per :class:`vsrc.Params` field.
+
+    The options default to the file's ``[params]`` (``vsrc.config``), and to Table I
+    without a file; an option given on the command line wins over the file.
+    """
     for name, (flag, text) in reversed(_PARAM_OPTIONS.items()):
         f = click.option(
             flag,
@@ -101,23 +106,60 @@ def param_options(f):
             default=None,
             help=f"{text[0].upper()}{text[1:]}. [default: {_PARAM_DEFAULTS[name]:g}]",
         )(f)
-    return f
+    return click.option(
+        "--config",
+        "config_path",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=None,
+        metavar="FILE.toml",
+        help="Law parameters ([params]) and, for studies, the synthetic population "
+        "([population]) from a TOML file (docs/method.md, README); options given here win.",
+    )(f)
 
 
 def params_from(values: dict) -> Params:
-    """Build :class:`vsrc.Params` from the parsed param options (None = default).
+    """Build :class:`vsrc.Params` from the parsed options: the command line, then the
+    ``--config`` file, then Table I.
 
-    Pops the options from ``values``; a rule broken becomes a click error naming
-    the option.
+    Pops the options (and ``config_path``) from ``values``; a rule broken becomes a
+    click error naming the option or the file. The file's contents stay available to
+    :func:`config_from` for the rest of the command.
     """
     given = {name: values.pop(name) for name in _PARAM_OPTIONS}
     given = {name: v for name, v in given.items() if v is not None}
+    config = _load_config(values.pop("config_path", None))
     try:
-        return Params(**given)
+        return config.params(**given)
+    except ConfigError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--config'") from None
     except ValueError as exc:
         bad = next((n for n in given if f"Params.{n} " in str(exc)), None)
         hint = f"'{_PARAM_OPTIONS[bad][0]}'" if bad else None
         raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def config_from() -> Config:
+    """The ``--config`` file the current command read in :func:`params_from` (an empty
+    :class:`~vsrc.config.Config` without one)."""
+    ctx = click.get_current_context(silent=True)
+    found = None if ctx is None else ctx.meta.get(_CONFIG_KEY)
+    return found if found is not None else Config()
+
+
+_CONFIG_KEY = "vsrc.config"
+
+
+def _load_config(path: Path | None) -> Config:
+    config = Config()
+    if path is not None:
+        try:
+            config = load_config(path)
+        except ConfigError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--config'") from None
+    ctx = click.get_current_context(silent=True)
+    if ctx is not None:
+        ctx.meta[_CONFIG_KEY] = config
+    return config
 
 
 def obstacles_from(path: Path | None) -> np.ndarray:

@@ -249,7 +249,7 @@ class RateController:
                            out)  # fmt: skip
                 return Status.OVERRIDE if out[K.BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
-                self._scan_time is None or self._now - self._scan_time > self.max_data_age
+                self._scan_time is None or self._clock() - self._scan_time > self.max_data_age
             ):
                 return self._fail_safe(out, Status.STALE_DATA)
             run_kernel(
@@ -262,8 +262,13 @@ class RateController:
         if out[K.BAD_ROW] >= 0:
             return self._bad_scan(out)
         if self.scale_rate is not None:
-            self._limit(out, stick, elapsed)
+            self._limit(out, stick, self.scale_rate * elapsed)
         return Status.OK
+
+    def _clock(self) -> float:
+        """The controller's time [s]; only called once a step has set it."""
+        assert self._now is not None
+        return self._now
 
     def _advance_clock(self, t: float | None) -> float:
         """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s].
@@ -309,15 +314,16 @@ class RateController:
         self.detail = detail
         return status
 
-    def _limit(self, out: np.ndarray, stick: tuple[float, float], elapsed: float) -> None:
-        """Apply the rate limiter to the law's command in ``out`` (class notes)."""
+    def _limit(self, out: np.ndarray, stick: tuple[float, float], rise: float) -> None:
+        """Apply the rate limiter to the law's command in ``out`` (class notes); ``rise``
+        is the most the scale may rise this step (``scale_rate·Δt``)."""
         px = min(max(stick[0], -1.0), 1.0)
         py = min(max(stick[1], -1.0), 1.0)
         p_norm = math.sqrt(px * px + py * py)
         h = self.params.S_c * min(1.0, p_norm / self.params.P_c) * p_norm  # |V_H|
         law = math.sqrt(out[K.VX] ** 2 + out[K.VY] ** 2)
         sigma_law = min(1.0, law / h) if h > 0.0 else 1.0
-        self._sigma = min(sigma_law, self._sigma + self.scale_rate * elapsed)
+        self._sigma = min(sigma_law, self._sigma + rise)
         if self._sigma < sigma_law:
             factor = self._sigma / sigma_law
             out[K.VX] *= factor

@@ -180,7 +180,7 @@ def run_kernel(
         raise ValueError(f"velocity is too large to square, got [{velocity[0]}, {velocity[1]}]")
     if out is None:
         out = np.empty(K.N_OUT)
-    K.evaluate(out, code, *stick, *position, *velocity, *kparams, scan, *index.args)
+    K.evaluate(out, code, *stick, *position, *velocity, *kparams, scan, *index.args)  # type: ignore[call-arg]
     return out
 
 

@@ -5,7 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-__all__ = ["Params"]
+__all__ = ["ROBOT_RADIUS", "Params"]
+
+ROBOT_RADIUS: float = 0.2
+"""Radius of the circle circumscribing the robot [m] (paper Table I): the default of
+:attr:`Params.robot_radius`, and the one place this number is written."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,7 +57,7 @@ class Params:
 
     S_c: float = 5.0
     P_c: float = 0.5
-    robot_radius: float = 0.2
+    robot_radius: float = ROBOT_RADIUS
     a_max: float = 35.0
     d_c: float = 0.3
     s_d: float = 1.0

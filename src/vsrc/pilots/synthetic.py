@@ -63,15 +63,12 @@ import numpy as np
 from vsrc.pilots.params import PilotParams, params_from_options
 from vsrc.pilots.planning import plan_route
 from vsrc.pilots.population import draw_population
-from vsrc.sim.dynamics import DT
+from vsrc.sim.dynamics import DT, ROBOT_RADIUS  # the robot disk as drawn on the screen
 from vsrc.sim.geometry import distance_to_segments, segments
 from vsrc.sim.trial import Observation
 from vsrc.sim.world import World
 
 __all__ = ["ROBOT_RADIUS", "PilotParams", "SyntheticPilot"]
-
-ROBOT_RADIUS: float = 0.2
-"""Radius of the robot disk as drawn on the subject's screen [m] (paper Table I)."""
 
 _DS = 0.05  # sampling of the speed profile along a leg [m]
 _INV_DS = 1.0 / _DS

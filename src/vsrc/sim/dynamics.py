@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["DT", "step_robot"]
+from vsrc.core.params import ROBOT_RADIUS
+
+__all__ = ["DT", "ROBOT_RADIUS", "step_robot"]
 
 DT: float = 0.01
 """Control and integration step [s] (100 Hz)."""

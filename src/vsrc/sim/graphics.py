@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vsrc.core.params import ROBOT_RADIUS
+
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.axes import Axes
@@ -55,7 +57,7 @@ def _matplotlib() -> Any:
 
 
 def draw_world(
-    ax: Axes, world: World, *, show_route: bool = False, robot_radius: float = 0.2
+    ax: Axes, world: World, *, show_route: bool = False, robot_radius: float = ROBOT_RADIUS
 ) -> None:
     """Draw a world on matplotlib axes.
 
@@ -249,7 +251,11 @@ def _legend_handles(n_targets: int, with_route: bool) -> list:
 
 
 def world_figure(
-    world: World, *, show_route: bool = False, robot_radius: float = 0.2, width: float = 7.0
+    world: World,
+    *,
+    show_route: bool = False,
+    robot_radius: float = ROBOT_RADIUS,
+    width: float = 7.0,
 ) -> Figure:
     """Return a new figure showing one world, titled with its name.
 
@@ -373,7 +379,7 @@ def draw_trajectory(
     world: World,
     log: pd.DataFrame,
     *,
-    robot_radius: float = 0.2,
+    robot_radius: float = ROBOT_RADIUS,
     color_by: str = "speed",
     label: str | None = None,
     show_route: bool = False,
@@ -532,7 +538,7 @@ def trajectory_figure(
     log: pd.DataFrame,
     *,
     title: str | None = None,
-    robot_radius: float = 0.2,
+    robot_radius: float = ROBOT_RADIUS,
     color_by: str = "speed",
     show_route: bool = False,
     vmax: float | None = None,
