@@ -321,7 +321,7 @@ class RateController:
         py = min(max(stick[1], -1.0), 1.0)
         p_norm = math.sqrt(px * px + py * py)
         h = self.params.S_c * min(1.0, p_norm / self.params.P_c) * p_norm  # |V_H|
-        law = math.sqrt(out[K.VX] ** 2 + out[K.VY] ** 2)
+        law = math.sqrt(out[K.VX] * out[K.VX] + out[K.VY] * out[K.VY])
         sigma_law = min(1.0, law / h) if h > 0.0 else 1.0
         self._sigma = min(sigma_law, self._sigma + rise)
         if self._sigma < sigma_law:

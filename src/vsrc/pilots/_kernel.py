@@ -14,7 +14,13 @@ standard normals, and the route's legs: ``lseg`` (one row per segment of every l
 ``ax, ay, ux, uy, length, s0``), ``lmeta`` (per leg: first segment, segment count,
 first profile sample), ``lend`` (per leg: its length [m]), ``lprof`` (per 5 cm
 sample: planned speed [m/s], clearance ahead [m]); ``walls`` (per wall segment
-``ax, ay, dx, dy, |d|²``), ``centers``, ``radii`` and the generator ``rng``.
+``ax, ay, dx, dy, |d|²``), ``centers`` and ``radii``.
+
+The generator is not part of the state: unboxing a ``numpy.random.Generator`` costs
+numba about 14 µs a call, more than the tick. The compiled loop passes it to
+:func:`act`, which draws a new block of normals when the old one runs out; the Python
+driver passes ``None`` and draws the block itself just before, under the same
+condition (:func:`needs_normals`), so both take the same numbers from the stream.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["PilotState", "act"]
+__all__ = ["PilotState", "act", "needs_normals"]
 
 # float state
 (NPX, NPY, NVX, NVY, DRX, DRY, GAIN, HX, HY, FX, FY, MVX, MVY, MPX, MPY, RELEASE_T, CHECK_T,
@@ -78,7 +84,6 @@ class PilotState(NamedTuple):
     walls: np.ndarray
     centers: np.ndarray
     radii: np.ndarray
-    rng: np.random.Generator
 
 
 @njit(cache=True)
@@ -186,15 +191,21 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
     return 0.0, 0.0, homing, i
 
 
+def needs_normals(state: PilotState) -> bool:
+    """Whether the next :func:`act` starts a new block of normals (``state.z``)."""
+    return bool(state.i[ZI] + 9 > state.i[ZLEN])
+
+
 @njit(cache=True)
-def act(t, px, py, vx, vy, target, state):
+def act(t, px, py, vx, vy, target, state, rng):
     """One tick of the pilot: ``(stick_x, stick_y, button)`` from the observation.
 
     ``t`` [s], ``(px, py)`` [m] and ``(vx, vy)`` [m/s] are what the subject sees now,
     ``target`` the index of the current target; ``state`` a :class:`PilotState`,
-    updated in place.
+    updated in place. ``rng`` is the trial's generator, or None when the caller has
+    already put the new block in ``state.z`` (see the module docstring).
     """
-    f, i_, c, ring, frac, z, lseg, lmeta, lend, lprof, walls, centers, radii, rng = state
+    f, i_, c, ring, frac, z, lseg, lmeta, lend, lprof, walls, centers, radii = state
     m = int(c[C_M])
     rho = c[C_RHO]
     rc = c[C_RC]
@@ -243,7 +254,8 @@ def act(t, px, py, vx, vy, target, state):
     i_[K] = k + 1
     zi = i_[ZI]
     if zi + 9 > i_[ZLEN]:
-        z[:] = rng.standard_normal(NOISE_BLOCK)
+        if rng is not None:
+            z[:] = rng.standard_normal(NOISE_BLOCK)
         i_[ZLEN] = NOISE_BLOCK
         zi = 0
     i_[ZI] = zi + 8

@@ -280,12 +280,17 @@ class SyntheticPilot:
             walls=walls,
             centers=centers,
             radii=radii,
-            rng=self._rng,
         )
 
     compiled_step = staticmethod(_k.act)
     """The compiled tick (``vsrc.pilots._kernel.act``) the compiled trial loop calls with
-    :attr:`state`; the ``CompiledPilot`` protocol of :mod:`vsrc.sim.fastloop`."""
+    :attr:`state` and :attr:`rng`; the ``CompiledPilot`` protocol of
+    :mod:`vsrc.sim.fastloop`."""
+
+    @property
+    def rng(self) -> np.random.Generator | None:
+        """The generator of the current trial (from :meth:`reset`)."""
+        return self._rng
 
     def act(self, obs: Observation) -> tuple[tuple[float, float], bool]:
         """Return this tick's stick (each axis in [−1, 1]) and button, from ``obs``.
@@ -293,9 +298,12 @@ class SyntheticPilot:
         Reads only ``obs.t``, ``obs.position``, ``obs.velocity`` and ``obs.target``
         (the world was read in :meth:`reset`).
         """
+        state = self.state
+        if _k.needs_normals(state):  # the block the kernel is about to start (see _kernel)
+            state.z[:] = self._rng.standard_normal(_k.NOISE_BLOCK)
         px, py = obs.position
         vx, vy = obs.velocity
-        sx, sy, button = _k.act(obs.t, px, py, vx, vy, obs.target, self.state)
+        sx, sy, button = _k.act(obs.t, px, py, vx, vy, obs.target, state, None)
         return (sx, sy), button
 
 

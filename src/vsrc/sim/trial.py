@@ -106,6 +106,18 @@ class Trial:
     params: Params = field(default_factory=Params)
 
 
+def _log_frame(rows, targets, buttons, statuses, segs, robot_radius: float) -> pd.DataFrame:
+    """A trial log from its recorded columns; contact and clearance from the positions."""
+    columns = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
+    distance = distance_to_segments(rows[:, 1:3], segs)
+    columns["contact"] = distance < robot_radius - CONTACT_TOLERANCE
+    columns["clearance"] = distance - robot_radius
+    columns["target"] = targets
+    columns["button"] = buttons
+    columns["status"] = pd.Categorical(statuses)
+    return pd.DataFrame(columns)
+
+
 def _as_world(world: World | str | os.PathLike) -> World:
     return world if isinstance(world, World) else load_world(world)
 
@@ -229,8 +241,9 @@ class Flight:
         self._buttons.append(button)
         self._statuses.append(self.status)
         if button and not self._was_down:
-            cx, cy = self._centers[self.target]
-            if math.hypot(position[0] - cx, position[1] - cy) <= self._radii[self.target]:
+            dx = position[0] - self._centers[self.target][0]
+            dy = position[1] - self._centers[self.target][1]
+            if math.sqrt(dx * dx + dy * dy) <= self._radii[self.target]:
                 self.target += 1
                 if self.target == len(self._centers):
                     self.completed = True
@@ -241,14 +254,14 @@ class Flight:
     def log(self) -> pd.DataFrame:
         """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
         rows = np.array(self._rows, dtype=np.float64).reshape(-1, len(_ROW_COLUMNS))
-        columns = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
-        distance = distance_to_segments(rows[:, 1:3], self._segments)
-        columns["contact"] = distance < self.params.robot_radius - CONTACT_TOLERANCE
-        columns["clearance"] = distance - self.params.robot_radius
-        columns["target"] = np.array(self._targets, dtype=np.int64)
-        columns["button"] = np.array(self._buttons, dtype=bool)
-        columns["status"] = pd.Categorical([s.value for s in self._statuses])
-        return pd.DataFrame(columns)
+        return _log_frame(
+            rows,
+            np.array(self._targets, dtype=np.int64),
+            np.array(self._buttons, dtype=bool),
+            [s.value for s in self._statuses],
+            self._segments,
+            self.params.robot_radius,
+        )
 
     def result(self, seed: int | None = None) -> Trial:
         """The trial as it stands: its log, metrics and whether it completed."""
@@ -274,6 +287,7 @@ def run_trial(
     max_time: float = 300.0,
     sensor: LidarParams | None = None,
     controller: RateController | None = None,
+    engine: str = "auto",
 ) -> Trial:
     """Fly one trial and return its log and metrics.
 
@@ -307,6 +321,12 @@ def run_trial(
     controller : RateController, optional
         A controller to reuse across trials (its map built once), for ``method``
         and ``params``; it is reset first. Built from the world when omitted.
+    engine : {"auto", "compiled", "python"}
+        Where the loop runs. ``"compiled"``: the whole trial in compiled code
+        (:mod:`vsrc.sim.fastloop`), for a pilot with a compiled tick (the synthetic
+        pilot) and a :class:`RateController`; ``"python"``: the :class:`Flight`
+        stepper, for any pilot; ``"auto"`` (default): compiled when possible. Both
+        give the same trial, to the bit.
 
     Returns
     -------
@@ -338,13 +358,73 @@ def run_trial(
                 f"not {method} with {params}"
             )
         controller.reset()
+    if engine not in ("auto", "compiled", "python"):
+        raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     flight = Flight(
         world, method, params, controller, sensor=sensor, rng=np.random.default_rng(sensor_seed)
     )
     pilot.reset(world, np.random.default_rng(pilot_seed))
+    compiled = _can_compile(pilot, flight.controller)
+    if engine == "compiled" and not compiled:
+        raise ValueError(
+            "engine='compiled' needs a pilot with a compiled tick (SyntheticPilot) and a "
+            f"RateController; got {type(pilot).__name__} and {type(flight.controller).__name__}"
+        )
+    if compiled and engine != "python":
+        return _fly_compiled(flight, pilot, int(round(max_time / DT)), seed)
     for _ in range(int(round(max_time / DT))):
         stick, button = pilot.act(flight.observation())
         flight.tick(stick, button)
         if flight.completed:
             break
     return flight.result(seed)
+
+
+def _can_compile(pilot: object, controller: object) -> bool:
+    """Whether :mod:`vsrc.sim.fastloop` can fly this pilot with this controller."""
+    return (
+        getattr(pilot, "compiled_step", None) is not None
+        and getattr(pilot, "state", None) is not None
+        and getattr(pilot, "rng", None) is not None
+        and type(controller) is RateController
+    )
+
+
+def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Trial:
+    """Fly a prepared flight in compiled code (see :mod:`vsrc.sim.fastloop`)."""
+    from vsrc.sim import fastloop
+
+    ctl = flight.controller
+    rows = np.empty((n_ticks, len(_ROW_COLUMNS)))
+    targets = np.empty(n_ticks, dtype=np.int64)
+    buttons = np.empty(n_ticks, dtype=np.bool_)
+    statuses = np.empty(n_ticks, dtype=np.int8)
+    lidar = flight.lidar
+    if lidar is None:
+        segs, cos, sin, sensor = np.zeros((0, 4)), np.zeros(0), np.zeros(0), (8.0, 0.0, 0.0, 1)
+    else:
+        segs, cos, sin = lidar._segs, lidar._cos, lidar._sin
+        lp = lidar.params
+        sensor = (lp.range, lp.noise, lp.dropout, lidar.period_ticks)
+    n, _, completed = fastloop.fly(
+        pilot.compiled_step, pilot.state, pilot.rng, ctl._code, ctl._kp, *ctl._index.args,
+        -1.0 if ctl.scale_rate is None else ctl.scale_rate,
+        -1.0 if ctl.max_data_age is None else ctl.max_data_age, ctl.dt,
+        np.array(flight.position), np.array(flight._centers).reshape(-1, 2),
+        np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
+        flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,
+    )  # fmt: skip
+    codes = np.array(fastloop.STATUS_CODES, dtype=object)
+    log = _log_frame(
+        rows[:n], targets[:n], buttons[:n], codes[statuses[:n]].tolist(), flight._segments,
+        flight.params.robot_radius,
+    )  # fmt: skip
+    return Trial(
+        log=log,
+        metrics=trial_metrics(log, flight.world),
+        completed=bool(completed),
+        world=flight.world,
+        method=flight.method,
+        seed=seed,
+        params=flight.params,
+    )
