@@ -20,7 +20,7 @@ TMP_GLOB: str = ".*.tmp"
 """Glob of the temporary files :func:`write_atomic` makes (and removes, unless killed)."""
 
 
-def write_atomic(path: str | os.PathLike, data: bytes | str) -> None:
+def write_atomic(path: str | os.PathLike, data: bytes | str, *, durable: bool = True) -> None:
     """Write ``data`` to ``path`` so that the file is either old or complete.
 
     Writes a temporary file next to ``path``, flushes it to disk, then moves it
@@ -33,6 +33,12 @@ def write_atomic(path: str | os.PathLike, data: bytes | str) -> None:
         The destination; its directory must exist.
     data : bytes or str
         The whole content.
+    durable : bool
+        Flush the data to the disk (``fsync``) before the rename, so that the new
+        file survives a power cut too, not only a crash or kill of the process
+        (which the rename alone survives). About 6 ms a file on this project's
+        machine; a writer of many small files that checks them when it reads them
+        back (the study runner checks every log on resume) may pass False.
     """
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
@@ -45,7 +51,8 @@ def write_atomic(path: str | os.PathLike, data: bytes | str) -> None:
         with os.fdopen(fd, "wb") as f:
             f.write(payload)
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         os.chmod(tmp, mode)
         os.replace(tmp, target)
     except BaseException:

@@ -27,7 +27,7 @@ from numba import njit
 from vsrc.core import _kernels as K
 from vsrc.sim.lidar import _cast
 
-__all__ = ["CompiledPilot", "N_FLOAT_COLUMNS", "STATUS_CODES", "fly"]
+__all__ = ["CompiledPilot", "N_FLOAT_COLUMNS", "STATUS_CODES", "fly", "nearest_distance"]
 
 N_FLOAT_COLUMNS = 14
 """Float columns of a row: t, x, y, vx, vy, stick_x, stick_y and the kernel's seven
@@ -51,6 +51,40 @@ class CompiledPilot(Protocol):
     compiled_step: object
     state: object
     rng: object
+
+
+@njit(cache=True)
+def nearest_distance(points, segs):
+    """Distance [m] from each point (N, 2) to the nearest segment (S, 4) ``ax, ay, bx, by``.
+
+    ``vsrc.sim.geometry.distance_to_segments`` in one pass, with the same arithmetic
+    element by element (a test ties the two); inf without segments.
+    """
+    n = points.shape[0]
+    out = np.full(n, np.inf)
+    ns = segs.shape[0]
+    if ns == 0:
+        return out
+    ax = segs[:, 0].copy()
+    ay = segs[:, 1].copy()
+    dx = segs[:, 2] - ax
+    dy = segs[:, 3] - ay
+    dd = np.maximum(dx * dx + dy * dy, 1e-300)
+    for i in range(n):
+        qx = points[i, 0]
+        qy = points[i, 1]
+        best = np.inf
+        for j in range(ns):
+            wx = qx - ax[j]
+            wy = qy - ay[j]
+            t = min(max((wx * dx[j] + wy * dy[j]) / dd[j], 0.0), 1.0)
+            ex = wx - t * dx[j]
+            ey = wy - t * dy[j]
+            d2 = ex * ex + ey * ey
+            if d2 < best:
+                best = d2
+        out[i] = math.sqrt(best)
+    return out
 
 
 @njit(cache=True)

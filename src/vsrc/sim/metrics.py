@@ -70,20 +70,22 @@ def overshoot(positions: np.ndarray, world: World) -> float:
 
 
 def trial_metrics(log, world: World, dt: float = DT) -> TrialMetrics:
-    """The four metrics of a trial log (a DataFrame with columns ``t, x, y, contact``).
+    """The four metrics of a trial log: a DataFrame or a mapping of columns holding at
+    least ``t, x, y, contact``.
 
     ``t_trial`` is the last row's ``t`` (rows start at the trial's first command);
     ``d_total`` sums ``|p_{k+1} − p_k|`` over the rows; ``t_collision`` is ``dt`` times
     the rows in contact; ``d_overshoot`` is :func:`overshoot` of the path. An empty
     log (the pilot never moved the stick) gives NaN for every metric.
     """
-    if len(log) == 0:
+    t = np.asarray(log["t"], dtype=float)
+    if len(t) == 0:
         return TrialMetrics(np.nan, np.nan, np.nan, np.nan)
-    p = np.column_stack([log["x"].to_numpy(float), log["y"].to_numpy(float)])
+    p = np.column_stack([np.asarray(log["x"], dtype=float), np.asarray(log["y"], dtype=float)])
     steps = np.diff(p, axis=0)
     return TrialMetrics(
-        t_trial=float(log["t"].iloc[-1]),
+        t_trial=float(t[-1]),
         d_total=float(np.sqrt((steps * steps).sum(axis=1)).sum()),
-        t_collision=float(dt * np.count_nonzero(log["contact"].to_numpy(bool))),
+        t_collision=float(dt * np.count_nonzero(np.asarray(log["contact"], dtype=bool))),
         d_overshoot=overshoot(p, world),
     )

@@ -51,6 +51,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from vsrc.files import write_atomic
@@ -209,8 +210,9 @@ def load_trial_log(path: str | os.PathLike) -> pd.DataFrame:
         raise ValueError(f"{path}: a column has the wrong type for a trial log: {exc}") from None
 
 
-def log_parquet_bytes(log: pd.DataFrame) -> bytes:
-    """A trial log as the bytes of a Parquet file (read back by :func:`load_trial_log`).
+def log_parquet_bytes(log) -> bytes:
+    """A trial log (a DataFrame, or a :class:`~vsrc.sim.trial.Trial`'s ``columns``) as
+    the bytes of a Parquet file (read back by :func:`load_trial_log`).
 
     Built straight from the columns' arrays (``status`` as a dictionary column, which
     reads back as a categorical) and written with snappy but without dictionary
@@ -221,12 +223,12 @@ def log_parquet_bytes(log: pd.DataFrame) -> bytes:
     import pyarrow.parquet as pq
 
     columns = {}
-    for name in log.columns:
+    for name in log.columns if isinstance(log, pd.DataFrame) else log:
         values = log[name]
         if isinstance(values.dtype, pd.CategoricalDtype):
             columns[name] = pa.DictionaryArray.from_pandas(values)
         else:
-            columns[name] = pa.array(values.to_numpy())
+            columns[name] = pa.array(np.asarray(values))
     buffer = io.BytesIO()
     pq.write_table(pa.table(columns), buffer, use_dictionary=False, write_statistics=False)
     return buffer.getvalue()

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import pandas as pd
@@ -15,7 +16,7 @@ from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 from vsrc.sim.dynamics import DT, step_robot
-from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
+from vsrc.sim.geometry import CONTACT_TOLERANCE, segments
 from vsrc.sim.lidar import Lidar, LidarParams
 from vsrc.sim.metrics import TrialMetrics, trial_metrics
 from vsrc.sim.sensors import sample_walls
@@ -84,9 +85,12 @@ class Trial:
 
     Attributes
     ----------
+    columns : dict of str to ndarray
+        The log's columns (:data:`LOG_COLUMNS`, ``status`` a ``pandas.Categorical``),
+        one entry per tick from the trial's first command to its end.
     log : pandas.DataFrame
-        One row per tick from the trial's first command to its end, columns
-        :data:`LOG_COLUMNS`.
+        The same as a frame (made on first use: a study that only saves the log as
+        Parquet never builds it).
     metrics : TrialMetrics
         ``t_trial, d_total, t_collision, d_overshoot``.
     completed : bool
@@ -97,7 +101,7 @@ class Trial:
     params : Params
     """
 
-    log: pd.DataFrame
+    columns: dict[str, Any]
     metrics: TrialMetrics
     completed: bool
     world: World
@@ -105,17 +109,36 @@ class Trial:
     seed: int | None
     params: Params = field(default_factory=Params)
 
+    @functools.cached_property
+    def log(self) -> pd.DataFrame:
+        """The log as a frame, columns :data:`LOG_COLUMNS`."""
+        return pd.DataFrame(self.columns, columns=list(LOG_COLUMNS))
 
-def _log_frame(rows, targets, buttons, statuses, segs, robot_radius: float) -> pd.DataFrame:
-    """A trial log from its recorded columns; contact and clearance from the positions."""
-    columns = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
-    distance = distance_to_segments(rows[:, 1:3], segs)
+    @property
+    def duration(self) -> float:
+        """The logged time [s]: the last row's ``t`` (0 for an empty log)."""
+        t = self.columns["t"]
+        return float(t[-1]) if len(t) else 0.0
+
+
+def _log_columns(rows, targets, buttons, codes, segs, robot_radius: float) -> dict[str, Any]:
+    """A trial log's columns from what was recorded per tick (``codes``: status codes,
+    :data:`~vsrc.sim.fastloop.STATUS_CODES`); contact and clearance from the positions."""
+    from vsrc.sim.fastloop import STATUS_CODES, nearest_distance
+
+    columns: dict[str, Any] = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
+    distance = nearest_distance(np.ascontiguousarray(rows[:, 1:3]), segs)
     columns["contact"] = distance < robot_radius - CONTACT_TOLERANCE
     columns["clearance"] = distance - robot_radius
     columns["target"] = targets
     columns["button"] = buttons
-    columns["status"] = pd.Categorical(statuses)
-    return pd.DataFrame(columns)
+    # As pandas.Categorical(list of strings) makes it: the values present, sorted.
+    present = sorted({STATUS_CODES[c] for c in np.unique(codes).tolist()})
+    remap = np.zeros(len(STATUS_CODES), dtype=np.int8)
+    for new, name in enumerate(present):
+        remap[STATUS_CODES.index(name)] = new
+    columns["status"] = pd.Categorical.from_codes(remap[codes], categories=present)
+    return columns
 
 
 def _as_world(world: World | str | os.PathLike) -> World:
@@ -253,22 +276,27 @@ class Flight:
 
     def log(self) -> pd.DataFrame:
         """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
+        return pd.DataFrame(self._columns(), columns=list(LOG_COLUMNS))
+
+    def _columns(self) -> dict[str, Any]:
+        from vsrc.sim.fastloop import STATUS_CODES
+
         rows = np.array(self._rows, dtype=np.float64).reshape(-1, len(_ROW_COLUMNS))
-        return _log_frame(
+        return _log_columns(
             rows,
             np.array(self._targets, dtype=np.int64),
             np.array(self._buttons, dtype=bool),
-            [s.value for s in self._statuses],
+            np.array([STATUS_CODES.index(s.value) for s in self._statuses], dtype=np.int8),
             self._segments,
             self.params.robot_radius,
         )
 
     def result(self, seed: int | None = None) -> Trial:
         """The trial as it stands: its log, metrics and whether it completed."""
-        log = self.log()
+        columns = self._columns()
         return Trial(
-            log=log,
-            metrics=trial_metrics(log, self.world),
+            columns=columns,
+            metrics=trial_metrics(columns, self.world),
             completed=self.completed,
             world=self.world,
             method=self.method,
@@ -414,14 +442,13 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
         np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
         flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,
     )  # fmt: skip
-    codes = np.array(fastloop.STATUS_CODES, dtype=object)
-    log = _log_frame(
-        rows[:n], targets[:n], buttons[:n], codes[statuses[:n]].tolist(), flight._segments,
+    columns = _log_columns(
+        rows[:n], targets[:n], buttons[:n], statuses[:n], flight._segments,
         flight.params.robot_radius,
     )  # fmt: skip
     return Trial(
-        log=log,
-        metrics=trial_metrics(log, flight.world),
+        columns=columns,
+        metrics=trial_metrics(columns, flight.world),
         completed=bool(completed),
         world=flight.world,
         method=flight.method,
