@@ -387,8 +387,8 @@ def test_round_trip_keeps_awkward_text_exact_floats_and_missing_route(tmp_path):
     world = World(
         name='odd "name" \\ ünïcode',
         description="line one\nline two\ttabbed \x7f",
-        start=[0.1, -0.0],
-        walls=[[[0, 0], [1e-300, 1 / 3]], [[2, 2], [1e16, 2]]],
+        start=[-0.7, -0.0],  # -0.0 kept; 0.7 m from the walls (load_world checks)
+        walls=[[[0, 0], [1e-300, 1 / 3]], [[2, 2], [9999.999999999998, 2]]],  # within ±1e4 m
         exit=[[0.1, 0.2], [0.3, 0.7]],
         targets=[Target([math.pi, math.e], 0.125), Target([1, 1])],
     )

@@ -18,10 +18,38 @@ The schema (version 1), every length in metres in the world frame (x right, y up
     center = [x, y]                         # required [m]
     radius = 0.2                            # optional, > 0, default 0.2 [m]
 
-Numbers may be written as integers or floats and must be finite. Any other key, at
-the top level or in a target, is an error. Errors are :class:`WorldError`, whose
-message names the file, the field (0-based indices: ``walls[1][3]``,
-``targets[2].radius``) and the reason.
+Numbers may be written as integers or floats and must be finite (``nan`` and
+``inf``, which TOML allows, are refused). Any other key, at the top level or in a
+target, is an error. Errors are :class:`WorldError`, whose message names the file,
+the field (0-based indices: ``walls[1][3]``, ``targets[2].radius``) and the reason.
+
+Bounds (generous for a room, a building or a campus, and small enough that every
+world loads, samples and flies in bounded time and memory)::
+
+    every coordinate (start, walls, exit, route, target centres)   within ±10 000 m
+    target radius                                                   0 < r <= 10 000 m
+    walls                                                           <= 1 000 polylines
+    wall vertices, all walls together                               <= 100 000
+    total wall length, all segments together                        <= 20 000 m
+    route vertices                                                  <= 100 000
+    targets                                                         <= 1 000
+    world file                                                      <= 4 MiB
+
+The wall-length bound keeps the perfect-map sensor's 1 cm sampling
+(:func:`vsrc.sim.sensors.sample_walls`) at <= 2·10⁶ points (+ one per segment),
+about 32 MiB; the built-in worlds have about 120 m of wall.
+
+A world that is well formed can still be impossible to fly. :func:`check_world`
+refuses it with the reason (it needs shapely); :func:`load_world` runs it for the
+default robot radius 0.2 m (``vsrc.Params().robot_radius``):
+
+* the start and every target centre must be at least the robot radius ``R`` from
+  every wall segment (else the robot starts in, or must enter, a wall);
+* every target must be reachable from the start by the robot's disk: in the plane
+  minus the walls grown by ``R`` (the configuration space's free region), the start
+  and a point of each target disk lie in the same connected part. A wall is a line:
+  a closed loop encloses its inside only because the grown line has no gap, and a
+  gap narrower than ``2R`` is closed.
 
 The built-in worlds ``hallway-1`` … ``hallway-4`` ship with the package; see
 :func:`world_names`. In them ``walls[0]`` is the outer boundary, ``walls[1]`` and
@@ -54,10 +82,18 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_TARGET_RADIUS",
+    "MAX_COORDINATE",
+    "MAX_FILE_BYTES",
+    "MAX_ROUTE_POINTS",
+    "MAX_TARGETS",
+    "MAX_WALLS",
+    "MAX_WALL_LENGTH",
+    "MAX_WALL_POINTS",
     "SCHEMA_VERSION",
     "Target",
     "World",
     "WorldError",
+    "check_world",
     "load_world",
     "save_world",
     "world_names",
@@ -68,6 +104,27 @@ SCHEMA_VERSION: int = 1
 
 DEFAULT_TARGET_RADIUS: float = 0.2
 """Target radius [m] when a target gives none (SPEC §7)."""
+
+MAX_COORDINATE: float = 10_000.0
+"""Largest absolute value [m] of any coordinate, and largest target radius."""
+
+MAX_WALL_LENGTH: float = 20_000.0
+"""Largest total length [m] of all wall segments: <= 2·10⁶ samples at 1 cm."""
+
+MAX_WALLS: int = 1_000
+"""Largest number of wall polylines."""
+
+MAX_WALL_POINTS: int = 100_000
+"""Largest number of wall vertices, all polylines together."""
+
+MAX_ROUTE_POINTS: int = 100_000
+"""Largest number of route vertices."""
+
+MAX_TARGETS: int = 1_000
+"""Largest number of targets."""
+
+MAX_FILE_BYTES: int = 4 * 1024 * 1024
+"""Largest world file [bytes] :func:`load_world` reads (the built-in ones are ~2 KiB)."""
 
 _TOP_KEYS = ("schema_version", "name", "description", "start", "walls", "exit", "route", "targets")
 _REQUIRED_TOP_KEYS = ("schema_version", "name", "description", "start", "walls", "exit", "targets")
@@ -94,6 +151,11 @@ class WorldError(ValueError):
         where = source if source is not None else "<world>"
         super().__init__(f"{where}: {field}: {reason}" if field else f"{where}: {reason}")
 
+    def __reduce__(self):
+        # The default (``cls(*self.args)``) would pass the message alone to __init__;
+        # rebuild from the three parts so the error crosses process pools intact.
+        return (type(self), (self.source, self.field, self.reason))
+
 
 class _FieldError(Exception):
     """Internal: a field breaks a rule; turned into a WorldError with the source."""
@@ -109,7 +171,13 @@ class _FieldError(Exception):
 
 def _show(value: Any, limit: int = 60) -> str:
     """``repr(value)``, cut short so that a message stays one readable line."""
-    text = repr(value)
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"an integer of about {int(value.bit_length() * 0.30103)} digits"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # huge ints, deeply nested lists
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.split())  # one line
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -120,9 +188,19 @@ def _is_number(value: Any) -> bool:
 def _number(value: Any, field: str) -> float:
     if not _is_number(value):
         raise _FieldError(field, f"must be a number, got {_show(value)}")
-    x = float(value)
+    try:
+        x = float(value)
+    except (OverflowError, ValueError, TypeError):  # an int beyond the float range
+        raise _FieldError(field, f"is too large for a float, got {_show(value)}") from None
     if not math.isfinite(x):
         raise _FieldError(field, f"must be finite, got {_show(value)}")
+    return x
+
+
+def _coordinate(value: Any, field: str) -> float:
+    x = _number(value, field)
+    if abs(x) > MAX_COORDINATE:
+        raise _FieldError(field, f"must be within ±{MAX_COORDINATE:g} m, got {_show(value)}")
     return x
 
 
@@ -131,16 +209,18 @@ def _point(value: Any, field: str) -> np.ndarray:
         value = value.tolist()
     if not isinstance(value, list | tuple) or len(value) != 2:
         raise _FieldError(field, f"must be a point [x, y] of 2 numbers [m], got {_show(value)}")
-    return np.array([_number(value[0], f"{field}[0]"), _number(value[1], f"{field}[1]")])
+    return np.array([_coordinate(value[0], f"{field}[0]"), _coordinate(value[1], f"{field}[1]")])
 
 
-def _points(value: Any, field: str, min_points: int) -> np.ndarray:
+def _points(value: Any, field: str, min_points: int, max_points: int | None = None) -> np.ndarray:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, list | tuple):
         raise _FieldError(field, f"must be a list of points [[x, y], ...] [m], got {_show(value)}")
     if len(value) < min_points:
         raise _FieldError(field, f"must have at least {min_points} points, got {len(value)}")
+    if max_points is not None and len(value) > max_points:
+        raise _FieldError(field, f"must have at most {max_points} points, got {len(value)}")
     return np.array([_point(v, f"{field}[{i}]") for i, v in enumerate(value)]).reshape(-1, 2)
 
 
@@ -150,6 +230,11 @@ def _text(value: Any, field: str, *, nonempty: bool) -> str:
     if nonempty and not value.strip():
         raise _FieldError(field, "must not be empty")
     return value
+
+
+def _wall_length(walls: tuple[np.ndarray, ...]) -> float:
+    """Total length [m] of every segment of every polyline."""
+    return float(sum(np.hypot(*np.diff(w, axis=0).T).sum() for w in walls))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -186,6 +271,10 @@ class Target:
             radius = _number(self.radius, "radius")
             if radius <= 0:
                 raise _FieldError("radius", f"must be > 0 [m], got {_show(self.radius)}")
+            if radius > MAX_COORDINATE:
+                raise _FieldError(
+                    "radius", f"must be <= {MAX_COORDINATE:g} m, got {_show(self.radius)}"
+                )
         except _FieldError as e:
             raise WorldError(None, e.field, e.reason) from None
         object.__setattr__(self, "center", _frozen(center))
@@ -255,9 +344,26 @@ class World:
             raw_walls = list(self.walls) if isinstance(self.walls, np.ndarray) else self.walls
             if not isinstance(raw_walls, list | tuple):
                 raise _FieldError("walls", f"must be a list of polylines, got {_show(self.walls)}")
+            if len(raw_walls) > MAX_WALLS:
+                raise _FieldError(
+                    "walls", f"must have at most {MAX_WALLS} polylines, got {len(raw_walls)}"
+                )
+            n_vertices = sum(len(w) for w in raw_walls if isinstance(w, list | tuple | np.ndarray))
+            if n_vertices > MAX_WALL_POINTS:
+                raise _FieldError(
+                    "walls",
+                    f"must have at most {MAX_WALL_POINTS} vertices in all, got {n_vertices}",
+                )
             walls = tuple(
                 _frozen(_points(w, f"walls[{i}]", min_points=2)) for i, w in enumerate(raw_walls)
             )
+            length = _wall_length(walls)
+            if length > MAX_WALL_LENGTH:
+                raise _FieldError(
+                    "walls",
+                    f"total length {length:.6g} m exceeds {MAX_WALL_LENGTH:g} m (the perfect-map "
+                    f"sensor would sample {length / 0.01:.3g} points at 1 cm)",
+                )
             exit_ = _points(self.exit, "exit", min_points=2)
             if exit_.shape[0] != 2:
                 raise _FieldError("exit", f"must be exactly 2 points, got {exit_.shape[0]}")
@@ -269,10 +375,18 @@ class World:
                 )
             if len(self.targets) == 0:
                 raise _FieldError("targets", "must list at least one target, got none")
+            if len(self.targets) > MAX_TARGETS:
+                raise _FieldError(
+                    "targets", f"must list at most {MAX_TARGETS} targets, got {len(self.targets)}"
+                )
             for i, t in enumerate(self.targets):
                 if not isinstance(t, Target):
                     raise _FieldError(f"targets[{i}]", f"must be a Target, got {_show(t)}")
-            route = None if self.route is None else _points(self.route, "route", min_points=2)
+            route = (
+                None
+                if self.route is None
+                else _points(self.route, "route", min_points=2, max_points=MAX_ROUTE_POINTS)
+            )
         except _FieldError as e:
             raise WorldError(source, e.field, e.reason) from None
         object.__setattr__(self, "name", name)
@@ -353,6 +467,10 @@ class World:
             raise WorldError(
                 src, "targets", f"must be an array of tables [[targets]], got {_show(raw_targets)}"
             )
+        if len(raw_targets) > MAX_TARGETS:
+            raise WorldError(
+                src, "targets", f"must list at most {MAX_TARGETS} targets, got {len(raw_targets)}"
+            )
         targets = []
         for i, t in enumerate(raw_targets):
             field = f"targets[{i}]"
@@ -393,10 +511,22 @@ class World:
             breach of the schema.
         """
         src = None if source is None else str(source)
+        if not isinstance(text, str):
+            raise WorldError(src, None, f"a world file's text must be a str, got {_show(text)}")
+        if len(text) > MAX_FILE_BYTES:
+            raise WorldError(
+                src, None, f"too large: {len(text)} characters, the limit is {MAX_FILE_BYTES}"
+            )
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise WorldError(src, None, f"invalid TOML: {e}") from None
+        except RecursionError:
+            raise WorldError(
+                src, None, "invalid TOML: arrays or tables nested too deeply"
+            ) from None
+        except ValueError as e:  # e.g. an integer of more than 4300 digits
+            raise WorldError(src, None, f"invalid TOML: {' '.join(str(e).split())}") from None
         return cls.from_dict(data, source=src)
 
     def to_dict(self) -> dict[str, Any]:
@@ -503,13 +633,21 @@ def load_world(name_or_path: str | os.PathLike) -> World:
     Raises
     ------
     WorldError
-        If the name is neither built in nor an existing file, the file cannot be
-        read, is not valid TOML (the message gives the line) or breaks the schema.
+        If the name is neither built in nor an existing file, the file is a
+        directory, cannot be read, is larger than :data:`MAX_FILE_BYTES`, is not
+        valid TOML (the message gives the line), breaks the schema, or is
+        impossible to fly for the default robot radius (:func:`check_world`).
     """
     if isinstance(name_or_path, str) and name_or_path in world_names():
         res = _builtin_dir().joinpath(f"{name_or_path}.toml")
-        return World.from_toml(res.read_text(encoding="utf-8"), source=str(res))
+        world = World.from_toml(res.read_text(encoding="utf-8"), source=str(res))
+        check_world(world)
+        return world
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise WorldError(None, None, f"a world is a name or a path, got {_show(name_or_path)}")
     path = Path(name_or_path)
+    if path.is_dir():
+        raise WorldError(str(path), None, "is a directory, not a world file")
     if not path.is_file():
         if isinstance(name_or_path, str) and path.suffix != ".toml" and len(path.parts) == 1:
             reason = (
@@ -520,12 +658,20 @@ def load_world(name_or_path: str | os.PathLike) -> World:
             reason = "no such file"
         raise WorldError(str(path), None, reason)
     try:
-        text = path.read_bytes().decode("utf-8")
+        with path.open("rb") as f:  # read one byte past the limit, never more
+            raw = f.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise WorldError(
+                str(path), None, f"too large: over {MAX_FILE_BYTES} bytes (a world file is text)"
+            )
+        text = raw.decode("utf-8")
     except OSError as e:
         raise WorldError(str(path), None, f"cannot read: {e.strerror or e}") from None
     except UnicodeDecodeError as e:
         raise WorldError(str(path), None, f"not UTF-8 text: {e}") from None
-    return World.from_toml(text, source=path)
+    world = World.from_toml(text, source=path)
+    check_world(world)
+    return world
 
 
 def save_world(world: World, path: str | os.PathLike) -> Path:
@@ -559,3 +705,161 @@ def save_world(world: World, path: str | os.PathLike) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+# --- feasibility: can the robot's disk fly this world at all? ---------------------------------
+
+_CHECK_CACHE: dict[tuple, tuple[str, str] | None] = {}
+_CHECK_CACHE_SIZE = 256  # worlds × radii remembered; a study uses a handful
+_QUAD_SEGS = 16  # buffer arcs as 64-gons: the grown walls are at most 0.25 mm thin at R = 0.2 m
+_MIN_BUFFER = 1e-6  # [m]: a robot of radius 0 still cannot cross a wall (a line)
+
+
+def _default_robot_radius() -> float:
+    from vsrc.core.params import Params
+
+    return float(Params().robot_radius)
+
+
+def check_world(world: World, robot_radius: float | None = None) -> None:
+    """Refuse a world that a robot disk of radius ``robot_radius`` cannot fly.
+
+    Two rules, checked in this order (see the module docstring):
+
+    1. the start and every target centre are at least ``robot_radius`` from every
+       wall segment;
+    2. every target is reachable from the start: in the free region of the
+       configuration space (a bounding box 1 m + 2R larger than the world on every
+       side, minus the union of the walls grown by ``R``), the part holding the start
+       meets the target's disk.
+
+    Walls are grown with shapely 2 (``buffer``, 16 segments per quarter circle): the
+    grown walls are polygons inscribed in the true ones, thinner by at most
+    ``R·(1 − cos(π/64))`` (0.24 mm at R = 0.2 m), so a gap passes if it is wider than
+    ``2R`` less about half a millimetre.
+
+    The result is cached per world contents and radius (the source file is not part
+    of the key), so calling it again, e.g. for another ``robot_radius`` or for every
+    trial of a study, costs a dictionary look-up (~25 µs). Uncached, it takes about
+    0.6 ms for a built-in world (15 segments, 4 targets) on this project's 2-core
+    machine, plus ~25 ms once per process to import shapely.
+
+    Parameters
+    ----------
+    world : World
+        A validated world.
+    robot_radius : float, optional
+        The robot radius ``R`` [m], finite and >= 0; ``vsrc.Params().robot_radius``
+        (0.2 m) when omitted. A radius of 0 grows the walls by 1 µm so that they
+        still divide the plane.
+
+    Raises
+    ------
+    WorldError
+        Naming the world's source, the point (``start``, ``targets[i]``) and the reason:
+        the wall (``walls[j]``) and the distance, or that the target cannot be
+        reached.
+    ValueError
+        If ``robot_radius`` is not a finite number >= 0 or is larger than
+        :data:`MAX_COORDINATE`.
+
+    Examples
+    --------
+    >>> world = World("room", "", [0.5, 0.5], [[[0, 0], [4, 0], [4, 2], [0, 2], [0, 0]]],
+    ...               [[3, 0], [3, 2]], [Target([3.5, 1.5])])
+    >>> check_world(world)  # the default radius 0.2 m: fine
+    >>> check_world(world, robot_radius=0.6)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    vsrc.sim.world.WorldError: <world>: start: is 0.5 m from walls[0], closer than the robot ...
+    """
+    R = _default_robot_radius() if robot_radius is None else robot_radius
+    if isinstance(R, bool) or not isinstance(R, numbers.Real):
+        raise ValueError(f"robot_radius must be a number [m], got {R!r}")
+    R = float(R)
+    if not (math.isfinite(R) and 0 <= R <= MAX_COORDINATE):
+        raise ValueError(f"robot_radius must be finite and in [0, {MAX_COORDINATE:g}] m, got {R!r}")
+    key = (
+        R,
+        world.start.tobytes(),
+        tuple(w.tobytes() for w in world.walls),
+        tuple((t.center.tobytes(), t.radius) for t in world.targets),
+    )
+    if key in _CHECK_CACHE:
+        found = _CHECK_CACHE[key]
+    else:
+        found = _infeasibility(world, R)
+        if len(_CHECK_CACHE) >= _CHECK_CACHE_SIZE:
+            _CHECK_CACHE.pop(next(iter(_CHECK_CACHE)))
+        _CHECK_CACHE[key] = found
+    if found is not None:
+        source = None if world.source is None else str(world.source)
+        raise WorldError(source, *found)
+
+
+def _infeasibility(world: World, R: float) -> tuple[str, str] | None:
+    """The first broken rule as (field, reason), or None when the world can be flown."""
+    from vsrc.sim.geometry import distance_to_segments
+
+    points = [("start", world.start)] + [
+        (f"targets[{i}]", t.center) for i, t in enumerate(world.targets)
+    ]
+    if world.walls:
+        centres = np.array([p for _, p in points])
+        # distance (points, walls): each wall's segments at once
+        d = np.column_stack(
+            [distance_to_segments(centres, np.hstack([w[:-1], w[1:]])) for w in world.walls]
+        )
+        for k, (field, _) in enumerate(points):
+            j = int(np.argmin(d[k]))
+            if d[k, j] < R:
+                what = "on" if d[k, j] == 0 else f"{d[k, j]:.9g} m from"
+                return field, f"is {what} walls[{j}], closer than the robot radius {R:g} m"
+    else:
+        return None  # no walls: the whole plane is free
+
+    import shapely
+
+    grow = max(R, _MIN_BUFFER)
+    lines = [
+        shapely.points(w[0]) if np.all(w == w[0]) else shapely.linestrings(w) for w in world.walls
+    ]
+    blocked = shapely.union_all(shapely.buffer(lines, grow, quad_segs=_QUAD_SEGS))
+    everything = np.vstack(
+        [*world.walls, world.start[None]]
+        + [np.vstack([t.center - t.radius, t.center + t.radius]) for t in world.targets]
+    )
+    pad = 2 * grow + 1.0
+    lo, hi = everything.min(axis=0) - pad, everything.max(axis=0) + pad
+    box = shapely.box(lo[0], lo[1], hi[0], hi[1])
+    parts = shapely.get_parts(shapely.difference(box, blocked))
+    if len(parts) == 0:  # cannot happen after rule 1 (the start is free); be safe
+        return "start", f"has no free space around it for a disk of radius {R:g} m"
+    start = shapely.points(world.start)
+    at_start = shapely.intersects(parts, start)
+    if not at_start.any():  # the start on the grown walls' edge, lost in rounding
+        at_start = shapely.distance(parts, start) <= 1e-9 * max(1.0, float(np.abs(lo).max()))
+    reach = shapely.union_all(parts[at_start])
+    disks = shapely.buffer(
+        shapely.points([t.center for t in world.targets]),
+        [t.radius for t in world.targets],
+        quad_segs=_QUAD_SEGS,
+    )
+    shells = shapely.polygons(shapely.get_exterior_ring(parts))  # each part with its holes filled
+    for i, ok in enumerate(shapely.intersects(reach, disks)):
+        if ok:
+            continue
+        there = parts[shapely.intersects(parts, disks[i])]
+        if shapely.contains(shapely.union_all(shells[at_start]), shapely.union_all(there)):
+            why = "walls enclose the target"
+        elif shapely.contains(shapely.union_all(shapely.polygons(shapely.get_exterior_ring(there))),
+                              reach):  # fmt: skip
+            why = "walls enclose the start"
+        else:
+            why = "walls separate it from the start"
+        return (
+            f"targets[{i}]",
+            f"is not reachable from the start by a disk of radius {R:g} m "
+            f"({why}, with no gap wider than {2 * R:g} m)",
+        )
+    return None
