@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vsrc.sim import Target, World, distance_to_segments, load_world, sample_walls, segments
+from vsrc.sim.sensors import DEFAULT_SPACING, MAX_SAMPLES
 
 BUILTINS = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")
 
@@ -76,3 +77,63 @@ def test_every_wall_point_is_within_half_a_spacing_of_a_sample(name):
     on_walls = pick[:, :2] + t * (pick[:, 2:] - pick[:, :2])
     gap, _ = cKDTree(q).query(on_walls)
     assert gap.max() <= 0.005 + 1e-12
+
+
+# --- the stated bound: never allocate beyond MAX_SAMPLES ---------------------------------
+
+
+class _FakeWorld:
+    """A world-like object that skips World's validation (any walls at all)."""
+
+    def __init__(self, walls):
+        self.walls = tuple(np.asarray(w, dtype=float) for w in walls)
+
+
+def test_a_wall_a_billion_metres_long_is_refused_naming_length_spacing_and_count():
+    """The tester's case: 10⁹ m at 1 cm made sample_walls try to allocate 745 GiB."""
+    with pytest.raises(ValueError) as info:
+        sample_walls(_FakeWorld([[[0, 0], [1e9, 0]]]), spacing=0.01)
+    message = str(info.value)
+    assert "total length 1e+09 m" in message
+    assert "every 0.01 m" in message
+    assert "1e+11 points" in message
+    assert f"more than the {MAX_SAMPLES}" in message
+
+
+@pytest.mark.parametrize(
+    "walls",
+    [
+        [[[0, 0], [1e308, 0]], [[-1e308, 0], [0, 0]]],  # lengths overflow to inf
+        [[[0, 0], [15_000, 0]], [[0, 1], [15_000, 1]]],  # 3·10⁶ gaps + 2 ends: just over
+    ],
+    ids=["overflowing", "just over"],
+)
+def test_overflowing_or_too_long_walls_are_refused_before_sampling(walls):
+    with pytest.raises(ValueError, match="points, more than the 3000000"):
+        sample_walls(_FakeWorld(walls))
+
+
+def test_non_finite_walls_of_an_unchecked_world_are_refused():
+    with pytest.raises(ValueError, match=r"walls\[1\] has a vertex that is not finite"):
+        sample_walls(_FakeWorld([[[0, 0], [1, 0]], [[0, 0], [np.nan, 1]]]))
+
+
+def test_a_tiny_spacing_on_a_built_in_world_is_refused_not_attempted():
+    with pytest.raises(ValueError, match=r"total length 114 m every 1e-09 m would make 1.14e\+11"):
+        sample_walls(load_world("hallway-1"), spacing=1e-9)
+
+
+def test_every_world_that_loads_fits_the_bound_at_one_centimetre():
+    """20 km of wall at 1 cm is 2·10⁶ gaps; each of ≤ 10⁵ vertices adds at most one point."""
+    from vsrc.sim.world import MAX_WALL_LENGTH, MAX_WALL_POINTS
+
+    assert MAX_WALL_LENGTH / DEFAULT_SPACING + 2 * MAX_WALL_POINTS <= MAX_SAMPLES
+
+
+def test_the_bound_is_exact_a_count_at_it_passes_one_over_fails(monkeypatch):
+    square = [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]  # 4 × 10 gaps + 1 closing point = 41
+    monkeypatch.setattr("vsrc.sim.sensors.MAX_SAMPLES", 41)
+    assert sample_walls(world_with([square]), spacing=0.1).shape == (40, 2)
+    monkeypatch.setattr("vsrc.sim.sensors.MAX_SAMPLES", 40)
+    with pytest.raises(ValueError, match="would make 41 points"):
+        sample_walls(world_with([square]), spacing=0.1)
