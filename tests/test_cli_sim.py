@@ -148,7 +148,7 @@ def test_a_malformed_replay_file_names_the_column_and_row(tmp_path):
     bad.write_text("stick_x,stick_y,button\n1,0,0\n1,abc,0\n")
     err = simulate_error(tmp_path, **{"--pilot": f"replay:{bad}"})
     assert "Invalid value for '--pilot'" in err
-    assert "column stick_y, data row 2: not a finite number: 'abc'" in err
+    assert f"{bad}: line 3, column stick_y: must be a number, got 'abc'" in err
 
 
 @pytest.mark.parametrize(
@@ -198,6 +198,122 @@ def test_an_unknown_method_is_a_usage_error(tmp_path):
 )
 def test_bad_numbers_are_usage_errors(tmp_path, option, value, expected):
     assert expected in simulate_error(tmp_path, **{option: value})
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--seed", "-3"),  # said "expected non-negative integer", naming no option
+        ("--seed", str(2**63)),
+        ("--seed", "1.5"),
+        ("--seed", "nan"),
+        ("--max-time", "nan"),  # click.FloatRange lets NaN through
+        ("--max-time", "inf"),
+        ("--max-time", "-1"),
+        ("--max-time", "abc"),
+        ("--max-time", "1e400"),
+        ("--S-c", "nan"),
+        ("--P-c", "inf"),
+        ("--robot-radius", "-0.1"),
+        ("--robot-radius", "1e308"),  # accepted by Params, refused by the world check
+        ("--a-max", "abc"),
+        ("--d-c", "-inf"),
+        ("--s-d", "nan"),
+        ("--latency", "-1"),
+        ("--margin", "nan"),
+        ("--sensor", "lidar:beams=nan"),
+        ("--sensor", "sonar"),
+        ("--method", "r3"),
+    ],
+)
+def test_every_bad_option_value_is_one_usage_error_line_naming_the_option(
+    tmp_path, replay_csv, option, value
+):
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{replay_csv}", option: value})
+    assert f"Invalid value for '{option}'" in err, err
+    assert "Traceback" not in err
+    assert [line for line in err.splitlines() if line.startswith("Error:")] == [
+        err.splitlines()[-1]
+    ]
+
+
+def test_a_directory_or_missing_file_as_world_or_replay_names_the_option(tmp_path):
+    folder = tmp_path / "dir.toml"
+    folder.mkdir()
+    err = simulate_error(tmp_path, **{"--world": folder})
+    assert f"Invalid value for '--world': {folder}: is a directory, not a world file" in err
+    err = simulate_error(tmp_path, **{"--world": tmp_path / "none.toml"})
+    assert f"Invalid value for '--world': {tmp_path / 'none.toml'}: no such file" in err
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{folder}"})
+    assert f"Invalid value for '--pilot': {folder}: is a directory, not a replay file" in err
+
+
+def test_a_replay_button_of_two_is_named_with_its_line_and_plain_value(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("stick_x,stick_y,button\n1,0,0\n1,0,2\n")
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{bad}"})
+    assert (
+        f"Invalid value for '--pilot': {bad}: line 3, column button: must be 0 or 1, got 2" in err
+    )
+    assert "np.int64" not in err
+
+
+def test_an_out_that_is_a_file_or_lies_under_one_is_refused_before_flying(tmp_path, replay_csv):
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{replay_csv}", "--out": replay_csv})
+    assert "Invalid value for '--out'" in err
+    under = replay_csv / "sub"
+    result = run(
+        "simulate", "--world=hallway-1", "--method=C", f"--pilot=replay:{replay_csv}",
+        "--max-time=1", f"--out={under}",
+    )  # fmt: skip
+    assert result.exit_code == 2
+    assert f"Invalid value for '--out': cannot make directory {under}: {replay_csv} is a file" in (
+        result.stderr
+    )
+
+
+def test_an_impossible_world_file_is_refused_with_the_reason(tmp_path):
+    text = load_world("hallway-1").to_toml().replace("start = [2.0, 3.0]", "start = [8.0, 5.0]")
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    err = simulate_error(tmp_path, **{"--world": path})
+    assert (
+        f"Invalid value for '--world': {path}: start: is on walls[1], closer than the robot "
+        "radius 0.2 m" in err
+    )
+
+
+def test_a_robot_radius_too_large_for_the_world_names_world_and_radius(tmp_path, replay_csv):
+    err = simulate_error(tmp_path, **{"--pilot": f"replay:{replay_csv}", "--robot-radius": "0.6"})
+    assert "Invalid value for '--world' / '--robot-radius'" in err
+    assert "targets[1]: is 0.5 m from walls[2], closer than the robot radius 0.6 m" in err
+
+
+def test_a_log_replayed_in_another_world_warns_in_one_line_on_stderr(tmp_path, replay_csv):
+    first = tmp_path / "first"
+    result = run(
+        "simulate", "--world=hallway-1", "--method=C", f"--pilot=replay:{replay_csv}",
+        "--max-time=0.2", f"--out={first}", "--no-figure",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    log = first / "log.parquet"
+    result = run(
+        "simulate", "--world=hallway-2", "--method=R3", f"--pilot=replay:{log}",
+        "--max-time=0.2", f"--out={tmp_path / 'second'}", "--no-figure",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    start = load_world("hallway-2").start
+    assert result.stderr.splitlines() == [
+        f"warning: {log} was recorded starting at (2, 3) m, but world 'hallway-2' starts at "
+        f"({start[0]:g}, {start[1]:g}) m; replaying its inputs anyway"
+    ]
+    assert "UserWarning" not in result.output
+    # in its own world: silent
+    result = run(
+        "simulate", "--world=hallway-1", "--method=R3", f"--pilot=replay:{log}",
+        "--max-time=0.2", f"--out={tmp_path / 'third'}", "--no-figure",
+    )  # fmt: skip
+    assert result.exit_code == 0 and result.stderr == ""
 
 
 def test_simulate_without_required_options_names_the_first_missing_one():

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import warnings
 from dataclasses import fields
 from pathlib import Path
 
@@ -240,6 +242,29 @@ def field_cmd(stick, position, velocity, obstacles, method, out, dpi, **param_va
 # --- vsrc simulate -------------------------------------------------------------------
 
 
+MAX_SEED = 2**63 - 1
+"""Largest ``--seed``: the seeds a study records fit a signed 64-bit integer."""
+
+
+class _MaxTime(click.ParamType):
+    """``--max-time``: a finite number of seconds in (0, MAX_TIME_LIMIT]; NaN refused.
+
+    (``click.FloatRange`` lets NaN through: every comparison with NaN is false.)
+    """
+
+    name = "SECONDS"
+
+    def convert(self, value, param, ctx) -> float:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number of seconds", param, ctx)
+        if not (math.isfinite(x) and 0.0 < x <= MAX_TIME_LIMIT):
+            self.fail(f"{value!r} must be a finite number of seconds in (0, {MAX_TIME_LIMIT:g}]",
+                      param, ctx)  # fmt: skip
+        return x
+
+
 def _pilot_help() -> str:
     return (
         "Who moves the stick: replay:FILE.csv (columns stick_x, stick_y, button; "
@@ -265,16 +290,18 @@ def _pilot_help() -> str:
 @click.option("--pilot", "pilot_spec", metavar="SPEC", required=True, help=_pilot_help())
 @click.option(
     "--seed",
-    type=int,
+    type=click.IntRange(min=0, max=MAX_SEED),
     default=None,
-    help="Seed of the random generator handed to the pilot. [default: none, fresh entropy]",
+    help="Seed of the random generator handed to the pilot, 0 to 2**63-1. "
+    "[default: none, fresh entropy]",
 )
 @click.option(
     "--max-time",
-    type=click.FloatRange(min=0.0, min_open=True, max=MAX_TIME_LIMIT),
+    type=_MaxTime(),
     default=300.0,
     show_default=True,
-    help="Simulated time limit [s]; a trial still running then is not completed.",
+    help=f"Simulated time limit [s], > 0 and <= {MAX_TIME_LIMIT:g}; a trial still running "
+    "then is not completed.",
 )
 @click.option(
     "--out",
@@ -309,27 +336,76 @@ def simulate_cmd(
     """
     from vsrc.sim.output import save_trial
     from vsrc.sim.trial import run_trial
+    from vsrc.sim.world import WorldError, check_world
 
     params = params_from(param_values)
     world = world_from(world_arg)
+    try:  # load_world checked the default radius; this robot's may differ (cached)
+        check_world(world, params.robot_radius)
+    except WorldError as exc:
+        hint = "'--world'" if params.robot_radius == _PARAM_DEFAULTS["robot_radius"] else (
+            "'--world' / '--robot-radius'")  # fmt: skip
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+    except ValueError as exc:  # a radius beyond the world bounds
+        raise click.BadParameter(str(exc), param_hint="'--robot-radius'") from None
     pilot = pilot_from(pilot_spec)
     try:
         sensor = parse_sensor_spec(sensor_spec)
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="'--sensor'") from None
+    _check_out(out)
     try:
-        trial = run_trial(
-            world, method, pilot, params=params, seed=seed, max_time=max_time, sensor=sensor
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UserWarning)
+            trial = run_trial(
+                world, method, pilot, params=params, seed=seed, max_time=max_time, sensor=sensor
+            )
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
+    _echo_warnings(caught)
     try:
         paths = save_trial(trial, out, figure=figure)
     except ImportError as exc:
         raise click.ClickException(f"{exc} (or pass --no-figure)") from None
     except OSError as exc:
-        raise click.ClickException(f"cannot write into {out}: {exc}") from None
+        reason = exc.strerror or str(exc)
+        raise click.BadParameter(
+            f"cannot write into {out}: {reason}", param_hint="'--out'"
+        ) from None
     print_summary(trial, paths)
+
+
+def _check_out(out: Path) -> None:
+    """Refuse an ``--out`` that cannot become a writable directory before flying.
+
+    Nothing is created: a missing directory is fine if its nearest existing
+    ancestor is a writable directory.
+    """
+    probe = out
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise click.BadParameter(f"cannot make directory {out}: {probe} is a file",
+                                 param_hint="'--out'")  # fmt: skip
+    if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
+        raise click.BadParameter(f"cannot write into {out}: {probe} is not writable",
+                                 param_hint="'--out'")  # fmt: skip
+
+
+def _echo_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Show the trial's user warnings as ``warning: ...`` lines on stderr, each once;
+    hand any other warning back to Python's usual display."""
+    seen = set()
+    for w in caught:
+        if issubclass(w.category, UserWarning):
+            text = " ".join(str(w.message).split())
+            if text not in seen:
+                seen.add(text)
+                click.echo(f"warning: {text}", err=True)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def print_summary(trial, paths: dict[str, Path]) -> None:
