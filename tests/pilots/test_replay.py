@@ -1,9 +1,12 @@
 """The replay pilot and the pilot spec parser."""
 
+import math
 import warnings
 
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vsrc.pilots import ReplayPilot, make_pilot, parse_pilot_spec
 
@@ -210,3 +213,25 @@ def test_csv_replays_carry_no_position_and_are_never_checked(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pilot.reset(_World("anywhere", (100.0, -50.0)), None)
+
+
+# --- property: any text as a replay CSV reads or raises one ValueError line ---------------
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    body=st.text(alphabet=st.sampled_from(list('01.,-+"\n\r eEinfatrux\x00é')), max_size=60),
+    header=st.sampled_from(["stick_x,stick_y,button\n", "button,stick_y,stick_x,t\n", "x\n", ""]),
+)
+def test_any_replay_csv_text_reads_or_raises_one_value_error_line(tmp_path_factory, body, header):
+    path = tmp_path_factory.mktemp("r") / "r.csv"
+    path.write_bytes((header + body).encode("utf-8"))
+    try:
+        pilot = ReplayPilot.from_file(path)
+    except ValueError as e:
+        message = str(e)
+        assert message.startswith(f"{path}: ") and "\n" not in message and "np." not in message
+        return
+    for _ in range(len(pilot)):
+        (x, y), button = pilot.act(None)
+        assert math.isfinite(x) and math.isfinite(y) and isinstance(button, bool)
