@@ -209,3 +209,19 @@ def test_a_square_pocket_with_a_door_is_reachable_iff_the_door_is_wide_enough(cx
         ok = False
         assert e.field == "targets[0]"
     assert ok == expected_ok, (cx, cy, half, gap)
+
+
+def test_load_world_can_skip_the_check_to_read_an_impossible_world(tmp_path):
+    world = room(start=(3, 3), walls=[[[3, 0], [3, 5]]])
+    path = tmp_path / "bad.toml"
+    path.write_text(world.to_toml())
+    assert load_world(path, check=False) == world
+
+
+def test_the_cache_stays_bounded(monkeypatch):
+    monkeypatch.setattr(world_module, "_CHECK_CACHE", {})
+    monkeypatch.setattr(world_module, "_CHECK_CACHE_SIZE", 3)
+    world = room()
+    for radius in (0.1, 0.2, 0.3, 0.4, 0.5):
+        check_world(world, radius)
+    assert [key[0] for key in world_module._CHECK_CACHE] == [0.3, 0.4, 0.5]

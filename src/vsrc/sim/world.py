@@ -72,6 +72,7 @@ import math
 import numbers
 import os
 import tempfile
+import threading
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -616,7 +617,7 @@ def world_names() -> tuple[str, ...]:
     )
 
 
-def load_world(name_or_path: str | os.PathLike) -> World:
+def load_world(name_or_path: str | os.PathLike, *, check: bool = True) -> World:
     """Load a built-in world by name, or a world file by path.
 
     Parameters
@@ -624,6 +625,9 @@ def load_world(name_or_path: str | os.PathLike) -> World:
     name_or_path : str or path-like
         A built-in name from :func:`world_names` (e.g. ``"hallway-2"``), or the
         path of a ``.toml`` world file.
+    check : bool
+        Run :func:`check_world` for the default robot radius (the default). Pass
+        False to read a well-formed but impossible world, e.g. to draw it.
 
     Returns
     -------
@@ -641,7 +645,8 @@ def load_world(name_or_path: str | os.PathLike) -> World:
     if isinstance(name_or_path, str) and name_or_path in world_names():
         res = _builtin_dir().joinpath(f"{name_or_path}.toml")
         world = World.from_toml(res.read_text(encoding="utf-8"), source=str(res))
-        check_world(world)
+        if check:
+            check_world(world)
         return world
     if not isinstance(name_or_path, str | os.PathLike):
         raise WorldError(None, None, f"a world is a name or a path, got {_show(name_or_path)}")
@@ -670,7 +675,8 @@ def load_world(name_or_path: str | os.PathLike) -> World:
     except UnicodeDecodeError as e:
         raise WorldError(str(path), None, f"not UTF-8 text: {e}") from None
     world = World.from_toml(text, source=path)
-    check_world(world)
+    if check:
+        check_world(world)
     return world
 
 
@@ -710,6 +716,7 @@ def save_world(world: World, path: str | os.PathLike) -> Path:
 # --- feasibility: can the robot's disk fly this world at all? ---------------------------------
 
 _CHECK_CACHE: dict[tuple, tuple[str, str] | None] = {}
+_CHECK_LOCK = threading.Lock()
 _CHECK_CACHE_SIZE = 256  # worlds × radii remembered; a study uses a handful
 _QUAD_SEGS = 16  # buffer arcs as 64-gons: the grown walls are at most 0.25 mm thin at R = 0.2 m
 _MIN_BUFFER = 1e-6  # [m]: a robot of radius 0 still cannot cross a wall (a line)
@@ -785,13 +792,15 @@ def check_world(world: World, robot_radius: float | None = None) -> None:
         tuple(w.tobytes() for w in world.walls),
         tuple((t.center.tobytes(), t.radius) for t in world.targets),
     )
-    if key in _CHECK_CACHE:
-        found = _CHECK_CACHE[key]
-    else:
+    with _CHECK_LOCK:
+        cached = key in _CHECK_CACHE
+        found = _CHECK_CACHE.get(key)
+    if not cached:
         found = _infeasibility(world, R)
-        if len(_CHECK_CACHE) >= _CHECK_CACHE_SIZE:
-            _CHECK_CACHE.pop(next(iter(_CHECK_CACHE)))
-        _CHECK_CACHE[key] = found
+        with _CHECK_LOCK:
+            if len(_CHECK_CACHE) >= _CHECK_CACHE_SIZE:
+                _CHECK_CACHE.pop(next(iter(_CHECK_CACHE)))  # the oldest entry
+            _CHECK_CACHE[key] = found
     if found is not None:
         source = None if world.source is None else str(world.source)
         raise WorldError(source, *found)
