@@ -322,7 +322,9 @@ class World:
     Raises
     ------
     WorldError
-        If a field breaks the schema; the message names source, field and reason.
+        If a field breaks the schema or a bound (``MAX_*``, module docstring); the
+        message names source, field and reason. Whether the world can be flown is
+        not checked here (see :func:`check_world`).
     """
 
     name: str
