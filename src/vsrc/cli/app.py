@@ -144,7 +144,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
     space) inside each. Keys: H HUD, O critical-region overlay, Q or Esc quit. At the
     end the four metrics are shown and printed.
     """
-    from vsrc.sim.world import WorldError, load_world
+    from vsrc.sim.world import WorldError, check_world, load_world
 
     params = params_from(param_values)
     _check_headless(headless, frames, "nobody can press Q in a headless run")
@@ -152,6 +152,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
         raise click.BadParameter("the screenshot must be a .png file", param_hint="'--screenshot'")
     try:
         world = load_world(world_arg)
+        check_world(world, params.robot_radius)
     except WorldError as exc:
         raise click.BadParameter(str(exc), param_hint="'--world'") from None
     from vsrc.sim.lidar import parse_sensor_spec

@@ -472,7 +472,7 @@ def world_group():
 )
 def world_show_cmd(world_arg, out, route, dpi):
     """Draw a world (walls, start, numbered targets, exit) to an image file; print its path."""
-    world = world_from(world_arg, hint="'NAME|PATH'")
+    world = world_from(world_arg, hint="'NAME|PATH'", check=False)
     try:
         from vsrc.sim.graphics import world_figure
 

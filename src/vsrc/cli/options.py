@@ -214,12 +214,15 @@ def save_figure(fig, out: Path, dpi: int) -> None:
         raise click.ClickException(f"cannot write {out}: {exc}") from None
 
 
-def world_from(value: str, hint: str = "'--world'"):
-    """Load a built-in world by name or a world file by path; errors become click errors."""
+def world_from(value: str, hint: str = "'--world'", *, check: bool = True):
+    """Load a built-in world by name or a world file by path; errors become click errors.
+
+    ``check=False`` reads a world that cannot be flown (to draw it and see why).
+    """
     from vsrc.sim.world import WorldError, load_world
 
     try:
-        return load_world(value)
+        return load_world(value, check=check)
     except WorldError as exc:
         raise click.BadParameter(str(exc), param_hint=hint) from None
 

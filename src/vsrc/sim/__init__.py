@@ -15,13 +15,22 @@ from vsrc.sim.geometry import (
     signed_side,
 )
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.world import Target, World, WorldError, load_world, save_world, world_names
+from vsrc.sim.world import (
+    Target,
+    World,
+    WorldError,
+    check_world,
+    load_world,
+    save_world,
+    world_names,
+)
 
 __all__ = [
     "CONTACT_TOLERANCE",
     "Target",
     "World",
     "WorldError",
+    "check_world",
     "clearance",
     "crossed_segment",
     "distance_to_segments",

@@ -20,7 +20,7 @@ from vsrc.sim.geometry import CONTACT_TOLERANCE, segments
 from vsrc.sim.lidar import Lidar, LidarParams
 from vsrc.sim.metrics import TrialMetrics, trial_metrics
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.world import World, load_world
+from vsrc.sim.world import World, check_world, load_world
 
 __all__ = ["LOG_COLUMNS", "Flight", "Observation", "Pilot", "Trial", "run_trial"]
 
@@ -356,6 +356,13 @@ def run_trial(
         stepper, for any pilot; ``"auto"`` (default): compiled when possible. Both
         give the same trial, to the bit.
 
+    Raises
+    ------
+    WorldError
+        If the robot's disk (``params.robot_radius``) cannot fly ``world``: its start or
+        a target within the radius of a wall, or a target it cannot reach
+        (:func:`~vsrc.sim.world.check_world`).
+
     Returns
     -------
     Trial
@@ -376,6 +383,7 @@ def run_trial(
     """
     world = _as_world(world)
     params = Params() if params is None else params
+    check_world(world, params.robot_radius)  # cached: a dictionary look-up after the first
     if not (math.isfinite(max_time) and max_time > 0):
         raise ValueError(f"max_time must be a positive number of seconds, got {max_time!r}")
     pilot_seed, sensor_seed = np.random.SeedSequence(seed).spawn(2)
