@@ -75,11 +75,11 @@ def test_refuses_a_directory_holding_another_study(serial):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"subjects": 0}, "subjects must be >= 1"),
+        ({"subjects": 0}, "subjects must be an integer from 1 to 1000, got 0"),
         ({"methods": ("C", "R9")}, "unknown method(s) R9"),
         ({"methods": ("C", "C")}, "must not repeat"),
         ({"sensor": "sonar"}, "sensor must be"),
-        ({"max_time": 0}, "max_time must be > 0"),
+        ({"max_time": 0}, "max_time must be a number > 0 and <= 3600 [s], got 0"),
         ({"population": "speed=3"}, "unknown option 'speed'"),
         ({"scale_rate": 0.0}, "scale_rate must be a number > 0 [1/s], got 0.0"),
         ({"scale_rate": float("inf")}, "scale_rate must be a number > 0"),
@@ -113,12 +113,13 @@ def test_population_moves_every_subject_and_is_part_of_the_design(serial, tmp_pa
 def test_scale_rate_reaches_only_the_rate_limited_methods():
     from vsrc.core.controller import DEFAULT_SCALE_RATE
     from vsrc.core.params import Params
-    from vsrc.study.simulate import _controller
+    from vsrc.study.simulate import StudyWorld, _controller
 
-    assert _controller("hallway-1", "R1-RL", Params(), None, 0.25).scale_rate == 0.25
-    assert _controller("hallway-1", "R3-RL", Params(), None, None).scale_rate == DEFAULT_SCALE_RATE
-    assert _controller("hallway-1", "R1", Params(), None, 0.25).scale_rate is None
-    lidar = _controller("hallway-1", "R2-RL", Params(), "lidar:rate=10", 0.5)
+    world = StudyWorld.load("hallway-1")
+    assert _controller(world, "R1-RL", Params(), None, 0.25).scale_rate == 0.25
+    assert _controller(world, "R3-RL", Params(), None, None).scale_rate == DEFAULT_SCALE_RATE
+    assert _controller(world, "R1", Params(), None, 0.25).scale_rate is None
+    lidar = _controller(world, "R2-RL", Params(), "lidar:rate=10", 0.5)
     assert lidar.scale_rate == 0.5 and lidar.max_data_age == pytest.approx(0.3)
 
 

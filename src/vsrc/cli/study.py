@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
 
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
+from vsrc.study.protocol import MAX_JOBS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
 
 __all__ = ["study"]
 
@@ -26,16 +28,29 @@ def study() -> None:
     """The paper's user study: simulate it, run it with people, analyse it."""
 
 
+class _FiniteFloatRange(click.FloatRange):
+    """A FloatRange that also refuses nan and ±inf (click's own lets nan through)."""
+
+    def convert(self, value, param, ctx):
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv} is not a finite number.", param, ctx)
+        return rv
+
+
 @study.command("simulate")
-@click.option("--subjects", type=click.IntRange(min=1), default=15, show_default=True,
-              help="Number of synthetic subjects.")  # fmt: skip
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the whole study.")
+@click.option("--subjects", type=click.IntRange(1, MAX_SUBJECTS), default=15, show_default=True,
+              help=f"Number of synthetic subjects, 1…{MAX_SUBJECTS}.")  # fmt: skip
+@click.option("--seed", type=click.IntRange(0, MAX_SEED - 1), default=0, show_default=True,
+              help="Seed of the whole study, an integer 0 ≤ seed < 2**63.")  # fmt: skip
 @click.option("--methods", default=None, help="Comma-separated methods [default: C,H,R1,R2,R3].")
 @click.option("--worlds", default=None, help="Comma-separated worlds [default: hallway-1..4].")
-@click.option("--jobs", type=click.IntRange(min=1), default=None,
-              help="Worker processes [default: all cores]; results do not change.")  # fmt: skip
-@click.option("--max-time", type=click.FloatRange(min=0, min_open=True), default=300.0,
-              show_default=True, help="Time limit of one trial [s].")  # fmt: skip
+@click.option("--jobs", type=click.IntRange(1, MAX_JOBS), default=None,
+              help=f"Worker processes, 1…{MAX_JOBS} [default: all cores]; results do not "
+              "change.")  # fmt: skip
+@click.option("--max-time", type=_FiniteFloatRange(0, MAX_TIME, min_open=True), default=300.0,
+              show_default=True,
+              help=f"Time limit of one trial [s], 0 < max-time ≤ {MAX_TIME:g}.")  # fmt: skip
 @click.option(
     "--sensor",
     default=None,
@@ -43,9 +58,9 @@ def study() -> None:
 )
 @click.option(
     "--scale-rate",
-    type=click.FloatRange(min=0, min_open=True),
+    type=_FiniteFloatRange(min=0, min_open=True),
     default=None,
-    help="Rise limit of the R1-RL, R2-RL, R3-RL risk scale [1/s] "
+    help="Rise limit of the R1-RL, R2-RL, R3-RL risk scale [1/s], finite and > 0 "
     f"[default: {DEFAULT_SCALE_RATE:g}].",
 )
 @click.option(

@@ -7,6 +7,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 __all__ = [
+    "MAX_JOBS",
+    "MAX_REPETITIONS",
+    "MAX_SEED",
+    "MAX_SUBJECTS",
+    "MAX_TIME",
     "TrialSpec",
     "check_design",
     "carryover_counts",
@@ -18,10 +23,36 @@ __all__ = [
 ]
 
 
+MAX_REPETITIONS: int = 100
+"""Most flights of each world per method block a design may ask for."""
+MAX_SUBJECTS: int = 1000
+"""Most synthetic subjects in one simulated study."""
+MAX_SEED: int = 2**63
+"""Study seeds are integers ``0 <= seed < MAX_SEED``."""
+MAX_TIME: float = 3600.0
+"""Longest time limit of one simulated trial [s] (a log of 360 001 rows)."""
+MAX_JOBS: int = 256
+"""Most worker processes of one simulated study."""
+
+
+def _check_names(value, name: str) -> None:
+    if not isinstance(value, tuple | list) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{name} must be a tuple of strings, got {value!r}")
+
+
 def check_design(methods: tuple[str, ...], worlds: tuple[str, ...], repetitions: int) -> None:
-    """``ValueError`` saying what is wrong with a study's methods, worlds or repetitions."""
+    """``ValueError`` saying what is wrong with a study's methods, worlds or repetitions.
+
+    ``methods`` and ``worlds`` must be tuples (or lists) of strings, ``repetitions``
+    an integer from 1 to :data:`MAX_REPETITIONS`; every message begins with the
+    field's name.
+    """
     from vsrc.core.controller import CONTROLLER_METHODS
 
+    _check_names(methods, "methods")
+    _check_names(worlds, "worlds")
+    if not isinstance(repetitions, int) or isinstance(repetitions, bool):
+        raise ValueError(f"repetitions must be an integer, got {repetitions!r}")
     if not methods:
         raise ValueError("methods must name at least one method")
     if len(set(methods)) != len(methods):
@@ -29,11 +60,11 @@ def check_design(methods: tuple[str, ...], worlds: tuple[str, ...], repetitions:
     unknown = [m for m in methods if m not in CONTROLLER_METHODS]
     if unknown:
         known = ", ".join(CONTROLLER_METHODS)
-        raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: {known}")
+        raise ValueError(f"methods: unknown method(s) {', '.join(unknown)}; known: {known}")
     if not worlds:
         raise ValueError("worlds must name at least one world")
-    if repetitions < 1:
-        raise ValueError(f"repetitions must be >= 1, got {repetitions}")
+    if not 1 <= repetitions <= MAX_REPETITIONS:
+        raise ValueError(f"repetitions must be 1 … {MAX_REPETITIONS}, got {repetitions}")
 
 
 def williams_design(k: int) -> list[list[int]]:

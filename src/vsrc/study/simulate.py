@@ -12,6 +12,23 @@ Each trial's log and row are written (atomically) by the worker the moment the
 trial ends (``logs/NAME.parquet``, ``logs/NAME.json``); ``trials.csv``, the index
 of all rows, is rewritten at most once a second and at the end, and rebuilt from
 the row files on resume.
+
+A directory never mixes two studies, and bad input never leaves a half-made one:
+
+- everything is checked in this process before any file is written or any worker
+  starts: the configuration (:class:`StudyConfig`, with the bounds of
+  :data:`MAX_SUBJECTS`, :data:`MAX_SEED`, :data:`MAX_TIME`), ``jobs``
+  (:data:`MAX_JOBS`), and every world, loaded and hashed
+  (:func:`~vsrc.study.storage.world_sha256`); workers fly the worlds loaded here;
+- a run holds the directory's lock (:func:`~vsrc.study.storage.study_lock`), and
+  removes the temporary files a killed run left before it writes anything;
+- a resume needs ``protocol.json`` with the same configuration and world hashes
+  (a protocol beside results of no known design is refused); every row of
+  ``trials.csv`` must be a planned trial; a finished trial whose log does not read
+  back with the rows its duration implies is deleted and flown again, with a
+  warning on stderr;
+- a trial that fails in a worker stops the run with one line naming it
+  (:class:`~vsrc.study.storage.StudyDirError`, which crosses process boundaries).
 """
 
 from __future__ import annotations
@@ -32,26 +49,48 @@ from vsrc import __version__
 from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateController
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
-from vsrc.files import write_atomic
+from vsrc.files import remove_stray_temporaries, write_atomic
 from vsrc.pilots.population import draw_population, population_center
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
-from vsrc.sim.world import load_world, world_names
-from vsrc.study.protocol import TrialSpec, check_design, subject_plan
+from vsrc.sim.world import World, load_world, world_names
+from vsrc.study.protocol import (
+    MAX_JOBS,
+    MAX_SEED,
+    MAX_SUBJECTS,
+    MAX_TIME,
+    TrialSpec,
+    check_design,
+    subject_plan,
+)
 from vsrc.study.storage import (
+    TRIAL_COLUMNS,
     StudyDirError,
+    expected_log_rows,
     log_name,
+    log_rows,
     read_protocol,
     read_trials,
+    result_files,
+    study_lock,
+    world_sha256,
     write_json,
     write_protocol,
     write_trials,
 )
 
-__all__ = ["StudyConfig", "StudySummary", "simulate_study"]
+__all__ = [
+    "MAX_JOBS",
+    "MAX_SEED",
+    "MAX_SUBJECTS",
+    "MAX_TIME",
+    "StudyConfig",
+    "StudySummary",
+    "simulate_study",
+]
 
 _NEWER_DEFAULTS = {"sensor": None, "population": None}
 """Config keys added after the first release, as a study that predates them has them."""
@@ -62,9 +101,22 @@ def _upgraded(config: dict) -> dict:
     """A ``protocol.json`` config as this version would write it for the same study."""
     config = {**_NEWER_DEFAULTS, **config}
     if "scale_rate" not in config:
-        limited = any(m in LIMITED_METHODS for m in config.get("methods", ()))
+        methods = config.get("methods")
+        methods = methods if isinstance(methods, list) else []
+        limited = any(isinstance(m, str) and m in LIMITED_METHODS for m in methods)
         config["scale_rate"] = _OLD_SCALE_RATE if limited else None
     return config
+
+
+def _check_int(name: str, value, lo: int, hi: int) -> None:
+    """``ValueError`` unless ``value`` is an integer (not a bool) with ``lo <= value <= hi``."""
+    if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer from {lo} to {hi}, got {value!r}")
+
+
+def _check_optional_str(name: str, value) -> None:
+    if value is not None and not isinstance(value, str):
+        raise ValueError(f"{name} must be a string or None, got {value!r}")
 
 
 _INDEX_EVERY = 1.0  # [s] between rewrites of trials.csv (each trial's own files are immediate)
@@ -77,17 +129,20 @@ class StudyConfig:
     Attributes
     ----------
     subjects : int
-        Number of synthetic subjects (the paper: 15).
+        Number of synthetic subjects (the paper: 15), 1 … :data:`MAX_SUBJECTS`.
     seed : int
-        Seeds the population, the world orders and every trial.
+        Seeds the population, the world orders and every trial; ``0 <= seed <``
+        :data:`MAX_SEED`.
     methods : tuple of str
-        Methods in the order the Williams design numbers them.
+        Methods in the order the Williams design numbers them (a list is taken as
+        a tuple).
     worlds : tuple of str
-        World names or TOML paths.
+        World names or TOML paths (a list is taken as a tuple).
     repetitions : int
-        Flights of each world per method block (the paper: 2).
+        Flights of each world per method block (the paper: 2), 1 …
+        :data:`~vsrc.study.protocol.MAX_REPETITIONS`.
     max_time : float
-        Time limit of a trial [s].
+        Time limit of a trial [s], ``0 < max_time <=`` :data:`MAX_TIME`.
     params : Params
         Law and robot parameters.
     sensor : str, optional
@@ -118,9 +173,19 @@ class StudyConfig:
     population: str | None = None
 
     def __post_init__(self) -> None:
-        if self.subjects < 1:
-            raise ValueError(f"subjects must be >= 1, got {self.subjects}")
+        """Check every field: ``ValueError`` beginning with the field's name, never
+        ``TypeError``, before anything costly (the population is not drawn here)."""
+        _check_int("subjects", self.subjects, 1, MAX_SUBJECTS)
+        _check_int("seed", self.seed, 0, MAX_SEED - 1)
+        for name in ("methods", "worlds"):
+            if isinstance(getattr(self, name), list):
+                object.__setattr__(self, name, tuple(getattr(self, name)))
         check_design(self.methods, self.worlds, self.repetitions)
+        self._check_max_time()
+        if not isinstance(self.params, Params):
+            raise ValueError(f"params must be a Params, got {self.params!r}")
+        _check_optional_str("sensor", self.sensor)
+        _check_optional_str("population", self.population)
         parse_sensor_spec(self.sensor)  # raises on a bad spec
         population_center(self.population)  # raises on a bad spec
         if self.scale_rate is not None and not (
@@ -136,12 +201,16 @@ class StudyConfig:
         limited = any(m in LIMITED_METHODS for m in self.methods)
         rate = DEFAULT_SCALE_RATE if self.scale_rate is None else float(self.scale_rate)
         object.__setattr__(self, "scale_rate", rate if limited else None)
-        if not self.worlds:
-            raise ValueError("worlds must name at least one world")
-        if self.repetitions < 1:
-            raise ValueError(f"repetitions must be >= 1, got {self.repetitions}")
-        if not self.max_time > 0:
-            raise ValueError(f"max_time must be > 0 [s], got {self.max_time}")
+
+    def _check_max_time(self) -> None:
+        t = self.max_time
+        if not (
+            isinstance(t, int | float)
+            and not isinstance(t, bool)
+            and math.isfinite(t)
+            and 0 < t <= MAX_TIME
+        ):
+            raise ValueError(f"max_time must be a number > 0 and <= {MAX_TIME:g} [s], got {t!r}")
 
     def as_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -201,7 +270,41 @@ def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotPar
     return specs, pilots
 
 
-def _protocol(config: StudyConfig, specs: list[TrialSpec], pilots: dict) -> dict:
+@dataclass(frozen=True)
+class StudyWorld:
+    """A world of the study as this process loaded it, with its content hash.
+
+    Workers fly ``world`` itself (it travels with each trial), never the file again,
+    so a file edited during a run cannot reach a trial. Two are equal when their
+    name and hash are (the key of the per-process controller cache).
+
+    Attributes
+    ----------
+    name : str
+        As in ``StudyConfig.worlds``: a built-in name or a TOML path.
+    sha256 : str
+        :func:`~vsrc.study.storage.world_sha256` of ``world``.
+    world : World
+    """
+
+    name: str
+    sha256: str
+    world: World = field(compare=False, repr=False)
+
+    @classmethod
+    def load(cls, name: str) -> StudyWorld:
+        """Load and hash one world (``WorldError`` naming the file if it cannot)."""
+        world = load_world(name)
+        return cls(name, world_sha256(world), world)
+
+    def as_dict(self) -> dict:
+        """The world's entry in ``protocol.json``: ``{"sha256": ..., "source": ...}``."""
+        return {"sha256": self.sha256, "source": str(self.world.source)}
+
+
+def _protocol(
+    config: StudyConfig, specs: list[TrialSpec], pilots: dict, worlds: dict[str, StudyWorld]
+) -> dict:
     orders: dict[str, list] = {}
     for spec in specs:
         orders.setdefault(str(spec.subject), [])
@@ -212,6 +315,7 @@ def _protocol(config: StudyConfig, specs: list[TrialSpec], pilots: dict) -> dict
         "kind": "simulated",
         "vsrc_version": __version__,
         "config": config.as_dict(),
+        "worlds": {name: w.as_dict() for name, w in worlds.items()},
         "design": "Williams (two Latin squares for an odd number of methods)",
         "method_orders": orders,
         "trials": [spec.as_dict() for spec in specs],
@@ -219,14 +323,9 @@ def _protocol(config: StudyConfig, specs: list[TrialSpec], pilots: dict) -> dict
     }
 
 
-@lru_cache(maxsize=16)
-def _world(name: str):
-    return load_world(name)
-
-
 @lru_cache(maxsize=64)
 def _controller(
-    world: str, method: str, params: Params, sensor: str | None, scale_rate: float | None
+    world: StudyWorld, method: str, params: Params, sensor: str | None, scale_rate: float | None
 ) -> RateController:
     """One controller per world, method and parameters in each worker process (building
     the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial."""
@@ -234,7 +333,7 @@ def _controller(
     lidar = parse_sensor_spec(sensor)
     if lidar is not None:
         return RateController(method, params, max_data_age=3.0 / lidar.rate, scale_rate=rate)
-    return RateController(method, params, sample_walls(_world(world)), scale_rate=rate)
+    return RateController(method, params, sample_walls(world.world), scale_rate=rate)
 
 
 @lru_cache(maxsize=64)
@@ -244,26 +343,37 @@ def _pilot(params: PilotParams) -> SyntheticPilot:
     return SyntheticPilot(params)
 
 
-def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir: str) -> dict:
+def _run_one(
+    spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir: str, world: StudyWorld
+) -> dict:
     """Fly one planned trial, save its log and its row, return the row (runs in a worker).
 
     The log (``logs/NAME.parquet``) and then the row (``logs/NAME.json``) are each
     written atomically the moment the trial ends: a row file means a complete trial.
+    Any failure is raised as one :class:`StudyDirError` line naming the trial (it
+    pickles, so it crosses back from a worker process intact).
     """
+    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+    try:
+        return _fly(spec, pilot, config, Path(study_dir), world, rel)
+    except Exception as exc:
+        raise StudyDirError(_trial_failed(Path(study_dir) / rel, spec, exc)) from None
+
+
+def _fly(
+    spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study: Path, world: StudyWorld, rel
+) -> dict:
     trial = run_trial(
-        _world(spec.world),
+        world.world,
         spec.method,
         _pilot(pilot),
         params=config.params,
         seed=spec.seed,
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
-        controller=_controller(
-            spec.world, spec.method, config.params, config.sensor, config.scale_rate
-        ),
+        controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
     )
-    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-    write_atomic(Path(study_dir) / rel, log_parquet_bytes(trial.log))
+    write_atomic(study / rel, log_parquet_bytes(trial.log))
     row = {
         **spec.as_dict(),
         **trial.metrics.as_dict(),
@@ -271,28 +381,218 @@ def _run_one(spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir
         "log": rel,
         "duration": float(trial.log["t"].iloc[-1]) if len(trial.log) else 0.0,
     }
-    write_json(Path(study_dir) / _row_name(rel), row)
+    write_json(study / _row_name(rel), row)
     return row
+
+
+def _trial_failed(log: Path, spec: TrialSpec, exc: BaseException) -> str:
+    """One line: which trial failed, and why."""
+    why = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return (
+        f"{log}: trial failed (subject {spec.subject}, block {spec.block}, trial "
+        f"{spec.trial}, {spec.method} in {spec.world}): {why}"
+    )
 
 
 def _row_name(log: str) -> str:
     return str(Path(log).with_suffix(".json"))
 
 
-def _saved_rows(study: Path, specs: list[TrialSpec]) -> dict[tuple, dict]:
-    """The finished trials on disk: rows in trials.csv, then row files it lacks."""
+# --- resume: the protocol, the rows, the logs -------------------------------------------------
+
+
+def _adopt_protocol(study: Path, protocol: dict) -> None:
+    """Write ``protocol`` into a new study, or check that it is the directory's study.
+
+    Raises
+    ------
+    StudyDirError
+        If the directory holds results but no protocol, a protocol that is not a
+        simulated study's, another configuration, a changed world, or (written by a
+        version that did not hash worlds) no world hashes beside results.
+    """
+    path = study / "protocol.json"
+    existing = read_protocol(study)
+    results = result_files(study)
+    if existing is None:
+        if results:
+            raise StudyDirError(
+                f"{path}: missing, but {results[0]} and {len(results) - 1} other result "
+                "file(s) are here, of a design no longer known: restore protocol.json or "
+                "use a new directory"
+            )
+        write_protocol(study, protocol)
+        return
+    config = existing.get("config")
+    if not isinstance(config, dict):
+        raise StudyDirError(
+            f"{path}: no 'config' object (got {config!r:.60}): not a simulated study's protocol"
+        )
+    if _upgraded(config) != protocol["config"]:
+        raise StudyDirError(
+            f"{path}: this directory holds a study with other settings "
+            f"({config}); use a new directory or the same settings"
+        )
+    if "worlds" not in existing:
+        if results:
+            raise StudyDirError(
+                f"{path}: records no world hashes (written by an older vsrc) and "
+                f"{len(results)} result file(s) are here, so the worlds their trials flew "
+                "cannot be checked: use a new directory for this study"
+            )
+        write_protocol(study, protocol)  # nothing flown yet: record the hashes now
+        return
+    _check_worlds(path, existing["worlds"], protocol["worlds"])
+
+
+def _check_worlds(path: Path, recorded, current: dict[str, dict]) -> None:
+    """``StudyDirError`` unless ``recorded`` (protocol.json's ``worlds``) has the
+    current sha256 of every world."""
+    if not isinstance(recorded, dict):
+        raise StudyDirError(f"{path}: worlds: not an object of world hashes: {recorded!r:.60}")
+    for name, now in current.items():
+        entry = recorded.get(name)
+        old = entry.get("sha256") if isinstance(entry, dict) else None
+        if not isinstance(old, str):
+            raise StudyDirError(
+                f"{path}: worlds[{name!r}].sha256: missing or not a string (got {entry!r:.80})"
+            )
+        if old != now["sha256"]:
+            raise StudyDirError(
+                f"{now['source']}: world {name!r} has changed since the study in {path.parent} "
+                f"began: sha256 {old} recorded, {now['sha256']} now; restore the world or "
+                "use a new directory"
+            )
+
+
+_PLANNED = ("method", "world", "repetition", "label", "seed")
+"""Row fields the plan fixes (besides subject, block, trial and the log's name)."""
+
+
+def _plan_mismatch(row: dict, spec: TrialSpec) -> str | None:
+    """What in a row disagrees with its planned trial, or None."""
+    expected = {f: getattr(spec, f) for f in _PLANNED}
+    expected["log"] = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+    for name, value in expected.items():
+        if row.get(name) != value:
+            return f"{name} {row.get(name)!r}, but the plan has {value!r}"
+    return None
+
+
+def _index_rows(study: Path, plan: dict[tuple, TrialSpec]) -> dict[tuple, dict]:
+    """The rows of ``trials.csv``, each checked against the plan (none if it is absent).
+
+    Raises
+    ------
+    StudyDirError
+        Naming the file and row: unreadable, a trial outside the plan, a field the
+        plan fixes that disagrees, or a trial listed twice.
+    """
+    path = study / "trials.csv"
+    if not path.exists():
+        return {}
+    try:
+        frame = read_trials(study)
+    except StudyDirError:
+        raise
+    except Exception as exc:  # e.g. an empty file (pandas' EmptyDataError)
+        raise StudyDirError(f"{path}: cannot be read: {type(exc).__name__}: {exc}") from None
+    missing = [c for c in TRIAL_COLUMNS if c not in frame.columns]
+    if missing:
+        raise StudyDirError(f"{path}: missing column(s): {', '.join(missing)}")
     rows: dict[tuple, dict] = {}
-    if (study / "trials.csv").exists():
-        for row in read_trials(study).to_dict("records"):
-            rows[(row["subject"], row["block"], row["trial"])] = row
+    lines: dict[tuple, int] = {}
+    for n, row in enumerate(frame.to_dict("records"), start=2):
+        key = (row["subject"], row["block"], row["trial"])
+        where = f"{path}: row {n}: subject {key[0]}, block {key[1]}, trial {key[2]}"
+        if key not in plan:
+            raise StudyDirError(f"{where}: not in this study's plan")
+        if key in rows:
+            raise StudyDirError(f"{where}: listed twice (also row {lines[key]})")
+        mismatch = _plan_mismatch(row, plan[key])
+        if mismatch:
+            raise StudyDirError(f"{where}: {mismatch}")
+        rows[key], lines[key] = row, n
+    return rows
+
+
+def _row_file(study: Path, spec: TrialSpec) -> dict | str | None:
+    """A trial's own row file as a row, None if there is none, or why it is unusable."""
+    path = study / _row_name(
+        log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+    )
+    if not path.exists():
+        return None
+    try:
+        row = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return f"{path}: cannot be read as JSON ({type(exc).__name__})"
+    if not isinstance(row, dict) or any(c not in row for c in TRIAL_COLUMNS):
+        return f"{path}: not a trial's row"
+    mismatch = _plan_mismatch(row, spec)
+    bad_completed = not isinstance(row["completed"], bool)
+    if mismatch or bad_completed:
+        return f"{path}: {mismatch or 'completed is not true/false'}"
+    row.pop("duration", None)
+    return {k: (math.nan if v is None else v) for k, v in row.items()}
+
+
+def _log_problem(study: Path, row: dict) -> str | None:
+    """Why a finished trial's log is not the one its row describes, or None."""
+    path = study / row["log"]
+    expected = expected_log_rows(row["t_trial"])
+    found = log_rows(path)
+    if found is None:
+        return f"{path}: {'missing' if not path.exists() else 'not a readable parquet file'}"
+    if found != expected:
+        return f"{path}: {found} rows, but t_trial {row['t_trial']!r} s means {expected}"
+    return None
+
+
+def _redo(study: Path, spec: TrialSpec, why: str) -> None:
+    """Delete a trial's log and row file so that it is flown again; warn on stderr."""
+    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+    for path in (study / rel, study / _row_name(rel)):
+        path.unlink(missing_ok=True)
+    print(f"warning: {why}; the trial is flown again", file=sys.stderr)
+
+
+def _saved_rows(study: Path, specs: list[TrialSpec]) -> dict[tuple, dict]:
+    """The finished trials on disk: rows in trials.csv, then row files it lacks; a row
+    whose log does not read back complete is dropped (files deleted, a warning)."""
+    plan = {spec.key: spec for spec in specs}
+    rows = _index_rows(study, plan)
+    listed = set(rows)
     for spec in specs:
-        rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-        row_file = study / _row_name(rel)
-        if spec.key not in rows and row_file.exists() and (study / rel).exists():
-            row = json.loads(row_file.read_text())
-            row.pop("duration", None)
-            rows[spec.key] = {k: (math.nan if v is None else v) for k, v in row.items()}
-    return {k: r for k, r in rows.items() if (study / r["log"]).exists()}
+        if spec.key not in rows:
+            row = _row_file(study, spec)
+            if isinstance(row, str):
+                _redo(study, spec, row)
+            elif row is not None:
+                rows[spec.key] = row
+    for key, row in list(rows.items()):
+        why = _log_problem(study, row)
+        if why:
+            _redo(study, plan[key], why)
+            del rows[key]
+    if not listed <= set(rows):
+        write_trials(study, list(rows.values()))  # the index never lists a deleted trial
+    return rows
+
+
+def _check_jobs(jobs) -> int:
+    """``jobs``, or all cores (at most :data:`MAX_JOBS`) for None; ``ValueError`` if bad."""
+    if jobs is None:
+        return min(os.cpu_count() or 1, MAX_JOBS)
+    _check_int("jobs", jobs, 1, MAX_JOBS)
+    return jobs
+
+
+def _open_study(study: Path) -> None:
+    try:
+        study.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StudyDirError(f"{study}: cannot create the study directory: {exc}") from None
 
 
 def simulate_study(
@@ -308,44 +608,56 @@ def simulate_study(
     ----------
     study_dir : path
         Created if missing. If it already holds a study, its ``protocol.json``
-        must describe the same design, and the finished trials are kept.
+        must describe the same design and worlds, and the finished trials are kept.
     config : StudyConfig, optional
         The design; the paper's when omitted (15 subjects, 5 methods, 4 worlds × 2).
     jobs : int, optional
-        Worker processes (default: all cores). Results do not depend on it.
+        Worker processes, 1 … :data:`MAX_JOBS` (default: all cores). Results do not
+        depend on it.
     progress : bool
         Show a progress bar on stderr.
 
     Returns
     -------
     StudySummary
+
+    Raises
+    ------
+    ValueError
+        A bad ``config`` or ``jobs``, or a world that does not load
+        (:class:`~vsrc.sim.world.WorldError`): before anything is written.
+    StudyDirError
+        The directory is locked by another run, holds another study or malformed
+        files, or a trial failed (one line naming it).
     """
     config = StudyConfig() if config is None else config
-    if jobs is None:
-        jobs = os.cpu_count() or 1
-    if jobs < 1:
-        raise ValueError(f"jobs must be >= 1, got {jobs}")
-    study = Path(study_dir)
-    (study / "logs").mkdir(parents=True, exist_ok=True)
+    if not isinstance(config, StudyConfig):
+        raise ValueError(f"config must be a StudyConfig, got {config!r:.60}")
+    jobs = _check_jobs(jobs)
+    worlds = {name: StudyWorld.load(name) for name in config.worlds}
     specs, pilots = plan_study(config)
-    protocol = _protocol(config, specs, pilots)
-    existing = read_protocol(study)
-    if existing is None:
-        write_protocol(study, protocol)
-    elif _upgraded(existing.get("config") or {}) != protocol["config"]:
-        raise StudyDirError(
-            f"{study / 'protocol.json'}: this directory holds a study with other settings "
-            f"({existing.get('config')}); use a new directory or the same settings"
-        )
-    rows = _saved_rows(study, specs)
-    todo = [s for s in specs if s.key not in rows]
+    protocol = _protocol(config, specs, pilots, worlds)
+    study = Path(study_dir)
+    _open_study(study)
+    with study_lock(study):
+        remove_stray_temporaries(study, recursive=False)
+        if (study / "logs").is_dir():
+            remove_stray_temporaries(study / "logs", recursive=False)
+        _adopt_protocol(study, protocol)
+        (study / "logs").mkdir(exist_ok=True)
+        rows = _saved_rows(study, specs)
+        return _run(study, config, specs, pilots, worlds, rows, jobs, progress)
 
+
+def _run(study, config, specs, pilots, worlds, rows, jobs, progress) -> StudySummary:
+    """Fly the trials not in ``rows``, keeping ``trials.csv`` up to date."""
+    todo = [s for s in specs if s.key not in rows]
     t0 = time.perf_counter()
     simulated = 0.0
     bar = _progress(len(specs), len(specs) - len(todo), progress)
     last_index = time.perf_counter()
     try:
-        for spec, row in _flown(todo, pilots, config, study, jobs):
+        for spec, row in _flown(todo, pilots, config, study, worlds, jobs):
             simulated += row.pop("duration")
             rows[spec.key] = row
             bar.update(1)
@@ -366,19 +678,40 @@ def simulate_study(
     )
 
 
-def _flown(todo: list[TrialSpec], pilots: dict, config: StudyConfig, study: Path, jobs: int):
+def _flown(todo: list[TrialSpec], pilots: dict, config: StudyConfig, study: Path, worlds, jobs):
     """Yield ``(spec, row)`` as each trial of ``todo`` ends: in this process, or in
-    ``jobs`` worker processes (in the order they finish)."""
+    ``jobs`` worker processes (in the order they finish). A trial that fails raises
+    one :class:`StudyDirError` line naming it; the trials not started are cancelled."""
     if jobs == 1 or len(todo) <= 1:
         for spec in todo:
-            yield spec, _run_one(spec, pilots[spec.subject], config, str(study))
+            yield spec, _run_one(spec, pilots[spec.subject], config, str(study), worlds[spec.world])
         return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        pending = {pool.submit(_run_one, s, pilots[s.subject], config, str(study)): s for s in todo}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield pending.pop(fut), fut.result()
+    with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
+        pending = {
+            pool.submit(_run_one, s, pilots[s.subject], config, str(study), worlds[s.world]): s
+            for s in todo
+        }
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    spec = pending.pop(fut)
+                    yield spec, _result(fut, spec, study)
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+def _result(fut, spec: TrialSpec, study: Path) -> dict:
+    """A finished future's row; its failure (even one that could not be pickled, or a
+    dead worker) as one :class:`StudyDirError` line naming the trial."""
+    try:
+        return fut.result()
+    except StudyDirError:
+        raise
+    except Exception as exc:
+        rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+        raise StudyDirError(_trial_failed(study / rel, spec, exc)) from None
 
 
 def _progress(total: int, initial: int, enabled: bool):

@@ -6,35 +6,79 @@ The same layout serves simulated studies (``vsrc study simulate``) and real ones
     DIR/protocol.json   the design: methods, worlds, seed, every subject's orders
     DIR/trials.csv      one row per finished trial, TRIAL_COLUMNS
     DIR/logs/*.parquet  one 100 Hz log per trial (vsrc.sim.trial.LOG_COLUMNS)
+    DIR/logs/*.json     a simulated trial's row, written just after its log
     DIR/tlx.csv         NASA-TLX per subject and method block (real studies)
     DIR/rankings.csv    the three rankings per subject (real studies)
+    DIR/.lock           the lock a running ``vsrc study simulate`` holds (study_lock)
 
 Every file is written atomically (a temporary file, then a rename), so a crash
 leaves either the old file or the new one, never half of one.
+
+**protocol.json of a simulated study** (``kind = "simulated"``) is a JSON object::
+
+    schema_version  1
+    kind            "simulated"
+    vsrc_version    the version that began the study
+    config          StudyConfig.as_dict(): subjects, seed, methods, worlds,
+                    repetitions, max_time [s], params, sensor, scale_rate [1/s],
+                    population
+    worlds          {WORLD: {"sha256": HEX, "source": FILE}} for every WORLD of
+                    config.worlds (a built-in name or a TOML path, as given):
+                    sha256 of the UTF-8 text of World.to_toml() of the loaded
+                    world (:func:`world_sha256`), so comments and layout do not
+                    count but every value does; source is the file it was read
+                    from (informative only: a moved file with the same content
+                    is the same world)
+    design          a sentence naming the counterbalancing
+    method_orders   {SUBJECT: [METHOD, ...]}
+    trials          every planned trial (TrialSpec.as_dict())
+    pilots          {SUBJECT: PilotParams as a dict}
+
+A resume must find the same ``config`` and the same ``sha256`` of every world.
+``worlds`` was added after the first release: a protocol without it gets it
+recorded when the directory holds no results yet, and is refused otherwise (the
+worlds its trials flew cannot be checked any more).
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import io
 import json
 import math
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
 from vsrc.files import write_atomic
+from vsrc.sim.dynamics import DT
+
+if TYPE_CHECKING:
+    from vsrc.sim.world import World
 
 __all__ = [
+    "LOCK_NAME",
     "TRIAL_COLUMNS",
     "StudyDirError",
+    "expected_log_rows",
     "log_name",
+    "log_rows",
     "read_protocol",
     "read_trials",
+    "result_files",
+    "study_lock",
+    "world_sha256",
     "write_json",
     "write_protocol",
     "write_trials",
 ]
+
+LOCK_NAME: str = ".lock"
+"""The file in a study directory that a run locks (:func:`study_lock`)."""
 
 TRIAL_COLUMNS: tuple[str, ...] = (
     "subject", "block", "method", "world", "repetition",
@@ -78,14 +122,108 @@ def write_protocol(study_dir: str | os.PathLike, protocol: dict) -> None:
 
 
 def read_protocol(study_dir: str | os.PathLike) -> dict | None:
-    """The study's protocol, or None if it has none yet."""
+    """The study's protocol, or None if it has none yet.
+
+    Raises
+    ------
+    StudyDirError
+        If ``protocol.json`` cannot be read, is not valid UTF-8 JSON, or is not a
+        JSON object.
+    """
     path = Path(study_dir) / "protocol.json"
     if not path.exists():
         return None
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
+        protocol = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise StudyDirError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise StudyDirError(f"{path}: not valid JSON: {exc}") from None
+    if not isinstance(protocol, dict):
+        raise StudyDirError(
+            f"{path}: not a JSON object (a {type(protocol).__name__}: {_show(protocol)})"
+        )
+    return protocol
+
+
+def _show(value, limit: int = 40) -> str:
+    text = json.dumps(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def world_sha256(world: World) -> str:
+    """The content hash of a world: sha256 of its canonical TOML text [hex].
+
+    The text is :meth:`~vsrc.sim.world.World.to_toml` of the loaded world, so the
+    file's comments, layout and number spelling do not count, but every value does.
+    """
+    return hashlib.sha256(world.to_toml().encode("utf-8")).hexdigest()
+
+
+def expected_log_rows(t_trial) -> int | None:
+    """Rows of the log of a trial that lasted ``t_trial`` [s].
+
+    One row per 10 ms tick from the first command: ``round(t_trial / DT) + 1``; 0
+    when ``t_trial`` is NaN (the pilot never moved the stick). None when no log can
+    have that duration (negative, infinite, not a number).
+    """
+    if not isinstance(t_trial, int | float) or isinstance(t_trial, bool):
+        return None
+    if math.isnan(t_trial):
+        return 0
+    if not (math.isfinite(t_trial) and t_trial >= 0):
+        return None
+    return round(t_trial / DT) + 1
+
+
+def log_rows(path: str | os.PathLike) -> int | None:
+    """Rows of a parquet log from its footer, or None if it cannot be read at all."""
+    import pyarrow.parquet as pq
+
+    try:
+        return int(pq.read_metadata(path).num_rows)
+    except Exception:  # a missing, empty, truncated or foreign file: not a log
+        return None
+
+
+def result_files(study_dir: str | os.PathLike) -> list[Path]:
+    """The files of finished trials in a study directory: ``trials.csv``, ``logs/*.json``,
+    ``logs/*.parquet`` (empty when it holds no results)."""
+    study = Path(study_dir)
+    found = [study / "trials.csv"] if (study / "trials.csv").exists() else []
+    logs = study / "logs"
+    if logs.is_dir():
+        found += sorted(p for p in logs.iterdir() if p.suffix in (".json", ".parquet"))
+    return found
+
+
+@contextlib.contextmanager
+def study_lock(study_dir: str | os.PathLike) -> Iterator[Path]:
+    """Hold an exclusive lock on a study directory (``DIR/.lock``) for a ``with`` block.
+
+    The lock is :func:`fcntl.flock` on ``DIR/.lock`` (created if missing, never
+    removed), taken without waiting; it is released when the block ends or the
+    process dies. Processes forked while it is held hold it too.
+
+    Raises
+    ------
+    StudyDirError
+        At once, if another process holds the lock.
+    """
+    import fcntl
+
+    path = Path(study_dir) / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StudyDirError(
+                f"{path}: another run holds this study directory; wait for it to end or stop it"
+            ) from None
+        yield path
+    finally:
+        os.close(fd)
 
 
 def write_trials(study_dir: str | os.PathLike, rows: list[dict]) -> None:
