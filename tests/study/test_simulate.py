@@ -42,6 +42,8 @@ def test_results_do_not_depend_on_jobs(serial, tmp_path):
     pd.testing.assert_frame_equal(a, b)
     for rel in a["log"]:
         pd.testing.assert_frame_equal(pd.read_parquet(d / rel), pd.read_parquet(tmp_path / rel))
+        assert (d / rel).read_bytes() == (tmp_path / rel).read_bytes()
+    assert (d / "trials.csv").read_bytes() == (tmp_path / "trials.csv").read_bytes()
 
 
 def test_a_second_run_resumes_and_redoes_only_what_is_missing(serial, tmp_path):

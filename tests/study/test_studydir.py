@@ -63,7 +63,7 @@ def world_file(tmp_path):
 
 def test_protocol_records_each_worlds_sha256_of_its_canonical_toml(study):
     world = load_world("hallway-1")
-    entry = _protocol(study)["worlds"]["hallway-1"]
+    entry = _protocol(study)["world_hashes"]["hallway-1"]
     assert entry["sha256"] == hashlib.sha256(world.to_toml().encode("utf-8")).hexdigest()
     assert entry["source"] == str(world.source)
 
@@ -72,7 +72,7 @@ def test_resume_refuses_a_world_edited_since_the_study_began(tmp_path, world_fil
     """Editing the start of a world file between a kill and the resume is refused."""
     config = replace(TINY, worlds=(str(world_file),))
     run(tmp_path / "s", config)
-    old = _protocol(tmp_path / "s")["worlds"][str(world_file)]["sha256"]
+    old = _protocol(tmp_path / "s")["world_hashes"][str(world_file)]["sha256"]
     text = world_file.read_text()
     assert "start = [2.0, 3.0]" in text
     world_file.write_text(text.replace("start = [2.0, 3.0]", "start = [2.5, 3.0]"))
@@ -95,7 +95,7 @@ def test_resume_accepts_a_world_file_only_reformatted(tmp_path, world_file):
 def test_a_protocol_without_world_hashes_is_refused_once_trials_exist(study):
     """Written by the previous version: the worlds cannot be checked, so no resume."""
     protocol = _protocol(study)
-    del protocol["worlds"]
+    del protocol["world_hashes"]
     (study / "protocol.json").write_text(json.dumps(protocol))
     with pytest.raises(StudyDirError, match="no world hashes.*new directory") as info:
         run(study)
@@ -104,12 +104,12 @@ def test_a_protocol_without_world_hashes_is_refused_once_trials_exist(study):
 
 def test_a_protocol_without_world_hashes_records_them_before_the_first_trial(study):
     protocol = _protocol(study)
-    del protocol["worlds"]
+    del protocol["world_hashes"]
     shutil.rmtree(study / "logs")
     (study / "trials.csv").unlink()
     (study / "protocol.json").write_text(json.dumps(protocol))
     assert run(study).n_run == 2
-    assert "sha256" in _protocol(study)["worlds"]["hallway-1"]
+    assert "sha256" in _protocol(study)["world_hashes"]["hallway-1"]
 
 
 # --- 2. a missing protocol beside results ------------------------------------------------------
@@ -269,9 +269,9 @@ def test_a_malformed_protocol_is_one_line_naming_the_file(study, text, what):
 
 def test_malformed_world_hashes_are_refused_naming_the_field(study):
     protocol = _protocol(study)
-    protocol["worlds"] = {"hallway-1": {"sha256": 5}}
+    protocol["world_hashes"] = {"hallway-1": {"sha256": 5}}
     (study / "protocol.json").write_text(json.dumps(protocol))
-    with pytest.raises(StudyDirError, match=r"protocol.json: worlds\['hallway-1'\].sha256"):
+    with pytest.raises(StudyDirError, match=r"protocol.json: world_hashes\['hallway-1'\].sha256"):
         run(study)
 
 
@@ -279,7 +279,9 @@ _json = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=5),
     lambda inner: (
         st.lists(inner, max_size=3)
-        | st.dictionaries(st.sampled_from(["config", "worlds", "kind", "x"]), inner, max_size=3)
+        | st.dictionaries(
+            st.sampled_from(["config", "world_hashes", "kind", "x"]), inner, max_size=3
+        )
     ),
     max_leaves=8,
 )
@@ -515,3 +517,28 @@ def test_cli_help_states_the_bounds():
     text = " ".join(CliRunner().invoke(main, ["study", "simulate", "--help"]).output.split())
     for bound in ("1…1000", "≤ 3600", "< 2**63", "1…256", "finite"):
         assert bound in text, bound
+
+
+_any_value = (
+    st.none()
+    | st.booleans()
+    | st.integers()
+    | st.floats()
+    | st.text(max_size=12)
+    | st.lists(st.text(max_size=6) | st.integers(), max_size=3)
+    | st.tuples(st.sampled_from(["C", "R3", "R3-RL", "hallway-1", "x"]))
+    | st.dictionaries(st.text(max_size=3), st.integers(), max_size=2)
+)
+_FIELDS = ["subjects", "seed", "methods", "worlds", "repetitions", "max_time", "params",
+           "sensor", "scale_rate", "population"]  # fmt: skip
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(_FIELDS), value=_any_value)
+def test_config_of_any_value_is_built_or_a_value_error_never_another_exception(name, value):
+    try:
+        config = StudyConfig(**{name: value})
+    except ValueError as exc:
+        assert "\n" not in str(exc)
+    else:
+        json.dumps(config.as_dict(), allow_nan=False)  # a valid config is valid JSON

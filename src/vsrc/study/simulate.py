@@ -315,7 +315,7 @@ def _protocol(
         "kind": "simulated",
         "vsrc_version": __version__,
         "config": config.as_dict(),
-        "worlds": {name: w.as_dict() for name, w in worlds.items()},
+        "world_hashes": {name: w.as_dict() for name, w in worlds.items()},
         "design": "Williams (two Latin squares for an odd number of methods)",
         "method_orders": orders,
         "trials": [spec.as_dict() for spec in specs],
@@ -433,7 +433,7 @@ def _adopt_protocol(study: Path, protocol: dict) -> None:
             f"{path}: this directory holds a study with other settings "
             f"({config}); use a new directory or the same settings"
         )
-    if "worlds" not in existing:
+    if "world_hashes" not in existing:
         if results:
             raise StudyDirError(
                 f"{path}: records no world hashes (written by an older vsrc) and "
@@ -442,20 +442,21 @@ def _adopt_protocol(study: Path, protocol: dict) -> None:
             )
         write_protocol(study, protocol)  # nothing flown yet: record the hashes now
         return
-    _check_worlds(path, existing["worlds"], protocol["worlds"])
+    _check_worlds(path, existing["world_hashes"], protocol["world_hashes"])
 
 
 def _check_worlds(path: Path, recorded, current: dict[str, dict]) -> None:
-    """``StudyDirError`` unless ``recorded`` (protocol.json's ``worlds``) has the
+    """``StudyDirError`` unless ``recorded`` (protocol.json's ``world_hashes``) has the
     current sha256 of every world."""
     if not isinstance(recorded, dict):
-        raise StudyDirError(f"{path}: worlds: not an object of world hashes: {recorded!r:.60}")
+        raise StudyDirError(f"{path}: world_hashes: not an object: {recorded!r:.60}")
     for name, now in current.items():
         entry = recorded.get(name)
         old = entry.get("sha256") if isinstance(entry, dict) else None
         if not isinstance(old, str):
             raise StudyDirError(
-                f"{path}: worlds[{name!r}].sha256: missing or not a string (got {entry!r:.80})"
+                f"{path}: world_hashes[{name!r}].sha256: missing or not a string "
+                f"(got {entry!r:.80})"
             )
         if old != now["sha256"]:
             raise StudyDirError(

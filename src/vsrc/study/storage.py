@@ -22,7 +22,7 @@ leaves either the old file or the new one, never half of one.
     config          StudyConfig.as_dict(): subjects, seed, methods, worlds,
                     repetitions, max_time [s], params, sensor, scale_rate [1/s],
                     population
-    worlds          {WORLD: {"sha256": HEX, "source": FILE}} for every WORLD of
+    world_hashes    {WORLD: {"sha256": HEX, "source": FILE}} for every WORLD of
                     config.worlds (a built-in name or a TOML path, as given):
                     sha256 of the UTF-8 text of World.to_toml() of the loaded
                     world (:func:`world_sha256`), so comments and layout do not
@@ -35,7 +35,7 @@ leaves either the old file or the new one, never half of one.
     pilots          {SUBJECT: PilotParams as a dict}
 
 A resume must find the same ``config`` and the same ``sha256`` of every world.
-``worlds`` was added after the first release: a protocol without it gets it
+``world_hashes`` was added after the first release: a protocol without it gets it
 recorded when the directory holds no results yet, and is refused otherwise (the
 worlds its trials flew cannot be checked any more).
 """
