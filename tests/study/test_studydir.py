@@ -542,3 +542,17 @@ def test_config_of_any_value_is_built_or_a_value_error_never_another_exception(n
         assert "\n" not in str(exc)
     else:
         json.dumps(config.as_dict(), allow_nan=False)  # a valid config is valid JSON
+
+
+def test_cli_out_that_is_a_file_is_one_line(tmp_path):
+    from click.testing import CliRunner
+
+    from vsrc.cli import main
+
+    out = tmp_path / "a-file"
+    out.write_text("not a directory")
+    result = CliRunner().invoke(main, ["study", "simulate", "--subjects", "1", "--methods", "C,R3",
+                                       "--worlds", "hallway-1", "--out", str(out)])  # fmt: skip
+    assert result.exit_code in (1, 2) and isinstance(result.exception, SystemExit)
+    assert "a-file" in result.output and "Traceback" not in result.output
+    assert out.read_text() == "not a directory"

@@ -104,7 +104,7 @@ def simulate_cmd(
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),
         )
         summary = simulate_study(out, config, jobs=jobs, progress=not no_progress)
-    except (ValueError, WorldError, StudyDirError) as exc:
+    except (ValueError, WorldError, StudyDirError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(
         f"{summary.n_trials} trials in {out} ({summary.n_run} run now, "

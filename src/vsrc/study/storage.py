@@ -208,12 +208,15 @@ def study_lock(study_dir: str | os.PathLike) -> Iterator[Path]:
     Raises
     ------
     StudyDirError
-        At once, if another process holds the lock.
+        At once, if another process holds the lock (or the file cannot be opened).
     """
     import fcntl
 
     path = Path(study_dir) / LOCK_NAME
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise StudyDirError(f"{path}: cannot open the lock file: {exc.strerror or exc}") from None
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
