@@ -358,14 +358,23 @@ def test_any_extra_trials_row_is_refused_naming_its_row(
         run(d)
 
 
-def test_a_corrupt_row_file_is_redone(study, capsys):
+@pytest.mark.parametrize(
+    "content", ["[1, 2]", "{", '{"subject": 1}', "seed=99", "completed=maybe", "d_total=far"]
+)
+def test_a_corrupt_row_file_is_redone(done, study, capsys, content):
     """A logs/NAME.json that is not the trial's row (not in trials.csv) is flown again."""
     trials = pd.read_csv(study / "trials.csv")
     trials.iloc[[1]].to_csv(study / "trials.csv", index=False)
     row_file = (study / trials["log"][0]).with_suffix(".json")
-    row_file.write_text("[1, 2]")
+    if "=" in content:
+        name, value = content.split("=")
+        row = json.loads(row_file.read_text())
+        row[name] = int(value) if value.isdigit() else value
+        content = json.dumps(row)
+    row_file.write_text(content)
     assert run(study).n_run == 1
     assert row_file.name in capsys.readouterr().err
+    assert (study / "trials.csv").read_bytes() == (done / "trials.csv").read_bytes()
 
 
 # --- 6. everything validated in the parent, worker failures as one line ------------------------

@@ -361,7 +361,12 @@ def _run_one(
 
 
 def _fly(
-    spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study: Path, world: StudyWorld, rel
+    spec: TrialSpec,
+    pilot: PilotParams,
+    config: StudyConfig,
+    study: Path,
+    world: StudyWorld,
+    rel: str,
 ) -> dict:
     trial = run_trial(
         world.world,
@@ -418,7 +423,7 @@ def _adopt_protocol(study: Path, protocol: dict) -> None:
         if results:
             raise StudyDirError(
                 f"{path}: missing, but {results[0]} and {len(results) - 1} other result "
-                "file(s) are here, of a design no longer known: restore protocol.json or "
+                "file(s) are here, of a design no longer known: restore protocol.json, or "
                 "use a new directory"
             )
         write_protocol(study, protocol)
@@ -438,7 +443,7 @@ def _adopt_protocol(study: Path, protocol: dict) -> None:
             raise StudyDirError(
                 f"{path}: records no world hashes (written by an older vsrc) and "
                 f"{len(results)} result file(s) are here, so the worlds their trials flew "
-                "cannot be checked: use a new directory for this study"
+                "cannot be checked: use a new directory, or delete this one to start afresh"
             )
         write_protocol(study, protocol)  # nothing flown yet: record the hashes now
         return
@@ -530,12 +535,25 @@ def _row_file(study: Path, spec: TrialSpec) -> dict | str | None:
         return f"{path}: cannot be read as JSON ({type(exc).__name__})"
     if not isinstance(row, dict) or any(c not in row for c in TRIAL_COLUMNS):
         return f"{path}: not a trial's row"
-    mismatch = _plan_mismatch(row, spec)
-    bad_completed = not isinstance(row["completed"], bool)
-    if mismatch or bad_completed:
-        return f"{path}: {mismatch or 'completed is not true/false'}"
+    problem = _plan_mismatch(row, spec) or _value_problem(row)
+    if problem:
+        return f"{path}: {problem}"
     row.pop("duration", None)
     return {k: (math.nan if v is None else v) for k, v in row.items()}
+
+
+_METRICS = ("t_trial", "d_total", "t_collision", "d_overshoot")
+
+
+def _value_problem(row: dict) -> str | None:
+    """What in a row file's outcome is not of its type (metrics a number or null)."""
+    if not isinstance(row["completed"], bool):
+        return f"completed {row['completed']!r} is not true/false"
+    for name in _METRICS:
+        v = row[name]
+        if v is not None and (not isinstance(v, int | float) or isinstance(v, bool)):
+            return f"{name} {v!r} is not a number"
+    return None
 
 
 def _log_problem(study: Path, row: dict) -> str | None:

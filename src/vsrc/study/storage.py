@@ -38,6 +38,12 @@ A resume must find the same ``config`` and the same ``sha256`` of every world.
 ``world_hashes`` was added after the first release: a protocol without it gets it
 recorded when the directory holds no results yet, and is refused otherwise (the
 worlds its trials flew cannot be checked any more).
+
+On a resume, a finished trial counts only if its log reads back with
+:func:`expected_log_rows` rows for its ``t_trial``; otherwise its log and row file
+are deleted and it is flown again. ``vsrc study simulate`` refuses a directory
+with results but no ``protocol.json``, and rows of ``trials.csv`` that are not
+trials of the protocol's plan.
 """
 
 from __future__ import annotations
