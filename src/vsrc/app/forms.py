@@ -24,6 +24,12 @@ from __future__ import annotations
 from typing import Any
 
 from vsrc.app.render import COLORS
+from vsrc.study.questionnaires import (
+    RANKING_PROMPTS,
+    RANKING_QUESTIONS,
+    TLX_PROMPTS,
+    TLX_SCALES,
+)
 
 __all__ = [
     "RANKING_PROMPTS",
@@ -33,44 +39,6 @@ __all__ = [
     "RankingForm",
     "TlxForm",
 ]
-
-TLX_SCALES: tuple[str, ...] = (
-    "mental",
-    "physical",
-    "temporal",
-    "performance",
-    "effort",
-    "frustration",
-)
-"""The six NASA-TLX subscales, in the form's order (the columns of ``tlx.csv``)."""
-
-TLX_PROMPTS: dict[str, tuple[str, str, str, str]] = {
-    "mental": ("Mental demand", "How mentally demanding was the task?", "Very low", "Very high"),
-    "physical": ("Physical demand", "How physically demanding was the task?", "Very low",
-                 "Very high"),
-    "temporal": ("Temporal demand", "How hurried or rushed was the pace of the task?",
-                 "Very low", "Very high"),
-    "performance": ("Performance", "How successful were you in accomplishing what you "
-                    "were asked to do?", "Perfect", "Failure"),
-    "effort": ("Effort", "How hard did you have to work to accomplish your level of "
-               "performance?", "Very low", "Very high"),
-    "frustration": ("Frustration", "How insecure, discouraged, irritated, stressed, and "
-                    "annoyed were you?", "Very low", "Very high"),
-}  # fmt: skip
-"""Per subscale: title, the NASA-TLX question, the left and right anchors."""
-
-RANKING_QUESTIONS: tuple[str, ...] = ("favorite", "complex", "quick")
-"""The three final questions, in the order asked (the ``question`` of ``rankings.csv``)."""
-
-RANKING_PROMPTS: dict[str, str] = {
-    "favorite": "Which method did you like best? Choose the methods in order, from your "
-    "favourite to your least favourite.",
-    "complex": "Which method would you choose for a more complicated task? Choose the "
-    "methods in order, from the most to the least suitable.",
-    "quick": "Which method would you choose to finish a task quickly? Choose the methods "
-    "in order, from the most to the least suitable.",
-}
-"""The question a subject reads for each ranking."""
 
 STEP: int = 5
 """TLX resolution: values are multiples of 5 in [0, 100]."""

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vsrc.study.questionnaires import QUESTION_TITLES, TLX_LABELS
 from vsrc.study.stats import METRIC_NAMES, METRIC_UNITS, METRICS
 
 if TYPE_CHECKING:
@@ -73,22 +74,6 @@ SYMBOLS: dict[str, str] = {
     "d_overshoot": r"$D_\mathrm{overshoot}$",
 }
 """The paper's symbol of each metric (mathtext)."""
-
-TLX_LABELS: dict[str, str] = {
-    "mental": "mental\ndemand",
-    "physical": "physical\ndemand",
-    "temporal": "temporal\ndemand",
-    "performance": "performance\n(0 = perfect)",
-    "effort": "effort",
-    "frustration": "frustration",
-    "raw": "raw TLX",
-}
-
-QUESTION_TITLES: dict[str, str] = {
-    "favorite": "favourite method",
-    "complex": "method for a more complicated task",
-    "quick": "method to finish a task quickly",
-}
 
 _ORDINALS = {1: "1st", 2: "2nd", 3: "3rd"}
 

@@ -59,6 +59,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from vsrc.study.questionnaires import RANKING_QUESTIONS, TLX_SCALES
+
 __all__ = [
     "ALPHA",
     "COMPLETED_ONLY",
@@ -112,19 +114,6 @@ METHOD_ORDER: tuple[str, ...] = ("C", "H", "R1", "R2", "R3")
 
 OVERSHOOT_METHODS: tuple[str, ...] = ("R1", "R2", "R3")
 """The methods the overshoot rANOVA compares (C and H are saturated at zero)."""
-
-TLX_SCALES: tuple[str, ...] = (
-    "mental",
-    "physical",
-    "temporal",
-    "performance",
-    "effort",
-    "frustration",
-)
-"""The six NASA-TLX subscales, each rated 0–100 in steps of 5; raw TLX is their mean."""
-
-RANKING_QUESTIONS: tuple[str, ...] = ("favorite", "complex", "quick")
-"""The final survey's questions: favourite method, for a more complicated task, to be quick."""
 
 ALPHA: float = 0.05
 """Significance level of every test here (the paper's α)."""
