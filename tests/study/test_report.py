@@ -20,14 +20,15 @@ from vsrc import Params
 from vsrc.sim.world import load_world
 from vsrc.study.exitprofile import exit_axis
 from vsrc.study.paper import PAPER_FINDINGS
-from vsrc.study.report import (
-    analyze,
+from vsrc.study.reading import (
     load_logs,
     load_study,
     load_trajectories,
     load_worlds,
     study_params,
+    study_scale_rate,
 )
+from vsrc.study.report import analyze
 from vsrc.study.stats import METRICS
 
 pytest.importorskip("matplotlib")
@@ -529,10 +530,22 @@ def test_study_params_come_from_the_protocol_or_fall_back_with_a_note(study):
 
 
 def test_the_scale_rate_comes_from_the_protocol_or_is_the_default(study):
-    from vsrc.study.report import study_scale_rate
-
     s = load_study(study)
     assert study_scale_rate(s) == 0.25  # the default
     for recorded, expected in ((1.0, 1.0), (None, 0.25), ("fast", 0.25), (-2, 0.25)):
         other = type(s)(s.directory, s.trials, protocol={"config": {"scale_rate": recorded}})
         assert study_scale_rate(other) == expected
+
+
+def test_the_names_report_exported_before_the_split_are_still_there():
+    """vsrc.study.report re-exports what it defined before reading, statistics and HTML
+    moved out (the docs, experiments/overshoot.py and older scripts import them)."""
+    from vsrc.study import exitprofile, html, reading, report, stats
+
+    homes = {"analyze": report, "render_html": html, "exit_profiles": exitprofile,
+             "rate_limited_pairs": stats, "rate_limited_tests": stats}  # fmt: skip
+    for name in report.__all__:
+        assert getattr(report, name) is getattr(homes.get(name, reading), name), name
+    import vsrc.study
+
+    assert all(hasattr(vsrc.study, name) for name in vsrc.study.__all__)

@@ -5,7 +5,8 @@ figure is drawn or an ANOVA is run.
 """
 
 from vsrc.study.paper import PAPER_FINDINGS, Comparison, Finding, compare_with_paper
-from vsrc.study.report import Study, analyze, load_study
+from vsrc.study.reading import Study, load_study
+from vsrc.study.report import analyze
 from vsrc.study.stats import (
     METRICS,
     Anova,

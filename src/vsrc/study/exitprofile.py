@@ -11,7 +11,8 @@ measures that jump from the trial logs, for any method:
 - :func:`exit_profile` — the last leg of one trial, tick by tick: distance past the
   exit ``s`` [m], ``sigma`` [1] and ``speed`` [m/s].
 - :func:`binned_profile` — many trials pooled and binned by ``s``: medians and
-  quartiles per bin (an :class:`ExitProfile`).
+  quartiles per bin (an :class:`ExitProfile`); :func:`exit_profiles` does it for
+  each method of a study.
 
 Computing only; :func:`vsrc.study.figures.exit_profile_figure` draws the result.
 
@@ -45,6 +46,7 @@ __all__ = [
     "binned_profile",
     "exit_axis",
     "exit_profile",
+    "exit_profiles",
     "risk_scale",
     "target_span",
 ]
@@ -340,3 +342,28 @@ def binned_profile(profiles: Sequence[pd.DataFrame], bins=DEFAULT_BINS) -> ExitP
         counts[:, b] = sel.sum(), np.isfinite(sigma[sel]).sum(), np.unique(trial[sel]).size
     centres = (edges[:-1] + edges[1:]) / 2.0
     return ExitProfile(edges, centres, *stats, *counts, int(np.unique(trial[inside]).size))
+
+
+def exit_profiles(
+    profiles: dict[tuple[str, str], list[pd.DataFrame]], methods: Sequence[str]
+) -> dict[str, ExitProfile]:
+    """Each method's trials, pooled over the worlds and binned (default bins).
+
+    Parameters
+    ----------
+    profiles : dict of (world, method) to list of pandas.DataFrame
+        :attr:`vsrc.study.reading.TrialLogs.profiles`.
+    methods : sequence of str
+        The order of the result; methods without a profile are left out.
+
+    Returns
+    -------
+    dict of str to ExitProfile
+        From :func:`binned_profile`.
+    """
+    out = {}
+    for m in methods:
+        frames = [f for (_, method), fs in profiles.items() if method == m for f in fs]
+        if frames:
+            out[m] = binned_profile(frames)
+    return out

@@ -12,6 +12,7 @@
 - :func:`exit_figure` — close-ups of the hallway exit: every trial's path there.
 - :func:`exit_profile_figure` — the risk scale and the speed against distance
   past the hallway exit (:mod:`vsrc.study.exitprofile`), per method.
+- :func:`report_figures` — every figure of the report, as PNG data.
 
 matplotlib is imported only when a function here is called. Figures are built with
 the object-oriented API (``matplotlib.figure.Figure``), never through pyplot, so no
@@ -26,7 +27,8 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import io
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -50,6 +52,7 @@ __all__ = [
     "method_color",
     "metrics_figure",
     "rankings_figure",
+    "report_figures",
     "significance_brackets",
     "stars",
     "tlx_figure",
@@ -681,3 +684,68 @@ def exit_profile_figure(
     fig.legend(handles=handles, loc="outside right upper", frameon=False, title="method",
                fontsize=8, title_fontsize=9)  # fmt: skip
     return fig
+
+
+# --- the report's figures ----------------------------------------------------------------
+
+
+def _png(make: Callable[[], Figure], dpi: int) -> bytes:
+    fig = make()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def report_figures(
+    stats: StudyStats,
+    paths: Mapping[tuple[str, str], Sequence[np.ndarray]],
+    worlds: Mapping[str, World | None],
+    profiles: Mapping[str, ExitProfile],
+    *,
+    target_spans: Sequence[tuple[float, float]] = (),
+    dpi: int = 150,
+) -> dict[str, bytes]:
+    """Every figure of a study's report, as PNG data, in the report's order.
+
+    Parameters
+    ----------
+    stats : StudyStats
+    paths : mapping of (world, method) to sequence of ndarray, shape (N, 2)
+        Each trial's positions [m] (:attr:`vsrc.study.reading.TrialLogs.paths`).
+    worlds : mapping of str to World or None
+        From :func:`vsrc.study.reading.load_worlds`; worlds with a path are drawn.
+    profiles : mapping of str to ExitProfile
+        By method (:func:`vsrc.study.exitprofile.exit_profiles`).
+    target_spans : sequence of (float, float)
+        Where the last targets lie past the exit [m] (:func:`exit_profile_figure`).
+    dpi : int
+        Resolution of the PNG figures.
+
+    Returns
+    -------
+    dict of str to bytes
+        ``metrics`` always; ``trajectories`` when there are paths, ``exit`` when there
+        are paths and an (X, X-RL) pair, ``exit_profile`` when there are profiles,
+        ``tlx`` and ``rankings`` when the study has them.
+    """
+    from vsrc.study.stats import rate_limited_pairs
+
+    drawn = {w: world for w, world in worlds.items() if any(k[0] == w for k in paths)}
+    pairs = rate_limited_pairs(stats.methods)
+    pngs: dict[str, bytes] = {"metrics": _png(lambda: metrics_figure(stats), dpi)}
+    if paths:
+        pngs["trajectories"] = _png(lambda: trajectories_figure(paths, drawn, stats.methods), dpi)
+    if paths and pairs:
+        shown = [m for pair in pairs for m in pair]
+        pngs["exit"] = _png(
+            lambda: exit_figure(paths, drawn, shown, color_order=stats.methods), dpi
+        )
+    if profiles:
+        pngs["exit_profile"] = _png(
+            lambda: exit_profile_figure(profiles, stats.methods, target_spans=target_spans), dpi
+        )
+    if stats.tlx is not None:
+        pngs["tlx"] = _png(lambda: tlx_figure(stats.tlx), dpi)
+    if stats.rankings is not None:
+        pngs["rankings"] = _png(lambda: rankings_figure(stats.rankings), dpi)
+    return pngs

@@ -80,8 +80,11 @@ __all__ = [
     "TlxSummary",
     "TukeyPair",
     "jsonable",
+    "overshoot_share",
     "paired_ttest",
     "ranking_summary",
+    "rate_limited_pairs",
+    "rate_limited_tests",
     "rm_anova",
     "study_methods",
     "study_stats",
@@ -1128,3 +1131,103 @@ def study_stats(
         rankings=None if rankings is None else ranking_summary(rankings, order),
         notes=tuple(notes),
     )
+
+
+# --- rate-limited methods and the exit overshoot ------------------------------------------
+
+
+def rate_limited_pairs(methods: Sequence[str]) -> list[tuple[str, str]]:
+    """Every ``(X, X-RL)`` with both present, in the order of ``X`` in ``methods``.
+
+    Examples
+    --------
+    >>> rate_limited_pairs(["C", "R1", "R3", "R3-RL", "R1-RL", "R2-RL"])
+    [('R1', 'R1-RL'), ('R3', 'R3-RL')]
+    """
+    present = set(methods)
+    return [(m, f"{m}-RL") for m in methods if f"{m}-RL" in present]
+
+
+def rate_limited_tests(
+    subject_means: pd.DataFrame, pairs: Sequence[tuple[str, str]]
+) -> dict[str, dict[str, dict]]:
+    """A paired t-test over subjects of X-RL against X, per pair and metric.
+
+    Tukey's comparisons answer for every pair of methods at once; this is the direct
+    test of the one question a rate-limited method asks (the change it makes to its
+    own law), and the only one for ``d_overshoot``, which Tukey leaves out.
+
+    Returns
+    -------
+    dict
+        ``{"X-RL": {metric: {"n", "mean_x", "mean_rl", "t", "p"}}}`` over the
+        subjects with both methods; ``t`` and ``p`` are None when every paired
+        difference is the same (e.g. no overshoot under either).
+
+    Examples
+    --------
+    >>> means = pd.DataFrame({"subject": [1, 1, 2, 2, 3, 3],
+    ...                       "method": ["R1", "R1-RL"] * 3,
+    ...                       "t_trial": [20.0, 21.0, 22.0, 22.5, 21.0, 22.5],
+    ...                       "d_total": 25.0, "d_overshoot": 0.0})
+    >>> r = rate_limited_tests(means, [("R1", "R1-RL")])["R1-RL"]
+    >>> r["t_trial"]["mean_rl"], round(r["t_trial"]["p"], 4), r["d_overshoot"]["p"]
+    (22.0, 0.0742, None)
+    """
+    from scipy import stats as sps
+
+    out: dict[str, dict[str, dict]] = {}
+    for base, limited in pairs:
+        x = subject_means[subject_means["method"] == base].set_index("subject")
+        y = subject_means[subject_means["method"] == limited].set_index("subject")
+        both = x.index.intersection(y.index)
+        tests = {}
+        for metric in ("t_trial", "d_total", "d_overshoot"):
+            a = x.loc[both, metric].to_numpy(dtype=float)
+            b = y.loc[both, metric].to_numpy(dtype=float)
+            ok = np.isfinite(a) & np.isfinite(b)
+            a, b = a[ok], b[ok]
+            t = p = None
+            if len(a) > 1 and np.ptp(b - a) > 0:
+                res = sps.ttest_rel(b, a)
+                t, p = float(res.statistic), float(res.pvalue)
+            tests[metric] = {
+                "n": int(len(a)),
+                "mean_x": float(a.mean()) if len(a) else None,
+                "mean_rl": float(b.mean()) if len(b) else None,
+                "t": t,
+                "p": p,
+            }
+        out[limited] = tests
+    return out
+
+
+def overshoot_share(trials: pd.DataFrame, methods: Sequence[str]) -> dict[str, float]:
+    """The share of each method's completed trials that overshot the last target.
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        One row per trial with ``method``, ``completed`` and ``d_overshoot`` [m].
+    methods : sequence of str
+        The order of the result; methods without a completed trial are left out.
+
+    Returns
+    -------
+    dict of str to float
+        ``{method: share in [0, 1] of its completed trials with d_overshoot > 0}``.
+
+    Examples
+    --------
+    >>> trials = pd.DataFrame({"method": ["R3", "R3", "R3", "C"],
+    ...                        "completed": [True, True, False, False],
+    ...                        "d_overshoot": [0.0, 0.4, 0.9, 0.0]})
+    >>> overshoot_share(trials, ["C", "R3"])
+    {'R3': 0.5}
+    """
+    done = trials[_completed_flags(trials["completed"])]
+    return {
+        m: float((done.loc[done["method"] == m, "d_overshoot"] > 0).mean())
+        for m in methods
+        if (done["method"] == m).any()
+    }
