@@ -26,8 +26,10 @@ import numpy as np
 import pandas as pd
 
 from vsrc.core.params import Params
+from vsrc.study.consistency import check_unique
 from vsrc.study.exitprofile import PROFILE_COLUMNS, exit_profile
-from vsrc.study.stats import METRICS, study_methods
+from vsrc.study.stats import study_methods
+from vsrc.study.storage import StudyDirError, read_trials
 
 __all__ = [
     "Study",
@@ -90,15 +92,26 @@ class Study:
         return kind if isinstance(kind, str) and kind else "user"
 
 
-def _read_csv(path: Path, required: Sequence[str]) -> pd.DataFrame:
+def _read_table(path: Path, required: Sequence[str]) -> pd.DataFrame:
+    """``tlx.csv`` or ``rankings.csv``; ``trials.csv`` is read by :func:`read_trials`."""
     try:
-        frame = pd.read_csv(path, dtype={"method": str, "world": str, "log": str})
+        frame = pd.read_csv(path, dtype={"method": str})
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: cannot be read as CSV: {e}") from None
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise ValueError(f"{path}: missing column(s) {', '.join(missing)}")
     return frame
+
+
+def _read_protocol(path: Path) -> dict | None:
+    if not path.is_file():
+        return None
+    try:
+        protocol = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: not valid JSON: {e}") from None
+    return protocol if isinstance(protocol, dict) else None
 
 
 def load_study(study_dir: str | os.PathLike) -> Study:
@@ -111,35 +124,35 @@ def load_study(study_dir: str | os.PathLike) -> Study:
     Returns
     -------
     Study
+        ``trials`` as :func:`~vsrc.study.storage.read_trials` reads it (index = CSV
+        line − 2).
 
     Raises
     ------
     FileNotFoundError
         If ``trials.csv`` is missing.
+    StudyDirError
+        If ``trials.csv`` cannot be read, lacks a column, has a bad cell, no rows, or
+        two rows of one trial (:func:`~vsrc.study.consistency.check_unique`): one line
+        naming the file and the column and row(s).
     ValueError
-        If a file cannot be parsed or lacks a required column (the message names
-        the file and the columns), or ``trials.csv`` has no rows.
+        If another file cannot be parsed or lacks a required column (the message
+        names the file and the columns).
     """
     d = Path(study_dir)
     path = d / "trials.csv"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file (is {d} a study directory?)")
-    trials = _read_csv(path, ("subject", "method", "completed", *METRICS))
+    trials = read_trials(d)
     if trials.empty:
-        raise ValueError(f"{path}: no trials")
-    tlx = rankings = protocol = None
+        raise StudyDirError(f"{path}: no trials")
+    check_unique(trials, path)
+    tlx = rankings = None
     if (d / "tlx.csv").is_file():
-        tlx = _read_csv(d / "tlx.csv", ("subject", "method"))
+        tlx = _read_table(d / "tlx.csv", ("subject", "method"))
     if (d / "rankings.csv").is_file():
-        rankings = _read_csv(d / "rankings.csv", ("subject", "question", "method", "rank"))
-    if (d / "protocol.json").is_file():
-        try:
-            protocol = json.loads((d / "protocol.json").read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise ValueError(f"{d / 'protocol.json'}: not valid JSON: {e}") from None
-        if not isinstance(protocol, dict):
-            protocol = None
-    return Study(d, trials, tlx, rankings, protocol)
+        rankings = _read_table(d / "rankings.csv", ("subject", "question", "method", "rank"))
+    return Study(d, trials, tlx, rankings, _read_protocol(d / "protocol.json"))
 
 
 def _world_order(study: Study) -> list[str]:

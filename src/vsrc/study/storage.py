@@ -100,47 +100,100 @@ def write_trials(study_dir: str | os.PathLike, rows: list[dict]) -> None:
 def read_trials(study_dir: str | os.PathLike) -> pd.DataFrame:
     """Read ``trials.csv``; ``StudyDirError`` naming the file, column and row on error.
 
-    Only the issue's ten columns are required; others are kept as they are.
+    Parameters
+    ----------
+    study_dir : str or path-like
+
+    Returns
+    -------
+    pandas.DataFrame
+        Every column of the file. The issue's ten columns (``TRIAL_COLUMNS[:10]``) are
+        required; ``subject, block, repetition, trial, seed`` are int64, the four
+        metrics float64 (empty: NaN), ``completed`` bool (true/false, yes/no or 1/0),
+        ``method, world, label, log`` text as written (``"007"`` stays ``"007"``; an
+        empty cell is NaN, which ``method`` and ``world`` may not be). The index is
+        the row's CSV line number minus 2 (header = line 1; blank lines are skipped
+        but counted), so ``index + 2`` names the row in messages.
+
+    Raises
+    ------
+    StudyDirError
+        One line naming the file, and the column and row where a cell is wrong.
     """
     path = Path(study_dir) / "trials.csv"
     if not path.exists():
         raise StudyDirError(f"{path}: no such file (is {study_dir} a study directory?)")
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise StudyDirError(f"{path}: cannot be read as CSV: {exc}") from None
+    frame = _read_trials_csv(path)
     missing = [c for c in TRIAL_COLUMNS[:10] if c not in frame.columns]
     if missing:
         raise StudyDirError(f"{path}: missing column(s): {', '.join(missing)}")
     for c in _FLOAT_COLUMNS:
-        values = pd.to_numeric(frame[c], errors="coerce")
-        bad = values.isna() & frame[c].notna()
-        if bad.any():
-            row = int(bad.to_numpy().nonzero()[0][0])
-            raise StudyDirError(
-                f"{path}: column {c}, row {row + 2}: not a number: {frame[c][row]!r}"
-            )
-        frame[c] = values
-    for c in _INT_COLUMNS:
-        if c in frame.columns:
-            values = pd.to_numeric(frame[c], errors="coerce")
-            if values.isna().any():
-                row = int(values.isna().to_numpy().nonzero()[0][0])
-                raise StudyDirError(
-                    f"{path}: column {c}, row {row + 2}: not an integer: {frame[c][row]!r}"
-                )
-            frame[c] = values.astype("int64")
-    frame["completed"] = frame["completed"].map(_as_bool)
-    if frame["completed"].isna().any():
-        row = int(frame["completed"].isna().to_numpy().nonzero()[0][0])
-        raise StudyDirError(f"{path}: column completed, row {row + 2}: not true/false")
-    frame["method"] = frame["method"].astype(str)
-    frame["world"] = frame["world"].astype(str)
+        frame[c] = _parsed(frame, c, path, _as_float, "not a number", allow_empty=True)
+    for c in (c for c in _INT_COLUMNS if c in frame.columns):
+        frame[c] = _parsed(frame, c, path, _as_int, "not an integer").astype("int64")
+    frame["completed"] = _parsed(frame, "completed", path, _as_bool, "not true/false")
+    frame["completed"] = frame["completed"].astype(bool)
+    for c in ("method", "world"):
+        empty = frame[c].isna() | (frame[c].str.strip() == "")
+        if empty.any():
+            raise StudyDirError(f"{path}: column {c}, row {_row(empty)}: empty")
     return frame
+
+
+_TEXT_COLUMNS = ("method", "world", "label", "log")
+
+
+def _read_trials_csv(path: Path) -> pd.DataFrame:
+    """``trials.csv`` as pandas reads it, text columns as text, indexed by line − 2."""
+    try:
+        frame = pd.read_csv(path, dtype=dict.fromkeys(_TEXT_COLUMNS, str), skip_blank_lines=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise StudyDirError(f"{path}: cannot be read as CSV: {exc}") from None
+    return frame[frame.notna().any(axis=1)].copy()  # blank lines out, line numbers kept
+
+
+def _row(bad: pd.Series) -> int:
+    """The CSV line of the first true entry of ``bad`` (index + 2)."""
+    return int(bad.index[bad.to_numpy().nonzero()[0][0]]) + 2
+
+
+def _parsed(frame, column, path, parse, what, *, allow_empty=False) -> pd.Series:
+    """``frame[column]`` parsed cell by cell; ``StudyDirError`` at the first bad cell."""
+    values = frame[column].map(lambda v: None if pd.isna(v) else parse(v))
+    bad = values.isna() & frame[column].notna() if allow_empty else values.isna()
+    if bad.any():
+        row = _row(bad)
+        cell = frame[column].loc[row - 2]
+        raise StudyDirError(f"{path}: column {column}, row {row}: {what}: {cell!r}")
+    return values if not allow_empty else values.astype(float)
+
+
+def _as_float(v) -> float | None:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def _as_int(v) -> int | None:
+    if isinstance(v, str):
+        try:
+            return int(v.strip())
+        except ValueError:
+            v = _as_float(v)
+    if v is None:
+        return None
+    if isinstance(v, float):
+        return int(v) if v.is_integer() else None
+    return None if isinstance(v, bool) else int(v)
 
 
 def _as_bool(v):
     if isinstance(v, bool):
         return v
     s = str(v).strip().lower()
-    return {"true": True, "1": True, "false": False, "0": False}.get(s)
+    return _BOOLS.get(s)
+
+
+_BOOLS = {"true": True, "1": True, "1.0": True, "yes": True,
+          "false": False, "0": False, "0.0": False, "no": False}  # fmt: skip
