@@ -7,6 +7,7 @@ CSV line − 2) that need more than one row:
   and trial, nor with the same subject, method, world and repetition.
 - :func:`missing_trials` — the trials ``protocol.json`` planned (its ``trials``) that
   ``trials.csv`` lacks; a row the plan does not have is an error.
+  :func:`compare_with_plan` gives the result as ``stats.json`` holds it.
 
 Errors are :class:`~vsrc.study.storage.StudyDirError`, one line naming the file and
 the rows (CSV line numbers, header = line 1).
@@ -15,12 +16,19 @@ the rows (CSV line numbers, header = line 1).
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pandas as pd
 
 from vsrc.study.storage import StudyDirError
 
-__all__ = ["PLAN_KEYS", "check_unique", "missing_trials", "planned_trials"]
+__all__ = [
+    "PLAN_KEYS",
+    "check_unique",
+    "compare_with_plan",
+    "missing_trials",
+    "planned_trials",
+]
 
 _SAME_TRIAL = ("subject", "block", "trial")
 _SAME_FLIGHT = ("subject", "method", "world", "repetition")
@@ -149,3 +157,41 @@ def missing_trials(
 def _plain(v):
     """A JSON-ready Python scalar (numpy's int64 is not)."""
     return v.item() if hasattr(v, "item") else v
+
+
+def compare_with_plan(
+    trials: pd.DataFrame, protocol: dict | None, directory: str | os.PathLike
+) -> tuple[dict, list[str]]:
+    """``trials.csv`` against ``protocol.json``'s plan, for ``stats.json``.
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        From :func:`~vsrc.study.storage.read_trials`.
+    protocol : dict or None
+        ``protocol.json``; its ``trials`` is the plan (:func:`planned_trials`).
+    directory : str or path-like
+        The study directory, for the messages.
+
+    Returns
+    -------
+    plan : dict
+        ``{"n_planned": int or None, "missing_trials": [...]}`` (:func:`missing_trials`);
+        None and ``[]`` without a plan.
+    notes : list of str
+        Why a plan was not compared, if it was not.
+
+    Raises
+    ------
+    StudyDirError
+        As :func:`planned_trials` and :func:`missing_trials`.
+    """
+    d = Path(directory)
+    planned = planned_trials((protocol or {}).get("trials"), d / "protocol.json")
+    if planned is None:
+        return {"n_planned": None, "missing_trials": []}, []
+    out = {"n_planned": len(planned), "missing_trials": []}
+    if "trial" not in trials.columns:
+        return out, ["trials.csv has no trial column: not compared with protocol.json's plan"]
+    out["missing_trials"] = missing_trials(trials, planned, d / "trials.csv")
+    return out, []

@@ -26,7 +26,7 @@ from vsrc.study.stats import (
 if TYPE_CHECKING:
     from vsrc.study.paper import Comparison
 
-__all__ = ["render_html"]
+__all__ = ["describe_missing", "render_html"]
 
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 70rem;
@@ -42,6 +42,7 @@ figcaption { font-size: .9rem; color: #444; margin-top: .3rem; }
 .yes { background: #e3f4e1; } .no { background: #fbe3e1; } .partly { background: #fdf3d7; }
 .na { background: #eee; color: #666; } .note { color: #555; font-size: .88rem; }
 .sig { font-weight: 600; }
+.missing { background: #fbe3e1; border: 1px solid #e6b3ae; padding: .5rem .8rem; }
 """
 
 
@@ -305,10 +306,13 @@ def render_html(
 ) -> str:
     """The report page: one self-contained HTML document.
 
+    The page opens with a notice of the planned trials that are missing, when
+    ``doc["missing_trials"]`` lists any (:func:`describe_missing`).
+
     Parameters
     ----------
     doc : dict
-        The ``stats.json`` document.
+        The ``stats.json`` document (:func:`vsrc.study.report.analyze`).
     comparisons : sequence of Comparison
         From :func:`~vsrc.study.paper.compare_with_paper`.
     figures : dict of str to bytes
@@ -355,11 +359,63 @@ def _head(doc: dict, title: str, kind: str) -> list[str]:
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>Study report: {_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>Study report: {_e(title)}</h1>",
+        _missing_notice(doc),
         f'<p class="lead">{"Simulated" if kind == "simulated" else "User"} study of '
         f"variable-scaling rate control: {doc['n_subjects']} {who}, {len(methods)} methods "
         f"({_e(', '.join(methods))}), {n_trials} trials, of which {n_done} completed "
         f"({share:.1f}%).</p>",
     ]
+
+
+def _missing_notice(doc: dict) -> str:
+    """The planned trials that are missing, compact; empty when none are (or no plan)."""
+    missing, n_planned = doc.get("missing_trials") or [], doc.get("n_planned")
+    if not missing:
+        return ""
+    verb = "trial is" if len(missing) == 1 else "trials are"
+    return (
+        f'<p class="missing"><b>{len(missing)} of {n_planned} planned {verb} missing:</b> '
+        f"{_e(describe_missing(missing))}.</p>"
+    )
+
+
+def describe_missing(missing: Sequence[dict], max_subjects: int = 8) -> str:
+    """Missing trials in few words: by subject, blocks with the same trials together.
+
+    Examples
+    --------
+    >>> describe_missing([{"subject": 3, "block": 2, "trial": t} for t in (1, 2, 3, 4, 7)]
+    ...                  + [{"subject": 5, "block": b, "trial": t} for b in (1, 2) for t in (1, 2)])
+    'subject 3 block 2 trials 1–4, 7; subject 5 blocks 1–2 trials 1–2'
+    """
+    by_subject: dict[int, dict[int, list[int]]] = {}
+    for t in missing:
+        by_subject.setdefault(t["subject"], {}).setdefault(t["block"], []).append(t["trial"])
+    parts = []
+    for subject, blocks in sorted(by_subject.items()):
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for block, trials in sorted(blocks.items()):
+            groups.setdefault(tuple(sorted(trials)), []).append(block)
+        pieces = [
+            f"{_counted('block', bs)} {_counted('trial', list(ts))}" for ts, bs in groups.items()
+        ]
+        parts.append(f"subject {subject} " + " and ".join(pieces))
+    if len(parts) > max_subjects:
+        parts = [*parts[:max_subjects], f"… ({len(parts) - max_subjects} more subjects)"]
+    return "; ".join(parts)
+
+
+def _counted(word: str, numbers: Sequence[int]) -> str:
+    """``trial 3`` or ``trials 1–4, 7``: the numbers with runs as ranges."""
+    ns = sorted(set(numbers))
+    runs: list[list[int]] = []
+    for n in ns:
+        if runs and n == runs[-1][-1] + 1:
+            runs[-1].append(n)
+        else:
+            runs.append([n])
+    text = ", ".join(str(r[0]) if len(r) == 1 else f"{r[0]}–{r[-1]}" for r in runs)
+    return f"{word}{'s' if len(ns) > 1 else ''} {text}"
 
 
 def _trials_section(doc: dict) -> list[str]:

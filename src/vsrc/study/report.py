@@ -1,12 +1,14 @@
 """Analyse a study directory: ``stats.json``, the figures and one HTML page.
 
 :func:`analyze` is the library side of ``vsrc study analyze DIR`` and only
-orchestrates: it reads the study directory (:mod:`vsrc.study.reading`), computes
-(:mod:`vsrc.study.stats`, :mod:`vsrc.study.exitprofile`, :mod:`vsrc.study.paper`),
-draws (:mod:`vsrc.study.figures`, :mod:`vsrc.study.html`)
-and writes to the report directory (default ``DIR/report``)::
+orchestrates. It reads the study directory (:mod:`vsrc.study.reading`), computes
+(:mod:`vsrc.study.consistency`: the trials against the plan; :mod:`vsrc.study.stats`;
+:mod:`vsrc.study.exitprofile`; :mod:`vsrc.study.paper`), draws
+(:mod:`vsrc.study.figures`, :mod:`vsrc.study.html`) and writes to the report directory
+(default ``DIR/report``)::
 
-    stats.json          StudyStats.to_dict() plus the comparison with the paper
+    stats.json          StudyStats.to_dict() plus the comparison with the paper and the
+                        planned trials that are missing
     subject_means.csv   each subject's mean of each metric per method
     metrics.png         the paper's Fig. 5
     trajectories.png    every trial's path, per world and method (when logs exist)
@@ -33,6 +35,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from vsrc.files import write_atomic
+from vsrc.study.consistency import compare_with_plan
 from vsrc.study.exitprofile import ExitProfile, exit_profiles, target_span
 from vsrc.study.html import render_html
 from vsrc.study.paper import Comparison, compare_with_paper
@@ -103,17 +106,25 @@ def analyze(
         :meth:`~vsrc.study.exitprofile.ExitProfile.to_dict`: bin centres ``s`` [m],
         ``sigma_median``, ``sigma_q1``, ``sigma_q3`` [1], ``speed_median``,
         ``speed_q1``, ``speed_q3`` [m/s], ``n``, ``n_sigma``, ``n_trials``; NaN as
-        null), ``overshoot_share``, ``figures`` (the PNG files written) and the notes.
+        null), ``overshoot_share``, ``figures`` (the PNG files written), the notes,
+        and ``n_planned`` and ``missing_trials`` (``{subject, block, trial, method,
+        world}`` each) from ``protocol.json``'s plan
+        (:func:`~vsrc.study.consistency.compare_with_plan`; None and ``[]`` without
+        one).
 
     Raises
     ------
     FileNotFoundError, ValueError
         As :func:`~vsrc.study.reading.load_study`.
+    StudyDirError
+        As :func:`~vsrc.study.reading.load_study`, or for a row of ``trials.csv`` that
+        ``protocol.json``'s plan does not have (:func:`~vsrc.study.consistency.missing_trials`).
     """
     from vsrc.study.figures import report_figures
 
     study = load_study(study_dir)
     out = Path(out_dir) if out_dir is not None else study.directory / "report"
+    plan, plan_notes = compare_with_plan(study.trials, study.protocol, study.directory)
     out.mkdir(parents=True, exist_ok=True)
     stats = _study_stats(study)
     worlds, world_notes = load_worlds(logged_worlds(study), study.directory)
@@ -123,8 +134,8 @@ def analyze(
     spans = [target_span(worlds[w]) for w in dict.fromkeys(w for w, _ in logs.profiles)]
     pngs = report_figures(stats, logs.paths, worlds, profiles, target_spans=spans, dpi=dpi)
     comparisons = compare_with_paper(stats)
-    notes = [*logs.notes, *world_notes, *(param_notes if profiles else [])]
-    doc = _document(study, stats, profiles, comparisons, notes, list(pngs))
+    notes = [*logs.notes, *world_notes, *(param_notes if profiles else []), *plan_notes]
+    doc = _document(study, stats, profiles, comparisons, notes, list(pngs)) | plan
     return _write(out, study, stats, doc, comparisons, pngs)
 
 
