@@ -1,10 +1,20 @@
 """Reading a study directory for the analysis: trials.csv through storage.read_trials
-only, and rows that cannot both be right (duplicates) refused with their line numbers."""
+only, rows that cannot both be right (duplicates) refused with their line numbers, the
+logs, worlds and the protocol's parameters."""
 
 import pandas as pd
 import pytest
 
-from vsrc.study.reading import load_study
+from tests.study.synthetic import WORLDS, write_synthetic_study
+from vsrc import Params
+from vsrc.study.reading import (
+    load_logs,
+    load_study,
+    load_trajectories,
+    load_worlds,
+    study_params,
+    study_scale_rate,
+)
 from vsrc.study.storage import StudyDirError, read_trials
 
 HEADER = (
@@ -120,3 +130,64 @@ def test_the_cli_refuses_duplicates_in_one_line(tmp_path):
     assert result.output.strip().splitlines() == [
         f"Error: {d / 'trials.csv'}: rows 2 and 6 are the same trial (subject 1, block 1, trial 1)"
     ]
+
+
+# --- logs, worlds and the protocol's parameters -------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    return write_synthetic_study(tmp_path_factory.mktemp("study") / "study-a")
+
+
+def test_load_study_names_the_file_and_the_problem(tmp_path):
+    with pytest.raises(FileNotFoundError, match="trials.csv"):
+        load_study(tmp_path)
+    pd.DataFrame({"subject": [1], "method": ["C"]}).to_csv(tmp_path / "trials.csv", index=False)
+    # trials.csv is read by storage.read_trials: the issue's ten columns are required
+    with pytest.raises(StudyDirError, match=r"trials\.csv: missing column\(s\): block, world, "):
+        load_study(tmp_path)
+
+
+def test_missing_logs_are_counted_and_long_logs_thinned(study, tmp_path):
+    s = load_study(study)
+    trials = s.trials.copy()
+    trials.loc[trials.index[:3], "log"] = "logs/none.parquet"
+    paths, notes = load_trajectories(type(s)(s.directory, trials))
+    assert notes == ["3 trial log(s) missing: their paths are not drawn"]
+    assert sum(len(v) for v in paths.values()) == 2 * 40 - 3
+    assert all(len(xy) <= 800 and xy.shape[1] == 2 for v in paths.values() for xy in v)
+
+
+def test_logs_without_stick_columns_give_paths_but_no_profile(tmp_path):
+    """Old logs (no stick, command, target): paths are read, profiles left out, a note says so."""
+    study_dir = write_synthetic_study(tmp_path / "old", n_subjects=2, logs_for=1, tlx=False,
+                                      rankings=False, profile_columns=False)  # fmt: skip
+    s = load_study(study_dir)
+    worlds, _ = load_worlds(WORLDS, study_dir)
+    logs = load_logs(s, worlds)
+    assert sum(len(v) for v in logs.paths.values()) == 40 and logs.profiles == {}
+    assert logs.notes == [
+        "40 trial log(s) without the columns x, y, vx, vy, stick_x, stick_y, cmd_x, cmd_y, "
+        "target: left out of the exit profile"
+    ]
+    assert load_logs(s).notes == []  # no worlds given: paths only, nothing to miss
+
+
+def test_study_params_come_from_the_protocol_or_fall_back_with_a_note(study):
+    s = load_study(study)
+    params, notes = study_params(s)
+    assert params == Params() and "Table I defaults" in notes[0]
+    recorded = type(s)(s.directory, s.trials, protocol={"config": {"params": {"S_c": 2.5}}})
+    assert study_params(recorded) == (Params(S_c=2.5), [])
+    bad = type(s)(s.directory, s.trials, protocol={"config": {"params": {"P_c": -1}}})
+    params, notes = study_params(bad)
+    assert params == Params() and "P_c must be > 0" in notes[0]
+
+
+def test_the_scale_rate_comes_from_the_protocol_or_is_the_default(study):
+    s = load_study(study)
+    assert study_scale_rate(s) == 0.25  # the default
+    for recorded, expected in ((1.0, 1.0), (None, 0.25), ("fast", 0.25), (-2, 0.25)):
+        other = type(s)(s.directory, s.trials, protocol={"config": {"scale_rate": recorded}})
+        assert study_scale_rate(other) == expected

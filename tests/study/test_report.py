@@ -12,19 +12,9 @@ import pandas as pd
 import pytest
 from scipy import stats as scipy_stats
 
-from tests.study.synthetic import METHODS, SIGMA_INSIDE, WORLDS, write_synthetic_study
-from vsrc import Params
+from tests.study.synthetic import METHODS, SIGMA_INSIDE, write_synthetic_study
 from vsrc.study.paper import PAPER_FINDINGS
-from vsrc.study.reading import (
-    load_logs,
-    load_study,
-    load_trajectories,
-    load_worlds,
-    study_params,
-    study_scale_rate,
-)
 from vsrc.study.report import analyze
-from vsrc.study.storage import StudyDirError
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("pingouin")
@@ -155,25 +145,6 @@ def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
     rows = {r["key"]: r for r in doc["paper_comparison"]}
     assert rows["tlx_no_effect"]["agrees"] == "n/a"
     assert rows["rank_favorite_R3"]["agrees"] == "n/a"
-
-
-def test_load_study_names_the_file_and_the_problem(tmp_path):
-    with pytest.raises(FileNotFoundError, match="trials.csv"):
-        load_study(tmp_path)
-    pd.DataFrame({"subject": [1], "method": ["C"]}).to_csv(tmp_path / "trials.csv", index=False)
-    # trials.csv is read by storage.read_trials: the issue's ten columns are required
-    with pytest.raises(StudyDirError, match=r"trials\.csv: missing column\(s\): block, world, "):
-        load_study(tmp_path)
-
-
-def test_missing_logs_are_counted_and_long_logs_thinned(study, tmp_path):
-    s = load_study(study)
-    trials = s.trials.copy()
-    trials.loc[trials.index[:3], "log"] = "logs/none.parquet"
-    paths, notes = load_trajectories(type(s)(s.directory, trials))
-    assert notes == ["3 trial log(s) missing: their paths are not drawn"]
-    assert sum(len(v) for v in paths.values()) == 2 * 40 - 3
-    assert all(len(xy) <= 800 and xy.shape[1] == 2 for v in paths.values() for xy in v)
 
 
 # --- the paper's findings, decided mechanically ------------------------------------------------
@@ -344,40 +315,6 @@ def test_a_study_without_rate_limited_methods_still_shows_the_exit_profile(analy
     assert "a flat σ ≈ 1 means there is no jump to limit" in page
     assert list(doc["exit_profile"]) == list(METHODS)
     assert _figure_numbers(page) == [1, 2, 3, 4, 5]
-
-
-def test_logs_without_stick_columns_give_paths_but_no_profile(tmp_path):
-    """Old logs (no stick, command, target): paths are read, profiles left out, a note says so."""
-    study_dir = write_synthetic_study(tmp_path / "old", n_subjects=2, logs_for=1, tlx=False,
-                                      rankings=False, profile_columns=False)  # fmt: skip
-    s = load_study(study_dir)
-    worlds, _ = load_worlds(WORLDS, study_dir)
-    logs = load_logs(s, worlds)
-    assert sum(len(v) for v in logs.paths.values()) == 40 and logs.profiles == {}
-    assert logs.notes == [
-        "40 trial log(s) without the columns x, y, vx, vy, stick_x, stick_y, cmd_x, cmd_y, "
-        "target: left out of the exit profile"
-    ]
-    assert load_logs(s).notes == []  # no worlds given: paths only, nothing to miss
-
-
-def test_study_params_come_from_the_protocol_or_fall_back_with_a_note(study):
-    s = load_study(study)
-    params, notes = study_params(s)
-    assert params == Params() and "Table I defaults" in notes[0]
-    recorded = type(s)(s.directory, s.trials, protocol={"config": {"params": {"S_c": 2.5}}})
-    assert study_params(recorded) == (Params(S_c=2.5), [])
-    bad = type(s)(s.directory, s.trials, protocol={"config": {"params": {"P_c": -1}}})
-    params, notes = study_params(bad)
-    assert params == Params() and "P_c must be > 0" in notes[0]
-
-
-def test_the_scale_rate_comes_from_the_protocol_or_is_the_default(study):
-    s = load_study(study)
-    assert study_scale_rate(s) == 0.25  # the default
-    for recorded, expected in ((1.0, 1.0), (None, 0.25), ("fast", 0.25), (-2, 0.25)):
-        other = type(s)(s.directory, s.trials, protocol={"config": {"scale_rate": recorded}})
-        assert study_scale_rate(other) == expected
 
 
 def test_the_names_report_exported_before_the_split_are_still_there():
