@@ -1,7 +1,8 @@
 """Statistics of a user study, as in the paper's analysis (SPEC §11, paper §III-E).
 
-Pure computation on tidy pandas frames; nothing here reads files or draws (the
-report reads, :mod:`vsrc.study.figures` draws). The steps:
+Pure computation on tidy pandas frames; nothing here reads files or draws
+(:mod:`vsrc.study.reading` reads, :mod:`vsrc.study.figures` and
+:mod:`vsrc.study.html` draw). The steps:
 
 1. :func:`subject_means` — each of the four metrics averaged over a subject's trials
    with one method (the paper's 8 trials per subject and method).
@@ -13,6 +14,9 @@ report reads, :mod:`vsrc.study.figures` draws). The steps:
 5. :func:`tlx_summary`, :func:`ranking_summary` — the questionnaires.
 6. :func:`study_stats` — all of it for one study; ``StudyStats.to_dict()`` is the
    ``stats.json`` document.
+7. :func:`rate_limited_tests` — each X-RL against its X (:func:`rate_limited_pairs`),
+   a paired t-test over subjects; :func:`overshoot_share` — the share of trials that
+   overshot the last target, per method.
 
 Incomplete trials
 -----------------
