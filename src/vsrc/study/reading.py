@@ -54,11 +54,13 @@ class Study:
     ----------
     directory : pathlib.Path
     trials : pandas.DataFrame
-        ``trials.csv`` as read (every column kept).
+        ``trials.csv`` as :func:`~vsrc.study.storage.read_trials` reads it (every
+        column kept; index = CSV line − 2).
     tlx, rankings : pandas.DataFrame or None
         ``tlx.csv`` and ``rankings.csv``, None when absent.
     protocol : dict or None
-        ``protocol.json``, None when absent.
+        ``protocol.json``, None when absent (its ``trials``, if any, is the plan:
+        :func:`~vsrc.study.consistency.compare_with_plan`).
     """
 
     directory: Path
