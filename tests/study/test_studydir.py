@@ -354,7 +354,7 @@ def test_any_extra_trials_row_is_refused_naming_its_row(
     extra = trials.iloc[[0]].assign(subject=subject, block=block, trial=trial, method=method,
                                     world=world)  # fmt: skip
     pd.concat([trials, extra]).to_csv(d / "trials.csv", index=False)
-    with pytest.raises(StudyDirError, match=r"trials.csv: row 4: "):
+    with pytest.raises(StudyDirError, match=r"trials.csv: (column \w+, )?row 4: "):
         run(d)
 
 
