@@ -84,7 +84,7 @@ def test_engine_choice_and_errors():
     replay = ReplayPilot([(1.0, 0.0)] * 10, [0] * 10)
     auto = run_trial(world, "C", replay, max_time=0.5)  # a replay: Python path
     assert len(auto.log) == 50
-    with pytest.raises(ValueError, match="compiled tick"):
+    with pytest.raises(ValueError, match="compiled loop"):
         run_trial(world, "C", replay, max_time=0.5, engine="compiled")
     with pytest.raises(ValueError, match="engine must be"):
         run_trial(world, "C", replay, engine="fast")

@@ -61,6 +61,7 @@ import math
 import numpy as np
 
 from vsrc.pilots import _kernel as _k
+from vsrc.pilots import fastloop
 from vsrc.pilots._kernel import CREEP, DS  # one owner of each model constant
 from vsrc.pilots.params import PilotParams, params_from_options
 from vsrc.pilots.planning import plan_route
@@ -282,9 +283,9 @@ class SyntheticPilot:
             radii=radii,
         )
 
-    compiled_step = staticmethod(_k.act)
-    """The compiled tick (``vsrc.pilots._kernel.act``) the compiled trial loop calls with
-    :attr:`state` and :attr:`rng`; the ``CompiledPilot`` protocol of
+    compiled_fly = staticmethod(fastloop.fly)
+    """The compiled trial loop (:func:`vsrc.pilots.fastloop.fly`) that flies this pilot
+    with :attr:`state` and :attr:`rng`: the ``CompiledPilot`` protocol of
     :mod:`vsrc.sim.fastloop`."""
 
     @property

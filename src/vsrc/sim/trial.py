@@ -351,7 +351,7 @@ def run_trial(
         and ``params``; it is reset first. Built from the world when omitted.
     engine : {"auto", "compiled", "python"}
         Where the loop runs. ``"compiled"``: the whole trial in compiled code
-        (:mod:`vsrc.sim.fastloop`), for a pilot with a compiled tick (the synthetic
+        (:mod:`vsrc.sim.fastloop`), for a pilot with a compiled loop (the synthetic
         pilot) and a :class:`RateController`; ``"python"``: the :class:`Flight`
         stepper, for any pilot; ``"auto"`` (default): compiled when possible. Both
         give the same trial, to the bit.
@@ -403,7 +403,7 @@ def run_trial(
     compiled = _can_compile(pilot, flight.controller)
     if engine == "compiled" and not compiled:
         raise ValueError(
-            "engine='compiled' needs a pilot with a compiled tick (SyntheticPilot) and a "
+            "engine='compiled' needs a pilot with a compiled loop (SyntheticPilot) and a "
             f"RateController; got {type(pilot).__name__} and {type(flight.controller).__name__}"
         )
     if compiled and engine != "python":
@@ -419,7 +419,7 @@ def run_trial(
 def _can_compile(pilot: object, controller: object) -> bool:
     """Whether :mod:`vsrc.sim.fastloop` can fly this pilot with this controller."""
     return (
-        getattr(pilot, "compiled_step", None) is not None
+        getattr(pilot, "compiled_fly", None) is not None
         and getattr(pilot, "state", None) is not None
         and getattr(pilot, "rng", None) is not None
         and type(controller) is RateController
@@ -428,8 +428,6 @@ def _can_compile(pilot: object, controller: object) -> bool:
 
 def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Trial:
     """Fly a prepared flight in compiled code (see :mod:`vsrc.sim.fastloop`)."""
-    from vsrc.sim import fastloop
-
     ctl = flight.controller
     rows = np.empty((n_ticks, len(_ROW_COLUMNS)))
     targets = np.empty(n_ticks, dtype=np.int64)
@@ -442,8 +440,8 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
         segs, cos, sin = lidar._segs, lidar._cos, lidar._sin
         lp = lidar.params
         sensor = (lp.range, lp.noise, lp.dropout, lidar.period_ticks)
-    n, _, completed = fastloop.fly(
-        pilot.compiled_step, pilot.state, pilot.rng, ctl._code, ctl._kp, *ctl._index.args,
+    n, _, completed = pilot.compiled_fly(
+        pilot.state, pilot.rng, ctl._code, ctl._kp, *ctl._index.args,
         -1.0 if ctl.scale_rate is None else ctl.scale_rate,
         -1.0 if ctl.max_data_age is None else ctl.max_data_age, ctl.dt,
         np.array(flight.position), np.array(flight._centers).reshape(-1, 2),

@@ -38,9 +38,8 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +56,7 @@ from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import World, load_world, world_names
+from vsrc.study.executors import ExecutionError, map_unordered
 from vsrc.study.protocol import (
     MAX_JOBS,
     MAX_SEED,
@@ -343,31 +343,10 @@ def _pilot(params: PilotParams) -> SyntheticPilot:
     return SyntheticPilot(params)
 
 
-def _run_one(
-    spec: TrialSpec, pilot: PilotParams, config: StudyConfig, study_dir: str, world: StudyWorld
-) -> dict:
-    """Fly one planned trial, save its log and its row, return the row (runs in a worker).
-
-    The log (``logs/NAME.parquet``) and then the row (``logs/NAME.json``) are each
-    written atomically the moment the trial ends: a row file means a complete trial.
-    Any failure is raised as one :class:`StudyDirError` line naming the trial (it
-    pickles, so it crosses back from a worker process intact).
-    """
-    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-    try:
-        return _fly(spec, pilot, config, Path(study_dir), world, rel)
-    except Exception as exc:
-        raise StudyDirError(_trial_failed(Path(study_dir) / rel, spec, exc)) from None
-
-
-def _fly(
-    spec: TrialSpec,
-    pilot: PilotParams,
-    config: StudyConfig,
-    study: Path,
-    world: StudyWorld,
-    rel: str,
-) -> dict:
+def _fly_task(task: tuple) -> tuple[dict, bytes, str]:
+    """Fly one planned trial (in whatever process or machine runs it): its row, its log
+    as Parquet bytes, and this vsrc's version. Writes nothing."""
+    spec, pilot, config, world = task
     trial = run_trial(
         world.world,
         spec.method,
@@ -378,24 +357,32 @@ def _fly(
         sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
     )
-    write_atomic(study / rel, log_parquet_bytes(trial.log))
+    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     row = {
         **spec.as_dict(),
         **trial.metrics.as_dict(),
         "completed": trial.completed,
         "log": rel,
-        "duration": float(trial.log["t"].iloc[-1]) if len(trial.log) else 0.0,
+        "duration": trial.duration,
     }
-    write_json(study / _row_name(rel), row)
-    return row
+    return row, log_parquet_bytes(trial.columns), __version__
 
 
-def _trial_failed(log: Path, spec: TrialSpec, exc: BaseException) -> str:
-    """One line: which trial failed, and why."""
-    why = " ".join(f"{type(exc).__name__}: {exc}".split())
+def _save(study: Path, row: dict, log: bytes) -> None:
+    """Write a finished trial: its log, then its row file (a row file means a complete
+    trial). Not flushed to disk one by one (``durable=False``): resume reads every log
+    back and redoes any that is not whole, so a power cut costs at most those trials."""
+    write_atomic(study / row["log"], log, durable=False)
+    write_json(study / _row_name(row["log"]), row, durable=False)
+
+
+def _describe(study: Path, task: tuple) -> str:
+    """One line naming a trial task, for errors (module level: it is pickled)."""
+    spec = task[0]
+    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     return (
-        f"{log}: trial failed (subject {spec.subject}, block {spec.block}, trial "
-        f"{spec.trial}, {spec.method} in {spec.world}): {why}"
+        f"{study / rel}: trial (subject {spec.subject}, block {spec.block}, trial "
+        f"{spec.trial}, {spec.method} in {spec.world})"
     )
 
 
@@ -619,6 +606,7 @@ def simulate_study(
     config: StudyConfig | None = None,
     *,
     jobs: int | None = None,
+    scheduler: str | None = None,
     progress: bool = True,
 ) -> StudySummary:
     """Run (or resume) a simulated study into ``study_dir``.
@@ -633,6 +621,12 @@ def simulate_study(
     jobs : int, optional
         Worker processes, 1 … :data:`MAX_JOBS` (default: all cores). Results do not
         depend on it.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:8786``): the trials run
+        on its workers instead of local processes (``jobs`` is then not used), which
+        need vsrc (the same version) but no shared filesystem: each trial's row and
+        log come back here and are written by this process. Results are
+        byte-identical to ``jobs=1``.
     progress : bool
         Show a progress bar on stderr.
 
@@ -665,18 +659,20 @@ def simulate_study(
         _adopt_protocol(study, protocol)
         (study / "logs").mkdir(exist_ok=True)
         rows = _saved_rows(study, specs)
-        return _run(study, config, specs, pilots, worlds, rows, jobs, progress)
+        return _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress)
 
 
-def _run(study, config, specs, pilots, worlds, rows, jobs, progress) -> StudySummary:
+def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) -> StudySummary:
     """Fly the trials not in ``rows``, keeping ``trials.csv`` up to date."""
     todo = [s for s in specs if s.key not in rows]
     t0 = time.perf_counter()
+    if todo and scheduler is None:
+        _warm_up((todo[0], pilots[todo[0].subject], config, worlds[todo[0].world]), progress)
     simulated = 0.0
     bar = _progress(len(specs), len(specs) - len(todo), progress)
     last_index = time.perf_counter()
     try:
-        for spec, row in _flown(todo, pilots, config, study, worlds, jobs):
+        for spec, row in _flown(todo, pilots, config, study, worlds, jobs, scheduler):
             simulated += row.pop("duration")
             rows[spec.key] = row
             bar.update(1)
@@ -697,40 +693,47 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, progress) -> StudySum
     )
 
 
-def _flown(todo: list[TrialSpec], pilots: dict, config: StudyConfig, study: Path, worlds, jobs):
-    """Yield ``(spec, row)`` as each trial of ``todo`` ends: in this process, or in
-    ``jobs`` worker processes (in the order they finish). A trial that fails raises
-    one :class:`StudyDirError` line naming it; the trials not started are cancelled."""
-    if jobs == 1 or len(todo) <= 1:
-        for spec in todo:
-            yield spec, _run_one(spec, pilots[spec.subject], config, str(study), worlds[spec.world])
-        return
-    with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
-        pending = {
-            pool.submit(_run_one, s, pilots[s.subject], config, str(study), worlds[s.world]): s
-            for s in todo
-        }
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    spec = pending.pop(fut)
-                    yield spec, _result(fut, spec, study)
-        finally:
-            for fut in pending:
-                fut.cancel()
+def _flown(todo, pilots, config, study, worlds, jobs, scheduler):
+    """Yield ``(spec, row)`` as each trial of ``todo`` ends, saved the moment it does.
 
-
-def _result(fut, spec: TrialSpec, study: Path) -> dict:
-    """A finished future's row; its failure (even one that could not be pickled, or a
-    dead worker) as one :class:`StudyDirError` line naming the trial."""
+    The trials run in this process, in ``jobs`` local processes or on the Dask
+    cluster at ``scheduler`` (:mod:`vsrc.study.executors`); only this process writes.
+    A trial that fails raises one :class:`StudyDirError` line naming it.
+    """
+    tasks = [(spec, pilots[spec.subject], config, worlds[spec.world]) for spec in todo]
     try:
-        return fut.result()
-    except StudyDirError:
-        raise
-    except Exception as exc:
-        rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-        raise StudyDirError(_trial_failed(study / rel, spec, exc)) from None
+        for task, (row, log, version) in map_unordered(
+            _fly_task, tasks, jobs=jobs, scheduler=scheduler, describe=partial(_describe, study)
+        ):
+            if version != __version__:
+                raise StudyDirError(
+                    f"a worker runs vsrc {version}, this process {__version__}: results "
+                    "would mix versions; install the same vsrc on every worker"
+                )
+            _save(study, row, log)
+            yield task[0], row
+    except ExecutionError as exc:
+        raise StudyDirError(str(exc)) from None
+
+
+def _warm_up(task: tuple, announce: bool) -> None:
+    """Load (or, on a fresh machine, compile) the compiled trial loop in this process
+    before any worker starts, so the workers inherit it and the progress bar's rate is
+    the study's own from its first trial; say so when it must compile."""
+    from vsrc.pilots.fastloop import kernels_cached
+
+    if announce and not kernels_cached():
+        print(
+            "compiling kernels, first run only (about 20 s; cached for later runs)…",
+            file=sys.stderr,
+            flush=True,
+        )
+    spec, pilot, config, world = task
+    run_trial(
+        world.world, spec.method, SyntheticPilot(pilot), params=config.params, seed=0,
+        max_time=0.05, sensor=parse_sensor_spec(config.sensor),
+        controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+    )  # fmt: skip
 
 
 def _progress(total: int, initial: int, enabled: bool):
@@ -744,4 +747,5 @@ def _progress(total: int, initial: int, enabled: bool):
         desc="simulated study",
         file=sys.stderr,
         dynamic_ncols=True,
+        smoothing=0.0,  # the mean rate over the run: the trials are alike, the ETA steady
     )

@@ -108,9 +108,11 @@ def log_name(subject: int, block: int, trial: int, method: str, world: str) -> s
     return f"logs/s{subject:02d}-b{block}-t{trial}-{method}-{safe_world}.parquet"
 
 
-def write_json(path: str | os.PathLike, data: dict) -> None:
-    """Write ``data`` as indented JSON, NaN as null, atomically."""
-    write_atomic(path, json.dumps(_nan_to_none(data), indent=2, allow_nan=False) + "\n")
+def write_json(path: str | os.PathLike, data: dict, *, durable: bool = True) -> None:
+    """Write ``data`` as indented JSON, NaN as null, atomically (``durable``: see
+    :func:`vsrc.files.write_atomic`)."""
+    text = json.dumps(_nan_to_none(data), indent=2, allow_nan=False) + "\n"
+    write_atomic(path, text, durable=durable)
 
 
 def _nan_to_none(x):
