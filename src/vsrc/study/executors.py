@@ -70,8 +70,9 @@ def map_unordered(
     Raises
     ------
     ExecutionError
-        One line: which item failed and why, or why the cluster is out of reach.
-        Items not started yet are cancelled.
+        One line: which item failed and why, or why the cluster is out of reach;
+        raised once the items already running have ended (and been yielded), the
+        items not started yet being cancelled.
     """
     items = list(items)
     if scheduler is not None:
@@ -101,15 +102,28 @@ def _on_processes(fn, items, jobs, describe):
     context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
         pending = {pool.submit(_call, fn, item, describe): item for item in items}
+        failure: ExecutionError | None = None
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
                     item = pending.pop(fut)
-                    yield item, _result(fut, item, describe)
+                    if fut.cancelled():
+                        continue
+                    try:
+                        result = _result(fut, item, describe)
+                    except ExecutionError as exc:
+                        if failure is None:  # stop starting items; let running ones end
+                            failure = exc
+                            for other in pending:
+                                other.cancel()
+                        continue
+                    yield item, result
         finally:
             for fut in pending:
                 fut.cancel()
+        if failure is not None:
+            raise failure
 
 
 def _result(fut, item, describe):
@@ -144,11 +158,23 @@ def _on_dask(fn, items, scheduler, describe, retries):
             client.submit(_call, fn, item, describe, pure=False, retries=retries): item
             for item in items
         }
+        failure: ExecutionError | None = None
         try:
             for fut in as_completed(futures):
+                if fut.cancelled():
+                    continue
                 item = futures[fut]
-                yield item, _result(fut, item, describe)
+                try:
+                    result = _result(fut, item, describe)
+                except ExecutionError as exc:
+                    if failure is None:
+                        failure = exc
+                        client.cancel([f for f in futures if f.status == "pending"])
+                    continue
+                yield item, result
         finally:
             client.cancel([f for f in futures if not f.done()])
+        if failure is not None:
+            raise failure
     finally:
         client.close()
