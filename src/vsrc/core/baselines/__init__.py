@@ -1,0 +1,86 @@
+"""Five baseline safety filters that people fly today, transcribed from their sources.
+
+Each is a pure function of one control tick with the same signature::
+
+    command, diagnostics = step(stick, position, velocity, points, params)
+
+``stick`` in [-1, 1]² (clipped; the operator's intent is ``V_H = S_c·stick``,
+``S_c`` = 5 m/s), ``position`` / ``velocity`` the robot's state [m, m/s, world
+frame], ``points`` obstacle points (N, 2) [m, world frame] (N may be 0), ``params``
+the filter's frozen parameter dataclass (its source's names; defaults sized to this
+robot, see each module). ``command`` is the velocity to send [m/s, world frame],
+shape (2,); ``diagnostics`` a :class:`Diagnostics` (``scale`` in [0, 1], the
+limiting distance and direction, the filter's reason).
+
+=========  ===========================================  ===========================
+name       filter                                       module
+=========  ===========================================  ===========================
+PX4-CP     PX4 Collision Prevention                     :mod:`.px4`
+AP-AVOID   ArduPilot AC_Avoid, proximity path           :mod:`.ardupilot`
+NAV2-CM    Nav2 Collision Monitor                       :mod:`.nav2`
+SERVO      MoveIt Servo collision velocity scaling      :mod:`.servo`
+CBF        braking-distance CBF QP (DAQP)               :mod:`.cbf`
+=========  ===========================================  ===========================
+
+They never raise on finite input; non-finite obstacle points are skipped (not
+seen); a non-finite stick, position or velocity raises ``ValueError`` (the
+controller filters those). See ``docs/baselines.md``.
+
+Examples
+--------
+>>> from vsrc.core.baselines import BASELINES, step
+>>> sorted(BASELINES)
+['AP-AVOID', 'CBF', 'NAV2-CM', 'PX4-CP', 'SERVO']
+>>> cmd, diag = step("SERVO", (1, 0), (0, 0), (0, 0), [])
+>>> cmd.tolist(), diag.scale
+([5.0, 0.0], 1.0)
+"""
+
+from __future__ import annotations
+
+from vsrc.core.baselines import ardupilot, cbf, nav2, px4, servo
+from vsrc.core.baselines._common import Diagnostics
+from vsrc.core.baselines.ardupilot import APParams
+from vsrc.core.baselines.cbf import CBFParams
+from vsrc.core.baselines.nav2 import Nav2Params
+from vsrc.core.baselines.px4 import PX4Params
+from vsrc.core.baselines.servo import ServoParams
+
+__all__ = [
+    "BASELINES",
+    "PARAMS",
+    "APParams",
+    "CBFParams",
+    "Diagnostics",
+    "Nav2Params",
+    "PX4Params",
+    "ServoParams",
+    "step",
+]
+
+BASELINES = {
+    "PX4-CP": px4.step,
+    "AP-AVOID": ardupilot.step,
+    "NAV2-CM": nav2.step,
+    "SERVO": servo.step,
+    "CBF": cbf.step,
+}
+"""Filter name -> its ``step(stick, position, velocity, points, params=None)``."""
+
+PARAMS = {
+    "PX4-CP": PX4Params,
+    "AP-AVOID": APParams,
+    "NAV2-CM": Nav2Params,
+    "SERVO": ServoParams,
+    "CBF": CBFParams,
+}
+"""Filter name -> its parameter class (``PARAMS[name]()`` gives the defaults)."""
+
+
+def step(name: str, stick, position, velocity, points=None, params=None):
+    """Run the baseline ``name`` for one tick; ``ValueError`` for an unknown name."""
+    try:
+        fn = BASELINES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"baseline must be one of {', '.join(BASELINES)}, got {name!r}") from None
+    return fn(stick, position, velocity, points, params)

@@ -1,0 +1,101 @@
+"""What the five baseline filters share: input handling, parameter checks, diagnostics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from vsrc.core.index import as_points
+
+__all__ = ["Diagnostics", "check_fields", "prepare"]
+
+S_C_DEFAULT = 5.0
+"""The stick gain of this robot [m/s per unit stick] (paper Table I, ``Params().S_c``)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostics:
+    """How much a baseline filter cut the operator's command this tick.
+
+    Attributes
+    ----------
+    scale : float
+        ``|command| / |V_H|`` clipped to [0, 1]; 1 when ``V_H`` is zero. For a
+        filter that changes the direction (PX4's guidance, ArduPilot's slide, the
+        CBF) it is the speed ratio, not a projection.
+    limiting_distance : float
+        Distance [m] from the robot centre to the obstacle (bin, sector, point,
+        polygon trigger) that set the limit; ``inf`` when nothing limited.
+    limiting_direction : tuple of float
+        Unit vector (world frame) toward that obstacle; (0, 0) when none.
+    reason : str
+        The filter's own name for what happened (``"free"``, ``"braking"``,
+        ``"no-data"``, ``"stop"``, ``"slowdown"``, ``"approach"``, ...).
+    extra : dict
+        Filter-specific values (bin index, collision time, active constraints, ...).
+    """
+
+    scale: float
+    limiting_distance: float = math.inf
+    limiting_direction: tuple[float, float] = (0.0, 0.0)
+    reason: str = "free"
+    extra: dict = field(default_factory=dict)
+
+
+def speed_scale(cmd_x: float, cmd_y: float, vh_x: float, vh_y: float) -> float:
+    """``|cmd| / |V_H|`` clipped to [0, 1] (1 when ``V_H`` is zero)."""
+    n = math.hypot(vh_x, vh_y)
+    if n == 0.0:
+        return 1.0
+    return min(1.0, max(0.0, math.hypot(cmd_x, cmd_y) / n))
+
+
+def prepare(stick, position, velocity, points):
+    """Validate one tick's inputs: stick clipped to [-1, 1], floats, an (N, 2) array.
+
+    Non-finite stick, position or velocity raise ``ValueError`` (the controller's
+    job is to not pass them); non-finite *points* are kept here and skipped by
+    the kernels (a bad LIDAR return is not seen).
+    """
+    sx, sy = _pair(stick, "stick")
+    sx = min(1.0, max(-1.0, sx))
+    sy = min(1.0, max(-1.0, sy))
+    px, py = _pair(position, "position")
+    vx, vy = _pair(velocity, "velocity")
+    q = as_points(points, "points")
+    return sx, sy, px, py, vx, vy, q
+
+
+def _pair(value, name):
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != (2,):
+        raise ValueError(f"{name} must have shape (2,), got shape {a.shape}")
+    x, y = float(a[0]), float(a[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got [{x}, {y}]")
+    return x, y
+
+
+def check_fields(obj, rules: dict) -> None:
+    """Check a frozen params dataclass: every field a finite number obeying its rule.
+
+    ``rules`` maps a field name to ``(predicate, "rule in words", "unit")``;
+    boolean and integer fields are given as ``(bool, ...)`` / ``(int, ...)`` types.
+    """
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        rule, text, unit = rules[f.name]
+        cls = type(obj).__name__
+        if rule is bool:
+            if not isinstance(value, bool | int) or value not in (0, 1):
+                raise ValueError(f"{cls}.{f.name} must be 0 or 1, got {value!r}")
+            object.__setattr__(obj, f.name, bool(value))
+            continue
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if not ok or not math.isfinite(value):
+            raise ValueError(f"{cls}.{f.name} must be a finite number [{unit}], got {value!r}")
+        if not rule(value):
+            raise ValueError(f"{cls}.{f.name} must be {text} [{unit}], got {value!r}")
+        object.__setattr__(obj, f.name, float(value))

@@ -1,0 +1,609 @@
+"""ArduPilot simple avoidance ("AP-AVOID"), the proximity-sensor path, one tick.
+
+Source
+------
+ArduPilot ``libraries/AC_Avoidance/AC_Avoid.cpp`` at commit
+``00b94dd73eab224b3d5ae793c8fd0053466ff353`` (master): ``AC_Avoid::adjust_velocity``
+(back-away merge), ``adjust_velocity_proximity``, ``limit_velocity_3D`` →
+``limit_velocity_2D``, ``calc_backup_velocity_2D``, ``find_max_quadrant_velocity``,
+``get_max_speed``, ``get_stopping_distance``, the parameter table ``var_info``
+(``AVOID_MARGIN`` 2 m, ``AVOID_BEHAVE`` slide for Copter, ``AVOID_BACKUP_SPD``
+0.75 m/s, ``AVOID_BACKUP_DZ`` 0.1 m, ``AVOID_ACCEL_MAX`` 3 m/s²) and
+``AC_AVOID_ACCEL_CMSS_MAX`` = 100 cm/s² of ``AC_Avoid.h``; ``sqrt_controller`` of
+``libraries/AP_Math/control.cpp``; the obstacle boundary of
+``libraries/AP_Proximity/AP_Proximity_Boundary_3D.cpp`` (``get_face``,
+``update_boundary``, ``convert_obstacle_num_to_face``, ``get_obstacle``,
+``closest_point_from_segment_to_obstacle``) with ``PROXIMITY_BOUNDARY_DIST_MIN``
+0.6 m and ``PROXIMITY_BOUNDARY_DIST_DEFAULT`` 100 m.
+
+What it does (transcribed; arithmetic in cm like the source)
+-------------------------------------------------------------
+1. The scan fills 8 sectors of 45° (sector ``s`` centred on ``45·s°``) with the
+   nearest range. The boundary has a point on each sector *edge* (at
+   ``45·s + 22.5°``) at the shorter distance of the two sectors it separates (at
+   least 0.6 m; 100 m where neither has data; "cup" points next to empty sectors),
+   built by ``update_boundary`` on every sector with data, in sector order.
+2. Obstacle ``s`` (valid when sector ``s``, ``s+1`` or ``s+2`` has data) is the
+   point of the boundary segment between edge points ``s+1`` and ``s`` closest to
+   the vehicle.
+3. Slide (``AVOID_BEHAVE`` 0): for each obstacle in turn, the component of the
+   desired velocity toward it is cut to ``get_max_speed(kP, accel, |o| − margin)``
+   (a sqrt controller: linear ``kP·d`` near, ``sqrt(2·a·(d − a/(2kP²)))`` far,
+   never above ``d/dt``); the tangential component is kept. Stop (1): if the
+   segment from the vehicle to the stopping point (plus margin) meets the
+   obstacle's boundary line, the whole velocity is limited along the closest
+   point's direction, or zeroed within the margin.
+4. Back away: for every obstacle closer than the margin by more than
+   ``AVOID_BACKUP_DZ``, a velocity away from it of ``get_max_speed(kP, 0.4·accel,
+   breach)``; the largest component per quadrant is kept, the sum limited to
+   ``AVOID_BACKUP_SPD`` and merged per axis into the command (the pilot may back
+   away faster). A back-away vector exactly on an axis (a component exactly zero)
+   falls in no quadrant and is dropped, as in the source.
+
+The braking acceleration is ``min(accel, AC_AVOID_ACCEL_CMSS_MAX)``: ArduPilot caps
+it at 1 m/s² whatever the vehicle can do; this transcription keeps the cap.
+
+Not modelled (stateful): ``limit_accel`` (``AVOID_ACCEL_MAX``, a rate limit on the
+change of the avoidance output), the proximity low-pass filter (``PRX_FILT``) and
+the face time-outs. The data is taken as a fresh scan each tick, yaw 0 (body =
+world frame); ArduPilot's yaw is clockwise, the boundary is mirror-symmetric so the
+counter-clockwise angles used here give the same result.
+
+Sizing to this robot
+--------------------
+``AVOID_MARGIN`` (shipped 2 m, documented range 1–10 m) = 0.3 m: the robot radius
+plus 0.1 m, measured from the centre as ArduPilot does. ``accel`` (the position
+controller's horizontal acceleration the vehicle code passes in) = 35 m/s², the
+robot's; it is then capped at 1 m/s² as above. ``PSC_POSXY_P`` (kP) 1.0 /s as
+shipped; ``dt`` = 0.01 s (this loop; Copter passes its 400 Hz ``G_Dt``). Sensor range
+8 m, minimum 0.
+
+What it promises: with slide, the speed toward each boundary obstacle is one from
+which the sqrt-controller deceleration stops at the margin; motion along the
+boundary is free. Obstacles between the 8 boundary segments are only as close as
+the boundary's construction makes them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from vsrc.core.baselines._common import Diagnostics, check_fields, prepare, speed_scale
+
+__all__ = ["APParams", "step"]
+
+FLT_EPSILON = 1.1920928955078125e-07
+NS = 8  # PROXIMITY_NUM_SECTORS
+SECTOR_DEG = 45.0
+
+_VX, _VY, _BACKING, _BX, _BY, _LIM, _LIMD, _NVALID = range(8)
+_N_OUT = 8
+
+
+@dataclass(frozen=True, slots=True)
+class APParams:
+    """ArduPilot AC_Avoid parameters, ArduPilot's names; defaults sized to this robot.
+
+    Parameters
+    ----------
+    AVOID_MARGIN : float
+        Distance to keep from objects [m] [shipped 2.0]. 0.3 here.
+    AVOID_BEHAVE : int
+        0 slide (Copter default), 1 stop (Rover default).
+    AVOID_BACKUP_SPD : float
+        Largest back-away speed [m/s] (0.75); 0 disables backing away.
+    AVOID_BACKUP_DZ : float
+        Breach of the margin below which it does not back away [m] (0.10).
+    AVOID_ACCEL_MAX : float
+        Rate limit of the avoidance output [m/s²] (3.0). Kept for the record; not
+        applied (it needs the previous tick's output).
+    PSC_POSXY_P : float
+        kP of the sqrt controller [1/s] (1.0).
+    accel : float
+        The horizontal acceleration the vehicle passes in [m/s²]: 35 (this robot).
+    AC_AVOID_ACCEL_CMSS_MAX : float
+        Cap on that acceleration [m/s²] (1.0, i.e. 100 cm/s² in ``AC_Avoid.h``).
+    dt : float
+        The caller's loop period [s] (0.01 here).
+    S_c : float
+        Stick gain [m/s per unit stick] (5).
+    PROXIMITY_BOUNDARY_DIST_MIN, PROXIMITY_BOUNDARY_DIST_DEFAULT : float
+        Boundary distances [m] (0.6 and 100).
+    sensor_min_distance, sensor_max_distance : float
+        Sensor range [m] (0 and 8).
+    """
+
+    AVOID_MARGIN: float = 0.3
+    AVOID_BEHAVE: int = 0
+    AVOID_BACKUP_SPD: float = 0.75
+    AVOID_BACKUP_DZ: float = 0.10
+    AVOID_ACCEL_MAX: float = 3.0
+    PSC_POSXY_P: float = 1.0
+    accel: float = 35.0
+    AC_AVOID_ACCEL_CMSS_MAX: float = 1.0
+    dt: float = 0.01
+    S_c: float = 5.0
+    PROXIMITY_BOUNDARY_DIST_MIN: float = 0.6
+    PROXIMITY_BOUNDARY_DIST_DEFAULT: float = 100.0
+    sensor_min_distance: float = 0.0
+    sensor_max_distance: float = 8.0
+
+    def __post_init__(self) -> None:
+        if self.AVOID_BEHAVE not in (0, 1) or isinstance(self.AVOID_BEHAVE, bool):
+            raise ValueError(
+                f"APParams.AVOID_BEHAVE must be 0 (slide) or 1 (stop), got {self.AVOID_BEHAVE!r}"
+            )
+        behave = int(self.AVOID_BEHAVE)
+        object.__setattr__(self, "AVOID_BEHAVE", 0.0)
+        check_fields(self, _RULES)
+        object.__setattr__(self, "AVOID_BEHAVE", behave)
+        if self.sensor_max_distance <= self.sensor_min_distance:
+            raise ValueError("APParams.sensor_max_distance must exceed sensor_min_distance")
+
+
+_RULES = {
+    "AVOID_MARGIN": (lambda v: v >= 0, ">= 0", "m"),
+    "AVOID_BEHAVE": (lambda v: True, "", ""),
+    "AVOID_BACKUP_SPD": (lambda v: v >= 0, ">= 0", "m/s"),
+    "AVOID_BACKUP_DZ": (lambda v: v >= 0, ">= 0", "m"),
+    "AVOID_ACCEL_MAX": (lambda v: v >= 0, ">= 0", "m/s²"),
+    "PSC_POSXY_P": (lambda v: v >= 0, ">= 0", "1/s"),
+    "accel": (lambda v: v > 0, "> 0", "m/s²"),
+    "AC_AVOID_ACCEL_CMSS_MAX": (lambda v: v > 0, "> 0", "m/s²"),
+    "dt": (lambda v: v >= 0, ">= 0", "s"),
+    "S_c": (lambda v: v >= 0, ">= 0", "m/s per unit stick"),
+    "PROXIMITY_BOUNDARY_DIST_MIN": (lambda v: v >= 0, ">= 0", "m"),
+    "PROXIMITY_BOUNDARY_DIST_DEFAULT": (lambda v: v > 0, "> 0", "m"),
+    "sensor_min_distance": (lambda v: v >= 0, ">= 0", "m"),
+    "sensor_max_distance": (lambda v: v > 0, "> 0", "m"),
+}
+
+
+@njit(cache=True, inline="always")
+def _is_zero(x):
+    return abs(x) < FLT_EPSILON
+
+
+@njit(cache=True, inline="always")
+def _is_positive(x):
+    return x >= FLT_EPSILON
+
+
+@njit(cache=True, inline="always")
+def _is_negative(x):
+    return x <= -FLT_EPSILON
+
+
+@njit(cache=True, error_model="numpy")
+def sqrt_controller(error, p, second_ord_lim, dt):
+    """AP_Math ``sqrt_controller(float error, float p, float second_ord_lim, float dt)``."""
+    if _is_negative(second_ord_lim) or _is_zero(second_ord_lim):
+        correction = error * p
+    elif _is_zero(p):
+        if _is_positive(error):
+            correction = math.sqrt(max(0.0, 2.0 * second_ord_lim * error))
+        elif _is_negative(error):
+            correction = -math.sqrt(max(0.0, 2.0 * second_ord_lim * (-error)))
+        else:
+            correction = 0.0
+    else:
+        linear_dist = second_ord_lim / (p * p)
+        if error > linear_dist:
+            correction = math.sqrt(max(0.0, 2.0 * second_ord_lim * (error - linear_dist / 2.0)))
+        elif error < -linear_dist:
+            correction = -math.sqrt(max(0.0, 2.0 * second_ord_lim * (-error - linear_dist / 2.0)))
+        else:
+            correction = error * p
+    if _is_positive(dt):
+        lim = abs(error) / dt
+        return min(max(correction, -lim), lim)
+    return correction
+
+
+@njit(cache=True, error_model="numpy")
+def get_max_speed(kP, accel, distance, dt):
+    """``AC_Avoid::get_max_speed`` (same units in, same out)."""
+    if _is_zero(kP):
+        return math.sqrt(max(0.0, 2.0 * distance * accel))
+    return sqrt_controller(distance, kP, accel, dt)
+
+
+@njit(cache=True, error_model="numpy")
+def get_stopping_distance(kP, accel, speed):
+    """``AC_Avoid::get_stopping_distance``."""
+    if accel <= 0.0 or _is_zero(speed):
+        return 0.0
+    if kP <= 0.0:
+        return 0.5 * speed * speed / accel
+    if speed < accel / kP:
+        return speed / kP
+    return accel / (2.0 * kP * kP) + (speed * speed) / (2.0 * accel)
+
+
+@njit(cache=True, error_model="numpy")
+def _closest_on_segment(ax, ay, bx, by, px, py):
+    """``Vector3f::point_on_line_closest_to_other_point(w1=a, w2=b, p)`` in 2D."""
+    lx = bx - ax
+    ly = by - ay
+    ln = math.sqrt(lx * lx + ly * ly)
+    if _is_zero(ln):
+        return 0.0, 0.0
+    s = 1.0 / ln
+    ux, uy = lx * s, ly * s
+    dot = ux * (px - ax) * s + uy * (py - ay) * s
+    dot = min(max(dot, 0.0), 1.0)
+    return lx * dot + ax, ly * dot + ay
+
+
+@njit(cache=True, error_model="numpy")
+def _seg_seg_closest(p1x, p1y, p2x, p2y, p3x, p3y, p4x, p4y):
+    """Point of segment p3–p4 closest to segment p1–p2 (2D)."""
+    # proper intersection first
+    d1x, d1y = p2x - p1x, p2y - p1y
+    d2x, d2y = p4x - p3x, p4y - p3y
+    den = d1x * d2y - d1y * d2x
+    if den != 0.0:
+        t = ((p3x - p1x) * d2y - (p3y - p1y) * d2x) / den
+        u = ((p3x - p1x) * d1y - (p3y - p1y) * d1x) / den
+        if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+            return p3x + u * d2x, p3y + u * d2y
+    best = math.inf
+    bx, by = p3x, p3y
+    # endpoints of p1-p2 onto p3-p4
+    for k in range(2):
+        qx = p1x if k == 0 else p2x
+        qy = p1y if k == 0 else p2y
+        cx, cy = _closest_on_segment(p3x, p3y, p4x, p4y, qx, qy)
+        dd = (cx - qx) ** 2 + (cy - qy) ** 2
+        if dd < best:
+            best, bx, by = dd, cx, cy
+    # endpoints of p3-p4 onto p1-p2
+    for k in range(2):
+        qx = p3x if k == 0 else p4x
+        qy = p3y if k == 0 else p4y
+        cx, cy = _closest_on_segment(p1x, p1y, p2x, p2y, qx, qy)
+        dd = (cx - qx) ** 2 + (cy - qy) ** 2
+        if dd < best:
+            best, bx, by = dd, qx, qy
+    return bx, by
+
+
+@njit(cache=True, error_model="numpy")
+def _segment_plane_intersect(sx, sy, ex, ey, nx, ny, qx, qy):
+    """``Vector3f::segment_plane_intersect(seg_start, seg_end, normal, plane_point)`` in 2D."""
+    ux, uy = ex - sx, ey - sy
+    wx, wy = sx - qx, sy - qy
+    D = nx * ux + ny * uy
+    N = -(nx * wx + ny * wy)
+    if _is_zero(D):
+        return _is_zero(N)  # segment parallel to the plane: inside it or not at all
+    sI = N / D
+    return 0.0 <= sI <= 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _limit_velocity_2d(kP, accel, vx, vy, dx, dy, dist, dt):
+    max_speed = get_max_speed(kP, accel, dist, dt)
+    speed = vx * dx + vy * dy
+    if speed > max_speed:
+        vx += dx * (max_speed - speed)
+        vy += dy * (max_speed - speed)
+    return vx, vy
+
+
+@njit(cache=True, error_model="numpy")
+def _limit_velocity_3d(kP, accel, vx, vy, ox, oy, margin, dt):
+    """``limit_velocity_3D`` with z = 0: returns the limited velocity."""
+    if _is_zero(vx) and _is_zero(vy):  # Vector3f::is_zero
+        return vx, vy
+    on = math.sqrt(ox * ox + oy * oy)
+    if _is_zero(ox) and _is_zero(oy):
+        return vx, vy
+    dist = max(on - margin, 0.0)  # |margin_vector.xy| = margin when z = 0
+    return _limit_velocity_2d(kP, accel, vx, vy, ox / on, oy / on, dist, dt)
+
+
+@njit(cache=True, error_model="numpy")
+def _quadrant(bx, by, q):
+    """``find_max_quadrant_velocity``: q is (4, 2)."""
+    if _is_zero(bx) and _is_zero(by):
+        return
+    if _is_positive(bx) and _is_positive(by):
+        q[0, 0] = max(q[0, 0], bx)
+        q[0, 1] = max(q[0, 1], by)
+    if _is_negative(bx) and _is_positive(by):
+        q[1, 0] = min(q[1, 0], bx)
+        q[1, 1] = max(q[1, 1], by)
+    if _is_negative(bx) and _is_negative(by):
+        q[2, 0] = min(q[2, 0], bx)
+        q[2, 1] = min(q[2, 1], by)
+    if _is_positive(bx) and _is_negative(by):
+        q[3, 0] = max(q[3, 0], bx)
+        q[3, 1] = min(q[3, 1], by)
+
+
+@njit(cache=True, error_model="numpy")
+def fill_sectors(dist, valid, px, py, pts, min_d, max_d):
+    """Nearest range per 45° sector [m] (``get_face`` + the backends' min per sector)."""
+    for s in range(NS):
+        dist[s] = math.inf
+        valid[s] = False
+    for k in range(pts.shape[0]):
+        dx = pts[k, 0] - px
+        dy = pts[k, 1] - py
+        r = math.sqrt(dx * dx + dy * dy)
+        if not (r > min_d) or not (r < max_d):
+            continue
+        deg = math.atan2(dy, dx) * (180.0 / math.pi) + SECTOR_DEG * 0.5
+        while deg < 0.0:
+            deg += 360.0
+        while deg >= 360.0:
+            deg -= 360.0
+        s = np.int64(deg / SECTOR_DEG)
+        if s >= NS:
+            s = NS - 1
+        if r < dist[s]:
+            dist[s] = r
+        valid[s] = True
+
+
+@njit(cache=True, error_model="numpy")
+def build_boundary(bnd, dist, valid, dmin, ddef):
+    """``init`` then ``update_boundary`` on every valid sector, in order [cm]."""
+    for s in range(NS):
+        a = (s * SECTOR_DEG + SECTOR_DEG / 2.0) * (math.pi / 180.0)
+        bnd[s, 0] = 100.0 * math.cos(a) * ddef
+        bnd[s, 1] = 100.0 * math.sin(a) * ddef
+    for s in range(NS):
+        if not valid[s]:
+            continue
+        nxt = (s + 1) % NS
+        prv = (s + NS - 1) % NS
+        shortest = ddef
+        if valid[s] and valid[nxt]:
+            shortest = min(dist[s], dist[nxt])
+        elif valid[s]:
+            shortest = dist[s]
+        elif valid[nxt]:
+            shortest = dist[nxt]
+        if shortest < dmin:
+            shortest = dmin
+        _set_edge(bnd, s, shortest)
+        if not valid[nxt]:
+            _set_edge(bnd, nxt, shortest)
+        shortest = ddef
+        if valid[prv] and valid[s]:
+            shortest = min(dist[prv], dist[s])
+        elif valid[prv]:
+            shortest = dist[prv]
+        elif valid[s]:
+            shortest = dist[s]
+        _set_edge(bnd, prv, shortest)
+        pccw = (prv + NS - 1) % NS
+        if not valid[pccw]:
+            _set_edge(bnd, pccw, shortest)
+
+
+@njit(cache=True, inline="always")
+def _set_edge(bnd, s, d):
+    a = (s * SECTOR_DEG + SECTOR_DEG / 2.0) * (math.pi / 180.0)
+    bnd[s, 0] = 100.0 * math.cos(a) * d
+    bnd[s, 1] = 100.0 * math.sin(a) * d
+
+
+@njit(cache=True, error_model="numpy")
+def kernel(
+    out,
+    obs,
+    dist,
+    valid,
+    bnd,
+    quads,
+    vhx_m,
+    vhy_m,
+    px,
+    py,
+    pts,
+    margin_m,
+    behave,
+    backup_spd,
+    backup_dz,
+    kP,
+    accel_m,
+    accel_cap_m,
+    dt,
+    dmin,
+    ddef,
+    min_d,
+    max_d,
+):
+    """One tick of ``adjust_velocity`` (proximity only); cm inside, m/s out."""
+    fill_sectors(dist, valid, px, py, pts, min_d, max_d)
+    build_boundary(bnd, dist, valid, dmin, ddef)
+    nvalid = 0
+    for s in range(NS):  # convert_obstacle_num_to_face + get_obstacle
+        ok = valid[s] or valid[(s + 1) % NS] or valid[(s + 2) % NS]
+        obs[s, 2] = 1.0 if ok else 0.0
+        if ok:
+            nvalid += 1
+            st = (s + 1) % NS
+            ox, oy = _closest_on_segment(bnd[st, 0], bnd[st, 1], bnd[s, 0], bnd[s, 1], 0.0, 0.0)
+            obs[s, 0] = ox
+            obs[s, 1] = oy
+    accel = min(accel_m * 100.0, accel_cap_m * 100.0)  # accel_cmss_limited
+    dvx = vhx_m * 100.0
+    dvy = vhy_m * 100.0
+    margin = max(margin_m * 100.0, 0.0)
+    quads[:, :] = 0.0
+    svx, svy = dvx, dvy
+    desired_zero = _is_zero(dvx) and _is_zero(dvy)
+    spx = 0.0
+    spy = 0.0
+    if not desired_zero:
+        speed = math.sqrt(svx * svx + svy * svy)
+        f = (2.0 + margin + get_stopping_distance(kP, accel, speed)) / speed
+        spx, spy = svx * f, svy * f
+    lim = -1
+    limd = math.inf
+    for i in range(NS):
+        if obs[i, 2] == 0.0:
+            continue
+        ox, oy = obs[i, 0], obs[i, 1]
+        d = math.sqrt(ox * ox + oy * oy)
+        if _is_zero(d):
+            continue
+        if _is_negative(d - margin):
+            breach = margin - d
+            deadzone = max(0.0, backup_dz) * 100.0
+            if breach > deadzone:
+                back_speed = get_max_speed(kP, 0.4 * accel, abs(breach), dt)
+                _quadrant(-ox / d * back_speed, -oy / d * back_speed, quads)
+        if desired_zero:
+            continue
+        bx0, by0 = svx, svy
+        if behave == 0:
+            svx, svy = _limit_velocity_3d(kP, accel, svx, svy, ox, oy, margin, dt)
+        else:
+            st = (i + 1) % NS
+            cx, cy = _seg_seg_closest(
+                0.0, 0.0, spx, spy, bnd[st, 0], bnd[st, 1], bnd[i, 0], bnd[i, 1]
+            )
+            if cx == bnd[st, 0] and cy == bnd[st, 1]:
+                hit = _segment_plane_intersect(0.0, 0.0, spx, spy, cx, cy, bnd[i, 0], bnd[i, 1])
+            else:
+                hit = _segment_plane_intersect(0.0, 0.0, spx, spy, cx, cy, bnd[st, 0], bnd[st, 1])
+            if hit:
+                ld = math.sqrt(cx * cx + cy * cy)
+                if _is_zero(ld):
+                    break  # the source returns without changing the velocity
+                if ld <= margin:
+                    svx, svy = 0.0, 0.0
+                else:
+                    svx, svy = _limit_velocity_3d(kP, accel, svx, svy, cx, cy, margin, dt)
+        if (svx != bx0 or svy != by0) and d < limd:
+            lim = i
+            limd = d
+    # adjust_velocity: merge the back-away velocity
+    bkx = quads[0, 0] + quads[1, 0] + quads[2, 0] + quads[3, 0]
+    bky = quads[0, 1] + quads[1, 1] + quads[2, 1] + quads[3, 1]
+    backing = 0.0
+    vx, vy = svx, svy
+    mb = backup_spd * 100.0
+    if not (_is_zero(bkx) and _is_zero(bky)) and _is_positive(mb):
+        backing = 1.0
+        n = math.sqrt(bkx * bkx + bky * bky)
+        if n > mb:
+            bkx *= mb / n
+            bky *= mb / n
+        if not _is_zero(bkx):
+            vx = max(vx, bkx) if _is_positive(bkx) else min(vx, bkx)
+        if not _is_zero(bky):
+            vy = max(vy, bky) if _is_positive(bky) else min(vy, bky)
+    out[_VX] = vx * 0.01
+    out[_VY] = vy * 0.01
+    out[_BACKING] = backing
+    out[_BX] = bkx * 0.01
+    out[_BY] = bky * 0.01
+    out[_LIM] = lim
+    out[_LIMD] = limd * 0.01
+    out[_NVALID] = nvalid
+
+
+_DEFAULT = APParams()
+_BUF = {}
+
+
+def _buffers():
+    b = _BUF.get("b")
+    if b is None:
+        b = (
+            np.empty(_N_OUT),
+            np.zeros((NS, 3)),
+            np.empty(NS),
+            np.zeros(NS, dtype=np.bool_),
+            np.empty((NS, 2)),
+            np.zeros((4, 2)),
+        )
+        _BUF["b"] = b
+    return b
+
+
+def step(stick, position, velocity, points, params: APParams | None = None):
+    """One tick of ArduPilot simple avoidance: ``(command [m/s, world], Diagnostics)``.
+
+    ``velocity`` is accepted for the common signature; ArduPilot's avoidance uses
+    only the desired velocity ``S_c·stick`` and the obstacles.
+
+    Examples
+    --------
+    A post 1 m ahead becomes an octagon of inradius ``cos 22.5°`` in the boundary;
+    the speed toward it is cut to the sqrt controller's linear zone
+    ``kP·(cos 22.5° − 0.3)`` m/s.
+
+    >>> cmd, diag = step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])
+    >>> round(float(cmd[0]), 6), abs(round(float(cmd[1]), 6)), diag.reason
+    (0.62388, 0.0, 'slide')
+    """
+    p = _DEFAULT if params is None else params
+    if not isinstance(p, APParams):
+        raise ValueError(f"params must be an APParams, got {type(p).__name__}")
+    sx, sy, px, py, _vx, _vy, q = prepare(stick, position, velocity, points)
+    out, obs, dist, valid, bnd, quads = _buffers()
+    vhx, vhy = p.S_c * sx, p.S_c * sy
+    kernel(
+        out,
+        obs,
+        dist,
+        valid,
+        bnd,
+        quads,
+        vhx,
+        vhy,
+        px,
+        py,
+        q,
+        p.AVOID_MARGIN,
+        p.AVOID_BEHAVE,
+        p.AVOID_BACKUP_SPD,
+        p.AVOID_BACKUP_DZ,
+        p.PSC_POSXY_P,
+        p.accel,
+        p.AC_AVOID_ACCEL_CMSS_MAX,
+        p.dt,
+        p.PROXIMITY_BOUNDARY_DIST_MIN,
+        p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
+        p.sensor_min_distance,
+        p.sensor_max_distance,
+    )
+    cmd = np.array([out[_VX], out[_VY]])
+    lim = int(out[_LIM])
+    if lim >= 0:
+        ox, oy = obs[lim, 0], obs[lim, 1]
+        n = math.hypot(ox, oy)
+        ldir = (ox / n, oy / n)
+        ldist = float(out[_LIMD])
+    else:
+        ldir, ldist = (0.0, 0.0), math.inf
+    backing = bool(out[_BACKING])
+    changed = lim >= 0
+    reason = "backing-up" if backing else ("slide" if p.AVOID_BEHAVE == 0 else "stop")
+    if not changed and not backing:
+        reason = "free"
+    diag = Diagnostics(
+        scale=speed_scale(cmd[0], cmd[1], vhx, vhy),
+        limiting_distance=ldist,
+        limiting_direction=ldir,
+        reason=reason,
+        extra={
+            "obstacle": lim,
+            "backup_velocity": (float(out[_BX]), float(out[_BY])),
+            "obstacles_m": obs[:, :2].copy() * 0.01,
+            "obstacle_valid": obs[:, 2].astype(bool),
+            "sector_distances": dist.copy(),
+        },
+    )
+    return cmd, diag
