@@ -1,0 +1,456 @@
+"""Plain, readable transcriptions of the five baseline filters, to test the fast ones.
+
+Each function mirrors its source line by line in ordinary Python (scalar ``math``
+on each point, lists, no numba), in the same floating-point operations as the
+kernels where a discrete choice depends on them (bins, sectors, comparisons).
+The CBF reference builds its constraints the same way but solves the QP by exact
+enumeration of active sets instead of DAQP.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+UINT16_MAX = 65535
+FLT_EPSILON = 1.1920928955078125e-07
+
+
+def _clip_stick(stick):
+    return [min(1.0, max(-1.0, float(s))) for s in stick]
+
+
+def _finite_points(points):
+    q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    return [(float(x), float(y)) for x, y in q]
+
+
+# --------------------------------------------------------------------------- PX4-CP
+def px4_max_speed_from_distance(jerk, accel, braking_distance, final_speed):
+    b = 4.0 * accel * accel / jerk
+    c = -2.0 * accel * braking_distance - final_speed * final_speed
+    return max(0.5 * (-b + math.sqrt(b * b - 4.0 * c)), final_speed)
+
+
+def px4_bins(position, points, p):
+    """The internal obstacle map [cm]: nearest return per bin, ``max+1`` if none, no-data."""
+    n = p.n_bins
+    inc = p.INTERNAL_MAP_INCREMENT_DEG
+    fov = p.fov_mask()
+    max_cm = int(100.0 * p.sensor_max_distance + 0.5)
+    dist = [max_cm + 1 if fov[i] else UINT16_MAX for i in range(n)]
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - position[0], qy - position[1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if not (p.sensor_min_distance < r < p.sensor_max_distance):
+            continue
+        deg = math.atan2(dy, dx) * (180.0 / math.pi)
+        if deg < 0.0:
+            deg += 360.0
+        b = min(int(math.floor(deg / inc)), n - 1)
+        if fov[b]:
+            dist[b] = min(dist[b], int(100.0 * r + 0.5))
+    return dist
+
+
+def px4_step(stick, position, velocity, points, p):
+    """``_calculateConstrainedSetpoint`` + ``_adaptSetpointDirection`` (see vsrc...px4)."""
+    sx, sy = _clip_stick(stick)
+    vh = (p.S_c * sx, p.S_c * sy)
+    dist = px4_bins(position, points, p)
+    n, inc = p.n_bins, p.INTERNAL_MAP_INCREMENT_DEG
+    length = math.sqrt(vh[0] ** 2 + vh[1] ** 2)
+    if not length > 0.001:
+        return np.array(vh)
+    dx, dy = vh[0] / length, vh[1] / length
+    vel_max = length
+    min_cm = int(100.0 * p.sensor_min_distance + 0.5) if p.sensor_min_distance > 0 else 0
+    min_keep = max(min_cm / 100.0, p.CP_DIST)
+    deg = math.atan2(dy, dx) * (180.0 / math.pi)
+    if deg < 0.0:
+        deg += 360.0
+    sp = min(int(math.floor(deg / inc)), n - 1)
+    # guidance toward free bins
+    g = int(math.floor(p.CP_GUIDE_ANG / inc))
+    best, new_sp = 9999.0, sp
+    for i in range(sp - g, sp + g + 1):
+        mean = 0.0
+        for j in range(i - 1, i + 2):
+            dj = dist[j % n]
+            mean += p.CP_DIST * 100.0 if dj == UINT16_MAX else float(dj)
+        mean = mean / 3.0
+        cost = p.CP_DIST * 50.0 * abs(i - sp) - mean - float(dist[i % n])
+        if cost < best and dist[i % n] != UINT16_MAX:
+            best, new_sp = cost, i % n
+    if new_sp != sp:
+        ang = (new_sp * inc) * (math.pi / 180.0)
+        dx, dy = math.cos(ang), math.sin(ang)
+        sp = new_sp
+    for i in range(n):
+        ang = (i * inc) * (math.pi / 180.0)
+        bx, by = math.cos(ang), math.sin(ang)
+        if min_cm < dist[i] < UINT16_MAX:
+            if dx * bx + dy * by > 0.0:
+                vpar = max(0.0, velocity[0] * bx + velocity[1] * by)
+                stop = max(0.0, dist[i] * 0.01 - min_keep - vpar * p.CP_DELAY)
+                limit = min(
+                    p.MPC_XY_P * stop,
+                    px4_max_speed_from_distance(p.MPC_JERK_MAX, p.MPC_ACC_HOR, stop, 0.0),
+                )
+                proj = bx * dx + by * dy
+                v_bin = limit / proj if proj > 0.01 else vel_max
+                if v_bin >= 0.0:
+                    vel_max = min(vel_max, v_bin)
+        elif dist[i] == UINT16_MAX and i == sp and not p.CP_GO_NO_DATA:
+            vel_max = 0.0
+    if not any(d < UINT16_MAX for d in dist):
+        vel_max = 0.0
+    return np.array([dx * vel_max, dy * vel_max])
+
+
+# ------------------------------------------------------------------------- AP-AVOID
+def _is_zero(x):
+    return abs(x) < FLT_EPSILON
+
+
+def _is_pos(x):
+    return x >= FLT_EPSILON
+
+
+def _is_neg(x):
+    return x <= -FLT_EPSILON
+
+
+def ap_sqrt_controller(error, p, lim, dt):
+    if _is_neg(lim) or _is_zero(lim):
+        c = error * p
+    elif _is_zero(p):
+        c = (
+            math.sqrt(max(0.0, 2.0 * lim * error))
+            if _is_pos(error)
+            else (-math.sqrt(max(0.0, 2.0 * lim * -error)) if _is_neg(error) else 0.0)
+        )
+    else:
+        ld = lim / (p * p)
+        if error > ld:
+            c = math.sqrt(max(0.0, 2.0 * lim * (error - ld / 2.0)))
+        elif error < -ld:
+            c = -math.sqrt(max(0.0, 2.0 * lim * (-error - ld / 2.0)))
+        else:
+            c = error * p
+    if _is_pos(dt):
+        return min(max(c, -abs(error) / dt), abs(error) / dt)
+    return c
+
+
+def ap_max_speed(kP, accel, distance, dt):
+    if _is_zero(kP):
+        return math.sqrt(max(0.0, 2.0 * distance * accel))
+    return ap_sqrt_controller(distance, kP, accel, dt)
+
+
+def ap_stopping_distance(kP, accel, speed):
+    if accel <= 0.0 or _is_zero(speed):
+        return 0.0
+    if kP <= 0.0:
+        return 0.5 * speed * speed / accel
+    if speed < accel / kP:
+        return speed / kP
+    return accel / (2.0 * kP * kP) + speed * speed / (2.0 * accel)
+
+
+def _closest_on_segment(a, b, pt):
+    lx, ly = b[0] - a[0], b[1] - a[1]
+    ln = math.sqrt(lx * lx + ly * ly)
+    if _is_zero(ln):
+        return (0.0, 0.0)
+    s = 1.0 / ln
+    dot = (lx * s) * (pt[0] - a[0]) * s + (ly * s) * (pt[1] - a[1]) * s
+    dot = min(max(dot, 0.0), 1.0)
+    return (lx * dot + a[0], ly * dot + a[1])
+
+
+def ap_boundary(position, points, p):
+    """Sectors, boundary points [cm] and obstacles [cm] (None = invalid)."""
+    dist, valid = [math.inf] * 8, [False] * 8
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - position[0], qy - position[1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if not (p.sensor_min_distance < r < p.sensor_max_distance):
+            continue
+        deg = math.atan2(dy, dx) * (180.0 / math.pi) + 22.5
+        while deg < 0.0:
+            deg += 360.0
+        while deg >= 360.0:
+            deg -= 360.0
+        s = min(int(deg / 45.0), 7)
+        dist[s] = min(dist[s], r)
+        valid[s] = True
+
+    def edge(s, d):
+        a = (s * 45.0 + 22.5) * (math.pi / 180.0)
+        return (100.0 * math.cos(a) * d, 100.0 * math.sin(a) * d)
+
+    dmin, ddef = p.PROXIMITY_BOUNDARY_DIST_MIN, p.PROXIMITY_BOUNDARY_DIST_DEFAULT
+    bnd = [edge(s, ddef) for s in range(8)]
+    for s in range(8):
+        if not valid[s]:
+            continue
+        nxt, prv = (s + 1) % 8, (s + 7) % 8
+        cands = [dist[k] for k in (s, nxt) if valid[k]]
+        shortest = max(min(cands), dmin)
+        bnd[s] = edge(s, shortest)
+        if not valid[nxt]:
+            bnd[nxt] = edge(nxt, shortest)
+        shortest = min(dist[k] for k in (prv, s) if valid[k])
+        bnd[prv] = edge(prv, shortest)
+        if not valid[(prv + 7) % 8]:
+            bnd[(prv + 7) % 8] = edge((prv + 7) % 8, shortest)
+    obstacles = []
+    for s in range(8):
+        if valid[s] or valid[(s + 1) % 8] or valid[(s + 2) % 8]:
+            obstacles.append(_closest_on_segment(bnd[(s + 1) % 8], bnd[s], (0.0, 0.0)))
+        else:
+            obstacles.append(None)
+    return dist, valid, bnd, obstacles
+
+
+def ap_step(stick, position, velocity, points, p):
+    """``adjust_velocity`` with the proximity path only, slide behaviour (AVOID_BEHAVE 0)."""
+    assert p.AVOID_BEHAVE == 0, "the reference transcribes slide only"
+    sx, sy = _clip_stick(stick)
+    _, _, _, obstacles = ap_boundary(position, points, p)
+    kP, dt = p.PSC_POSXY_P, p.dt
+    accel = min(p.accel * 100.0, p.AC_AVOID_ACCEL_CMSS_MAX * 100.0)
+    margin = max(p.AVOID_MARGIN * 100.0, 0.0)
+    v = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
+    desired_zero = _is_zero(v[0]) and _is_zero(v[1])
+    quads = [[0.0, 0.0] for _ in range(4)]
+    for o in obstacles:
+        if o is None:
+            continue
+        d = math.sqrt(o[0] ** 2 + o[1] ** 2)
+        if _is_zero(d):
+            continue
+        if _is_neg(d - margin) and margin - d > max(0.0, p.AVOID_BACKUP_DZ) * 100.0:
+            back = ap_max_speed(kP, 0.4 * accel, abs(margin - d), dt)
+            bx, by = -o[0] / d * back, -o[1] / d * back
+            if not (_is_zero(bx) and _is_zero(by)):
+                if _is_pos(bx) and _is_pos(by):
+                    quads[0] = [max(quads[0][0], bx), max(quads[0][1], by)]
+                if _is_neg(bx) and _is_pos(by):
+                    quads[1] = [min(quads[1][0], bx), max(quads[1][1], by)]
+                if _is_neg(bx) and _is_neg(by):
+                    quads[2] = [min(quads[2][0], bx), min(quads[2][1], by)]
+                if _is_pos(bx) and _is_neg(by):
+                    quads[3] = [max(quads[3][0], bx), min(quads[3][1], by)]
+        if desired_zero or (_is_zero(v[0]) and _is_zero(v[1])):
+            continue
+        # limit_velocity_3D -> limit_velocity_2D
+        nx, ny = o[0] / d, o[1] / d
+        max_speed = ap_max_speed(kP, accel, max(d - margin, 0.0), dt)
+        speed = v[0] * nx + v[1] * ny
+        if speed > max_speed:
+            v = [v[0] + nx * (max_speed - speed), v[1] + ny * (max_speed - speed)]
+    bk = [sum(q[0] for q in quads), sum(q[1] for q in quads)]
+    mb = p.AVOID_BACKUP_SPD * 100.0
+    if not (_is_zero(bk[0]) and _is_zero(bk[1])) and _is_pos(mb):
+        n = math.sqrt(bk[0] ** 2 + bk[1] ** 2)
+        if n > mb:
+            bk = [bk[0] * mb / n, bk[1] * mb / n]
+        for a in range(2):
+            if not _is_zero(bk[a]):
+                v[a] = max(v[a], bk[a]) if _is_pos(bk[a]) else min(v[a], bk[a])
+    return np.array([v[0] * 0.01, v[1] * 0.01])
+
+
+# -------------------------------------------------------------------------- NAV2-CM
+def nav2_inside_polygon(px, py, poly):
+    res = False
+    i = len(poly) - 1
+    for j in range(len(poly)):
+        if (py <= poly[i][1]) == (py > poly[j][1]):
+            x_inter = poly[i][0] + (py - poly[i][1]) * (poly[j][0] - poly[i][0]) / (
+                poly[j][1] - poly[i][1]
+            )
+            if x_inter > px:
+                res = not res
+        i = j
+    return res
+
+
+def nav2_step(stick, position, velocity, points, p):
+    sx, sy = _clip_stick(stick)
+    vh = (p.S_c * sx, p.S_c * sy)
+    speed = math.sqrt(vh[0] ** 2 + vh[1] ** 2)
+    c, s = (vh[0] / speed, vh[1] / speed) if speed > 0.0 else (1.0, 0.0)
+    base = []
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - position[0], qy - position[1]
+        if math.isfinite(dx) and math.isfinite(dy):
+            base.append((dx * c + dy * s, -dx * s + dy * c))
+    vel = (speed, 0.0)
+    req = vel
+    stopped = False
+    for name in p.polygons:
+        if stopped:
+            break
+        if name == "PolygonStop":
+            n_in = sum(nav2_inside_polygon(x, y, p.PolygonStop_points) for x, y in base)
+            if n_in >= p.PolygonStop_min_points:
+                req, stopped = (0.0, 0.0), True
+        elif name == "PolygonSlow":
+            n_in = sum(nav2_inside_polygon(x, y, p.PolygonSlow_points) for x, y in base)
+            if n_in >= p.PolygonSlow_min_points:
+                safe = (
+                    vel[0] * p.PolygonSlow_slowdown_ratio,
+                    vel[1] * p.PolygonSlow_slowdown_ratio,
+                )
+                if safe[0] ** 2 + safe[1] ** 2 < req[0] ** 2 + req[1] ** 2:
+                    req = safe
+        else:
+            t = nav2_collision_time(base, vel, p)
+            if t >= 0.0:
+                ratio = t / p.FootprintApproach_time_before_collision
+                safe = (vel[0] * ratio, vel[1] * ratio)
+                if safe[0] ** 2 + safe[1] ** 2 < req[0] ** 2 + req[1] ** 2:
+                    req = safe
+    return np.array([req[0] * c - req[1] * s, req[0] * s + req[1] * c])
+
+
+def nav2_collision_time(base, vel, p):
+    """``Polygon::getCollisionTime`` for the circular footprint."""
+    r2 = p.FootprintApproach_radius**2
+    m = p.FootprintApproach_min_points
+
+    def count(ox, oy):
+        return sum((x - ox) ** 2 + (y - oy) ** 2 < r2 for x, y in base)
+
+    if sum(x * x + y * y < r2 for x, y in base) >= m:
+        return 0.0
+    pose = [0.0, 0.0]
+    time = 0.0
+    dt = p.FootprintApproach_simulation_time_step
+    while time <= p.FootprintApproach_time_before_collision:
+        pose = [pose[0] + vel[0] * dt, pose[1] + vel[1] * dt]
+        if count(*pose) >= m:
+            return time
+        time += dt
+    return -1.0
+
+
+# ---------------------------------------------------------------------------- SERVO
+def servo_step(stick, position, velocity, points, p):
+    sx, sy = _clip_stick(stick)
+    vh = np.array([p.S_c * sx, p.S_c * sy])
+    q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    r = np.hypot(q[:, 0] - position[0], q[:, 1] - position[1])
+    r = r[np.isfinite(r)]
+    if not p.check_collisions or r.size == 0:
+        return vh
+    d = r.min() - p.robot_radius
+    thr = p.scene_collision_proximity_threshold
+    if d <= 0.0:
+        scale = 0.0
+    elif d < thr:
+        scale = math.exp((-math.log(0.001) / thr) * (d - thr))
+    else:
+        scale = 1.0
+    return scale * vh
+
+
+# ------------------------------------------------------------------------------ CBF
+def cbf_point_bounds(position, velocity, points, p):
+    """Each point's own barrier constraint ``n̂·u ≤ b(q)``: arrays (N, 2) and (N,)."""
+    a_b = p.alpha_brake * p.a_max
+    normals, bounds = [], []
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - position[0], qy - position[1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if not (0.0 < r < math.inf):
+            continue
+        n = (dx / r, dy / r)
+        vn = max(0.0, velocity[0] * n[0] + velocity[1] * n[1])
+        normals.append(n)
+        bounds.append(math.sqrt(2.0 * a_b * max(0.0, r - p.robot_radius - p.tau * vn - p.delta)))
+    return np.array(normals).reshape(-1, 2), np.array(bounds)
+
+
+def cbf_constraints(position, velocity, points, p):
+    """The reduced sector constraints (before pruning): G (M, 2), h (M,)."""
+    S = p.n_sectors
+    width = 2.0 * math.pi / S
+    dmin = [math.inf] * S
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - position[0], qy - position[1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if not r < math.inf:
+            continue
+        ang = math.atan2(dy, dx)
+        if ang < 0.0:
+            ang += 2.0 * math.pi
+        k = min(int(math.floor(ang / width)), S - 1)
+        dmin[k] = min(dmin[k], r - p.robot_radius)
+    vx, vy = velocity
+    speed = math.sqrt(vx * vx + vy * vy)
+    vang = math.atan2(vy, vx)
+    if vang < 0.0:
+        vang += 2.0 * math.pi
+    b = []
+    for k in range(S):
+        if dmin[k] == math.inf:
+            b.append(math.inf)
+            continue
+        a0, a1 = k * width, (k + 1) * width
+        if speed > 0.0 and a0 <= vang < a1:
+            vn = speed
+        else:
+            vn = max(vx * math.cos(a0) + vy * math.sin(a0), vx * math.cos(a1) + vy * math.sin(a1))
+        vn = max(vn, 0.0)
+        b.append(
+            math.sqrt(2.0 * p.alpha_brake * p.a_max * max(0.0, dmin[k] - p.tau * vn - p.delta))
+        )
+    G, h = [], []
+    for k in range(S):
+        bk = min(b[k], b[(k - 1) % S])
+        if bk < math.inf:
+            G.append((math.cos(k * width), math.sin(k * width)))
+            h.append(bk)
+    for k in range(S):
+        if b[k] < math.inf:
+            G.append((math.cos((k + 0.5) * width), math.sin((k + 0.5) * width)))
+            h.append(b[k] * math.cos(width / 2.0))
+    return np.array(G).reshape(-1, 2), np.array(h)
+
+
+def qp_exact(target, G, h, tol=1e-12):
+    """``argmin |u − target|`` s.t. ``G u ≤ h`` by enumerating active sets of size ≤ 2."""
+    target = np.asarray(target, dtype=np.float64)
+    if G.shape[0] == 0 or np.all(G @ target <= h + tol):
+        return target
+    best, best_cost = None, math.inf
+    candidates = []
+    for i in range(G.shape[0]):  # one active constraint: project onto its line
+        g = G[i]
+        candidates.append(target - (g @ target - h[i]) / (g @ g) * g)
+    for i, j in itertools.combinations(range(G.shape[0]), 2):  # two: their corner
+        A = G[[i, j]]
+        if abs(np.linalg.det(A)) > 1e-12:
+            candidates.append(np.linalg.solve(A, h[[i, j]]))
+    for u in candidates:
+        if np.all(G @ u <= h + 1e-9):
+            cost = float(np.sum((u - target) ** 2))
+            if cost < best_cost:
+                best, best_cost = u, cost
+    return best
+
+
+def cbf_step(stick, position, velocity, points, p):
+    sx, sy = _clip_stick(stick)
+    vh = np.array([p.S_c * sx, p.S_c * sy])
+    if not np.any(vh):
+        return np.zeros(2)
+    G, h = cbf_constraints(position, velocity, points, p)
+    return qp_exact(vh, G, h)
