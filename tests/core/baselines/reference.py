@@ -22,6 +22,27 @@ def _clip_stick(stick):
     return [min(1.0, max(-1.0, float(s))) for s in stick]
 
 
+def boundary_vectors(angles_deg):
+    a = [math.radians(x) for x in angles_deg]
+    return [math.cos(x) for x in a], [math.sin(x) for x in a]
+
+
+def quadrant_bin(dx, dy, bcos, bsin):
+    """The angular bin rule of the kernels: exact quadrant, then count the boundary
+    directions inside it that (dx, dy) is counter-clockwise of (cross product >= 0)."""
+    if dx > 0.0 and dy >= 0.0:
+        q, x, y = 0, dx, dy
+    elif dx <= 0.0 and dy > 0.0:
+        q, x, y = 1, dy, -dx
+    elif dx < 0.0 and dy <= 0.0:
+        q, x, y = 2, -dx, -dy
+    elif dx >= 0.0 and dy < 0.0:
+        q, x, y = 3, -dy, dx
+    else:
+        return 0, 0
+    return q, sum(bc * y - bs * x >= 0.0 for bc, bs in zip(bcos, bsin, strict=True))
+
+
 def _finite_points(points):
     q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     return [(float(x), float(y)) for x, y in q]
@@ -46,10 +67,8 @@ def px4_bins(position, points, p):
         r = math.sqrt(dx * dx + dy * dy)
         if not (p.sensor_min_distance < r < p.sensor_max_distance):
             continue
-        deg = math.atan2(dy, dx) * (180.0 / math.pi)
-        if deg < 0.0:
-            deg += 360.0
-        b = min(int(math.floor(deg / inc)), n - 1)
+        q, c = quadrant_bin(dx, dy, *boundary_vectors([j * inc for j in range(1, n // 4)]))
+        b = q * (n // 4) + c  # floor(bearing / inc)
         if fov[b]:
             dist[b] = min(dist[b], int(100.0 * r + 0.5))
     return dist
@@ -180,12 +199,8 @@ def ap_boundary(position, points, p):
         r = math.sqrt(dx * dx + dy * dy)
         if not (p.sensor_min_distance < r < p.sensor_max_distance):
             continue
-        deg = math.atan2(dy, dx) * (180.0 / math.pi) + 22.5
-        while deg < 0.0:
-            deg += 360.0
-        while deg >= 360.0:
-            deg -= 360.0
-        s = min(int(deg / 45.0), 7)
+        q, c = quadrant_bin(dx, dy, *boundary_vectors([22.5, 67.5]))
+        s = (2 * q + c) % 8  # floor((bearing + 22.5°) / 45°)
         dist[s] = min(dist[s], r)
         valid[s] = True
 
@@ -388,10 +403,8 @@ def cbf_constraints(position, velocity, points, p):
         r = math.sqrt(dx * dx + dy * dy)
         if not r < math.inf:
             continue
-        ang = math.atan2(dy, dx)
-        if ang < 0.0:
-            ang += 2.0 * math.pi
-        k = min(int(math.floor(ang / width)), S - 1)
+        q, c = quadrant_bin(dx, dy, *boundary_vectors([j * 360.0 / S for j in range(1, S // 4)]))
+        k = q * (S // 4) + c  # floor(bearing / width)
         dmin[k] = min(dmin[k], r - p.robot_radius)
     vx, vy = velocity
     speed = math.sqrt(vx * vx + vy * vy)

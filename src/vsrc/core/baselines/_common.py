@@ -6,10 +6,12 @@ import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+from numba import njit
 
 from vsrc.core.index import as_points
+from vsrc.core.law import as_vector
 
-__all__ = ["Diagnostics", "check_fields", "prepare"]
+__all__ = ["Diagnostics", "boundary_vectors", "check_fields", "prepare", "quadrant_bin"]
 
 S_C_DEFAULT = 5.0
 """The stick gain of this robot [m/s per unit stick] (paper Table I, ``Params().S_c``)."""
@@ -59,23 +61,46 @@ def prepare(stick, position, velocity, points):
     job is to not pass them); non-finite *points* are kept here and skipped by
     the kernels (a bad LIDAR return is not seen).
     """
-    sx, sy = _pair(stick, "stick")
+    sx, sy = as_vector(stick, "stick")
     sx = min(1.0, max(-1.0, sx))
     sy = min(1.0, max(-1.0, sy))
-    px, py = _pair(position, "position")
-    vx, vy = _pair(velocity, "velocity")
+    px, py = as_vector(position, "position")
+    vx, vy = as_vector(velocity, "velocity")
     q = as_points(points, "points")
     return sx, sy, px, py, vx, vy, q
 
 
-def _pair(value, name):
-    a = np.asarray(value, dtype=np.float64)
-    if a.shape != (2,):
-        raise ValueError(f"{name} must have shape (2,), got shape {a.shape}")
-    x, y = float(a[0]), float(a[1])
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValueError(f"{name} must be finite, got [{x}, {y}]")
-    return x, y
+def boundary_vectors(angles_deg) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (cos, sin) of bin boundaries inside the first quadrant [deg]."""
+    a = np.array([math.radians(x) for x in angles_deg], dtype=np.float64)
+    return np.array([math.cos(x) for x in a]), np.array([math.sin(x) for x in a])
+
+
+@njit(cache=True, inline="always")
+def quadrant_bin(dx, dy, bcos, bsin):
+    """Angular bin of the direction (dx, dy) without atan2: ``(quadrant, c)``.
+
+    The quadrant is exact (signs): 0 for ``dx > 0, dy >= 0``, then counter-clockwise
+    (the direction (0, 0) gives quadrant 0). The direction is turned into the first
+    quadrant by an exact swap and sign change, and ``c`` counts the boundary
+    vectors ``(bcos[j], bsin[j])`` it is counter-clockwise of or on (``cross >= 0``).
+    The bin of angle θ is then ``quadrant·per_quadrant + c``: the same as
+    ``floor(θ / width)`` except for directions within rounding of a boundary.
+    """
+    if dx > 0.0 and dy >= 0.0:
+        q, x, y = 0, dx, dy
+    elif dx <= 0.0 and dy > 0.0:
+        q, x, y = 1, dy, -dx
+    elif dx < 0.0 and dy <= 0.0:
+        q, x, y = 2, -dx, -dy
+    elif dx >= 0.0 and dy < 0.0:
+        q, x, y = 3, -dy, dx
+    else:
+        return 0, 0
+    c = 0
+    for j in range(bcos.shape[0]):
+        c += bcos[j] * y - bsin[j] * x >= 0.0
+    return q, c
 
 
 def check_fields(obj, rules: dict) -> None:

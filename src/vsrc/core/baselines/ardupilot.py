@@ -72,13 +72,22 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vsrc.core.baselines._common import Diagnostics, check_fields, prepare, speed_scale
+from vsrc.core.baselines._common import (
+    Diagnostics,
+    boundary_vectors,
+    check_fields,
+    prepare,
+    quadrant_bin,
+    speed_scale,
+)
 
 __all__ = ["APParams", "step"]
 
 FLT_EPSILON = 1.1920928955078125e-07
 NS = 8  # PROXIMITY_NUM_SECTORS
 SECTOR_DEG = 45.0
+
+BCOS, BSIN = boundary_vectors([22.5, 67.5])  # sector edges inside the first quadrant
 
 _VX, _VY, _BACKING, _BX, _BY, _LIM, _LIMD, _NVALID = range(8)
 _N_OUT = 8
@@ -328,7 +337,11 @@ def _quadrant(bx, by, q):
 
 @njit(cache=True, error_model="numpy")
 def fill_sectors(dist, valid, px, py, pts, min_d, max_d):
-    """Nearest range per 45° sector [m] (``get_face`` + the backends' min per sector)."""
+    """Nearest range per 45° sector [m] (``get_face`` + the backends' min per sector).
+
+    ``get_face``'s ``wrap_360(yaw + 22.5) / 45`` is found without atan2 by
+    :func:`quadrant_bin` against the edges at 22.5° and 67.5°.
+    """
     for s in range(NS):
         dist[s] = math.inf
         valid[s] = False
@@ -338,14 +351,8 @@ def fill_sectors(dist, valid, px, py, pts, min_d, max_d):
         r = math.sqrt(dx * dx + dy * dy)
         if not (r > min_d) or not (r < max_d):
             continue
-        deg = math.atan2(dy, dx) * (180.0 / math.pi) + SECTOR_DEG * 0.5
-        while deg < 0.0:
-            deg += 360.0
-        while deg >= 360.0:
-            deg -= 360.0
-        s = np.int64(deg / SECTOR_DEG)
-        if s >= NS:
-            s = NS - 1
+        q, c = quadrant_bin(dx, dy, BCOS, BSIN)  # sector = floor((θ + 22.5°) / 45°)
+        s = (2 * q + c) % NS
         if r < dist[s]:
             dist[s] = r
         valid[s] = True

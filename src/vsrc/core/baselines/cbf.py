@@ -54,10 +54,11 @@ with ``μ = sin(Δ/2 − φ)/sin(Δ/2)``, ``λ = sin φ/sin(Δ/2)`` (both ≥ 0)
 point's constraint holds: the reduction only removes commands, never admits an
 unsafe one; it costs at most a factor ``cos(Δ/2)`` = 0.981 on the bound toward a
 sector centre. All bounds are ≥ 0, so ``u = 0`` is always feasible.
-Then a constraint with bound ``≥ 2|V_H|`` is dropped: the QP's solution ``u*``
-satisfies ``|u* − V_H| ≤ |0 − V_H|``, so ``|u*| ≤ 2|V_H|``, and such a constraint
-holds at the solution of the problem without it (which is then also the
-solution with it) — dropping it changes nothing. At most ``2·n_sectors`` = 32
+Then a constraint with bound ``≥ |V_H|`` is dropped: the QP's solution is the
+Euclidean projection of ``V_H`` onto a convex set that contains 0, and projection
+is 1-Lipschitz, so ``|u*| = |P(V_H) − P(0)| ≤ |V_H|``; such a constraint holds at
+the solution of the problem without it (which is then also the solution with it)
+— dropping it changes nothing. At most ``2·n_sectors`` = 32
 constraints remain, usually far fewer.
 
 The QP solver
@@ -81,7 +82,14 @@ import daqp
 import numpy as np
 from numba import njit
 
-from vsrc.core.baselines._common import Diagnostics, check_fields, prepare, speed_scale
+from vsrc.core.baselines._common import (
+    Diagnostics,
+    boundary_vectors,
+    check_fields,
+    prepare,
+    quadrant_bin,
+    speed_scale,
+)
 
 __all__ = ["CBFParams", "constraints", "step"]
 
@@ -106,7 +114,7 @@ class CBFParams:
     delta : float
         Discretisation margin [m], ``>= a_max·dt²`` (0.005).
     n_sectors : int
-        Angular sectors for the reduction, ``>= 3`` (16).
+        Angular sectors for the reduction, a multiple of 4 (16).
     S_c : float
         Stick gain [m/s per unit stick] (5).
     """
@@ -121,8 +129,8 @@ class CBFParams:
 
     def __post_init__(self) -> None:
         n = self.n_sectors
-        if isinstance(n, bool) or not isinstance(n, int) or n < 3:
-            raise ValueError(f"CBFParams.n_sectors must be an integer >= 3, got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 4 or n % 4:
+            raise ValueError(f"CBFParams.n_sectors must be a multiple of 4, >= 4, got {n!r}")
         object.__setattr__(self, "n_sectors", 3.0)
         check_fields(self, _RULES)
         object.__setattr__(self, "n_sectors", int(n))
@@ -140,8 +148,12 @@ _RULES = {
 
 
 @njit(cache=True, error_model="numpy")
-def sector_bounds(dmin, px, py, vx, vy, pts, R, a_b, tau, delta, b):
-    """Per-sector nearest clearance ``dmin`` and bound ``b`` (inf: empty sector)."""
+def sector_bounds(dmin, px, py, vx, vy, pts, bcos, bsin, R, a_b, tau, delta, b):
+    """Per-sector nearest clearance ``dmin`` and bound ``b`` (inf: empty sector).
+
+    The sector of a point is ``floor(θ / Δ)``, found without atan2 by
+    :func:`quadrant_bin` (exact but for bearings within rounding of an edge).
+    """
     S = dmin.shape[0]
     width = 2.0 * math.pi / S
     for k in range(S):
@@ -152,12 +164,8 @@ def sector_bounds(dmin, px, py, vx, vy, pts, R, a_b, tau, delta, b):
         r = math.sqrt(dx * dx + dy * dy)
         if not (r < math.inf):  # NaN or inf: not seen
             continue
-        ang = math.atan2(dy, dx)
-        if ang < 0.0:
-            ang += 2.0 * math.pi
-        k = np.int64(math.floor(ang / width))
-        if k >= S:
-            k = S - 1
+        q, c = quadrant_bin(dx, dy, bcos, bsin)
+        k = q * (S // 4) + c
         d = r - R
         if d < dmin[k]:
             dmin[k] = d
@@ -207,6 +215,19 @@ def assemble(G, h, ids, b, U):
     return m
 
 
+@njit(cache=True, error_model="numpy")
+def build(G, h, ids, dmin, b, px, py, vx, vy, pts, bcos, bsin, R, a_b, tau, delta, vhx, vhy, U):
+    """Sector bounds, the pruned half-planes, and whether ``V_H`` already meets them."""
+    sector_bounds(dmin, px, py, vx, vy, pts, bcos, bsin, R, a_b, tau, delta, b)
+    m = assemble(G, h, ids, b, U)
+    free = True
+    for i in range(m):
+        if G[i, 0] * vhx + G[i, 1] * vhy > h[i]:
+            free = False
+            break
+    return m, free
+
+
 _DEFAULT = CBFParams()
 _BUFS: dict = {}
 
@@ -214,7 +235,9 @@ _BUFS: dict = {}
 def _buffers(S):
     got = _BUFS.get(S)
     if got is None:
+        w = 360.0 / S
         got = (
+            *boundary_vectors([j * w for j in range(1, S // 4)]),
             np.empty(S),
             np.empty(S),
             np.empty((2 * S, 2)),
@@ -239,12 +262,11 @@ def constraints(stick, position, velocity, points, params: CBFParams | None = No
     p = _DEFAULT if params is None else params
     sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
     S = p.n_sectors
-    dmin, b, G, h, ids, lo, sense = _buffers(S)
-    sector_bounds(
-        dmin, px, py, vx, vy, q, p.robot_radius, p.alpha_brake * p.a_max, p.tau, p.delta, b
-    )
+    bcos, bsin, dmin, b, G, h, ids, lo, sense = _buffers(S)
+    a_b = p.alpha_brake * p.a_max
+    sector_bounds(dmin, px, py, vx, vy, q, bcos, bsin, p.robot_radius, a_b, p.tau, p.delta, b)
     vh = np.array([p.S_c * sx, p.S_c * sy])
-    U = 2.0 * math.hypot(vh[0], vh[1])
+    U = math.hypot(vh[0], vh[1])
     m = assemble(G, h, ids, b, U)
     return vh, G[:m].copy(), h[:m].copy(), ids[:m].copy(), dmin.copy(), b.copy()
 
@@ -267,40 +289,52 @@ def step(stick, position, velocity, points, params: CBFParams | None = None):
         raise ValueError(f"params must be a CBFParams, got {type(p).__name__}")
     sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
     S = p.n_sectors
-    dmin, b, G, h, ids, lo, sense = _buffers(S)
-    sector_bounds(
-        dmin, px, py, vx, vy, q, p.robot_radius, p.alpha_brake * p.a_max, p.tau, p.delta, b
-    )
+    bcos, bsin, dmin, b, G, h, ids, lo, sense = _buffers(S)
     vhx, vhy = p.S_c * sx, p.S_c * sy
-    U = 2.0 * math.hypot(vhx, vhy)
-    m = assemble(G, h, ids, b, U)
+    U = math.hypot(vhx, vhy)
+    m, free = build(
+        G,
+        h,
+        ids,
+        dmin,
+        b,
+        px,
+        py,
+        vx,
+        vy,
+        q,
+        bcos,
+        bsin,
+        p.robot_radius,
+        p.alpha_brake * p.a_max,
+        p.tau,
+        p.delta,
+        vhx,
+        vhy,
+        U,
+    )
     active = []
     if U == 0.0:
         u = np.zeros(2)
         reason = "zero-stick"
-    elif m == 0:
+    elif free:
         u = np.array([vhx, vhy])
         reason = "free"
     else:
         Gm = G[:m]
         hm = h[:m]
-        if np.all(Gm @ np.array([vhx, vhy]) <= hm):
-            u = np.array([vhx, vhy])
-            reason = "free"
+        x, _fval, flag, info = daqp.solve(_H, np.array([-vhx, -vhy]), Gm, hm, lo[:m], sense[:m])
+        if flag < 1:  # cannot happen (u = 0 is feasible); fail safe
+            u = np.zeros(2)
+            reason = "solver-failed"
         else:
-            x, _fval, flag, info = daqp.solve(_H, np.array([-vhx, -vhy]), Gm, hm, lo[:m], sense[:m])
-            if flag < 1:  # cannot happen (u = 0 is feasible); fail safe
-                u = np.zeros(2)
-                reason = "solver-failed"
-            else:
-                u = np.asarray(x, dtype=np.float64)
-                reason = "barrier"
-                lam = np.asarray(info["lam"]) if "lam" in info else None
-                if lam is not None:
-                    active = [int(ids[i]) for i in range(m) if lam[i] > 0.0]
-    if active:
-        k = min(active, key=lambda i: i % S)  # report one active row's sector
-        k = k % S
+            u = np.asarray(x, dtype=np.float64)
+            reason = "barrier"
+            lam = np.asarray(info.get("lam", np.zeros(m)))
+            rows = np.nonzero(lam[:m] > 0.0)[0]
+            active = [int(ids[i]) for i in rows]
+    if active:  # report the sector of the tightest active row
+        k = int(ids[rows[np.argmin(hm[rows])]]) % S
     else:
         k = int(np.argmin(dmin)) if reason == "barrier" else -1
     if k >= 0 and math.isfinite(dmin[k]):

@@ -157,6 +157,23 @@ def point_in_polygon(px, py, poly):
 
 
 @njit(cache=True, error_model="numpy")
+def _count_inside(bx, by, n, poly):
+    """Points of ``bx[:n], by[:n]`` inside ``poly``. A point outside the polygon's
+    band ``[min y, max y]`` fails every edge test of the ray crossing, so it is
+    skipped without changing the count."""
+    ylo = poly[0, 1]
+    yhi = poly[0, 1]
+    for i in range(1, poly.shape[0]):
+        ylo = min(ylo, poly[i, 1])
+        yhi = max(yhi, poly[i, 1])
+    cnt = 0
+    for k in range(n):
+        if ylo <= by[k] <= yhi and point_in_polygon(bx[k], by[k], poly):
+            cnt += 1
+    return cnt
+
+
+@njit(cache=True, error_model="numpy")
 def kernel(
     out,
     bx,
@@ -204,18 +221,12 @@ def kernel(
         if action == 1:
             break
         if kind == 0 and use_stop:
-            cnt = 0
-            for k in range(n):
-                if point_in_polygon(bx[k], by[k], stop_poly):
-                    cnt += 1
+            cnt = _count_inside(bx, by, n, stop_poly)
             if cnt >= stop_min:
                 action = 1
                 req_x, req_y = 0.0, 0.0
         elif kind == 1 and use_slow:
-            cnt = 0
-            for k in range(n):
-                if point_in_polygon(bx[k], by[k], slow_poly):
-                    cnt += 1
+            cnt = _count_inside(bx, by, n, slow_poly)
             if cnt >= slow_min:
                 sx, sy = vel_x * slow_ratio, vel_y * slow_ratio
                 if sx * sx + sy * sy < req_x * req_x + req_y * req_y:
@@ -231,15 +242,26 @@ def kernel(
             if cnt >= app_min:
                 t_hit = 0.0
             else:
+                # Only points with y² < r² can ever be inside: the footprint moves along
+                # x (vel_y = 0, so pose_y stays 0.0 and qy = y exactly), and a sum of
+                # non-negative floats is >= each term. Keep those (exact pruning).
+                cx = np.empty(n)
+                cy = np.empty(n)
+                m = 0
+                for k in range(n):
+                    if by[k] * by[k] < r2:
+                        cx[m] = bx[k]
+                        cy[m] = by[k]
+                        m += 1
                 pose_x, pose_y = 0.0, 0.0
                 time = 0.0
                 while time <= tbc:
                     pose_x = pose_x + vel_x * dt
                     pose_y = pose_y + vel_y * dt
                     cnt = 0
-                    for k in range(n):
-                        qx = bx[k] - pose_x
-                        qy = by[k] - pose_y
+                    for k in range(m):
+                        qx = cx[k] - pose_x
+                        qy = cy[k] - pose_y
                         if qx * qx + qy * qy < r2:
                             cnt += 1
                     if cnt >= app_min:

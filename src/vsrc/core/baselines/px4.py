@@ -70,7 +70,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vsrc.core.baselines._common import Diagnostics, check_fields, prepare, speed_scale
+from vsrc.core.baselines._common import (
+    Diagnostics,
+    boundary_vectors,
+    check_fields,
+    prepare,
+    quadrant_bin,
+    speed_scale,
+)
 
 __all__ = ["PX4Params", "step"]
 
@@ -108,7 +115,7 @@ class PX4Params:
     S_c : float
         Stick gain: setpoint ``S_c·stick`` [m/s per unit stick] (vsrc's 5).
     INTERNAL_MAP_INCREMENT_DEG : float
-        Bin width [deg]; must divide 360 and be >= 5 (10, as in the source).
+        Bin width [deg]; must divide 90 (PX4: 360) and be >= 5 (10, as in the source).
     sensor_min_distance, sensor_max_distance : float
         Sensor range [m] (0 and 8): returns at or below the minimum are discarded,
         bins with nothing within the maximum read ``max + 1 cm``.
@@ -134,14 +141,19 @@ class PX4Params:
     def __post_init__(self) -> None:
         check_fields(self, _RULES)
         inc = self.INTERNAL_MAP_INCREMENT_DEG
-        if abs(360.0 / inc - round(360.0 / inc)) > 1e-9:
-            raise ValueError(f"PX4Params.INTERNAL_MAP_INCREMENT_DEG must divide 360, got {inc}")
+        if abs(90.0 / inc - round(90.0 / inc)) > 1e-9:
+            raise ValueError(f"PX4Params.INTERNAL_MAP_INCREMENT_DEG must divide 90, got {inc}")
         if self.sensor_max_distance <= self.sensor_min_distance:
             raise ValueError("PX4Params.sensor_max_distance must exceed sensor_min_distance")
 
     @property
     def n_bins(self) -> int:
         return int(round(360.0 / self.INTERNAL_MAP_INCREMENT_DEG))
+
+    def boundaries(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors of the bin boundaries inside the first quadrant."""
+        inc = self.INTERNAL_MAP_INCREMENT_DEG
+        return boundary_vectors([j * inc for j in range(1, self.n_bins // 4)])
 
     def fov_mask(self) -> np.ndarray:
         """Which bins are in the sensor's field of view, shape (n_bins,)."""
@@ -185,9 +197,14 @@ def _wrap_bin(i, n):
 
 
 @njit(cache=True, error_model="numpy")
-def fill_bins(dist, px, py, pts, inc, fov, min_d, max_d):
-    """Bin distances [cm]: nearest in-range return per bin (the internal obstacle map)."""
+def fill_bins(dist, px, py, pts, bcos, bsin, fov, min_d, max_d):
+    """Bin distances [cm]: nearest in-range return per bin (the internal obstacle map).
+
+    The bin of a point at bearing θ is ``floor(θ / inc)`` (``_addDistanceSensorData``),
+    found without atan2 by :func:`quadrant_bin`.
+    """
     n = dist.shape[0]
+    per_q = n // 4
     max_cm = np.int64(100.0 * max_d + 0.5)
     for i in range(n):
         dist[i] = max_cm + 1 if fov[i] else UINT16_MAX
@@ -197,12 +214,8 @@ def fill_bins(dist, px, py, pts, inc, fov, min_d, max_d):
         r = math.sqrt(dx * dx + dy * dy)
         if not (r > min_d) or not (r < max_d):  # also skips NaN / inf
             continue
-        deg = math.atan2(dy, dx) * (180.0 / math.pi)
-        if deg < 0.0:
-            deg += 360.0
-        b = np.int64(math.floor(deg / inc))
-        if b >= n:
-            b = n - 1
+        q, c = quadrant_bin(dx, dy, bcos, bsin)
+        b = q * per_q + c
         if not fov[b]:
             continue
         cm = np.int64(100.0 * r + 0.5)
@@ -321,6 +334,8 @@ def constrain(
 def kernel(
     out,
     dist,
+    bcos,
+    bsin,
     vhx,
     vhy,
     px,
@@ -341,7 +356,7 @@ def kernel(
     max_d,
 ):
     """One tick: fill the map from ``pts``, then constrain the setpoint."""
-    fill_bins(dist, px, py, pts, inc, fov, min_d, max_d)
+    fill_bins(dist, px, py, pts, bcos, bsin, fov, min_d, max_d)
     constrain(
         out,
         vhx,
@@ -370,7 +385,12 @@ _CACHE: dict = {}
 def _prepared(params: PX4Params):
     got = _CACHE.get(params)
     if got is None:
-        got = (params.fov_mask(), np.empty(params.n_bins, dtype=np.int64), np.empty(_N_OUT))
+        got = (
+            params.fov_mask(),
+            np.empty(params.n_bins, dtype=np.int64),
+            np.empty(_N_OUT),
+            *params.boundaries(),
+        )
         if len(_CACHE) > 64:
             _CACHE.clear()
         _CACHE[params] = got
@@ -404,11 +424,13 @@ def step(stick, position, velocity, points, params: PX4Params | None = None):
     if not isinstance(p, PX4Params):
         raise ValueError(f"params must be a PX4Params, got {type(p).__name__}")
     sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
-    fov, dist, out = _prepared(p)
+    fov, dist, out, bcos, bsin = _prepared(p)
     vhx, vhy = p.S_c * sx, p.S_c * sy
     kernel(
         out,
         dist,
+        bcos,
+        bsin,
         vhx,
         vhy,
         px,
