@@ -10,7 +10,9 @@ ArduPilot ``libraries/AC_Avoidance/AC_Avoid.cpp`` at commit
 (``AVOID_MARGIN`` 2 m, ``AVOID_BEHAVE`` slide for Copter, ``AVOID_BACKUP_SPD``
 0.75 m/s, ``AVOID_BACKUP_DZ`` 0.1 m, ``AVOID_ACCEL_MAX`` 3 m/s²) and
 ``AC_AVOID_ACCEL_CMSS_MAX`` = 100 cm/s² of ``AC_Avoid.h``; ``sqrt_controller`` of
-``libraries/AP_Math/control.cpp``; the obstacle boundary of
+``libraries/AP_Math/control.cpp``; ``point_on_line_closest_to_other_point``,
+``segment_to_segment_closest_point`` and ``segment_plane_intersect`` of
+``libraries/AP_Math/vector3.cpp``; the obstacle boundary of
 ``libraries/AP_Proximity/AP_Proximity_Boundary_3D.cpp`` (``get_face``,
 ``update_boundary``, ``convert_obstacle_num_to_face``, ``get_obstacle``,
 ``closest_point_from_segment_to_obstacle``) with ``PROXIMITY_BOUNDARY_DIST_MIN``
@@ -250,35 +252,42 @@ def _closest_on_segment(ax, ay, bx, by, px, py):
 
 @njit(cache=True, error_model="numpy")
 def _seg_seg_closest(p1x, p1y, p2x, p2y, p3x, p3y, p4x, p4y):
-    """Point of segment p3–p4 closest to segment p1–p2 (2D)."""
-    # proper intersection first
-    d1x, d1y = p2x - p1x, p2y - p1y
-    d2x, d2y = p4x - p3x, p4y - p3y
-    den = d1x * d2y - d1y * d2x
-    if den != 0.0:
-        t = ((p3x - p1x) * d2y - (p3y - p1y) * d2x) / den
-        u = ((p3x - p1x) * d1y - (p3y - p1y) * d1x) / den
-        if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
-            return p3x + u * d2x, p3y + u * d2y
-    best = math.inf
-    bx, by = p3x, p3y
-    # endpoints of p1-p2 onto p3-p4
-    for k in range(2):
-        qx = p1x if k == 0 else p2x
-        qy = p1y if k == 0 else p2y
-        cx, cy = _closest_on_segment(p3x, p3y, p4x, p4y, qx, qy)
-        dd = (cx - qx) ** 2 + (cy - qy) ** 2
-        if dd < best:
-            best, bx, by = dd, cx, cy
-    # endpoints of p3-p4 onto p1-p2
-    for k in range(2):
-        qx = p3x if k == 0 else p4x
-        qy = p3y if k == 0 else p4y
-        cx, cy = _closest_on_segment(p1x, p1y, p2x, p2y, qx, qy)
-        dd = (cx - qx) ** 2 + (cy - qy) ** 2
-        if dd < best:
-            best, bx, by = dd, qx, qy
-    return bx, by
+    """``Vector3f::segment_to_segment_closest_point`` (AP_Math vector3.cpp, after
+    geomalgorithms.com a07) in 2D: the point of segment p3–p4 closest to p1–p2."""
+    l1x, l1y = p2x - p1x, p2y - p1y
+    l2x, l2y = p4x - p3x, p4y - p3y
+    dfx, dfy = p1x - p3x, p1y - p3y
+    a = l1x * l1x + l1y * l1y
+    b = l1x * l2x + l1y * l2y
+    c = l2x * l2x + l2y * l2y
+    d = l1x * dfx + l1y * dfy
+    e = l2x * dfx + l2y * dfy
+    disc = a * c - b * b
+    sD = disc
+    tD = disc
+    if disc < FLT_EPSILON:
+        sN = 0.0
+        sD = 1.0
+        tN = e
+        tD = c
+    else:
+        sN = b * e - c * d
+        tN = a * e - b * d
+        if sN < 0.0:
+            sN = 0.0
+            tN = e
+            tD = c
+        elif sN > sD:
+            sN = sD
+            tN = e + b
+            tD = c
+    if tN < 0.0:
+        tN = 0.0
+    elif tN > tD:
+        tN = tD
+    # (the source also recomputes sN here; only the point on segment 2 is returned)
+    tc = 0.0 if abs(tN) < FLT_EPSILON else tN / tD
+    return p3x + l2x * tc, p3y + l2y * tc
 
 
 @njit(cache=True, error_model="numpy")
@@ -288,10 +297,10 @@ def _segment_plane_intersect(sx, sy, ex, ey, nx, ny, qx, qy):
     wx, wy = sx - qx, sy - qy
     D = nx * ux + ny * uy
     N = -(nx * wx + ny * wy)
-    if _is_zero(D):
+    if abs(D) < FLT_EPSILON:
         return _is_zero(N)  # segment parallel to the plane: inside it or not at all
     sI = N / D
-    return 0.0 <= sI <= 1.0
+    return not (sI < 0.0 or sI > 1.0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -589,7 +598,7 @@ def step(stick, position, velocity, points, params: APParams | None = None):
     cmd = np.array([out[_VX], out[_VY]])
     lim = int(out[_LIM])
     if lim >= 0:
-        ox, oy = obs[lim, 0], obs[lim, 1]
+        ox, oy = float(obs[lim, 0]), float(obs[lim, 1])
         n = math.hypot(ox, oy)
         ldir = (ox / n, oy / n)
         ldist = float(out[_LIMD])

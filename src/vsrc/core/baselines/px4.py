@@ -455,7 +455,7 @@ def step(stick, position, velocity, points, params: PX4Params | None = None):
     if limbin >= 0:
         ang = math.radians(limbin * p.INTERNAL_MAP_INCREMENT_DEG)
         d = dist[limbin]
-        ldist = math.inf if d == UINT16_MAX else d * 0.01
+        ldist = math.inf if d == UINT16_MAX else float(d) * 0.01
         ldir = (math.cos(ang), math.sin(ang))
     else:
         ldist, ldir = math.inf, (0.0, 0.0)

@@ -136,7 +136,7 @@ def step(stick, position, velocity, points, params: ServoParams | None = None):
         scale, d, bi = 1.0, math.inf, -1
     cmd = np.array([scale * vhx, scale * vhy])
     if bi >= 0:
-        dx, dy = q[bi, 0] - px, q[bi, 1] - py
+        dx, dy = float(q[bi, 0]) - px, float(q[bi, 1]) - py
         n = math.hypot(dx, dy)
         ldir = (dx / n, dy / n) if n > 0 else (0.0, 0.0)
         ldist = n
@@ -148,6 +148,6 @@ def step(stick, position, velocity, points, params: ServoParams | None = None):
         limiting_distance=ldist if scale < 1.0 else math.inf,
         limiting_direction=ldir if scale < 1.0 else (0.0, 0.0),
         reason=reason,
-        extra={"collision_velocity_scale": scale, "clearance": d},
+        extra={"collision_velocity_scale": float(scale), "clearance": float(d)},
     )
     return cmd, diag
