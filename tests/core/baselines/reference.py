@@ -232,18 +232,61 @@ def ap_boundary(position, points, p):
     return dist, valid, bnd, obstacles
 
 
+def ap_segment_to_segment_closest_point(s1, e1, s2, e2):
+    """``Vector3f::segment_to_segment_closest_point``: the point of s2–e2 nearest s1–e1."""
+    l1 = (e1[0] - s1[0], e1[1] - s1[1])
+    l2 = (e2[0] - s2[0], e2[1] - s2[1])
+    df = (s1[0] - s2[0], s1[1] - s2[1])
+    a = l1[0] * l1[0] + l1[1] * l1[1]
+    b = l1[0] * l2[0] + l1[1] * l2[1]
+    c = l2[0] * l2[0] + l2[1] * l2[1]
+    d = l1[0] * df[0] + l1[1] * df[1]
+    e = l2[0] * df[0] + l2[1] * df[1]
+    disc = a * c - b * b
+    sD = tD = disc
+    if disc < FLT_EPSILON:
+        sN, sD, tN, tD = 0.0, 1.0, e, c
+    else:
+        sN, tN = b * e - c * d, a * e - b * d
+        if sN < 0.0:
+            sN, tN, tD = 0.0, e, c
+        elif sN > sD:
+            sN, tN, tD = sD, e + b, c
+    if tN < 0.0:
+        tN = 0.0
+    elif tN > tD:
+        tN = tD
+    tc = 0.0 if abs(tN) < FLT_EPSILON else tN / tD
+    return (s2[0] + l2[0] * tc, s2[1] + l2[1] * tc)
+
+
+def ap_segment_plane_intersect(start, end, normal, point):
+    u = (end[0] - start[0], end[1] - start[1])
+    w = (start[0] - point[0], start[1] - point[1])
+    D = normal[0] * u[0] + normal[1] * u[1]
+    N = -(normal[0] * w[0] + normal[1] * w[1])
+    if abs(D) < FLT_EPSILON:
+        return _is_zero(N)
+    sI = N / D
+    return not (sI < 0.0 or sI > 1.0)
+
+
 def ap_step(stick, position, velocity, points, p):
-    """``adjust_velocity`` with the proximity path only, slide behaviour (AVOID_BEHAVE 0)."""
-    assert p.AVOID_BEHAVE == 0, "the reference transcribes slide only"
+    """``adjust_velocity`` with the proximity path only (slide or stop)."""
     sx, sy = _clip_stick(stick)
-    _, _, _, obstacles = ap_boundary(position, points, p)
+    _, _, bnd, obstacles = ap_boundary(position, points, p)
     kP, dt = p.PSC_POSXY_P, p.dt
     accel = min(p.accel * 100.0, p.AC_AVOID_ACCEL_CMSS_MAX * 100.0)
     margin = max(p.AVOID_MARGIN * 100.0, 0.0)
     v = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
     desired_zero = _is_zero(v[0]) and _is_zero(v[1])
+    stop_pt = (0.0, 0.0)
+    if not desired_zero:
+        speed = math.sqrt(v[0] ** 2 + v[1] ** 2)
+        f = (2.0 + margin + ap_stopping_distance(kP, accel, speed)) / speed
+        stop_pt = (v[0] * f, v[1] * f)
     quads = [[0.0, 0.0] for _ in range(4)]
-    for o in obstacles:
+    for i, o in enumerate(obstacles):
         if o is None:
             continue
         d = math.sqrt(o[0] ** 2 + o[1] ** 2)
@@ -261,14 +304,20 @@ def ap_step(stick, position, velocity, points, p):
                     quads[2] = [min(quads[2][0], bx), min(quads[2][1], by)]
                 if _is_pos(bx) and _is_neg(by):
                     quads[3] = [max(quads[3][0], bx), min(quads[3][1], by)]
-        if desired_zero or (_is_zero(v[0]) and _is_zero(v[1])):
+        if desired_zero:
             continue
-        # limit_velocity_3D -> limit_velocity_2D
-        nx, ny = o[0] / d, o[1] / d
-        max_speed = ap_max_speed(kP, accel, max(d - margin, 0.0), dt)
-        speed = v[0] * nx + v[1] * ny
-        if speed > max_speed:
-            v = [v[0] + nx * (max_speed - speed), v[1] + ny * (max_speed - speed)]
+        if p.AVOID_BEHAVE == 0:
+            v = _ap_limit_velocity_3d(v, o, margin, kP, accel, dt)
+            continue
+        start, end = bnd[(i + 1) % 8], bnd[i]
+        cp = ap_segment_to_segment_closest_point((0.0, 0.0), stop_pt, start, end)
+        other = end if cp == start else start
+        if ap_segment_plane_intersect((0.0, 0.0), stop_pt, cp, other):
+            ld = math.sqrt(cp[0] ** 2 + cp[1] ** 2)
+            if _is_zero(ld):
+                break
+            within = ld <= margin  # inside the margin: stop
+            v = [0.0, 0.0] if within else _ap_limit_velocity_3d(v, cp, margin, kP, accel, dt)
     bk = [sum(q[0] for q in quads), sum(q[1] for q in quads)]
     mb = p.AVOID_BACKUP_SPD * 100.0
     if not (_is_zero(bk[0]) and _is_zero(bk[1])) and _is_pos(mb):
@@ -279,6 +328,19 @@ def ap_step(stick, position, velocity, points, p):
             if not _is_zero(bk[a]):
                 v[a] = max(v[a], bk[a]) if _is_pos(bk[a]) else min(v[a], bk[a])
     return np.array([v[0] * 0.01, v[1] * 0.01])
+
+
+def _ap_limit_velocity_3d(v, o, margin, kP, accel, dt):
+    """``limit_velocity_3D`` (z = 0) -> ``limit_velocity_2D``."""
+    if _is_zero(v[0]) and _is_zero(v[1]):
+        return v
+    d = math.sqrt(o[0] ** 2 + o[1] ** 2)
+    nx, ny = o[0] / d, o[1] / d
+    max_speed = ap_max_speed(kP, accel, max(d - margin, 0.0), dt)
+    speed = v[0] * nx + v[1] * ny
+    if speed > max_speed:
+        v = [v[0] + nx * (max_speed - speed), v[1] + ny * (max_speed - speed)]
+    return v
 
 
 # -------------------------------------------------------------------------- NAV2-CM

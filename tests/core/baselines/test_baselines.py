@@ -422,10 +422,20 @@ def test_cbf_reduction_is_conservative_and_pruning_exact():
         np.testing.assert_allclose(cmd, ref.qp_exact(5 * stick, G, h), atol=cbf.SOLVER_TOL)
 
 
+@settings(max_examples=200, deadline=None)
+@given(stick=S.sticks, velocity=S.velocities, points=S.obstacle_lists)
+def test_cbf_command_meets_every_point_constraint(stick, velocity, points):
+    """The sector reduction is conservative: each point's own barrier holds."""
+    cmd, _ = cbf.step(stick, (0, 0), velocity, points)
+    n, b = ref.cbf_point_bounds((0, 0), velocity, points, CBFParams())
+    assert np.all(n @ cmd <= b + cbf.SOLVER_TOL)
+
+
 # -------------------------------------------------- compiled kernels vs references
 REFS = {
     "PX4-CP": (px4.step, ref.px4_step, PX4Params(), TOL),
     "AP-AVOID": (ardupilot.step, ref.ap_step, APParams(), TOL),
+    "AP-AVOID-stop": (ardupilot.step, ref.ap_step, APParams(AVOID_BEHAVE=1), TOL),
     "NAV2-CM": (nav2.step, ref.nav2_step, Nav2Params(), TOL),
     "SERVO": (servo.step, ref.servo_step, ServoParams(), TOL),
     "CBF": (cbf.step, ref.cbf_step, CBFParams(), cbf.SOLVER_TOL),
