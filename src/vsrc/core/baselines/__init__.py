@@ -24,7 +24,8 @@ CBF        braking-distance CBF QP (DAQP)               :mod:`.cbf`
 
 They never raise on finite input; non-finite obstacle points are skipped (not
 seen); a non-finite stick, position or velocity raises ``ValueError`` (the
-controller filters those). See ``docs/baselines.md``.
+controller filters those). They reuse module-level scratch buffers, so call them
+from one thread at a time (processes are fine). See ``docs/baselines.md``.
 
 Examples
 --------

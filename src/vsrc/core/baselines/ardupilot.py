@@ -14,9 +14,14 @@ ArduPilot ``libraries/AC_Avoidance/AC_Avoid.cpp`` at commit
 ``segment_to_segment_closest_point`` and ``segment_plane_intersect`` of
 ``libraries/AP_Math/vector3.cpp``; the obstacle boundary of
 ``libraries/AP_Proximity/AP_Proximity_Boundary_3D.cpp`` (``get_face``,
-``update_boundary``, ``convert_obstacle_num_to_face``, ``get_obstacle``,
-``closest_point_from_segment_to_obstacle``) with ``PROXIMITY_BOUNDARY_DIST_MIN``
-0.6 m and ``PROXIMITY_BOUNDARY_DIST_DEFAULT`` 100 m.
+``set_face_attributes`` → ``update_boundary`` per face, ``convert_obstacle_num_to_face``,
+``get_obstacle``, ``closest_point_from_segment_to_obstacle``) with
+``PROXIMITY_BOUNDARY_DIST_MIN`` 0.6 m and ``PROXIMITY_BOUNDARY_DIST_DEFAULT`` 100 m
+(``AP_Proximity_Boundary_3D.h``). That boundary file is the version that goes with
+this ``AC_Avoid.cpp`` (it has ``closest_point_from_segment_to_obstacle``); it was
+read from a stored copy whose commit the index did not name. ArduPilot
+``016ad353`` holds an older one (``update_middle_boundary`` over all sectors,
+``distance_to_obstacle``), not transcribed.
 
 What it does (transcribed; arithmetic in cm like the source)
 -------------------------------------------------------------

@@ -5,11 +5,14 @@ Source
 PX4-Autopilot ``src/lib/collision_prevention/CollisionPrevention.cpp``,
 ``CollisionPrevention::_calculateConstrainedSetpoint(Vector2f &setpoint, const
 Vector2f &curr_pos, const Vector2f &curr_vel)`` and ``_adaptSetpointDirection``, the
-version that limits the *velocity* setpoint of Position mode (PX4 v1.12–v1.14). Read
-at commit ``2f96440c7ec8d63b1e38c36b0d51158524975488`` of the Holybro/PX4-Autopilot
-fork, whose function is the PX4 one (the upstream file at PX4/PX4-Autopilot
-``970e500d`` has since replaced it by an acceleration-setpoint version,
-``_constrainAccelerationSetpoint``, that a velocity-command robot cannot use).
+version that limits the *velocity* setpoint of Position mode (the one PX4 releases
+shipped before the acceleration-based rewrite; which release tags carry it was not
+checked). Read at commit ``2f96440c7ec8d63b1e38c36b0d51158524975488`` of the
+Holybro/PX4-Autopilot fork (its function matches a second stored copy of the
+velocity version line for line; the fork adds a ``constrainAccelerationSetpoint``,
+not used here). The upstream file at
+PX4/PX4-Autopilot ``970e500d`` has since replaced it by an acceleration-setpoint
+version, ``_constrainAccelerationSetpoint``, that a velocity-command robot cannot use.
 The braking curve is ``math::trajectory::computeMaxSpeedFromDistance`` of
 ``src/lib/motion_planning/TrajMath.hpp``; the defaults ``CP_DELAY``, ``CP_GUIDE_ANG``,
 ``CP_GO_NO_DATA`` and ``CP_DIST`` are those of ``collisionprevention_params.c``
