@@ -39,6 +39,9 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from vsrc.core.baselines import ardupilot, cbf, nav2, px4, servo
 from vsrc.core.baselines._common import Diagnostics
 from vsrc.core.baselines.ardupilot import APParams
@@ -59,7 +62,7 @@ __all__ = [
     "step",
 ]
 
-BASELINES = {
+BASELINES: dict[str, Callable[..., tuple[Any, Diagnostics]]] = {
     "PX4-CP": px4.step,
     "AP-AVOID": ardupilot.step,
     "NAV2-CM": nav2.step,

@@ -535,7 +535,7 @@ def kernel(
 
 
 _DEFAULT = APParams()
-_BUF = {}
+_BUF: dict[str, tuple] = {}
 
 
 def _buffers():
