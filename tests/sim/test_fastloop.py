@@ -22,8 +22,15 @@ POPULATION = draw_population(3, np.random.default_rng(5))
 
 def both(world, method, pilot_params=None, sensor=None, seed=3, max_time=60.0):
     trials = [
-        run_trial(world, method, SyntheticPilot(pilot_params), seed=seed, max_time=max_time,
-                  sensor=sensor, engine=engine)  # fmt: skip
+        run_trial(
+            world,
+            method,
+            SyntheticPilot(pilot_params),
+            seed=seed,
+            max_time=max_time,
+            sensor=sensor,
+            engine=engine,
+        )  # fmt: skip
         for engine in ("python", "compiled")
     ]
     return trials

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from vsrc.cli.options import config_from, param_options, params_from
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
 from vsrc.study.protocol import MAX_JOBS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
@@ -70,7 +71,16 @@ class _FiniteFloatRange(click.FloatRange):
     help="Move the centre of the synthetic population, e.g. 'delay=0.35,correction_gain=3' "
     "(PilotParams fields; docs/pilot.md) [default: the documented median subject].",
 )
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run the trials on an existing Dask distributed cluster (e.g. tcp://host:8786) "
+    "instead of local processes; results are the same. Needs vsrc[cluster] here and on "
+    "the workers.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
+@param_options
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
 def simulate_cmd(
@@ -83,13 +93,23 @@ def simulate_cmd(
     sensor,
     scale_rate,
     population,
+    scheduler,
     no_progress,
     out,
+    **param_values,
 ) -> None:
-    """Run the simulated within-subject study (SPEC §10) into OUT."""
+    """Run the simulated within-subject study (docs/method.md §10) into OUT."""
     from vsrc.study.simulate import StudyConfig, simulate_study
     from vsrc.study.storage import StudyDirError
 
+    params = params_from(param_values)
+    if scheduler is not None and jobs is not None:
+        raise click.BadParameter(
+            "--jobs sets local processes; with --scheduler the cluster's workers run the "
+            "trials: give one of the two",
+            param_hint="'--jobs' / '--scheduler'",
+        )
+    population = config_from().population_spec(population)
     try:
         methods = _csv_list(methods)
         worlds = _csv_list(worlds)
@@ -100,10 +120,13 @@ def simulate_cmd(
             sensor=sensor,
             scale_rate=scale_rate,
             population=population,
+            params=params,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),
         )
-        summary = simulate_study(out, config, jobs=jobs, progress=not no_progress)
+        summary = simulate_study(
+            out, config, jobs=jobs, scheduler=scheduler, progress=not no_progress
+        )
     except (ValueError, WorldError, StudyDirError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(

@@ -160,7 +160,7 @@ def _on_dask(fn, items, scheduler, describe, retries):
         }
         failure: ExecutionError | None = None
         try:
-            for fut in as_completed(futures):
+            for fut in as_completed(futures, loop=client.loop):
                 if fut.cancelled():
                     continue
                 item = futures[fut]

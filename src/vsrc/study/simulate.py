@@ -55,7 +55,7 @@ from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
-from vsrc.sim.world import World, load_world, world_names
+from vsrc.sim.world import World, check_world, load_world, world_names
 from vsrc.study.executors import ExecutionError, map_unordered
 from vsrc.study.protocol import (
     MAX_JOBS,
@@ -648,6 +648,8 @@ def simulate_study(
         raise ValueError(f"config must be a StudyConfig, got {config!r:.60}")
     jobs = _check_jobs(jobs)
     worlds = {name: StudyWorld.load(name) for name in config.worlds}
+    for world in worlds.values():  # the robot flown (cached for the default radius)
+        check_world(world.world, config.params.robot_radius)
     specs, pilots = plan_study(config)
     protocol = _protocol(config, specs, pilots, worlds)
     study = Path(study_dir)
