@@ -28,6 +28,7 @@ import click
 import numpy as np
 
 from vsrc import METHODS, Command, __version__
+from vsrc.cli.adapters import register as register_adapter_commands
 from vsrc.cli.app import fly as fly_command
 from vsrc.cli.app import run as run_session_command
 from vsrc.cli.options import (
@@ -413,6 +414,7 @@ def world_show_cmd(world_arg, out, route, dpi):
 study_group.add_command(run_session_command)
 main.add_command(study_group)
 main.add_command(fly_command)
+register_adapter_commands(main)  # vsrc mavlink, mavlink-sim, bag (vsrc.cli.adapters)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,975 @@
+"""A vsrc safety filter between a pilot's stick and a MAVLink autopilot.
+
+Two layers:
+
+* **Pure** (no pymavlink, no sockets, the clock injected): :func:`body_to_ned`,
+  :func:`obstacle_points` (``OBSTACLE_DISTANCE`` → world points), :class:`Bridge`
+  (messages in → velocity set-points out) and :class:`SimVehicle` (the simulator's
+  robot as a MAVLink vehicle would report it).
+* **I/O** (pymavlink, MAVLink 2): :class:`BridgeLink` runs a :class:`Bridge` on a
+  connection (``vsrc mavlink``), :class:`SimLink` runs a :class:`SimVehicle` on one
+  (``vsrc mavlink-sim``).
+
+Frames
+------
+The law runs in the vehicle's local NED frame, horizontal part: world x = north
+[m], world y = east [m], exactly the ``x``, ``y`` of ``LOCAL_POSITION_NED``. (NED's
+x, y are a left-handed pair seen from above; the law does not care, since stick,
+position, velocity and obstacles all share the frame.) Yaw ψ [rad] is ``ATTITUDE.yaw``,
+the heading clockwise from north, so the vehicle's forward axis is (cos ψ, sin ψ).
+
+*Stick.* ``MANUAL_CONTROL`` x is forward, y is right (±1000 = full). With
+``stick_frame="body"`` (the default, as PX4's position-control manual mapping)
+forward/right are the vehicle's body axes rotated by yaw into NED
+(:func:`body_to_ned`); with ``stick_frame="ned"`` forward = north and right = east.
+
+*Obstacles.* ``OBSTACLE_DISTANCE`` bin ``i`` lies at angle ``angle_offset +
+i·increment`` [deg] (``increment_f`` when non-zero), clockwise from the frame's forward
+axis: the vehicle's heading for ``MAV_FRAME_BODY_FRD``, north for
+``MAV_FRAME_LOCAL_NED`` (and ``MAV_FRAME_GLOBAL``, MAVLink's default, also
+north-aligned). A point at distance d and angle θ is ``p + d·(cos a, sin a)`` with
+``a = θ`` (north-aligned) or ``a = ψ + θ`` (body), p the latest position.
+
+*Set-points.* ``SET_POSITION_TARGET_LOCAL_NED`` in ``MAV_FRAME_LOCAL_NED`` with
+type mask 3527 (use vx, vy, vz only), vz = 0.
+
+Fail-safes (:class:`Bridge`): position (or, when it is needed, attitude) older than
+``max_data_age`` → zero set-points, status ``"stale-data: …"``; obstacle data older
+than that → zero set-points, status ``"stale-data"`` (the controller's own check);
+no ``MANUAL_CONTROL`` for :data:`STICK_TIMEOUT` → zero stick. Ages are measured from
+the message's arrival on the bridge's monotonic clock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vsrc.core.controller import RateController
+from vsrc.core.params import Params
+
+__all__ = [
+    "LINK_TIMEOUT",
+    "MAV_FRAME_BODY_FRD",
+    "MAV_FRAME_GLOBAL",
+    "MAV_FRAME_LOCAL_NED",
+    "STICK_TIMEOUT",
+    "TYPE_MASK_VELOCITY",
+    "UINT16_MAX",
+    "Bridge",
+    "BridgeLink",
+    "LinkError",
+    "Setpoint",
+    "SimLink",
+    "SimVehicle",
+    "body_to_ned",
+    "check_url",
+    "mavlink",
+    "obstacle_points",
+]
+
+UINT16_MAX = 65535
+"""``OBSTACLE_DISTANCE.distances[i]`` meaning "no obstacle" in that bin."""
+
+TYPE_MASK_VELOCITY = 3527
+"""``POSITION_TARGET_TYPEMASK`` that uses vx, vy, vz only (ignores position,
+acceleration, yaw and yaw rate): 1+2+4 + 64+128+256 + 1024+2048."""
+
+MAV_FRAME_GLOBAL = 0
+MAV_FRAME_LOCAL_NED = 1
+MAV_FRAME_BODY_FRD = 12
+MAV_TYPE_GCS = 6
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_TYPE_QUADROTOR = 2
+MAV_AUTOPILOT_GENERIC = 0
+MAV_AUTOPILOT_INVALID = 8
+MAV_COMP_ID_ONBOARD_COMPUTER = 191
+MAV_STATE_ACTIVE = 4
+MAV_DISTANCE_SENSOR_LASER = 0
+INT16_MAX = 32767  # MANUAL_CONTROL: "this axis is invalid/unused"
+
+STICK_TIMEOUT = 0.5
+"""No ``MANUAL_CONTROL`` for this long [s] → the stick reads zero."""
+
+LINK_TIMEOUT = 3.0
+"""No ``HEARTBEAT`` from the vehicle for this long [s] → the link is reported dead."""
+
+_NORTH_ALIGNED = (MAV_FRAME_GLOBAL, MAV_FRAME_LOCAL_NED)
+
+
+def mavlink() -> Any:
+    """Import pymavlink's MAVLink 2 ``mavutil`` (or say which extra to install)."""
+    os.environ["MAVLINK20"] = "1"  # before pymavlink loads its dialect
+    from vsrc.adapters import require
+
+    mavutil = require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
+    mavutil.set_dialect("common")
+    return mavutil
+
+
+# --- geometry ----------------------------------------------------------------------------
+
+
+def body_to_ned(forward: float, right: float, yaw: float) -> tuple[float, float]:
+    """Rotate a body-frame (forward, right) vector by yaw into NED (north, east).
+
+    Parameters
+    ----------
+    forward, right : float
+        Components along the vehicle's forward and right axes (any unit).
+    yaw : float
+        Heading [rad], clockwise from north (``ATTITUDE.yaw``).
+
+    Returns
+    -------
+    (float, float)
+        ``(north, east)``.
+
+    Examples
+    --------
+    Facing east (yaw 90°), forward is east and right is south:
+
+    >>> [round(v, 12) + 0.0 for v in body_to_ned(1.0, 0.0, math.pi / 2)]
+    [0.0, 1.0]
+    >>> [round(v, 12) + 0.0 for v in body_to_ned(0.0, 1.0, math.pi / 2)]
+    [-1.0, 0.0]
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    return forward * c - right * s, forward * s + right * c
+
+
+def obstacle_points(
+    distances,
+    *,
+    increment: float,
+    increment_f: float = 0.0,
+    angle_offset: float = 0.0,
+    min_distance: float,
+    max_distance: float,
+    frame: int = MAV_FRAME_GLOBAL,
+    position=(0.0, 0.0),
+    yaw: float = 0.0,
+) -> np.ndarray:
+    """World-frame (NED x, y) obstacle points of one ``OBSTACLE_DISTANCE`` message.
+
+    Parameters
+    ----------
+    distances : sequence of int
+        ``distances[i]`` [cm]; :data:`UINT16_MAX` = no obstacle, above
+        ``max_distance`` = nothing seen, below ``min_distance`` = invalid (all three
+        skipped).
+    increment : float
+        Angular width of a bin [deg] (the message's uint8 field).
+    increment_f : float
+        The same as a float [deg]; used instead of ``increment`` when non-zero.
+    angle_offset : float
+        Angle of bin 0 [deg], clockwise from the frame's forward axis.
+    min_distance, max_distance : float
+        Valid range [cm].
+    frame : int
+        ``MAV_FRAME_BODY_FRD`` (12): angles from the heading; ``MAV_FRAME_LOCAL_NED``
+        (1) or ``MAV_FRAME_GLOBAL`` (0): angles from north.
+    position : (float, float)
+        The vehicle's position [m, NED x, y].
+    yaw : float
+        The vehicle's heading [rad, clockwise from north]; used with ``BODY_FRD``.
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        The obstacle points [m, NED x (north), y (east)].
+
+    Raises
+    ------
+    ValueError
+        For a frame other than those three, or a bin width that is not positive.
+
+    Examples
+    --------
+    At yaw 90° an obstacle 2 m ahead in the body frame lies 2 m east:
+
+    >>> d = [UINT16_MAX] * 72
+    >>> d[0] = 200
+    >>> obstacle_points(d, increment=5, min_distance=10, max_distance=1000,
+    ...                 frame=MAV_FRAME_BODY_FRD, yaw=math.pi / 2).round(12) + 0.0
+    array([[0., 2.]])
+    """
+    step = float(increment_f) if increment_f else float(increment)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"OBSTACLE_DISTANCE increment must be > 0 [deg], got {step!r}")
+    if frame in _NORTH_ALIGNED:
+        base = 0.0
+    elif frame == MAV_FRAME_BODY_FRD:
+        base = float(yaw)
+    else:
+        raise ValueError(
+            f"OBSTACLE_DISTANCE frame must be MAV_FRAME_BODY_FRD (12), MAV_FRAME_LOCAL_NED (1) "
+            f"or MAV_FRAME_GLOBAL (0), got {frame}"
+        )
+    d = np.asarray(distances, dtype=np.float64)
+    i = np.arange(d.shape[0])
+    valid = (d != UINT16_MAX) & (d <= max_distance) & (d >= min_distance)
+    angle = base + np.radians(float(angle_offset) + i[valid] * step)
+    r = d[valid] * 0.01
+    return np.column_stack([position[0] + r * np.cos(angle), position[1] + r * np.sin(angle)])
+
+
+# --- the bridge --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Setpoint:
+    """One velocity set-point the bridge sends.
+
+    Attributes
+    ----------
+    t : float
+        Bridge clock [s].
+    vx, vy : float
+        Commanded velocity [m/s, NED north, east]; vz is always 0.
+    status : str
+        The controller's status (``"ok"``, ``"stale-data…"``, ``"invalid-input: …"``).
+    stick : (float, float)
+        The stick used, in the world (NED) frame.
+    stick_ok : bool
+        False when the stick was zeroed because no stick arrived for :data:`STICK_TIMEOUT`.
+    """
+
+    t: float
+    vx: float
+    vy: float
+    status: str
+    stick: tuple[float, float]
+    stick_ok: bool
+
+
+class Bridge:
+    """The safety filter's state machine: MAVLink messages in, set-points out.
+
+    Feed it every message (:meth:`handle`) and call :meth:`tick` at the output rate;
+    the clock is whatever ``now`` the caller passes (monotonic seconds).
+
+    Parameters
+    ----------
+    method : str
+        A :data:`vsrc.core.controller.CONTROLLER_METHODS` method.
+    params : Params, optional
+    max_data_age : float
+        Oldest position, attitude or obstacle data [s] the law may use.
+    stick_frame : {"body", "ned"}
+        How MANUAL_CONTROL's forward/right map to NED (module docstring).
+    stick_timeout : float
+        No stick for this long [s] → zero stick.
+    link_timeout : float
+        No vehicle HEARTBEAT for this long [s] → :meth:`link_alive` is False.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as M
+    >>> b = Bridge("R3", max_data_age=0.5)
+    >>> b.tick(0.0).status   # nothing heard yet
+    'stale-data: no LOCAL_POSITION_NED'
+    >>> b.handle(M(get_type=lambda: "LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+    >>> b.handle(M(get_type=lambda: "ATTITUDE", yaw=0.0), 0.0)
+    >>> b.handle(M(get_type=lambda: "OBSTACLE_DISTANCE", distances=[UINT16_MAX] * 72,
+    ...            increment=5, increment_f=0.0, angle_offset=0.0, min_distance=10,
+    ...            max_distance=1000, frame=MAV_FRAME_BODY_FRD), 0.0)
+    >>> b.handle(M(get_type=lambda: "MANUAL_CONTROL", x=1000, y=0), 0.0)
+    >>> sp = b.tick(0.02)
+    >>> sp.status, sp.vx, sp.vy
+    ('ok', 5.0, 0.0)
+    >>> b.tick(0.6).status   # position, attitude and scan are 0.6 s old
+    'stale-data: LOCAL_POSITION_NED 0.60 s old'
+    """
+
+    def __init__(
+        self,
+        method: str,
+        params: Params | None = None,
+        *,
+        max_data_age: float = 0.5,
+        stick_frame: str = "body",
+        stick_timeout: float = STICK_TIMEOUT,
+        link_timeout: float = LINK_TIMEOUT,
+    ):
+        if stick_frame not in ("body", "ned"):
+            raise ValueError(f"stick_frame must be 'body' or 'ned', got {stick_frame!r}")
+        self.controller = RateController(method, params, max_data_age=max_data_age)
+        self.max_data_age = float(max_data_age)
+        self.stick_frame = stick_frame
+        self.stick_timeout = stick_timeout
+        self.link_timeout = link_timeout
+        self.position: tuple[float, float] | None = None
+        self.velocity = (0.0, 0.0)
+        self.position_time: float | None = None
+        self.yaw: float | None = None
+        self.yaw_time: float | None = None
+        self.stick_body = (0.0, 0.0)  # (forward, right), each in [-1, 1]
+        self.stick_time: float | None = None
+        self.heartbeat_time: float | None = None
+        self.vehicle: tuple[int, int] | None = None  # (system id, component id)
+        self.dropped: str | None = None  # why the last OBSTACLE_DISTANCE was not used
+        self._scan: np.ndarray | None = None
+        self._scan_time: float | None = None
+
+    def warm_up(self) -> None:
+        """Compile the law now (numba, seconds on a cold cache), not on the first tick."""
+        self.controller.step((0.5, 0.0), (0.0, 0.0), (1.0, 0.0), np.array([[1.0, 0.1]]), t=0.0)
+        self.controller.reset()
+
+    # -- input
+
+    def handle(self, msg: Any, now: float) -> None:
+        """Take one message (a pymavlink message, or any object with ``get_type()``
+        and the message's fields) received at bridge time ``now`` [s]."""
+        kind = msg.get_type()
+        if kind == "LOCAL_POSITION_NED":
+            self.position = (float(msg.x), float(msg.y))
+            self.velocity = (float(msg.vx), float(msg.vy))
+            self.position_time = now
+        elif kind == "ATTITUDE":
+            self.yaw = float(msg.yaw)
+            self.yaw_time = now
+        elif kind == "OBSTACLE_DISTANCE":
+            self._obstacles(msg, now)
+        elif kind == "MANUAL_CONTROL":
+            self.set_stick(_axis(msg.x), _axis(msg.y), now)
+        elif kind == "HEARTBEAT":
+            if msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID:
+                return  # a ground station or another companion, not the vehicle
+            self.heartbeat_time = now
+            if hasattr(msg, "get_srcSystem"):
+                self.vehicle = (msg.get_srcSystem(), msg.get_srcComponent())
+
+    def set_stick(self, forward: float, right: float, now: float) -> None:
+        """Set the stick from a local input: ``forward``, ``right`` in [-1, 1]."""
+        self.stick_body = (min(max(forward, -1.0), 1.0), min(max(right, -1.0), 1.0))
+        self.stick_time = now
+
+    def _obstacles(self, msg: Any, now: float) -> None:
+        body = msg.frame == MAV_FRAME_BODY_FRD
+        if self.position is None or (body and self.yaw is None):
+            self.dropped = "OBSTACLE_DISTANCE before the first LOCAL_POSITION_NED/ATTITUDE"
+            return
+        try:
+            self._scan = obstacle_points(
+                msg.distances,
+                increment=msg.increment,
+                increment_f=msg.increment_f,
+                angle_offset=msg.angle_offset,
+                min_distance=msg.min_distance,
+                max_distance=msg.max_distance,
+                frame=msg.frame,
+                position=self.position,
+                yaw=self.yaw or 0.0,
+            )
+        except ValueError as exc:
+            self.dropped = str(exc)
+            return
+        self._scan_time = now
+        self.dropped = None
+
+    # -- output
+
+    def link_alive(self, now: float) -> bool:
+        """Whether a vehicle HEARTBEAT arrived within ``link_timeout``."""
+        return self.heartbeat_time is not None and now - self.heartbeat_time <= self.link_timeout
+
+    def stick_world(self, now: float) -> tuple[tuple[float, float], bool]:
+        """The stick in NED and whether it is fresh (else it is zero)."""
+        if self.stick_time is None or now - self.stick_time > self.stick_timeout:
+            return (0.0, 0.0), False
+        f, r = self.stick_body
+        if self.stick_frame == "ned":
+            return (f, r), True
+        return body_to_ned(f, r, self.yaw or 0.0), True
+
+    def tick(self, now: float) -> Setpoint:
+        """This tick's set-point at bridge time ``now`` [s]; never raises."""
+        stick, stick_ok = self.stick_world(now)
+        stale = self._stale(now)
+        if stale is not None:
+            return Setpoint(now, 0.0, 0.0, stale, stick, stick_ok)
+        scan, self._scan = self._scan, None  # a new scan goes to the controller once
+        cmd = self.controller.step(
+            stick, self.position, self.velocity, obstacles=scan, t=now, scan_time=self._scan_time
+        )
+        vx, vy = (float(v) for v in cmd.velocity)
+        return Setpoint(now, vx, vy, cmd.status, stick, stick_ok)
+
+    def _stale(self, now: float) -> str | None:
+        if self.position_time is None:
+            return "stale-data: no LOCAL_POSITION_NED"
+        age = now - self.position_time
+        if age > self.max_data_age:
+            return f"stale-data: LOCAL_POSITION_NED {age:.2f} s old"
+        if self.stick_frame == "body":
+            if self.yaw_time is None:
+                return "stale-data: no ATTITUDE"
+            age = now - self.yaw_time
+            if age > self.max_data_age:
+                return f"stale-data: ATTITUDE {age:.2f} s old"
+        return None
+
+
+def _axis(value: int) -> float:
+    """A MANUAL_CONTROL axis (±1000; INT16_MAX = unused) as a stick value in [-1, 1]."""
+    if value == INT16_MAX:
+        return 0.0
+    return min(max(value / 1000.0, -1.0), 1.0)
+
+
+# --- the simulated vehicle ---------------------------------------------------------------
+
+
+class SimVehicle:
+    """The simulator's robot as a MAVLink vehicle: state, sensor and set-point handling.
+
+    The world's x, y are used as NED x, y (north, east). Dynamics are
+    :func:`vsrc.sim.dynamics.step_robot` at 100 Hz toward the last velocity
+    set-point; a set-point older than ``setpoint_timeout`` counts as zero (an
+    autopilot's own offboard-loss fail-safe). The heading ``yaw`` is constant.
+
+    Parameters
+    ----------
+    world : World
+    params : Params, optional
+        ``a_max`` and ``robot_radius`` come from here.
+    yaw : float
+        Constant heading [rad, clockwise from north].
+    frame : int
+        ``MAV_FRAME_BODY_FRD`` or ``MAV_FRAME_LOCAL_NED`` for ``OBSTACLE_DISTANCE``.
+    max_range : float
+        The LIDAR's range [m] (72 beams of 5°, no noise).
+    setpoint_timeout : float
+        [s].
+    """
+
+    BINS = 72
+    INCREMENT = 5.0  # [deg]
+    MIN_DISTANCE = 10  # [cm]
+
+    def __init__(
+        self,
+        world,
+        params: Params | None = None,
+        *,
+        yaw: float = 0.0,
+        frame: int = MAV_FRAME_BODY_FRD,
+        max_range: float = 8.0,
+        setpoint_timeout: float = 0.5,
+    ):
+        from vsrc.sim.geometry import segments
+        from vsrc.sim.lidar import Lidar, LidarParams
+
+        if frame not in (MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED):
+            raise ValueError(
+                f"frame must be MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED, got {frame}"
+            )
+        self.world = world
+        self.params = Params() if params is None else params
+        self.yaw = float(yaw)
+        self.frame = frame
+        self.max_range = float(max_range)
+        self.setpoint_timeout = setpoint_timeout
+        self.lidar = Lidar(
+            world, LidarParams(beams=self.BINS, range=max_range, noise=0.0, dropout=0.0)
+        )
+        self._segs = segments(world)
+        self.position = (float(world.start[0]), float(world.start[1]))
+        self.velocity = (0.0, 0.0)
+        self.setpoint = (0.0, 0.0)
+        self.setpoint_time: float | None = None
+        self.t = 0.0
+        self.min_clearance = math.inf
+        self.contact = False
+        self.setpoints = 0
+
+    def command(self, vx: float, vy: float, now: float) -> None:
+        """Take a velocity set-point [m/s, NED] at sim time ``now`` [s]."""
+        if math.isfinite(vx) and math.isfinite(vy):
+            self.setpoint = (float(vx), float(vy))
+            self.setpoint_time = now
+            self.setpoints += 1
+
+    def step(self, dt: float = 0.01) -> None:
+        """Advance the dynamics by one tick and update clearance and contact."""
+        from vsrc.sim.dynamics import step_robot
+        from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments
+
+        v = self.setpoint
+        if self.setpoint_time is None or self.t - self.setpoint_time > self.setpoint_timeout:
+            v = (0.0, 0.0)
+        self.position, self.velocity = step_robot(
+            self.position, self.velocity, v, self.params.a_max, dt
+        )
+        self.t += dt
+        d = float(distance_to_segments(np.array([self.position]), self._segs)[0])
+        self.min_clearance = min(self.min_clearance, d - self.params.robot_radius)
+        if d < self.params.robot_radius - CONTACT_TOLERANCE:
+            self.contact = True
+
+    def obstacle_distance(self) -> dict:
+        """The current LIDAR reading as ``OBSTACLE_DISTANCE`` fields (see the module).
+
+        The beams are cast at multiples of 5° from north; in ``BODY_FRD`` the message
+        says so with ``angle_offset = −yaw`` (mod 360°), so any yaw is exact.
+        """
+        r = self.lidar.ranges(self.position)
+        d = np.where(np.isfinite(r), np.round(r * 100.0), UINT16_MAX)
+        d = np.clip(d, 0, UINT16_MAX).astype(int).tolist()
+        offset = 0.0 if self.frame == MAV_FRAME_LOCAL_NED else (-math.degrees(self.yaw)) % 360.0
+        return {
+            "distances": d,
+            "increment": int(self.INCREMENT),
+            "increment_f": self.INCREMENT,
+            "angle_offset": offset,
+            "min_distance": self.MIN_DISTANCE,
+            "max_distance": int(round(self.max_range * 100)),
+            "frame": self.frame,
+        }
+
+
+# --- I/O shells --------------------------------------------------------------------------
+
+
+class LinkError(Exception):
+    """A connection cannot be opened or used; the message is one line for the user."""
+
+
+_URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+
+
+def check_url(url: str) -> str:
+    """Check a pymavlink connection string; return it or raise ValueError (one line).
+
+    Accepted: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``udp:``, ``udpbcast:``,
+    ``tcp:HOST:PORT``, ``tcpin:HOST:PORT``, or a serial device path (``/dev/…``,
+    ``COMn``) optionally with ``,BAUD``.
+
+    Examples
+    --------
+    >>> check_url("udpin:127.0.0.1:14540")
+    'udpin:127.0.0.1:14540'
+    >>> check_url("udpin:127.0.0.1:x")
+    Traceback (most recent call last):
+    ...
+    ValueError: connection 'udpin:127.0.0.1:x': the port must be a number 0..65535, got 'x'
+    """
+    if url.startswith(_URL_PREFIXES):
+        rest = url.split(":", 1)[1]
+        host, sep, port = rest.rpartition(":")
+        if not sep or not host:
+            raise ValueError(f"connection {url!r}: expected {url.split(':')[0]}:HOST:PORT")
+        if not (port.isdigit() and int(port) <= 65535):
+            raise ValueError(
+                f"connection {url!r}: the port must be a number 0..65535, got {port!r}"
+            )
+        return url
+    device = url.split(",")[0]
+    if device.startswith("/dev/") or device.upper().startswith("COM") or os.path.exists(device):
+        return url
+    raise ValueError(
+        f"connection {url!r} is not udpin:/udpout:/udp:/tcp:/tcpin:HOST:PORT or a serial device"
+    )
+
+
+def _listens(url: str) -> bool:
+    return url.startswith(("udpin:", "udp:", "tcpin:"))
+
+
+def open_link(url: str, *, source_system: int, source_component: int) -> Any:
+    """Open a pymavlink MAVLink 2 connection; errors as :class:`LinkError` (one line)."""
+    mavutil = mavlink()
+    if _listens(url):
+        _probe_port(url)
+    try:
+        return mavutil.mavlink_connection(
+            url,
+            source_system=source_system,
+            source_component=source_component,
+            autoreconnect=False,
+            retries=0,
+        )
+    except Exception as exc:  # OSError, serial errors, pymavlink's own
+        text = str(exc).strip() or type(exc).__name__
+        if isinstance(exc, OSError) and exc.errno in (98, 48, 10048):
+            text = f"address already in use ({text})"
+        raise LinkError(f"cannot open {url}: {text}") from None
+
+
+def _probe_port(url: str) -> None:
+    """Raise :class:`LinkError` if a listening URL's port is taken (pymavlink sets
+    SO_REUSEADDR, so its own bind would silently share the port)."""
+    import socket
+
+    kind, rest = url.split(":", 1)
+    host, _, port = rest.rpartition(":")
+    if int(port) == 0:
+        return
+    sock = socket.socket(
+        socket.AF_INET, socket.SOCK_STREAM if kind == "tcpin" else socket.SOCK_DGRAM
+    )
+    try:
+        sock.bind((host, int(port)))
+    except OSError as exc:
+        if exc.errno in (98, 48, 10048):
+            raise LinkError(f"cannot open {url}: address already in use") from None
+        raise LinkError(f"cannot open {url}: {exc.strerror or exc}") from None
+    finally:
+        sock.close()
+
+
+def _bound_port(conn: Any) -> int | None:
+    """The local port a UDP/TCP connection is bound to (for ``udpin:…:0``)."""
+    sock = getattr(conn, "port", None) or getattr(conn, "listen", None)
+    try:
+        return int(sock.getsockname()[1])
+    except Exception:
+        return None
+
+
+class BridgeLink:
+    """Run a :class:`Bridge` on a MAVLink connection (``vsrc mavlink``).
+
+    Every loop pass: read every waiting message into the bridge, read the local
+    input if there is one, send a ``HEARTBEAT`` (``MAV_TYPE_ONBOARD_CONTROLLER``)
+    each second and a ``SET_POSITION_TARGET_LOCAL_NED`` each ``1/rate`` s, report
+    status changes through ``echo``. A connection that fails is closed and reopened
+    every ``reconnect_delay`` s until it works; a vehicle silent for
+    :data:`LINK_TIMEOUT` is reported (set-points keep flowing: zero, since the data
+    is then stale).
+
+    Parameters
+    ----------
+    url : str
+        A pymavlink connection string (:func:`check_url`).
+    bridge : Bridge
+    rate : float
+        Set-point rate [Hz].
+    local_input : callable, optional
+        ``local_input(now) -> (forward, right) or None``: a stick from a local device
+        instead of ``MANUAL_CONTROL`` (None: no reading this pass).
+    echo : callable
+        Where status lines go.
+    clock : callable
+        Monotonic clock [s].
+    """
+
+    def __init__(
+        self,
+        url: str,
+        bridge: Bridge,
+        *,
+        rate: float = 50.0,
+        local_input: Callable[[float], tuple[float, float] | None] | None = None,
+        echo: Callable[[str], None] = print,
+        clock: Callable[[], float] = time.monotonic,
+        source_system: int = 1,
+        source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER,
+        reconnect_delay: float = 1.0,
+        on_setpoint: Callable[[Setpoint], None] | None = None,
+    ):
+        if not (math.isfinite(rate) and 0 < rate <= 1000):
+            raise ValueError(f"rate must be in (0, 1000] [Hz], got {rate!r}")
+        self.url = check_url(url)
+        self.bridge = bridge
+        self.period = 1.0 / rate
+        self.local_input = local_input
+        self.echo = echo
+        self.clock = clock
+        self.source = (source_system, source_component)
+        self.reconnect_delay = reconnect_delay
+        self.on_setpoint = on_setpoint
+        self.conn: Any = None
+        self.sent = 0
+        self._status: str | None = None
+        self._said_dead = False
+        self._said_stick = False
+        self._boot = clock()
+
+    def connect(self) -> None:
+        """Open the connection (raises :class:`LinkError`)."""
+        self.conn = open_link(
+            self.url, source_system=self.source[0], source_component=self.source[1]
+        )
+
+    @property
+    def port(self) -> int | None:
+        """The local port bound, for ``udpin:…:0`` (tests)."""
+        return None if self.conn is None else _bound_port(self.conn)
+
+    def close(self) -> None:
+        if self.conn is not None:
+            with contextlib.suppress(Exception):
+                self.conn.close()
+            self.conn = None
+
+    def run(self, duration: float | None = None, stop: Any = None) -> None:
+        """Loop for ``duration`` seconds (None: until ``stop.is_set()`` or Ctrl-C)."""
+        end = None if duration is None else self.clock() + duration
+        next_tick = next_beat = self.clock()
+        try:
+            while (end is None or self.clock() < end) and not (stop is not None and stop.is_set()):
+                now = self.clock()
+                if self.conn is None:
+                    try:
+                        self.connect()
+                        self.echo(f"link: {self.url} open")
+                    except LinkError as exc:
+                        self.echo(f"link: {exc}; retrying in {self.reconnect_delay:g} s")
+                        self._sleep(self.reconnect_delay, end, stop)
+                        continue
+                try:
+                    self._receive()
+                    now = self.clock()
+                    if self.local_input is not None:
+                        stick = self.local_input(now)
+                        if stick is not None:
+                            self.bridge.set_stick(stick[0], stick[1], now)
+                    if now >= next_beat:
+                        self.conn.mav.heartbeat_send(
+                            MAV_TYPE_ONBOARD_CONTROLLER,
+                            MAV_AUTOPILOT_INVALID,
+                            0,
+                            0,
+                            MAV_STATE_ACTIVE,
+                        )
+                        next_beat += 1.0
+                    if now >= next_tick:
+                        self._send(self.bridge.tick(now))
+                        next_tick += self.period
+                        if next_tick < now:  # fell behind: do not burst to catch up
+                            next_tick = now + self.period
+                except OSError as exc:
+                    self.echo(f"link: {self.url} failed ({exc}); reconnecting")
+                    self.close()
+                    continue
+                self._report(now)
+                wait = min(next_tick, next_beat) - self.clock()
+                if wait > 0:
+                    self.conn.select(min(wait, 0.05))  # wake early when a message arrives
+        finally:
+            self.close()
+
+    def _sleep(self, seconds: float, end: float | None, stop: Any) -> None:
+        if end is not None:
+            seconds = min(seconds, max(0.0, end - self.clock()))
+        if stop is not None:
+            stop.wait(seconds)
+        else:
+            time.sleep(seconds)
+
+    def _receive(self) -> None:
+        while True:
+            msg = self.conn.recv_match(blocking=False)
+            if msg is None:
+                return
+            if msg.get_type() != "BAD_DATA":
+                self.bridge.handle(msg, self.clock())
+
+    def _send(self, sp: Setpoint) -> None:
+        sysid, compid = self.bridge.vehicle or (1, 1)
+        ms = int((sp.t - self._boot) * 1000) & 0xFFFFFFFF
+        self.conn.mav.set_position_target_local_ned_send(
+            ms,
+            sysid,
+            compid,
+            MAV_FRAME_LOCAL_NED,
+            TYPE_MASK_VELOCITY,
+            0.0,
+            0.0,
+            0.0,
+            sp.vx,
+            sp.vy,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        )
+        self.sent += 1
+        if self.on_setpoint is not None:
+            self.on_setpoint(sp)
+        if sp.status != self._status:
+            self.echo(f"status: {sp.status}")
+            self._status = sp.status
+        if sp.stick_ok == self._said_stick and self.local_input is None:
+            self._said_stick = not sp.stick_ok
+            if not sp.stick_ok:
+                self.echo(
+                    f"stick: no MANUAL_CONTROL for {self.bridge.stick_timeout:g} s; stick zero"
+                )
+            else:
+                self.echo("stick: MANUAL_CONTROL received")
+
+    def _report(self, now: float) -> None:
+        alive = self.bridge.link_alive(now)
+        if not alive and not self._said_dead and now - self._boot > self.bridge.link_timeout:
+            self._said_dead = True
+            self.echo(
+                f"link: no HEARTBEAT from the vehicle on {self.url} for "
+                f"{self.bridge.link_timeout:g} s; sending zero set-points and still listening"
+            )
+            if not _listens(self.url):  # an outgoing connection: reopen it
+                self.close()
+        elif alive and self._said_dead:
+            self._said_dead = False
+            self.echo("link: vehicle HEARTBEAT back")
+
+
+class SimLink:
+    """Run a :class:`SimVehicle` on a MAVLink connection (``vsrc mavlink-sim``).
+
+    Physics at 100 Hz; ``LOCAL_POSITION_NED`` and ``ATTITUDE`` at ``state_rate``,
+    ``OBSTACLE_DISTANCE`` at ``scan_rate``, ``HEARTBEAT`` at 1 Hz, and, when
+    ``stick`` is given, ``MANUAL_CONTROL`` at ``state_rate`` (``stick(t)`` → (x
+    forward, y right) in [-1, 1] or None for "send nothing"). Every
+    ``SET_POSITION_TARGET_LOCAL_NED`` with type mask 3527 is taken as a velocity.
+    The switches ``send_obstacles`` and ``send_stick`` cut those streams (tests).
+    """
+
+    def __init__(
+        self,
+        url: str,
+        vehicle: SimVehicle,
+        *,
+        stick: Callable[[float], tuple[float, float] | None] | None = None,
+        state_rate: float = 50.0,
+        scan_rate: float = 20.0,
+        echo: Callable[[str], None] = print,
+        clock: Callable[[], float] = time.monotonic,
+        on_message: Callable[[Any, float], None] | None = None,
+    ):
+        self.url = check_url(url)
+        self.vehicle = vehicle
+        self.stick = stick
+        self.state_period = 1.0 / state_rate
+        self.scan_period = 1.0 / scan_rate
+        self.echo = echo
+        self.clock = clock
+        self.on_message = on_message
+        self.send_obstacles = True
+        self.send_stick = True
+        self.send_state = True
+        self.conn: Any = None
+        self.started = clock()
+
+    def connect(self) -> None:
+        self.conn = open_link(self.url, source_system=1, source_component=1)
+
+    @property
+    def port(self) -> int | None:
+        return None if self.conn is None else _bound_port(self.conn)
+
+    def run(self, duration: float | None = None, stop: Any = None) -> None:
+        """Simulate for ``duration`` seconds of wall time (None: until ``stop`` or Ctrl-C)."""
+        if self.conn is None:
+            self.connect()
+        v = self.vehicle
+        start = self.clock()
+        end = None if duration is None else start + duration
+        dt = 0.01
+        next_phys = start
+        next_state = next_scan = next_beat = start
+        try:
+            while (end is None or self.clock() < end) and not (stop is not None and stop.is_set()):
+                now = self.clock()
+                self._receive(now - start)
+                while next_phys <= now:  # fixed 100 Hz physics, whatever the loop does
+                    v.step(dt)
+                    next_phys += dt
+                t = v.t
+                mav = self.conn.mav
+                if now >= next_beat:
+                    mav.heartbeat_send(
+                        MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC, 0, 0, MAV_STATE_ACTIVE
+                    )
+                    next_beat += 1.0
+                ms = int(t * 1000)
+                if now >= next_state:
+                    if self.send_state:
+                        (x, y), (vx, vy) = v.position, v.velocity
+                        mav.local_position_ned_send(ms, x, y, 0.0, vx, vy, 0.0)
+                        mav.attitude_send(ms, 0.0, 0.0, v.yaw, 0.0, 0.0, 0.0)
+                    if self.stick is not None and self.send_stick:
+                        s = self.stick(t)
+                        if s is not None:
+                            mav.manual_control_send(
+                                1, int(round(s[0] * 1000)), int(round(s[1] * 1000)), 500, 0, 0
+                            )
+                    next_state += self.state_period
+                if now >= next_scan:
+                    if self.send_obstacles:
+                        f = v.obstacle_distance()
+                        mav.obstacle_distance_send(
+                            int(t * 1e6),
+                            MAV_DISTANCE_SENSOR_LASER,
+                            f["distances"],
+                            f["increment"],
+                            f["min_distance"],
+                            f["max_distance"],
+                            f["increment_f"],
+                            f["angle_offset"],
+                            f["frame"],
+                        )
+                    next_scan += self.scan_period
+                wait = min(next_phys, next_state, next_scan) - self.clock()
+                if wait > 0:
+                    self.conn.select(min(wait, 0.05))
+        finally:
+            self.conn.close()
+            self.conn = None
+
+    def _receive(self, t: float) -> None:
+        while True:
+            try:
+                msg = self.conn.recv_match(blocking=False)
+            except OSError:
+                return  # udpin before the first peer (ICMP unreachable): nothing to read
+            if msg is None:
+                return
+            kind = msg.get_type()
+            if self.on_message is not None:
+                self.on_message(msg, self.clock())
+            if kind == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == TYPE_MASK_VELOCITY:
+                self.vehicle.command(msg.vx, msg.vy, self.vehicle.t)
+
+
+def local_stick(kind: str) -> Callable[[float], tuple[float, float]]:
+    """A local joystick or keyboard (:mod:`vsrc.app.inputs`) as ``f(now) -> (forward, right)``.
+
+    Opens pygame (a small window for the keyboard, which needs focus). The input's
+    stick is (x right, y forward); a status other than ``"ok"`` (joystick unplugged)
+    reads as zero.
+    """
+    from vsrc.app.inputs import JoystickInput, KeyboardInput, require_pygame
+
+    pg = require_pygame()
+    pg.init()
+    if kind == "keyboard":
+        pg.display.set_mode((360, 120))
+        pg.display.set_caption("vsrc mavlink: arrows/WASD move the stick")
+        device: Any = KeyboardInput()
+    elif kind == "joystick":
+        device = JoystickInput()
+    else:
+        raise ValueError(f"input must be mavlink, joystick or keyboard, got {kind!r}")
+
+    def read(now: float) -> tuple[float, float]:
+        for event in pg.event.get():
+            device.handle_event(event)
+        state = device.read(now)
+        if not state.ok:
+            return (0.0, 0.0)
+        return (state.stick[1], state.stick[0])
+
+    return read

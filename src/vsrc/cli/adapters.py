@@ -1,0 +1,284 @@
+"""``vsrc mavlink``, ``vsrc mavlink-sim`` and ``vsrc bag …``: click commands over
+:mod:`vsrc.adapters`.
+
+Importing this module imports none of the optional extras (pymavlink, rosbags);
+a command whose extra is missing says in one line which one to install.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from pathlib import Path
+
+import click
+
+from vsrc.cli.options import VECTOR2, param_options, params_from, world_from
+from vsrc.core.controller import CONTROLLER_METHODS
+
+__all__ = ["mavlink_cmd", "mavlink_sim_cmd", "register"]
+
+
+def _require(module: str, extra: str, what: str):
+    from vsrc.adapters import MissingExtraError, require
+
+    try:
+        return require(module, extra, what)
+    except MissingExtraError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def _positive(ctx, param, value):
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise click.BadParameter(f"must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _url(ctx, param, value: str) -> str:
+    from vsrc.adapters.mavlink import check_url
+
+    try:
+        return check_url(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+
+
+# --- vsrc mavlink ------------------------------------------------------------------------
+
+
+@click.command("mavlink")
+@click.option(
+    "--connect",
+    "url",
+    required=True,
+    callback=_url,
+    metavar="URL",
+    help="pymavlink connection string: udpin:HOST:PORT, udpout:HOST:PORT, "
+    "tcp:HOST:PORT or a serial port (/dev/ttyACM0,57600).",
+)
+@click.option(
+    "--method",
+    type=click.Choice(CONTROLLER_METHODS),
+    default="R3",
+    show_default=True,
+    help="The law.",
+)
+@click.option(
+    "--input",
+    "input_kind",
+    type=click.Choice(["mavlink", "joystick", "keyboard"]),
+    default="mavlink",
+    show_default=True,
+    help="The stick: MANUAL_CONTROL on the same link, or a local device.",
+)
+@click.option(
+    "--rate",
+    type=float,
+    default=50.0,
+    show_default=True,
+    callback=_positive,
+    help="Set-point rate [Hz].",
+)
+@click.option(
+    "--max-data-age",
+    type=float,
+    default=0.5,
+    show_default=True,
+    callback=_positive,
+    help="Oldest position/attitude/obstacle data the law may use [s].",
+)
+@click.option(
+    "--stick-frame",
+    type=click.Choice(["body", "ned"]),
+    default="body",
+    show_default=True,
+    help="Stick forward/right along the vehicle's body axes rotated by yaw, or along north/east.",
+)
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    callback=_positive,
+    help="Stop after this many seconds. [default: run until Ctrl-C]",
+)
+@param_options
+def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, duration, **param_values):
+    """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
+
+    Reads HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE (and
+    MANUAL_CONTROL with --input mavlink) from the vehicle; sends HEARTBEAT at 1 Hz
+    and SET_POSITION_TARGET_LOCAL_NED (velocity only, type mask 3527) at --rate.
+    World frame = local NED x, y. See docs/mavlink.md.
+    """
+    params = params_from(param_values)
+    if rate > 1000:
+        raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
+    _require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
+    from vsrc.adapters.mavlink import Bridge, BridgeLink, local_stick
+
+    bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame)
+    local = None
+    if input_kind != "mavlink":
+        try:
+            local = local_stick(input_kind)
+        except (ImportError, ValueError) as exc:
+            raise click.ClickException(str(exc)) from None
+    bridge.warm_up()
+    link = BridgeLink(url, bridge, rate=rate, local_input=local, echo=click.echo)
+    click.echo(f"vsrc mavlink: {method} on {url}, set-points at {rate:g} Hz (Ctrl-C stops)")
+    try:
+        link.run(duration)
+    except KeyboardInterrupt:
+        click.echo("stopped")
+
+
+# --- vsrc mavlink-sim --------------------------------------------------------------------
+
+
+def _stick_file(path: Path):
+    """A CSV ``t,x,y`` (seconds, forward, right): piecewise-constant; None after the end."""
+    import numpy as np
+    import pandas as pd
+
+    try:
+        table = pd.read_csv(path)
+    except Exception as exc:
+        raise click.BadParameter(
+            f"cannot read {path}: {exc}", param_hint="'--stick-file'"
+        ) from None
+    missing = [c for c in ("t", "x", "y") if c not in table.columns]
+    if missing:
+        raise click.BadParameter(
+            f"{path}: missing column(s) {', '.join(missing)} (need t,x,y)",
+            param_hint="'--stick-file'",
+        )
+    data = table[["t", "x", "y"]].to_numpy(dtype=float)
+    if len(data) == 0 or not np.isfinite(data).all() or (np.diff(data[:, 0]) < 0).any():
+        raise click.BadParameter(
+            f"{path}: t,x,y must be finite numbers with t increasing", param_hint="'--stick-file'"
+        )
+    t_end = data[-1, 0]
+
+    def stick(t: float):
+        if t < data[0, 0] or t > t_end:
+            return None
+        k = int(np.searchsorted(data[:, 0], t, side="right")) - 1
+        return float(data[k, 1]), float(data[k, 2])
+
+    return stick
+
+
+@click.command("mavlink-sim")
+@click.option(
+    "--listen",
+    "url",
+    required=True,
+    callback=_url,
+    metavar="URL",
+    help="pymavlink connection string to serve on, e.g. udpin:127.0.0.1:14540.",
+)
+@click.option(
+    "--world",
+    default="hallway-1",
+    show_default=True,
+    help="A built-in world name or a world TOML path; its x, y are NED x, y.",
+)
+@click.option(
+    "--yaw",
+    "yaw_deg",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="The vehicle's constant heading [deg, clockwise from north].",
+)
+@click.option(
+    "--frame",
+    type=click.Choice(["body", "local"]),
+    default="body",
+    show_default=True,
+    help="OBSTACLE_DISTANCE frame: MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED.",
+)
+@click.option(
+    "--range",
+    "max_range",
+    type=float,
+    default=8.0,
+    show_default=True,
+    callback=_positive,
+    help="The LIDAR's range [m] (72 bins of 5°).",
+)
+@click.option(
+    "--stick",
+    type=VECTOR2,
+    default=None,
+    metavar="X,Y",
+    help="Also send MANUAL_CONTROL with this constant stick (x forward, y right).",
+)
+@click.option(
+    "--stick-file",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="Or a CSV t,x,y [s, forward, right]; nothing after the last row.",
+)
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    callback=_positive,
+    help="Stop after this many seconds. [default: run until Ctrl-C]",
+)
+@param_options
+def mavlink_sim_cmd(
+    url, world, yaw_deg, frame, max_range, stick, stick_file, duration, **param_values
+):
+    """A simulated MAVLink vehicle for `vsrc mavlink`: the simulator's robot and LIDAR.
+
+    Sends HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE; follows
+    SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero after 0.5 s without one).
+    """
+    params = params_from(param_values)
+    if not math.isfinite(yaw_deg):
+        raise click.BadParameter(f"must be finite, got {yaw_deg!r}", param_hint="'--yaw'")
+    if stick is not None and stick_file is not None:
+        raise click.UsageError("give --stick or --stick-file, not both")
+    w = world_from(world)
+    _require("pymavlink.mavutil", "mavlink", "vsrc mavlink-sim")
+    from vsrc.adapters.mavlink import (
+        MAV_FRAME_BODY_FRD,
+        MAV_FRAME_LOCAL_NED,
+        LinkError,
+        SimLink,
+        SimVehicle,
+    )
+
+    script = None
+    if stick is not None:
+        script = lambda t: stick  # noqa: E731
+    elif stick_file is not None:
+        script = _stick_file(stick_file)
+    vehicle = SimVehicle(
+        w,
+        params,
+        yaw=math.radians(yaw_deg),
+        max_range=max_range,
+        frame=MAV_FRAME_BODY_FRD if frame == "body" else MAV_FRAME_LOCAL_NED,
+    )
+    sim = SimLink(url, vehicle, stick=script, echo=click.echo)
+    try:
+        sim.connect()
+    except LinkError as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"vsrc mavlink-sim: {w.name} on {url} (port {sim.port}); Ctrl-C stops")
+    with contextlib.suppress(KeyboardInterrupt):
+        sim.run(duration)
+    x, y = vehicle.position
+    click.echo(
+        f"end: position {x:.3f},{y:.3f} m, min clearance {vehicle.min_clearance:.3f} m, "
+        f"contact {'yes' if vehicle.contact else 'no'}, {vehicle.setpoints} set-points"
+    )
+
+
+def register(group: click.Group) -> None:
+    """Add this module's commands to the ``vsrc`` group."""
+    group.add_command(mavlink_cmd)
+    group.add_command(mavlink_sim_cmd)

@@ -1,0 +1,303 @@
+"""vsrc.adapters.mavlink: NED geometry, the bridge's fail-safes, and the bridge
+against the simulated vehicle over loopback UDP (127.0.0.1, bounded runs)."""
+
+from __future__ import annotations
+
+import math
+import threading
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymavlink")
+
+from vsrc import command
+from vsrc.adapters.mavlink import (
+    MAV_FRAME_BODY_FRD,
+    MAV_FRAME_LOCAL_NED,
+    UINT16_MAX,
+    Bridge,
+    BridgeLink,
+    LinkError,
+    SimLink,
+    SimVehicle,
+    body_to_ned,
+    check_url,
+    obstacle_points,
+    open_link,
+)
+from vsrc.sim.world import load_world
+
+
+def msg(kind, **fields):
+    return SimpleNamespace(get_type=lambda: kind, **fields)
+
+
+def empty_bins():
+    return [UINT16_MAX] * 72
+
+
+# --- geometry, by hand ---------------------------------------------------------------------
+
+
+def test_body_obstacle_at_yaw_90_lies_east():
+    """Yaw 90° (facing east), 2 m ahead in BODY_FRD → 2 m east of the vehicle (NED y)."""
+    d = empty_bins()
+    d[0] = 200
+    pts = obstacle_points(
+        d,
+        increment=5,
+        min_distance=10,
+        max_distance=1000,
+        frame=MAV_FRAME_BODY_FRD,
+        position=(3.0, 4.0),
+        yaw=math.pi / 2,
+    )
+    np.testing.assert_allclose(pts, [[3.0, 6.0]], atol=1e-12)
+
+
+def test_bin_angles_clockwise_from_forward_and_north():
+    """Bin 18 at 5° = 90° clockwise: right of the vehicle (body) / east (LOCAL_NED).
+
+    Facing east (yaw 90°), the vehicle's right is south: −x in NED.
+    """
+    d = empty_bins()
+    d[18] = 100
+    body = obstacle_points(
+        d,
+        increment=5,
+        min_distance=10,
+        max_distance=1000,
+        frame=MAV_FRAME_BODY_FRD,
+        yaw=math.pi / 2,
+    )
+    ned = obstacle_points(
+        d,
+        increment=5,
+        min_distance=10,
+        max_distance=1000,
+        frame=MAV_FRAME_LOCAL_NED,
+        yaw=math.pi / 2,
+    )
+    np.testing.assert_allclose(body, [[-1.0, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(ned, [[0.0, 1.0]], atol=1e-12)
+
+
+def test_increment_f_and_offset_and_skipped_bins():
+    """increment_f wins over increment; offset shifts bin 0; 65535, > max, < min are skipped."""
+    d = empty_bins()
+    d[1] = 150  # at −10 + 1·2.5 = −7.5°
+    d[2] = 2000  # beyond max_distance: nothing seen
+    d[3] = 5  # below min_distance: invalid
+    pts = obstacle_points(
+        d,
+        increment=5,
+        increment_f=2.5,
+        angle_offset=-10.0,
+        min_distance=10,
+        max_distance=1000,
+        frame=MAV_FRAME_LOCAL_NED,
+    )
+    a = math.radians(-7.5)
+    np.testing.assert_allclose(pts, [[1.5 * math.cos(a), 1.5 * math.sin(a)]], atol=1e-12)
+
+
+def test_unknown_frame_is_an_error_naming_it():
+    with pytest.raises(ValueError, match="frame must be .* got 8"):
+        obstacle_points(empty_bins(), increment=5, min_distance=0, max_distance=100, frame=8)
+
+
+def test_stick_body_frame_rotates_by_yaw():
+    """PX4-style mapping: at yaw 90° forward is east, right is south."""
+    np.testing.assert_allclose(body_to_ned(1.0, 0.0, math.pi / 2), (0.0, 1.0), atol=1e-12)
+    np.testing.assert_allclose(body_to_ned(0.0, 1.0, math.pi / 2), (-1.0, 0.0), atol=1e-12)
+
+
+# --- the bridge without sockets ------------------------------------------------------------
+
+
+def fed_bridge(method="R3", yaw=0.0, stick_frame="body", t=0.0, **kw):
+    b = Bridge(method, max_data_age=0.5, stick_frame=stick_frame, **kw)
+    b.handle(msg("HEARTBEAT", type=2, autopilot=0), t)
+    b.handle(msg("LOCAL_POSITION_NED", x=1.0, y=2.0, vx=1.0, vy=0.5), t)
+    b.handle(msg("ATTITUDE", yaw=yaw), t)
+    d = empty_bins()
+    d[0] = 120
+    d[10] = 300
+    b.handle(
+        msg(
+            "OBSTACLE_DISTANCE",
+            distances=d,
+            increment=5,
+            increment_f=0.0,
+            angle_offset=0.0,
+            min_distance=10,
+            max_distance=800,
+            frame=MAV_FRAME_BODY_FRD,
+        ),
+        t,
+    )
+    b.handle(msg("MANUAL_CONTROL", x=800, y=-300), t)
+    return b
+
+
+def test_bridge_equals_the_law_on_hand_transformed_inputs():
+    """The set-point is vsrc.command on the NED stick and the scan placed by hand."""
+    yaw = math.radians(30)
+    b = fed_bridge(yaw=yaw)
+    sp = b.tick(0.01)
+    stick = (0.8 * math.cos(yaw) + 0.3 * math.sin(yaw), 0.8 * math.sin(yaw) - 0.3 * math.cos(yaw))
+    a = yaw + math.radians(50)
+    scan = [
+        (1.0 + 1.2 * math.cos(yaw), 2.0 + 1.2 * math.sin(yaw)),
+        (1.0 + 3.0 * math.cos(a), 2.0 + 3.0 * math.sin(a)),
+    ]
+    expected = command("R3", stick, (1.0, 2.0), (1.0, 0.5), scan)
+    assert sp.status == "ok"
+    np.testing.assert_allclose((sp.vx, sp.vy), expected, atol=1e-9)
+
+
+def test_bridge_stale_position_scan_and_stick():
+    """Position older than max_data_age, scan older than it → zero; no stick 0.5 s → zero stick."""
+    b = fed_bridge(method="C")
+    assert b.tick(0.4).status == "ok"
+    b.handle(msg("LOCAL_POSITION_NED", x=1.0, y=2.0, vx=1.0, vy=0.5), 0.45)
+    b.handle(msg("ATTITUDE", yaw=0.0), 0.45)
+    sp = b.tick(0.51)  # scan 0.51 s old
+    assert (sp.vx, sp.vy, sp.status) == (0.0, 0.0, "stale-data")
+    b = fed_bridge(method="C")
+    b.handle(msg("LOCAL_POSITION_NED", x=1.0, y=2.0, vx=1.0, vy=0.5), 0.3)
+    sp = b.tick(0.6)  # attitude 0.6 s old
+    assert sp.status.startswith("stale-data: ATTITUDE") and (sp.vx, sp.vy) == (0.0, 0.0)
+    b = fed_bridge(method="C")
+    sp = b.tick(0.49)
+    assert sp.stick_ok and sp.vx != 0
+    b.handle(msg("LOCAL_POSITION_NED", x=1.0, y=2.0, vx=1.0, vy=0.5), 0.5)
+    b.handle(msg("ATTITUDE", yaw=0.0), 0.5)
+    b.handle(
+        msg(
+            "OBSTACLE_DISTANCE",
+            distances=empty_bins(),
+            increment=5,
+            increment_f=0.0,
+            angle_offset=0.0,
+            min_distance=10,
+            max_distance=800,
+            frame=MAV_FRAME_BODY_FRD,
+        ),
+        0.5,
+    )
+    sp = b.tick(0.51)  # MANUAL_CONTROL 0.51 s old
+    assert not sp.stick_ok and (sp.vx, sp.vy) == (0.0, 0.0) and sp.status == "ok"
+
+
+def test_bridge_ignores_ground_station_heartbeats():
+    b = Bridge("R3")
+    b.handle(msg("HEARTBEAT", type=6, autopilot=8), 0.0)
+    assert not b.link_alive(0.0)
+    b.handle(msg("HEARTBEAT", type=2, autopilot=12), 0.0)
+    assert b.link_alive(1.0) and not b.link_alive(3.5)
+
+
+def test_check_url_and_port_in_use():
+    """A bad URL and a port already bound are one-line errors naming the URL."""
+    assert check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
+    with pytest.raises(ValueError, match="'udpin:nowhere'"):
+        check_url("udpin:nowhere")
+    first = open_link("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    try:
+        port = first.port.getsockname()[1]
+        with pytest.raises(LinkError, match=f"cannot open udpin:127.0.0.1:{port}: address already"):
+            open_link(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1)
+    finally:
+        first.close()
+
+
+# --- the bridge against mavlink-sim over loopback UDP --------------------------------------
+
+
+def fly(
+    world,
+    method,
+    seconds,
+    *,
+    stick=(1.0, 0.0),
+    yaw=0.0,
+    frame=MAV_FRAME_BODY_FRD,
+    cut=None,
+    rate=50.0,
+):
+    """Run mavlink-sim and the bridge in two threads for ``seconds``; ``cut(sim)`` at half time."""
+    vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame)
+    sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None)
+    sim.connect()
+    bridge = Bridge(method, max_data_age=0.5)
+    bridge.warm_up()
+    setpoints = []
+    link = BridgeLink(
+        f"udpout:127.0.0.1:{sim.port}",
+        bridge,
+        rate=rate,
+        echo=lambda s: None,
+        on_setpoint=setpoints.append,
+    )
+    threads = [
+        threading.Thread(target=sim.run, args=(seconds,)),
+        threading.Thread(target=link.run, args=(seconds,)),
+    ]
+    for th in threads:
+        th.start()
+    cut_at = None
+    if cut is not None:
+        threading.Event().wait(seconds / 2)
+        cut_at = cut(sim, bridge)
+    for th in threads:
+        th.join(timeout=seconds + 10)
+        assert not th.is_alive()
+    return vehicle, bridge, setpoints, cut_at
+
+
+def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
+    """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
+    vehicle, _, sps, _ = fly(box_world, "R3", 2.5)
+    assert not vehicle.contact and vehicle.min_clearance > -1e-3
+    assert vehicle.position[0] > 4.0  # it went most of the way
+    assert abs(vehicle.velocity[0]) < 0.05  # and stopped
+    assert any(sp.status == "ok" for sp in sps)
+    vehicle, _, _, _ = fly(box_world, "C", 1.5)
+    assert vehicle.contact
+
+
+def test_yawed_vehicle_body_scan_stops_short(box_world):
+    """Yaw 90°: stick forward flies east (world +y); the BODY_FRD scan must stop it at y = 3."""
+    vehicle, _, _, _ = fly(box_world, "R3", 2.0, yaw=math.pi / 2)
+    assert vehicle.position[1] > 2.3 and abs(vehicle.position[0] - 1.0) < 0.05
+    assert not vehicle.contact
+
+
+def cut_obstacles(sim, bridge):
+    sim.send_obstacles = False
+    return "scan"
+
+
+def cut_stick(sim, bridge):
+    sim.send_stick = False
+    return "stick"
+
+
+def test_cut_obstacle_stream_zeroes_setpoints_within_max_data_age():
+    """After the last OBSTACLE_DISTANCE, set-points are zero from max_data_age + one tick on."""
+    _, bridge, sps, _ = fly("hallway-1", "R3", 2.0, cut=cut_obstacles)
+    last_scan = bridge._scan_time
+    after = [sp for sp in sps if sp.t > last_scan + 0.5 + 1 / 50]
+    assert after and all(sp.vx == 0 and sp.vy == 0 and sp.status == "stale-data" for sp in after)
+    assert any(sp.vx > 0.5 for sp in sps if sp.t < last_scan)
+
+
+def test_cut_stick_stream_zeroes_setpoints_within_half_a_second():
+    _, bridge, sps, _ = fly("hallway-1", "R3", 2.0, cut=cut_stick)
+    last_stick = bridge.stick_time
+    after = [sp for sp in sps if sp.t > last_stick + 0.5 + 1 / 50]
+    assert after and all(sp.vx == 0 and sp.vy == 0 and not sp.stick_ok for sp in after)
+    assert any(sp.vx > 0.5 for sp in sps if sp.t < last_stick)
