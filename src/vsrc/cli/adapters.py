@@ -16,7 +16,7 @@ import click
 from vsrc.cli.options import VECTOR2, param_options, params_from, world_from
 from vsrc.core.controller import CONTROLLER_METHODS
 
-__all__ = ["mavlink_cmd", "mavlink_sim_cmd", "register"]
+__all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd", "register"]
 
 
 def _require(module: str, extra: str, what: str):
@@ -278,7 +278,179 @@ def mavlink_sim_cmd(
     )
 
 
+# --- vsrc bag ----------------------------------------------------------------------------
+
+
+def _triple(ctx, param, value: str) -> tuple[float, float, float]:
+    parts = str(value).split(",")
+    try:
+        x, y, yaw = (float(p) for p in parts)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not X,Y,YAW (three numbers)") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise click.BadParameter(f"{value!r} must be three finite numbers")
+    return x, y, yaw
+
+
+def _axes(ctx, param, value: str) -> tuple[int, int]:
+    parts = str(value).split(",")
+    try:
+        i, j = (int(p) for p in parts)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not I,J (two axis numbers)") from None
+    if min(i, j) < 0:
+        raise click.BadParameter(f"axis numbers must be >= 0, got {value!r}")
+    return i, j
+
+
+@click.group("bag")
+def bag() -> None:
+    """Safety-filter and plot recorded ROS 2 bags (rosbag2: SQLite3 or MCAP)."""
+
+
+@bag.command("filter")
+@click.argument("src", metavar="IN", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    "dst",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The output bag (a new directory).",
+)
+@click.option("--method", type=click.Choice(CONTROLLER_METHODS), default="R3", show_default=True)
+@click.option("--joy", default="/joy", show_default=True, help="sensor_msgs/msg/Joy topic.")
+@click.option(
+    "--joy-axes",
+    default="1,0",
+    show_default=True,
+    callback=_axes,
+    metavar="I,J",
+    help="Joy axes for body x (forward) and body y (left).",
+)
+@click.option("--odom", default="/odom", show_default=True, help="nav_msgs/msg/Odometry topic.")
+@click.option(
+    "--scan",
+    default="/scan",
+    show_default=True,
+    help="sensor_msgs/msg/LaserScan topic (optional in the bag).",
+)
+@click.option(
+    "--scan-pose",
+    default="0,0,0",
+    show_default=True,
+    callback=_triple,
+    metavar="X,Y,YAW",
+    help="The scanner's pose in the body frame [m, m, rad].",
+)
+@click.option(
+    "--cmd-vel",
+    default="/cmd_vel_safe",
+    show_default=True,
+    help="Output geometry_msgs/msg/Twist topic (body frame).",
+)
+@click.option(
+    "--status-topic",
+    default="/vsrc/status",
+    show_default=True,
+    help="Output diagnostic_msgs/msg/DiagnosticArray topic.",
+)
+@click.option(
+    "--max-data-age",
+    type=float,
+    default=0.5,
+    show_default=True,
+    help="Oldest odometry or scan the law may use [s, bag time].",
+)
+@click.option(
+    "--storage",
+    type=click.Choice(["sqlite3", "mcap"]),
+    default=None,
+    help="Output storage. [default: the input's]",
+)
+@param_options
+def bag_filter(
+    src,
+    dst,
+    method,
+    joy,
+    joy_axes,
+    odom,
+    scan,
+    scan_pose,
+    cmd_vel,
+    status_topic,
+    max_data_age,
+    storage,
+    **param_values,
+):
+    """Write IN with a filtered Twist and a status per Joy message to --out.
+
+    The law runs in the odom frame; every other topic is copied unchanged. See
+    docs/bag.md for the frames, pairing and fail-safe rules.
+    """
+    params = params_from(param_values)
+    _require("rosbags.rosbag2", "ros", "vsrc bag")
+    from vsrc.adapters.bag import BagError, filter_bag
+
+    try:
+        summary = filter_bag(
+            src,
+            dst,
+            method=method,
+            params=params,
+            joy=joy,
+            joy_axes=joy_axes,
+            odom=odom,
+            scan=scan,
+            scan_pose=scan_pose,
+            cmd_vel=cmd_vel,
+            status_topic=status_topic,
+            max_data_age=max_data_age,
+            storage=storage,
+        )
+    except BagError as exc:
+        raise click.ClickException(str(exc)) from None
+    for text in summary.warnings:
+        click.echo(f"warning: {text}", err=True)
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items())) or "none"
+    click.echo(
+        f"{dst}: {summary.n_joy} Joy messages filtered onto {cmd_vel} and {status_topic} "
+        f"(status: {counts}); {summary.n_copied} other messages copied"
+    )
+
+
+@bag.command("plot")
+@click.argument("src", metavar="IN", type=click.Path(path_type=Path))
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Image file.")
+@click.option("--odom", default="/odom", show_default=True, help="nav_msgs/msg/Odometry topic.")
+@click.option(
+    "--status-topic",
+    default="/vsrc/status",
+    show_default=True,
+    help="The status topic `vsrc bag filter` wrote.",
+)
+@click.option("--dpi", type=click.IntRange(50, 600), default=120, show_default=True)
+def bag_plot(src, out, odom, status_topic, dpi):
+    """Plot a filtered bag: the path, the operator's and filtered speeds, the scales."""
+    _require("rosbags.rosbag2", "ros", "vsrc bag")
+    _require("matplotlib", "plot", "vsrc bag plot")
+    from vsrc.adapters.bag import BagError, plot_filtered, read_filtered
+    from vsrc.cli.options import save_figure
+
+    try:
+        path_df, status_df = read_filtered(src, odom=odom, status_topic=status_topic)
+    except BagError as exc:
+        raise click.ClickException(
+            f"{exc}" + (" (run `vsrc bag filter` first)" if status_topic in str(exc) else "")
+        ) from None
+    method = status_df["method"].iloc[0] if len(status_df) else "?"
+    fig = plot_filtered(path_df, status_df, title=f"{src.name}: {method}")
+    save_figure(fig, out, dpi)
+    click.echo(str(out))
+
+
 def register(group: click.Group) -> None:
     """Add this module's commands to the ``vsrc`` group."""
     group.add_command(mavlink_cmd)
     group.add_command(mavlink_sim_cmd)
+    group.add_command(bag)

@@ -1,0 +1,530 @@
+"""Safety-filter a recorded ROS 2 bag (rosbag2, SQLite3 or MCAP) with a vsrc law.
+
+:func:`filter_bag` reads ``sensor_msgs/msg/Joy`` (the operator's stick),
+``nav_msgs/msg/Odometry`` and ``sensor_msgs/msg/LaserScan``; for every Joy message
+it writes the filtered ``geometry_msgs/msg/Twist`` and a
+``diagnostic_msgs/msg/DiagnosticArray`` status, and copies every other message
+unchanged. :func:`read_filtered` reads a filtered bag back as a table and
+:func:`plot_filtered` draws it.
+
+Frames and rules (REP-103/REP-105)
+----------------------------------
+* The law runs in the **odom frame** (x, y of the Odometry pose; any planar frame
+  works, the law only needs stick, position, velocity and obstacles to share it).
+* Robot pose: ``pose.pose.position.x, y`` and the yaw ψ of ``pose.pose.orientation``
+  (rotation about z). Velocity: ``twist.twist.linear.x, y`` are in the child (body)
+  frame, rotated by ψ into odom.
+* Stick: ``joy_axes = (i, j)`` gives body x (forward) = ``axes[i]`` and body y (left) =
+  ``axes[j]`` (default ``(1, 0)``: a gamepad's left stick), rotated by ψ into odom.
+* Scan: beam k at ``angle_min + k·angle_increment`` in the scanner frame; the scanner
+  sits at ``scan_pose = (x, y, yaw)`` in the body frame (default: at the body origin);
+  a range outside ``[range_min, range_max]``, NaN or ±inf is no return. A scan is
+  placed in odom with the latest Odometry at or before its own bag time (the pose it
+  was taken from); a scan before the first Odometry is dropped.
+* Pairing: each Joy message uses the latest Odometry and LaserScan whose bag time is
+  at or before its own (messages are put in bag-time order first, so a bag written
+  out of order is handled). Ages are bag-time differences.
+* Fail-safes: no Odometry yet, or one older than ``max_data_age`` → zero twist,
+  status ``"stale-data: odometry …"``; a scan older than ``max_data_age`` (or none
+  yet) → zero twist, ``"stale-data"``. A bag **without the scan topic** is filtered
+  with no obstacles (the law's human scale only), no scan-age check, and a warning.
+* Output: the Twist is the law's command rotated back into the body frame
+  (``linear.x, linear.y``; angular and z zero), written at the Joy message's bag
+  time. The status message's ``header.stamp`` is that bag time too; it holds one
+  ``DiagnosticStatus`` named ``"vsrc"`` with ``level`` OK (0) for ``"ok"``, STALE (3)
+  for stale data, ERROR (2) otherwise, ``message`` the controller's status, and
+  ``values``: ``method``, ``stick_x``, ``stick_y`` (body), ``operator_speed`` (|V| that
+  method H would command [m/s]), ``cmd_x``, ``cmd_y`` (odom [m/s]), ``scale_x``,
+  ``scale_y``, ``risk``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsrc.core.controller import RateController
+from vsrc.core.params import Params
+
+__all__ = [
+    "BagError",
+    "FilterSummary",
+    "filter_bag",
+    "plot_filtered",
+    "read_filtered",
+    "scan_points",
+    "yaw_of",
+]
+
+JOY = "sensor_msgs/msg/Joy"
+ODOM = "nav_msgs/msg/Odometry"
+SCAN = "sensor_msgs/msg/LaserScan"
+TWIST = "geometry_msgs/msg/Twist"
+DIAG = "diagnostic_msgs/msg/DiagnosticArray"
+LEVEL_OK, LEVEL_ERROR, LEVEL_STALE = 0, 2, 3
+
+
+class BagError(ValueError):
+    """A bag, topic, message or option is not usable; the message is one line."""
+
+
+def _rosbags() -> Any:
+    from vsrc.adapters import require
+
+    return require("rosbags.rosbag2", "ros", "vsrc bag")
+
+
+def typestore() -> Any:
+    """The rosbags type store used for the standard messages (ROS 2 Humble's)."""
+    _rosbags()
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
+# --- geometry ----------------------------------------------------------------------------
+
+
+def yaw_of(q) -> float:
+    """Yaw [rad] (rotation about z) of a quaternion with fields x, y, z, w."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def rotate(v, yaw: float) -> tuple[float, float]:
+    """Rotate a planar vector by ``yaw`` [rad] (counter-clockwise, REP-103)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return v[0] * c - v[1] * s, v[0] * s + v[1] * c
+
+
+def scan_points(
+    ranges, angle_min, angle_increment, range_min, range_max, scan_pose, robot_pose
+) -> np.ndarray:
+    """A LaserScan's returns as odom-frame points [m], shape (M, 2).
+
+    Parameters
+    ----------
+    ranges : sequence of float
+        [m]; outside ``[range_min, range_max]``, NaN and ±inf are no return.
+    angle_min, angle_increment : float
+        [rad], scanner frame, counter-clockwise from the scanner's x axis.
+    range_min, range_max : float
+        [m].
+    scan_pose : (float, float, float)
+        Scanner pose in the body frame: x [m], y [m], yaw [rad].
+    robot_pose : (float, float, float)
+        Body pose in odom: x [m], y [m], yaw [rad].
+
+    Examples
+    --------
+    A return 1 m straight ahead of a scanner 0.5 m ahead of a robot at (2, 0)
+    facing +y:
+
+    >>> scan_points([1.0, float("nan")], 0.0, 0.1, 0.1, 10.0, (0.5, 0.0, 0.0),
+    ...             (2.0, 0.0, math.pi / 2)).round(12) + 0.0
+    array([[2. , 1.5]])
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(r) & (r >= range_min) & (r <= range_max)
+    k = np.flatnonzero(ok)
+    a = float(angle_min) + k * float(angle_increment)
+    sx, sy, syaw = scan_pose
+    px, py, pyaw = robot_pose
+    # scanner frame → body frame
+    bx = sx + r[k] * np.cos(a + syaw)
+    by = sy + r[k] * np.sin(a + syaw)
+    c, s = math.cos(pyaw), math.sin(pyaw)
+    return np.column_stack([px + bx * c - by * s, py + bx * s + by * c])
+
+
+# --- filtering ---------------------------------------------------------------------------
+
+
+@dataclass
+class FilterSummary:
+    """What :func:`filter_bag` did.
+
+    Attributes
+    ----------
+    n_joy, n_copied : int
+        Joy messages filtered (one Twist and one status each); other messages copied.
+    statuses : dict of str to int
+        How many Joy messages got each status.
+    warnings : list of str
+    """
+
+    n_joy: int = 0
+    n_copied: int = 0
+    statuses: dict[str, int] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def _connection(reader, topic: str, msgtype: str, option: str, required: bool = True):
+    conns = [c for c in reader.connections if c.topic == topic]
+    if not conns:
+        if not required:
+            return None
+        names = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        raise BagError(f"{reader.path}: no topic {topic} ({option}); the bag has: {names}")
+    for c in conns:
+        if c.msgtype != msgtype:
+            raise BagError(f"{reader.path}: topic {topic} ({option}) is {c.msgtype}, not {msgtype}")
+    return conns
+
+
+def _open_reader(path: Path):
+    rb = _rosbags()
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag (a rosbag2 directory or .mcap/.db3 file)")
+    try:
+        reader = rb.Reader(path)
+        reader.open()
+    except Exception as exc:
+        raise BagError(f"{path}: not a readable rosbag2 bag: {exc}") from None
+    return reader
+
+
+def filter_bag(
+    src,
+    dst,
+    *,
+    method: str = "R3",
+    params: Params | None = None,
+    joy: str = "/joy",
+    joy_axes: tuple[int, int] = (1, 0),
+    odom: str = "/odom",
+    scan: str = "/scan",
+    scan_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    cmd_vel: str = "/cmd_vel_safe",
+    status_topic: str = "/vsrc/status",
+    max_data_age: float = 0.5,
+    storage: str | None = None,
+) -> FilterSummary:
+    """Safety-filter bag ``src`` into a new bag ``dst`` (module docstring for the rules).
+
+    Parameters
+    ----------
+    src, dst : path
+        Input bag; output bag directory (must not exist).
+    method : str
+        Any :data:`vsrc.core.controller.CONTROLLER_METHODS` method.
+    params : Params, optional
+    joy, odom, scan : str
+        Input topics (Joy, Odometry, LaserScan).
+    joy_axes : (int, int)
+        Joy axes giving body x (forward) and body y (left).
+    scan_pose : (float, float, float)
+        The scanner's pose in the body frame: x [m], y [m], yaw [rad].
+    cmd_vel, status_topic : str
+        Output topics (Twist, DiagnosticArray).
+    max_data_age : float
+        Oldest odometry or scan [s, bag time] the law may use.
+    storage : {"sqlite3", "mcap"}, optional
+        Output storage; default: the input's.
+
+    Returns
+    -------
+    FilterSummary
+
+    Raises
+    ------
+    BagError
+        Bad path, missing topic, wrong message type, bad option (one line).
+    """
+    rb = _rosbags()
+    ts = typestore()
+    params = Params() if params is None else params
+    if not (math.isfinite(max_data_age) and max_data_age >= 0):
+        raise BagError(f"--max-data-age must be a finite number >= 0 [s], got {max_data_age!r}")
+    if not all(math.isfinite(v) for v in scan_pose):
+        raise BagError(f"--scan-pose must be three finite numbers, got {scan_pose!r}")
+    if min(joy_axes) < 0:
+        raise BagError(f"--joy-axes must be axis numbers >= 0, got {joy_axes!r}")
+    src, dst = Path(src), Path(dst)
+    if dst.exists():
+        raise BagError(f"{dst}: already exists; choose a new --out")
+    summary = FilterSummary()
+    reader = _open_reader(src)
+    try:
+        joy_c = _connection(reader, joy, JOY, "--joy")
+        odom_c = _connection(reader, odom, ODOM, "--odom")
+        scan_c = _connection(reader, scan, SCAN, "--scan", required=False)
+        for topic, option in ((cmd_vel, "--cmd-vel"), (status_topic, "--status-topic")):
+            if any(c.topic == topic for c in reader.connections):
+                raise BagError(f"{src}: already has topic {topic}; choose another {option}")
+        if scan_c is None:
+            summary.warnings.append(
+                f"{src}: no topic {scan} (--scan): filtering with no obstacles "
+                "(the law's human scale only) and no scan-age check"
+            )
+        try:
+            controller = RateController(
+                method, params, max_data_age=max_data_age if scan_c is not None else None
+            )
+        except ValueError as exc:
+            raise BagError(f"--method/law options: {exc}") from None
+        if storage is None:
+            storage = "mcap" if _is_mcap(reader) else "sqlite3"
+        plugin = {"sqlite3": rb.StoragePlugin.SQLITE3, "mcap": rb.StoragePlugin.MCAP}.get(storage)
+        if plugin is None:
+            raise BagError(f"--storage must be sqlite3 or mcap, got {storage!r}")
+        # Every message in bag-time order (stable for ties: the order the reader gives).
+        messages = sorted(
+            ((t, i, c, raw) for i, (c, t, raw) in enumerate(reader.messages())),
+            key=lambda m: (m[0], m[1]),
+        )
+        special = {c.id for c in joy_c} | {c.id for c in odom_c}
+        if scan_c is not None:
+            special |= {c.id for c in scan_c}
+        try:
+            writer = rb.Writer(dst, version=9, storage_plugin=plugin)
+            writer.open()
+        except Exception as exc:
+            raise BagError(f"{dst}: cannot create the output bag: {exc}") from None
+        try:
+            out_conns = {}
+            for c in reader.connections:
+                ext = c.ext
+                out_conns[c.id] = writer.add_connection(
+                    c.topic, c.msgtype,
+                    msgdef=c.msgdef.data if c.msgdef is not None else None,
+                    rihs01=c.digest or None,
+                    serialization_format=getattr(ext, "serialization_format", "cdr"),
+                    offered_qos_profiles=getattr(ext, "offered_qos_profiles", ()),
+                )  # fmt: skip
+            twist_c = writer.add_connection(cmd_vel, TWIST, typestore=ts)
+            diag_c = writer.add_connection(status_topic, DIAG, typestore=ts)
+            state = _State(controller, params, method, joy_axes, scan_pose, max_data_age)
+            for t, _, c, raw in messages:
+                writer.write(out_conns[c.id], t, raw)
+                if c.id not in special:
+                    summary.n_copied += 1
+                    continue
+                try:
+                    msg = ts.deserialize_cdr(raw, c.msgtype)
+                except Exception as exc:
+                    raise BagError(f"{src}: a {c.msgtype} on {c.topic} at {t} ns: {exc}") from None
+                if c.msgtype == ODOM:
+                    state.odometry(msg, t)
+                elif c.msgtype == SCAN:
+                    state.scan(msg, t)
+                else:
+                    twist, diag, status = state.joy(msg, t, ts)
+                    writer.write(twist_c, t, ts.serialize_cdr(twist, TWIST))
+                    writer.write(diag_c, t, ts.serialize_cdr(diag, DIAG))
+                    summary.n_joy += 1
+                    key = status.split(":")[0]
+                    summary.statuses[key] = summary.statuses.get(key, 0) + 1
+        except BaseException:
+            writer.close()
+            import shutil
+
+            shutil.rmtree(dst, ignore_errors=True)
+            raise
+        writer.close()
+    finally:
+        reader.close()
+    return summary
+
+
+def _is_mcap(reader) -> bool:
+    return any(str(p).endswith(".mcap") for p in getattr(reader, "paths", ()))
+
+
+class _State:
+    """The latest odometry and scan, and the controller, while a bag is filtered."""
+
+    def __init__(self, controller, params, method, joy_axes, scan_pose, max_data_age):
+        self.controller = controller
+        self.params = params
+        self.method = method
+        self.joy_axes = joy_axes
+        self.scan_pose = scan_pose
+        self.max_data_age = max_data_age
+        self.pose: tuple[float, float, float] | None = None
+        self.velocity = (0.0, 0.0)
+        self.pose_time: int | None = None
+        self.new_scan: np.ndarray | None = None
+        self.scan_time: int | None = None
+
+    def odometry(self, msg, t: int) -> None:
+        p = msg.pose.pose
+        yaw = yaw_of(p.orientation)
+        self.pose = (float(p.position.x), float(p.position.y), yaw)
+        v = msg.twist.twist.linear
+        self.velocity = rotate((float(v.x), float(v.y)), yaw)
+        self.pose_time = t
+
+    def scan(self, msg, t: int) -> None:
+        if self.pose is None:
+            return  # cannot be placed in odom yet
+        self.new_scan = scan_points(
+            msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
+            self.scan_pose, self.pose,
+        )  # fmt: skip
+        self.scan_time = t
+
+    def joy(self, msg, t: int, ts):
+        axes = list(msg.axes)
+        i, j = self.joy_axes
+        bx = float(axes[i]) if i < len(axes) else 0.0
+        by = float(axes[j]) if j < len(axes) else 0.0
+        now = t * 1e-9
+        values = {"method": self.method, "stick_x": bx, "stick_y": by}
+        p = math.hypot(min(max(bx, -1), 1), min(max(by, -1), 1))
+        values["operator_speed"] = self.params.S_c * min(1.0, p / self.params.P_c) * p
+        if self.pose_time is None:
+            status, cmd = "stale-data: no odometry yet", None
+        elif now - self.pose_time * 1e-9 > self.max_data_age:
+            status, cmd = f"stale-data: odometry {now - self.pose_time * 1e-9:.3f} s old", None
+        else:
+            yaw = self.pose[2]
+            stick = rotate((bx, by), yaw)
+            scan, self.new_scan = self.new_scan, None
+            cmd = self.controller.step(
+                stick, self.pose[:2], self.velocity, obstacles=scan, t=now,
+                scan_time=None if self.scan_time is None else self.scan_time * 1e-9,
+            )  # fmt: skip
+            status = cmd.status
+        if cmd is None:
+            vx = vy = 0.0
+            values.update(scale_x=0.0, scale_y=0.0, risk=1.0)
+        else:
+            vx, vy = (float(v) for v in cmd.velocity)
+            values.update(scale_x=cmd.scale_x, scale_y=cmd.scale_y, risk=cmd.risk)
+        values.update(cmd_x=vx, cmd_y=vy)
+        yaw = self.pose[2] if self.pose is not None else 0.0
+        bvx, bvy = rotate((vx, vy), -yaw)
+        T = ts.types
+        V3 = T["geometry_msgs/msg/Vector3"]
+        twist = T[TWIST](linear=V3(x=bvx, y=bvy, z=0.0), angular=V3(x=0.0, y=0.0, z=0.0))
+        level = (
+            LEVEL_OK
+            if status == "ok"
+            else LEVEL_STALE
+            if status.startswith("stale-data")
+            else LEVEL_ERROR
+        )
+        kv = T["diagnostic_msgs/msg/KeyValue"]
+        st = T["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=level, name="vsrc", message=str(status), hardware_id="",
+            values=[kv(key=k, value=_text(v)) for k, v in values.items()],
+        )  # fmt: skip
+        stamp = T["builtin_interfaces/msg/Time"](sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+        header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom")
+        diag = T[DIAG](header=header, status=[st])
+        return twist, diag, str(status)
+
+
+def _text(v) -> str:
+    return v if isinstance(v, str) else repr(float(v))
+
+
+# --- reading back and plotting -----------------------------------------------------------
+
+
+def read_filtered(
+    path, *, odom: str = "/odom", status_topic: str = "/vsrc/status"
+) -> tuple[Any, Any]:
+    """A filtered bag's odometry path and per-Joy status as two pandas DataFrames.
+
+    Returns
+    -------
+    path : DataFrame
+        ``t`` [s from the bag's first message], ``x``, ``y`` [m, odom].
+    status : DataFrame
+        ``t`` [s], ``status``, ``level``, and the status values (module docstring),
+        with ``speed`` = |(cmd_x, cmd_y)| [m/s].
+    """
+    import pandas as pd
+
+    ts = typestore()
+    reader = _open_reader(Path(path))
+    try:
+        odom_c = _connection(reader, odom, ODOM, "--odom")
+        diag_c = _connection(reader, status_topic, DIAG, "--status-topic")
+        ids = {c.id for c in odom_c} | {c.id for c in diag_c}
+        t0 = reader.start_time
+        rows, poses = [], []
+        for c, t, raw in reader.messages(connections=[*odom_c, *diag_c]):
+            if c.id not in ids:
+                continue
+            msg = ts.deserialize_cdr(raw, c.msgtype)
+            if c.msgtype == ODOM:
+                p = msg.pose.pose.position
+                poses.append(((t - t0) * 1e-9, p.x, p.y))
+            else:
+                for s in msg.status:
+                    if s.name != "vsrc":
+                        continue
+                    row = {"t": (t - t0) * 1e-9, "status": s.message, "level": int(s.level)}
+                    for kv in s.values:
+                        row[kv.key] = kv.value if kv.key == "method" else float(kv.value)
+                    rows.append(row)
+    finally:
+        reader.close()
+    path_df = pd.DataFrame(poses, columns=["t", "x", "y"]).sort_values("t", kind="stable")
+    status_df = pd.DataFrame(rows).sort_values("t", kind="stable") if rows else pd.DataFrame()
+    if rows:
+        status_df["speed"] = np.hypot(status_df["cmd_x"], status_df["cmd_y"])
+    return path_df.reset_index(drop=True), status_df.reset_index(drop=True)
+
+
+def plot_filtered(path_df, status_df, *, title: str = ""):
+    """Figure: the odometry path; operator's and filtered speed; the scales over time."""
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(11, 6.5), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1, 1.4])
+    ax_path = fig.add_subplot(grid[:, 0])
+    ax_speed = fig.add_subplot(grid[0, 1])
+    ax_scale = fig.add_subplot(grid[1, 1], sharex=ax_speed)
+    if len(path_df):
+        ax_path.plot(path_df["x"], path_df["y"], color="tab:blue", lw=1.5)
+        ax_path.plot(path_df["x"].iloc[0], path_df["y"].iloc[0], "o", color="tab:green",
+                     label="start")  # fmt: skip
+        ax_path.plot(path_df["x"].iloc[-1], path_df["y"].iloc[-1], "s", color="tab:red",
+                     label="end")  # fmt: skip
+        ax_path.legend(loc="best", fontsize=9)
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.set_xlabel("x [m, odom]")
+    ax_path.set_ylabel("y [m, odom]")
+    ax_path.set_title("path (recorded odometry)")
+    ax_path.grid(alpha=0.3)
+    if len(status_df):
+        t = status_df["t"]
+        ax_speed.plot(t, status_df["operator_speed"], color="0.5", lw=1.2,
+                      label="operator (stick, unfiltered)")  # fmt: skip
+        ax_speed.plot(t, status_df["speed"], color="tab:blue", lw=1.5, label="filtered")
+        ax_scale.plot(t, status_df["scale_x"], color="tab:orange", lw=1.3, label="scale_x")
+        ax_scale.plot(t, status_df["scale_y"], color="tab:purple", lw=1.3, ls="--",
+                      label="scale_y")  # fmt: skip
+        bad = status_df["level"] != LEVEL_OK
+        if bad.any():
+            ax_scale.plot(t[bad], np.zeros(int(bad.sum())), "|", color="tab:red", ms=10,
+                          label="status not ok (zero command)")  # fmt: skip
+        top = float(np.nanmax([status_df["operator_speed"].max(), status_df["speed"].max(), 0.1]))
+        ax_speed.set_ylim(-0.05 * top, 1.3 * top)  # room for the legend above the curves
+        ax_speed.legend(loc="upper right", fontsize=9, ncols=2)
+        ax_scale.legend(loc="upper right", fontsize=9, ncols=3)
+    ax_speed.set_ylabel("speed [m/s]")
+    ax_speed.set_title("commanded speed")
+    ax_speed.grid(alpha=0.3)
+    ax_scale.set_ylabel("scale (S/S_c)")
+    ax_scale.set_xlabel("time [s from the bag's start]")
+    ax_scale.set_ylim(-0.05, 1.3)
+    ax_scale.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def warn(text: str) -> None:
+    """Print a warning line on stderr."""
+    print(f"warning: {text}", file=sys.stderr)
