@@ -20,6 +20,8 @@ from vsrc.core import (
 
 __version__ = "0.1.0"
 
+__import__("vsrc.envs").envs.install()  # gymnasium's vsrc/Teleop-v0, lazily (vsrc.envs)
+
 
 def __getattr__(name: str):
     """``vsrc.load_world`` and ``vsrc.run_trial``, imported on first use so that
