@@ -301,3 +301,59 @@ def test_cut_stick_stream_zeroes_setpoints_within_half_a_second():
     after = [sp for sp in sps if sp.t > last_stick + 0.5 + 1 / 50]
     assert after and all(sp.vx == 0 and sp.vy == 0 and not sp.stick_ok for sp in after)
     assert any(sp.vx > 0.5 for sp in sps if sp.t < last_stick)
+
+
+def test_dead_link_is_reported_and_retried():
+    """Nobody answers: after link_timeout the bridge says so, reopens, and sends zeros."""
+    lines: list[str] = []
+    setpoints = []
+    bridge = Bridge("R3", link_timeout=0.3)
+    quiet = open_link("udpin:127.0.0.1:0", source_system=9, source_component=1)  # never replies
+    port = quiet.port.getsockname()[1]
+    link = BridgeLink(f"udpout:127.0.0.1:{port}", bridge, rate=50, echo=lines.append,
+                      reconnect_delay=0.1, on_setpoint=setpoints.append)  # fmt: skip
+    try:
+        link.run(1.0)
+    finally:
+        quiet.close()
+    dead = [s for s in lines if "no HEARTBEAT from the vehicle" in s]
+    assert dead and "still listening" in dead[0]
+    assert sum("open" in s for s in lines) >= 2  # reopened after the silence
+    assert setpoints and all((sp.vx, sp.vy) == (0.0, 0.0) for sp in setpoints)
+
+
+def test_cli_mavlink_and_mavlink_sim_as_processes(box_world, tmp_path):
+    """`vsrc mavlink-sim --stick-file` and `vsrc mavlink` over loopback: R3 stops short."""
+    import socket
+    import subprocess
+    import sys
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    script = tmp_path / "stick.csv"
+    script.write_text("t,x,y\n0,1.0,0.0\n30,1.0,0.0\n")
+    vsrc = [sys.executable, "-c", "from vsrc.cli import main; main()"]
+    sim = subprocess.Popen(
+        [*vsrc, "mavlink-sim", "--listen", f"udpin:127.0.0.1:{port}", "--world", str(box_world),
+         "--stick-file", str(script), "--duration", "9"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        bridge = subprocess.run(
+            [*vsrc, "mavlink", "--connect", f"udpout:127.0.0.1:{port}", "--method", "R3",
+             "--duration", "7"],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        out, err = sim.communicate(timeout=60)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+    assert bridge.returncode == 0, bridge.stderr
+    assert "status: ok" in bridge.stdout
+    assert sim.returncode == 0, err
+    end = [s for s in out.splitlines() if s.startswith("end:")][0]
+    assert "contact no" in end
+    x = float(end.split("position ")[1].split(",")[0])
+    assert x > 4.0  # flew most of the 4 m to the wall, stopped short of it

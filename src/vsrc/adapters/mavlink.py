@@ -694,6 +694,7 @@ class BridgeLink:
         self._said_dead = False
         self._said_stick = False
         self._boot = clock()
+        self._reopened = self._boot
 
     def connect(self) -> None:
         """Open the connection (raises :class:`LinkError`)."""
@@ -753,6 +754,8 @@ class BridgeLink:
                     self.close()
                     continue
                 self._report(now)
+                if self.conn is None:
+                    continue
                 wait = min(next_tick, next_beat) - self.clock()
                 if wait > 0:
                     self.conn.select(min(wait, 0.05))  # wake early when a message arrives
@@ -812,18 +815,26 @@ class BridgeLink:
                 self.echo("stick: MANUAL_CONTROL received")
 
     def _report(self, now: float) -> None:
-        alive = self.bridge.link_alive(now)
-        if not alive and not self._said_dead and now - self._boot > self.bridge.link_timeout:
+        """Say when the vehicle falls silent or comes back; reopen a silent outgoing link."""
+        b = self.bridge
+        if b.link_alive(now):
+            if self._said_dead:
+                self._said_dead = False
+                self.echo("link: vehicle HEARTBEAT back")
+            return
+        last = max(self._boot, b.heartbeat_time or self._boot, self._reopened)
+        if now - last <= b.link_timeout:
+            return
+        if not self._said_dead:
             self._said_dead = True
             self.echo(
-                f"link: no HEARTBEAT from the vehicle on {self.url} for "
-                f"{self.bridge.link_timeout:g} s; sending zero set-points and still listening"
+                f"link: no HEARTBEAT from the vehicle on {self.url} for {b.link_timeout:g} s; "
+                "sending zero set-points and still listening"
             )
-            if not _listens(self.url):  # an outgoing connection: reopen it
-                self.close()
-        elif alive and self._said_dead:
-            self._said_dead = False
-            self.echo("link: vehicle HEARTBEAT back")
+        self._reopened = now
+        if not _listens(self.url):  # an outgoing connection: reopen it, every link_timeout
+            self.echo(f"link: reopening {self.url}")
+            self.close()
 
 
 class SimLink:
