@@ -201,6 +201,21 @@ def test_stale_odometry_and_scan_give_zero_and_a_stale_status(tmp_path):
     assert st[1].message == "stale-data" and st[1].level == 3
 
 
+def test_joy_with_too_few_axes_is_an_invalid_input_status(tmp_path):
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", 0, odom(0, 0, 0, 0, 0, 0)),
+        ("/joy", "sensor_msgs/msg/Joy", 1, T["sensor_msgs/msg/Joy"](
+            header=header(1), axes=np.array([0.5], np.float32), buttons=np.zeros(0, np.int32))),
+    ]  # fmt: skip
+    write_bag(tmp_path / "in", msgs, "sqlite3")
+    filter_bag(tmp_path / "in", tmp_path / "out", scan="/none")
+    ((_, tw, _),) = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    ((_, st, _),) = read_topic(tmp_path / "out", "/vsrc/status")
+    assert (tw.linear.x, tw.linear.y) == (0.0, 0.0)
+    assert st.status[0].message == "invalid-input: Joy has 1 axes; --joy-axes 1,0 needs axis 1"
+    assert st.status[0].level == 2
+
+
 def test_errors_are_one_line_and_name_the_problem(tmp_path):
     msgs = [
         ("/odom", "std_msgs/msg/String", 0, string(0, "x")),

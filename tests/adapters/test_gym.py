@@ -112,6 +112,16 @@ def test_render_rgb_array_is_a_frame():
     env.close()
 
 
+def test_render_human_opens_a_window(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = gym.make("vsrc/Teleop-v0", world="hallway-1", method="R3", render_mode="human")
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.array([0.5, 0.0], np.float32))
+    assert env.render() is None
+    env.close()
+
+
 def test_bad_arguments_are_one_line_errors():
     with pytest.raises(ValueError, match="method must be one of .* got 'R9'"):
         TeleopEnv(method="R9")

@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
-from vsrc import command
+from vsrc import Params, command
 from vsrc.adapters.mavlink import (
     MAV_FRAME_BODY_FRD,
     MAV_FRAME_LOCAL_NED,
@@ -217,6 +217,13 @@ def test_check_url_and_port_in_use():
 # --- the bridge against mavlink-sim over loopback UDP --------------------------------------
 
 
+SENSOR_MARGIN = Params(margin=0.01)
+"""OBSTACLE_DISTANCE reports whole centimetres, so a wall can seem up to 5 mm farther
+than it is. With the paper's margin of 0 the robot then stops within ±7 mm of contact
+(measured: −7 mm at yaw 90° in LOCAL_NED); a 1 cm margin covers the rounding
+(measured clearance ≈ 12 mm in all four yaw/frame cases). docs/mavlink.md says so."""
+
+
 def fly(
     world,
     method,
@@ -227,12 +234,13 @@ def fly(
     frame=MAV_FRAME_BODY_FRD,
     cut=None,
     rate=50.0,
+    params=None,
 ):
     """Run mavlink-sim and the bridge in two threads for ``seconds``; ``cut(sim)`` at half time."""
     vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame)
     sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None)
     sim.connect()
-    bridge = Bridge(method, max_data_age=0.5)
+    bridge = Bridge(method, params, max_data_age=0.5)
     bridge.warm_up()
     setpoints = []
     link = BridgeLink(
@@ -260,7 +268,7 @@ def fly(
 
 def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
-    vehicle, _, sps, _ = fly(box_world, "R3", 2.5)
+    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN)
     assert not vehicle.contact and vehicle.min_clearance > -1e-3
     assert vehicle.position[0] > 4.0  # it went most of the way
     assert abs(vehicle.velocity[0]) < 0.05  # and stopped
@@ -269,9 +277,11 @@ def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     assert vehicle.contact
 
 
-def test_yawed_vehicle_body_scan_stops_short(box_world):
-    """Yaw 90°: stick forward flies east (world +y); the BODY_FRD scan must stop it at y = 3."""
-    vehicle, _, _, _ = fly(box_world, "R3", 2.0, yaw=math.pi / 2)
+@pytest.mark.parametrize("frame", [MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED])
+def test_yawed_vehicle_stops_short(box_world, frame):
+    """Yaw 90°: stick forward flies east (world +y); the scan, in BODY_FRD (rotated by
+    yaw) or LOCAL_NED, must stop it before the wall at y = 3."""
+    vehicle, _, _, _ = fly(box_world, "R3", 2.0, yaw=math.pi / 2, frame=frame, params=SENSOR_MARGIN)
     assert vehicle.position[1] > 2.3 and abs(vehicle.position[0] - 1.0) < 0.05
     assert not vehicle.contact
 
@@ -337,13 +347,13 @@ def test_cli_mavlink_and_mavlink_sim_as_processes(box_world, tmp_path):
     vsrc = [sys.executable, "-c", "from vsrc.cli import main; main()"]
     sim = subprocess.Popen(
         [*vsrc, "mavlink-sim", "--listen", f"udpin:127.0.0.1:{port}", "--world", str(box_world),
-         "--stick-file", str(script), "--duration", "9"],
+         "--stick-file", str(script), "--duration", "7.5"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
         bridge = subprocess.run(
             [*vsrc, "mavlink", "--connect", f"udpout:127.0.0.1:{port}", "--method", "R3",
-             "--duration", "7"],
+             "--duration", "5.5"],
             capture_output=True, text=True, timeout=60,
         )  # fmt: skip
         out, err = sim.communicate(timeout=60)
@@ -357,3 +367,22 @@ def test_cli_mavlink_and_mavlink_sim_as_processes(box_world, tmp_path):
     assert "contact no" in end
     x = float(end.split("position ")[1].split(",")[0])
     assert x > 4.0  # flew most of the 4 m to the wall, stopped short of it
+
+
+def test_local_keyboard_and_joystick_inputs(monkeypatch):
+    """--input keyboard: the up arrow is forward (ramping); --input joystick with none
+    connected reads zero."""
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
+    import pygame
+
+    from vsrc.adapters.mavlink import local_stick
+
+    read = local_stick("keyboard")
+    read(0.0)
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_UP, mod=0))
+    forward, right = read(0.15)
+    assert forward == pytest.approx(0.5) and right == 0.0
+    assert local_stick("joystick")(0.2) == (0.0, 0.0)
+    pygame.quit()

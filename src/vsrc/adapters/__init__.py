@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-__all__ = ["MissingExtraError", "require"]
+__all__ = ["MissingExtraError", "require", "status_text"]
 
 
 class MissingExtraError(ImportError):
@@ -48,3 +48,21 @@ def require(module: str, extra: str, what: str) -> ModuleType:
     except ImportError:
         top = module.split(".")[0]
         raise MissingExtraError(f"{what} needs {top}: pip install 'vsrc[{extra}]'") from None
+
+
+def status_text(status) -> str:
+    """A controller status as a plain ``str`` (for messages and files).
+
+    The status is a ``str`` today and will become a ``str``-valued enum; ``str()`` of
+    such an enum can give its name (``"Status.OK"``), so take its ``value`` then.
+
+    Examples
+    --------
+    >>> import enum
+    >>> class S(str, enum.Enum):
+    ...     OK = "ok"
+    >>> status_text(S.OK), status_text("stale-data")
+    ('ok', 'stale-data')
+    """
+    value = getattr(status, "value", status)
+    return value if isinstance(value, str) else str(value)

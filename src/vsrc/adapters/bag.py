@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from vsrc.adapters import status_text
 from vsrc.core.controller import RateController
 from vsrc.core.params import Params
 
@@ -373,13 +374,20 @@ class _State:
     def joy(self, msg, t: int, ts):
         axes = list(msg.axes)
         i, j = self.joy_axes
-        bx = float(axes[i]) if i < len(axes) else 0.0
-        by = float(axes[j]) if j < len(axes) else 0.0
+        short = max(i, j) >= len(axes)
+        bx = 0.0 if short else float(axes[i])
+        by = 0.0 if short else float(axes[j])
         now = t * 1e-9
         values = {"method": self.method, "stick_x": bx, "stick_y": by}
         p = math.hypot(min(max(bx, -1), 1), min(max(by, -1), 1))
         values["operator_speed"] = self.params.S_c * min(1.0, p / self.params.P_c) * p
-        if self.pose_time is None:
+        if short:
+            status, cmd = (
+                f"invalid-input: Joy has {len(axes)} axes; --joy-axes {i},{j} needs "
+                f"axis {max(i, j)}",
+                None,
+            )
+        elif self.pose_time is None:
             status, cmd = "stale-data: no odometry yet", None
         elif now - self.pose_time * 1e-9 > self.max_data_age:
             status, cmd = f"stale-data: odometry {now - self.pose_time * 1e-9:.3f} s old", None
@@ -391,7 +399,7 @@ class _State:
                 stick, self.pose[:2], self.velocity, obstacles=scan, t=now,
                 scan_time=None if self.scan_time is None else self.scan_time * 1e-9,
             )  # fmt: skip
-            status = cmd.status
+            status = status_text(cmd.status)
         if cmd is None:
             vx = vy = 0.0
             values.update(scale_x=0.0, scale_y=0.0, risk=1.0)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -52,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from vsrc.adapters import status_text
 from vsrc.core.controller import RateController
 from vsrc.core.params import Params
 
@@ -102,6 +104,7 @@ LINK_TIMEOUT = 3.0
 """No ``HEARTBEAT`` from the vehicle for this long [s] → the link is reported dead."""
 
 _NORTH_ALIGNED = (MAV_FRAME_GLOBAL, MAV_FRAME_LOCAL_NED)
+_NUMBER = re.compile(r"\d+(\.\d+)?")
 
 
 def mavlink() -> Any:
@@ -402,7 +405,7 @@ class Bridge:
             stick, self.position, self.velocity, obstacles=scan, t=now, scan_time=self._scan_time
         )
         vx, vy = (float(v) for v in cmd.velocity)
-        return Setpoint(now, vx, vy, cmd.status, stick, stick_ok)
+        return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok)
 
     def _stale(self, now: float) -> str | None:
         if self.position_time is None:
@@ -802,9 +805,10 @@ class BridgeLink:
         self.sent += 1
         if self.on_setpoint is not None:
             self.on_setpoint(sp)
-        if sp.status != self._status:
+        key = _NUMBER.sub("#", sp.status)  # "… 0.62 s old" and "… 0.64 s old" are one status
+        if key != self._status:
             self.echo(f"status: {sp.status}")
-            self._status = sp.status
+            self._status = key
         if sp.stick_ok == self._said_stick and self.local_input is None:
             self._said_stick = not sp.stick_ok
             if not sp.stick_ok:

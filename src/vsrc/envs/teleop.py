@@ -292,6 +292,6 @@ class TeleopEnv(gym.Env):
             "contact": bool(d < self.params.robot_radius - CONTACT_TOLERANCE),
             "clearance": d - self.params.robot_radius,
             "target": int(f.target),
-            "status": str(f.status),
+            "status": f.status,  # the controller's status (str, or its str-valued enum)
             "t": f.k * 0.01,
         }
