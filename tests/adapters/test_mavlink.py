@@ -353,7 +353,7 @@ def test_cli_mavlink_and_mavlink_sim_as_processes(box_world, tmp_path):
     try:
         bridge = subprocess.run(
             [*vsrc, "mavlink", "--connect", f"udpout:127.0.0.1:{port}", "--method", "R3",
-             "--duration", "5.5"],
+             "--margin", "0.01", "--duration", "5.5"],
             capture_output=True, text=True, timeout=60,
         )  # fmt: skip
         out, err = sim.communicate(timeout=60)

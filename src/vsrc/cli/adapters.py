@@ -114,7 +114,7 @@ def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, durati
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
     _require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
-    from vsrc.adapters.mavlink import Bridge, BridgeLink, local_stick
+    from vsrc.adapters.mavlink import Bridge, BridgeLink, LinkError, local_stick
 
     bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame)
     local = None
@@ -126,6 +126,12 @@ def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, durati
     bridge.warm_up()
     link = BridgeLink(url, bridge, rate=rate, local_input=local, echo=click.echo)
     click.echo(f"vsrc mavlink: {method} on {url}, set-points at {rate:g} Hz (Ctrl-C stops)")
+    if url.startswith(("udpin:", "udp:", "tcpin:")):
+        try:  # a port we cannot listen on is a setup error, not a link to wait for
+            link.connect()
+        except LinkError as exc:
+            raise click.ClickException(str(exc)) from None
+        click.echo(f"link: {url} open")
     try:
         link.run(duration)
     except KeyboardInterrupt:
