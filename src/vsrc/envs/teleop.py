@@ -58,10 +58,9 @@ from __future__ import annotations
 import math
 import os
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
+from vsrc.adapters import require
 from vsrc.core.controller import CONTROLLER_METHODS, RateController
 from vsrc.core.params import Params
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
@@ -69,6 +68,9 @@ from vsrc.sim.lidar import Lidar, LidarParams, parse_sensor_spec
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import Flight
 from vsrc.sim.world import World, load_world
+
+gym = require("gymnasium", "gym", "vsrc/Teleop-v0")
+spaces = require("gymnasium.spaces", "gym", "vsrc/Teleop-v0")
 
 __all__ = ["CONTACT_PENALTY", "STOP_SPEED", "TARGET_BONUS", "TeleopEnv"]
 
