@@ -664,6 +664,12 @@ class BridgeLink:
         Where status lines go.
     clock : callable
         Monotonic clock [s].
+    source_system, source_component : int
+        The bridge's own MAVLink ids (default 1 and ``MAV_COMP_ID_ONBOARD_COMPUTER``).
+    reconnect_delay : float
+        Wait before reopening a connection that failed [s].
+    on_setpoint : callable, optional
+        Called with every :class:`Setpoint` sent (tests, logging).
     """
 
     def __init__(
@@ -849,7 +855,23 @@ class SimLink:
     ``stick`` is given, ``MANUAL_CONTROL`` at ``state_rate`` (``stick(t)`` → (x
     forward, y right) in [-1, 1] or None for "send nothing"). Every
     ``SET_POSITION_TARGET_LOCAL_NED`` with type mask 3527 is taken as a velocity.
-    The switches ``send_obstacles`` and ``send_stick`` cut those streams (tests).
+    The switches ``send_obstacles``, ``send_stick`` and ``send_state`` cut those
+    streams (tests).
+
+    Parameters
+    ----------
+    url : str
+        A pymavlink connection string to serve on (usually ``udpin:HOST:PORT``; port 0
+        picks a free one, see :attr:`port`).
+    vehicle : SimVehicle
+    stick : callable, optional
+        ``stick(t) -> (forward, right)`` in [-1, 1], or None for "send nothing now";
+        ``t`` is the vehicle's simulated time [s].
+    state_rate, scan_rate : float
+        Rates of the state (and stick) messages and of ``OBSTACLE_DISTANCE`` [Hz].
+    echo, clock, on_message : callable
+        Status lines; the monotonic clock [s]; a hook called with every received
+        message and its arrival time.
     """
 
     def __init__(
