@@ -166,7 +166,20 @@ def test_every_twist_equals_the_law_on_hand_transformed_inputs(tmp_path, storage
         a = sorted((t, raw) for t, _, raw in read_topic(src, topic))
         b = sorted((t, raw) for t, _, raw in read_topic(dst, topic))
         assert a == b
-    assert (dst / f"out.{'mcap' if storage == 'mcap' else 'db3'}").exists() or any(dst.iterdir())
+    # the output keeps the input's storage format
+    assert (dst / f"out.{'mcap' if storage == 'mcap' else 'db3'}").is_file()
+
+
+def test_storage_option_and_a_bare_mcap_file_as_input(tmp_path):
+    """--storage picks the output format; IN may be the .mcap file itself."""
+    msgs, expected = scenario()
+    write_bag(tmp_path / "in", msgs, "mcap")
+    filter_bag(tmp_path / "in" / "in.mcap", tmp_path / "out", storage="sqlite3",
+               scan_pose=SCAN_POSE)  # fmt: skip
+    assert (tmp_path / "out" / "out.db3").is_file()
+    twists = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    for (_, tw, _), e in zip(twists, expected, strict=True):
+        np.testing.assert_allclose((tw.linear.x, tw.linear.y), e, atol=1e-9)
 
 
 def test_bag_without_scan_runs_with_no_obstacles_and_warns(tmp_path):
@@ -259,3 +272,27 @@ def test_cli_filter_then_plot(tmp_path):
         main, ["bag", "plot", str(tmp_path / "in"), "--out", str(tmp_path / "q.png")]
     )
     assert res.exit_code == 1 and "vsrc bag filter" in res.output
+
+
+def test_custom_message_types_are_copied_from_a_bare_mcap(tmp_path):
+    """A type outside the standard store, in a bare .mcap (no RIHS01 hash stored), is
+    copied byte for byte using the bag's own definition."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    store.register(get_types_from_msg("float64 a\nstring b\n", "my_pkg/msg/Thing"))
+    msgs, _ = scenario()
+    with Writer(tmp_path / "in", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {}
+        for topic, msgtype, t, msg in msgs:
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, msgtype, typestore=TS)
+            w.write(conns[topic], t, TS.serialize_cdr(msg, msgtype))
+        c = w.add_connection("/thing", "my_pkg/msg/Thing", typestore=store)
+        thing = store.types["my_pkg/msg/Thing"](a=1.5, b="x")
+        w.write(c, 5, store.serialize_cdr(thing, "my_pkg/msg/Thing"))
+    filter_bag(tmp_path / "in" / "in.mcap", tmp_path / "out")
+    with Reader(tmp_path / "out") as r:
+        conns = [c for c in r.connections if c.topic == "/thing"]
+        ((_, t, raw),) = list(r.messages(conns))
+    assert t == 5 and store.deserialize_cdr(raw, "my_pkg/msg/Thing").a == 1.5

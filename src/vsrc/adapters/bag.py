@@ -289,16 +289,7 @@ def filter_bag(
         except Exception as exc:
             raise BagError(f"{dst}: cannot create the output bag: {exc}") from None
         try:
-            out_conns = {}
-            for c in reader.connections:
-                ext = c.ext
-                out_conns[c.id] = writer.add_connection(
-                    c.topic, c.msgtype,
-                    msgdef=c.msgdef.data if c.msgdef is not None else None,
-                    rihs01=c.digest or None,
-                    serialization_format=getattr(ext, "serialization_format", "cdr"),
-                    offered_qos_profiles=getattr(ext, "offered_qos_profiles", ()),
-                )  # fmt: skip
+            out_conns = {c.id: _copy_connection(writer, c, ts, src) for c in reader.connections}
             twist_c = writer.add_connection(cmd_vel, TWIST, typestore=ts)
             diag_c = writer.add_connection(status_topic, DIAG, typestore=ts)
             state = _State(controller, params, method, joy_axes, scan_pose, max_data_age)
@@ -334,8 +325,45 @@ def filter_bag(
     return summary
 
 
+def _copy_connection(writer, c, ts, src):
+    """Add ``c`` (an input connection) to ``writer`` with the same type definition and QoS.
+
+    A bare .mcap/.db3 input may carry a definition without its RIHS01 hash; the type is
+    then taken from the standard type store, or parsed from the bag's definition.
+    """
+    ext = c.ext
+    common = {
+        "serialization_format": getattr(ext, "serialization_format", "cdr"),
+        "offered_qos_profiles": getattr(ext, "offered_qos_profiles", ()),
+    }
+    msgdef = c.msgdef.data if c.msgdef is not None else None
+    if msgdef and c.digest:
+        return writer.add_connection(c.topic, c.msgtype, msgdef=msgdef, rihs01=c.digest, **common)
+    if c.msgtype in ts.types:
+        return writer.add_connection(c.topic, c.msgtype, typestore=ts, **common)
+    try:
+        from rosbags.typesys import Stores, get_types_from_msg
+        from rosbags.typesys import get_typestore as _get
+
+        store = _get(Stores.EMPTY)
+        store.register(get_types_from_msg(msgdef or "", c.msgtype))
+        return writer.add_connection(c.topic, c.msgtype, typestore=store, **common)
+    except Exception as exc:
+        raise BagError(
+            f"{src}: cannot copy topic {c.topic} ({c.msgtype}): no usable type definition ({exc})"
+        ) from None
+
+
 def _is_mcap(reader) -> bool:
-    return any(str(p).endswith(".mcap") for p in getattr(reader, "paths", ()))
+    """Whether a bag (a rosbag2 directory, or a bare .mcap/.db3 file) is stored as MCAP."""
+    path = Path(reader.path)
+    if path.is_file():
+        return path.suffix == ".mcap"
+    files = getattr(reader.storage, "files", None) or []
+    names = [str(f.get("path", "")) if isinstance(f, dict) else str(f) for f in files]
+    if not names:
+        names = [p.name for p in path.iterdir()]
+    return any(name.endswith(".mcap") for name in names)
 
 
 class _State:
