@@ -192,6 +192,35 @@ def test_bridge_stale_position_scan_and_stick():
     assert not sp.stick_ok and (sp.vx, sp.vy) == (0.0, 0.0) and sp.status == "ok"
 
 
+def half_sweep(offset, distance_cm):
+    d = [distance_cm] * 72
+    return msg("OBSTACLE_DISTANCE", distances=d, increment=0, increment_f=2.5,
+               angle_offset=offset, min_distance=10, max_distance=800,
+               frame=MAV_FRAME_LOCAL_NED)  # fmt: skip
+
+
+def test_a_144_bin_sweep_in_two_messages_is_seen_whole_and_each_half_must_stay_fresh():
+    """Two sectors (offsets 0° and 180°, 72 bins of 2.5° each): the law sees both halves;
+    when one half stops arriving the data is stale after max_data_age."""
+    b = Bridge("R3", max_data_age=0.5, stick_frame="ned")
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=-1.0), 0.0)
+    b.handle(half_sweep(0.0, 100), 0.0)  # a circle of radius 1 m, front half
+    b.handle(half_sweep(180.0, 60), 0.0)  # back half at 0.6 m
+    b.handle(msg("MANUAL_CONTROL", x=-1000, y=-300), 0.0)
+    sp = b.tick(0.01)
+    a = np.radians(np.arange(72) * 2.5)
+    pts = np.concatenate([np.column_stack([np.cos(a), np.sin(a)]),
+                          0.6 * np.column_stack([-np.cos(a), -np.sin(a)])])  # fmt: skip
+    expected = command("R3", (-1.0, -0.3), (0.0, 0.0), (0.0, -1.0), pts)
+    np.testing.assert_allclose((sp.vx, sp.vy), expected, atol=1e-9)
+    assert sp.status == "ok"
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=-1.0), 0.4)
+    b.handle(msg("MANUAL_CONTROL", x=-1000, y=-300), 0.4)
+    b.handle(half_sweep(0.0, 100), 0.4)  # only the front half is refreshed
+    assert b.tick(0.45).status == "ok"
+    assert b.tick(0.55).status == "stale-data"  # the back half is 0.55 s old
+
+
 def test_bridge_ignores_ground_station_heartbeats():
     b = Bridge("R3")
     b.handle(msg("HEARTBEAT", type=6, autopilot=8), 0.0)

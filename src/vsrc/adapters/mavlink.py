@@ -30,6 +30,13 @@ axis: the vehicle's heading for ``MAV_FRAME_BODY_FRD``, north for
 north-aligned). A point at distance d and angle θ is ``p + d·(cos a, sin a)`` with
 ``a = θ`` (north-aligned) or ``a = ψ + θ`` (body), p the latest position.
 
+*More than 72 bins, several sensors.* Each ``OBSTACLE_DISTANCE`` is a *sector*,
+keyed by its sender (system, component), frame and ``angle_offset``; the scan the law
+sees is the union of every sector's latest message, and its age is that of the
+oldest sector. A sweep of more than 72 bins split over messages with different
+offsets, or several sensors, is thus seen whole, and any one of them falling silent
+stops the vehicle (``"stale-data"``). A sensor must therefore keep its set of offsets.
+
 *Set-points.* ``SET_POSITION_TARGET_LOCAL_NED`` in ``MAV_FRAME_LOCAL_NED`` with
 type mask 3527 (use vx, vy, vz only), vz = 0.
 
@@ -321,6 +328,7 @@ class Bridge:
         self.dropped: str | None = None  # why the last OBSTACLE_DISTANCE was not used
         self._scan: np.ndarray | None = None
         self._scan_time: float | None = None
+        self._sectors: dict[tuple, tuple[np.ndarray, float]] = {}
 
     def warm_up(self) -> None:
         """Compile the law now (numba, seconds on a cold cache), not on the first tick."""
@@ -362,7 +370,7 @@ class Bridge:
             self.dropped = "OBSTACLE_DISTANCE before the first LOCAL_POSITION_NED/ATTITUDE"
             return
         try:
-            self._scan = obstacle_points(
+            points = obstacle_points(
                 msg.distances,
                 increment=msg.increment,
                 increment_f=msg.increment_f,
@@ -376,7 +384,15 @@ class Bridge:
         except ValueError as exc:
             self.dropped = str(exc)
             return
-        self._scan_time = now
+        src = (
+            (msg.get_srcSystem(), msg.get_srcComponent()) if hasattr(msg, "get_srcSystem") else None
+        )
+        key = (src, int(msg.frame), round(float(msg.angle_offset), 2))
+        self._sectors[key] = (points, now)
+        # The scan is every sector's latest points; it is as old as its oldest sector, so a
+        # sector (a sensor, or one part of a > 72-bin sweep) that stops means stale data.
+        self._scan = np.concatenate([p for p, _ in self._sectors.values()])
+        self._scan_time = min(t for _, t in self._sectors.values())
         self.dropped = None
 
     # -- output
