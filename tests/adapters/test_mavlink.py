@@ -264,10 +264,13 @@ def fly(
     cut=None,
     rate=50.0,
     params=None,
+    received=None,
 ):
     """Run mavlink-sim and the bridge in two threads for ``seconds``; ``cut(sim)`` at half time."""
     vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame)
-    sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None)
+    hook = None if received is None else (lambda m, t: received.append((m.to_dict(), t)))
+    sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None,
+                  on_message=hook)  # fmt: skip
     sim.connect()
     bridge = Bridge(method, params, max_data_age=0.5)
     bridge.warm_up()
@@ -297,13 +300,30 @@ def fly(
 
 def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
-    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN)
+    received = []
+    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN, received=received)
     assert not vehicle.contact and vehicle.min_clearance > -1e-3
     assert vehicle.position[0] > 4.0  # it went most of the way
     assert abs(vehicle.velocity[0]) < 0.05  # and stopped
     assert any(sp.status == "ok" for sp in sps)
     vehicle, _, _, _ = fly(box_world, "C", 1.5)
     assert vehicle.contact
+
+
+def test_what_goes_on_the_wire(box_world):
+    """The vehicle receives SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED, type mask
+    3527, vz = 0, aimed at it, at --rate; and a MAV_TYPE_ONBOARD_CONTROLLER HEARTBEAT at 1 Hz."""
+    received = []
+    fly(box_world, "R3", 2.2, params=SENSOR_MARGIN, received=received, rate=40.0)
+    sps = [(m, t) for m, t in received if m["mavpackettype"] == "SET_POSITION_TARGET_LOCAL_NED"]
+    beats = [t for m, t in received if m["mavpackettype"] == "HEARTBEAT"]
+    assert {(m["coordinate_frame"], m["type_mask"], m["vz"]) for m, _ in sps} == {(1, 3527, 0.0)}
+    assert {(m["target_system"], m["target_component"]) for m, _ in sps[5:]} == {(1, 1)}
+    assert any(m["vx"] > 1.0 for m, _ in sps)
+    times = np.array([t for _, t in sps])
+    assert 30 < (len(times) - 1) / (times[-1] - times[0]) < 45  # about 40 Hz
+    assert all(m["type"] == 18 for m, _ in received if m["mavpackettype"] == "HEARTBEAT")
+    assert 2 <= len(beats) <= 4 and all(0.8 < dt < 1.3 for dt in np.diff(beats))
 
 
 @pytest.mark.parametrize("frame", [MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED])
