@@ -300,8 +300,7 @@ def fly(
 
 def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
-    received = []
-    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN, received=received)
+    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN)
     assert not vehicle.contact and vehicle.min_clearance > -1e-3
     assert vehicle.position[0] > 4.0  # it went most of the way
     assert abs(vehicle.velocity[0]) < 0.05  # and stopped
