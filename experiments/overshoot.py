@@ -162,7 +162,11 @@ def main(argv=None) -> str:
     ap.add_argument("--subjects", type=int, default=15)
     ap.add_argument("--only", default=None, help="comma-separated population names")
     ap.add_argument("--jobs", type=int, default=None)
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the trials on this Dask distributed scheduler")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.jobs is not None and args.scheduler is not None:
+        ap.error("give --jobs (local processes) or --scheduler (a Dask cluster), not both")
     names = args.only.split(",") if args.only else list(POPULATIONS)
     unknown = [n for n in names if n not in POPULATIONS]
     if unknown:
@@ -172,7 +176,7 @@ def main(argv=None) -> str:
     def run(dirname: str, **config) -> tuple[pd.DataFrame, list[dict]]:
         study = args.out_dir / dirname
         simulate_study(study, StudyConfig(subjects=args.subjects, **config), jobs=args.jobs,
-                       progress=False)  # fmt: skip
+                       scheduler=args.scheduler, progress=False)  # fmt: skip
         print(f"{dirname}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
         return summarize(read_trials(study))
 

@@ -17,7 +17,7 @@ from vsrc.points import save_points  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-# SPEC §5.3 worked examples (Table I defaults): inputs and V_d [m/s] per method.
+# docs/method.md §5.3 worked examples (Table I defaults): inputs and V_d [m/s] per method.
 WORKED = {
     "hallway": {
         "stick": "0.8,0.3",
@@ -176,7 +176,7 @@ def test_method_option_selects_laws_in_the_order_given(tmp_path):
 
 
 def test_param_options_reach_the_law():
-    """C with S_c = 2: V_d = 2·P (SPEC §5)."""
+    """C with S_c = 2: V_d = 2·P (docs/method.md §5)."""
     result = run(
         "command",
         "--stick=0.5,-0.25",

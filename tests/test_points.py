@@ -158,7 +158,7 @@ def test_a_missing_file_is_an_oserror(tmp_path):
 
 
 def test_hallway_example_holds_exactly_the_spec_5_3_walls():
-    """SPEC §5.3 "hallway": walls y = ±0.5, x = -1 … 3 step 0.25 (17 × 2 = 34 points)."""
+    """docs/method.md §5.3 "hallway": walls y = ±0.5, x = -1 … 3 step 0.25 (17 × 2 = 34 points)."""
     q = load_points(EXAMPLES / "hallway-case.csv")
     xs = -1.0 + 0.25 * np.arange(17)
     expected = {(float(x), y) for x in xs for y in (-0.5, 0.5)}

@@ -1,7 +1,7 @@
-"""A plain reference implementation of SPEC §3–5: a full scan of every point.
+"""A plain reference implementation of docs/method.md §3–5: a full scan of every point.
 
-Written to be read beside the SPEC, line by line, with no pruning and no compiled
-code. Every fast path in vsrc is tested against it (SPEC §5.4). The arithmetic of
+Written to be read beside docs/method.md, line by line, with no pruning and no compiled
+code. Every fast path in vsrc is tested against it (docs/method.md §5.4). The arithmetic of
 each decision (``C(q) > 0``, the argmax, set membership, sides) is written in the
 same order as the kernel so that near-ties resolve the same way in both.
 """
@@ -16,11 +16,11 @@ from vsrc import Params
 
 
 def reference_command(method, stick, position, velocity, obstacles, params=None):
-    """Return (V_d, diagnostics dict) for one situation, by full scan (SPEC §3–5)."""
+    """Return (V_d, diagnostics dict) for one situation, by full scan (docs/method.md §3–5)."""
     params = params or Params()
     S_c, P_c = params.S_c, params.P_c
     R = params.robot_radius + params.margin  # the region's radius, enlarged for sensor error
-    P = np.clip(np.asarray(stick, dtype=float), -1.0, 1.0)  # SPEC §2: clipped
+    P = np.clip(np.asarray(stick, dtype=float), -1.0, 1.0)  # docs/method.md §2: clipped
     p = np.asarray(position, dtype=float)
     V = np.asarray(velocity, dtype=float)
     Q = np.asarray(obstacles, dtype=float).reshape(-1, 2)

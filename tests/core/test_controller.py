@@ -53,7 +53,7 @@ _FAR_IN_QX = 0.502 * np.array([_COS, math.sqrt(1 - _COS**2)])
 
 
 def test_point_beyond_the_field_that_counts_in_q_x_is_kept():
-    """The SPEC §5.4 warning: a Q_x point with d_ox < d can have d_o well beyond d."""
+    """The docs/method.md §5.4 warning: a Q_x point with d_ox < d can have d_o well beyond d."""
     assert _FAR_IN_QX[1] <= 0.2
     q = np.array([(-0.49, 0.0), _FAR_IN_QX])
     want = 5 * (1 - (1 - 0.28 / 0.3))

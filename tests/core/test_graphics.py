@@ -21,7 +21,7 @@ from matplotlib.offsetbox import AnchoredOffsetbox  # noqa: E402
 import vsrc  # noqa: E402
 from vsrc.core.graphics import capsule_outline, draw_field, field_figure  # noqa: E402
 
-# SPEC §5.3 "hallway": walls y = ±0.5, x = -1 … 3 step 0.25.
+# docs/method.md §5.3 "hallway": walls y = ±0.5, x = -1 … 3 step 0.25.
 HALLWAY_Q = np.array([(-1 + 0.25 * k, y) for y in (-0.5, 0.5) for k in range(17)])
 HALLWAY = ((0.8, 0.3), (0.0, -0.1), (2.0, 0.0), HALLWAY_Q)
 WALL_AHEAD = ((1.0, 0.0), (0.0, 0.0), (3.0, 0.0), [(1.2, 0), (1.2, 0.6), (0, -0.45)])
@@ -52,7 +52,7 @@ def test_every_method_draws_the_hallway_case(method):
         ((0, 0), (0, 0), (0, 0), HALLWAY_Q),  # both zero: no arrows at all
         ((1, 0.5), (0, 0), (1, 1), None),  # no obstacles
         ((1, 0.5), (0, 0), (1, 1), np.zeros((0, 2))),  # an empty map
-        ((-0.6, 0.2), (0, 0), (0, 0), [(0.3, 0), (0.3, 0.3)]),  # SPEC "backing away"
+        ((-0.6, 0.2), (0, 0), (0, 0), [(0.3, 0), (0.3, 0.3)]),  # docs/method.md §5.3 "backing away"
         ((0.5, 0.5), (0, 0), (0, 0), [(0, 0)]),  # a point at the robot's centre
     ],
     ids=[
@@ -96,7 +96,7 @@ def test_figure_has_labelled_axes_equal_aspect_and_a_titled_command():
     assert ax.get_aspect() == 1.0
     title = ax.get_title()
     assert title.startswith("R3 ")
-    assert "(4.000, 0.261) m/s" in title  # SPEC §5.3 hallway, R3
+    assert "(4.000, 0.261) m/s" in title  # docs/method.md §5.3 hallway, R3
 
 
 def test_points_are_coloured_by_their_risk_on_a_zero_to_one_scale():

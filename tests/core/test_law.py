@@ -1,4 +1,4 @@
-"""vsrc.command and vsrc.evaluate: the five laws of SPEC §5, exactly."""
+"""vsrc.command and vsrc.evaluate: the five laws of docs/method.md §5, exactly."""
 
 import math
 
@@ -11,11 +11,12 @@ from tests.core import strategies as S
 from tests.core.reference import reference_command
 from vsrc import METHODS, Params, command, evaluate
 
-TOL = 1e-9  # SPEC §5.4: every implementation agrees to 1e-9 m/s
+TOL = 1e-9  # docs/method.md §5.4: every implementation agrees to 1e-9 m/s
 
 HALLWAY_Q = [(-1 + 0.25 * i, y) for i in range(17) for y in (-0.5, 0.5)]
 
-# SPEC §5.3 worked examples (Table I defaults): (stick, position, velocity, Q, expected per method).
+# docs/method.md §5.3 worked examples (Table I defaults):
+# (stick, position, velocity, Q, expected per method).
 WORKED = {
     "hallway": (
         (0.8, 0.3), (0, -0.1), (2, 0), HALLWAY_Q,
@@ -36,7 +37,7 @@ WORKED = {
 @pytest.mark.parametrize("case", WORKED)
 @pytest.mark.parametrize("method", METHODS)
 def test_worked_examples_of_spec(case, method):
-    """Each method reproduces the SPEC §5.3 table to its 6 printed decimals."""
+    """Each method reproduces the docs/method.md §5.3 table to its 6 printed decimals."""
     stick, p, v, q, expected = WORKED[case]
     np.testing.assert_allclose(command(method, stick, p, v, q), expected[method], atol=5e-7)
     ref, _ = reference_command(method, stick, p, v, q)
@@ -62,7 +63,7 @@ def test_hallway_diagnostics_by_hand():
 @example("R3", (0.5, 0.0), (0.0, 0.0), (3.0, 0.0), [(0.1, 0.0)])  # on the spine, stick = P_c
 @example("R2", (0.3, 0.3), (0.0, 0.0), (2.0, 0.0), [(1.0, 0.5), (1.0, -0.5)])  # equal-risk tie
 def test_fast_path_equals_reference(method, stick, position, velocity, obstacles):
-    """The compiled law equals the full-scan reference to 1e-9 m/s (SPEC §5.4)."""
+    """The compiled law equals the full-scan reference to 1e-9 m/s (docs/method.md §5.4)."""
     got = command(method, stick, position, velocity, obstacles)
     want, diag = reference_command(method, stick, position, velocity, obstacles)
     np.testing.assert_allclose(got, want, rtol=0, atol=TOL)
@@ -134,7 +135,7 @@ def test_stick_at_P_c_has_full_human_scale():
 
 
 def test_stick_is_clipped_per_axis():
-    """Each axis is clipped to [-1, 1] before the law (SPEC §2)."""
+    """Each axis is clipped to [-1, 1] before the law (docs/method.md §2)."""
     assert command("C", (3, -2), (0, 0), (0, 0)).tolist() == [5.0, -5.0]
 
 
@@ -145,7 +146,7 @@ def test_point_inside_capsule_stops_every_risk_method():
 
 
 def test_point_on_the_spine_takes_frame_from_robot_position():
-    """q* on the spine: x̂ falls back to q* - p (SPEC §5.1)."""
+    """q* on the spine: x̂ falls back to q* - p (docs/method.md §5.1)."""
     cmd = evaluate("R2", (0.0, 1.0), (0, 0), (3, 0), [(0.1, 0.0)])
     np.testing.assert_allclose(cmd.x_axis, (1, 0))
 

@@ -1,4 +1,4 @@
-"""vsrc.Params: the Table I defaults and validation (SPEC §2)."""
+"""vsrc.Params: the Table I defaults and validation (docs/method.md §2)."""
 
 import dataclasses
 

@@ -1,4 +1,4 @@
-"""vsrc.critical_region: the capsule and the point risk of SPEC §3–4."""
+"""vsrc.critical_region: the capsule and the point risk of docs/method.md §3–4."""
 
 import numpy as np
 import pytest
@@ -25,7 +25,7 @@ def test_signed_distance_inside_on_and_beyond():
 @settings(max_examples=300, deadline=None)
 @given(S.vectors, S.velocities, S.obstacle_lists)
 def test_max_point_risk_is_the_laws_overall_risk(position, velocity, obstacles):
-    """``C_r`` of every law is the maximum of ``critical_region(...).risk`` (SPEC §4)."""
+    """``C_r`` of every law is the maximum of ``critical_region(...).risk`` (docs/method.md §4)."""
     cr = critical_region(position, velocity)
     want = float(cr.risk(np.asarray(obstacles).reshape(-1, 2)).max()) if obstacles else 0.0
     assert evaluate("R1", (1, 0), position, velocity, obstacles).risk == pytest.approx(want)

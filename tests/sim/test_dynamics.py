@@ -1,4 +1,4 @@
-"""Point-robot dynamics (SPEC §6): acceleration cut to a_max, semi-implicit Euler."""
+"""Point-robot dynamics (docs/method.md §6): acceleration cut to a_max, semi-implicit Euler."""
 
 import math
 

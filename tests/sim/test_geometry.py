@@ -1,4 +1,4 @@
-"""Wall geometry: distances, contact (SPEC §7), side and crossing tests, mitred offsets."""
+"""Wall geometry: distances, contact (docs/method.md §7), side and crossing tests, offsets."""
 
 import math
 
@@ -140,7 +140,7 @@ def test_distance_to_segments_rejects_bad_shapes(points, segs, message):
         distance_to_segments(points, segs)
 
 
-# --- clearance and contact (SPEC §7) ---------------------------------------------------------
+# --- clearance and contact (docs/method.md §7) ----------------------------------------------------
 
 
 def test_clearance_is_distance_minus_robot_radius():
@@ -152,7 +152,7 @@ def test_clearance_is_distance_minus_robot_radius():
 
 def test_contact_starts_one_millimetre_inside_the_robot_radius():
     R = 0.2
-    assert CONTACT_TOLERANCE == 1e-3  # SPEC §7
+    assert CONTACT_TOLERANCE == 1e-3  # docs/method.md §7
     heights = np.array([0.25, R, R - 0.0005, R - 0.001 + 1e-9, R - 0.001 - 1e-9, 0.05, 0.0])
     points = np.column_stack([np.full_like(heights, 1.0), heights])
     assert in_contact(points, UNIT_L, R).tolist() == [False] * 4 + [True] * 3

@@ -1,4 +1,4 @@
-"""The four trial metrics on hand-built trajectories with known answers (SPEC §9)."""
+"""The four trial metrics on hand-built trajectories with known answers (docs/method.md §9)."""
 
 import numpy as np
 import pandas as pd

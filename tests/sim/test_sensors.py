@@ -1,4 +1,4 @@
-"""The perfect-map sensor (SPEC §7): every wall sampled at <= 1 cm, endpoints included."""
+"""The perfect-map sensor (docs/method.md §7): every wall sampled at <= 1 cm, endpoints included."""
 
 import math
 
@@ -48,7 +48,7 @@ def test_spacing_must_be_a_positive_finite_number(spacing):
 @pytest.mark.parametrize("name", BUILTINS)
 def test_builtin_walls_are_sampled_at_most_one_centimetre_apart_with_every_endpoint(name):
     world = load_world(name)
-    q = sample_walls(world)  # the default: 1 cm (SPEC §7)
+    q = sample_walls(world)  # the default: 1 cm (docs/method.md §7)
     assert len(np.unique(q, axis=0)) == len(q)  # no duplicates
     present = {tuple(p) for p in q.tolist()}
     for wall in world.walls:

@@ -1,4 +1,4 @@
-"""run_trial: the trial's start, end and button rules, and its log (SPEC §6, §8)."""
+"""run_trial: the trial's start, end and button rules, and its log (docs/method.md §6, §8)."""
 
 import math
 

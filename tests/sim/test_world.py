@@ -1,4 +1,4 @@
-"""World files (SPEC §7): the schema, its errors, round trips, and the four built-in worlds."""
+"""World files (docs/method.md §7): the schema, its errors, round trips, the built-in worlds."""
 
 import math
 from pathlib import Path
@@ -67,7 +67,7 @@ def test_builtin_world_loads_with_four_default_radius_targets_and_a_route(name):
     assert world.name == name
     assert world.source.name == f"{name}.toml"
     assert len(world.targets) == 4
-    assert all(t.radius == 0.2 for t in world.targets)  # SPEC §7 default radius
+    assert all(t.radius == 0.2 for t in world.targets)  # docs/method.md §7 default radius
     assert world.route is not None
     assert world.start.shape == (2,) and world.exit.shape == (2, 2)
     assert len(world.walls) == 3
@@ -412,7 +412,7 @@ def test_save_world_replaces_the_file_atomically(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["w.toml"]  # no temporary file left
 
 
-# --- the four built-in worlds follow the paper (SPEC §7) -----------------------------------
+# --- the four built-in worlds follow the paper (docs/method.md §7) --------------------------------
 
 
 def hallway_centreline(world):

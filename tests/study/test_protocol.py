@@ -1,4 +1,4 @@
-"""The study protocol: Williams designs and subject plans (SPEC §10)."""
+"""The study protocol: Williams designs and subject plans (docs/method.md §10)."""
 
 import itertools
 
@@ -33,7 +33,7 @@ def test_williams_design_balances_positions_and_first_order_carryover(k):
 
 
 def test_five_methods_give_ten_orders_and_subjects_cycle_through_them():
-    """The paper's 15 subjects: orders 1–10, then 1–5 again (SPEC §10: two 5×5 squares)."""
+    """The paper's 15 subjects: orders 1–10, then 1–5 again (docs/method.md §10: two squares)."""
     orders = [tuple(subject_order(s, METHODS)) for s in range(1, 16)]
     assert len(set(orders[:10])) == 10
     assert orders[10:] == orders[:5]

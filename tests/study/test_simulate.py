@@ -1,4 +1,4 @@
-"""The simulated study: files, resume, and results independent of --jobs (SPEC §10)."""
+"""The simulated study: files, resume, and results independent of --jobs (docs/method.md §10)."""
 
 import json
 from dataclasses import replace

@@ -1,4 +1,4 @@
-"""The questionnaires of a study session: NASA-TLX and the three rankings (SPEC §10).
+"""The questionnaires of a study session: NASA-TLX and the three rankings (docs/method.md §10).
 
 Both forms are screens for :class:`vsrc.app.fly.Display` and can be filled with
 the mouse, the keyboard or the joystick:

@@ -1,4 +1,4 @@
-"""A real study session: one subject flies every method block (SPEC §10).
+"""A real study session: one subject flies every method block (docs/method.md §10).
 
 The session follows the protocol of ``vsrc study simulate`` with a person at the
 stick:

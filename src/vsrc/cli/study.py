@@ -146,7 +146,7 @@ def simulate_cmd(
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Report directory [default: STUDY_DIR/report].")  # fmt: skip
 def analyze_cmd(study_dir, out) -> None:
-    """Statistics, figures and an HTML report of a study directory (SPEC §11)."""
+    """Statistics, figures and an HTML report of a study directory (docs/method.md §11)."""
     from vsrc.study.report import analyze
     from vsrc.study.storage import StudyDirError
 

@@ -1,4 +1,4 @@
-"""Compiled kernel of the five laws (SPEC §3–5): one call per control tick.
+"""Compiled kernel of the five laws (docs/method.md §3–5): one call per control tick.
 
 The kernel walks the obstacle points in two passes. Pass 1 computes every point's
 risk ``C(q)`` exactly (no pruning) and so finds the overall risk ``C_r`` and the
@@ -29,7 +29,7 @@ so ``|w·ŷ| <= L + 2R``. If ``C_x(q) > 0`` then ``|w·x̂| < d``, hence
 the spine, and points inside the capsule within ``R <= r2``; the others add only
 zeros to the maxima. A margin ``m = 1e-9·(1 + |p| + L + R + d)`` [m], far above the
 rounding error of these sums, keeps the computed test conservative. The bound is
-needed: such a point can have ``d_o`` well beyond ``d`` (SPEC §5.4; a test pins one).
+needed: such a point can have ``d_o`` well beyond ``d`` (docs/method.md §5.4; a test pins one).
 """
 
 from __future__ import annotations
@@ -323,10 +323,10 @@ def evaluate(
     out[:] = 0.0
     out[LIMIT] = 1.0
     n_map = gpts.shape[0]
-    Px = min(max(Px, -1.0), 1.0)  # SPEC §2: each stick axis clipped to [-1, 1]
+    Px = min(max(Px, -1.0), 1.0)  # docs/method.md §2: each stick axis clipped to [-1, 1]
     Py = min(max(Py, -1.0), 1.0)
 
-    # Spine and field width (SPEC §3).
+    # Spine and field width (docs/method.md §3).
     speed = math.sqrt(vx * vx + vy * vy)
     b = speed * speed / (2.0 * a_max) + speed * latency  # braking + distance flown in the delay
     ex = px
@@ -364,7 +364,7 @@ def evaluate(
     C_r, best_do, _, qsx, qsy, bad = st
     out[BAD_ROW] = bad
 
-    # Human scale (SPEC §5).
+    # Human scale (docs/method.md §5).
     P_norm = math.sqrt(Px * Px + Py * Py)
     S_h = min(1.0, P_norm / P_c)
 
@@ -406,7 +406,7 @@ def evaluate(
         out[VY] = S_c * S_h * Py
         return
 
-    # Local frame (SPEC §5.1).
+    # Local frame (docs/method.md §5.1).
     csx, csy = _closest(qsx, qsy, px, py, sx, sy, L2)
     fx = qsx - csx
     fy = qsy - csy
@@ -435,7 +435,7 @@ def evaluate(
     frame = (xx, xy, yx, yy, min(a_x, e_x) - R, max(a_x, e_x) + R,
              min(a_y, e_y) - R, max(a_y, e_y) + R)  # fmt: skip
 
-    # Pass 2: directional risks (SPEC §5.2) over the candidates. A point inside the
+    # Pass 2: directional risks (docs/method.md §5.2) over the candidates. A point inside the
     # capsule (d_o <= 0) has C = 1, the maximum, and wins every tie on C by its
     # d_o, so there is one exactly when q* has d_o <= 0; it counts on every side.
     inside = 1.0 if best_do <= 0.0 else 0.0

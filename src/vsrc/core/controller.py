@@ -1,4 +1,4 @@
-"""The stateful safety filter a control loop holds (SPEC §1, §5)."""
+"""The stateful safety filter a control loop holds (docs/method.md §1, §5)."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ because R1's scale there already recovers at about that rate."""
 LIMITED_METHODS: dict[str, str] = {"R1-RL": "R1", "R2-RL": "R2", "R3-RL": "R3"}
 """Methods that are a risk law plus the rate limiter at :data:`DEFAULT_SCALE_RATE`.
 
-``R3-RL`` is the paper's proposed fix (SPEC §12); ``R1-RL`` and ``R2-RL`` put the same
+``R3-RL`` is the paper's proposed fix (docs/method.md §12); ``R1-RL`` and ``R2-RL`` put the same
 limiter on the other risk laws, so a study can test it where the scale does jump (C and
 H have no risk scale to limit)."""
 

@@ -127,10 +127,10 @@ def draw_field(
     Notes
     -----
     The critical region is the capsule of paper eq. 5, the band its dilation by
-    the field width ``d`` of eq. 6, the colours the point risk of eq. 7 (SPEC
-    §3–4). Velocities are drawn as the displacement ``V·τ`` [m] over a round
+    the field width ``d`` of eq. 6, the colours the point risk of eq. 7
+    (docs/method.md §3–4). Velocities are drawn as the displacement ``V·τ`` [m] over a round
     time ``τ`` [s] chosen so the longest arrow spans about the field's radius;
-    ``τ`` is stated in the legend's title. The local frame of R2/R3 (SPEC §5.1)
+    ``τ`` is stated in the legend's title. The local frame of R2/R3 (docs/method.md §5.1)
     is drawn as a key in the emptiest corner, because at the robot it would lie
     on the command arrows. The view frames the band, the arrows and the points
     within twice the band's reach; farther points are drawn but may fall outside.

@@ -1,4 +1,4 @@
-"""The five rate-control laws C, H, R1, R2, R3 as pure functions (SPEC §5)."""
+"""The five rate-control laws C, H, R1, R2, R3 as pure functions (docs/method.md §5)."""
 
 from __future__ import annotations
 
@@ -173,7 +173,7 @@ def run_kernel(
     """Call the compiled law on validated inputs; returns the kernel's output vector.
 
     ``kparams`` is :func:`kernel_params` of the law's Params. The kernel clips the
-    stick (SPEC §2); ``velocity`` must square to a finite number. ``out``, if given,
+    stick (docs/method.md §2); ``velocity`` must square to a finite number. ``out``, if given,
     is a float64 array of shape (N_OUT,) that receives it.
     """
     if not math.isfinite(velocity[0] * velocity[0] + velocity[1] * velocity[1]):
@@ -224,7 +224,7 @@ def command(
     obstacles=None,
     params: Params | None = None,
 ) -> np.ndarray:
-    """Commanded velocity of a variable-scaling rate-control law (SPEC §5).
+    """Commanded velocity of a variable-scaling rate-control law (docs/method.md §5).
 
     Parameters
     ----------
@@ -261,7 +261,7 @@ def command(
 
     Examples
     --------
-    The SPEC §5.3 "backing away" case: R3 lets the robot leave the wall at full
+    The docs/method.md §5.3 "backing away" case: R3 lets the robot leave the wall at full
     scale, R1 does not.
 
     >>> from vsrc import command

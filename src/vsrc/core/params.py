@@ -1,4 +1,4 @@
-"""The parameters of the variable-scaling laws (paper Table I, SPEC §2)."""
+"""The parameters of the variable-scaling laws (paper Table I, docs/method.md §2)."""
 
 from __future__ import annotations
 

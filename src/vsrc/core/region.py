@@ -1,4 +1,4 @@
-"""The critical region and the potential-field band (SPEC §3, paper eqs. 5–6)."""
+"""The critical region and the potential-field band (docs/method.md §3, paper eqs. 5–6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Point-robot dynamics of the simulated study (SPEC §6, paper §III-A)."""
+"""Point-robot dynamics of the simulated study (docs/method.md §6, paper §III-A)."""
 
 from __future__ import annotations
 

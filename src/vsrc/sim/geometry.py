@@ -4,7 +4,7 @@ Every function is vectorised with numpy and documents the shapes it broadcasts
 over. Wall segments travel as one array ``segs`` of shape (S, 4), each row
 ``[ax, ay, bx, by]`` [m, world frame]; :func:`segments` builds it from a world.
 
-Contact follows SPEC §7: the robot disk of radius ``R`` overlaps a wall when the
+Contact follows docs/method.md §7: the robot disk of radius ``R`` overlaps a wall when the
 distance from its centre to the nearest wall segment is below ``R − 1 mm``.
 
 Examples
@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 CONTACT_TOLERANCE: float = 1e-3
-"""Allowance [m] below the robot radius before a wall counts as touched (SPEC §7)."""
+"""Allowance [m] below the robot radius before a wall counts as touched (docs/method.md §7)."""
 
 _CHUNK = 1 << 18  # points × segments evaluated at once [elements]; bounds the memory used
 
@@ -160,7 +160,7 @@ def clearance(points: ArrayLike, segs: ArrayLike, robot_radius: float = 0.2) -> 
 
 
 def in_contact(points: ArrayLike, segs: ArrayLike, robot_radius: float = 0.2) -> np.ndarray:
-    """Return whether the robot disk touches a wall (SPEC §7).
+    """Return whether the robot disk touches a wall (docs/method.md §7).
 
     Parameters
     ----------

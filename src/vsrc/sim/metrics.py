@@ -1,4 +1,4 @@
-"""The paper's four trial metrics, computed from a trial log (SPEC §9, paper §III-E)."""
+"""The paper's four trial metrics, computed from a trial log (docs/method.md §9, paper §III-E)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ class TrialMetrics:
 
 
 def overshoot(positions: np.ndarray, world: World) -> float:
-    """``d_overshoot`` [m] of a path of shape (K, 2) in ``world`` (SPEC §9).
+    """``d_overshoot`` [m] of a path of shape (K, 2) in ``world`` (docs/method.md §9).
 
     With ``t_exit`` the first tick whose move crosses the exit segment going out,
     ``g`` and ``r`` the last target's centre and radius and ``ê`` the unit vector

@@ -1,4 +1,4 @@
-"""Sensors that turn a world into the occupied points ``Q`` the laws read (SPEC §7).
+"""Sensors that turn a world into the occupied points ``Q`` the laws read (docs/method.md §7).
 
 Only the perfect-map sensor of the paper's study so far: every wall sampled
 densely, seen from everywhere at once, no occlusion, no noise.
@@ -30,7 +30,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_SPACING", "MAX_SAMPLES", "sample_walls"]
 
 DEFAULT_SPACING: float = 0.01
-"""Largest gap [m] between neighbouring wall samples of the perfect-map sensor (SPEC §7)."""
+"""Largest gap [m] between neighbouring wall samples of the perfect-map sensor
+(docs/method.md §7)."""
 
 MAX_SAMPLES: int = 3_000_000
 """Most points :func:`sample_walls` returns: 20 km of wall at 1 cm, with room to spare."""
@@ -85,7 +86,7 @@ def sample_walls(world: World, spacing: float = DEFAULT_SPACING) -> np.ndarray:
     -----
     With spacing ``s`` the walls' points miss the true wall by at most
     ``R − sqrt(R² − (s/2)²)`` for a robot disk of radius ``R`` (0.0625 mm for
-    ``R = 0.2 m``, ``s = 1 cm``), inside the 1 mm contact allowance of SPEC §7.
+    ``R = 0.2 m``, ``s = 1 cm``), inside the 1 mm contact allowance of docs/method.md §7.
     """
     if isinstance(spacing, bool) or not isinstance(spacing, int | float):
         raise ValueError(f"spacing must be a number [m], got {spacing!r}")

@@ -1,4 +1,4 @@
-"""One trial: a pilot flies a world under a law at 100 Hz (SPEC §6, §8)."""
+"""One trial: a pilot flies a world under a law at 100 Hz (docs/method.md §6, §8)."""
 
 from __future__ import annotations
 
@@ -232,7 +232,7 @@ class Flight:
         return Observation(self.k * DT, self.position, self.velocity, self.target, self.world)
 
     def tick(self, stick, button: bool) -> None:
-        """Advance one tick with this stick and button (SPEC §6, §8)."""
+        """Advance one tick with this stick and button (docs/method.md §6, §8)."""
         if self.completed:
             raise RuntimeError("the trial has ended; start a new Flight")
         k = self.k

@@ -1,4 +1,4 @@
-"""Worlds: walls, start, targets, exit and route, stored as TOML files (SPEC §7).
+"""Worlds: walls, start, targets, exit and route, stored as TOML files (docs/method.md §7).
 
 The schema (version 1), every length in metres in the world frame (x right, y up)::
 
@@ -104,7 +104,7 @@ SCHEMA_VERSION: int = 1
 """The world-file schema version this module reads and writes."""
 
 DEFAULT_TARGET_RADIUS: float = 0.2
-"""Target radius [m] when a target gives none (SPEC §7)."""
+"""Target radius [m] when a target gives none (docs/method.md §7)."""
 
 MAX_COORDINATE: float = 10_000.0
 """Largest absolute value [m] of any coordinate, and largest target radius."""
@@ -248,7 +248,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, eq=False, repr=False)
 class Target:
-    """A disk the operator must reach and confirm with the button (SPEC §8).
+    """A disk the operator must reach and confirm with the button (docs/method.md §8).
 
     Parameters
     ----------

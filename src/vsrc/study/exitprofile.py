@@ -99,8 +99,8 @@ def risk_scale(stick, cmd, params: Params | None = None, method: str | None = No
 
     Notes
     -----
-    Method H's law (SPEC §5, ``vsrc.command("H", …)``): ``P`` = the stick clipped per axis,
-    ``S_h = min(1, |P| / P_c)``, ``V_H = S_c·S_h·P``, so
+    Method H's law (docs/method.md §5, ``vsrc.command("H", …)``): ``P`` = the stick
+    clipped per axis, ``S_h = min(1, |P| / P_c)``, ``V_H = S_c·S_h·P``, so
     ``|V_H| = S_c·min(1, |P| / P_c)·|P|``.
 
     Examples

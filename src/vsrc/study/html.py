@@ -539,7 +539,7 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
         )
     parts = [
         "<h2>Against the paper</h2>",
-        '<p class="note">Each finding of the paper (its §III-E; SPEC §11) checked by a '
+        '<p class="note">Each finding of the paper (its §III-E; docs/method.md §11) checked by a '
         "fixed rule on this study's numbers: a difference counts when Tukey's test "
         f"(after a significant rANOVA) gives p &lt; {ALPHA}; “partly” means some parts of "
         "a finding hold, or the direction holds without significance.</p>",

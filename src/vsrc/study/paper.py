@@ -1,7 +1,7 @@
 """The paper's findings as data, and a mechanical comparison of a study with them.
 
 Each :class:`Finding` is one claim of the paper's results (§III-E, Fig. 5–6) or of
-SPEC §11's summary of them, with the rule that decides it from a study's
+docs/method.md §11's summary of them, with the rule that decides it from a study's
 statistics. :func:`compare_with_paper` applies every rule to a ``stats.json``
 document (or :class:`~vsrc.study.stats.StudyStats`) and returns one
 :class:`Comparison` per finding: what the paper says, what the study shows (its
@@ -42,7 +42,7 @@ when every part does not, and *partly* otherwise; parts the study cannot decide
 Notes
 -----
 The paper's text says R2 took "significantly longer … than when using Method R1";
-R1 is the slowest method by its own previous sentence, so this is read, as SPEC §11
+R1 is the slowest method by its own previous sentence, so this is read, as docs/method.md §11
 does, as R2 > R3.
 
 Examples
@@ -81,7 +81,7 @@ class Finding:
     paper : str
         What the paper reports, with its numbers.
     source : str
-        Where: the paper's section or SPEC §11.
+        Where: the paper's section or docs/method.md §11.
     rule : str
         One of the rules of this module's docstring.
     args : tuple
@@ -104,17 +104,17 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "time_R1_slowest", "t_trial", "trial time: R1 ≫ C, H, R2, R3",
-        "R1 significantly slower than the other four methods", "paper §III-E; SPEC §11",
+        "R1 significantly slower than the other four methods", "paper §III-E; docs/method.md §11",
         "greater", (("R1", "C"), ("R1", "H"), ("R1", "R2"), ("R1", "R3")),
     ),
     Finding(
         "time_R2_gt_R3", "t_trial", "trial time: R2 > R3",
-        "R2 significantly slower than R3", "SPEC §11; paper §III-E, its 'R1' read as R3",
+        "R2 significantly slower than R3", "docs/method.md §11; paper §III-E, its 'R1' read as R3",
         "greater", (("R2", "R3"),),
     ),
     Finding(
         "time_R3_C_H", "t_trial", "trial time: R3 ≈ C ≈ H",
-        "no significant difference between R3, C and H", "SPEC §11; paper §IV",
+        "no significant difference between R3, C and H", "docs/method.md §11; paper §IV",
         "similar", (("C", "H", "R3"),),
     ),
     Finding(
@@ -123,7 +123,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "distance_R2_longest", "d_total", "total distance: R2 > H, R1, R3",
-        "R2 significantly longer than H, R1 and R3", "paper §III-E; SPEC §11",
+        "R2 significantly longer than H, R1 and R3", "paper §III-E; docs/method.md §11",
         "greater", (("R2", "H"), ("R2", "R1"), ("R2", "R3")),
     ),
     Finding(
@@ -133,7 +133,8 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "contact_zero_R", "t_collision", "collision time: zero for R1, R2, R3",
-        "no collisions with R1, R2, R3 (guaranteed collision-free)", "paper §III-E; SPEC §11",
+        "no collisions with R1, R2, R3 (guaranteed collision-free)",
+        "paper §III-E; docs/method.md §11",
         "zero", ("R1", "R2", "R3"),
     ),
     Finding(
@@ -147,22 +148,23 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "overshoot_R1_gt_R3", "d_overshoot", "overshoot: R1 > R3",
-        "significantly less overshoot with R3 than with R1", "paper §III-E; SPEC §11",
+        "significantly less overshoot with R3 than with R1", "paper §III-E; docs/method.md §11",
         "greater", (("R1", "R3"),),
     ),
     Finding(
         "overshoot_R2_gt_R3", "d_overshoot", "overshoot: R2 > R3",
-        "R2 overshoots more than R3 (nearly all subjects vs about half)", "SPEC §11; paper §IV",
+        "R2 overshoots more than R3 (nearly all subjects vs about half)",
+        "docs/method.md §11; paper §IV",
         "greater", (("R2", "R3"),),
     ),
     Finding(
         "overshoot_R3_gt_C_H", "d_overshoot", "overshoot: R3 > C, H (means)",
         "about half the subjects overshot with R3, three with C and H (not tested)",
-        "SPEC §11; paper §III-E, §IV", "greater_mean", (("R3", "C"), ("R3", "H")),
+        "docs/method.md §11; paper §III-E, §IV", "greater_mean", (("R3", "C"), ("R3", "H")),
     ),
     Finding(
         "overshoot_C_H_zero", "d_overshoot", "overshoot: C ≈ H ≈ 0",
-        "only three of 15 subjects overshot with C and H", "paper §III-E; SPEC §11",
+        "only three of 15 subjects overshot with C and H", "paper §III-E; docs/method.md §11",
         "mostly_zero", ("C", "H"),
     ),
     Finding(

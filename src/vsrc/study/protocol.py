@@ -1,4 +1,4 @@
-"""The study protocol: counterbalanced method orders and trial plans (SPEC §10)."""
+"""The study protocol: counterbalanced method orders and trial plans (docs/method.md §10)."""
 
 from __future__ import annotations
 
@@ -180,7 +180,7 @@ def subject_plan(
     seed: int = 0,
     repetitions: int = 2,
 ) -> list[TrialSpec]:
-    """Every trial of one subject in order (SPEC §10).
+    """Every trial of one subject in order (docs/method.md §10).
 
     Methods in the subject's Williams order; within each method block every world
     ``repetitions`` times, in an order shuffled by a generator seeded from

@@ -1,4 +1,4 @@
-"""The study's questionnaires: the NASA-TLX subscales and the three rankings (SPEC §10).
+"""The study's questionnaires: the NASA-TLX subscales and the three rankings (docs/method.md §10).
 
 The one owner of their names and wording. The app's forms (:mod:`vsrc.app.forms`)
 ask them, :mod:`vsrc.study.stats` summarises their answers and

@@ -1,4 +1,4 @@
-"""Run the paper's within-subject study with synthetic pilots (SPEC §10).
+"""Run the paper's within-subject study with synthetic pilots (docs/method.md §10).
 
 Each subject is a synthetic pilot drawn from the population; it flies every
 method block in its Williams order, each world twice per block in a shuffled

@@ -1,4 +1,4 @@
-"""Statistics of a user study, as in the paper's analysis (SPEC §11, paper §III-E).
+"""Statistics of a user study, as in the paper's analysis (docs/method.md §11, paper §III-E).
 
 Pure computation on tidy pandas frames; nothing here reads files or draws
 (:mod:`vsrc.study.reading` reads, :mod:`vsrc.study.figures` and
@@ -98,7 +98,7 @@ __all__ = [
 ]
 
 METRICS: tuple[str, ...] = ("t_trial", "d_total", "t_collision", "d_overshoot")
-"""The four trial metrics (SPEC §9), in the paper's order (Fig. 5 (a)–(d))."""
+"""The four trial metrics (docs/method.md §9), in the paper's order (Fig. 5 (a)–(d))."""
 
 METRIC_NAMES: dict[str, str] = {
     "t_trial": "trial time",
@@ -1085,7 +1085,7 @@ def study_stats(
     rankings: pd.DataFrame | None = None,
     methods: Sequence[str] | None = None,
 ) -> StudyStats:
-    """Analyse a study as the paper does (SPEC §11).
+    """Analyse a study as the paper does (docs/method.md §11).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The study directory: ``trials.csv``, ``logs/``, ``protocol.json`` (SPEC §10).
+"""The study directory: ``trials.csv``, ``logs/``, ``protocol.json`` (docs/method.md §10).
 
 The same layout serves simulated studies (``vsrc study simulate``) and real ones
 (``vsrc study run``), so one analysis reads both::
