@@ -108,6 +108,7 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
     with pytest.raises(StudyDirError, match="cannot reach the Dask scheduler") as info:
         simulate_study(tmp_path / "s", CONFIG, scheduler="tcp://127.0.0.1:9", progress=False)
     assert "\n" not in str(info.value)
+    assert not (tmp_path / "s").exists()  # refused before anything was written
 
 
 def _fails_on_three(x: int) -> int:

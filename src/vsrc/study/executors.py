@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
 
-__all__ = ["ExecutionError", "map_unordered"]
+__all__ = ["ExecutionError", "check_scheduler", "map_unordered"]
 
 T = TypeVar("T")
 
@@ -147,6 +147,17 @@ def _client(scheduler: str):
     except Exception as exc:  # OSError, TimeoutError, ValueError for a malformed address
         why = " ".join(f"{type(exc).__name__}: {exc}".split())
         raise ExecutionError(f"cannot reach the Dask scheduler at {scheduler!r}: {why}") from None
+
+
+def check_scheduler(scheduler: str) -> int:
+    """Connect to a Dask scheduler and count its workers; :class:`ExecutionError` (one
+    line) when it cannot be reached, the address is malformed, or distributed is not
+    installed. For callers that must refuse a bad address before writing anything."""
+    client = _client(scheduler)
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    finally:
+        client.close()
 
 
 def _on_dask(fn, items, scheduler, describe, retries):

@@ -56,7 +56,7 @@ from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import World, check_world, load_world, world_names
-from vsrc.study.executors import ExecutionError, map_unordered
+from vsrc.study.executors import ExecutionError, check_scheduler, map_unordered
 from vsrc.study.protocol import (
     MAX_JOBS,
     MAX_SEED,
@@ -647,6 +647,11 @@ def simulate_study(
     if not isinstance(config, StudyConfig):
         raise ValueError(f"config must be a StudyConfig, got {config!r:.60}")
     jobs = _check_jobs(jobs)
+    if scheduler is not None:
+        try:
+            check_scheduler(scheduler)  # a bad address is refused before anything is written
+        except ExecutionError as exc:
+            raise StudyDirError(str(exc)) from None
     worlds = {name: StudyWorld.load(name) for name in config.worlds}
     for world in worlds.values():  # the robot flown (cached for the default radius)
         check_world(world.world, config.params.robot_radius)
