@@ -222,3 +222,17 @@ def test_quitting_mid_trial_loses_only_that_trial(tmp_path):
     result, _, _ = drive_session(tmp_path, config)
     assert result.done[0] == "trial 1 of block 2"
     check_study_files(tmp_path, config)
+
+
+def test_a_session_refuses_a_study_directory_another_run_holds(tmp_path):
+    """A real session takes the study directory's lock, as a simulated run does: while
+    another process holds it, the session stops at once with one line (issue 10)."""
+    from vsrc.app.inputs import ScriptedInput
+    from vsrc.app.session import SessionConfig, run_session
+    from vsrc.study.storage import StudyDirError, study_lock
+
+    config = SessionConfig(subject=1, methods=("C",), worlds=("hallway-1",), repetitions=1,
+                           practice_seconds=0)  # fmt: skip
+    with study_lock(tmp_path), pytest.raises(StudyDirError, match="another run holds"):
+        run_session(tmp_path, config, ScriptedInput([]), headless=True, max_frames=5)
+    assert not (tmp_path / "trials.csv").exists()

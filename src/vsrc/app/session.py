@@ -59,6 +59,7 @@ from vsrc.study.storage import (
     log_name,
     read_protocol,
     read_trials,
+    study_lock,
     write_protocol,
     write_trials,
 )
@@ -651,6 +652,8 @@ def run_session(
         record_text=record_text,
     )
     try:
-        return session.run(display)
+        session.study.mkdir(parents=True, exist_ok=True)
+        with study_lock(session.study):  # one session (or simulated run) at a time
+            return session.run(display)
     finally:
         display.close()
