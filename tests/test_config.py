@@ -70,6 +70,7 @@ def test_population_table_merges_with_the_population_option():
         "delay=0.3,lag=0.1,correction_gain=3"
     )
     assert Config().population_spec() is None
+    assert Config().population_spec("delay") == "delay"  # no file: the option as given
 
 
 @pytest.mark.parametrize(

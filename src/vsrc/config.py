@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from vsrc.core.params import Params
-from vsrc.pilots.params import PilotParams, params_from_options
+from vsrc.pilots.params import PilotParams, params_from_options, parse_options
 
 __all__ = ["CONFIG_SCHEMA_VERSION", "Config", "ConfigError", "load_config"]
 
@@ -83,12 +83,13 @@ class Config:
             raise ConfigError(f"{self.source}: [params]: {exc}") from None
 
     def population_spec(self, spec: str | None = None) -> str | None:
-        """The ``--population`` spec of the file's table merged with ``spec`` (which wins)."""
+        """The ``--population`` spec of the file's table merged with ``spec`` (which wins,
+        field by field); ``spec`` itself when the file has no ``[population]``."""
+        if not self.population:
+            return spec
         items = {k: repr(v) for k, v in self.population.items()}
-        for item in filter(None, (s.strip() for s in (spec or "").split(","))):
-            key, _, value = item.partition("=")
-            items[key.strip()] = value.strip()
-        return ",".join(f"{k}={v}" for k, v in items.items()) or None
+        items.update(parse_options(spec or "", "population spec"))
+        return ",".join(f"{k}={v}" for k, v in items.items())
 
 
 def _number(value: Any, where: str) -> float:

@@ -109,8 +109,8 @@ def simulate_cmd(
             "trials: give one of the two",
             param_hint="'--jobs' / '--scheduler'",
         )
-    population = config_from().population_spec(population)
     try:
+        population = config_from().population_spec(population)
         methods = _csv_list(methods)
         worlds = _csv_list(worlds)
         config = StudyConfig(
