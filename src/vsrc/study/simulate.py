@@ -343,12 +343,20 @@ def _pilot(params: PilotParams) -> SyntheticPilot:
     return SyntheticPilot(params)
 
 
+@lru_cache(maxsize=64)
+def _interned(world: StudyWorld) -> World:
+    """One World object per study world in each worker process. Every task carries an
+    unpickled copy; flying the first one keeps the pilot's route cache (per world
+    object) and the world check's cache warm: ~5 ms a trial."""
+    return world.world
+
+
 def _fly_task(task: tuple) -> tuple[dict, bytes, str]:
     """Fly one planned trial (in whatever process or machine runs it): its row, its log
     as Parquet bytes, and this vsrc's version. Writes nothing."""
     spec, pilot, config, world = task
     trial = run_trial(
-        world.world,
+        _interned(world),
         spec.method,
         _pilot(pilot),
         params=config.params,
