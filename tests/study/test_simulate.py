@@ -46,6 +46,26 @@ def test_results_do_not_depend_on_jobs(serial, tmp_path):
     assert (d / "trials.csv").read_bytes() == (tmp_path / "trials.csv").read_bytes()
 
 
+def test_results_do_not_depend_on_the_path_taken(serial, tmp_path, monkeypatch):
+    """The study flown through the Python Flight stepper writes the same bytes as the
+    compiled loop it uses by default (issue 11)."""
+    import vsrc.study.simulate as simulate
+
+    real = simulate.run_trial
+    seen = []
+
+    def python_path(*args, **kwargs):
+        seen.append(kwargs.setdefault("engine", "python"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(simulate, "run_trial", python_path)
+    d, _ = serial
+    simulate_study(tmp_path, SMALL, jobs=1, progress=False)
+    assert seen and set(seen) == {"python"}
+    for rel in ["trials.csv", *pd.read_csv(d / "trials.csv")["log"]]:
+        assert (d / rel).read_bytes() == (tmp_path / rel).read_bytes(), rel
+
+
 def test_a_second_run_resumes_and_redoes_only_what_is_missing(serial, tmp_path):
     d, _ = serial
     simulate_study(tmp_path, SMALL, jobs=1, progress=False)
