@@ -83,3 +83,21 @@ def test_study_run_errors(tmp_path):
     out = runner.invoke(run, ["--subject", "1", "--out", str(tmp_path), "--methods", "C,X",
                               "--headless", "--frames", "1"])  # fmt: skip
     assert out.exit_code == 1 and "unknown method(s) X" in out.output
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (["--max-time", "1e300"], "--max-time"),
+        (["--max-time", "nan"], "--max-time"),
+        (["--fps", "inf"], "--fps"),
+        (["--dead-zone", "nan"], "--dead-zone"),
+        (["--S-c", "nan"], "--S-c"),
+        (["--robot-radius", "-1"], "--robot-radius"),
+    ],
+)
+def test_fly_bad_options_are_one_line_naming_the_option(args, option):
+    from click.testing import CliRunner
+
+    out = CliRunner().invoke(fly, ["--headless", "--frames", "2", "--input", "keyboard", *args])
+    assert out.exit_code == 2 and option in out.output and "Traceback" not in out.output

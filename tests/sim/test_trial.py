@@ -147,3 +147,14 @@ def test_log_diagnostics_are_the_controllers():
         got = [row.cmd_x, row.cmd_y, row.scale_x, row.scale_y, row.risk, row.risk_x, row.risk_y]
         want = [*cmd.velocity, cmd.scale_x, cmd.scale_y, cmd.risk, cmd.risk_x, cmd.risk_y]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, 1e300, float("nan"), float("inf"), "60", None, True])
+def test_max_time_is_bounded_and_named(bad):
+    """Issue 10: max_time=1e300 hung with 3 GB; every bad value is one ValueError."""
+    from vsrc.pilots import SyntheticPilot
+    from vsrc.sim.trial import MAX_TIME
+
+    assert MAX_TIME == 3600.0
+    with pytest.raises(ValueError, match="max_time"):
+        run_trial("hallway-1", "C", SyntheticPilot(), max_time=bad)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from vsrc.cli.options import param_options, params_from
+from vsrc.cli.options import FiniteFloatRange, max_time_type, param_options, params_from
 from vsrc.core.controller import CONTROLLER_METHODS
 
 __all__ = ["fly", "run"]
@@ -69,13 +69,13 @@ def input_options(f):
                      help="Negate the joystick's x axis."),
         click.option("--invert-y/--no-invert-y", default=True, show_default=True,
                      help="Negate the joystick's y axis (SDL reads forward as negative)."),
-        click.option("--dead-zone", type=click.FloatRange(0, 1, max_open=True), default=0.05,
+        click.option("--dead-zone", type=FiniteFloatRange(0, 1, max_open=True), default=0.05,
                      show_default=True, help="Joystick dead zone per axis [stick units]."),
         click.option("--button", type=click.IntRange(min=0), default=0, show_default=True,
                      help="Joystick button meaning 'reached' (0: the trigger)."),
         click.option("--size", default="1280x720", show_default=True, callback=_size,
                      metavar="WxH", help="Window size [px]."),
-        click.option("--fps", type=click.FloatRange(min=10), default=None,
+        click.option("--fps", type=FiniteFloatRange(10, 1000), default=None,
                      help="Frame rate cap [frames/s]. [default: the display's refresh rate]"),
     ]  # fmt: skip
     for option in reversed(options):
@@ -129,7 +129,7 @@ def _fmt(value: float, unit: str) -> str:
 @click.option("--log", "log_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Save the flight into DIR: log.parquet, metrics.json "
               "(and trajectory.png with matplotlib), as `vsrc simulate` does.")  # fmt: skip
-@click.option("--max-time", type=click.FloatRange(min=0, min_open=True), default=300.0,
+@click.option("--max-time", type=max_time_type(), default=300.0,
               show_default=True, help="Time limit from the first command [s].")  # fmt: skip
 @click.option("--sensor", "sensor_spec", default=None, metavar="SPEC",
               help="'map' (every wall, the default) or "
@@ -220,13 +220,13 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
 @click.option("--repetitions", type=click.IntRange(min=1), default=2, show_default=True,
               help="Flights of each world per method block.")  # fmt: skip
 @input_options
-@click.option("--practice-seconds", type=click.FloatRange(min=0), default=60.0,
+@click.option("--practice-seconds", type=FiniteFloatRange(0, 3600), default=60.0,
               show_default=True, help="Length of the practice flight [s]; 0: none.")  # fmt: skip
 @click.option("--practice-world", default="hallway-1", show_default=True, metavar="NAME|PATH",
               help="World of the practice flight (flown under method C).")  # fmt: skip
 @click.option(
     "--max-time",
-    type=click.FloatRange(min=0, min_open=True),
+    type=max_time_type(),
     default=300.0,
     show_default=True,
     help="Time limit of a trial from its first command [s].",

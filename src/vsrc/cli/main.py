@@ -35,8 +35,8 @@ from vsrc.cli.app import fly as fly_command
 from vsrc.cli.app import run as run_session_command
 from vsrc.cli.options import (
     _PARAM_DEFAULTS,
-    MAX_TIME_LIMIT,
     evaluate_or_fail,
+    max_time_type,
     obstacles_from,
     param_options,
     params_from,
@@ -49,6 +49,7 @@ from vsrc.cli.options import (
 from vsrc.cli.study import study as study_group
 from vsrc.core.controller import CONTROLLER_METHODS
 from vsrc.sim.lidar import parse_sensor_spec
+from vsrc.sim.trial import MAX_TIME
 
 __all__ = ["main"]
 
@@ -247,25 +248,6 @@ MAX_SEED = 2**63 - 1
 """Largest ``--seed``: the seeds a study records fit a signed 64-bit integer."""
 
 
-class _MaxTime(click.ParamType):
-    """``--max-time``: a finite number of seconds in (0, MAX_TIME_LIMIT]; NaN refused.
-
-    (``click.FloatRange`` lets NaN through: every comparison with NaN is false.)
-    """
-
-    name = "SECONDS"
-
-    def convert(self, value, param, ctx) -> float:
-        try:
-            x = float(value)
-        except (TypeError, ValueError):
-            self.fail(f"{value!r} is not a number of seconds", param, ctx)
-        if not (math.isfinite(x) and 0.0 < x <= MAX_TIME_LIMIT):
-            self.fail(f"{value!r} must be a finite number of seconds in (0, {MAX_TIME_LIMIT:g}]",
-                      param, ctx)  # fmt: skip
-        return x
-
-
 def _pilot_help() -> str:
     return (
         "Who moves the stick: replay:FILE.csv (columns stick_x, stick_y, button; "
@@ -298,10 +280,10 @@ def _pilot_help() -> str:
 )
 @click.option(
     "--max-time",
-    type=_MaxTime(),
+    type=max_time_type(),
     default=300.0,
     show_default=True,
-    help=f"Simulated time limit [s], > 0 and <= {MAX_TIME_LIMIT:g}; a trial still running "
+    help=f"Simulated time limit [s], > 0 and <= {MAX_TIME:g}; a trial still running "
     "then is not completed.",
 )
 @click.option(

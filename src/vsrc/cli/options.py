@@ -239,5 +239,22 @@ def pilot_from(spec: str):
         raise click.BadParameter(f"pilot spec {spec!r}: {exc}", param_hint="'--pilot'") from None
 
 
-MAX_TIME_LIMIT = 3600.0
+class FiniteFloatRange(click.FloatRange):
+    """A ``click.FloatRange`` that also refuses nan and ±inf (click's own lets nan
+    through: every comparison with nan is false)."""
+
+    def convert(self, value, param, ctx):
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv} is not a finite number.", param, ctx)
+        return rv
+
+
+def max_time_type() -> FiniteFloatRange:
+    """``--max-time``: finite seconds in (0, MAX_TIME] (``vsrc.sim.trial.MAX_TIME``)."""
+    from vsrc.sim.trial import MAX_TIME
+
+    return FiniteFloatRange(0.0, MAX_TIME, min_open=True)
+
+
 """Largest ``--max-time`` [s]: an hour, 360 000 ticks; guards against a typo running for hours."""

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
 
-from vsrc.cli.options import config_from, param_options, params_from
+from vsrc.cli.options import FiniteFloatRange, config_from, param_options, params_from
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
 from vsrc.study.protocol import MAX_JOBS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
@@ -29,16 +28,6 @@ def study() -> None:
     """The paper's user study: simulate it, run it with people, analyse it."""
 
 
-class _FiniteFloatRange(click.FloatRange):
-    """A FloatRange that also refuses nan and ±inf (click's own lets nan through)."""
-
-    def convert(self, value, param, ctx):
-        rv = super().convert(value, param, ctx)
-        if not math.isfinite(rv):
-            self.fail(f"{rv} is not a finite number.", param, ctx)
-        return rv
-
-
 @study.command("simulate")
 @click.option("--subjects", type=click.IntRange(1, MAX_SUBJECTS), default=15, show_default=True,
               help=f"Number of synthetic subjects, 1…{MAX_SUBJECTS}.")  # fmt: skip
@@ -49,7 +38,7 @@ class _FiniteFloatRange(click.FloatRange):
 @click.option("--jobs", type=click.IntRange(1, MAX_JOBS), default=None,
               help=f"Worker processes, 1…{MAX_JOBS} [default: all cores]; results do not "
               "change.")  # fmt: skip
-@click.option("--max-time", type=_FiniteFloatRange(0, MAX_TIME, min_open=True), default=300.0,
+@click.option("--max-time", type=FiniteFloatRange(0, MAX_TIME, min_open=True), default=300.0,
               show_default=True,
               help=f"Time limit of one trial [s], 0 < max-time ≤ {MAX_TIME:g}.")  # fmt: skip
 @click.option(
@@ -59,7 +48,7 @@ class _FiniteFloatRange(click.FloatRange):
 )
 @click.option(
     "--scale-rate",
-    type=_FiniteFloatRange(min=0, min_open=True),
+    type=FiniteFloatRange(min=0, min_open=True),
     default=None,
     help="Rise limit of the R1-RL, R2-RL, R3-RL risk scale [1/s], finite and > 0 "
     f"[default: {DEFAULT_SCALE_RATE:g}].",

@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vsrc.core.params import ROBOT_RADIUS
+
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
@@ -139,7 +141,7 @@ def _min_squared_distance(q, ax, ay, dx, dy, dd):
     return np.minimum.reduce(ex * ex + ey * ey, axis=1)
 
 
-def clearance(points: ArrayLike, segs: ArrayLike, robot_radius: float = 0.2) -> np.ndarray:
+def clearance(points: ArrayLike, segs: ArrayLike, robot_radius: float = ROBOT_RADIUS) -> np.ndarray:
     """Return the gap between the robot disk and the nearest wall.
 
     Parameters
@@ -159,7 +161,9 @@ def clearance(points: ArrayLike, segs: ArrayLike, robot_radius: float = 0.2) -> 
     return distance_to_segments(points, segs) - robot_radius
 
 
-def in_contact(points: ArrayLike, segs: ArrayLike, robot_radius: float = 0.2) -> np.ndarray:
+def in_contact(
+    points: ArrayLike, segs: ArrayLike, robot_radius: float = ROBOT_RADIUS
+) -> np.ndarray:
     """Return whether the robot disk touches a wall (docs/method.md §7).
 
     Parameters

@@ -22,7 +22,12 @@ from vsrc.sim.metrics import TrialMetrics, trial_metrics
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import World, check_world, load_world
 
-__all__ = ["LOG_COLUMNS", "Flight", "Observation", "Pilot", "Trial", "run_trial"]
+__all__ = ["LOG_COLUMNS", "MAX_TIME", "Flight", "Observation", "Pilot", "Trial", "run_trial"]
+
+MAX_TIME: float = 3600.0
+"""Longest time limit of one trial [s]: an hour, a log of 360 001 rows (~40 MB of
+columns). Guards every entry point against a typo that would run for hours or
+allocate gigabytes."""
 
 LOG_COLUMNS: tuple[str, ...] = (
     "t", "x", "y", "vx", "vy", "stick_x", "stick_y", "cmd_x", "cmd_y",
@@ -343,7 +348,8 @@ def run_trial(
         Seeds the pilot's ``numpy.random.Generator`` (handed to ``pilot.reset``) and
         the sensor's, two independent streams spawned from it.
     max_time : float
-        Simulated time limit [s] from the first tick; the trial is then incomplete.
+        Simulated time limit [s] from the first tick, in (0, :data:`MAX_TIME`]; the
+        trial is then incomplete.
     sensor : LidarParams, optional
         Fly with a simulated LIDAR instead of the perfect map (see :class:`Flight`).
     controller : RateController, optional
@@ -384,8 +390,10 @@ def run_trial(
     world = _as_world(world)
     params = Params() if params is None else params
     check_world(world, params.robot_radius)  # cached: a dictionary look-up after the first
-    if not (math.isfinite(max_time) and max_time > 0):
-        raise ValueError(f"max_time must be a positive number of seconds, got {max_time!r}")
+    if isinstance(max_time, bool) or not isinstance(max_time, int | float):
+        raise ValueError(f"max_time must be a number of seconds, got {max_time!r}")
+    if not (math.isfinite(max_time) and 0 < max_time <= MAX_TIME):
+        raise ValueError(f"max_time must be in (0, {MAX_TIME:g}] s, got {max_time!r}")
     pilot_seed, sensor_seed = np.random.SeedSequence(seed).spawn(2)
     if controller is not None:
         if controller.method != method or controller.params != params:

@@ -6,6 +6,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from vsrc.sim.trial import MAX_TIME  # the owner; re-exported for the study's bounds
+
 __all__ = [
     "MAX_JOBS",
     "MAX_REPETITIONS",
@@ -29,8 +31,6 @@ MAX_SUBJECTS: int = 1000
 """Most synthetic subjects in one simulated study."""
 MAX_SEED: int = 2**63
 """Study seeds are integers ``0 <= seed < MAX_SEED``."""
-MAX_TIME: float = 3600.0
-"""Longest time limit of one simulated trial [s] (a log of 360 001 rows)."""
 MAX_JOBS: int = 256
 """Most worker processes of one simulated study."""
 
