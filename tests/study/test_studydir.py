@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 from vsrc.sim.world import WorldError, load_world, save_world
 from vsrc.study.simulate import StudyConfig, simulate_study
+from vsrc.study.simulate import _fly_task as _REAL_FLY_TASK
 from vsrc.study.storage import StudyDirError
 
 TINY = StudyConfig(subjects=1, seed=3, methods=("C", "R3"), worlds=("hallway-1",),
@@ -415,17 +416,19 @@ class _UnpicklableError(Exception):
         super().__init__(f"{source}: {field}: {reason}")
 
 
+def _failing_fly_task(task):
+    """A study task that fails for R3 with an error that cannot be unpickled (module
+    level, so a spawned worker can import it as well as a forked one inherits it)."""
+    if task[0].method == "R3":
+        raise _UnpicklableError("w.toml", "walls", "broken")
+    return _REAL_FLY_TASK(task)  # bound at import: the unpatched task, in every process
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_failing_trial_is_one_line_naming_it(tmp_path, monkeypatch, jobs):
     import vsrc.study.simulate as simulate
 
-    def fails(world, method, *args, **kwargs):
-        if method == "R3":
-            raise _UnpicklableError("w.toml", "walls", "broken")
-        return real(world, method, *args, **kwargs)
-
-    real = simulate.run_trial
-    monkeypatch.setattr(simulate, "run_trial", fails)
+    monkeypatch.setattr(simulate, "_fly_task", _failing_fly_task)
     with pytest.raises(StudyDirError) as info:
         run(tmp_path / "s", jobs=jobs)
     message = str(info.value)

@@ -8,7 +8,8 @@ and a killed worker costs only its in-flight items.
 
 * ``jobs=1``: a plain loop in this process.
 * ``jobs=N``: a :class:`concurrent.futures.ProcessPoolExecutor` of N processes
-  (``fork``: the workers inherit the parent's compiled kernels).
+  (``fork``, so the workers inherit the parent's compiled kernels; ``spawn`` when the
+  parent runs other threads, which forking could break).
 * ``scheduler="tcp://HOST:PORT"`` (or any address ``distributed.Client`` takes): the
   items run on an existing Dask distributed cluster. Dask reschedules the items of a
   worker that dies on the others (up to the scheduler's ``allowed-failures``); items
@@ -21,6 +22,7 @@ own seeds.
 from __future__ import annotations
 
 import multiprocessing
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
@@ -90,7 +92,10 @@ def _call(fn, item, describe):
     except ExecutionError:
         raise
     except Exception as exc:
-        raise ExecutionError(_failed(describe(item), exc)) from None
+        message = _failed(describe(item), exc)
+    # Raised outside the handler: no __context__ to drag along, which matters once
+    # distributed (tblib) pickles exception chains and the cause cannot be unpickled.
+    raise ExecutionError(message)
 
 
 def _failed(what: str, exc: BaseException) -> str:
@@ -99,7 +104,10 @@ def _failed(what: str, exc: BaseException) -> str:
 
 
 def _on_processes(fn, items, jobs, describe):
-    context = multiprocessing.get_context("fork")
+    # fork: the workers inherit the parent's loaded kernels; but forking a process that
+    # runs other threads (an event loop left by a Dask client, say) can kill the
+    # children, so such a process spawns fresh workers (which load the kernels' cache).
+    context = multiprocessing.get_context("fork" if threading.active_count() == 1 else "spawn")
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
         pending = {pool.submit(_call, fn, item, describe): item for item in items}
         failure: ExecutionError | None = None
@@ -132,7 +140,8 @@ def _result(fut, item, describe):
     except ExecutionError:
         raise
     except Exception as exc:  # a dead worker (BrokenProcessPool), an unpicklable error
-        raise ExecutionError(_failed(describe(item), exc)) from None
+        message = _failed(describe(item), exc)
+    raise ExecutionError(message)
 
 
 def _client(scheduler: str):
@@ -146,7 +155,7 @@ def _client(scheduler: str):
         return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except Exception as exc:  # OSError, TimeoutError, ValueError for a malformed address
         why = " ".join(f"{type(exc).__name__}: {exc}".split())
-        raise ExecutionError(f"cannot reach the Dask scheduler at {scheduler!r}: {why}") from None
+    raise ExecutionError(f"cannot reach the Dask scheduler at {scheduler!r}: {why}")
 
 
 def check_scheduler(scheduler: str) -> int:

@@ -659,7 +659,7 @@ def simulate_study(
         try:
             check_scheduler(scheduler)  # a bad address is refused before anything is written
         except ExecutionError as exc:
-            raise StudyDirError(str(exc)) from None
+            raise StudyDirError(str(exc)) from None  # (its cause is a plain connection error)
     worlds = {name: StudyWorld.load(name) for name in config.worlds}
     for world in worlds.values():  # the robot flown (cached for the default radius)
         check_world(world.world, config.params.robot_radius)
@@ -728,7 +728,10 @@ def _flown(todo, pilots, config, study, worlds, jobs, scheduler):
             _save(study, row, log)
             yield task[0], row
     except ExecutionError as exc:
-        raise StudyDirError(str(exc)) from None
+        message = str(exc)
+    else:
+        return
+    raise StudyDirError(message)  # outside the handler: no chained cause to pickle
 
 
 def _warm_up(task: tuple, announce: bool) -> None:
