@@ -456,9 +456,9 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
         np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
         flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,
     )  # fmt: skip
-    columns = _log_columns(
-        rows[:n], targets[:n], buttons[:n], statuses[:n], flight._segments,
-        flight.params.robot_radius,
+    columns = _log_columns(  # copies of the rows used: the buffer for max_time is let go
+        np.ascontiguousarray(rows[:n]), targets[:n].copy(), buttons[:n].copy(), statuses[:n],
+        flight._segments, flight.params.robot_radius,
     )  # fmt: skip
     return Trial(
         columns=columns,
