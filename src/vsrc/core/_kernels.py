@@ -50,6 +50,7 @@ HAS_QSTAR, BAD_ROW, LIMIT = 13, 14, 15  # LIMIT: the controller's rate-limit fac
 N_OUT = 16
 
 CHUNK = 256  # points per vectorised block of pass 1
+WORK = CHUNK + 1  # floats of scratch space the passes need
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -75,116 +76,198 @@ def _clip01(v):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pass1(pts, ids, lo, hi, offset, geom, state, bufs, cand, nc, tag):
-    """Risk of every point of ``pts[lo:hi]``; returns the updated ``state`` and ``nc``.
+def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
+    """Risk of every point of ``pts[lo:hi]``; returns the updated ``state``.
 
     ``state`` is (best C, its d_o, its index, q*x, q*y, first bad index). A point's
     index is ``ids[k]`` if ``ids`` is non-empty, else ``offset + k``. ``geom`` is
-    (px, py, sx, sy, L2, R, d, r2²). If ``tag`` is not 0, every point within the
-    pass-2 radius is appended to ``cand`` at ``nc`` as ``k`` (``tag`` 1) or
-    ``-1 - k`` (``tag`` -1). ``bufs`` are four scratch arrays of CHUNK floats.
+    (px, py, sx, sy, L2, R, d, r2²). If ``dst`` is not empty, ``pts[lo:hi]`` is copied into
+    ``dst[lo:hi]`` on the way (the controller's held scan: one pass over memory).
+    ``work`` is a scratch array of WORK floats.
+
+    Each chunk first computes every point's squared distance ``d2`` to the spine,
+    with the reference's operations, and the chunk's minimum ``m``; ``sqrt`` and the
+    division of ``C(q)`` are then computed only for the few points that can matter
+    (the prefilter, proven exact in the module docstring).
     """
     px, py, sx, sy, L2, R, d, r2sq = geom
     best_c, best_do, best_i, qsx, qsy, bad = state
     use_ids = ids.shape[0] > 0
+    copy = dst.shape[0] > 0
     den = L2 if L2 > 0.0 else 1.0  # L2 == 0: the spine is the point p, t = 0
     tmax = 1.0 if L2 > 0.0 else 0.0
-    bx, by, bd2, bc = bufs
+    bd2 = work[:CHUNK]
+    bits = work.view(np.int64)  # d2's memory: d2 >= +0 orders like its bit pattern
+    flat = pts.reshape(pts.shape[0] * 2)  # x0, y0, x1, y1, ...: a view
+    hflat = dst.reshape(dst.shape[0] * 2)
     for c0 in range(lo, hi, CHUNK):
         n = min(c0 + CHUNK, hi) - c0
-        for j in range(n):
-            bx[j] = pts[c0 + j, 0]
-            by[j] = pts[c0 + j, 1]
+        g = flat[2 * c0 : 2 * (c0 + n)]  # a 1-D chunk: LLVM vectorises its strided loads
+        if copy:
+            h = hflat[2 * c0 : 2 * (c0 + n)]
+            for k in range(2 * n):
+                h[k] = g[k]
         for j in range(n):  # elementwise: vectorised
-            t = ((bx[j] - px) * sx + (by[j] - py) * sy) / den
+            x = g[2 * j]
+            y = g[2 * j + 1]
+            t = ((x - px) * sx + (y - py) * sy) / den
             t = min(max(t, 0.0), tmax)
-            dx = bx[j] - (px + t * sx)
-            dy = by[j] - (py + t * sy)
-            d2 = dx * dx + dy * dy
-            bd2[j] = d2
-            bc[j] = 1.0 - (math.sqrt(d2) - R) / d  # C(q) before clipping
-        top = 0.0
-        n_finite = 0
+            dx = x - (px + t * sx)
+            dy = y - (py + t * sy)
+            bd2[j] = dx * dx + dy * dy
+        # Minimum and maximum of the chunk's d2 on their bit patterns with the sign
+        # cleared: an integer reduction (vectorised; a float one is not without
+        # fastmath), in which NaN, of either sign, sorts above inf.
+        lo_b = _INF_BITS
+        hi_b = np.int64(0)
         for j in range(n):
-            top = max(top, bc[j])
-            n_finite += bd2[j] < np.inf
-        if n_finite != n:  # a non-finite point (or one beyond 1e154 m, which has C = 0)
+            b = bits[j] & _ABS_MASK
+            lo_b = min(lo_b, b)
+            hi_b = max(hi_b, b)
+        if hi_b >= _INF_BITS:  # a non-finite point, or one beyond 1e154 m (C = 0)
+            lo_b = _INF_BITS
             for j in range(n):
                 if not (bd2[j] < np.inf):
-                    bc[j] = 0.0
-                    if not (math.isfinite(bx[j]) and math.isfinite(by[j])):
+                    bd2[j] = np.inf  # never selected below
+                    if not (math.isfinite(g[2 * j]) and math.isfinite(g[2 * j + 1])):
                         i = ids[c0 + j] if use_ids else offset + c0 + j
                         if bad < 0 or i < bad:
                             bad = i
-        if tag != 0:  # branch-free append of the points within the pass-2 radius
-            for j in range(n):
-                cand[nc] = c0 + j if tag > 0 else -1 - (c0 + j)
-                nc += np.int64(bd2[j] <= r2sq)
-        if top <= 0.0 or min(top, 1.0) < best_c:
+                lo_b = min(lo_b, bits[j] & _ABS_MASK)
+        if lo_b >= _INF_BITS:
             continue
+        # The chunk's riskiest possible point, computed as every point's C(q) is.
+        m = _float(work, lo_b)
+        s_m = math.sqrt(m)
+        c_m = 1.0 - (s_m - R) / d
+        if not (c_m > 0.0 and min(c_m, 1.0) >= best_c):
+            continue  # no point of the chunk has C > 0 and C >= best_c (monotonicity)
+        z = s_m + 2.0**-40 * (s_m + R)
+        t_m = z * z  # beyond: dominated by the chunk's nearest point (module docstring)
         for j in range(n):
-            c = bc[j]
-            if c > 0.0 and min(c, 1.0) >= best_c:
-                c = min(c, 1.0)
-                d_o = math.sqrt(bd2[j]) - R
-                i = ids[c0 + j] if use_ids else offset + c0 + j
-                if c > best_c or d_o < best_do or (d_o == best_do and i < best_i):
-                    best_c, best_do, best_i, qsx, qsy = c, d_o, i, bx[j], by[j]
-    return (best_c, best_do, best_i, qsx, qsy, bad), nc
+            d2 = bd2[j]
+            if d2 <= t_m:  # the exact arithmetic of the reference, for the few left
+                c = 1.0 - (math.sqrt(d2) - R) / d
+                if c > 0.0 and min(c, 1.0) >= best_c:
+                    c = min(c, 1.0)
+                    d_o = math.sqrt(d2) - R
+                    i = ids[c0 + j] if use_ids else offset + c0 + j
+                    if c > best_c or d_o < best_do or (d_o == best_do and i < best_i):
+                        best_c, best_do, best_i = c, d_o, i
+                        qsx, qsy = g[2 * j], g[2 * j + 1]
+    return best_c, best_do, best_i, qsx, qsy, bad
+
+
+_ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
+_INF_BITS = np.int64(0x7FF0000000000000)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _bits(work, v):
+    """The bit pattern of the float ``v`` as an int64 (through ``work[WORK - 1]``)."""
+    work[WORK - 1] = v
+    return work.view(np.int64)[WORK - 1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _float(work, b):
+    """The float whose bit pattern is the int64 ``b`` (through ``work[WORK - 1]``)."""
+    work.view(np.int64)[WORK - 1] = b
+    return work[WORK - 1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _directional(qx, qy, geom, frame, inv_d, acc):
+    """Add point ``q`` (outside the capsule) to ``acc`` = (max C_x on the +x̂ and −x̂
+    sides, max C_y on the +ŷ and −ŷ sides) if it is in ``Q_x`` or ``Q_y``."""
+    px, py, sx, sy, L2, R, d, r2sq = geom
+    xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
+    rxp, rxn, ryp, ryn = acc
+    proj_y = qx * yx + qy * yy
+    proj_x = qx * xx + qy * xy
+    in_qx = ylo <= proj_y <= yhi
+    in_qy = xlo <= proj_x <= xhi
+    if not (in_qx or in_qy):
+        return acc
+    cx, cy = _closest(qx, qy, px, py, sx, sy, L2)
+    dx = qx - cx
+    dy = qy - cy
+    # w = q - b(q), b(q) the closest boundary point; dist > R: no candidate is
+    # inside. Here (unlike pass 1) no discrete choice hangs on the last bit, so
+    # one division serves both axes: C_x, C_y differ from the reference's by ulps.
+    f = R / math.sqrt(dx * dx + dy * dy)
+    wx = qx - (cx + dx * f)
+    wy = qy - (cy + dy * f)
+    if in_qx:
+        wl = wx * xx + wy * xy
+        c = _clip01(1.0 - abs(wl) * inv_d)
+        if wl > 0.0:
+            rxp = max(rxp, c)
+        else:
+            rxn = max(rxn, c)
+    if in_qy:
+        wl = wx * yx + wy * yy
+        c = _clip01(1.0 - abs(wl) * inv_d)
+        if wl > 0.0:
+            ryp = max(ryp, c)
+        else:
+            ryn = max(ryn, c)
+    return rxp, rxn, ryp, ryn
 
 
 @njit(cache=True, error_model="numpy")
-def _pass2(scan, gpts, cand, nc, geom, frame):
-    """Directional risks over the candidates ``cand[:nc]`` (``k``: ``gpts[k]``,
-    ``-1 - k``: ``scan[k]``), none of them inside the capsule: (max C_x on the +x̂
-    and −x̂ sides, max C_y on the +ŷ and −ŷ sides).
+def _pass2(gpts, cand, nc, geom, frame, acc):
+    """Directional risks (see :func:`_directional`) over the map candidates
+    ``gpts[cand[:nc]]``, none of them inside the capsule, added to ``acc``.
 
     ``frame`` is (x̂x, x̂y, ŷx, ŷy, Q_y extent lo, hi along x̂, Q_x extent lo, hi along ŷ).
     A point in neither ``Q_x`` nor ``Q_y`` adds nothing and is passed over before
     the costly part.
     """
-    px, py, sx, sy, L2, R, d, r2sq = geom
-    xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
-    inv_d = 1.0 / d
-    rxp = rxn = ryp = ryn = 0.0
+    inv_d = 1.0 / geom[6]
     for k in range(nc):
         i = cand[k]
-        if i >= 0:
-            qx = gpts[i, 0]
-            qy = gpts[i, 1]
-        else:
-            qx = scan[-1 - i, 0]
-            qy = scan[-1 - i, 1]
-        proj_y = qx * yx + qy * yy
-        proj_x = qx * xx + qy * xy
-        in_qx = ylo <= proj_y <= yhi
-        in_qy = xlo <= proj_x <= xhi
-        if not (in_qx or in_qy):
+        acc = _directional(gpts[i, 0], gpts[i, 1], geom, frame, inv_d, acc)
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _scan_pass2(pts, geom, frame, reach, work, acc):
+    """Directional risks over the scan points ``pts``, none of them inside the
+    capsule, added to ``acc``; ``reach`` = d + margin [m].
+
+    A second pass over the points (the first cannot know the frame): each chunk
+    first tests, vectorised, whether a point lies in the box ``Q_x`` ∩ {``q·x̂``
+    within ``reach`` of the capsule's extent along x̂} or the box ``Q_y`` ∩ {``q·ŷ``
+    within ``reach`` of its extent along ŷ}; only those points get the exact
+    arithmetic. The others add only zeros (module docstring, "pass 2 boxes").
+    """
+    xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
+    inv_d = 1.0 / geom[6]
+    xlo2 = xlo - reach
+    xhi2 = xhi + reach
+    ylo2 = ylo - reach
+    yhi2 = yhi + reach
+    flag = work.view(np.int64)[:CHUNK]
+    flat = pts.reshape(pts.shape[0] * 2)
+    for c0 in range(0, pts.shape[0], CHUNK):
+        n = min(c0 + CHUNK, pts.shape[0]) - c0
+        g = flat[2 * c0 : 2 * (c0 + n)]
+        count = np.int64(0)
+        for j in range(n):  # elementwise: vectorised
+            on_x = g[2 * j] * xx + g[2 * j + 1] * xy
+            on_y = g[2 * j] * yx + g[2 * j + 1] * yy
+            in_x = (ylo <= on_y) & (on_y <= yhi) & (xlo2 <= on_x) & (on_x <= xhi2)
+            in_y = (xlo <= on_x) & (on_x <= xhi) & (ylo2 <= on_y) & (on_y <= yhi2)
+            f = np.int64(in_x | in_y)
+            flag[j] = f
+            count += f
+        if count == 0:
             continue
-        cx, cy = _closest(qx, qy, px, py, sx, sy, L2)
-        dx = qx - cx
-        dy = qy - cy
-        # w = q - b(q), b(q) the closest boundary point; dist > R: no candidate is
-        # inside. Here (unlike pass 1) no discrete choice hangs on the last bit, so
-        # one division serves both axes: C_x, C_y differ from the reference's by ulps.
-        f = R / math.sqrt(dx * dx + dy * dy)
-        wx = qx - (cx + dx * f)
-        wy = qy - (cy + dy * f)
-        if in_qx:
-            wl = wx * xx + wy * xy
-            c = _clip01(1.0 - abs(wl) * inv_d)
-            if wl > 0.0:
-                rxp = max(rxp, c)
-            else:
-                rxn = max(rxn, c)
-        if in_qy:
-            wl = wx * yx + wy * yy
-            c = _clip01(1.0 - abs(wl) * inv_d)
-            if wl > 0.0:
-                ryp = max(ryp, c)
-            else:
-                ryn = max(ryn, c)
-    return rxp, rxn, ryp, ryn
+        for j in range(n):
+            if flag[j] != 0:
+                acc = _directional(g[2 * j], g[2 * j + 1], geom, frame, inv_d, acc)
+    return acc
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -230,7 +313,7 @@ def _box_meets(gbox, c, ux, uy, lo, hi, margin):
 
 
 @njit(cache=True, error_model="numpy")
-def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin, st, bufs):
+def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, margin, st, work):
     """Pass 1 over the gridded map, exactly as over all its points but faster.
 
     Cells are visited in square rings around the robot's cell. A cell whose
@@ -251,7 +334,7 @@ def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, m
     icy = int(math.floor(min(max((py - gy0) / gh, -1.0), float(gny))))
     last = max(icx - ix0, ix1 - 1 - icx, icy - iy0, iy1 - 1 - icy)
     spine = math.sqrt(L2)
-    dummy = gidx[:1]
+    nodst = gpts[:0]
     for ring in range(0, last + 1):
         # Every cell of this ring is at least (ring - 1)·gh from p.
         if ring >= 2 and 1.0 - ((ring - 1) * gh - spine - R - margin) / d < st[0]:
@@ -268,7 +351,7 @@ def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, m
                     if hi > lo:
                         lb = _cell_bound(gbox, c, px, py, sx, sy, L2, margin)
                         if 1.0 - (lb - R) / d >= st[0]:
-                            st, _ = _pass1(gpts, gidx, lo, hi, 0, geom, st, bufs, dummy, 0, 0)
+                            st = _pass1(gpts, nodst, gidx, lo, hi, 0, geom, st, work)
                 ix += step if step > 0 else 1
     return st
 
@@ -320,6 +403,50 @@ def evaluate(
     result (see the layout constants); ``out[BAD_ROW] >= 0`` flags a non-finite
     point.
     """
+    _evaluate(out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
+              scan, np.empty((0, 2)), gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
+              np.empty(0, dtype=np.int64), np.empty(WORK))  # fmt: skip
+
+
+# Layout of :func:`evaluate_packed`'s input vector ``inp``: the method code, the
+# stick, position [m] and velocity [m/s], the law's parameters in :func:`evaluate`'s
+# order, the map's grid (origin [m], cell [m], cells along x and y), then a slot the
+# kernel sets to the candidate capacity it needed, then scratch space.
+IN_CODE, IN_STICK, IN_POS, IN_VEL = 0, 1, 3, 5  # two slots each from IN_STICK on
+IN_PARAMS = 7  # S_c, P_c, R, a_max, d_c, s_d, latency
+IN_GRID = 14  # gx0, gy0, gh, gnx, gny
+IN_NEED = 19
+IN_WORK = 20
+N_IN = IN_WORK + WORK
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_packed(out, inp, scan, hold, cand, gpts, gidx, gstart, gbox):
+    """:func:`evaluate` with its scalars packed in ``inp`` and no allocation.
+
+    ``inp`` (N_IN,) holds the scalars (layout ``IN_*``) and the scratch space;
+    ``cand`` (int64) is the candidate buffer, reused; if it is too small the kernel
+    allocates one for this call and sets ``inp[IN_NEED]`` to the size it needed (it
+    always sets it), so the caller can grow its own. If ``hold`` is not empty
+    (M, 2), ``scan`` is copied into it while it is read, and the law then reads
+    the copy. Same results as :func:`evaluate`, bit for bit.
+    """
+    need = _evaluate(out, int(inp[IN_CODE]), inp[IN_STICK], inp[IN_STICK + 1], inp[IN_POS],
+              inp[IN_POS + 1], inp[IN_VEL], inp[IN_VEL + 1], inp[IN_PARAMS], inp[IN_PARAMS + 1],
+              inp[IN_PARAMS + 2], inp[IN_PARAMS + 3], inp[IN_PARAMS + 4], inp[IN_PARAMS + 5],
+              inp[IN_PARAMS + 6], scan, hold, gpts, gidx, gstart, gbox, inp[IN_GRID],
+              inp[IN_GRID + 1], inp[IN_GRID + 2], int(inp[IN_GRID + 3]), int(inp[IN_GRID + 4]),
+              cand, inp[IN_WORK:])  # fmt: skip
+    inp[IN_NEED] = need
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _evaluate(
+    out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
+    scan, hold, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, cand, work,
+):  # fmt: skip
+    """The law (see :func:`evaluate`); ``hold``, ``cand``, ``work``: see
+    :func:`evaluate_packed`. Returns the candidate capacity it needed."""
     out[:] = 0.0
     out[LIMIT] = 1.0
     n_map = gpts.shape[0]
@@ -346,21 +473,22 @@ def evaluate(
     # The map cells within r2 of the spine bound the candidate buffer's size.
     ix0, ix1 = _cell_range(min(px, ex) - r2, max(px, ex) + r2, gx0, gh, gnx)
     iy0, iy1 = _cell_range(min(py, ey) - r2, max(py, ey) + r2, gy0, gh, gny)
-    capacity = scan.shape[0]
+    capacity = 0
     if n_map > 0 and collect:
         for iy in range(iy0, iy1):
             capacity += gstart[iy * gnx + ix1] - gstart[iy * gnx + ix0]
-    cand = np.empty(capacity + 1 if collect else 1, dtype=np.int64)
-    bufs = (np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK), np.empty(CHUNK))
+    need = capacity + 1 if collect else 1
+    if cand.shape[0] < need:
+        cand = np.empty(need, dtype=np.int64)
+    pts = hold if hold.shape[0] > 0 else scan  # what pass 2 reads: the copy, if one is made
 
     # Pass 1: overall risk and the riskiest point; the scan in full, the map cell
     # by cell outward from the robot, skipping the cells that cannot beat q*.
     st = (0.0, 0.0, -1, 0.0, 0.0, -1)
-    st, nc = _pass1(scan, gidx[:0], 0, scan.shape[0], n_map, geom, st, bufs, cand, 0,
-                    -1 if collect else 0)  # fmt: skip
+    st = _pass1(scan, hold, gidx[:0], 0, scan.shape[0], n_map, geom, st, work)
     if n_map > 0:
         st = _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey,
-                        margin, st, bufs)  # fmt: skip
+                        margin, st, work)  # fmt: skip
     C_r, best_do, _, qsx, qsy, bad = st
     out[BAD_ROW] = bad
 
@@ -383,13 +511,13 @@ def evaluate(
         out[SCALE_Y] = 1.0
         out[VX] = S_c * Px
         out[VY] = S_c * Py
-        return
+        return need
     if method == H_CODE:
         out[SCALE_X] = S_h
         out[SCALE_Y] = S_h
         out[VX] = S_c * S_h * Px
         out[VY] = S_c * S_h * Py
-        return
+        return need
     if method == R1_CODE:
         s = S_h * (1.0 - C_r)
         out[SCALE_X] = s
@@ -398,13 +526,13 @@ def evaluate(
         out[RISK_Y] = C_r
         out[VX] = S_c * s * Px
         out[VY] = S_c * s * Py
-        return
+        return need
     if C_r <= 0.0:  # R2, R3 with nothing within reach
         out[SCALE_X] = S_h
         out[SCALE_Y] = S_h
         out[VX] = S_c * S_h * Px
         out[VY] = S_c * S_h * Py
-        return
+        return need
 
     # Local frame (SPEC §5.1).
     csx, csy = _closest(qsx, qsy, px, py, sx, sy, L2)
@@ -441,10 +569,14 @@ def evaluate(
     inside = 1.0 if best_do <= 0.0 else 0.0
     rxp = rxn = ryp = ryn = 0.0
     if inside == 0.0:
+        acc = (0.0, 0.0, 0.0, 0.0)
         if n_map > 0:
             nc = _map_candidates(gpts, gstart, gbox, gnx, ix0, ix1, iy0, iy1, geom, frame, r2,
-                                 margin, cand, nc)  # fmt: skip
-        rxp, rxn, ryp, ryn = _pass2(scan, gpts, cand, nc, geom, frame)
+                                 margin, cand, 0)  # fmt: skip
+            acc = _pass2(gpts, cand, nc, geom, frame, acc)
+        if pts.shape[0] > 0:
+            acc = _scan_pass2(pts, geom, frame, d + margin, work, acc)
+        rxp, rxn, ryp, ryn = acc
     Pxl = Px * xx + Py * xy
     Pyl = Px * yx + Py * yy
     if method == R2_CODE:  # both sides count
@@ -473,4 +605,4 @@ def evaluate(
     out[YAX + 1] = yy
     out[VX] = S_c * (sxl * Pxl * xx + syl * Pyl * yx)
     out[VY] = S_c * (sxl * Pxl * xy + syl * Pyl * yy)
-    return
+    return need

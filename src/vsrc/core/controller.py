@@ -8,7 +8,16 @@ import numpy as np
 
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
-from vsrc.core.law import METHODS, Command, as_vector, kernel_params, method_code, run_kernel
+from vsrc.core.law import (
+    METHODS,
+    Command,
+    _packed_entry,
+    as_vector,
+    kernel_ok,
+    kernel_params,
+    method_code,
+    packed_inputs,
+)
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 
@@ -146,6 +155,15 @@ class RateController:
         self._index = GridIndex.build(_map_points(obstacles))
         self._kp = kernel_params(self.params)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
+        # The packed kernel's inputs (the law's parameters and the grid filled in once),
+        # its candidate buffer, the buffer the held scan is copied into, and the map.
+        self._inp = packed_inputs(self._code, self._kp, self._index)
+        self._cand = np.empty(1, dtype=np.int64)
+        self._hold = np.empty((0, 2))
+        ix = self._index
+        self._map = (ix.points, ix.ids, ix.start, ix.box)
+        self._entry = _packed_entry()
+        self._out_ok: np.ndarray | None = self._out  # the last ``out`` found usable
         self.detail = ""
         self.reset()
 
@@ -155,7 +173,8 @@ class RateController:
         Also the way back after the clock that feeds ``t`` was restarted: until
         then every step earlier than the latest one is refused.
         """
-        self._scan = as_points(None)
+        self._scan = _NO_SCAN
+        self._pending: np.ndarray | None = None  # a new scan not yet copied into _scan
         self._scan_time: float | None = None
         self._now: float | None = None
         self._sigma = 1.0
@@ -245,25 +264,69 @@ class RateController:
             elif scan_time is not None:
                 _check_scan_time(scan_time, self._now)
             if override:
-                run_kernel(K.H_CODE, stick, position, velocity, self._scan, self._index, self._kp,
-                           out)  # fmt: skip
+                self._run(out, K.H_CODE, stick, position, velocity)
                 return Status.OVERRIDE if out[K.BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
                 self._scan_time is None or self._clock() - self._scan_time > self.max_data_age
             ):
+                self._settle()
                 return self._fail_safe(out, Status.STALE_DATA)
-            run_kernel(
-                self._code, stick, position, velocity, self._scan, self._index, self._kp, out
-            )
+            self._run(out, self._code, stick, position, velocity)
         except ValueError as exc:
+            self._settle()
             return self._fail_safe(out, Status.INVALID_INPUT, str(exc))
         except Exception as exc:  # a safety filter must not crash the loop
+            self._settle()
             return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
         if out[K.BAD_ROW] >= 0:
             return self._bad_scan(out)
         if self.scale_rate is not None:
             self._limit(out, stick, self.scale_rate * elapsed)
         return Status.OK
+
+    def _run(self, out: np.ndarray, code: int, stick, position, velocity) -> None:
+        """Call the compiled law (``evaluate_packed``) on validated inputs, into ``out``.
+
+        A new scan (``_pending``) is copied into the held buffer by the kernel itself,
+        in the same pass that reads it. ``out`` goes to the undispatched entry only
+        once it has been checked to be what the kernel was compiled for.
+        """
+        vx, vy = velocity
+        if not math.isfinite(vx * vx + vy * vy):
+            raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
+        inp = self._inp
+        inp[K.IN_CODE] = code
+        inp[K.IN_STICK] = stick[0]
+        inp[K.IN_STICK + 1] = stick[1]
+        inp[K.IN_POS] = position[0]
+        inp[K.IN_POS + 1] = position[1]
+        inp[K.IN_VEL] = vx
+        inp[K.IN_VEL + 1] = vy
+        pending = self._pending
+        if pending is None:
+            src, hold = self._scan, _NO_HOLD
+        else:
+            src, hold = pending, self._scan
+        if out is self._out_ok or (kernel_ok(out) and out.shape == (K.N_OUT,)):
+            self._entry(out, inp, src, hold, self._cand, *self._map)
+            self._out_ok = out
+        else:  # not the type the entry was compiled for: numba's checked dispatch
+            K.evaluate_packed(out, inp, src, hold, self._cand, *self._map)
+        self._pending = None  # copied
+        if inp[K.IN_NEED] > self._cand.shape[0]:
+            self._grow()
+
+    def _grow(self) -> None:
+        """Make the candidate buffer as large as the last call needed (and some)."""
+        need = int(self._inp[K.IN_NEED])
+        if need > self._cand.shape[0]:
+            self._cand = np.empty(need + need // 2, dtype=np.int64)
+
+    def _settle(self) -> None:
+        """Finish taking a new scan that the kernel did not run on (the copy)."""
+        if self._pending is not None:
+            np.copyto(self._scan, self._pending)
+            self._pending = None
 
     def _clock(self) -> float:
         """The controller's time [s]; only called once a step has set it."""
@@ -293,16 +356,36 @@ class RateController:
         return elapsed
 
     def _take_scan(self, obstacles, scan_time) -> None:
-        """Hold a copy of a new scan and its time (refused: the held scan is dropped)."""
-        self._scan = as_points(None)  # a refused scan leaves nothing behind to reuse
+        """Hold a copy of a new scan and its time (refused: the held scan is dropped).
+
+        A float64 (M, 2) C array is copied into the controller's reusable buffer by
+        the kernel as it reads it (``_pending`` until then: :meth:`_run`, or
+        :meth:`_settle` when the law does not run this step); anything else is
+        converted into a new array here.
+        """
+        self._scan = _NO_SCAN  # a refused scan leaves nothing behind to reuse
+        self._pending = None
         self._scan_time = None
         stamp = self._now if scan_time is None else _check_scan_time(scan_time, self._now)
-        self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
+        if (
+            type(obstacles) is np.ndarray
+            and obstacles.ndim == 2
+            and obstacles.shape[1] == 2
+            and kernel_ok(obstacles)
+        ):
+            n = obstacles.shape[0]
+            if n > self._hold.shape[0]:
+                self._hold = np.empty((n + n // 4, 2))
+            self._scan = self._hold[:n]
+            self._pending = obstacles
+        else:
+            self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
         self._scan_time = stamp
 
     def _bad_scan(self, out: np.ndarray) -> Status:
         row = int(out[K.BAD_ROW]) - len(self._index)
-        self._scan = as_points(None)  # never reuse a bad scan
+        self._scan = _NO_SCAN  # never reuse a bad scan
+        self._pending = None
         self._scan_time = None
         return self._fail_safe(
             out, Status.INVALID_INPUT, f"scan must be finite, got a bad point at row {row}"
@@ -335,6 +418,9 @@ class RateController:
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
 
+
+_NO_SCAN = np.empty((0, 2))  # held when there is no scan (writeable: the kernel's type)
+_NO_HOLD = np.empty((0, 2))
 
 MAX_COORDINATE: float = 1e9
 """Largest absolute map coordinate [m] a controller accepts (a million kilometres)."""

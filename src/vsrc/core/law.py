@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,18 +98,22 @@ class Command:
 
     @classmethod
     def from_kernel(cls, out: np.ndarray, status: Status = Status.OK, detail: str = "") -> Command:
-        """Build from the kernel's output vector (copied: ``out`` may be reused)."""
-        v = out.tolist()
+        """Build from the kernel's output vector (copied: ``out`` may be reused).
+
+        One copy of ``out``; the vectors are disjoint slices of it (one allocation
+        instead of four)."""
+        c = out.copy()
+        v = c.tolist()
         return cls(
-            np.array(v[K.VX : K.VY + 1]),
+            c[K.VX : K.VY + 1],
             v[K.SCALE_X],
             v[K.SCALE_Y],
             v[K.RISK],
             v[K.RISK_X],
             v[K.RISK_Y],
-            np.array(v[K.XAX : K.XAX + 2]),
-            np.array(v[K.YAX : K.YAX + 2]),
-            np.array(v[K.QSTAR : K.QSTAR + 2]) if v[K.HAS_QSTAR] else None,
+            c[K.XAX : K.XAX + 2],
+            c[K.YAX : K.YAX + 2],
+            c[K.QSTAR : K.QSTAR + 2] if v[K.HAS_QSTAR] else None,
             status,
             v[K.LIMIT],
             detail,
@@ -160,6 +165,56 @@ def kernel_params(params: Params) -> tuple[float, ...]:
     )
 
 
+_KERNEL_TYPES = None
+
+
+def _packed_entry():
+    """The compiled :func:`~vsrc.core._kernels.evaluate_packed` for the argument types
+    every caller here passes (float64 C arrays), called without numba's dispatch."""
+    global _KERNEL_TYPES
+    if _KERNEL_TYPES is None:
+        import numba
+
+        f2 = numba.typeof(np.empty((1, 2)))
+        f1 = numba.typeof(np.empty(1))
+        i1 = numba.typeof(np.empty(1, dtype=np.int64))
+        f4 = numba.typeof(np.empty((1, 4)))
+        _KERNEL_TYPES = K.evaluate_packed.compile((f1, f1, f2, f2, i1, f2, i1, i1, f4))
+    return _KERNEL_TYPES
+
+
+def kernel_ok(a: np.ndarray) -> bool:
+    """Whether ``a`` (float64, 2-D or 1-D) may go to the undispatched kernel entry:
+    a plain, C-contiguous, aligned, writeable ndarray (the types it was compiled for)."""
+    f = a.flags
+    return type(a) is np.ndarray and a.dtype == np.float64 and f.c_contiguous and f.behaved
+
+
+def packed_inputs(code: int, kparams: tuple[float, ...], index: GridIndex) -> np.ndarray:
+    """A new input vector for :func:`~vsrc.core._kernels.evaluate_packed`: the method
+    code, the law's parameters and the map's grid filled in; the state slots zero."""
+    inp = np.zeros(K.N_IN)
+    inp[K.IN_CODE] = code
+    inp[K.IN_PARAMS : K.IN_PARAMS + 7] = kparams
+    _, _, _, _, x0, y0, cell, nx, ny = index.args
+    inp[K.IN_GRID : K.IN_GRID + 5] = (x0, y0, cell, nx, ny)
+    return inp
+
+
+class _Scratch(threading.local):
+    """Per-thread buffers of :func:`command` and :func:`evaluate` (reused, never shared
+    between threads)."""
+
+    def __init__(self) -> None:
+        self.inp = packed_inputs(0, kernel_params(_DEFAULT_PARAMS), _NO_MAP)
+        self.params = _DEFAULT_PARAMS
+        self.cand = np.empty(1, dtype=np.int64)
+
+
+_SCRATCH = _Scratch()
+_NO_HOLD = np.empty((0, 2))
+
+
 def run_kernel(
     code: int,
     stick: tuple[float, float],
@@ -186,15 +241,36 @@ def run_kernel(
 
 def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
     code = method_code(method)
-    stick = as_vector(stick, "stick")  # clipped in the kernel
-    position = as_vector(position, "position")
-    velocity = as_vector(velocity, "velocity")
+    Px, Py = as_vector(stick, "stick")  # clipped in the kernel
+    px, py = as_vector(position, "position")
+    vx, vy = as_vector(velocity, "velocity")
     scan = as_points(obstacles)
     if params is None:
         params = _DEFAULT_PARAMS
     elif not isinstance(params, Params):
         raise ValueError(f"params must be a vsrc.Params, got {type(params).__name__}")
-    out = run_kernel(code, stick, position, velocity, scan, _NO_MAP, kernel_params(params))
+    if not math.isfinite(vx * vx + vy * vy):
+        raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
+    out = np.empty(K.N_OUT)
+    sc = _SCRATCH
+    inp = sc.inp
+    if params is not sc.params:  # Params is frozen: the same object, the same numbers
+        inp[K.IN_PARAMS : K.IN_PARAMS + 7] = kernel_params(params)
+        sc.params = params
+    inp[K.IN_CODE] = code
+    inp[K.IN_STICK] = Px
+    inp[K.IN_STICK + 1] = Py
+    inp[K.IN_POS] = px
+    inp[K.IN_POS + 1] = py
+    inp[K.IN_VEL] = vx
+    inp[K.IN_VEL + 1] = vy
+    m = _NO_MAP
+    if kernel_ok(scan):
+        _packed_entry()(out, inp, scan, _NO_HOLD, sc.cand, m.points, m.ids, m.start, m.box)
+    else:  # e.g. a read-only or unaligned array: numba's checked dispatch
+        K.evaluate_packed(out, inp, scan, _NO_HOLD, sc.cand, m.points, m.ids, m.start, m.box)
+    if inp[K.IN_NEED] > sc.cand.shape[0]:  # grow the candidate buffer for next time
+        sc.cand = np.empty(2 * int(inp[K.IN_NEED]), dtype=np.int64)
     if out[K.BAD_ROW] >= 0:
         row = int(out[K.BAD_ROW])
         raise ValueError(f"obstacles must be finite, got {scan[row].tolist()} at row {row}")
