@@ -1,21 +1,81 @@
 """Compiled kernel of the five laws (SPEC §3–5): one call per control tick.
 
-The kernel walks the obstacle points in two passes. Pass 1 computes every point's
-risk ``C(q)`` exactly (no pruning) and so finds the overall risk ``C_r`` and the
-riskiest point ``q*``, which fixes the local frame; along the way it copies the
-points that can matter for pass 2 into a compact candidate buffer. Pass 2 (R2 and
-R3 only) computes the directional risks over the candidates. Points come from two
-sources, evaluated as one list: a *scan* array (index ``n_map + j``) and a *static
-map* stored in a uniform grid (:mod:`vsrc.core.index`, original index kept for the
-tie-break); of the map, only the cells within the pass-2 radius are visited.
+The kernel walks the obstacle points in two passes. Pass 1 finds every point's risk
+``C(q)`` as the reference computes it, and so the overall risk ``C_r`` and the
+riskiest point ``q*``, which fixes the local frame. Pass 2 (R2 and R3 only) computes
+the directional risks. Points come from two sources, evaluated as one list: a
+*scan* array (index ``n_map + j``) and a *static map* stored in a uniform grid
+(:mod:`vsrc.core.index`, original index kept for the tie-break); of the map, only
+the cells that can matter are visited. :func:`evaluate` is the public entry;
+:func:`evaluate_packed` is the same law with its scalars in one array, no
+allocation, and the copy of a new scan made while it is read (the controller's).
 
 Every quantity that decides a discrete choice (``C(q) > 0``, the argmax and its
 tie-break, set membership, sides, clipping) is computed with exactly the
 arithmetic of the plain reference in ``tests/core/reference.py``, so the two agree
-bit for bit on those choices and to rounding on the command. Pass 1's inner loop
-is written elementwise over chunks so that LLVM vectorises it; vector ``sqrt``
-and division are correctly rounded, like their scalar forms, so this changes no
-result.
+bit for bit on those choices and to rounding on the command. The loops over points
+are written elementwise over chunks of CHUNK points so that LLVM vectorises them;
+vector ``sqrt`` and division are correctly rounded, like their scalar forms, so
+this changes no result. ``fastmath`` is never used.
+
+The pass-1 prefilter, and why it is exact
+-----------------------------------------
+Write ``fl`` for a correctly rounded operation, ``u = 2^-53``. The reference's
+risk of a point is ``C = fl(1 - fl(fl(fl(sqrt(d2)) - R) / d))`` with its squared
+distance ``d2`` to the spine (``_d2``), then ``q*`` is the point greatest in the
+order (C, then smaller ``d_o = fl(fl(sqrt(d2)) - R)``, then lower index).
+
+1. *Monotonicity.* Each of ``sqrt``, ``- R``, ``/ d`` (d > 0) and ``1 -`` is
+   monotone, and so is rounding to nearest; hence ``C`` and ``d_o`` are monotone
+   functions of ``d2``: ``d2' >= d2`` gives ``C' <= C`` and ``d_o' >= d_o``, with
+   no error term.
+2. *The vectorised distance.* A chunk first computes, for every point, ``a2``: the
+   reference's ``d2`` except that ``t`` is ``fl(dot·fl(1/L2))`` instead of
+   ``fl(dot/L2)`` (``dot`` itself is computed identically). The two ``t`` differ
+   by at most ``3.01u·|dot/L2|``, and by nothing once both are clipped to the same
+   end, so by ``δt <= 6.1u`` after clipping (clipping is 1-Lipschitz; a raw value
+   beyond 2 clips the same in both). Following the rounding through ``c = p +
+   t·s``, ``q - c`` and the sum of squares: ``|sqrt(a2) - sqrt(d2)| <= 16u·A +
+   5u·max(sqrt(a2), sqrt(d2))``, ``A = |px| + |py| + |sx| + |sy|``. The kernel
+   uses ``E = 2^-40`` for the relative and ``M = E·(1 + A)`` for the absolute
+   part, both over a thousand times the bound and the rounding of the few
+   operations that apply them: ``lo(a2) = ((sqrt(a2)(1 - E) - M)⁺)²(1 - E) <= d2
+   <= up(a2) = (sqrt(a2)(1 + E) + M)²(1 + E)``, and the same with ``a2`` and ``d2``
+   swapped. (A point whose ``a2`` is not finite is either non-finite itself,
+   reported as bad, or beyond 1e154 m, where ``C = 0``; it is never selected.)
+3. *Skipping a chunk.* Let ``m`` be the chunk's least ``a2``. Every point has
+   ``d2 >= lo(a2) >= lo(m)``, so by (1) its ``C`` is at most ``C(lo(m))``,
+   computed the same way; if that is not above 0, or is below the best ``C`` so
+   far, no point of the chunk could pass the reference's ``C > 0`` or change
+   ``q*``: the chunk is skipped. Exactly the points the old full computation
+   rejected are rejected; none that it kept.
+4. *Ties inside a chunk.* Let ``k`` be the chunk's point of least exact ``d2``
+   (``m_e``), ``s = fl(sqrt(m_e))``, and ``t_m = (s + δ)²`` with ``δ = 2^-40(s +
+   R)``. A point with ``d2 > t_m`` has ``fl(sqrt(d2)) > s + δ(1 - 3u) - 3us``, and
+   two values that round to the same ``d_o`` differ by at most ``2u(fl(sqrt(d2)) +
+   R)`` before rounding; so its ``d_o`` is strictly greater than ``k``'s (for ``s +
+   R = 0``: ``t_m = 0`` and any ``d2 > 0`` has ``d_o > 0``), and its ``C`` is not
+   greater (1): ``k`` beats it in the order, so it cannot be ``q*``. Only the points
+   with ``d2 <= t_m`` matter, and ``k`` is among them. As ``m_e <= up(m)`` and the
+   computed ``t_m`` is monotone, every such point has ``a2 <= band = up(t_m(up(m)))``:
+   the kernel runs the reference's exact arithmetic (``_d2`` with the division,
+   ``sqrt``, ``C``, the comparison) on the points with ``a2 <= band`` only, a
+   superset. In a typical chunk that is one point. This is what lets a later point
+   of equal ``d_o`` but smaller ``d2`` lose to an earlier one, as in the reference
+   (deep inside the capsule ``fl(|q - c| - R)`` is ``-R`` for a whole range).
+   ``tests/core/test_prefilter.py`` puts points at each threshold to the ulp.
+
+The pass-2 boxes for a scan
+---------------------------
+A point of ``Q_x`` outside the capsule has ``d_ox = |w·x̂| >= dist(q·x̂, [xlo,
+xhi])``, the capsule's extent along x̂, because the boundary point ``b(q)`` lies in
+the capsule. So if ``q·x̂`` is more than ``d`` outside that extent, ``C_x(q) = 0``;
+likewise for ``Q_y`` along ŷ. Pass 2 over a scan therefore evaluates only the
+points in ``Q_x`` with ``q·x̂`` within ``d + margin`` of the x̂ extent, or in ``Q_y``
+with ``q·ŷ`` within ``d + margin`` of the ŷ extent (two boxes in the local frame);
+the others add only zeros to the maxima. The margin (below) exceeds the rounding of
+the projections of every point near a box, whose coordinates are bounded by
+``|p| + L + 2R + d``; points far from the boxes are far beyond the rounding.
 
 The pass-2 radius, and why pruning there is exact
 -------------------------------------------------
@@ -85,10 +145,13 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
     ``dst[lo:hi]`` on the way (the controller's held scan: one pass over memory).
     ``work`` is a scratch array of WORK floats.
 
-    Each chunk first computes every point's squared distance ``d2`` to the spine,
-    with the reference's operations, and the chunk's minimum ``m``; ``sqrt`` and the
-    division of ``C(q)`` are then computed only for the few points that can matter
-    (the prefilter, proven exact in the module docstring).
+    Each chunk first computes, vectorised, every point's squared distance to the
+    spine with ``t`` from a multiplication by ``1/L2`` instead of the reference's
+    division (``a2``, within a proven bound of the reference's ``d2``), and the
+    chunk's minimum; it is skipped when even a lower bound on its nearest point's
+    ``d2`` cannot beat q*; otherwise only the points whose ``a2`` is within the band
+    of the nearest get the reference's exact arithmetic (module docstring, "the
+    pass-1 prefilter", proves both steps exact).
     """
     px, py, sx, sy, L2, R, d, r2sq = geom
     best_c, best_do, best_i, qsx, qsy, bad = state
@@ -96,8 +159,13 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
     copy = dst.shape[0] > 0
     den = L2 if L2 > 0.0 else 1.0  # L2 == 0: the spine is the point p, t = 0
     tmax = 1.0 if L2 > 0.0 else 0.0
+    inv = 1.0 / den
+    if not (inv < np.inf):  # L2 below 2^-1024: the prefilter's t is the exact one
+        inv = np.nan
+    E = _REL
+    M = _REL * (1.0 + abs(px) + abs(py) + abs(sx) + abs(sy))  # [m]
     bd2 = work[:CHUNK]
-    bits = work.view(np.int64)  # d2's memory: d2 >= +0 orders like its bit pattern
+    bits = work.view(np.int64)  # a2's memory: a2 >= +0 orders like its bit pattern
     flat = pts.reshape(pts.shape[0] * 2)  # x0, y0, x1, y1, ...: a view
     hflat = dst.reshape(dst.shape[0] * 2)
     for c0 in range(lo, hi, CHUNK):
@@ -107,15 +175,19 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
             h = hflat[2 * c0 : 2 * (c0 + n)]
             for k in range(2 * n):
                 h[k] = g[k]
-        for j in range(n):  # elementwise: vectorised
-            x = g[2 * j]
-            y = g[2 * j + 1]
-            t = ((x - px) * sx + (y - py) * sy) / den
-            t = min(max(t, 0.0), tmax)
-            dx = x - (px + t * sx)
-            dy = y - (py + t * sy)
-            bd2[j] = dx * dx + dy * dy
-        # Minimum and maximum of the chunk's d2 on their bit patterns with the sign
+        if inv == inv:
+            for j in range(n):  # elementwise: vectorised, no division
+                x = g[2 * j]
+                y = g[2 * j + 1]
+                t = ((x - px) * sx + (y - py) * sy) * inv
+                t = min(max(t, 0.0), tmax)
+                dx = x - (px + t * sx)
+                dy = y - (py + t * sy)
+                bd2[j] = dx * dx + dy * dy
+        else:
+            for j in range(n):
+                bd2[j] = _d2(g[2 * j], g[2 * j + 1], px, py, sx, sy, den, tmax)
+        # Minimum and maximum of the chunk's a2 on their bit patterns with the sign
         # cleared: an integer reduction (vectorised; a float one is not without
         # fastmath), in which NaN, of either sign, sorts above inf.
         lo_b = _INF_BITS
@@ -136,26 +208,48 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
                 lo_b = min(lo_b, bits[j] & _ABS_MASK)
         if lo_b >= _INF_BITS:
             continue
-        # The chunk's riskiest possible point, computed as every point's C(q) is.
+        # Skip the chunk if no point can have C > 0 and C >= best_c: C of a lower
+        # bound on every point's d2, computed as each point's C(q) is (monotone).
         m = _float(work, lo_b)
-        s_m = math.sqrt(m)
-        c_m = 1.0 - (s_m - R) / d
+        r = math.sqrt(m) * (1.0 - E) - M
+        m_lo = r * r * (1.0 - E) if r > 0.0 else 0.0
+        c_m = 1.0 - (math.sqrt(m_lo) - R) / d
         if not (c_m > 0.0 and min(c_m, 1.0) >= best_c):
-            continue  # no point of the chunk has C > 0 and C >= best_c (monotonicity)
-        z = s_m + 2.0**-40 * (s_m + R)
-        t_m = z * z  # beyond: dominated by the chunk's nearest point (module docstring)
+            continue
+        # Band: the nearest point's d2 is at most m_hi; every point beyond t_m of it
+        # is dominated by it; a point with a2 > band has d2 > t_m.
+        r = math.sqrt(m) * (1.0 + E) + M
+        s_m = math.sqrt(r * r * (1.0 + E))
+        z = s_m + _TIE * (s_m + R)
+        r = math.sqrt(z * z) * (1.0 + E) + M
+        band = r * r * (1.0 + E)
         for j in range(n):
-            d2 = bd2[j]
-            if d2 <= t_m:  # the exact arithmetic of the reference, for the few left
+            if bd2[j] <= band:  # the exact arithmetic of the reference, for the few left
+                x = g[2 * j]
+                y = g[2 * j + 1]
+                d2 = _d2(x, y, px, py, sx, sy, den, tmax)
                 c = 1.0 - (math.sqrt(d2) - R) / d
                 if c > 0.0 and min(c, 1.0) >= best_c:
                     c = min(c, 1.0)
                     d_o = math.sqrt(d2) - R
                     i = ids[c0 + j] if use_ids else offset + c0 + j
                     if c > best_c or d_o < best_do or (d_o == best_do and i < best_i):
-                        best_c, best_do, best_i = c, d_o, i
-                        qsx, qsy = g[2 * j], g[2 * j + 1]
+                        best_c, best_do, best_i, qsx, qsy = c, d_o, i, x, y
     return best_c, best_do, best_i, qsx, qsy, bad
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _d2(x, y, px, py, sx, sy, den, tmax):
+    """Squared distance from ``(x, y)`` to the spine: the reference's operations."""
+    t = ((x - px) * sx + (y - py) * sy) / den
+    t = min(max(t, 0.0), tmax)
+    dx = x - (px + t * sx)
+    dy = y - (py + t * sy)
+    return dx * dx + dy * dy
+
+
+_REL = 2.0**-40  # relative (and, scaled by |p| + |s|, absolute) slack of the prefilter
+_TIE = 2.0**-40  # width of the band of possible ties in d_o, relative to |q - c| + R
 
 
 _ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
@@ -248,7 +342,8 @@ def _scan_pass2(pts, geom, frame, reach, work, acc):
     xhi2 = xhi + reach
     ylo2 = ylo - reach
     yhi2 = yhi + reach
-    flag = work.view(np.int64)[:CHUNK]
+    flag = work.view(np.uint8)[:CHUNK]  # one byte a point, eight to a word
+    words = work.view(np.int64)[: CHUNK // 8]
     flat = pts.reshape(pts.shape[0] * 2)
     for c0 in range(0, pts.shape[0], CHUNK):
         n = min(c0 + CHUNK, pts.shape[0]) - c0
@@ -259,14 +354,18 @@ def _scan_pass2(pts, geom, frame, reach, work, acc):
             on_y = g[2 * j] * yx + g[2 * j + 1] * yy
             in_x = (ylo <= on_y) & (on_y <= yhi) & (xlo2 <= on_x) & (on_x <= xhi2)
             in_y = (xlo <= on_x) & (on_x <= xhi) & (ylo2 <= on_y) & (on_y <= yhi2)
-            f = np.int64(in_x | in_y)
+            f = np.uint8(in_x | in_y)
             flag[j] = f
             count += f
         if count == 0:
             continue
-        for j in range(n):
-            if flag[j] != 0:
-                acc = _directional(g[2 * j], g[2 * j + 1], geom, frame, inv_d, acc)
+        for j in range(n, min(CHUNK, (n + 7) // 8 * 8)):
+            flag[j] = 0
+        for w in range((n + 7) // 8):  # eight points at a time: most words are zero
+            if words[w] != 0:
+                for j in range(8 * w, 8 * w + 8):
+                    if flag[j] != 0:
+                        acc = _directional(g[2 * j], g[2 * j + 1], geom, frame, inv_d, acc)
     return acc
 
 

@@ -160,6 +160,7 @@ class RateController:
         self._inp = packed_inputs(self._code, self._kp, self._index)
         self._cand = np.empty(1, dtype=np.int64)
         self._hold = np.empty((0, 2))
+        self._hold_view = self._hold[:0]  # the held scan: a view of _hold (the last length)
         ix = self._index
         self._map = (ix.points, ix.ids, ix.start, ix.box)
         self._entry = _packed_entry()
@@ -225,10 +226,7 @@ class RateController:
             The command and diagnostics. On bad input the velocity is zero, the
             status :attr:`Status.INVALID_INPUT` and ``detail`` says what was wrong.
         """
-        status = self.step_into(
-            self._out, stick, position, velocity, obstacles,
-            t=t, scan_time=scan_time, override=override,
-        )  # fmt: skip
+        status = self._step(self._out, stick, position, velocity, obstacles, t, scan_time, override)
         return Command.from_kernel(self._out, status, self.detail)
 
     def step_into(
@@ -251,11 +249,13 @@ class RateController:
         ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity, zero
         scale, full risk) and :attr:`detail` says why. Never raises.
         """
+        return self._step(out, stick, position, velocity, obstacles, t, scan_time, override)
+
+    def _step(self, out, stick, position, velocity, obstacles, t, scan_time, override) -> Status:
+        """:meth:`step_into` with positional arguments (the one implementation)."""
         self.detail = ""
         try:
-            stick = as_vector(stick, "stick")
-            position = as_vector(position, "position")
-            velocity = as_vector(velocity, "velocity")
+            stick, position, velocity = _vectors(stick, position, velocity)
             if type(override) is not bool and not isinstance(override, np.bool_):
                 raise ValueError(f"override must be a bool, got {override!r}")
             elapsed = self._advance_clock(t)
@@ -374,9 +374,12 @@ class RateController:
             and kernel_ok(obstacles)
         ):
             n = obstacles.shape[0]
-            if n > self._hold.shape[0]:
-                self._hold = np.empty((n + n // 4, 2))
-            self._scan = self._hold[:n]
+            view = self._hold_view
+            if view.shape[0] != n:
+                if n > self._hold.shape[0]:
+                    self._hold = np.empty((n + n // 4, 2))
+                view = self._hold_view = self._hold[:n]
+            self._scan = view
             self._pending = obstacles
         else:
             self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
@@ -435,6 +438,33 @@ def fail_safe(out: np.ndarray) -> None:
     out[K.YAX + 1] = 1.0
     out[K.QSTAR : K.QSTAR + 2] = np.nan
     out[K.LIMIT] = 1.0
+
+
+def _vectors(stick, position, velocity):
+    """The three input vectors as pairs of finite floats (:func:`~vsrc.core.law.as_vector`,
+    with the common case, three tuples of floats, checked in one expression)."""
+    if (
+        type(stick) is tuple
+        and type(position) is tuple
+        and type(velocity) is tuple
+        and len(stick) == 2
+        and len(position) == 2
+        and len(velocity) == 2
+    ):
+        a, b = stick
+        c, d = position
+        e, f = velocity
+        if (
+            type(a) is type(b) is type(c) is type(d) is type(e) is type(f) is float
+            # x - x is 0.0 for a finite x, NaN for inf or NaN
+            and (a - a) + (b - b) + (c - c) + (d - d) + (e - e) + (f - f) == 0.0
+        ):
+            return stick, position, velocity
+    return (
+        as_vector(stick, "stick"),
+        as_vector(position, "position"),
+        as_vector(velocity, "velocity"),
+    )
 
 
 def _optional_number(name: str, value, unit: str) -> float | None:

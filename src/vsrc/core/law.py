@@ -104,20 +104,20 @@ class Command:
         instead of four)."""
         c = out.copy()
         v = c.tolist()
-        return cls(
-            c[K.VX : K.VY + 1],
-            v[K.SCALE_X],
-            v[K.SCALE_Y],
-            v[K.RISK],
-            v[K.RISK_X],
-            v[K.RISK_Y],
-            c[K.XAX : K.XAX + 2],
-            c[K.YAX : K.YAX + 2],
-            c[K.QSTAR : K.QSTAR + 2] if v[K.HAS_QSTAR] else None,
-            status,
-            v[K.LIMIT],
-            detail,
-        )
+        cmd = object.__new__(cls)  # every field set here: the dataclass __init__, faster
+        cmd.velocity = c[K.VX : K.VY + 1]
+        cmd.scale_x = v[K.SCALE_X]
+        cmd.scale_y = v[K.SCALE_Y]
+        cmd.risk = v[K.RISK]
+        cmd.risk_x = v[K.RISK_X]
+        cmd.risk_y = v[K.RISK_Y]
+        cmd.x_axis = c[K.XAX : K.XAX + 2]
+        cmd.y_axis = c[K.YAX : K.YAX + 2]
+        cmd.riskiest_point = c[K.QSTAR : K.QSTAR + 2] if v[K.HAS_QSTAR] else None
+        cmd.status = status
+        cmd.limit = v[K.LIMIT]
+        cmd.detail = detail
+        return cmd
 
 
 def method_code(method: str) -> int:
