@@ -237,3 +237,34 @@ def test_step_into_accepts_any_float64_out_and_refuses_nothing_new():
     assert ctl.step_into(a, (1.0, 0.0), (0.0, 0.0), (1.0, 0.0)) == "ok"
     assert ctl.step_into(b, (1.0, 0.0), (0.0, 0.0), (1.0, 0.0)) == "ok"
     np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("speed", [2.6e-77, 1e-77, 3e-77, 1e-160, 0.0])
+def test_spines_so_short_that_one_over_L2_overflows(speed):
+    """For L2 below 2^-1024 the prefilter's 1/L2 is inf: pass 1 falls back to the
+    division for every point; tiny spines are still exact."""
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-0.6, 0.6, (600, 2))
+    q[:5] = [(0.0, 0.0), (1e-78, 0.0), (0.2, 0.0), (0.5, 0.0), (-0.5, 0.0)]
+    for method in METHODS:
+        check(method, (0.9, -0.2), (0.0, 0.0), (speed, speed / 3), q)
+
+
+@settings(max_examples=200, deadline=None)
+@given(S.methods, S.sticks, S.vectors, st.floats(0.05, 8.0), st.floats(0, 2 * math.pi),
+       st.integers(0, 2**32 - 1))  # fmt: skip
+def test_points_beside_a_long_spine_where_the_prefilters_t_differs(
+    method, stick, position, speed, angle, seed
+):
+    """Points whose projection falls inside a long spine (0 < t < 1), where
+    dot·(1/L2) and dot/L2 round differently: q* and the risks still agree."""
+    rng = np.random.default_rng(seed)
+    v = (speed * math.cos(angle), speed * math.sin(angle))
+    b = speed * speed / 70.0
+    along = rng.uniform(0, 1, 700) * b
+    side = rng.uniform(-1.0, 1.0, 700)
+    ux, uy = math.cos(angle), math.sin(angle)
+    q = np.column_stack(
+        [position[0] + along * ux - side * uy, position[1] + along * uy + side * ux]
+    )
+    check(method, stick, position, v, q)

@@ -338,10 +338,15 @@ def _scan_pass2(pts, geom, frame, reach, work, acc):
     """
     xx, xy, yx, yy, xlo, xhi, ylo, yhi = frame
     inv_d = 1.0 / geom[6]
-    xlo2 = xlo - reach
-    xhi2 = xhi + reach
-    ylo2 = ylo - reach
-    yhi2 = yhi + reach
+    # The boxes as centre ± half-width, widened by ``slack`` for the rounding of
+    # ``|q·x̂ - centre|`` (a superset: _directional's own tests then decide).
+    slack = 1e-9 * (1.0 + abs(xlo) + abs(xhi) + abs(ylo) + abs(yhi))
+    cx = 0.5 * (xlo + xhi)
+    cy = 0.5 * (ylo + yhi)
+    hx = 0.5 * (xhi - xlo) + slack
+    hy = 0.5 * (yhi - ylo) + slack
+    hx2 = hx + reach
+    hy2 = hy + reach
     flag = work.view(np.uint8)[:CHUNK]  # one byte a point, eight to a word
     words = work.view(np.int64)[: CHUNK // 8]
     flat = pts.reshape(pts.shape[0] * 2)
@@ -350,11 +355,9 @@ def _scan_pass2(pts, geom, frame, reach, work, acc):
         g = flat[2 * c0 : 2 * (c0 + n)]
         count = np.int64(0)
         for j in range(n):  # elementwise: vectorised
-            on_x = g[2 * j] * xx + g[2 * j + 1] * xy
-            on_y = g[2 * j] * yx + g[2 * j + 1] * yy
-            in_x = (ylo <= on_y) & (on_y <= yhi) & (xlo2 <= on_x) & (on_x <= xhi2)
-            in_y = (xlo <= on_x) & (on_x <= xhi) & (ylo2 <= on_y) & (on_y <= yhi2)
-            f = np.uint8(in_x | in_y)
+            ax = abs(g[2 * j] * xx + g[2 * j + 1] * xy - cx)
+            ay = abs(g[2 * j] * yx + g[2 * j + 1] * yy - cy)
+            f = np.uint8(((ay <= hy) & (ax <= hx2)) | ((ax <= hx) & (ay <= hy2)))
             flag[j] = f
             count += f
         if count == 0:
@@ -579,7 +582,7 @@ def _evaluate(
     need = capacity + 1 if collect else 1
     if cand.shape[0] < need:
         cand = np.empty(need, dtype=np.int64)
-    pts = hold if hold.shape[0] > 0 else scan  # what pass 2 reads: the copy, if one is made
+    pts = scan  # pass 2 reads what pass 1 read (it cannot change during the call)
 
     # Pass 1: overall risk and the riskiest point; the scan in full, the map cell
     # by cell outward from the robot, skipping the cells that cannot beat q*.

@@ -9,6 +9,7 @@ import numpy as np
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.law import (
+    _PACK_STATE,
     METHODS,
     Command,
     _packed_entry,
@@ -158,6 +159,7 @@ class RateController:
         # The packed kernel's inputs (the law's parameters and the grid filled in once),
         # its candidate buffer, the buffer the held scan is copied into, and the map.
         self._inp = packed_inputs(self._code, self._kp, self._index)
+        self._inp_mv = self._inp.data  # written through struct: faster than setitem
         self._cand = np.empty(1, dtype=np.int64)
         self._hold = np.empty((0, 2))
         self._hold_view = self._hold[:0]  # the held scan: a view of _hold (the last length)
@@ -295,13 +297,7 @@ class RateController:
         if not math.isfinite(vx * vx + vy * vy):
             raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
         inp = self._inp
-        inp[K.IN_CODE] = code
-        inp[K.IN_STICK] = stick[0]
-        inp[K.IN_STICK + 1] = stick[1]
-        inp[K.IN_POS] = position[0]
-        inp[K.IN_POS + 1] = position[1]
-        inp[K.IN_VEL] = vx
-        inp[K.IN_VEL + 1] = vy
+        _PACK_STATE(self._inp_mv, 0, code, stick[0], stick[1], position[0], position[1], vx, vy)
         pending = self._pending
         if pending is None:
             src, hold = self._scan, _NO_HOLD

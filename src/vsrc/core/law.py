@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import struct
 import threading
 from dataclasses import dataclass
 
@@ -167,6 +168,12 @@ def kernel_params(params: Params) -> tuple[float, ...]:
 
 _KERNEL_TYPES = None
 
+assert (K.IN_CODE, K.IN_STICK, K.IN_POS, K.IN_VEL) == (0, 1, 3, 5)
+_PACK_STATE = struct.Struct("=7d").pack_into
+"""Write (code, stick, position, velocity) into an input vector's first seven slots
+through a memoryview: ``_PACK_STATE(memoryview(inp), 0, code, Px, Py, px, py, vx, vy)``
+(one call instead of seven numpy item assignments)."""
+
 
 def _packed_entry():
     """The compiled :func:`~vsrc.core._kernels.evaluate_packed` for the argument types
@@ -207,6 +214,7 @@ class _Scratch(threading.local):
 
     def __init__(self) -> None:
         self.inp = packed_inputs(0, kernel_params(_DEFAULT_PARAMS), _NO_MAP)
+        self.mv = self.inp.data
         self.params = _DEFAULT_PARAMS
         self.cand = np.empty(1, dtype=np.int64)
 
@@ -257,13 +265,7 @@ def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
     if params is not sc.params:  # Params is frozen: the same object, the same numbers
         inp[K.IN_PARAMS : K.IN_PARAMS + 7] = kernel_params(params)
         sc.params = params
-    inp[K.IN_CODE] = code
-    inp[K.IN_STICK] = Px
-    inp[K.IN_STICK + 1] = Py
-    inp[K.IN_POS] = px
-    inp[K.IN_POS + 1] = py
-    inp[K.IN_VEL] = vx
-    inp[K.IN_VEL + 1] = vy
+    _PACK_STATE(sc.mv, 0, code, Px, Py, px, py, vx, vy)
     m = _NO_MAP
     if kernel_ok(scan):
         _packed_entry()(out, inp, scan, _NO_HOLD, sc.cand, m.points, m.ids, m.start, m.box)
