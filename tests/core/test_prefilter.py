@@ -268,3 +268,28 @@ def test_points_beside_a_long_spine_where_the_prefilters_t_differs(
         [position[0] + along * ux - side * uy, position[1] + along * uy + side * ux]
     )
     check(method, stick, position, v, q)
+
+
+def test_step_into_allocates_no_array_per_call_in_the_steady_state():
+    """The documented allocation-free entry: with a reused ``out`` and a float64 scan,
+    the traced peak memory of 200 steps stays below one copy of the scan (17 kB) and
+    one output vector; ``step`` itself builds a Command (a few small arrays) each call."""
+    import tracemalloc
+
+    rng = np.random.default_rng(2)
+    scan = rng.uniform(-8, 8, (1080, 2))
+    ctl = RateController("R3-RL", obstacles=rng.uniform(-8, 8, (2000, 2)))
+    out = np.empty(N_OUT)
+    for k in range(5):  # warm: buffers grown, entry compiled
+        ctl.step_into(out, (0.8, 0.3), (0.0, 0.0), (2.0, 0.5), scan, t=0.01 * k)
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        for k in range(5, 205):
+            status = ctl.step_into(out, (0.8, 0.3), (0.0, 0.0), (2.0, 0.5), scan, t=0.01 * k)
+            assert status == "ok"
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert peak < 1024, peak

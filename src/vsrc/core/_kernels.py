@@ -43,7 +43,13 @@ order (C, then smaller ``d_o = fl(fl(sqrt(d2)) - R)``, then lower index).
    <= up(a2) = (sqrt(a2)(1 + E) + M)²(1 + E)``, and the same with ``a2`` and ``d2``
    swapped. (A point whose ``a2`` is not finite is either non-finite itself,
    reported as bad, or beyond 1e154 m, where ``C = 0``; it is never selected.)
-3. *Skipping a chunk.* Let ``m`` be the chunk's least ``a2``. Every point has
+3. *Skipping a chunk.* First, cheaper still: every spine point is within ``L/2``
+   of the spine's midpoint ``o``, so ``|q - o| - L/2`` is a lower bound on ``q``'s
+   distance to the spine; the chunk's least ``|q - o|²`` (three operations a point),
+   less ``L/2`` and the slack ``E``, ``M`` (which also cover the rounding of ``o``
+   and of the reference's ``d2``, item 2), bounds every point's ``d2`` from below,
+   and the chunk is skipped by the test below without computing ``a2`` at all.
+   Otherwise, let ``m`` be the chunk's least ``a2``. Every point has
    ``d2 >= lo(a2) >= lo(m)``, so by (1) its ``C`` is at most ``C(lo(m))``,
    computed the same way; if that is not above 0, or is below the best ``C`` so
    far, no point of the chunk could pass the reference's ``C > 0`` or change
@@ -64,6 +70,9 @@ order (C, then smaller ``d_o = fl(fl(sqrt(d2)) - R)``, then lower index).
    of equal ``d_o`` but smaller ``d2`` lose to an earlier one, as in the reference
    (deep inside the capsule ``fl(|q - c| - R)`` is ``-R`` for a whole range).
    ``tests/core/test_prefilter.py`` puts points at each threshold to the ulp.
+
+Non-finite points are found in every chunk, skipped or not, from ``|q - o|²`` (not
+finite for a non-finite ``q``), so a bad point is always reported.
 
 The pass-2 boxes for a scan
 ---------------------------
@@ -164,6 +173,9 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
         inv = np.nan
     E = _REL
     M = _REL * (1.0 + abs(px) + abs(py) + abs(sx) + abs(sy))  # [m]
+    mx = px + 0.5 * sx  # the spine's midpoint
+    my = py + 0.5 * sy
+    half = 0.5 * math.sqrt(L2) * (1.0 + E) + M  # [m], at least half the spine's length
     bd2 = work[:CHUNK]
     bits = work.view(np.int64)  # a2's memory: a2 >= +0 orders like its bit pattern
     flat = pts.reshape(pts.shape[0] * 2)  # x0, y0, x1, y1, ...: a view
@@ -175,6 +187,29 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
             h = hflat[2 * c0 : 2 * (c0 + n)]
             for k in range(2 * n):
                 h[k] = g[k]
+        # First the cheapest bound: the squared distance to the spine's midpoint
+        # (every spine point is within L/2 of it), enough to skip most chunks.
+        for j in range(n):  # elementwise: vectorised
+            dx = g[2 * j] - mx
+            dy = g[2 * j + 1] - my
+            bd2[j] = dx * dx + dy * dy
+        lo_b, hi_b = _minmax_bits(bits, n)
+        if hi_b >= _INF_BITS:
+            # a non-finite point (reported), or one beyond 1e154 m (C = 0): never selected
+            for j in range(n):
+                if not (bd2[j] < np.inf) and not (
+                    math.isfinite(g[2 * j]) and math.isfinite(g[2 * j + 1])
+                ):
+                    i = ids[c0 + j] if use_ids else offset + c0 + j
+                    if bad < 0 or i < bad:
+                        bad = i
+            lo_b = _minbits(bits, n)  # NaN sorts above inf
+            if lo_b >= _INF_BITS:
+                continue
+        r = math.sqrt(_float(work, lo_b)) * (1.0 - E) - half - M
+        if not _may_beat(r, E, R, d, best_c):
+            continue
+        # The chunk may matter: the vectorised distance to the spine itself.
         if inv == inv:
             for j in range(n):  # elementwise: vectorised, no division
                 x = g[2 * j]
@@ -187,34 +222,13 @@ def _pass1(pts, dst, ids, lo, hi, offset, geom, state, work):
         else:
             for j in range(n):
                 bd2[j] = _d2(g[2 * j], g[2 * j + 1], px, py, sx, sy, den, tmax)
-        # Minimum and maximum of the chunk's a2 on their bit patterns with the sign
-        # cleared: an integer reduction (vectorised; a float one is not without
-        # fastmath), in which NaN, of either sign, sorts above inf.
-        lo_b = _INF_BITS
-        hi_b = np.int64(0)
-        for j in range(n):
-            b = bits[j] & _ABS_MASK
-            lo_b = min(lo_b, b)
-            hi_b = max(hi_b, b)
-        if hi_b >= _INF_BITS:  # a non-finite point, or one beyond 1e154 m (C = 0)
-            lo_b = _INF_BITS
-            for j in range(n):
-                if not (bd2[j] < np.inf):
-                    bd2[j] = np.inf  # never selected below
-                    if not (math.isfinite(g[2 * j]) and math.isfinite(g[2 * j + 1])):
-                        i = ids[c0 + j] if use_ids else offset + c0 + j
-                        if bad < 0 or i < bad:
-                            bad = i
-                lo_b = min(lo_b, bits[j] & _ABS_MASK)
+        lo_b = _minbits(bits, n)  # non-finite a2 (NaN, inf) sort above every finite one
         if lo_b >= _INF_BITS:
             continue
         # Skip the chunk if no point can have C > 0 and C >= best_c: C of a lower
         # bound on every point's d2, computed as each point's C(q) is (monotone).
         m = _float(work, lo_b)
-        r = math.sqrt(m) * (1.0 - E) - M
-        m_lo = r * r * (1.0 - E) if r > 0.0 else 0.0
-        c_m = 1.0 - (math.sqrt(m_lo) - R) / d
-        if not (c_m > 0.0 and min(c_m, 1.0) >= best_c):
+        if not _may_beat(math.sqrt(m) * (1.0 - E) - M, E, R, d, best_c):
             continue
         # Band: the nearest point's d2 is at most m_hi; every point beyond t_m of it
         # is dominated by it; a point with a2 > band has d2 > t_m.
@@ -250,6 +264,39 @@ def _d2(x, y, px, py, sx, sy, den, tmax):
 
 _REL = 2.0**-40  # relative (and, scaled by |p| + |s|, absolute) slack of the prefilter
 _TIE = 2.0**-40  # width of the band of possible ties in d_o, relative to |q - c| + R
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _minbits(bits, n):
+    """Least of ``bits[:n] & _ABS_MASK``: for floats >= +0 (and NaN of either sign,
+    which sorts above inf) the bit pattern of the least; an integer reduction, which
+    LLVM vectorises (a float one it does not without fastmath)."""
+    lo_b = _INF_BITS
+    for j in range(n):
+        lo_b = min(lo_b, bits[j] & _ABS_MASK)
+    return lo_b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _minmax_bits(bits, n):
+    """Least and greatest of ``bits[:n] & _ABS_MASK`` (see :func:`_minbits`)."""
+    lo_b = _INF_BITS
+    hi_b = np.int64(0)
+    for j in range(n):
+        b = bits[j] & _ABS_MASK
+        lo_b = min(lo_b, b)
+        hi_b = max(hi_b, b)
+    return lo_b, hi_b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _may_beat(r, E, R, d, best_c):
+    """Whether a point at least ``r`` [m] (``r`` a lower bound, possibly negative)
+    from the spine could have C > 0 and C >= ``best_c``: C of the lower bound on its
+    d2, ``((r)⁺)²(1 - E)``, computed as every point's C(q) is (monotone in d2)."""
+    m_lo = r * r * (1.0 - E) if r > 0.0 else 0.0
+    c_m = 1.0 - (math.sqrt(m_lo) - R) / d
+    return c_m > 0.0 and min(c_m, 1.0) >= best_c
 
 
 _ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)

@@ -104,6 +104,19 @@ class RateController:
     command is ``V_law·σ/σ_law``: the same direction, never more than the law in
     either local axis, so the collision guarantee is kept.
 
+    *Tight loops* (a simulator, a 1 kHz control loop): :meth:`step_into` writes
+    the result into a preallocated float64 vector ``out`` of length
+    :data:`vsrc.core.law.N_OUT` and returns only the :class:`Status`; with the
+    same ``out`` every call, tuples of floats for the stick [-1, 1], position [m]
+    and velocity [m/s], and each scan a float64 C-contiguous (M, 2) array [m], no
+    numpy array is allocated per call: the scan is copied into a buffer the
+    controller keeps (grown only when a longer scan arrives) by the compiled law
+    itself, in the same pass that reads it, and the law's scratch and candidate
+    buffers are the controller's too. Other scan layouts (lists, float32,
+    Fortran order, read-only arrays) are converted into a new array first, as
+    before. A step costs about 5–8 µs with a 1,080-point scan and 0.3 ms with
+    100,000 points (``docs/performance.md``).
+
     *Override*: ``step(..., override=True)`` bypasses the risk scaling and the
     stale-data stop (the paper's case of sensors seeing an obstacle that is not
     there): the command is H's, with status :attr:`Status.OVERRIDE`. Only a real
@@ -243,13 +256,49 @@ class RateController:
         scan_time: float | None = None,
         override: bool = False,
     ) -> Status:
-        """Low-level :meth:`step` for simulators: fill ``out``, return the status.
+        """The allocation-free :meth:`step` for tight loops: fill ``out``, return the status.
 
-        ``out`` is a float64 array of shape ``(vsrc.core.law.N_OUT,)``; it receives
-        the command and diagnostics in the layout of :data:`vsrc.core.law.OUT`
-        (``out[OUT.VX]``, ``out[OUT.RISK]``, …). On a status other than ``OK`` and
-        ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity, zero
-        scale, full risk) and :attr:`detail` says why. Never raises.
+        Same inputs, rules and safety behaviour as :meth:`step`; the result goes into
+        a caller's array instead of a new :class:`Command`, and in the steady state
+        nothing is allocated per call (see the class notes, *Tight loops*).
+
+        Parameters
+        ----------
+        out : ndarray of float64, shape (vsrc.core.law.N_OUT,)
+            Receives the command and diagnostics in the layout of
+            :data:`vsrc.core.law.OUT`: ``out[OUT.VX]``, ``out[OUT.VY]`` the commanded
+            velocity [m/s, world frame]; ``out[OUT.SCALE_X]``, ``out[OUT.SCALE_Y]``
+            the dimensionless scales; ``out[OUT.RISK]``, ``out[OUT.RISK_X]``,
+            ``out[OUT.RISK_Y]`` the risks [0, 1]; ``out[OUT.X_AXIS:OUT.X_AXIS + 2]``,
+            ``out[OUT.Y_AXIS:OUT.Y_AXIS + 2]`` the local frame (unit vectors);
+            ``out[OUT.RISKIEST_POINT:OUT.RISKIEST_POINT + 2]`` ``q*`` [m] when
+            ``out[OUT.HAS_RISKIEST_POINT]`` is 1; ``out[OUT.LIMIT]`` the rate limiter's
+            factor. A C-contiguous array of exactly this type (reused from call to
+            call) takes the fastest path; any other float64 array works, through
+            numba's checked dispatch.
+        stick, position, velocity, obstacles, t, scan_time, override
+            As for :meth:`step`: stick in [-1, 1] (clipped), position [m], velocity
+            [m/s], obstacles an (M, 2) scan [m] or None, times [s].
+
+        Returns
+        -------
+        Status
+            As ``Command.status`` of :meth:`step`. On a status other than ``OK``
+            and ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity,
+            zero scale, full risk) and :attr:`detail` says why. Never raises.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from vsrc import RateController
+        >>> from vsrc.core.law import N_OUT, OUT
+        >>> ctl = RateController("R3")
+        >>> out = np.empty(N_OUT)  # once, before the loop
+        >>> scan = np.array([[0.3, 0.0], [0.3, 0.3]])  # the sensor's buffer [m]
+        >>> ctl.step_into(out, (-0.6, 0.2), (0.0, 0.0), (0.0, 0.0), scan)
+        <Status.OK: 'ok'>
+        >>> out[OUT.VX : OUT.VY + 1].round(6).tolist()  # [m/s]
+        [-3.0, 1.0]
         """
         return self._step(out, stick, position, velocity, obstacles, t, scan_time, override)
 
