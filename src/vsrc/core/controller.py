@@ -414,10 +414,12 @@ class RateController:
         stamp = self._now if scan_time is None else _check_scan_time(scan_time, self._now)
         if (
             type(obstacles) is np.ndarray
+            and obstacles.dtype is _F8
             and obstacles.ndim == 2
             and obstacles.shape[1] == 2
-            and kernel_ok(obstacles)
-        ):
+            and obstacles.flags.c_contiguous
+            and obstacles.flags.behaved
+        ):  # the type the kernel's entry was compiled for (law.kernel_ok)
             n = obstacles.shape[0]
             view = self._hold_view
             if view.shape[0] != n:
@@ -467,6 +469,7 @@ class RateController:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
 
 
+_F8 = np.dtype(np.float64)
 _NO_SCAN = np.empty((0, 2))  # held when there is no scan (writeable: the kernel's type)
 _NO_HOLD = np.empty((0, 2))
 
