@@ -142,13 +142,14 @@ def baseline_rows(rev: str, rounds: int, min_time: float) -> list[str]:
 
 
 def breakdown_rows(min_time: float) -> list[str]:
-    """Where a ``step`` of R3 on a new N-point scan spends its time: the compiled
-    law's passes measured through its entry directly, the rest by difference."""
-    from vsrc.core.law import _packed_entry
+    """Where a ``step`` of R3 on a new N-point scan (no map) spends its time: the
+    compiled law (``evaluate_scan``) measured through its entry directly, the rest
+    by difference."""
+    from vsrc.core.law import _scan_entry
 
-    entry = _packed_entry()
+    entry = _scan_entry()
     rows = [
-        "| N | `step` | `step_into` | Command | Python checks, clock, scan | call (9 args) "
+        "| N | `step` | `step_into` | Command | Python checks, clock, scan | call (4 args) "
         "| scan copy | pass 1 | pass 2 |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
@@ -168,18 +169,16 @@ def _breakdown_row(q: np.ndarray, entry, min_time: float) -> str:
     ctl = RateController("R3")
     out = np.empty(N_OUT)
     empty = np.empty((0, 2))
-    mp = ctl._map
-    cand = np.empty(2 * n + 2, dtype=np.int64)
     inp = {m: packed_inputs(K.METHOD_CODES[m], ctl._kp, ctl._index) for m in ("R1", "R3")}
     for v in inp.values():
         v[K.IN_STICK : K.IN_STICK + 6] = (*STICK, *POS, *VEL)
     t = {
         "step": per_call(lambda: ctl.step(STICK, POS, VEL, q), min_time),
         "into": per_call(lambda: ctl.step_into(out, STICK, POS, VEL, q), min_time),
-        "call": per_call(lambda: entry(out, inp["R3"], empty, empty, cand, *mp), min_time),
-        "R1": per_call(lambda: entry(out, inp["R1"], q, empty, cand, *mp), min_time),
-        "R3": per_call(lambda: entry(out, inp["R3"], q, empty, cand, *mp), min_time),
-        "R3c": per_call(lambda: entry(out, inp["R3"], q, hold, cand, *mp), min_time),
+        "call": per_call(lambda: entry(out, inp["R3"], empty, empty), min_time),
+        "R1": per_call(lambda: entry(out, inp["R1"], q, empty), min_time),
+        "R3": per_call(lambda: entry(out, inp["R3"], q, empty), min_time),
+        "R3c": per_call(lambda: entry(out, inp["R3"], q, hold), min_time),
     }
     us = {k: v * 1e6 for k, v in t.items()}
     return (

@@ -483,7 +483,7 @@ def _map_pass1(gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny, geom, ex, ey, m
     icy = int(math.floor(min(max((py - gy0) / gh, -1.0), float(gny))))
     last = max(icx - ix0, ix1 - 1 - icx, icy - iy0, iy1 - 1 - icy)
     spine = math.sqrt(L2)
-    nodst = gpts[:0]
+    nodst = work[:0].reshape(0, 2)  # no copy (writeable: the map may be a constant)
     for ring in range(0, last + 1):
         # Every cell of this ring is at least (ring - 1)·gh from p.
         if ring >= 2 and 1.0 - ((ring - 1) * gh - spine - R - margin) / d < st[0]:
@@ -589,6 +589,26 @@ def evaluate_packed(out, inp, scan, hold, cand, gpts, gidx, gstart, gbox):
     inp[IN_NEED] = need
 
 
+_NO_PTS = np.zeros((0, 2))
+_NO_INT = np.zeros(0, dtype=np.int64)
+_NO_START = np.zeros(1, dtype=np.int64)
+_NO_BOX = np.zeros((0, 4))
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_scan(out, inp, scan, hold):
+    """:func:`evaluate_packed` without a map: four arguments (each array argument costs
+    about 60 ns to pass from Python), no candidate buffer (it holds map points only).
+    ``inp``'s grid slots are not read."""
+    need = _evaluate(out, int(inp[IN_CODE]), inp[IN_STICK], inp[IN_STICK + 1], inp[IN_POS],
+                     inp[IN_POS + 1], inp[IN_VEL], inp[IN_VEL + 1], inp[IN_PARAMS],
+                     inp[IN_PARAMS + 1], inp[IN_PARAMS + 2], inp[IN_PARAMS + 3],
+                     inp[IN_PARAMS + 4], inp[IN_PARAMS + 5], inp[IN_PARAMS + 6], scan, hold,
+                     _NO_PTS, _NO_INT, _NO_START, _NO_BOX, 0.0, 0.0, 1.0, 0, 0,
+                     inp.view(np.int64)[:0], inp[IN_WORK:])  # fmt: skip
+    inp[IN_NEED] = need
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _evaluate(
     out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
@@ -626,7 +646,7 @@ def _evaluate(
     if n_map > 0 and collect:
         for iy in range(iy0, iy1):
             capacity += gstart[iy * gnx + ix1] - gstart[iy * gnx + ix0]
-    need = capacity + 1 if collect else 1
+    need = capacity + 1 if collect and n_map > 0 else 0  # cand holds map points only
     if cand.shape[0] < need:
         cand = np.empty(need, dtype=np.int64)
     pts = scan  # pass 2 reads what pass 1 read (it cannot change during the call)

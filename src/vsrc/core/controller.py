@@ -13,6 +13,7 @@ from vsrc.core.law import (
     METHODS,
     Command,
     _packed_entry,
+    _scan_entry,
     as_vector,
     kernel_ok,
     kernel_params,
@@ -177,8 +178,9 @@ class RateController:
         self._hold = np.empty((0, 2))
         self._hold_view = self._hold[:0]  # the held scan: a view of _hold (the last length)
         ix = self._index
-        self._map = (ix.points, ix.ids, ix.start, ix.box)
+        self._map = (ix.points, ix.ids, ix.start, ix.box) if len(ix) else None
         self._entry = _packed_entry()
+        self._entry_scan = _scan_entry()
         self._out_ok: np.ndarray | None = self._out  # the last ``out`` found usable
         self.detail = ""
         self.reset()
@@ -352,10 +354,17 @@ class RateController:
             src, hold = self._scan, _NO_HOLD
         else:
             src, hold = pending, self._scan
-        if out is self._out_ok or (kernel_ok(out) and out.shape == (K.N_OUT,)):
+        fast = out is self._out_ok or (kernel_ok(out) and out.shape == (K.N_OUT,))
+        if self._map is None:  # no static map: the four-argument kernel
+            if fast:
+                self._entry_scan(out, inp, src, hold)
+                self._out_ok = out
+            else:  # not the type the entry was compiled for: numba's checked dispatch
+                K.evaluate_scan(out, inp, src, hold)
+        elif fast:
             self._entry(out, inp, src, hold, self._cand, *self._map)
             self._out_ok = out
-        else:  # not the type the entry was compiled for: numba's checked dispatch
+        else:
             K.evaluate_packed(out, inp, src, hold, self._cand, *self._map)
         self._pending = None  # copied
         if inp[K.IN_NEED] > self._cand.shape[0]:

@@ -190,6 +190,21 @@ def _packed_entry():
     return _KERNEL_TYPES
 
 
+_SCAN_ENTRY = None
+
+
+def _scan_entry():
+    """The compiled :func:`~vsrc.core._kernels.evaluate_scan` (no map), undispatched."""
+    global _SCAN_ENTRY
+    if _SCAN_ENTRY is None:
+        import numba
+
+        f2 = numba.typeof(np.empty((1, 2)))
+        f1 = numba.typeof(np.empty(1))
+        _SCAN_ENTRY = K.evaluate_scan.compile((f1, f1, f2, f2))
+    return _SCAN_ENTRY
+
+
 def kernel_ok(a: np.ndarray) -> bool:
     """Whether ``a`` (float64, 2-D or 1-D) may go to the undispatched kernel entry:
     a plain, C-contiguous, aligned, writeable ndarray (the types it was compiled for)."""
@@ -266,13 +281,10 @@ def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
         inp[K.IN_PARAMS : K.IN_PARAMS + 7] = kernel_params(params)
         sc.params = params
     _PACK_STATE(sc.mv, 0, code, Px, Py, px, py, vx, vy)
-    m = _NO_MAP
     if kernel_ok(scan):
-        _packed_entry()(out, inp, scan, _NO_HOLD, sc.cand, m.points, m.ids, m.start, m.box)
+        _scan_entry()(out, inp, scan, _NO_HOLD)
     else:  # e.g. a read-only or unaligned array: numba's checked dispatch
-        K.evaluate_packed(out, inp, scan, _NO_HOLD, sc.cand, m.points, m.ids, m.start, m.box)
-    if inp[K.IN_NEED] > sc.cand.shape[0]:  # grow the candidate buffer for next time
-        sc.cand = np.empty(2 * int(inp[K.IN_NEED]), dtype=np.int64)
+        K.evaluate_scan(out, inp, scan, _NO_HOLD)
     if out[K.BAD_ROW] >= 0:
         row = int(out[K.BAD_ROW])
         raise ValueError(f"obstacles must be finite, got {scan[row].tolist()} at row {row}")
