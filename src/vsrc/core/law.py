@@ -281,10 +281,9 @@ def _run(method, stick, position, velocity, obstacles, params) -> np.ndarray:
         inp[K.IN_PARAMS : K.IN_PARAMS + 7] = kernel_params(params)
         sc.params = params
     _PACK_STATE(sc.mv, 0, code, Px, Py, px, py, vx, vy)
-    if kernel_ok(scan):
-        _scan_entry()(out, inp, scan, _NO_HOLD)
-    else:  # e.g. a read-only or unaligned array: numba's checked dispatch
-        K.evaluate_scan(out, inp, scan, _NO_HOLD)
+    if not kernel_ok(scan):  # read-only (e.g. no obstacles), unaligned: a plain copy,
+        scan = np.array(scan, dtype=np.float64, order="C")  # not a new compilation
+    _scan_entry()(out, inp, scan, _NO_HOLD)
     if out[K.BAD_ROW] >= 0:
         row = int(out[K.BAD_ROW])
         raise ValueError(f"obstacles must be finite, got {scan[row].tolist()} at row {row}")
