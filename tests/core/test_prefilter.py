@@ -293,3 +293,23 @@ def test_step_into_allocates_no_array_per_call_in_the_steady_state():
     finally:
         tracemalloc.stop()
     assert peak < 1024, peak
+
+
+@pytest.mark.parametrize(
+    ("args", "detail"),
+    [
+        (((math.nan, 0.0), (0.0, 0.0), (0.0, 0.0)), "stick must be finite, got [nan, 0.0]"),
+        (((0.0, 0.0), (0.0, math.inf), (0.0, 0.0)), "position must be finite, got [0.0, inf]"),
+        (((0.0, 0.0), (0.0, 0.0), (-math.inf, 0.0)), "velocity must be finite, got [-inf, 0.0]"),
+        (((0.0, 0.0), (1e308, 1e308), (0.0, 0.0)), ""),  # finite: x - x == 0 even here
+        (((0.0, 0.0), (0.0, 0.0), (1e300, 0.0)), "velocity is too large to square"),
+    ],
+)
+def test_the_one_expression_check_of_three_float_tuples(args, detail):
+    """Tuples of plain floats are checked in one expression (x - x is NaN for inf and
+    NaN); a failure falls back to the per-vector check and its message."""
+    cmd = RateController("R3").step(*args, np.zeros((0, 2)))
+    if detail:
+        assert cmd.status == "invalid-input" and cmd.detail.startswith(detail), cmd.detail
+    else:
+        assert cmd.status == "ok"
