@@ -8,7 +8,18 @@ import numpy as np
 
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
-from vsrc.core.law import METHODS, Command, as_vector, kernel_params, method_code, run_kernel
+from vsrc.core.law import (
+    _PACK_STATE,
+    METHODS,
+    Command,
+    _packed_entry,
+    _scan_entry,
+    as_vector,
+    kernel_ok,
+    kernel_params,
+    method_code,
+    packed_inputs,
+)
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 
@@ -94,6 +105,20 @@ class RateController:
     command is ``V_law·σ/σ_law``: the same direction, never more than the law in
     either local axis, so the collision guarantee is kept.
 
+    *Tight loops* (a simulator, a 1 kHz control loop): :meth:`step_into` writes
+    the result into a preallocated float64 vector ``out`` of length
+    :data:`vsrc.core.law.N_OUT` and returns only the :class:`Status`; with the
+    same ``out`` every call, tuples of floats for the stick [-1, 1], position [m]
+    and velocity [m/s], and each scan a float64 C-contiguous (M, 2) array [m], no
+    numpy array is allocated per call: the scan is copied into a buffer the
+    controller keeps (grown only when a longer scan arrives) by the compiled law
+    itself, in the same pass that reads it, and the law's scratch and candidate
+    buffers are the controller's too. Other scan layouts (lists, float32,
+    Fortran order, read-only arrays) are converted into a new array first, as
+    before. With a new 1,080-point scan every call, :meth:`step_into` costs about
+    5 µs and :meth:`step` 7 µs; with 100,000 points both about 0.26 ms
+    (``docs/performance.md``, "The law").
+
     *Override*: ``step(..., override=True)`` bypasses the risk scaling and the
     stale-data stop (the paper's case of sensors seeing an obstacle that is not
     there): the command is H's, with status :attr:`Status.OVERRIDE`. Only a real
@@ -146,6 +171,18 @@ class RateController:
         self._index = GridIndex.build(_map_points(obstacles))
         self._kp = kernel_params(self.params)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
+        # The packed kernel's inputs (the law's parameters and the grid filled in once),
+        # its candidate buffer, the buffer the held scan is copied into, and the map.
+        self._inp = packed_inputs(self._code, self._kp, self._index)
+        self._inp_mv = self._inp.data  # written through struct: faster than setitem
+        self._cand = np.empty(1, dtype=np.int64)
+        self._hold = np.empty((0, 2))
+        self._hold_view = self._hold[:0]  # the held scan: a view of _hold (the last length)
+        ix = self._index
+        self._map = (ix.points, ix.ids, ix.start, ix.box) if len(ix) else None
+        self._entry = _packed_entry()
+        self._entry_scan = _scan_entry()
+        self._out_ok: np.ndarray | None = self._out  # the last ``out`` found usable
         self.detail = ""
         self.reset()
 
@@ -155,7 +192,8 @@ class RateController:
         Also the way back after the clock that feeds ``t`` was restarted: until
         then every step earlier than the latest one is refused.
         """
-        self._scan = as_points(None)
+        self._scan = _NO_SCAN
+        self._pending: np.ndarray | None = None  # a new scan not yet copied into _scan
         self._scan_time: float | None = None
         self._now: float | None = None
         self._sigma = 1.0
@@ -206,10 +244,7 @@ class RateController:
             The command and diagnostics. On bad input the velocity is zero, the
             status :attr:`Status.INVALID_INPUT` and ``detail`` says what was wrong.
         """
-        status = self.step_into(
-            self._out, stick, position, velocity, obstacles,
-            t=t, scan_time=scan_time, override=override,
-        )  # fmt: skip
+        status = self._step(self._out, stick, position, velocity, obstacles, t, scan_time, override)
         return Command.from_kernel(self._out, status, self.detail)
 
     def step_into(
@@ -224,19 +259,57 @@ class RateController:
         scan_time: float | None = None,
         override: bool = False,
     ) -> Status:
-        """Low-level :meth:`step` for simulators: fill ``out``, return the status.
+        """The allocation-free :meth:`step` for tight loops: fill ``out``, return the status.
 
-        ``out`` is a float64 array of shape ``(vsrc.core.law.N_OUT,)``; it receives
-        the command and diagnostics in the layout of :data:`vsrc.core.law.OUT`
-        (``out[OUT.VX]``, ``out[OUT.RISK]``, …). On a status other than ``OK`` and
-        ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity, zero
-        scale, full risk) and :attr:`detail` says why. Never raises.
+        Same inputs, rules and safety behaviour as :meth:`step`; the result goes into
+        a caller's array instead of a new :class:`Command`, and in the steady state
+        nothing is allocated per call (see the class notes, *Tight loops*).
+
+        Parameters
+        ----------
+        out : ndarray of float64, shape (vsrc.core.law.N_OUT,)
+            Receives the command and diagnostics in the layout of
+            :data:`vsrc.core.law.OUT`: ``out[OUT.VX]``, ``out[OUT.VY]`` the commanded
+            velocity [m/s, world frame]; ``out[OUT.SCALE_X]``, ``out[OUT.SCALE_Y]``
+            the dimensionless scales; ``out[OUT.RISK]``, ``out[OUT.RISK_X]``,
+            ``out[OUT.RISK_Y]`` the risks [0, 1]; ``out[OUT.X_AXIS:OUT.X_AXIS + 2]``,
+            ``out[OUT.Y_AXIS:OUT.Y_AXIS + 2]`` the local frame (unit vectors);
+            ``out[OUT.RISKIEST_POINT:OUT.RISKIEST_POINT + 2]`` ``q*`` [m] when
+            ``out[OUT.HAS_RISKIEST_POINT]`` is 1; ``out[OUT.LIMIT]`` the rate limiter's
+            factor. A C-contiguous array of exactly this type (reused from call to
+            call) takes the fastest path; any other float64 array works, through
+            numba's checked dispatch.
+        stick, position, velocity, obstacles, t, scan_time, override
+            As for :meth:`step`: stick in [-1, 1] (clipped), position [m], velocity
+            [m/s], obstacles an (M, 2) scan [m] or None, times [s].
+
+        Returns
+        -------
+        Status
+            As ``Command.status`` of :meth:`step`. On a status other than ``OK``
+            and ``OVERRIDE``, ``out`` holds the fail-safe command (zero velocity,
+            zero scale, full risk) and :attr:`detail` says why. Never raises.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from vsrc import RateController
+        >>> from vsrc.core.law import N_OUT, OUT
+        >>> ctl = RateController("R3")
+        >>> out = np.empty(N_OUT)  # once, before the loop
+        >>> scan = np.array([[0.3, 0.0], [0.3, 0.3]])  # the sensor's buffer [m]
+        >>> ctl.step_into(out, (-0.6, 0.2), (0.0, 0.0), (0.0, 0.0), scan)
+        <Status.OK: 'ok'>
+        >>> out[OUT.VX : OUT.VY + 1].round(6).tolist()  # [m/s]
+        [-3.0, 1.0]
         """
+        return self._step(out, stick, position, velocity, obstacles, t, scan_time, override)
+
+    def _step(self, out, stick, position, velocity, obstacles, t, scan_time, override) -> Status:
+        """:meth:`step_into` with positional arguments (the one implementation)."""
         self.detail = ""
         try:
-            stick = as_vector(stick, "stick")
-            position = as_vector(position, "position")
-            velocity = as_vector(velocity, "velocity")
+            stick, position, velocity = _vectors(stick, position, velocity)
             if type(override) is not bool and not isinstance(override, np.bool_):
                 raise ValueError(f"override must be a bool, got {override!r}")
             elapsed = self._advance_clock(t)
@@ -245,25 +318,70 @@ class RateController:
             elif scan_time is not None:
                 _check_scan_time(scan_time, self._now)
             if override:
-                run_kernel(K.H_CODE, stick, position, velocity, self._scan, self._index, self._kp,
-                           out)  # fmt: skip
+                self._run(out, K.H_CODE, stick, position, velocity)
                 return Status.OVERRIDE if out[K.BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
                 self._scan_time is None or self._clock() - self._scan_time > self.max_data_age
             ):
+                self._settle()
                 return self._fail_safe(out, Status.STALE_DATA)
-            run_kernel(
-                self._code, stick, position, velocity, self._scan, self._index, self._kp, out
-            )
+            self._run(out, self._code, stick, position, velocity)
         except ValueError as exc:
+            self._settle()
             return self._fail_safe(out, Status.INVALID_INPUT, str(exc))
         except Exception as exc:  # a safety filter must not crash the loop
+            self._settle()
             return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
         if out[K.BAD_ROW] >= 0:
             return self._bad_scan(out)
         if self.scale_rate is not None:
             self._limit(out, stick, self.scale_rate * elapsed)
         return Status.OK
+
+    def _run(self, out: np.ndarray, code: int, stick, position, velocity) -> None:
+        """Call the compiled law (``evaluate_packed``) on validated inputs, into ``out``.
+
+        A new scan (``_pending``) is copied into the held buffer by the kernel itself,
+        in the same pass that reads it. ``out`` goes to the undispatched entry only
+        once it has been checked to be what the kernel was compiled for.
+        """
+        vx, vy = velocity
+        if not math.isfinite(vx * vx + vy * vy):
+            raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
+        inp = self._inp
+        _PACK_STATE(self._inp_mv, 0, code, stick[0], stick[1], position[0], position[1], vx, vy)
+        pending = self._pending
+        if pending is None:
+            src, hold = self._scan, _NO_HOLD
+        else:
+            src, hold = pending, self._scan
+        fast = out is self._out_ok or (kernel_ok(out) and out.shape == (K.N_OUT,))
+        if self._map is None:  # no static map: the four-argument kernel
+            if fast:
+                self._entry_scan(out, inp, src, hold)
+                self._out_ok = out
+            else:  # not the type the entry was compiled for: numba's checked dispatch
+                K.evaluate_scan(out, inp, src, hold)
+        elif fast:
+            self._entry(out, inp, src, hold, self._cand, *self._map)
+            self._out_ok = out
+        else:
+            K.evaluate_packed(out, inp, src, hold, self._cand, *self._map)
+        self._pending = None  # copied
+        if inp[K.IN_NEED] > self._cand.shape[0]:
+            self._grow()
+
+    def _grow(self) -> None:
+        """Make the candidate buffer as large as the last call needed (and some)."""
+        need = int(self._inp[K.IN_NEED])
+        if need > self._cand.shape[0]:
+            self._cand = np.empty(need + need // 2, dtype=np.int64)
+
+    def _settle(self) -> None:
+        """Finish taking a new scan that the kernel did not run on (the copy)."""
+        if self._pending is not None:
+            np.copyto(self._scan, self._pending)
+            self._pending = None
 
     def _clock(self) -> float:
         """The controller's time [s]; only called once a step has set it."""
@@ -293,16 +411,41 @@ class RateController:
         return elapsed
 
     def _take_scan(self, obstacles, scan_time) -> None:
-        """Hold a copy of a new scan and its time (refused: the held scan is dropped)."""
-        self._scan = as_points(None)  # a refused scan leaves nothing behind to reuse
+        """Hold a copy of a new scan and its time (refused: the held scan is dropped).
+
+        A float64 (M, 2) C array is copied into the controller's reusable buffer by
+        the kernel as it reads it (``_pending`` until then: :meth:`_run`, or
+        :meth:`_settle` when the law does not run this step); anything else is
+        converted into a new array here.
+        """
+        self._scan = _NO_SCAN  # a refused scan leaves nothing behind to reuse
+        self._pending = None
         self._scan_time = None
         stamp = self._now if scan_time is None else _check_scan_time(scan_time, self._now)
-        self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
+        if (
+            type(obstacles) is np.ndarray
+            and obstacles.dtype is _F8
+            and obstacles.ndim == 2
+            and obstacles.shape[1] == 2
+            and obstacles.flags.c_contiguous
+            and obstacles.flags.behaved
+        ):  # the type the kernel's entry was compiled for (law.kernel_ok)
+            n = obstacles.shape[0]
+            view = self._hold_view
+            if view.shape[0] != n:
+                if n > self._hold.shape[0]:
+                    self._hold = np.empty((n + n // 4, 2))
+                view = self._hold_view = self._hold[:n]
+            self._scan = view
+            self._pending = obstacles
+        else:
+            self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
         self._scan_time = stamp
 
     def _bad_scan(self, out: np.ndarray) -> Status:
         row = int(out[K.BAD_ROW]) - len(self._index)
-        self._scan = as_points(None)  # never reuse a bad scan
+        self._scan = _NO_SCAN  # never reuse a bad scan
+        self._pending = None
         self._scan_time = None
         return self._fail_safe(
             out, Status.INVALID_INPUT, f"scan must be finite, got a bad point at row {row}"
@@ -336,6 +479,10 @@ class RateController:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
 
 
+_F8 = np.dtype(np.float64)
+_NO_SCAN = np.empty((0, 2))  # held when there is no scan (writeable: the kernel's type)
+_NO_HOLD = np.empty((0, 2))
+
 MAX_COORDINATE: float = 1e9
 """Largest absolute map coordinate [m] a controller accepts (a million kilometres)."""
 
@@ -349,6 +496,33 @@ def fail_safe(out: np.ndarray) -> None:
     out[K.YAX + 1] = 1.0
     out[K.QSTAR : K.QSTAR + 2] = np.nan
     out[K.LIMIT] = 1.0
+
+
+def _vectors(stick, position, velocity):
+    """The three input vectors as pairs of finite floats (:func:`~vsrc.core.law.as_vector`,
+    with the common case, three tuples of floats, checked in one expression)."""
+    if (
+        type(stick) is tuple
+        and type(position) is tuple
+        and type(velocity) is tuple
+        and len(stick) == 2
+        and len(position) == 2
+        and len(velocity) == 2
+    ):
+        a, b = stick
+        c, d = position
+        e, f = velocity
+        if (
+            type(a) is type(b) is type(c) is type(d) is type(e) is type(f) is float
+            # x - x is 0.0 for a finite x, NaN for inf or NaN
+            and (a - a) + (b - b) + (c - c) + (d - d) + (e - e) + (f - f) == 0.0
+        ):
+            return stick, position, velocity
+    return (
+        as_vector(stick, "stick"),
+        as_vector(position, "position"),
+        as_vector(velocity, "velocity"),
+    )
 
 
 def _optional_number(name: str, value, unit: str) -> float | None:
