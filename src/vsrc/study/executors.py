@@ -1,10 +1,11 @@
 """Where the trials of a study run: this process, local worker processes, or a Dask cluster.
 
 :func:`map_unordered` applies a picklable top-level function to every item and yields
-``(item, result)`` as each finishes, in the order they finish. The caller (the study
-runner) is the only process that writes files: workers compute, the caller saves the
-moment a result arrives, so a worker on another machine needs no shared filesystem
-and a killed worker costs only its in-flight items.
+``(item, result)`` as each finishes, in the order they finish. What a worker does
+with its item is the caller's: the study runner's local workers save their own
+trials (they share its filesystem), a cluster's workers only compute and the caller
+saves what comes back, so a worker on another machine needs no shared filesystem.
+Either way a killed worker costs only its in-flight items.
 
 * ``jobs=1``: a plain loop in this process.
 * ``jobs=N``: a :class:`concurrent.futures.ProcessPoolExecutor` of N processes
@@ -24,7 +25,7 @@ from __future__ import annotations
 import multiprocessing
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
 __all__ = ["ExecutionError", "check_scheduler", "map_unordered"]
@@ -109,26 +110,24 @@ def _on_processes(fn, items, jobs, describe):
     # children, so such a process spawns fresh workers (which load the kernels' cache).
     context = multiprocessing.get_context("fork" if threading.active_count() == 1 else "spawn")
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
-        pending = {pool.submit(_call, fn, item, describe): item for item in items}
+        futures = {pool.submit(_call, fn, item, describe): item for item in items}
         failure: ExecutionError | None = None
         try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    item = pending.pop(fut)
-                    if fut.cancelled():
-                        continue
-                    try:
-                        result = _result(fut, item, describe)
-                    except ExecutionError as exc:
-                        if failure is None:  # stop starting items; let running ones end
-                            failure = exc
-                            for other in pending:
-                                other.cancel()
-                        continue
-                    yield item, result
+            for fut in as_completed(futures):  # waiters installed once: O(n), not O(n²)
+                if fut.cancelled():
+                    continue
+                item = futures[fut]
+                try:
+                    result = _result(fut, item, describe)
+                except ExecutionError as exc:
+                    if failure is None:  # stop starting items; let running ones end
+                        failure = exc
+                        for other in futures:
+                            other.cancel()
+                    continue
+                yield item, result
         finally:
-            for fut in pending:
+            for fut in futures:
                 fut.cancel()
         if failure is not None:
             raise failure

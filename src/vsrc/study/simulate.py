@@ -376,6 +376,14 @@ def _fly_task(task: tuple) -> tuple[dict, bytes, str]:
     return row, log_parquet_bytes(trial.columns), __version__
 
 
+def _fly_and_save_task(study: Path, task: tuple) -> tuple[dict, None, str]:
+    """:func:`_fly_task`, saving the trial in the worker (local processes share the
+    study's filesystem: the parent is spared the log's bytes and the writes)."""
+    row, log, version = _fly_task(task)
+    _save(study, row, log)
+    return row, None, version
+
+
 def _save(study: Path, row: dict, log: bytes) -> None:
     """Write a finished trial: its log, then its row file (a row file means a complete
     trial). Not flushed to disk one by one (``durable=False``): resume reads every log
@@ -711,21 +719,26 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) 
 def _flown(todo, pilots, config, study, worlds, jobs, scheduler):
     """Yield ``(spec, row)`` as each trial of ``todo`` ends, saved the moment it does.
 
-    The trials run in this process, in ``jobs`` local processes or on the Dask
-    cluster at ``scheduler`` (:mod:`vsrc.study.executors`); only this process writes.
-    A trial that fails raises one :class:`StudyDirError` line naming it.
+    The trials run in this process, in ``jobs`` local processes (which save their
+    own trials) or on the Dask cluster at ``scheduler`` (:mod:`vsrc.study.executors`),
+    whose workers need not see the study's filesystem: their rows and logs come back
+    and are saved here. A trial that fails raises one :class:`StudyDirError` line
+    naming it.
     """
     tasks = [(spec, pilots[spec.subject], config, worlds[spec.world]) for spec in todo]
+    local_pool = scheduler is None and jobs > 1
+    work = partial(_fly_and_save_task, study) if local_pool else _fly_task
     try:
         for task, (row, log, version) in map_unordered(
-            _fly_task, tasks, jobs=jobs, scheduler=scheduler, describe=partial(_describe, study)
+            work, tasks, jobs=jobs, scheduler=scheduler, describe=partial(_describe, study)
         ):
             if version != __version__:
                 raise StudyDirError(
                     f"a worker runs vsrc {version}, this process {__version__}: results "
                     "would mix versions; install the same vsrc on every worker"
                 )
-            _save(study, row, log)
+            if log is not None:  # from this process or a cluster: saved here
+                _save(study, row, log)
             yield task[0], row
     except ExecutionError as exc:
         message = str(exc)
@@ -756,6 +769,10 @@ def _warm_up(task: tuple, announce: bool) -> None:
 
 def _progress(total: int, initial: int, enabled: bool):
     from tqdm import tqdm
+
+    # No monitor thread: a parent running a second thread must spawn its workers
+    # rather than fork them (vsrc.study.executors), and spawned workers start slowly.
+    tqdm.monitor_interval = 0
 
     return tqdm(
         total=total,
