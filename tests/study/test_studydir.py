@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 from vsrc.sim.world import WorldError, load_world, save_world
 from vsrc.study.simulate import StudyConfig, simulate_study
+from vsrc.study.simulate import _fly_and_save_task as _REAL_FLY_AND_SAVE_TASK
 from vsrc.study.simulate import _fly_task as _REAL_FLY_TASK
 from vsrc.study.storage import StudyDirError
 
@@ -424,11 +425,19 @@ def _failing_fly_task(task):
     return _REAL_FLY_TASK(task)  # bound at import: the unpatched task, in every process
 
 
+def _failing_fly_and_save_task(study, task):
+    """The same failure for the local pool's task (its workers save their trials)."""
+    if task[0].method == "R3":
+        raise _UnpicklableError("w.toml", "walls", "broken")
+    return _REAL_FLY_AND_SAVE_TASK(study, task)
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_failing_trial_is_one_line_naming_it(tmp_path, monkeypatch, jobs):
     import vsrc.study.simulate as simulate
 
     monkeypatch.setattr(simulate, "_fly_task", _failing_fly_task)
+    monkeypatch.setattr(simulate, "_fly_and_save_task", _failing_fly_and_save_task)
     with pytest.raises(StudyDirError) as info:
         run(tmp_path / "s", jobs=jobs)
     message = str(info.value)
