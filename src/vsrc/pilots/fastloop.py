@@ -151,7 +151,7 @@ def fly(
 
 def kernels_cached() -> bool:
     """Whether numba's on-disk cache holds the compiled loop (a warm start: about a
-    second to load instead of ~20 s to compile). Reads numba's cache index; any doubt
+    second to load instead of ~40 s to compile everything). Reads numba's cache index; any doubt
     counts as not cached."""
     try:
         return bool(fly._cache._cache_file._load_index())
