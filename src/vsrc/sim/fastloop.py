@@ -31,17 +31,12 @@ from vsrc.sim.lidar import _cast
 
 __all__ = [
     "CompiledPilot",
-    "N_FLOAT_COLUMNS",
     "STATUS_CODES",
     "fail_safe",
     "limit",
     "nearest_distance",
     "scan",
 ]
-
-N_FLOAT_COLUMNS = 14
-"""Float columns of a row: t, x, y, vx, vy, stick_x, stick_y and the kernel's seven
-logged slots (see ``vsrc.sim.trial``)."""
 
 STATUS_CODES = ("ok", "override", "stale-data", "invalid-input", "internal-error")
 """The controller status of a logged tick, by code (the values of ``Status``)."""

@@ -442,7 +442,7 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
     buttons = np.empty(n_ticks, dtype=np.bool_)
     statuses = np.empty(n_ticks, dtype=np.int8)
     lidar = flight.lidar
-    if lidar is None:
+    if lidar is None:  # no sensor: empty beams; range, noise, dropout, period unused
         segs, cos, sin, sensor = np.zeros((0, 4)), np.zeros(0), np.zeros(0), (8.0, 0.0, 0.0, 1)
     else:
         segs, cos, sin = lidar._segs, lidar._cos, lidar._sin
