@@ -129,7 +129,8 @@ def breakdown(method: str = "R3", name: str = "hallway-1") -> list[str]:
     log = np.column_stack([c["t"], c["x"], c["y"], c["vx"], c["vy"], c["stick_x"],
                            c["stick_y"]])  # fmt: skip
     scan = np.zeros((0, 2))
-    args = (ctl._code, ctl._kp, scan, *ctl._index.args)
+    code, kp, *grid = ctl.loop_arguments()[:11]  # the law's code, parameters, map grid
+    args = (code, kp, scan, *grid)
     _kernel_loop(log, *args)
     kernel, _ = best(lambda: _kernel_loop(log, *args))
     obs = np.column_stack([c["t"], c["x"], c["y"], c["vx"], c["vy"], c["target"]])

@@ -203,6 +203,27 @@ class RateController:
         """Number of points in the static map."""
         return len(self._index)
 
+    def loop_arguments(self) -> tuple:
+        """What a compiled control loop needs to run this controller's law itself:
+        ``(code, kernel_params, *map_index_args, scale_rate, max_data_age, dt)``, with
+        -1.0 for an unset ``scale_rate`` or ``max_data_age``.
+
+        For simulators that transcribe :meth:`step_into` into compiled code (the
+        synthetic pilot's trial loop, ``vsrc.pilots.fastloop``): the law's kernel code,
+        its parameters as :func:`vsrc.core.law.kernel_params` gives them, the static
+        map's grid (the last nine arguments of ``vsrc.core._kernels.evaluate``), and the
+        stale-data and rate-limit settings. The controller's own state (clock, held
+        scan, limiter) is not included: such a loop keeps its own.
+        """
+        return (
+            self._code,
+            self._kp,
+            *self._index.args,
+            -1.0 if self.scale_rate is None else self.scale_rate,
+            -1.0 if self.max_data_age is None else self.max_data_age,
+            self.dt,
+        )
+
     def step(
         self,
         stick,

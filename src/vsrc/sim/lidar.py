@@ -128,6 +128,12 @@ class Lidar:
         self._sin = np.sin(angles)
 
     @property
+    def beams(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(segments, cos, sin)``: the walls' segments (S, 4) [m] the beams are cast
+        against and each beam's direction cosines (B,), for a compiled scan."""
+        return self._segs, self._cos, self._sin
+
+    @property
     def period_ticks(self) -> int:
         """Control ticks (100 Hz) between scans."""
         return max(1, int(round(100.0 / self.params.rate)))

@@ -445,13 +445,11 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
     if lidar is None:  # no sensor: empty beams; range, noise, dropout, period unused
         segs, cos, sin, sensor = np.zeros((0, 4)), np.zeros(0), np.zeros(0), (8.0, 0.0, 0.0, 1)
     else:
-        segs, cos, sin = lidar._segs, lidar._cos, lidar._sin
+        segs, cos, sin = lidar.beams
         lp = lidar.params
         sensor = (lp.range, lp.noise, lp.dropout, lidar.period_ticks)
     n, _, completed = pilot.compiled_fly(
-        pilot.state, pilot.rng, ctl._code, ctl._kp, *ctl._index.args,
-        -1.0 if ctl.scale_rate is None else ctl.scale_rate,
-        -1.0 if ctl.max_data_age is None else ctl.max_data_age, ctl.dt,
+        pilot.state, pilot.rng, *ctl.loop_arguments(),
         np.array(flight.position), np.array(flight._centers).reshape(-1, 2),
         np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
         flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,
