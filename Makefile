@@ -56,6 +56,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py --out $(OUT)/bench-core.md
 	$(BIN)/python benchmarks/bench_sim.py --out $(OUT)/bench-sim.md
+	$(BIN)/python benchmarks/bench_baselines.py --out $(OUT)/bench-baselines.md
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis
