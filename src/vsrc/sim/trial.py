@@ -126,10 +126,25 @@ class Trial:
         return float(t[-1]) if len(t) else 0.0
 
 
+@functools.lru_cache(maxsize=32)
+def _status_dtype(codes: frozenset[int]) -> tuple[np.ndarray, pd.CategoricalDtype]:
+    """For the status codes a log holds: the map from code to category index, and the
+    categorical dtype ``pandas.Categorical(list of strings)`` would make (the values
+    present, sorted). Cached: validating a dtype's categories costs pandas ~0.3 ms."""
+    from vsrc.sim.fastloop import STATUS_CODES
+
+    present = sorted(STATUS_CODES[c] for c in codes)
+    remap = np.zeros(len(STATUS_CODES), dtype=np.int8)
+    for new, name in enumerate(present):
+        remap[STATUS_CODES.index(name)] = new
+    remap.setflags(write=False)
+    return remap, pd.CategoricalDtype(present)
+
+
 def _log_columns(rows, targets, buttons, codes, segs, robot_radius: float) -> dict[str, Any]:
     """A trial log's columns from what was recorded per tick (``codes``: status codes,
     :data:`~vsrc.sim.fastloop.STATUS_CODES`); contact and clearance from the positions."""
-    from vsrc.sim.fastloop import STATUS_CODES, nearest_distance
+    from vsrc.sim.fastloop import nearest_distance
 
     columns: dict[str, Any] = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
     distance = nearest_distance(np.ascontiguousarray(rows[:, 1:3]), segs)
@@ -138,11 +153,8 @@ def _log_columns(rows, targets, buttons, codes, segs, robot_radius: float) -> di
     columns["target"] = targets
     columns["button"] = buttons
     # As pandas.Categorical(list of strings) makes it: the values present, sorted.
-    present = sorted({STATUS_CODES[c] for c in np.unique(codes).tolist()})
-    remap = np.zeros(len(STATUS_CODES), dtype=np.int8)
-    for new, name in enumerate(present):
-        remap[STATUS_CODES.index(name)] = new
-    columns["status"] = pd.Categorical.from_codes(remap[codes], categories=present)
+    remap, dtype = _status_dtype(frozenset(np.unique(codes).tolist()))
+    columns["status"] = pd.Categorical.from_codes(remap[codes], dtype=dtype)
     return columns
 
 
