@@ -87,9 +87,16 @@ class Config:
         field by field); ``spec`` itself when the file has no ``[population]``."""
         if not self.population:
             return spec
+        name, moves = "", spec or ""
+        head, colon, tail = moves.partition(":")
+        if colon:
+            name, moves = head.strip(), tail
+        elif "=" not in moves:
+            name, moves = moves.strip(), ""
         items = {k: repr(v) for k, v in self.population.items()}
-        items.update(parse_options(spec or "", "population spec"))
-        return ",".join(f"{k}={v}" for k, v in items.items())
+        items.update(parse_options(moves, "population spec"))
+        joined = ",".join(f"{k}={v}" for k, v in items.items())
+        return f"{name}:{joined}" if name else joined
 
 
 def _number(value: Any, where: str) -> float:

@@ -118,14 +118,18 @@ def test_population_moves_every_subject_and_is_part_of_the_design(serial, tmp_pa
     """--population shifts the median subject; each subject keeps its own factors."""
     from dataclasses import replace
 
+    from vsrc.pilots.population import resolve_population
     from vsrc.study.simulate import plan_study
 
-    moved = replace(SMALL, population="delay=0.3,correction_gain=2")
+    center = resolve_population(SMALL.population).center
+    moved = replace(SMALL, population="delay=0.3,correction_gain=5")
+    assert moved.population == "paper:delay=0.3,correction_gain=5"  # the name made explicit
     _, base = plan_study(SMALL)
     _, pilots = plan_study(moved)
     for s in base:
-        assert pilots[s].delay == pytest.approx(base[s].delay * 0.3 / 0.25)
-        assert pilots[s].correction_gain == pytest.approx(base[s].correction_gain * 2.0)
+        assert pilots[s].delay == pytest.approx(base[s].delay * 0.3 / center.delay)
+        ratio = 5.0 / center.correction_gain
+        assert pilots[s].correction_gain == pytest.approx(base[s].correction_gain * ratio)
         assert pilots[s].cruise_speed == base[s].cruise_speed
     d, _ = serial
     with pytest.raises(StudyDirError, match="other settings"):  # not resumable as the old one
@@ -169,16 +173,22 @@ def test_a_rate_limited_study_from_before_the_rate_was_recorded_ran_at_1_per_s(t
 
 def test_a_study_from_before_the_newer_options_resumes(serial, tmp_path):
     """A protocol.json without the later config keys is the same study as their defaults."""
-    import shutil
 
-    d, _ = serial
+    from dataclasses import replace
+
+    careful = replace(SMALL, population="careful")  # what studies before 0.2 drew from
     old = tmp_path / "old"
-    shutil.copytree(d, old)
+    simulate_study(old, careful, jobs=1, progress=False)
     protocol = json.loads((old / "protocol.json").read_text())
     for key in ("population", "sensor", "scale_rate"):
         del protocol["config"][key]
+    for pilot in protocol["pilots"].values():  # nor the fields added since
+        for key in ("risk_acceptance", "windup", "lapse_rate"):
+            del pilot[key]
     (old / "protocol.json").write_text(json.dumps(protocol))
-    assert simulate_study(old, SMALL, jobs=1, progress=False).n_run == 0
+    assert simulate_study(old, careful, jobs=1, progress=False).n_run == 0
+    with pytest.raises(StudyDirError, match="other settings"):  # not today's default
+        simulate_study(old, SMALL, jobs=1, progress=False)
 
 
 def test_cli_simulate_and_analyze(tmp_path):
@@ -199,6 +209,6 @@ def test_cli_simulate_and_analyze(tmp_path):
     result = runner.invoke(main, ["study", "simulate", "--methods", "C,X", "--out", str(out)])
     assert result.exit_code != 0 and "unknown method(s) X" in result.output
     result = runner.invoke(main, ["study", "simulate", "--population", "delay", "--out", str(out)])
-    assert result.exit_code != 0 and "population spec 'delay'" in result.output
+    assert result.exit_code != 0 and "population 'delay': not a known population" in result.output
     result = runner.invoke(main, ["study", "analyze", str(tmp_path)])
     assert result.exit_code != 0 and "trials.csv" in result.output

@@ -22,8 +22,7 @@ from hypothesis import strategies as st
 
 from vsrc.sim.world import WorldError, load_world, save_world
 from vsrc.study.simulate import StudyConfig, simulate_study
-from vsrc.study.simulate import _fly_and_save_task as _REAL_FLY_AND_SAVE_TASK
-from vsrc.study.simulate import _fly_task as _REAL_FLY_TASK
+from vsrc.study.simulate import _fly_one as _REAL_FLY_ONE
 from vsrc.study.storage import StudyDirError
 
 TINY = StudyConfig(subjects=1, seed=3, methods=("C", "R3"), worlds=("hallway-1",),
@@ -417,27 +416,19 @@ class _UnpicklableError(Exception):
         super().__init__(f"{source}: {field}: {reason}")
 
 
-def _failing_fly_task(task):
-    """A study task that fails for R3 with an error that cannot be unpickled (module
-    level, so a spawned worker can import it as well as a forked one inherits it)."""
-    if task[0].method == "R3":
+def _failing_fly_one(spec, pilot, config, world):
+    """A trial that fails for R3 with an error that cannot be unpickled (module level,
+    so a spawned worker can import it as well as a forked one inherits it)."""
+    if spec.method == "R3":
         raise _UnpicklableError("w.toml", "walls", "broken")
-    return _REAL_FLY_TASK(task)  # bound at import: the unpatched task, in every process
-
-
-def _failing_fly_and_save_task(study, task):
-    """The same failure for the local pool's task (its workers save their trials)."""
-    if task[0].method == "R3":
-        raise _UnpicklableError("w.toml", "walls", "broken")
-    return _REAL_FLY_AND_SAVE_TASK(study, task)
+    return _REAL_FLY_ONE(spec, pilot, config, world)  # bound at import: the unpatched one
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_failing_trial_is_one_line_naming_it(tmp_path, monkeypatch, jobs):
     import vsrc.study.simulate as simulate
 
-    monkeypatch.setattr(simulate, "_fly_task", _failing_fly_task)
-    monkeypatch.setattr(simulate, "_fly_and_save_task", _failing_fly_and_save_task)
+    monkeypatch.setattr(simulate, "_fly_one", _failing_fly_one)
     with pytest.raises(StudyDirError) as info:
         run(tmp_path / "s", jobs=jobs)
     message = str(info.value)

@@ -56,9 +56,11 @@ def study() -> None:
 @click.option(
     "--population",
     default=None,
-    metavar="FIELD=VALUE,...",
-    help="Move the centre of the synthetic population, e.g. 'delay=0.35,correction_gain=3' "
-    "(PilotParams fields; docs/pilot.md) [default: the documented median subject].",
+    metavar="NAME[:FIELD=VALUE,...]",
+    help="The synthetic population: 'paper' (fitted to the paper's results; "
+    "docs/calibration.md), 'careful', or a population .json file; ':FIELD=VALUE,...' moves "
+    "its median subject, e.g. 'paper:delay=0.35' (PilotParams fields; docs/pilot.md) "
+    "[default: paper].",
 )
 @click.option(
     "--scheduler",
@@ -145,3 +147,78 @@ def analyze_cmd(study_dir, out) -> None:
     except (ValueError, FileNotFoundError, StudyDirError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(f"Report: {out / 'report.html'} (statistics in {out / 'stats.json'})")
+
+
+@study.command("calibrate")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Calibration directory (created; resumed if it holds this calibration).",
+)
+@click.option(
+    "--budget",
+    type=click.IntRange(1, 100_000),
+    default=60,
+    show_default=True,
+    help="Candidate populations to evaluate in all (a resumed run does the rest).",
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(1, 100),
+    default=2,
+    show_default=True,
+    help="Calibration seeds (whole simulated studies) per candidate.",
+)
+@click.option(
+    "--jobs",
+    type=click.IntRange(1, MAX_JOBS),
+    default=None,
+    help="Worker processes [default: all cores].",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run the subjects on an existing Dask distributed cluster "
+    "(e.g. tcp://host:8786) instead of local processes.",
+)
+@click.option(
+    "--validate",
+    "n_validate",
+    type=click.IntRange(0, 1000),
+    default=20,
+    show_default=True,
+    help="Held-out seeds to validate the fitted population on at the end (0: none).",
+)
+@click.option("--no-progress", is_flag=True, help="No progress lines.")
+def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) -> None:
+    """Fit the synthetic population to the paper's results (docs/calibration.md)."""  # noqa: D401
+    import json
+    import os
+
+    from vsrc.files import write_atomic
+    from vsrc.study.calibrate import calibrate, candidate_population, validate
+
+    if scheduler is not None and jobs is not None:
+        raise click.BadParameter(
+            "--jobs sets local processes; with --scheduler the cluster's workers run the "
+            "subjects: give one of the two",
+            param_hint="'--jobs' / '--scheduler'",
+        )
+    jobs = jobs or min(os.cpu_count() or 1, MAX_JOBS)
+    try:
+        doc = calibrate(out, budget=budget, seeds=seeds, jobs=jobs, scheduler=scheduler,
+                        progress=not no_progress)  # fmt: skip
+        if n_validate:
+            population = candidate_population(doc["parameters"])
+            report = validate(population, seeds=n_validate, jobs=jobs, scheduler=scheduler)
+            write_atomic(out / "validation.json", (json.dumps(report, indent=1) + "\n").encode())
+    except (ValueError, RuntimeError, OSError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(
+        f"Calibration: loss {doc['loss']:.2f} after {doc['candidates_evaluated']} "
+        f"candidates; {out / 'calibration.json'}, {out / 'population.json'}, "
+        f"{out / 'calibration.png'}" + (f", {out / 'validation.json'}" if n_validate else "")
+    )

@@ -35,16 +35,18 @@ __all__ = ["PilotState", "act", "needs_normals"]
 
 # float state
 (NPX, NPY, NVX, NVY, DRX, DRY, GAIN, HX, HY, FX, FY, MVX, MVY, MPX, MPY, RELEASE_T, CHECK_T,
- NEXT_PRESS_T, STUCK_T, ESCAPE_T, ESCAPE_X, ESCAPE_Y) = range(22)  # fmt: skip
-N_F = 22
+ NEXT_PRESS_T, STUCK_T, ESCAPE_T, ESCAPE_X, ESCAPE_Y, SLOW, LAPSE_END, SX_OUT,
+ SY_OUT) = range(26)  # fmt: skip
+N_F = 26
 # integer state
 J, SEG, K, ZI, ZLEN, CHECK_J, BUTTON, SATURATED = range(8)
 N_I = 8
 # constants
 (C_M, C_RHO, C_RC, C_POS_NOISE, C_WEBER, C_DELAY, C_HOMING, C_SQRT2B, C_CRUISE, C_STEER,
  C_LOOK, C_PRESS_SPEED, C_PRESS_DURATION, C_INV_S, C_SCALE, C_GAIN_DT, C_LEAK, C_ALPHA,
- C_KAPPA, C_MOTOR, C_TREMOR, C_DRIFT_RHO, C_DRIFT_C, C_DV_MAX) = range(24)  # fmt: skip
-N_C = 24
+ C_KAPPA, C_MOTOR, C_TREMOR, C_DRIFT_RHO, C_DRIFT_C, C_DV_MAX, C_STYLE, C_WINDUP, C_SLOW_DT,
+ C_SLOW_LEAK, C_LAPSE_Z, C_LAPSE_TIME, C_ZNEED) = range(31)  # fmt: skip
+N_C = 31
 
 DT = 0.01  # the simulator's tick [s] (vsrc.sim.dynamics.DT; a test ties the two)
 DS = 0.05  # sampling of the speed profile along a leg [m]
@@ -63,6 +65,7 @@ _ESCAPE_SPEED = 1.0  # speed asked for while backing away [m/s]
 _ESCAPE_TIME = 0.5  # how long it backs away [s]
 _JUDGE_SPEED2 = 1.0**2  # (expected speed above which the pilot judges the response)² [m²/s²]
 _GAIN_MIN, _GAIN_MAX = 0.2, 10.0  # range of the push-harder gain [1]
+_SLOW_MIN, _SLOW_MAX = -0.5, 1.0  # range of the slow process's share of the gain [1]
 _CHECK_AFTER = 0.15  # time after the delay at which the pilot judges a press [s]
 _RETRY_SHRINK = 0.6  # factor on the press radius after a press that did not count [1]
 NOISE_BLOCK = 8 * 1024  # standard normals drawn from the generator at a time
@@ -146,6 +149,7 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
     homing = dist < _HOME_RADIUS or s >= end - 1e-9
     tx = cx - ex
     ty = cy - ey
+    style = c[C_STYLE]  # this trial's speed factor (practice, trial-to-trial variation)
     if homing:
         speed = dist / c[C_HOMING]
         cap = c[C_SQRT2B] * math.sqrt(dist)
@@ -153,6 +157,7 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
             speed = cap
         if c[C_CRUISE] < speed:
             speed = c[C_CRUISE]
+        speed *= style
         if dist > 1e-9:
             return speed * tx / dist, speed * ty / dist, homing, i
         return 0.0, 0.0, homing, i
@@ -161,11 +166,11 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
     off = -lateral if lateral < 0.0 else lateral
     steer_time = c[C_STEER]
     look_time = c[C_LOOK]
-    speed = (lprof[prof0 + idx, 1] - off) / steer_time  # the room left, by the steering law
+    speed = (lprof[prof0 + idx, 1] - off) / steer_time * style  # the room left (steering law)
     if speed < CREEP:
         speed = CREEP
-    if lprof[prof0 + idx, 0] < speed:
-        speed = lprof[prof0 + idx, 0]
+    if lprof[prof0 + idx, 0] * style < speed:
+        speed = lprof[prof0 + idx, 0] * style
     look = speed * look_time
     if look < _LOOK_MIN:
         look = _LOOK_MIN
@@ -193,7 +198,7 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
 
 def needs_normals(state: PilotState) -> bool:
     """Whether the next :func:`act` starts a new block of normals (``state.z``)."""
-    return bool(state.i[ZI] + 9 > state.i[ZLEN])
+    return bool(state.i[ZI] + state.c[C_ZNEED] > state.i[ZLEN])
 
 
 @njit(cache=True)
@@ -253,12 +258,23 @@ def act(t, px, py, vx, vy, target, state, rng):
     mpy_old = ring[rd, 8]
     i_[K] = k + 1
     zi = i_[ZI]
-    if zi + 9 > i_[ZLEN]:
+    if zi + c[C_ZNEED] > i_[ZLEN]:
         if rng is not None:
             z[:] = rng.standard_normal(NOISE_BLOCK)
         i_[ZLEN] = NOISE_BLOCK
         zi = 0
     i_[ZI] = zi + 8
+    # An attention lapse: nothing is perceived and the hand holds the stick where it was.
+    lapse_z = c[C_LAPSE_Z]
+    if lapse_z < math.inf:
+        zl = z[zi + 8]
+        zi += 1
+        i_[ZI] = zi + 8
+        if t < f[LAPSE_END]:
+            return f[SX_OUT], f[SY_OUT], i_[BUTTON] != 0
+        if zl > lapse_z and i_[BUTTON] == 0:
+            f[LAPSE_END] = t + c[C_LAPSE_TIME]
+            return f[SX_OUT], f[SY_OUT], False
     npx = f[NPX] = rho * f[NPX] + rc * z[zi]
     npy = f[NPY] = rho * f[NPY] + rc * z[zi + 1]
     nvx = f[NVX] = rho * f[NVX] + rc * z[zi + 2]
@@ -335,14 +351,34 @@ def act(t, px, py, vx, vy, target, state, rng):
     # robot is seen slower than the model expected for the feed-forward, shrinks when it
     # is seen faster, and relaxes to 1 when there is nothing to judge.
     gain = f[GAIN]
+    slow = f[SLOW]
+    coef = 0.0
     expected2 = mvx_old * mvx_old + mvy_old * mvy_old
     if expected2 > _JUDGE_SPEED2:
         deficit = 1.0 - (svx * mvx_old + svy * mvy_old) / expected2
         deficit = -2.0 if deficit < -2.0 else 1.0 if deficit > 1.0 else deficit
-        if deficit < 0.0 or i_[SATURATED] == 0:  # at the stop, only ease off
-            gain += c[C_GAIN_DT] * deficit * gain
-    gain += (1.0 - gain) * c[C_LEAK]
-    gain = _GAIN_MIN if gain < _GAIN_MIN else _GAIN_MAX if gain > _GAIN_MAX else gain
+        if deficit < 0.0 or i_[SATURATED] == 0:
+            coef = deficit
+        elif c[C_WINDUP] > 0.0:  # at the stop: it learns how little a full stick gives
+            held = math.sqrt(f[SX_OUT] * f[SX_OUT] + f[SY_OUT] * f[SY_OUT])
+            if held > 0.5:  # toward the gain 1/rho that would give what it wants
+                rho = seen_speed / (scale * held)
+                coef = c[C_WINDUP] * (1.0 - gain * rho)
+    if c[C_SLOW_DT] == 0.0 and slow == 0.0:  # one adaptive process
+        if coef != 0.0:
+            gain += c[C_GAIN_DT] * coef * gain
+        gain += (1.0 - gain) * c[C_LEAK]
+        gain = _GAIN_MIN if gain < _GAIN_MIN else _GAIN_MAX if gain > _GAIN_MAX else gain
+    else:  # a fast and a slow process (Smith, Ghazizadeh & Shadmehr 2006), summed
+        fast = gain - 1.0 - slow
+        fast += c[C_GAIN_DT] * coef * gain
+        slow += c[C_SLOW_DT] * coef * gain
+        fast -= fast * c[C_LEAK]
+        slow -= slow * c[C_SLOW_LEAK]
+        gain = 1.0 + fast + slow
+        gain = _GAIN_MIN if gain < _GAIN_MIN else _GAIN_MAX if gain > _GAIN_MAX else gain
+        slow = _SLOW_MIN if slow < _SLOW_MIN else _SLOW_MAX if slow > _SLOW_MAX else slow
+        f[SLOW] = slow
     f[GAIN] = gain
     g = gain * inv_s
     ix = g * vdx
@@ -378,6 +414,8 @@ def act(t, px, py, vx, vy, target, state, rng):
     hy += dry * mag
     sx = 1.0 if hx > 1.0 else -1.0 if hx < -1.0 else hx
     sy = 1.0 if hy > 1.0 else -1.0 if hy < -1.0 else hy
+    f[SX_OUT] = sx
+    f[SY_OUT] = sy
     # The internal model's prediction of the robot's response to the feed-forward.
     fx = vdx * inv_s
     fy = vdy * inv_s

@@ -71,6 +71,41 @@ class PilotParams:
     expected_accel : float
         The internal model's acceleration limit of the robot [m/s²], ``> 0``; the
         paper's ``a_max``.
+    risk_acceptance : float
+        Clearance to the walls the pilot is willing to give up [m], ``≥ 0``: its speed
+        cap near walls is ``(clearance + risk_acceptance − |e|) / steer_time``, in
+        the precomputed profile and on the way. 0 keeps the robot's edge off the
+        walls; a subject who accepts risk flies faster near them and grazes them.
+    windup : float
+        How much the push-harder gain still grows while the stick is at its stop
+        [1], ``0 ≤ windup ≤ 1`` (0: not at all, the old anti-windup; 1: as fast as
+        off the stop). A robot that stays slow at full stick tells the operator the
+        controlled element's gain is low; the gain it learns then is what surges
+        the robot when the scale jumps back.
+    slow_gain : float
+        Learning rate of the slow adaptive process [1/s], ``≥ 0`` (0: none). The
+        push-harder gain is the sum of a fast process (``correction_gain``,
+        ``correction_memory``) and a slow one that learns less and forgets far more
+        slowly (two-state model of motor adaptation), which carries over between
+        trials and blocks.
+    slow_memory : float
+        Retention time constant of the slow process [s of flying], ``> 0``.
+    practice : float
+        How much slower a novice is on the first trial [1], ``0 ≤ practice < 1``:
+        the style fields of trial ``n`` are those of the practised subject scaled by
+        ``1 − practice · n^(−practice_exponent)`` (the power law of practice).
+    practice_exponent : float
+        Exponent of the power law of practice [1], ``≥ 0``.
+    lapse_rate : float
+        Rate of attention lapses [1/s], ``≥ 0``: during a lapse the pilot stops
+        perceiving and its hand holds the stick where it was.
+    lapse_duration : float
+        Mean duration of a lapse [s], ``≥ 0`` (each lapse ``lapse_duration ·
+        exp(0.3·z)``).
+    trial_jitter : float
+        Trial-to-trial variation of the style [1], ``≥ 0``: the sd of a log factor
+        drawn once per trial on ``cruise_speed`` and ``brake_decel`` (and inversely
+        on ``steer_time``).
 
     Raises
     ------
@@ -97,6 +132,15 @@ class PilotParams:
     press_duration: float = 0.15
     expected_scale: float = 5.0
     expected_accel: float = 35.0
+    risk_acceptance: float = 0.0
+    windup: float = 0.0
+    slow_gain: float = 0.0
+    slow_memory: float = 120.0
+    practice: float = 0.0
+    practice_exponent: float = 0.5
+    lapse_rate: float = 0.0
+    lapse_duration: float = 0.4
+    trial_jitter: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -137,6 +181,15 @@ FIELD_RANGES: dict[str, tuple[float, bool, float]] = {
     "press_duration": (0.0, True, math.inf),
     "expected_scale": (0.0, True, math.inf),
     "expected_accel": (0.0, True, math.inf),
+    "risk_acceptance": (0.0, False, 0.5),
+    "windup": (0.0, False, 1.0),
+    "slow_gain": (0.0, False, math.inf),
+    "slow_memory": (0.0, True, math.inf),
+    "practice": (0.0, False, 0.9),
+    "practice_exponent": (0.0, False, 5.0),
+    "lapse_rate": (0.0, False, 10.0),
+    "lapse_duration": (0.0, False, 5.0),
+    "trial_jitter": (0.0, False, 1.0),
 }
 FIELD_UNITS: dict[str, str] = {
     "delay": "[s]", "lag": "[s]", "motor_noise": "[1]", "tremor": "[stick units]", "drift": "[1]",
@@ -145,6 +198,9 @@ FIELD_UNITS: dict[str, str] = {
     "look_time": "[s]", "correction_gain": "[1/s]", "correction_memory": "[s]",
     "press_speed": "[m/s]", "press_fraction": "[1]", "press_duration": "[s]",
     "expected_scale": "[m/s per unit stick]", "expected_accel": "[m/s²]",
+    "risk_acceptance": "[m]", "windup": "[1]", "slow_gain": "[1/s]", "slow_memory": "[s]",
+    "practice": "[1]", "practice_exponent": "[1]", "lapse_rate": "[1/s]",
+    "lapse_duration": "[s]", "trial_jitter": "[1]",
 }  # fmt: skip
 
 

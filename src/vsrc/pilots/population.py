@@ -32,16 +32,31 @@ True
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+import hashlib
+import json
+from dataclasses import dataclass, field, fields, replace
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
 from vsrc.pilots.params import FIELD_RANGES, PilotParams, params_from_options, parse_options
 
-__all__ = ["DISTRIBUTIONS", "Spread", "draw_population", "population_center"]
+__all__ = [
+    "DEFAULT_POPULATION",
+    "DISTRIBUTIONS",
+    "POPULATIONS",
+    "Population",
+    "Spread",
+    "draw_population",
+    "load_population",
+    "population_center",
+    "resolve_population",
+]
 
-_CUT = 2.0  # truncation of every factor [standard deviations]
+_CUT = 2.0  # truncation of every normal factor [standard deviations]
+_TAIL_CUT = 3.0  # truncation of a Student-t factor
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,11 +103,185 @@ DISTRIBUTIONS: dict[str, Spread] = {
 }
 """Between-subject spread of each varied field, around the :class:`PilotParams` default."""
 
+POPULATIONS: tuple[str, ...] = ("paper", "careful")
+"""The named populations shipped with vsrc (``src/vsrc/pilots/populations/NAME.json``):
+``paper``, fitted to the paper's results by ``vsrc study calibrate``
+(``docs/calibration.md``), and ``careful``, the documented median subject with the
+spreads of :data:`DISTRIBUTIONS` and none of the error-making traits."""
+
+DEFAULT_POPULATION = "paper"
+"""The population a simulated study draws its subjects from unless told otherwise."""
+
+
+@dataclass(frozen=True)
+class Population:
+    """A population of synthetic subjects: its median subject and its spreads.
+
+    Attributes
+    ----------
+    name : str
+        ``paper``, ``careful``, or a file's name.
+    center : PilotParams
+        The median subject.
+    spreads : dict of str to Spread
+        Between-subject spread of each varied field (the others are ``center``'s).
+    tail : float or None
+        Degrees of freedom of a Student-t factor distribution (heavier tails than
+        the normal: a few subjects far from the median), cut at ±3; None: the
+        normal cut at ±2, as :data:`DISTRIBUTIONS` always was.
+    provenance : dict
+        Where it comes from (for ``paper``: the calibration's budget, seeds, loss
+        and vsrc version), recorded as the file has it.
+    sha256 : str
+        Hash of the population's canonical JSON (recorded in ``protocol.json``).
+    """
+
+    name: str
+    center: PilotParams
+    spreads: dict[str, Spread]
+    tail: float | None = None
+    provenance: dict = field(default_factory=dict, compare=False)
+    sha256: str = ""
+
+    def as_dict(self) -> dict:
+        """The population as its JSON file holds it (without the hash)."""
+        return {
+            "name": self.name,
+            "center": {f.name: getattr(self.center, f.name) for f in fields(PilotParams)},
+            "spreads": {
+                k: {"sd": v.sd, "factor": v.factor, "sign": v.sign, "log": v.log}
+                for k, v in self.spreads.items()
+            },
+            "tail": self.tail,
+            "provenance": self.provenance,
+        }
+
+    def moved(self, center: PilotParams) -> Population:
+        """The same population around another median subject."""
+        return replace(self, center=center)
+
+
+def _hash(doc: dict) -> str:
+    body = {k: v for k, v in doc.items() if k != "provenance"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def population_from_dict(doc: dict, source: str) -> Population:
+    """A :class:`Population` from its JSON document; ``ValueError`` naming ``source``
+    and the field for anything malformed."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"{source}: a population must be a JSON object")
+    known = {f.name for f in fields(PilotParams)}
+    center_doc = doc.get("center", {})
+    if not isinstance(center_doc, dict):
+        raise ValueError(f"{source}: center must be an object of PilotParams fields")
+    unknown = sorted(set(center_doc) - known)
+    if unknown:
+        raise ValueError(f"{source}: center: unknown field(s) {', '.join(unknown)}")
+    try:
+        center = PilotParams(**center_doc)
+    except ValueError as e:
+        raise ValueError(f"{source}: center: {e}") from None
+    spreads_doc = doc.get("spreads", {})
+    if not isinstance(spreads_doc, dict):
+        raise ValueError(f"{source}: spreads must be an object")
+    spreads = {}
+    for name, sp in spreads_doc.items():
+        if name not in known:
+            raise ValueError(f"{source}: spreads: unknown field {name!r}")
+        if not isinstance(sp, dict) or not isinstance(sp.get("sd"), int | float):
+            raise ValueError(f"{source}: spreads.{name}: needs a number sd")
+        factor = sp.get("factor", "own")
+        if factor not in ("own", "boldness"):
+            raise ValueError(f"{source}: spreads.{name}.factor must be own or boldness")
+        sd = float(sp["sd"])
+        if not (0.0 <= sd <= 5.0):
+            raise ValueError(f"{source}: spreads.{name}.sd must be 0 … 5, got {sd!r}")
+        sign = float(sp.get("sign", 1.0))
+        if sign not in (1.0, -1.0):
+            raise ValueError(f"{source}: spreads.{name}.sign must be 1 or -1")
+        spreads[name] = Spread(sd, factor, sign, bool(sp.get("log", True)))
+    tail = doc.get("tail")
+    if tail is not None and (not isinstance(tail, int | float) or not 1.0 <= tail <= 1e6):
+        raise ValueError(f"{source}: tail must be null or degrees of freedom 1 … 1e6")
+    provenance = doc.get("provenance", {})
+    name = str(doc.get("name", Path(source).stem))
+    return Population(
+        name, center, spreads, None if tail is None else float(tail), provenance, _hash(doc)
+    )
+
+
+def load_population(name: str | Path) -> Population:
+    """A named population (:data:`POPULATIONS`) or a population JSON file.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, an unreadable file or a malformed document; the
+        message names the file and the field.
+    """
+    text_name = str(name)
+    if text_name in POPULATIONS:
+        ref = resources.files("vsrc.pilots") / "populations" / f"{text_name}.json"
+        source, text = f"population {text_name}", ref.read_text()
+    else:
+        path = Path(text_name)
+        if path.suffix != ".json":
+            known = ", ".join(POPULATIONS)
+            raise ValueError(
+                f"population {text_name!r}: not a known population ({known}) nor a .json file"
+            )
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise ValueError(f"population {text_name}: cannot read: {e.strerror}") from None
+        source = str(path)
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{source}: not JSON: {e.msg} at line {e.lineno}") from None
+    return population_from_dict(doc, source)
+
+
+def resolve_population(spec: str | None) -> Population:
+    """The population a study's ``--population`` names.
+
+    ``spec`` is ``NAME`` (``paper``, ``careful`` or a ``.json`` file), ``NAME:field=
+    value,...`` (that population with its median subject moved), ``field=value,...``
+    (the default population, moved), or None / ``""`` (:data:`DEFAULT_POPULATION`).
+
+    Examples
+    --------
+    >>> resolve_population("careful").name
+    'careful'
+    >>> resolve_population("careful:delay=0.35").center.delay
+    0.35
+    """
+    if spec is None or not str(spec).strip():
+        return load_population(DEFAULT_POPULATION)
+    spec = str(spec).strip()
+    head, colon, tail = spec.partition(":")
+    if colon:
+        name, moves = head.strip(), tail
+    elif "=" in spec:
+        name, moves = DEFAULT_POPULATION, spec
+    else:
+        name, moves = spec, ""
+    population = load_population(name)
+    if moves.strip():
+        population = population.moved(population_center(moves, population.center))
+    return population
+
+
 _OWN = [name for name, s in DISTRIBUTIONS.items() if s.factor == "own"]
 
 
 def draw_population(
-    n: int, rng: np.random.Generator, center: PilotParams | None = None
+    n: int,
+    rng: np.random.Generator,
+    center: PilotParams | None = None,
+    population: Population | None = None,
 ) -> list[PilotParams]:
     """Draw ``n`` individual synthetic subjects.
 
@@ -104,9 +293,13 @@ def draw_population(
         The only source of randomness; the same state gives the same subjects.
     center : PilotParams, optional
         The median subject the population is drawn around; the :class:`PilotParams`
-        defaults when omitted. A sensitivity analysis moves it (``vsrc study
-        simulate --population``); each subject keeps the same factors, so subject
-        ``k`` of two populations differs only by the move of the centre.
+        defaults when omitted (or ``population``'s centre). A sensitivity analysis
+        moves it (``vsrc study simulate --population``); each subject keeps the same
+        factors, so subject ``k`` of two populations differs only by the move of the
+        centre.
+    population : Population, optional
+        Draw from this population's spreads and tail instead of
+        :data:`DISTRIBUTIONS` (the ``careful`` population, cut normal factors).
 
     Returns
     -------
@@ -134,29 +327,44 @@ def draw_population(
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     if center is not None and not isinstance(center, PilotParams):
         raise ValueError(f"center must be a PilotParams, got {type(center).__name__}")
-    lo, hi = ndtr(-_CUT), ndtr(_CUT)
-    u = rng.random((n, 1 + len(_OWN)))
-    z = ndtri(lo + (hi - lo) * u)
+    spreads = DISTRIBUTIONS if population is None else population.spreads
+    if center is None and population is not None:
+        center = population.center
+    tail = None if population is None else population.tail
+    own = [name for name, sp in spreads.items() if sp.factor == "own"]
+    u = rng.random((n, 1 + len(own)))
+    if tail is None:
+        lo, hi = ndtr(-_CUT), ndtr(_CUT)
+        z = ndtri(lo + (hi - lo) * u)
+    else:
+        from scipy.stats import t as student_t
+
+        lo, hi = student_t.cdf(-_TAIL_CUT, tail), student_t.cdf(_TAIL_CUT, tail)
+        z = student_t.ppf(lo + (hi - lo) * u, tail)
+        z = z / np.sqrt(tail / (tail - 2.0)) if tail > 2.0 else z  # unit variance
     defaults = PilotParams() if center is None else center
     out = []
     for row in z:
         factors = {"boldness": row[0]}
-        own = dict(zip(_OWN, row[1:], strict=True))
+        own_z = dict(zip(own, row[1:], strict=True))
         values = {}
         for f in fields(PilotParams):
-            spread = DISTRIBUTIONS.get(f.name)
+            spread = spreads.get(f.name)
             base = getattr(defaults, f.name)
             if spread is None:
                 continue
-            zf = own[f.name] if spread.factor == "own" else factors[spread.factor]
+            zf = own_z[f.name] if spread.factor == "own" else factors[spread.factor]
             shift = spread.sign * spread.sd * float(zf)
             value = base * float(np.exp(shift)) if spread.log else base + shift
-            values[f.name] = min(value, FIELD_RANGES[f.name][2])  # a centre near a bound
+            low, low_open, high = FIELD_RANGES[f.name]
+            if value < low or (low_open and value <= low):  # a linear spread past 0
+                value = low if not low_open else base
+            values[f.name] = min(value, high)  # a centre near a bound
         out.append(replace(defaults, **values))
     return out
 
 
-def population_center(spec: str | None) -> PilotParams:
+def population_center(spec: str | None, base: PilotParams | None = None) -> PilotParams:
     """The median subject a ``--population`` spec names: ``field=value,...``.
 
     Parameters
@@ -182,8 +390,9 @@ def population_center(spec: str | None) -> PilotParams:
     ...
     ValueError: population spec 'seed=3': seed picks one subject, not a population centre
     """
+    base = PilotParams() if base is None else base
     if spec is None or not spec.strip():
-        return PilotParams()
+        return base
     try:
         options = parse_options(spec, "population spec")
     except ValueError:
@@ -193,6 +402,6 @@ def population_center(spec: str | None) -> PilotParams:
             f"population spec {spec!r}: seed picks one subject, not a population centre"
         )
     try:
-        return params_from_options(PilotParams(), options)
+        return params_from_options(base, options)
     except ValueError as e:
         raise ValueError(f"population spec {spec!r}: synthetic pilot: {e}") from None

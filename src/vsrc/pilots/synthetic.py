@@ -59,6 +59,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import ndtri
 
 from vsrc.pilots import _kernel as _k
 from vsrc.pilots import fastloop
@@ -99,7 +100,7 @@ class _Leg:
         s = np.minimum(DS * np.arange(int(math.ceil(end / DS)) + 1), end)
         k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, self.last)
         pts = path[k] + u[k] * (s - s0[k])[:, None]
-        clear = distance_to_segments(pts, segs) - ROBOT_RADIUS
+        clear = distance_to_segments(pts, segs) - ROBOT_RADIUS + p.risk_acceptance
         cap = np.minimum(p.cruise_speed, np.maximum(clear, 0.0) / p.steer_time)
         cap = np.maximum(cap, CREEP)
         for i in range(1, len(length)):  # corners: slow by ((1 + cos θ)/2)²
@@ -177,6 +178,7 @@ class SyntheticPilot:
         self._world: World | None = None
         self._leg_caches: dict[int, tuple[World, tuple]] = {}  # per world: its route arrays
         self.state: _k.PilotState | None = None  # the kernel's state, made by reset()
+        self.trials_flown = 0  # trials of this session begun (practice; see new_session)
         self._rng: np.random.Generator | None = None
 
     def __repr__(self) -> str:
@@ -250,6 +252,8 @@ class SyntheticPilot:
         lseg, lmeta, lend, lprof, walls, centers, radii = cached[1]
         self._rng = np.random.default_rng() if rng is None else rng
         n = int(round(p.delay / DT))
+        rate = p.lapse_rate * DT  # chance of a lapse starting in a tick
+        lapse_z = math.inf if rate <= 0.0 else float(ndtri(1.0 - min(rate, 0.5)))
         rho = math.exp(-DT / _PERCEPT_TAU)
         drift_rho = math.exp(-DT / _DRIFT_TAU)
         alpha = 1.0 if p.lag <= DT else DT / p.lag  # lag ≤ one tick: none
@@ -261,10 +265,14 @@ class SyntheticPilot:
             p.press_speed, p.press_duration, 1.0 / p.expected_scale, p.expected_scale,
             p.correction_gain * DT, DT / p.correction_memory, alpha, kappa, p.motor_noise,
             p.tremor, drift_rho, p.drift * math.sqrt(1.0 - drift_rho * drift_rho),
-            p.expected_accel * DT,
+            p.expected_accel * DT, self._style(), p.windup, p.slow_gain * DT,
+            DT / p.slow_memory, lapse_z, p.lapse_duration, 9 if lapse_z == math.inf else 10,
         ])  # fmt: skip
+        slow = 0.0 if self.state is None else float(self.state.f[_k.SLOW])  # carried over
+        self.trials_flown += 1
         f = np.zeros(_k.N_F)
-        f[_k.GAIN] = 1.0  # how much harder than the internal model says the pilot pushes
+        f[_k.SLOW] = slow  # the slow adaptive process, as the last trial left it
+        f[_k.GAIN] = 1.0 + slow  # how much harder than the internal model says it pushes
         f[_k.CHECK_T] = -1.0  # time to judge the last press; < 0: none pending
         f[_k.ESCAPE_T] = -1.0  # end of the current escape from a wall [s]; < 0: none
         self.state = _k.PilotState(
@@ -282,6 +290,27 @@ class SyntheticPilot:
             centers=centers,
             radii=radii,
         )
+
+    def _style(self) -> float:
+        """This trial's speed factor: practice (trial ``n`` of the session, the power law
+        of practice) times the trial-to-trial variation (one normal from the trial's
+        generator, drawn only when ``trial_jitter > 0``)."""
+        p = self.params
+        n = self.trials_flown + 1
+        style = 1.0
+        if p.practice > 0.0:
+            style = 1.0 - p.practice * n ** (-p.practice_exponent)
+        if p.trial_jitter > 0.0:
+            z = float(self._rng.standard_normal())
+            z = -2.0 if z < -2.0 else 2.0 if z > 2.0 else z
+            style *= math.exp(p.trial_jitter * z)
+        return style
+
+    def new_session(self) -> None:
+        """Forget the past trials: the next is a novice's first (practice) and the slow
+        adaptive process starts at zero. A new pilot starts a session by itself."""
+        self.trials_flown = 0
+        self.state = None
 
     compiled_fly = staticmethod(fastloop.fly)
     """The compiled trial loop (:func:`vsrc.pilots.fastloop.fly`) that flies this pilot

@@ -49,7 +49,7 @@ from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateContro
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.files import remove_stray_temporaries, write_atomic
-from vsrc.pilots.population import draw_population, population_center
+from vsrc.pilots.population import DEFAULT_POPULATION, draw_population, resolve_population
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
@@ -100,6 +100,11 @@ _OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recor
 def _upgraded(config: dict) -> dict:
     """A ``protocol.json`` config as this version would write it for the same study."""
     config = {**_NEWER_DEFAULTS, **config}
+    population = config["population"]
+    if population is None:  # before named populations: the careful one
+        config["population"] = "careful"
+    elif isinstance(population, str) and ":" not in population and "=" in population:
+        config["population"] = f"careful:{population}"
     if "scale_rate" not in config:
         methods = config.get("methods")
         methods = methods if isinstance(methods, list) else []
@@ -154,11 +159,12 @@ class StudyConfig:
         :data:`~vsrc.core.controller.DEFAULT_SCALE_RATE`. Stored as the rate used when
         the study has such a method, else as None. The paper's five laws are never
         limited.
-    population : str, optional
-        ``"field=value,..."``: move the centre of the synthetic population (the
-        median subject, :func:`~vsrc.pilots.population.population_center`) for a
-        sensitivity analysis of the operator model; None for the documented
-        defaults (``docs/pilot.md``).
+    population : str
+        The synthetic population (:func:`~vsrc.pilots.population.resolve_population`):
+        ``"paper"`` (the default, fitted to the paper's results), ``"careful"``, a
+        ``.json`` file, optionally followed by ``":field=value,..."`` to move its
+        median subject for a sensitivity analysis (``"field=value,..."`` alone moves
+        the default population's). Stored as given with the name made explicit.
     """
 
     subjects: int = 15
@@ -170,7 +176,7 @@ class StudyConfig:
     params: Params = field(default_factory=Params)
     sensor: str | None = None
     scale_rate: float | None = None
-    population: str | None = None
+    population: str = DEFAULT_POPULATION
 
     def __post_init__(self) -> None:
         """Check every field: ``ValueError`` beginning with the field's name, never
@@ -187,7 +193,13 @@ class StudyConfig:
         _check_optional_str("sensor", self.sensor)
         _check_optional_str("population", self.population)
         parse_sensor_spec(self.sensor)  # raises on a bad spec
-        population_center(self.population)  # raises on a bad spec
+        spec = self.population
+        if spec is None or not spec.strip():
+            spec = DEFAULT_POPULATION
+        elif ":" not in spec and "=" in spec:
+            spec = f"{DEFAULT_POPULATION}:{spec}"
+        resolve_population(spec)  # raises on a bad spec
+        object.__setattr__(self, "population", spec.strip())
         if self.scale_rate is not None and not (
             isinstance(self.scale_rate, int | float)
             and not isinstance(self.scale_rate, bool)
@@ -257,7 +269,7 @@ def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotPar
     population = draw_population(
         config.subjects,
         np.random.default_rng([config.seed, 0x9E0]),
-        population_center(config.population),
+        population=resolve_population(config.population),
     )
     pilots = {s: population[s - 1] for s in range(1, config.subjects + 1)}
     specs = [
@@ -319,7 +331,19 @@ def _protocol(
         "design": "Williams (two Latin squares for an odd number of methods)",
         "method_orders": orders,
         "trials": [spec.as_dict() for spec in specs],
+        "population": _population_record(config.population),
         "pilots": {str(s): asdict(p) for s, p in pilots.items()},
+    }
+
+
+def _population_record(spec: str) -> dict:
+    """``protocol.json``'s record of the population: its spec, name, hash, provenance."""
+    population = resolve_population(spec)
+    return {
+        "spec": spec,
+        "name": population.name,
+        "sha256": population.sha256,
+        "provenance": population.provenance,
     }
 
 
@@ -337,13 +361,6 @@ def _controller(
 
 
 @lru_cache(maxsize=64)
-def _pilot(params: PilotParams) -> SyntheticPilot:
-    """One pilot per subject in each worker, so its route geometry is built once per
-    world; ``reset`` starts every trial afresh."""
-    return SyntheticPilot(params)
-
-
-@lru_cache(maxsize=64)
 def _interned(world: StudyWorld) -> World:
     """One World object per study world in each worker process. Every task carries an
     unpickled copy; flying the first one keeps the pilot's route cache (per world
@@ -351,37 +368,68 @@ def _interned(world: StudyWorld) -> World:
     return world.world
 
 
-def _fly_task(task: tuple) -> tuple[dict, bytes, str]:
-    """Fly one planned trial (in whatever process or machine runs it): its row, its log
-    as Parquet bytes, and this vsrc's version. Writes nothing."""
-    spec, pilot, config, world = task
-    trial = run_trial(
+def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world: StudyWorld):
+    """Fly one planned trial with this subject's pilot (which carries its session on)."""
+    return run_trial(
         _interned(world),
         spec.method,
-        _pilot(pilot),
+        pilot,
         params=config.params,
         seed=spec.seed,
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
     )
+
+
+def _row(spec: TrialSpec, trial) -> dict:
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-    row = {
+    return {
         **spec.as_dict(),
         **trial.metrics.as_dict(),
         "completed": trial.completed,
         "log": rel,
         "duration": trial.duration,
     }
-    return row, log_parquet_bytes(trial.columns), __version__
 
 
-def _fly_and_save_task(study: Path, task: tuple) -> tuple[dict, None, str]:
-    """:func:`_fly_task`, saving the trial in the worker (local processes share the
-    study's filesystem: the parent is spared the log's bytes and the writes)."""
-    row, log, version = _fly_task(task)
-    _save(study, row, log)
-    return row, None, version
+def _session(task: tuple):
+    """Fly one subject's session: every trial of the subject in the order of the plan,
+    with one pilot, so that what it learns carries from trial to trial and block to
+    block (``docs/pilot.md``). Yields ``(row, log bytes)`` for each trial in ``todo``
+    as it ends. A resumed subject is flown again from its first trial (the session is
+    deterministic), keeping only the trials not yet saved. A trial that fails raises
+    one ``RuntimeError`` line naming its log (a plain error: it pickles)."""
+    specs, todo, params, config, worlds = task
+    pilot = SyntheticPilot(params)
+    for spec in specs:
+        problem = None
+        try:
+            trial = _fly_one(spec, pilot, config, worlds[spec.world])
+        except Exception as exc:  # one line naming the trial, whatever it was
+            problem = f"{type(exc).__name__}: {exc}"
+        if problem is not None:
+            rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+            raise RuntimeError(f"{rel}: {problem}")
+        if spec.key in todo:
+            yield _row(spec, trial), log_parquet_bytes(trial.columns)
+
+
+def _fly_task(task: tuple) -> tuple[list[tuple[dict, bytes]], str]:
+    """One subject's session, for any process or machine: the rows and logs (Parquet
+    bytes) of its trials to fly, and this vsrc's version. Writes nothing."""
+    return list(_session(task)), __version__
+
+
+def _fly_and_save_task(study: Path, task: tuple) -> tuple[list[tuple[dict, None]], str]:
+    """:func:`_fly_task`, saving each trial the moment it ends (this process and local
+    workers share the study's filesystem: the parent is spared the logs' bytes, and a
+    failure or a kill mid-session keeps the trials already flown)."""
+    out = []
+    for row, log in _session(task):
+        _save(study, row, log)
+        out.append((row, None))
+    return out, __version__
 
 
 def _save(study: Path, row: dict, log: bytes) -> None:
@@ -393,13 +441,9 @@ def _save(study: Path, row: dict, log: bytes) -> None:
 
 
 def _describe(study: Path, task: tuple) -> str:
-    """One line naming a trial task, for errors (module level: it is pickled)."""
-    spec = task[0]
-    rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
-    return (
-        f"{study / rel}: trial (subject {spec.subject}, block {spec.block}, trial "
-        f"{spec.trial}, {spec.method} in {spec.world})"
-    )
+    """One line naming a subject's task, for errors (module level: it is pickled)."""
+    specs, todo = task[0], task[1]
+    return f"{study}: subject {specs[0].subject} ({len(todo)} of {len(specs)} trials to fly)"
 
 
 def _row_name(log: str) -> str:
@@ -441,6 +485,16 @@ def _adopt_protocol(study: Path, protocol: dict) -> None:
             f"{path}: this directory holds a study with other settings "
             f"({config}); use a new directory or the same settings"
         )
+    recorded = existing.get("pilots")
+    if isinstance(recorded, dict) and results:
+        defaults = asdict(PilotParams())
+        upgraded = {k: {**defaults, **v} if isinstance(v, dict) else v for k, v in recorded.items()}
+        if upgraded != protocol["pilots"]:
+            raise StudyDirError(
+                f"{path}: the subjects recorded here differ from the ones population "
+                f"{config.get('population')!r} now gives (its file changed?): results would "
+                "mix populations; use a new directory"
+            )
     if "world_hashes" not in existing:
         if results:
             raise StudyDirError(
@@ -695,10 +749,11 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) 
     bar = _progress(len(specs), len(specs) - len(todo), progress)
     last_index = time.perf_counter()
     try:
-        for spec, row in _flown(todo, pilots, config, study, worlds, jobs, scheduler):
-            simulated += row.pop("duration")
-            rows[spec.key] = row
-            bar.update(1)
+        for flown in _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
+            for row in flown:
+                simulated += row.pop("duration")
+                rows[(row["subject"], row["block"], row["trial"])] = row
+            bar.update(len(flown))
             if time.perf_counter() - last_index > _INDEX_EVERY:
                 write_trials(study, list(rows.values()))
                 last_index = time.perf_counter()
@@ -716,20 +771,35 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) 
     )
 
 
-def _flown(todo, pilots, config, study, worlds, jobs, scheduler):
-    """Yield ``(spec, row)`` as each trial of ``todo`` ends, saved the moment it does.
+def _subject_tasks(specs, todo, pilots, config, worlds) -> list[tuple]:
+    """One task per subject with trials to fly: all its trials in session order."""
+    by_subject: dict[int, list[TrialSpec]] = {}
+    for spec in specs:
+        by_subject.setdefault(spec.subject, []).append(spec)
+    keys = {spec.key for spec in todo}
+    tasks = []
+    for subject, session in by_subject.items():
+        mine = frozenset(s.key for s in session if s.key in keys)
+        if mine:
+            session = sorted(session, key=lambda s: (s.block, s.trial))
+            used = {s.world: worlds[s.world] for s in session}
+            tasks.append((tuple(session), mine, pilots[subject], config, used))
+    return tasks
 
-    The trials run in this process, in ``jobs`` local processes (which save their
+
+def _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
+    """Yield the rows of ``todo`` as each subject's session ends, saved the moment it does.
+
+    The subjects run in this process, in ``jobs`` local processes (which save their
     own trials) or on the Dask cluster at ``scheduler`` (:mod:`vsrc.study.executors`),
     whose workers need not see the study's filesystem: their rows and logs come back
-    and are saved here. A trial that fails raises one :class:`StudyDirError` line
+    and are saved here. A task that fails raises one :class:`StudyDirError` line
     naming it.
     """
-    tasks = [(spec, pilots[spec.subject], config, worlds[spec.world]) for spec in todo]
-    local_pool = scheduler is None and jobs > 1
-    work = partial(_fly_and_save_task, study) if local_pool else _fly_task
+    tasks = _subject_tasks(specs, todo, pilots, config, worlds)
+    work = partial(_fly_and_save_task, study) if scheduler is None else _fly_task
     try:
-        for task, (row, log, version) in map_unordered(
+        for _task, (out, version) in map_unordered(
             work, tasks, jobs=jobs, scheduler=scheduler, describe=partial(_describe, study)
         ):
             if version != __version__:
@@ -737,9 +807,12 @@ def _flown(todo, pilots, config, study, worlds, jobs, scheduler):
                     f"a worker runs vsrc {version}, this process {__version__}: results "
                     "would mix versions; install the same vsrc on every worker"
                 )
-            if log is not None:  # from this process or a cluster: saved here
-                _save(study, row, log)
-            yield task[0], row
+            rows = []
+            for row, log in out:
+                if log is not None:  # from this process or a cluster: saved here
+                    _save(study, row, log)
+                rows.append(row)
+            yield rows
     except ExecutionError as exc:
         message = str(exc)
     else:
