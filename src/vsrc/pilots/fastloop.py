@@ -21,7 +21,7 @@ from numba import njit
 
 from vsrc.core import _kernels as K
 from vsrc.pilots._kernel import act
-from vsrc.sim.fastloop import OK_CODE, STALE_CODE, fail_safe, limit, scan
+from vsrc.sim.fastloop import OK_CODE, STALE_CODE, fail_safe, limit, scan, solid_move
 
 __all__ = ["fly", "kernels_cached"]
 
@@ -31,7 +31,7 @@ def fly(
     pilot_state, pilot_rng, code, kp, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
     scale_rate, max_data_age, ctl_dt, start, centers, radii, lidar, segs, cos, sin,
     max_range, noise, dropout, period, sensor_rng, a_max, n_ticks,
-    rows, targets, buttons, statuses,
+    rows, targets, buttons, statuses, solid, walls, r_s,
 ):  # fmt: skip
     """Fly up to ``n_ticks`` ticks; return ``(n_rows, k, completed)``.
 
@@ -44,7 +44,9 @@ def fly(
     every ``period`` ticks from ``segs`` (the walls' segments) with the beams'
     ``cos``/``sin``, ``max_range`` [m], ``noise`` [m], ``dropout`` and ``sensor_rng``.
     ``rows`` (n_ticks, 14), ``targets``, ``buttons``, ``statuses`` (n_ticks,) receive
-    the log; ``k`` is the number of ticks simulated.
+    the log; ``k`` is the number of ticks simulated. With ``solid`` true the walls
+    ``walls`` (S, 4) are solid, the centre kept ``>= r_s`` [m] from them
+    (:func:`~vsrc.sim.fastloop.solid_move`); else they are ghosts.
     """
     S_c, P_c, R, kp_a_max, d_c, s_d, latency = kp
     px = start[0]
@@ -144,8 +146,11 @@ def fly(
             dvy *= dv_limit / dn
         vx = vx + dvx
         vy = vy + dvy
-        px = px + vx * 0.01
-        py = py + vy * 0.01
+        if solid:
+            px, py, vx, vy = solid_move(px, py, vx, vy, 0.01, walls, r_s)
+        else:
+            px = px + vx * 0.01
+            py = py + vy * 0.01
     return n, k, completed
 
 

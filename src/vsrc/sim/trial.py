@@ -15,7 +15,7 @@ from vsrc.core.controller import RateController
 from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.core.status import Status
-from vsrc.sim.dynamics import DT, step_robot
+from vsrc.sim.dynamics import DT, check_walls, step_robot
 from vsrc.sim.geometry import CONTACT_TOLERANCE, segments
 from vsrc.sim.lidar import Lidar, LidarParams
 from vsrc.sim.metrics import TrialMetrics, trial_metrics
@@ -141,14 +141,23 @@ def _status_dtype(codes: frozenset[int]) -> tuple[np.ndarray, pd.CategoricalDtyp
     return remap, pd.CategoricalDtype(present)
 
 
-def _log_columns(rows, targets, buttons, codes, segs, robot_radius: float) -> dict[str, Any]:
+def _log_columns(
+    rows, targets, buttons, codes, segs, robot_radius: float, walls: str = "ghost"
+) -> dict[str, Any]:
     """A trial log's columns from what was recorded per tick (``codes``: status codes,
-    :data:`~vsrc.sim.fastloop.STATUS_CODES`); contact and clearance from the positions."""
-    from vsrc.sim.fastloop import nearest_distance
+    :data:`~vsrc.sim.fastloop.STATUS_CODES`); contact and clearance from the positions.
+
+    Contact: ghost walls, the centre closer than ``r_s = R − CONTACT_TOLERANCE`` to a
+    wall; solid walls (which keep it at ``>= r_s``), within ``r_s + 1e-9`` m of one
+    (touching the solid surface)."""
+    from vsrc.sim.fastloop import SOLID_CONTACT, nearest_distance
 
     columns: dict[str, Any] = {name: rows[:, i] for i, name in enumerate(_ROW_COLUMNS)}
     distance = nearest_distance(np.ascontiguousarray(rows[:, 1:3]), segs)
-    columns["contact"] = distance < robot_radius - CONTACT_TOLERANCE
+    if walls == "solid":
+        columns["contact"] = distance <= robot_radius - CONTACT_TOLERANCE + SOLID_CONTACT
+    else:
+        columns["contact"] = distance < robot_radius - CONTACT_TOLERANCE
     columns["clearance"] = distance - robot_radius
     columns["target"] = targets
     columns["button"] = buttons
@@ -182,6 +191,11 @@ class Flight:
         ``100/rate`` ticks, handed to the controller as its live scan.
     rng : numpy.random.Generator, optional
         The sensor's noise and dropouts.
+    walls : {"solid", "ghost"}
+        ``"solid"`` (default): the walls stop the robot, its centre kept at distance
+        ``>= r_s = R − CONTACT_TOLERANCE`` from every segment, sliding along them
+        (:func:`~vsrc.sim.fastloop.solid_move`); ``"ghost"``: the robot passes
+        through them (the simulator before solid walls, bit for bit).
 
     Attributes
     ----------
@@ -208,7 +222,9 @@ class Flight:
         *,
         sensor: LidarParams | None = None,
         rng: np.random.Generator | None = None,
+        walls: str = "solid",
     ):
+        self.walls = check_walls(walls)
         self.world = world
         self.method = method
         self.params = params
@@ -235,7 +251,9 @@ class Flight:
         self._scan: np.ndarray | None = None
         self._scan_time: float | None = None
         self._was_down = False
-        self._segments = segments(world)
+        self._segments = np.ascontiguousarray(segments(world), dtype=np.float64)
+        self._solid = None if walls == "ghost" else self._segments
+        self._r_s = params.robot_radius - CONTACT_TOLERANCE
         self._a_max = params.a_max
         self._centers = [(float(t.center[0]), float(t.center[1])) for t in world.targets]
         self._radii = [t.radius for t in world.targets]
@@ -289,7 +307,9 @@ class Flight:
                     self.completed = True
                     return
         self._was_down = button
-        self.position, self.velocity = step_robot(position, velocity, v, self._a_max)
+        self.position, self.velocity = step_robot(
+            position, velocity, v, self._a_max, segs=self._solid, r_s=self._r_s
+        )
 
     def log(self) -> pd.DataFrame:
         """The log so far: one row per tick since the first command, :data:`LOG_COLUMNS`."""
@@ -306,6 +326,7 @@ class Flight:
             np.array([STATUS_CODES.index(s.value) for s in self._statuses], dtype=np.int8),
             self._segments,
             self.params.robot_radius,
+            self.walls,
         )
 
     def result(self, seed: int | None = None) -> Trial:
@@ -333,6 +354,7 @@ def run_trial(
     sensor: LidarParams | None = None,
     controller: RateController | None = None,
     engine: str = "auto",
+    walls: str = "solid",
 ) -> Trial:
     """Fly one trial and return its log and metrics.
 
@@ -373,6 +395,10 @@ def run_trial(
         pilot) and a :class:`RateController`; ``"python"``: the :class:`Flight`
         stepper, for any pilot; ``"auto"`` (default): compiled when possible. Both
         give the same trial, to the bit.
+    walls : {"solid", "ghost"}
+        Solid walls (default) stop the robot disk: its centre never comes closer than
+        ``r_s = R − 1 mm`` to a wall and slides along it; ghost walls let it pass
+        (see :class:`Flight`).
 
     Raises
     ------
@@ -386,8 +412,8 @@ def run_trial(
     Trial
         Log row ``k`` holds the state at the start of tick ``k`` (``t`` = k·dt from
         the first command), the stick and button read then, the command and the
-        law's diagnostics, ``contact`` (robot disk closer than ``R − 1 mm`` to a
-        wall), ``clearance`` (distance to the nearest wall minus ``R`` [m]),
+        law's diagnostics, ``contact`` (ghost walls: the robot centre closer than
+        ``R − 1 mm`` to a wall; solid walls: within ``R − 1 mm + 1e-9 m``, touching), ``clearance`` (distance to the nearest wall minus ``R`` [m]),
         ``target`` (index of the current target before this tick's press) and
         ``status`` (the controller's status).
 
@@ -414,11 +440,13 @@ def run_trial(
                 f"not {method} with {params}"
             )
         controller.reset()
+    check_walls(walls)
     if engine not in ("auto", "compiled", "python"):
         raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     flight = Flight(
-        world, method, params, controller, sensor=sensor, rng=np.random.default_rng(sensor_seed)
-    )
+        world, method, params, controller, sensor=sensor,
+        rng=np.random.default_rng(sensor_seed), walls=walls,
+    )  # fmt: skip
     pilot.reset(world, np.random.default_rng(pilot_seed))
     compiled = _can_compile(pilot, flight.controller)
     if engine == "compiled" and not compiled:
@@ -465,10 +493,11 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
         np.array(flight.position), np.array(flight._centers).reshape(-1, 2),
         np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
         flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,
+        flight.walls == "solid", flight._segments, flight._r_s,
     )  # fmt: skip
     columns = _log_columns(  # copies of the rows used: the buffer for max_time is let go
         np.ascontiguousarray(rows[:n]), targets[:n].copy(), buttons[:n].copy(), statuses[:n],
-        flight._segments, flight.params.robot_radius,
+        flight._segments, flight.params.robot_radius, flight.walls,
     )  # fmt: skip
     return Trial(
         columns=columns,
