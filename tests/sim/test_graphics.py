@@ -102,9 +102,10 @@ def hand_log(xy, *, contact=None, button=None, target=None, dt=0.01):
 
 @pytest.fixture(scope="module")
 def into_wall():
-    """C flies hallway-1 2 s straight down through the bottom wall, then 1 s right."""
+    """C flies hallway-1 2 s straight down through the bottom wall, then 1 s right
+    (ghost walls: the figure must show a path that leaves the world)."""
     pilot = ReplayPilot([(0.0, -1.0)] * 200 + [(1.0, 0.0)] * 100)
-    return run_trial("hallway-1", "C", pilot, max_time=3.0)
+    return run_trial("hallway-1", "C", pilot, max_time=3.0, walls="ghost")
 
 
 def legend_labels(fig):

@@ -88,8 +88,13 @@ def test_metrics_json_has_the_documented_keys_and_the_trial_values(trial_c, tmp_
     m = trial_c.metrics
     assert record["t_trial"] == m.t_trial == pytest.approx(2.99)  # 300 rows, dt = 0.01 s
     assert record["d_total"] == m.d_total
-    # 5 m/s through a wall: the disk overlaps it for 2·(R − 1 mm)/(5 m/s·dt) ≈ 8 ticks
-    assert record["t_collision"] == m.t_collision == pytest.approx(0.08)
+    # Solid walls: the disk reaches the bottom wall at tick 63 and stays on it (sliding
+    # right) to the end, 237 ticks. With ghost walls it passes through at 5 m/s and
+    # overlaps the wall for 2·(R − 1 mm)/(5 m/s·dt) ≈ 8 ticks.
+    assert record["t_collision"] == m.t_collision == pytest.approx(2.37)
+    assert run_trial(
+        "hallway-1", "C", ReplayPilot(INTO_WALL), seed=7, max_time=3.0, walls="ghost"
+    ).metrics.t_collision == pytest.approx(0.08)
     assert record["d_overshoot"] == m.d_overshoot == 0.0
     assert record["completed"] is False
     assert (record["world"], record["method"], record["seed"]) == ("hallway-1", "C", 7)

@@ -619,6 +619,7 @@ def fly(
     fps: float | None = None,
     on_frame: Callable[[Display, Screen], None] | None = None,
     sensor: LidarParams | None = None,
+    walls: str = "solid",
 ) -> FlyResult:
     """Fly one trial in a window (``vsrc fly``): the flight, then its metrics.
 
@@ -654,6 +655,9 @@ def fly(
     sensor : LidarParams, optional
         Fly on a simulated LIDAR instead of the perfect map; a stale scan stops the
         robot and the banner says so.
+    walls : {"solid", "ghost"}
+        Solid walls (default) stop the robot; ghost walls let it pass
+        (:class:`~vsrc.sim.trial.Flight`).
 
     Returns
     -------
@@ -661,7 +665,7 @@ def fly(
     """
     world = world if isinstance(world, World) else load_world(world)
     params = Params() if params is None else params
-    flight = Flight(world, method, params, sensor=sensor)
+    flight = Flight(world, method, params, sensor=sensor, walls=walls)
     warm_up(world, method, params)
     display = Display(
         inputs,

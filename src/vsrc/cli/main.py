@@ -44,6 +44,7 @@ from vsrc.cli.options import (
     save_figure,
     situation_options,
     warn_if_clipped,
+    walls_option,
     world_from,
 )
 from vsrc.cli.study import study as study_group
@@ -307,10 +308,12 @@ def _pilot_help() -> str:
     show_default=True,
     help="Write trajectory.png (needs matplotlib).",
 )
+@walls_option
 @param_options
 def simulate_cmd(
-    world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, **param_values
-):
+    world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, walls,
+    **param_values,
+):  # fmt: skip
     """Fly one simulated trial and save its log, metrics and trajectory figure.
 
     The robot starts at rest at the world's start; the trial starts at the
@@ -341,8 +344,9 @@ def simulate_cmd(
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UserWarning)
             trial = run_trial(
-                world, method, pilot, params=params, seed=seed, max_time=max_time, sensor=sensor
-            )
+                world, method, pilot, params=params, seed=seed, max_time=max_time,
+                sensor=sensor, walls=walls,
+            )  # fmt: skip
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     _echo_warnings(caught)

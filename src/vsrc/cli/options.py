@@ -45,6 +45,19 @@ class Vector2(click.ParamType):
 
 VECTOR2 = Vector2()
 
+
+def walls_option(f):
+    """Add ``--walls [solid|ghost]`` (``walls``): solid walls stop the robot disk,
+    ghost walls let it pass (the simulator before solid walls)."""
+    return click.option(
+        "--walls",
+        type=click.Choice(("solid", "ghost")),
+        default="solid",
+        show_default=True,
+        help="Solid walls stop the robot (its centre kept R - 1 mm from them, sliding "
+        "along); ghost walls let it pass through (the simulator before solid walls).",
+    )(f)
+
 # Params field -> (option, help text); the defaults shown are Params' own.
 _PARAM_OPTIONS = {
     "S_c": ("--S-c", "constant scale factor S_c [m/s per unit stick]"),

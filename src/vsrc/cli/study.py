@@ -6,7 +6,13 @@ from pathlib import Path
 
 import click
 
-from vsrc.cli.options import FiniteFloatRange, config_from, param_options, params_from
+from vsrc.cli.options import (
+    FiniteFloatRange,
+    config_from,
+    param_options,
+    params_from,
+    walls_option,
+)
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
 from vsrc.study.protocol import MAX_JOBS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
@@ -69,6 +75,7 @@ def study() -> None:
     "the workers.",
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
+@walls_option
 @param_options
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
@@ -85,6 +92,7 @@ def simulate_cmd(
     scheduler,
     no_progress,
     out,
+    walls,
     **param_values,
 ) -> None:
     """Run the simulated within-subject study (docs/method.md §10) into OUT."""
@@ -109,6 +117,7 @@ def simulate_cmd(
             sensor=sensor,
             scale_rate=scale_rate,
             population=population,
+            walls=walls,
             params=params,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),

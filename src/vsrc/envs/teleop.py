@@ -39,8 +39,9 @@ inside the target), and the target counts as reached. The agent has no button.
 *Reward* per step: ``d_before − d_after`` (the decrease of the distance [m] from the
 robot's centre to the current target's centre over the step), ``+ TARGET_BONUS``
 (10) when a target is reached, ``− CONTACT_PENALTY`` (1) when the robot is in
-contact with a wall after the step (its disk within ``R − 1 mm`` of a wall, the
-simulator's contact rule).
+contact with a wall after the step (the simulator's contact rule: with solid walls,
+the default, its centre within ``R − 1 mm + 1e-9 m`` of a wall, touching; with ghost
+walls, closer than ``R − 1 mm``).
 
 *Termination*: the last target is reached. *Truncation*: ``max_steps`` steps
 (default 3000 = 30 s).
@@ -63,6 +64,8 @@ import numpy as np
 from vsrc.adapters import require
 from vsrc.core.controller import CONTROLLER_METHODS, RateController
 from vsrc.core.params import Params
+from vsrc.sim.dynamics import check_walls
+from vsrc.sim.fastloop import SOLID_CONTACT
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
 from vsrc.sim.lidar import Lidar, LidarParams, parse_sensor_spec
 from vsrc.sim.sensors import sample_walls
@@ -102,6 +105,9 @@ class TeleopEnv(gym.Env):
     render_mode : {None, "rgb_array", "human"}
     size : (int, int)
         Frame size [px] for rendering.
+    walls : {"solid", "ghost"}
+        Solid walls (default) stop the robot; ghost walls let it pass
+        (:class:`~vsrc.sim.trial.Flight`).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
@@ -115,7 +121,9 @@ class TeleopEnv(gym.Env):
         max_steps: int = 3000,
         render_mode: str | None = None,
         size: tuple[int, int] = (1280, 720),
+        walls: str = "solid",
     ):
+        self.walls = check_walls(walls)
         if method not in CONTROLLER_METHODS:
             raise ValueError(
                 f"method must be one of {', '.join(CONTROLLER_METHODS)}, got {method!r}"
@@ -174,7 +182,7 @@ class TeleopEnv(gym.Env):
         sensor_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
         self.flight = Flight(
             self.world, self.method, self.params, self._controller,
-            sensor=self.sensor, rng=sensor_rng,
+            sensor=self.sensor, rng=sensor_rng, walls=self.walls,
         )  # fmt: skip
         self.steps = 0
         self._last_stick = (0.0, 0.0)
@@ -291,7 +299,11 @@ class TeleopEnv(gym.Env):
         f = self.flight
         d = float(distance_to_segments(np.array([f.position]), self._segs)[0])
         return {
-            "contact": bool(d < self.params.robot_radius - CONTACT_TOLERANCE),
+            "contact": bool(
+                d <= self.params.robot_radius - CONTACT_TOLERANCE + SOLID_CONTACT
+                if self.walls == "solid"
+                else d < self.params.robot_radius - CONTACT_TOLERANCE
+            ),
             "clearance": d - self.params.robot_radius,
             "target": int(f.target),
             "status": f.status,  # the controller's status (str, or its str-valued enum)

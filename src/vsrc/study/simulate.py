@@ -51,6 +51,7 @@ from vsrc.core.params import Params
 from vsrc.files import remove_stray_temporaries, write_atomic
 from vsrc.pilots.population import draw_population, population_center
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
+from vsrc.sim.dynamics import check_walls
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
@@ -92,8 +93,9 @@ __all__ = [
     "simulate_study",
 ]
 
-_NEWER_DEFAULTS = {"sensor": None, "population": None}
-"""Config keys added after the first release, as a study that predates them has them."""
+_NEWER_DEFAULTS = {"sensor": None, "population": None, "walls": "ghost"}
+"""Config keys added after the first release, as a study that predates them has them
+(a study from before solid walls was flown with ghost walls)."""
 _OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recorded
 
 
@@ -159,6 +161,10 @@ class StudyConfig:
         median subject, :func:`~vsrc.pilots.population.population_center`) for a
         sensitivity analysis of the operator model; None for the documented
         defaults (``docs/pilot.md``).
+    walls : {"solid", "ghost"}
+        Solid walls (default) stop the robot disk; ghost walls let it pass (the
+        simulator before solid walls; a ``protocol.json`` without the field was
+        flown with them). See :func:`~vsrc.sim.trial.run_trial`.
     """
 
     subjects: int = 15
@@ -171,6 +177,7 @@ class StudyConfig:
     sensor: str | None = None
     scale_rate: float | None = None
     population: str | None = None
+    walls: str = "solid"
 
     def __post_init__(self) -> None:
         """Check every field: ``ValueError`` beginning with the field's name, never
@@ -188,6 +195,7 @@ class StudyConfig:
         _check_optional_str("population", self.population)
         parse_sensor_spec(self.sensor)  # raises on a bad spec
         population_center(self.population)  # raises on a bad spec
+        check_walls(self.walls)
         if self.scale_rate is not None and not (
             isinstance(self.scale_rate, int | float)
             and not isinstance(self.scale_rate, bool)
@@ -364,6 +372,7 @@ def _fly_task(task: tuple) -> tuple[dict, bytes, str]:
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+        walls=config.walls,
     )
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     row = {
