@@ -2,15 +2,19 @@
 
 Same seed → the same log to the bit (positions to 1e-12 m is the issue's bound; the
 two paths agree exactly), the same metrics, the same presses and statuses: for every
-method, every built-in world, the perfect map and the LIDAR, and drawn pilots.
+method, every built-in world, the perfect map and the LIDAR, and drawn pilots; under
+solid walls (the default) and ghost walls, and with a clumsy pilot whose solid-wall
+trials touch and slide along the walls.
 """
+
+import dataclasses
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from vsrc.core.controller import CONTROLLER_METHODS, RateController
-from vsrc.pilots import ReplayPilot, SyntheticPilot, draw_population
+from vsrc.pilots import PilotParams, ReplayPilot, SyntheticPilot, draw_population
 from vsrc.pilots import _kernel as pilot_kernel
 from vsrc.sim.dynamics import DT
 from vsrc.sim.lidar import LidarParams
@@ -18,9 +22,12 @@ from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world, world_names
 
 POPULATION = draw_population(3, np.random.default_rng(5))
+CLUMSY = dataclasses.replace(PilotParams(), motor_noise=0.6, drift=0.8)
+"""A pilot that hits the walls (the default pilot never does, even under C)."""
+WALLS = ("solid", "ghost")
 
 
-def both(world, method, pilot_params=None, sensor=None, seed=3, max_time=60.0):
+def both(world, method, pilot_params=None, sensor=None, seed=3, max_time=60.0, walls="solid"):
     trials = [
         run_trial(
             world,
@@ -30,6 +37,7 @@ def both(world, method, pilot_params=None, sensor=None, seed=3, max_time=60.0):
             max_time=max_time,
             sensor=sensor,
             engine=engine,
+            walls=walls,
         )  # fmt: skip
         for engine in ("python", "compiled")
     ]
@@ -45,18 +53,32 @@ def assert_same(python, compiled):
     assert python.completed == compiled.completed
 
 
+@pytest.mark.parametrize("walls", WALLS)
 @pytest.mark.parametrize("world", world_names())
 @pytest.mark.parametrize("method", CONTROLLER_METHODS)
-def test_every_method_and_world_with_the_map(world, method):
-    python, compiled = both(world, method)
+def test_every_method_and_world_with_the_map(world, method, walls):
+    python, compiled = both(world, method, walls=walls)
     assert len(python.log) > 100
     assert_same(python, compiled)
 
 
+@pytest.mark.parametrize("walls", WALLS)
 @pytest.mark.parametrize("method", CONTROLLER_METHODS)
-def test_every_method_with_the_lidar(method):
-    python, compiled = both("hallway-2", method, sensor=LidarParams())
+def test_every_method_with_the_lidar(method, walls):
+    python, compiled = both("hallway-2", method, sensor=LidarParams(), walls=walls)
     assert (python.log["status"] == "ok").all()
+    assert_same(python, compiled)
+
+
+@pytest.mark.parametrize("world", world_names())
+@pytest.mark.parametrize("method", ["C", "H"])
+def test_solid_walls_touched_and_slid_along_alike(world, method):
+    """The clumsy pilot under C and H: many ticks in contact, the same in both paths."""
+    python, compiled = both(world, method, CLUMSY, seed=1)
+    assert python.log["contact"].sum() > 50
+    assert_same(python, compiled)
+    python, compiled = both(world, method, CLUMSY, seed=1, sensor=LidarParams())
+    assert python.log["contact"].any()
     assert_same(python, compiled)
 
 
