@@ -382,3 +382,27 @@ def test_group_help_lists_the_new_subcommands():
     result = run("--help")
     for name in ("simulate", "worlds", "world"):
         assert name in result.stdout
+
+
+@pytest.mark.parametrize("walls", ["solid", "ghost", None])
+def test_simulate_walls_option_flies_solid_by_default_or_ghost(walls, tmp_path):
+    """Full stick up under C in hallway-1: solid walls hold the robot in the world."""
+    replay = tmp_path / "up.csv"
+    replay.write_text("stick_x,stick_y,button\n" + "0,1,0\n" * 600)
+    out = tmp_path / "out"
+    extra = [] if walls is None else [f"--walls={walls}"]
+    result = run("simulate", "--world=hallway-1", "--method=C", f"--pilot=replay:{replay}",
+                 "--max-time=6", "--no-figure", f"--out={out}", *extra)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    direct = run_trial("hallway-1", "C", ReplayPilot.from_file(replay), max_time=6.0,
+                       walls=walls or "solid")  # fmt: skip
+    pd.testing.assert_frame_equal(load_trial_log(out), direct.log)
+    record = json.loads((out / "metrics.json").read_text())
+    assert (record["t_collision"] > 4.0) == (walls != "ghost")
+
+
+def test_simulate_rejects_an_unknown_walls_value(tmp_path, replay_csv):
+    result = run("simulate", "--world=hallway-1", "--method=C", f"--pilot=replay:{replay_csv}",
+                 "--walls=wood", f"--out={tmp_path / 'o'}")  # fmt: skip
+    assert result.exit_code == 2
+    assert "--walls" in result.output and "wood" in result.output

@@ -106,6 +106,8 @@ def test_refuses_a_directory_holding_another_study(serial):
         ({"scale_rate": 0.0}, "scale_rate must be a number > 0 [1/s], got 0.0"),
         ({"scale_rate": float("inf")}, "scale_rate must be a number > 0"),
         ({"population": "delay=0.9"}, "PilotParams.delay must be <= 0.5"),
+        ({"walls": "wood"}, "walls must be 'solid' or 'ghost', got 'wood'"),
+        ({"walls": None}, "walls must be 'solid' or 'ghost', got None"),
     ],
 )
 def test_bad_configs_say_what_is_wrong(kwargs, message):
@@ -179,6 +181,67 @@ def test_a_study_from_before_the_newer_options_resumes(serial, tmp_path):
         del protocol["config"][key]
     (old / "protocol.json").write_text(json.dumps(protocol))
     assert simulate_study(old, SMALL, jobs=1, progress=False).n_run == 0
+
+
+CLUMSY_STUDY = StudyConfig(subjects=1, seed=2, methods=("C", "R3"), worlds=("hallway-1",),
+                           repetitions=1, max_time=20.0,
+                           population="motor_noise=0.6,drift=0.8")  # fmt: skip
+"""A clumsy population: its C trials hit the walls, so solid and ghost walls differ."""
+
+
+def _rows(d):
+    import pandas as pd
+
+    return pd.read_csv(d / "trials.csv").sort_values(["subject", "block", "trial"])
+
+
+def test_walls_are_part_of_the_design_and_reach_every_trial(tmp_path):
+    from dataclasses import replace
+
+    solid, ghost = tmp_path / "solid", tmp_path / "ghost"
+    assert CLUMSY_STUDY.walls == "solid" and CLUMSY_STUDY.as_dict()["walls"] == "solid"
+    simulate_study(solid, CLUMSY_STUDY, jobs=1, progress=False)
+    simulate_study(ghost, replace(CLUMSY_STUDY, walls="ghost"), jobs=1, progress=False)
+    assert json.loads((ghost / "protocol.json").read_text())["config"]["walls"] == "ghost"
+    s, g = _rows(solid), _rows(ghost)
+    c_solid, c_ghost = s[s.method == "C"], g[g.method == "C"]
+    assert (c_solid.t_collision.to_numpy() != c_ghost.t_collision.to_numpy()).any()
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(ghost, CLUMSY_STUDY, jobs=1, progress=False)
+
+
+def test_a_protocol_without_walls_is_a_ghost_walls_study(tmp_path):
+    """Studies from before solid walls were flown with ghost walls: they resume as such
+    (the same trials), and a solid-walls config is another study."""
+    from dataclasses import replace
+
+    config = replace(CLUMSY_STUDY, walls="ghost")
+    simulate_study(tmp_path, config, jobs=1, progress=False)
+    protocol = json.loads((tmp_path / "protocol.json").read_text())
+    del protocol["config"]["walls"]
+    (tmp_path / "protocol.json").write_text(json.dumps(protocol))
+    assert simulate_study(tmp_path, config, jobs=1, progress=False).n_run == 0
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(tmp_path, CLUMSY_STUDY, jobs=1, progress=False)
+
+
+def test_cli_study_simulate_walls_option(tmp_path):
+    from click.testing import CliRunner
+
+    from vsrc.cli import main
+
+    args = ["study", "simulate", "--subjects", "1", "--methods", "C,R3", "--worlds",
+            "hallway-1", "--jobs", "1", "--no-progress", "--max-time", "5"]  # fmt: skip
+    runner = CliRunner()
+    result = runner.invoke(main, [*args, "--walls", "ghost", "--out", str(tmp_path / "g")])
+    assert result.exit_code == 0, result.output
+    config = json.loads((tmp_path / "g" / "protocol.json").read_text())["config"]
+    assert config["walls"] == "ghost"
+    result = runner.invoke(main, [*args, "--out", str(tmp_path / "s")])
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "s" / "protocol.json").read_text())["config"]["walls"] == "solid"
+    result = runner.invoke(main, [*args, "--walls", "wood", "--out", str(tmp_path / "w")])
+    assert result.exit_code == 2 and "wood" in result.output
 
 
 def test_cli_simulate_and_analyze(tmp_path):

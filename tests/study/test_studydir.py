@@ -551,7 +551,7 @@ _any_value = (
     | st.dictionaries(st.text(max_size=3), st.integers(), max_size=2)
 )
 _FIELDS = ["subjects", "seed", "methods", "worlds", "repetitions", "max_time", "params",
-           "sensor", "scale_rate", "population"]  # fmt: skip
+           "sensor", "scale_rate", "population", "walls"]  # fmt: skip
 
 
 @settings(max_examples=300, deadline=None)
