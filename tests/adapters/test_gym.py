@@ -137,3 +137,20 @@ def test_readme_random_policy_example_runs():
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["terminated"] or namespace["truncated"]
+
+
+@pytest.mark.parametrize("walls", ["solid", "ghost"])
+def test_walls_solid_hold_the_robot_on_the_wall_ghost_let_it_through(walls):
+    """Full stick up under C for 3 s: solid walls hold it pressed on the wall (contact
+    to the end); ghost walls let it out of the world, in contact only while crossing."""
+    env = TeleopEnv(world="hallway-1", method="C", max_steps=300, walls=walls)
+    env.reset(seed=0)
+    contacts = []
+    for _ in range(300):
+        _, _, _, _, info = env.step(np.array([0.0, 1.0], np.float32))
+        contacts.append(info["contact"])
+    assert (sum(contacts) > 100) == (walls == "solid")
+    assert contacts[-1] == (walls == "solid")
+    assert any(contacts)
+    with pytest.raises(ValueError, match="walls must be"):
+        TeleopEnv(walls="glass")

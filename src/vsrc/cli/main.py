@@ -43,8 +43,8 @@ from vsrc.cli.options import (
     pilot_from,
     save_figure,
     situation_options,
-    warn_if_clipped,
     walls_option,
+    warn_if_clipped,
     world_from,
 )
 from vsrc.cli.study import study as study_group

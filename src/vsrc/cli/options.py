@@ -58,6 +58,7 @@ def walls_option(f):
         "along); ghost walls let it pass through (the simulator before solid walls).",
     )(f)
 
+
 # Params field -> (option, help text); the defaults shown are Params' own.
 _PARAM_OPTIONS = {
     "S_c": ("--S-c", "constant scale factor S_c [m/s per unit stick]"),

@@ -19,6 +19,7 @@ def check_walls(walls: object) -> str:
         raise ValueError(f"walls must be 'solid' or 'ghost', got {walls!r}")
     return walls
 
+
 DT: float = 0.01
 """Control and integration step [s] (100 Hz)."""
 

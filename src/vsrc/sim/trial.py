@@ -413,7 +413,8 @@ def run_trial(
         Log row ``k`` holds the state at the start of tick ``k`` (``t`` = k·dt from
         the first command), the stick and button read then, the command and the
         law's diagnostics, ``contact`` (ghost walls: the robot centre closer than
-        ``R − 1 mm`` to a wall; solid walls: within ``R − 1 mm + 1e-9 m``, touching), ``clearance`` (distance to the nearest wall minus ``R`` [m]),
+        ``R − 1 mm`` to a wall; solid walls: within ``R − 1 mm + 1e-9 m``, touching),
+        ``clearance`` (distance to the nearest wall minus ``R`` [m]),
         ``target`` (index of the current target before this tick's press) and
         ``status`` (the controller's status).
 
