@@ -51,6 +51,7 @@ from vsrc.core.params import Params
 from vsrc.files import remove_stray_temporaries, write_atomic
 from vsrc.pilots.population import DEFAULT_POPULATION, draw_population, resolve_population
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
+from vsrc.sim.dynamics import check_walls
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
@@ -92,8 +93,9 @@ __all__ = [
     "simulate_study",
 ]
 
-_NEWER_DEFAULTS = {"sensor": None, "population": None}
-"""Config keys added after the first release, as a study that predates them has them."""
+_NEWER_DEFAULTS = {"sensor": None, "population": None, "walls": "ghost"}
+"""Config keys added after the first release, as a study that predates them has them
+(a study from before solid walls was flown with ghost walls)."""
 _OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recorded
 
 
@@ -165,6 +167,10 @@ class StudyConfig:
         ``.json`` file, optionally followed by ``":field=value,..."`` to move its
         median subject for a sensitivity analysis (``"field=value,..."`` alone moves
         the default population's). Stored as given with the name made explicit.
+    walls : {"solid", "ghost"}
+        Solid walls (default) stop the robot disk; ghost walls let it pass (the
+        simulator before solid walls; a ``protocol.json`` without the field was
+        flown with them). See :func:`~vsrc.sim.trial.run_trial`.
     """
 
     subjects: int = 15
@@ -177,6 +183,7 @@ class StudyConfig:
     sensor: str | None = None
     scale_rate: float | None = None
     population: str = DEFAULT_POPULATION
+    walls: str = "solid"
 
     def __post_init__(self) -> None:
         """Check every field: ``ValueError`` beginning with the field's name, never
@@ -200,6 +207,7 @@ class StudyConfig:
             spec = f"{DEFAULT_POPULATION}:{spec}"
         resolve_population(spec)  # raises on a bad spec
         object.__setattr__(self, "population", spec.strip())
+        check_walls(self.walls)
         if self.scale_rate is not None and not (
             isinstance(self.scale_rate, int | float)
             and not isinstance(self.scale_rate, bool)
@@ -379,6 +387,7 @@ def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world:
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+        walls=config.walls,
     )
 
 
