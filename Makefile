@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format study study-rl overshoot demo bench clean
+.PHONY: install test lint format study study-rl calibrate overshoot demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -40,6 +40,12 @@ study-rl: $(STAMP)
 	    --methods C,H,R1,R2,R3,R3-RL --out $(OUT)/study-rl
 	$(HEADLESS) $(BIN)/vsrc study analyze $(OUT)/study-rl
 	@echo "The report is at $(OUT)/study-rl/report/report.html"
+
+# Fit the synthetic population to the paper's results, then validate it on 20 unseen
+# seeds (docs/calibration.md); resumable. Copy $(OUT)/calibration/population.json to
+# src/vsrc/pilots/populations/paper.json to make the fit the default.
+calibrate: $(STAMP)
+	$(HEADLESS) $(BIN)/vsrc study calibrate --out $(OUT)/calibration --budget 150 --seeds 2
 
 # Does the rate limiter cut the exit overshoot, and for which operators? (docs/overshoot.md)
 overshoot: $(STAMP)

@@ -132,3 +132,73 @@ def test_a_bad_population_spec_names_what_is_wrong(spec, message):
 def test_a_centre_must_be_pilot_params():
     with pytest.raises(ValueError, match="center must be a PilotParams"):
         draw_population(2, np.random.default_rng(0), {"delay": 0.3})
+
+
+# --- named populations (paper, careful, files) -------------------------------------------------
+
+
+def test_the_careful_population_is_the_documented_one():
+    """careful.json holds the PilotParams defaults and DISTRIBUTIONS, so drawing from it
+    is drawing as vsrc always did."""
+    from vsrc.pilots.population import DISTRIBUTIONS, load_population
+
+    careful = load_population("careful")
+    assert careful.center == PilotParams() and careful.spreads == DISTRIBUTIONS
+    assert careful.tail is None
+    rng = np.random.default_rng
+    assert draw_population(15, rng(4), population=careful) == draw_population(15, rng(4))
+
+
+def test_paper_is_the_default_and_specs_name_or_move_a_population():
+    from vsrc.pilots.population import DEFAULT_POPULATION, resolve_population
+
+    assert DEFAULT_POPULATION == "paper" and resolve_population(None).name == "paper"
+    moved = resolve_population("careful:delay=0.3")
+    assert moved.name == "careful" and moved.center.delay == 0.3
+    assert resolve_population("delay=0.3").name == "paper"  # moves the default one
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[1]", "must be a JSON object"),
+        ('{"center": {"speed": 1}}', "center: unknown field"),
+        ('{"center": {"delay": 9}}', "PilotParams.delay must be <= 0.5"),
+        ('{"spreads": {"delay": {"sd": "x"}}}', "spreads.delay: needs a number sd"),
+        ('{"spreads": {"delay": {"sd": 0.1, "factor": "luck"}}}', "factor must be own or"),
+        ('{"tail": 0.5}', "tail must be null"),
+        ("{", "not JSON"),
+    ],
+)
+def test_a_bad_population_file_is_one_line_naming_it(tmp_path, text, message):
+    from vsrc.pilots.population import load_population
+
+    path = tmp_path / "mine.json"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as info:
+        load_population(path)
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_an_unknown_population_name_lists_the_known_ones():
+    from vsrc.pilots.population import resolve_population
+
+    with pytest.raises(ValueError, match=r"not a known population \(paper, careful\)"):
+        resolve_population("brave")
+
+
+def test_a_population_file_in_any_key_order_draws_the_same_subjects(tmp_path):
+    import json
+
+    from vsrc.pilots.population import load_population
+
+    paper = load_population("paper")
+    doc = paper.as_dict()
+    doc["spreads"] = dict(reversed(list(doc["spreads"].items())))
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(doc, sort_keys=True))
+    rng = np.random.default_rng
+    again = load_population(path)
+    assert draw_population(6, rng(1), population=again) == draw_population(
+        6, rng(1), population=paper
+    )

@@ -275,3 +275,44 @@ def test_cli_simulate_and_analyze(tmp_path):
     assert result.exit_code != 0 and "population 'delay': not a known population" in result.output
     result = runner.invoke(main, ["study", "analyze", str(tmp_path)])
     assert result.exit_code != 0 and "trials.csv" in result.output
+
+
+def test_protocol_records_the_population_and_refuses_a_changed_one(tmp_path):
+    """protocol.json names the population and its hash; a study drawn from a population
+    file is not resumed once the file gives other subjects."""
+    import json as _json
+
+    from vsrc.pilots.population import load_population
+
+    doc = load_population("careful").as_dict()
+    path = tmp_path / "mine.json"
+    path.write_text(_json.dumps(doc))
+    cfg = replace(SMALL, population=str(path))
+    simulate_study(tmp_path / "s", cfg, jobs=1, progress=False)
+    protocol = _json.loads((tmp_path / "s" / "protocol.json").read_text())
+    assert protocol["population"]["name"] == "careful"
+    assert len(protocol["population"]["sha256"]) == 64
+    doc["center"]["delay"] = 0.3
+    path.write_text(_json.dumps(doc))
+    with pytest.raises(StudyDirError, match="subjects recorded here differ"):
+        simulate_study(tmp_path / "s", cfg, jobs=1, progress=False)
+
+
+def test_a_subject_session_carries_over_and_does_not_depend_on_jobs(tmp_path):
+    """Each subject's trials are flown in the order of the plan by one pilot, so a
+    trait carried across trials (the slow process) changes later trials, and the
+    result is the same with 1 or 2 workers."""
+    from vsrc.study.storage import read_trials
+
+    cfg = replace(SMALL, subjects=2, population="careful:slow_gain=0.3,practice=0.3")
+    a = simulate_study(tmp_path / "a", cfg, jobs=1, progress=False)
+    b = simulate_study(tmp_path / "b", cfg, jobs=2, progress=False)
+    assert a.n_run == b.n_run
+    assert (tmp_path / "a" / "trials.csv").read_bytes() == (
+        tmp_path / "b" / "trials.csv"
+    ).read_bytes()
+    plain = simulate_study(tmp_path / "c", replace(SMALL, subjects=2, population="careful"),
+                           jobs=1, progress=False)  # fmt: skip
+    assert plain.n_run == a.n_run
+    ta, tc = read_trials(tmp_path / "a"), read_trials(tmp_path / "c")
+    assert not ta["t_trial"].equals(tc["t_trial"])

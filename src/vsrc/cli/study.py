@@ -208,7 +208,8 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
     import os
 
     from vsrc.files import write_atomic
-    from vsrc.study.calibrate import calibrate, candidate_population, validate
+    from vsrc.pilots.population import load_population
+    from vsrc.study.calibrate import calibrate, candidate_population, population_values, validate
 
     if scheduler is not None and jobs is not None:
         raise click.BadParameter(
@@ -218,8 +219,9 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
         )
     jobs = jobs or min(os.cpu_count() or 1, MAX_JOBS)
     try:
+        start = population_values(load_population("paper"))  # the shipped fit goes first
         doc = calibrate(out, budget=budget, seeds=seeds, jobs=jobs, scheduler=scheduler,
-                        progress=not no_progress)  # fmt: skip
+                        progress=not no_progress, start=start)  # fmt: skip
         if n_validate:
             population = candidate_population(doc["parameters"])
             report = validate(population, seeds=n_validate, jobs=jobs, scheduler=scheduler)

@@ -56,7 +56,7 @@ __all__ = [
 ]
 
 _CUT = 2.0  # truncation of every normal factor [standard deviations]
-_TAIL_CUT = 3.0  # truncation of a Student-t factor
+_TAIL_CUT = 3.5  # truncation of a Student-t factor (scaled to the normal's quartiles)
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,8 +127,9 @@ class Population:
         Between-subject spread of each varied field (the others are ``center``'s).
     tail : float or None
         Degrees of freedom of a Student-t factor distribution (heavier tails than
-        the normal: a few subjects far from the median), cut at ±3; None: the
-        normal cut at ±2, as :data:`DISTRIBUTIONS` always was.
+        the normal: a few subjects far from the median), scaled to the standard
+        normal's quartiles (the same middle 50 %) and cut at ±3.5; None: the normal
+        cut at ±2, as :data:`DISTRIBUTIONS` always was.
     provenance : dict
         Where it comes from (for ``paper``: the calibration's budget, seeds, loss
         and vsrc version), recorded as the file has it.
@@ -331,7 +332,9 @@ def draw_population(
     if center is None and population is not None:
         center = population.center
     tail = None if population is None else population.tail
-    own = [name for name, sp in spreads.items() if sp.factor == "own"]
+    # in PilotParams' field order, whatever the order of a file's spreads
+    own = [f.name for f in fields(PilotParams) if f.name in spreads
+           and spreads[f.name].factor == "own"]  # fmt: skip
     u = rng.random((n, 1 + len(own)))
     if tail is None:
         lo, hi = ndtr(-_CUT), ndtr(_CUT)
@@ -339,9 +342,10 @@ def draw_population(
     else:
         from scipy.stats import t as student_t
 
-        lo, hi = student_t.cdf(-_TAIL_CUT, tail), student_t.cdf(_TAIL_CUT, tail)
-        z = student_t.ppf(lo + (hi - lo) * u, tail)
-        z = z / np.sqrt(tail / (tail - 2.0)) if tail > 2.0 else z  # unit variance
+        # Scaled to the normal's quartiles (the same middle, heavier tails), then cut.
+        scale = float(ndtri(0.75) / student_t.ppf(0.75, tail))
+        lo, hi = (student_t.cdf(c / scale, tail) for c in (-_TAIL_CUT, _TAIL_CUT))
+        z = scale * student_t.ppf(lo + (hi - lo) * u, tail)
     defaults = PilotParams() if center is None else center
     out = []
     for row in z:

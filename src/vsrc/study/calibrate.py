@@ -61,6 +61,7 @@ __all__ = [
     "findings",
     "loss_terms",
     "plot_calibration",
+    "population_values",
     "simulate_findings",
     "simulate_trials",
     "validate",
@@ -94,20 +95,27 @@ SPACE: tuple[Parameter, ...] = (
     Parameter("risk_acceptance", "center", "risk_acceptance", 0.0, 0.3),
     Parameter("risk_acceptance_sd", "sd", "risk_acceptance", 0.0, 0.15),
     Parameter("windup", "center", "windup", 0.0, 1.0),
+    Parameter("windup_sd", "sd", "windup", 0.0, 0.4),
     Parameter("correction_gain", "center", "correction_gain", 0.5, 6.0, log=True),
     Parameter("correction_gain_sd", "sd", "correction_gain", 0.1, 0.8),
     Parameter("slow_gain", "center", "slow_gain", 0.0, 0.5),
     Parameter("practice", "center", "practice", 0.0, 0.4),
     Parameter("lapse_rate", "center", "lapse_rate", 0.0, 0.3),
+    Parameter("lapse_rate_sd", "sd", "lapse_rate", 0.0, 1.0),
     Parameter("trial_jitter", "center", "trial_jitter", 0.0, 0.15),
     Parameter("motor_noise", "center", "motor_noise", 0.03, 0.15, log=True),
+    Parameter("delay", "center", "delay", 0.2, 0.35),
+    Parameter("delay_sd", "sd", "delay", 0.05, 0.3),
+    Parameter("homing_time", "center", "homing_time", 0.2, 0.5),
+    Parameter("brake_decel", "center", "brake_decel", 2.0, 8.0, log=True),
+    Parameter("steer_time", "center", "steer_time", 0.05, 0.15),
     Parameter("boldness_sd", "boldness", "", 0.5, 3.0),
     Parameter("tail", "tail", "", 3.0, 30.0, log=True),
 )
 """What the calibration may move, with its bounds (every other field stays at the
 ``careful`` population's value)."""
 
-_LINEAR_SPREADS = {"risk_acceptance"}  # fields whose spread is on the linear scale
+_LINEAR_SPREADS = {"risk_acceptance", "windup"}  # fields whose spread is on the linear scale
 _STYLE = ("cruise_speed", "steer_time", "brake_decel", "homing_time")
 
 
@@ -144,6 +152,25 @@ def candidate_population(values: Mapping[str, float], base: Population | None = 
     spreads = {k: v for k, v in spreads.items() if v.sd > 0.0}
     return replace(base, name="calibrated", center=replace(center, **moves), spreads=spreads,
                    tail=tail, provenance={})  # fmt: skip
+
+
+def population_values(population: Population, base: Population | None = None) -> dict[str, float]:
+    """The point of :data:`SPACE` nearest to ``population`` (each value clipped to its
+    bounds): the inverse of :func:`candidate_population` for populations it made."""
+    base = load_population("careful") if base is None else base
+    out = {}
+    for p in SPACE:
+        if p.kind == "center":
+            value = getattr(population.center, p.field)
+        elif p.kind == "sd":
+            spread = population.spreads.get(p.field)
+            value = 0.0 if spread is None else spread.sd
+        elif p.kind == "boldness":
+            value = population.spreads["cruise_speed"].sd / base.spreads["cruise_speed"].sd
+        else:
+            value = population.tail if population.tail is not None else p.high
+        out[p.name] = float(min(max(value, p.low), p.high))
+    return out
 
 
 # --- findings and the loss ----------------------------------------------------------------
@@ -364,7 +391,7 @@ def _population_file(population: Population) -> Path:
     if not _POP_DIR:
         _POP_DIR.append(Path(tempfile.mkdtemp(prefix="vsrc-calibration-")))
     doc = population.as_dict()
-    text = json.dumps(doc, sort_keys=True)
+    text = json.dumps(doc)
     import hashlib
 
     path = _POP_DIR[0] / f"{hashlib.sha256(text.encode()).hexdigest()[:16]}.json"
@@ -395,6 +422,7 @@ def calibrate(
     progress: bool = True,
     sampler_seed: int = 0,
     start: Mapping[str, float] | None = None,
+    config: Any = None,
 ) -> dict:
     """Fit the population to :data:`TARGETS`; resumable (run it again to go on).
 
@@ -413,6 +441,9 @@ def calibrate(
         Seeds the TPE sampler.
     start : mapping, optional
         A first candidate to evaluate (e.g. the shipped population's values).
+    config : StudyConfig, optional
+        The design each candidate flies (default: the paper's, ``StudyConfig()``;
+        tests use a small one). Recorded with the settings.
 
     Returns
     -------
@@ -433,6 +464,8 @@ def calibrate(
 
     storage = JournalStorage(JournalFileBackend(str(out / "journal.log")))
     settings = {"seeds": seeds, "space": [p.name for p in SPACE], "version": __version__}
+    if config is not None:
+        settings["config"] = json.loads(json.dumps(config.as_dict()))
     study = optuna.create_study(
         study_name="vsrc-population",
         storage=storage,
@@ -460,7 +493,7 @@ def calibrate(
         trial = study.ask()
         values = _suggest(trial)
         per_seed = simulate_findings(candidate_population(values), seed_list, jobs=jobs,
-                                     scheduler=scheduler)  # fmt: skip
+                                     scheduler=scheduler, config=config)  # fmt: skip
         terms = _mean_terms(per_seed)
         loss = float(sum(terms.values()))
         trial.set_user_attr("terms", terms)

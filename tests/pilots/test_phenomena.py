@@ -1,0 +1,167 @@
+"""Each error-making trait of the synthetic pilot, shown by the behaviour it causes.
+
+The traits of docs/pilot.md §6 (risk acceptance, windup at the stop, the slow adaptive
+process, practice, lapses, trial-to-trial variation) are all neutral at 0, where the
+model is the careful one of before; each test turns one on and shows its effect.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vsrc.pilots import SyntheticPilot
+from vsrc.pilots import _kernel as K
+from vsrc.pilots.params import PilotParams
+from vsrc.sim.trial import run_trial
+
+
+def _fly(params: PilotParams, method: str, seeds, world="hallway-1", pilot=None, **kw):
+    pilot = SyntheticPilot(params) if pilot is None else pilot
+    return [run_trial(world, method, pilot, seed=s, max_time=90, **kw) for s in seeds]
+
+
+def test_every_new_trait_is_neutral_at_its_default():
+    """With the new fields at their defaults the pilot is the careful model: the same
+    trial, to the bit, as a pilot whose new fields are set to the same neutral values."""
+    p = PilotParams()
+    assert (p.risk_acceptance, p.windup, p.slow_gain, p.practice, p.lapse_rate,
+            p.trial_jitter) == (0, 0, 0, 0, 0, 0)  # fmt: skip
+    a = _fly(p, "R3", [3])[0]
+    b = _fly(replace(p, slow_memory=7.0, practice_exponent=2.0, lapse_duration=1.0), "R3", [3])[0]
+    assert np.array_equal(a.columns["x"], b.columns["x"])
+
+
+def test_risk_acceptance_flies_closer_to_the_walls_and_faster():
+    """A pilot who gives up clearance flies the hallway faster and closer to the walls
+    (the speed-accuracy trade-off)."""
+    seeds = range(6)
+    careful = _fly(PilotParams(), "C", seeds)
+    bold = _fly(PilotParams(risk_acceptance=0.3), "C", seeds)
+    clear = lambda trials: min(float(np.min(t.columns["clearance"])) for t in trials)  # noqa: E731
+    assert clear(bold) < clear(careful) - 0.03
+    assert np.mean([t.metrics.t_trial for t in bold]) < np.mean(
+        [t.metrics.t_trial for t in careful]
+    )
+
+
+def test_windup_learns_the_low_gain_at_the_stop_and_surges_at_the_exit():
+    """Under R1 the stick sits at its stop in the hallway. With windup the pilot learns
+    how little a full stick gives; its gain is higher when it leaves the hallway and the
+    robot runs faster past the exit (the paper's exit surge)."""
+    base = PilotParams(correction_gain=3.0)
+    seeds = range(4)
+    peak = {}
+    for w in (0.0, 1.0):
+        speeds = []
+        for t in _fly(replace(base, windup=w), "R1", seeds):
+            x = t.columns["x"]
+            v = np.hypot(t.columns["vx"], t.columns["vy"])
+            speeds.append(float(v[x > 17.0].max()))  # past the exit of hallway-1 (x = 17 m)
+        peak[w] = np.mean(speeds)
+    assert peak[1.0] > peak[0.0] + 0.1
+
+
+def test_the_slow_process_carries_what_was_learned_into_the_next_trial():
+    """After a block of R1 (the robot slower than expected) the slow process holds a
+    positive share of the gain; the next trial starts with it (transfer), and a new
+    session starts afresh. Without a slow process nothing carries over."""
+    p = PilotParams(slow_gain=0.2)
+    pilot = SyntheticPilot(p)
+    _fly(p, "R1", [0], pilot=pilot)
+    carried = float(pilot.state.f[K.SLOW])
+    assert carried > 0.05
+    run_trial("hallway-1", "C", pilot, seed=1, max_time=0.02)
+    assert pilot.trials_flown == 2
+    # it began the second trial with what the first left (then went on learning)
+    pilot.reset(pilot._world, np.random.default_rng(0))
+    assert pilot.state.f[K.GAIN] == pytest.approx(1.0 + pilot.state.f[K.SLOW])
+    pilot.new_session()
+    pilot.reset(pilot._world, np.random.default_rng(0))
+    assert pilot.state.f[K.SLOW] == 0.0 and pilot.trials_flown == 1
+    none = SyntheticPilot(PilotParams())
+    _fly(PilotParams(), "R1", [0], pilot=none)
+    assert none.state.f[K.SLOW] == 0.0
+
+
+def test_the_order_of_blocks_matters_with_a_slow_process():
+    """Transfer makes order effects: C flown after an R1 block differs from C flown
+    first, for the same trial seed (without a slow process it does not)."""
+    for slow_gain, differs in ((0.3, True), (0.0, False)):
+        p = PilotParams(slow_gain=slow_gain)
+        fresh = _fly(p, "C", [7])[0]
+        after = SyntheticPilot(p)
+        _fly(p, "R1", [0], pilot=after)
+        # same practice level on both: only the carried adaptation differs
+        later = run_trial("hallway-1", "C", after, seed=7, max_time=90)
+        assert (fresh.metrics.t_trial != later.metrics.t_trial
+                or not np.array_equal(fresh.columns["x"], later.columns["x"])) is differs  # fmt: skip
+
+
+def test_practice_follows_a_power_law_over_a_session():
+    """Trial n of a session flies at 1 − practice·n^(−exponent) of the practised
+    speed, so times fall fast at first, then slowly (Newell & Rosenbloom 1981)."""
+    p = PilotParams(practice=0.3, practice_exponent=0.5)
+    pilot = SyntheticPilot(p)
+    styles = []
+    for n in range(1, 9):
+        run_trial("hallway-1", "C", pilot, seed=n, max_time=0.02)
+        styles.append(float(pilot.state.c[K.C_STYLE]))
+    expected = [1 - 0.3 * n**-0.5 for n in range(1, 9)]
+    assert styles == pytest.approx(expected, rel=1e-12)
+    times = [t.metrics.t_trial for t in _fly(p, "C", range(6))]
+    assert times[0] > times[-1] > 0  # one session: the first trial is the slowest
+
+
+def test_lapses_hold_the_stick_for_their_duration_at_their_rate():
+    """During a lapse the stick does not move; lapses start at about ``lapse_rate``."""
+    p = PilotParams(lapse_rate=1.0, lapse_duration=0.3)
+    holds, seconds = 0, 0.0
+    for t in _fly(p, "C", range(4)):
+        s = np.column_stack([t.columns["stick_x"], t.columns["stick_y"]])
+        same = np.all(s[1:] == s[:-1], axis=1) & np.any(s[1:] != 0, axis=1)
+        # runs of identical, non-zero sticks at least 25 ticks long: lapses
+        runs, n = [], 0
+        for flag in same:
+            n = n + 1 if flag else 0
+            if n == 25:
+                runs.append(1)
+        holds += len(runs)
+        seconds += t.duration
+    rate = holds / seconds
+    assert 0.5 < rate < 1.5  # Poisson with 1/s over ~60 s of flight
+    none = _fly(PilotParams(), "C", [0])[0]
+    s = np.column_stack([none.columns["stick_x"], none.columns["stick_y"]])
+    assert not np.any(np.all(s[1:26] == s[:25], axis=1) & np.any(s[1:26] != 0, axis=1))
+
+
+def test_trial_jitter_varies_the_speed_from_trial_to_trial():
+    """Each trial draws one log-normal factor of the style with sd trial_jitter."""
+    p = PilotParams(trial_jitter=0.1)
+    pilot = SyntheticPilot(p)
+    styles = []
+    for seed in range(200):
+        run_trial("hallway-1", "C", pilot, seed=seed, max_time=0.02)
+        styles.append(math.log(pilot.state.c[K.C_STYLE]))
+    assert 0.08 < np.std(styles) < 0.11  # cut at ±2 sd: a little under 0.1
+    assert abs(np.mean(styles)) < 0.02
+
+
+def test_a_student_t_population_has_heavier_tails():
+    """A population with ``tail`` set draws more subjects far from the median."""
+    from vsrc.pilots.population import draw_population, load_population
+
+    careful = load_population("careful")
+    heavy = replace(careful, tail=3.0)
+    rng = np.random.default_rng
+    normal = [p.delay for p in draw_population(4000, rng(1), population=careful)]
+    t3 = [p.delay for p in draw_population(4000, rng(1), population=heavy)]
+    z_n = np.log(np.array(normal) / 0.25) / 0.12
+    z_t = np.log(np.array(t3) / 0.25) / 0.12
+    assert np.abs(z_n).max() <= 2.0 + 1e-9 < 3.0 < np.abs(z_t).max() <= 3.5 + 1e-9
+    iqr = lambda z: np.subtract(*np.percentile(z, [75, 25]))  # noqa: E731
+    assert iqr(z_t) == pytest.approx(iqr(z_n), rel=0.1)  # the same middle, longer tails
+    assert np.mean(np.abs(z_t) > 2.5) > 0.01
