@@ -97,8 +97,8 @@ def test_the_order_of_blocks_matters_with_a_slow_process():
         _fly(p, "R1", [0], pilot=after)
         # same practice level on both: only the carried adaptation differs
         later = run_trial("hallway-1", "C", after, seed=7, max_time=90)
-        assert (fresh.metrics.t_trial != later.metrics.t_trial
-                or not np.array_equal(fresh.columns["x"], later.columns["x"])) is differs  # fmt: skip
+        same = np.array_equal(fresh.columns["x"], later.columns["x"])
+        assert same is not differs
 
 
 def test_practice_follows_a_power_law_over_a_session():

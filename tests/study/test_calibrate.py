@@ -11,8 +11,8 @@ from vsrc.pilots.population import load_population
 from vsrc.study.calibrate import (
     SPACE,
     TARGETS,
-    candidate_population,
     calibrate,
+    candidate_population,
     findings,
     loss_terms,
     population_values,
