@@ -8,14 +8,16 @@ share of trials that overshoot at all, and ``t_trial``; for each pair X / X-RL t
 and a paired t-test over subjects. Every study directory is kept and resumed, so a run
 that is stopped goes on where it was.
 
-The populations move the centre of the synthetic population (``vsrc study simulate
---population``) along the operator traits that decide whether a scale jump at the exit
-turns into an overshoot; each is a plausible human, not a fit to the paper:
+The populations (``vsrc study simulate --population``): the default ``paper``
+population, fitted to the paper's results (``docs/calibration.md``), the ``careful`` one
+(no error-making traits), and the paper population's median subject moved along the
+traits that decide whether a scale jump at the exit turns into an overshoot (each a
+plausible human, not a fit):
 
-* ``default`` — the documented median young adult (``docs/pilot.md``);
+* ``paper`` — the default population;
+* ``careful`` — the documented careful subject (``docs/pilot.md`` §1–5);
 * ``slow`` — ``delay=0.35``: a slow visuomotor reaction (top of the 0.2–0.35 s range);
-* ``adapting`` — ``correction_gain=3``: re-learns the stick gain in about 0.3 s;
-* ``slow-adapting`` — both: pushes hard where the robot is slow, sees a surge late;
+* ``adapting`` — ``correction_gain=6``: re-learns the stick gain in about 0.2 s;
 * ``late-braking`` — ``brake_decel=8,homing_time=0.2``: brakes late and hard;
 * ``sloppy`` — ``motor_noise=0.15,lag=0.2``: a noisy, sluggish hand.
 
@@ -48,12 +50,12 @@ from vsrc.study.stats import subject_means
 from vsrc.study.storage import read_trials
 
 POPULATIONS: dict[str, str | None] = {
-    "default": None,
-    "slow": "delay=0.35",
-    "adapting": "correction_gain=3",
-    "slow-adapting": "delay=0.35,correction_gain=3",
-    "late-braking": "brake_decel=8,homing_time=0.2",
-    "sloppy": "motor_noise=0.15,lag=0.2",
+    "paper": None,
+    "careful": "careful",
+    "slow": "paper:delay=0.35",
+    "adapting": "paper:correction_gain=6",
+    "late-braking": "paper:brake_decel=8,homing_time=0.2",
+    "sloppy": "paper:motor_noise=0.15,lag=0.2",
 }
 """Name → ``--population`` spec of each operator population."""
 

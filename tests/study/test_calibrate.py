@@ -124,3 +124,18 @@ def test_bad_budget_and_seeds_are_one_line(tmp_path):
         assert "Traceback" not in result.output
     with pytest.raises(ValueError, match="budget must be"):
         calibrate(tmp_path, budget=0)
+
+
+def test_validation_reports_the_share_of_seeds_per_finding():
+    from vsrc.study.calibrate import VALIDATION_SEED0, validate, validation_markdown
+    from vsrc.study.paper import PAPER_FINDINGS
+
+    report = validate(load_population("paper"), seeds=2, config=TINY)
+    assert report["seeds"] == [VALIDATION_SEED0, VALIDATION_SEED0 + 1]
+    assert set(report["findings"]) == {f.key for f in PAPER_FINDINGS}
+    for entry in report["findings"].values():
+        assert len(entry["verdicts"]) == 2
+        assert sum(entry.get(v, 0.0) for v in set(entry["verdicts"])) == pytest.approx(1.0)
+    assert set(report["F"]) == {"t_trial", "d_total", "d_overshoot"}
+    text = validation_markdown(report)
+    assert "| rANOVA | paper F |" in text and "99.82" in text

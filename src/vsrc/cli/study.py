@@ -209,7 +209,13 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
 
     from vsrc.files import write_atomic
     from vsrc.pilots.population import load_population
-    from vsrc.study.calibrate import calibrate, candidate_population, population_values, validate
+    from vsrc.study.calibrate import (
+        calibrate,
+        candidate_population,
+        population_values,
+        validate,
+        validation_markdown,
+    )
 
     if scheduler is not None and jobs is not None:
         raise click.BadParameter(
@@ -226,6 +232,7 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
             population = candidate_population(doc["parameters"])
             report = validate(population, seeds=n_validate, jobs=jobs, scheduler=scheduler)
             write_atomic(out / "validation.json", (json.dumps(report, indent=1) + "\n").encode())
+            write_atomic(out / "validation.md", validation_markdown(report).encode())
     except (ValueError, RuntimeError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(

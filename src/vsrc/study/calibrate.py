@@ -65,6 +65,8 @@ __all__ = [
     "simulate_findings",
     "simulate_trials",
     "validate",
+    "validation_markdown",
+    "validation_shares",
 ]
 
 CALIBRATION_SEED0 = 1000
@@ -608,6 +610,7 @@ def validate(
     seeds: int = 20,
     jobs: int = 1,
     scheduler: str | None = None,
+    config: Any = None,
 ) -> dict:
     """Fly ``population`` on ``seeds`` held-out seeds (:data:`VALIDATION_SEED0` + i)
     and report, per finding of the paper, the share of seeds at which it holds.
@@ -622,7 +625,7 @@ def validate(
     from vsrc.study.stats import study_stats
 
     seed_list = [VALIDATION_SEED0 + i for i in range(seeds)]
-    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler)
+    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler, config=config)
     verdicts: dict[str, list[str]] = {}
     claims: dict[str, tuple[str, str]] = {}
     f_values: dict[str, list[float]] = {m: [] for m in _PAPER_F}
@@ -652,3 +655,34 @@ def validate(
 
 
 _PAPER_F = {"t_trial": 99.82, "d_total": 8.52, "d_overshoot": 26.183}
+
+
+def validation_markdown(report: Mapping[str, Any]) -> str:
+    """The held-out validation as a Markdown table: per finding, the share of seeds
+    with each verdict; then each rANOVA's F (median and range) against the paper's."""
+    n = len(report["seeds"])
+    lines = [
+        f"On {n} held-out seeds ({report['seeds'][0]}–{report['seeds'][-1]}):",
+        "",
+        "| finding | paper | yes | partly | no | untestable |",
+        "|---|---|---|---|---|---|",
+    ]
+    for entry in report["findings"].values():
+        cells = [f"{entry.get(v, 0.0):.0%}" for v in ("yes", "partly", "no", "untestable")]
+        lines.append(f"| {entry['claim']} | {entry['paper']} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "| rANOVA | paper F | simulated F: median (range) | within 3× |",
+        "|---|---|---|---|",
+    ]
+    for metric, entry in report["F"].items():
+        values = [v for v in entry["values"] if v is not None]
+        shown = (f"{np.median(values):.1f} ({min(values):.1f}–{max(values):.1f})"
+                 if values else "—")  # fmt: skip
+        lines.append(f"| {metric} | {entry['paper']:g} | {shown} | {entry['within_3x']:.0%} |")
+    return "\n".join(lines) + "\n"
+
+
+def validation_shares(report: Mapping[str, Any]) -> dict[str, float]:
+    """Per finding, the share of held-out seeds at which it holds (verdict ``yes``)."""
+    return {key: float(entry.get("yes", 0.0)) for key, entry in report["findings"].items()}
