@@ -130,6 +130,10 @@ class Population:
         the normal: a few subjects far from the median), scaled to the standard
         normal's quartiles (the same middle 50 %) and cut at ±3.5; None: the normal
         cut at ±2, as :data:`DISTRIBUTIONS` always was.
+    questionnaire : dict
+        Parameters of the simulated questionnaires' model
+        (``vsrc.study.simquest.QuestionnaireModel`` fields; the model's defaults for
+        those absent), fitted with the population.
     provenance : dict
         Where it comes from (for ``paper``: the calibration's budget, seeds, loss
         and vsrc version), recorded as the file has it.
@@ -141,6 +145,7 @@ class Population:
     center: PilotParams
     spreads: dict[str, Spread]
     tail: float | None = None
+    questionnaire: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict, compare=False)
     sha256: str = ""
 
@@ -154,6 +159,7 @@ class Population:
                 for k, v in self.spreads.items()
             },
             "tail": self.tail,
+            "questionnaire": dict(self.questionnaire),
             "provenance": self.provenance,
         }
 
@@ -206,11 +212,18 @@ def population_from_dict(doc: dict, source: str) -> Population:
     tail = doc.get("tail")
     if tail is not None and (not isinstance(tail, int | float) or not 1.0 <= tail <= 1e6):
         raise ValueError(f"{source}: tail must be null or degrees of freedom 1 … 1e6")
+    questionnaire = doc.get("questionnaire", {})
+    if not isinstance(questionnaire, dict) or not all(
+        isinstance(k, str) and isinstance(v, int | float) and not isinstance(v, bool)
+        for k, v in questionnaire.items()
+    ):
+        raise ValueError(f"{source}: questionnaire must be an object of numbers")
     provenance = doc.get("provenance", {})
     name = str(doc.get("name", Path(source).stem))
     return Population(
-        name, center, spreads, None if tail is None else float(tail), provenance, _hash(doc)
-    )
+        name, center, spreads, None if tail is None else float(tail),
+        {k: float(v) for k, v in questionnaire.items()}, provenance, _hash(doc),
+    )  # fmt: skip
 
 
 def load_population(name: str | Path) -> Population:

@@ -686,3 +686,118 @@ def validation_markdown(report: Mapping[str, Any]) -> str:
 def validation_shares(report: Mapping[str, Any]) -> dict[str, float]:
     """Per finding, the share of held-out seeds at which it holds (verdict ``yes``)."""
     return {key: float(entry.get("yes", 0.0)) for key, entry in report["findings"].items()}
+
+
+# --- stage 2: the questionnaires ------------------------------------------------------------
+
+QUESTIONNAIRE_TARGETS: tuple[tuple[str, str, float, float], ...] = (
+    ("first.favorite.R3", "favourite: R3 first for 9 of 15", 9.0, 3.0),
+    ("first.favorite.R1", "favourite: R1 first for 2 of 15", 2.0, 2.0),
+    ("worst2.favorite.R3", "favourite: nobody ranks R3 4th or 5th", 0.0, 2.0),
+    ("first.complex.R3", "complex task: R3 first for 7 of 15", 7.0, 3.0),
+    ("worst2.complex.R3", "complex task: nobody ranks R3 4th or 5th", 0.0, 2.0),
+    ("first.quick.C", "quick: C first for 7 of 15", 7.0, 3.0),
+    ("first.quick.H", "quick: H first for nobody", 0.0, 2.0),
+    ("top2.quick.C_R3", "quick: C and R3 the two most frequent first choices", 0.0, 1.0),
+    ("last.quick.R1", "quick: R1 last for 14 of 15", 14.0, 2.0),
+    ("tlx_p", "raw TLX: no effect of the method (rANOVA p ≥ 0.05)", 0.05, 1.0),
+)
+"""The paper's questionnaire results (§III-E): key, text, paper value, tolerance. A
+count enters the loss as ``((n − paper)/tolerance)²``; ``top2`` as the number of C,
+R3 missing from the two most frequent first choices; ``tlx_p`` as
+``(log10(0.05/p))²`` when ``p < 0.05``."""
+
+
+def questionnaire_achieved(tlx: pd.DataFrame, rankings: pd.DataFrame) -> dict[str, float]:
+    """The values :data:`QUESTIONNAIRE_TARGETS` compare, from one study's answers."""
+    from vsrc.study.simquest import questionnaire_findings
+
+    q = questionnaire_findings(tlx, rankings)
+    out: dict[str, float] = {}
+    for key, *_ in QUESTIONNAIRE_TARGETS:
+        kind, _, rest = key.partition(".")
+        if kind in ("first", "last"):
+            question, method = rest.split(".")
+            out[key] = float(q[kind].get(question, {}).get(method, 0))
+        elif kind == "worst2":
+            question, method = rest.split(".")
+            counts = q["counts"].get(question, {}).get(method, [])
+            out[key] = float(sum(counts[-2:])) if counts else math.nan
+        elif kind == "top2":
+            first = q["first"].get("quick", {})
+            top = sorted(first, key=lambda m: -first[m])[:2]
+            out[key] = float(len({"C", "R3"} - set(top)))
+        else:
+            out[key] = float(q["tlx_p"])
+    return out
+
+
+def questionnaire_loss(achieved: Mapping[str, float]) -> dict[str, float]:
+    """One term ≥ 0 per questionnaire target (see :data:`QUESTIONNAIRE_TARGETS`)."""
+    terms = {}
+    for key, _text, paper, tol in QUESTIONNAIRE_TARGETS:
+        x = achieved.get(key, math.nan)
+        if not math.isfinite(x):
+            term = 4.0
+        elif key == "tlx_p":
+            term = 0.0 if x >= paper else math.log10(paper / max(x, 1e-12)) ** 2
+        else:
+            term = ((x - paper) / tol) ** 2
+        terms[key] = min(term, 16.0)
+    return terms
+
+
+def simulated_answers(
+    experiences: pd.DataFrame, seed: int, model: Any
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every subject's TLX and rankings for one study's experiences (one row per
+    trial), each subject with its own generator ``default_rng([seed, 0x7A1, s])``."""
+    from vsrc.study.simquest import RANKING_COLUMNS, TLX_COLUMNS, answer_questionnaires
+
+    tlx_rows: list[dict] = []
+    ranking_rows: list[dict] = []
+    for subject, rows in experiences.groupby("subject", sort=True):
+        rng = np.random.default_rng([int(seed), 0x7A1, int(subject)])
+        tlx, ranks = answer_questionnaires(int(subject), rows, rng, model)
+        tlx_rows += tlx
+        ranking_rows += ranks
+    return (pd.DataFrame(tlx_rows, columns=list(TLX_COLUMNS)),
+            pd.DataFrame(ranking_rows, columns=list(RANKING_COLUMNS)))  # fmt: skip
+
+
+def calibrate_questionnaires(
+    experiences: Mapping[int, pd.DataFrame], *, budget: int = 400, sampler_seed: int = 0
+) -> tuple[dict[str, float], float, dict[str, float]]:
+    """Fit :class:`~vsrc.study.simquest.QuestionnaireModel` to the paper's TLX and
+    ranking results, given what the subjects experienced (per seed: one row per trial).
+
+    Cheap (no flying): every candidate answers for the same experiences with the same
+    generators (common random numbers), by Optuna's TPE. Returns the fitted
+    parameters, the loss and its terms (mean over seeds).
+    """
+    import optuna
+
+    from vsrc.study.simquest import QUESTIONNAIRE_SPACE, QuestionnaireModel
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        direction="minimize",
+        sampler=optuna.samplers.TPESampler(seed=sampler_seed, multivariate=True),
+    )
+
+    def terms_of(params: Mapping[str, float]) -> dict[str, float]:
+        model = QuestionnaireModel(**params)
+        per_seed = [
+            questionnaire_loss(questionnaire_achieved(*simulated_answers(e, seed, model)))
+            for seed, e in experiences.items()
+        ]
+        return {k: float(np.mean([t[k] for t in per_seed])) for k in per_seed[0]}
+
+    defaults = QuestionnaireModel()
+    study.enqueue_trial({k: getattr(defaults, k) for k in QUESTIONNAIRE_SPACE})
+    for _ in range(budget):
+        trial = study.ask()
+        params = {k: trial.suggest_float(k, lo, hi) for k, (lo, hi) in QUESTIONNAIRE_SPACE.items()}
+        study.tell(trial, float(sum(terms_of(params).values())))
+    best = dict(study.best_params)
+    return best, float(study.best_value), terms_of(best)
