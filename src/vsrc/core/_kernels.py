@@ -599,7 +599,8 @@ _NO_BOX = np.zeros((0, 4))
 def evaluate_scan(out, inp, scan, hold):
     """:func:`evaluate_packed` without a map: four arguments (each array argument costs
     about 60 ns to pass from Python), no candidate buffer (it holds map points only).
-    ``inp``'s grid slots are not read."""
+    ``inp``'s grid slots are not read. Returns whether a scan point was bad
+    (``out[BAD_ROW] >= 0``), so the caller need not read it back."""
     need = _evaluate(out, int(inp[IN_CODE]), inp[IN_STICK], inp[IN_STICK + 1], inp[IN_POS],
                      inp[IN_POS + 1], inp[IN_VEL], inp[IN_VEL + 1], inp[IN_PARAMS],
                      inp[IN_PARAMS + 1], inp[IN_PARAMS + 2], inp[IN_PARAMS + 3],
@@ -607,6 +608,7 @@ def evaluate_scan(out, inp, scan, hold):
                      _NO_PTS, _NO_INT, _NO_START, _NO_BOX, 0.0, 0.0, 1.0, 0, 0,
                      inp.view(np.int64)[:0], inp[IN_WORK:])  # fmt: skip
     inp[IN_NEED] = need
+    return out[BAD_ROW] >= 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")

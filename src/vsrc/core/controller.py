@@ -9,6 +9,7 @@ import numpy as np
 from vsrc.core import _kernels as K
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.law import (
+    _NOT_BUILT,
     _PACK_STATE,
     METHODS,
     Command,
@@ -178,11 +179,12 @@ class RateController:
         self._cand = np.empty(1, dtype=np.int64)
         self._hold = np.empty((0, 2))
         self._hold_view = self._hold[:0]  # the held scan: a view of _hold (the last length)
+        self._hold_n = 0  # its length
         ix = self._index
         self._map = (ix.points, ix.ids, ix.start, ix.box) if len(ix) else None
         self._entry = _packed_entry()
         self._entry_scan = _scan_entry()
-        self._out_ok: np.ndarray | None = self._out  # the last ``out`` found usable
+        self._out_ok: np.ndarray = self._out  # the last ``out`` found usable
         self.detail = ""
         self.reset()
 
@@ -265,8 +267,14 @@ class RateController:
             The command and diagnostics. On bad input the velocity is zero, the
             status :attr:`Status.INVALID_INPUT` and ``detail`` says what was wrong.
         """
-        status = self._step(self._out, stick, position, velocity, obstacles, t, scan_time, override)
-        return Command.from_kernel(self._out, status, self.detail)
+        out = self._out
+        status = self._step(out, stick, position, velocity, obstacles, t, scan_time, override)
+        cmd = _new_command(Command)  # Command.from_kernel, inline
+        cmd._v = out.tolist()
+        cmd._velocity = cmd._x_axis = cmd._y_axis = cmd._q = _NOT_BUILT
+        cmd.status = status
+        cmd.detail = self.detail
+        return cmd
 
     def step_into(
         self,
@@ -327,25 +335,91 @@ class RateController:
         return self._step(out, stick, position, velocity, obstacles, t, scan_time, override)
 
     def _step(self, out, stick, position, velocity, obstacles, t, scan_time, override) -> Status:
-        """:meth:`step_into` with positional arguments (the one implementation)."""
+        """:meth:`step_into` with positional arguments (the one implementation).
+
+        The common case (three tuples of floats, a float or no ``t``, a float64 C scan
+        or none, no rate limit, no stale-data check) runs inline, without a Python
+        call besides the compiled law's; every other case takes the same checks
+        through the helpers. Both paths apply the same rules in the same order.
+        """
         self.detail = ""
         try:
-            stick, position, velocity = _vectors(stick, position, velocity)
-            if type(override) is not bool and not isinstance(override, np.bool_):
+            # The vectors: three tuples of finite floats, checked in one expression
+            # (x - x is 0.0 for a finite x, NaN for inf or NaN); else as_vector.
+            if (
+                type(stick) is tuple
+                and type(position) is tuple
+                and type(velocity) is tuple
+                and len(stick) == 2
+                and len(position) == 2
+                and len(velocity) == 2
+            ):
+                a, b = stick
+                c, d = position
+                e, f = velocity
+                if not (
+                    type(a) is type(b) is type(c) is type(d) is type(e) is type(f) is float
+                    and (a - a) + (b - b) + (c - c) + (d - d) + (e - e) + (f - f) == 0.0
+                ):
+                    stick, position, velocity = _vectors(stick, position, velocity)
+                    (a, b), (c, d), (e, f) = stick, position, velocity
+            else:
+                stick, position, velocity = _vectors(stick, position, velocity)
+                (a, b), (c, d), (e, f) = stick, position, velocity
+            if override is not False and override is not True and type(override) is not _NP_BOOL:
                 raise ValueError(f"override must be a bool, got {override!r}")
-            elapsed = self._advance_clock(t)
+            # The clock (_advance_clock, inline for t None or a float).
+            now = self._now
+            if t is None:
+                elapsed = self.dt
+                self._now = 0.0 if now is None else now + elapsed
+            elif type(t) is float and t - t == 0.0 and now is not None and t >= now:
+                elapsed = t - now
+                self._now = t
+            else:
+                elapsed = self._advance_clock(t)
             if obstacles is not None:
-                self._take_scan(obstacles, scan_time)
+                if (
+                    scan_time is None
+                    and type(obstacles) is _NDARRAY
+                    and obstacles.dtype is _F8
+                    and len(shape := obstacles.shape) == 2
+                    and shape[1] == 2
+                    and obstacles.flags.carray
+                ):  # _take_scan's fast path, inline (the kernel copies the scan)
+                    n = shape[0]
+                    if n != self._hold_n:
+                        self._hold_to(n)
+                    self._scan = self._hold_view
+                    self._pending = obstacles
+                    self._scan_time = self._now
+                else:
+                    self._take_scan(obstacles, scan_time)
             elif scan_time is not None:
                 _check_scan_time(scan_time, self._now)
             if override:
                 self._run(out, K.H_CODE, stick, position, velocity)
-                return Status.OVERRIDE if out[K.BAD_ROW] < 0 else self._bad_scan(out)
+                return Status.OVERRIDE if out[_BAD_ROW] < 0 else self._bad_scan(out)
             if self.max_data_age is not None and (
                 self._scan_time is None or self._clock() - self._scan_time > self.max_data_age
             ):
                 self._settle()
                 return self._fail_safe(out, Status.STALE_DATA)
+            if self._map is None and (out is self._out_ok):  # _run, inline: no map
+                if not (e * e + f * f < _INF):  # also NaN
+                    raise ValueError(f"velocity is too large to square, got [{e}, {f}]")
+                _PACK_STATE(self._inp_mv, 0, self._code, a, b, c, d, e, f)
+                pending = self._pending
+                if pending is None:
+                    bad = self._entry_scan(out, self._inp, self._scan, _NO_HOLD)
+                else:
+                    bad = self._entry_scan(out, self._inp, pending, self._scan)
+                    self._pending = None  # copied
+                if not bad:
+                    if self.scale_rate is not None:
+                        self._limit(out, stick, self.scale_rate * elapsed)
+                    return _OK
+                return self._bad_scan(out)
             self._run(out, self._code, stick, position, velocity)
         except ValueError as exc:
             self._settle()
@@ -353,11 +427,11 @@ class RateController:
         except Exception as exc:  # a safety filter must not crash the loop
             self._settle()
             return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
-        if out[K.BAD_ROW] >= 0:
+        if out[_BAD_ROW] >= 0:
             return self._bad_scan(out)
         if self.scale_rate is not None:
             self._limit(out, stick, self.scale_rate * elapsed)
-        return Status.OK
+        return _OK
 
     def _run(self, out: np.ndarray, code: int, stick, position, velocity) -> None:
         """Call the compiled law (``evaluate_packed``) on validated inputs, into ``out``.
@@ -452,16 +526,20 @@ class RateController:
             and obstacles.flags.behaved
         ):  # the type the kernel's entry was compiled for (law.kernel_ok)
             n = obstacles.shape[0]
-            view = self._hold_view
-            if view.shape[0] != n:
-                if n > self._hold.shape[0]:
-                    self._hold = np.empty((n + n // 4, 2))
-                view = self._hold_view = self._hold[:n]
-            self._scan = view
+            if n != self._hold_n:
+                self._hold_to(n)
+            self._scan = self._hold_view
             self._pending = obstacles
         else:
             self._scan = np.array(as_points(obstacles, "scan"), dtype=np.float64, order="C")
         self._scan_time = stamp
+
+    def _hold_to(self, n: int) -> None:
+        """Make the held scan's view ``n`` rows long (growing its buffer if need be)."""
+        if n > self._hold.shape[0]:
+            self._hold = np.empty((n + n // 4, 2))
+        self._hold_view = self._hold[:n]
+        self._hold_n = n
 
     def _bad_scan(self, out: np.ndarray) -> Status:
         row = int(out[K.BAD_ROW]) - len(self._index)
@@ -501,6 +579,12 @@ class RateController:
 
 
 _F8 = np.dtype(np.float64)
+_NP_BOOL = np.bool_
+_new_command = object.__new__
+_NDARRAY = np.ndarray
+_OK = Status.OK
+_BAD_ROW = K.BAD_ROW
+_INF = math.inf
 _NO_SCAN = np.empty((0, 2))  # held when there is no scan (writeable: the kernel's type)
 _NO_HOLD = np.empty((0, 2))
 

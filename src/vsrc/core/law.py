@@ -6,7 +6,7 @@ import functools
 import math
 import struct
 import threading
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +39,21 @@ _DEFAULT_PARAMS = Params()
 _NO_MAP = GridIndex.empty()
 
 
-@dataclass(slots=True, eq=False)
+_NOT_BUILT = object()  # a Command's array not yet built from its values
+
+
+def _scalar(index: int, doc: str) -> property:
+    """A float attribute of :class:`Command` kept in its value list at ``index``."""
+
+    def get(self) -> float:
+        return self._v[index]
+
+    def set(self, value) -> None:
+        self._v[index] = value
+
+    return property(get, set, doc=doc)
+
+
 class Command:
     """One tick's commanded velocity and the diagnostics behind it.
 
@@ -72,20 +86,116 @@ class Command:
     detail : str
         What was wrong, for a status other than ``OK`` and ``OVERRIDE`` (``""``
         otherwise), e.g. ``"position must be finite, got [nan, 0.0]"``.
+
+    Notes
+    -----
+    Built from the kernel's output vector as one list of floats; the arrays
+    (``velocity``, ``x_axis``, ``y_axis``, ``riskiest_point``) are made from it the
+    first time they are read and then kept, so a command whose arrays are never
+    read costs no array (:meth:`RateController.step` builds one every tick). Every
+    attribute may be set, as on the dataclass this was; two commands are equal only
+    if they are the same object.
     """
 
-    velocity: np.ndarray
-    scale_x: float
-    scale_y: float
-    risk: float
-    risk_x: float
-    risk_y: float
-    x_axis: np.ndarray
-    y_axis: np.ndarray
-    riskiest_point: np.ndarray | None
-    status: Status = Status.OK
-    limit: float = 1.0
-    detail: str = ""
+    __slots__ = ("_v", "_velocity", "_x_axis", "_y_axis", "_q", "status", "detail")
+    _v: list[float]  # the kernel's output vector, as floats
+    _velocity: Any  # each array, or _NOT_BUILT until first read
+    _x_axis: Any
+    _y_axis: Any
+    _q: Any
+    status: Status
+    detail: str
+
+    def __init__(
+        self,
+        velocity,
+        scale_x: float,
+        scale_y: float,
+        risk: float,
+        risk_x: float,
+        risk_y: float,
+        x_axis,
+        y_axis,
+        riskiest_point,
+        status: Status = Status.OK,
+        limit: float = 1.0,
+        detail: str = "",
+    ) -> None:
+        v = [0.0] * K.N_OUT
+        self._v = v
+        self.velocity = velocity
+        self.x_axis = x_axis
+        self.y_axis = y_axis
+        self.riskiest_point = riskiest_point
+        self.scale_x, self.scale_y = scale_x, scale_y
+        self.risk, self.risk_x, self.risk_y = risk, risk_x, risk_y
+        self.limit = limit
+        self.status = status
+        self.detail = detail
+
+    @classmethod
+    def from_kernel(cls, out: np.ndarray, status: Status = Status.OK, detail: str = "") -> Command:
+        """Build from the kernel's output vector (copied: ``out`` may be reused)."""
+        cmd = _new(cls)
+        cmd._v = out.tolist()
+        cmd._velocity = cmd._x_axis = cmd._y_axis = cmd._q = _NOT_BUILT
+        cmd.status = status
+        cmd.detail = detail
+        return cmd
+
+    # The arrays: built from the values on first use, then kept (and settable).
+    @property
+    def velocity(self) -> np.ndarray:
+        a = self._velocity
+        if a is _NOT_BUILT:
+            a = self._velocity = np.array(self._v[K.VX : K.VY + 1])
+        return a
+
+    @velocity.setter
+    def velocity(self, value) -> None:
+        self._velocity = value
+
+    @property
+    def x_axis(self) -> np.ndarray:
+        a = self._x_axis
+        if a is _NOT_BUILT:
+            a = self._x_axis = np.array(self._v[K.XAX : K.XAX + 2])
+        return a
+
+    @x_axis.setter
+    def x_axis(self, value) -> None:
+        self._x_axis = value
+
+    @property
+    def y_axis(self) -> np.ndarray:
+        a = self._y_axis
+        if a is _NOT_BUILT:
+            a = self._y_axis = np.array(self._v[K.YAX : K.YAX + 2])
+        return a
+
+    @y_axis.setter
+    def y_axis(self, value) -> None:
+        self._y_axis = value
+
+    @property
+    def riskiest_point(self) -> np.ndarray | None:
+        a = self._q
+        if a is _NOT_BUILT:
+            v = self._v
+            a = self._q = np.array(v[K.QSTAR : K.QSTAR + 2]) if v[K.HAS_QSTAR] else None
+        return a
+
+    @riskiest_point.setter
+    def riskiest_point(self, value) -> None:
+        self._q = value
+
+    # The scalars: kept in the value list.
+    scale_x = _scalar(K.SCALE_X, "Scale along x̂, ``S_x / S_c`` [1].")
+    scale_y = _scalar(K.SCALE_Y, "Scale along ŷ, ``S_y / S_c`` [1].")
+    risk = _scalar(K.RISK, "Overall risk ``C_r`` [0, 1].")
+    risk_x = _scalar(K.RISK_X, "Risk the law used along x̂ [0, 1].")
+    risk_y = _scalar(K.RISK_Y, "Risk the law used along ŷ [0, 1].")
+    limit = _scalar(K.LIMIT, "Factor the rate limiter applied [0, 1].")
 
     @property
     def ok(self) -> bool:
@@ -97,28 +207,16 @@ class Command:
         """The status and its detail in one line: ``"invalid-input: stick must …"``."""
         return f"{self.status}: {self.detail}" if self.detail else str(self.status)
 
-    @classmethod
-    def from_kernel(cls, out: np.ndarray, status: Status = Status.OK, detail: str = "") -> Command:
-        """Build from the kernel's output vector (copied: ``out`` may be reused).
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{name}={getattr(self, name)!r}" for name in _COMMAND_FIELDS)
+        return f"Command({fields})"
 
-        One copy of ``out``; the vectors are disjoint slices of it (one allocation
-        instead of four)."""
-        c = out.copy()
-        v = c.tolist()
-        cmd = object.__new__(cls)  # every field set here: the dataclass __init__, faster
-        cmd.velocity = c[K.VX : K.VY + 1]
-        cmd.scale_x = v[K.SCALE_X]
-        cmd.scale_y = v[K.SCALE_Y]
-        cmd.risk = v[K.RISK]
-        cmd.risk_x = v[K.RISK_X]
-        cmd.risk_y = v[K.RISK_Y]
-        cmd.x_axis = c[K.XAX : K.XAX + 2]
-        cmd.y_axis = c[K.YAX : K.YAX + 2]
-        cmd.riskiest_point = c[K.QSTAR : K.QSTAR + 2] if v[K.HAS_QSTAR] else None
-        cmd.status = status
-        cmd.limit = v[K.LIMIT]
-        cmd.detail = detail
-        return cmd
+
+_COMMAND_FIELDS = (
+    "velocity", "scale_x", "scale_y", "risk", "risk_x", "risk_y", "x_axis", "y_axis",
+    "riskiest_point", "status", "limit", "detail",
+)  # fmt: skip
+_new = object.__new__
 
 
 def method_code(method: str) -> int:
