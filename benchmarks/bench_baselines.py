@@ -5,17 +5,23 @@ a 360-beam-like scan of random points around the robot (as ``bench_core``), and 
 hallway walls sampled at 1 cm near the robot. Every filter sees the same states;
 each figure is the best of several timing blocks of ``vsrc.core.baselines.step``
 (for the baselines) and ``vsrc.command`` (for R3). Nothing is asserted.
+
+A second table times each filter as a method of ``RateController`` (``step``, which
+returns a ``Command``, and ``step_into``), a new 1,080-point scan every call, beside
+R3's: the median of interleaved timing blocks (``--rounds``), so every method saw the
+same minutes of this shared machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import timeit
 from pathlib import Path
 
 import numpy as np
 
-from vsrc import command
+from vsrc import RateController, command
 from vsrc.core.baselines import BASELINES, step
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import load_world
@@ -41,9 +47,40 @@ def per_call(fn, repeats=5, number=2000) -> float:
     return min(timeit.repeat(fn, number=number, repeat=repeats)) / number * 1e6
 
 
+def controller_rows(cases: dict[str, tuple], rounds: int) -> list[str]:
+    """``RateController(method).step`` / ``step_into`` with a new scan every call, R3
+    and the five filters, medians of ``rounds`` interleaved blocks [µs/call]."""
+    from vsrc.core.law import N_OUT
+
+    stick, pos, vel, scan = cases["scan"]
+    out = np.empty(N_OUT)
+    fns = {}
+    for name in ("R3", *BASELINES):
+        ctl = RateController(name)
+        fns[name, "step"] = lambda c=ctl: c.step(stick, pos, vel, scan)
+        fns[name, "step_into"] = lambda c=ctl: c.step_into(out, stick, pos, vel, scan)
+    times: dict = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            times[k].append(per_call(fn, repeats=1, number=1000))
+    med = {k: statistics.median(v) for k, v in times.items()}
+    rows = [
+        "| method | `step` [µs] | `step_into` [µs] | `step` ÷ R3's |",
+        "|---|---:|---:|---:|",
+    ]
+    r3 = med["R3", "step"]
+    for name in ("R3", *BASELINES):
+        rows.append(
+            f"| {name} | {med[name, 'step']:.1f} | {med[name, 'step_into']:.1f} "
+            f"| {med[name, 'step'] / r3:.1f} |"
+        )
+    return rows
+
+
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, help="write the Markdown table here too")
+    ap.add_argument("--rounds", type=int, default=9, help="interleaved rounds (controller)")
     args = ap.parse_args(argv)
     cases = workloads()
     rows = ["| filter | scan [µs] | hallway [µs] | ÷ R3 (scan) | ÷ R3 (hallway) |",
@@ -56,6 +93,8 @@ def main(argv=None) -> str:
             f"| {name} | {t['scan']:.1f} | {t['hallway']:.1f} | {t['scan'] / r3['scan']:.1f} "
             f"| {t['hallway'] / r3['hallway']:.1f} |"
         )
+    rows += ["", "RateController, a new 1,080-point scan every call (medians):", ""]
+    rows += controller_rows(cases, args.rounds)
     table = "\n".join(rows) + "\n"
     print(table)
     if args.out:

@@ -777,3 +777,19 @@ def _evaluate(
     out[VX] = S_c * (sxl * Pxl * xx + syl * Pyl * yx)
     out[VY] = S_c * (sxl * Pxl * xy + syl * Pyl * yy)
     return need
+
+
+@njit(cache=True, error_model="numpy")
+def copy_finite(dst, src):
+    """Copy the (M, 2) points ``src`` into ``dst[:M]``; the first row with a non-finite
+    coordinate, or -1 (the copy a controller running a baseline filter holds: one pass
+    that copies and checks the scan)."""
+    bad = -1
+    for i in range(src.shape[0]):
+        x = src[i, 0]
+        y = src[i, 1]
+        dst[i, 0] = x
+        dst[i, 1] = y
+        if bad < 0 and not (x - x == 0.0 and y - y == 0.0):
+            bad = i
+    return bad

@@ -24,7 +24,15 @@ from vsrc.core.law import (
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 
-__all__ = ["CONTROLLER_METHODS", "DEFAULT_SCALE_RATE", "RateController", "Status"]
+__all__ = [
+    "BASELINE_METHODS",
+    "CONTROLLER_METHODS",
+    "DEFAULT_SCALE_RATE",
+    "LAW_METHODS",
+    "BaselineController",
+    "RateController",
+    "Status",
+]
 
 DEFAULT_SCALE_RATE: float = 0.25
 """Default rise limit of the rate-limited scale [1/s]: from 0 to full scale in 4 s.
@@ -43,8 +51,16 @@ LIMITED_METHODS: dict[str, str] = {"R1-RL": "R1", "R2-RL": "R2", "R3-RL": "R3"}
 limiter on the other risk laws, so a study can test it where the scale does jump (C and
 H have no risk scale to limit)."""
 
-CONTROLLER_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
-"""Every method a :class:`RateController` runs: the paper's five and R1-RL, R2-RL, R3-RL."""
+BASELINE_METHODS: tuple[str, ...] = ("PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF")
+"""The five baseline safety filters of :mod:`vsrc.core.baselines`, run behind the
+controller's API (see :class:`BaselineController`; ``docs/baselines.md``)."""
+
+LAW_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
+"""The rate-control laws: the paper's five and R1-RL, R2-RL, R3-RL (compiled loop)."""
+
+CONTROLLER_METHODS: tuple[str, ...] = (*LAW_METHODS, *BASELINE_METHODS)
+"""Every method a :class:`RateController` runs: the laws (:data:`LAW_METHODS`) and
+the baseline filters (:data:`BASELINE_METHODS`)."""
 
 
 class RateController:
@@ -52,9 +68,12 @@ class RateController:
 
     Parameters
     ----------
-    method : {"C", "H", "R1", "R2", "R3", "R1-RL", "R2-RL", "R3-RL"}
+    method : {"C", "H", "R1", "R2", "R3", "R1-RL", "R2-RL", "R3-RL", "PX4-CP", \
+"AP-AVOID", "NAV2-CM", "SERVO", "CBF"}
         The law (see :func:`vsrc.command`); ``"R3-RL"`` is R3 with the rate
         limiter at :data:`DEFAULT_SCALE_RATE` (likewise ``"R1-RL"``, ``"R2-RL"``).
+        A baseline filter's name (:data:`BASELINE_METHODS`) makes a
+        :class:`BaselineController`: the same API around that filter.
     params : Params, optional
         Law parameters; Table I defaults when omitted.
     obstacles : array_like, shape (N, 2), optional
@@ -69,6 +88,8 @@ class RateController:
         Oldest scan [s] the law may use (see Notes); None for no check.
     dt : float
         Time between steps [s] when :meth:`step` is not given ``t``.
+    baseline_params : optional
+        Only for a baseline method (see :class:`BaselineController`).
 
     Raises
     ------
@@ -140,6 +161,16 @@ class RateController:
     (<Status.INVALID_INPUT: 'invalid-input'>, 'position must be finite, got [nan, 0.0]')
     """
 
+    compiled_loop: bool = True
+    """Whether a compiled trial loop can run this controller's law from
+    :meth:`loop_arguments` (True for the laws; False for a :class:`BaselineController`)."""
+
+    def __new__(cls, method=None, *args, **kwargs):
+        # A baseline filter's name makes a BaselineController (same API, its own step).
+        if cls is RateController and isinstance(method, str) and method in BASELINE_METHODS:
+            cls = BaselineController
+        return object.__new__(cls)
+
     def __init__(
         self,
         method: str,
@@ -149,7 +180,13 @@ class RateController:
         scale_rate: float | None = None,
         max_data_age: float | None = None,
         dt: float = 0.01,
+        baseline_params=None,
     ):
+        if baseline_params is not None:
+            raise ValueError(
+                f"baseline_params is for the baseline methods ({', '.join(BASELINE_METHODS)}), "
+                f"not {method!r}"
+            )
         if isinstance(method, str) and method in LIMITED_METHODS:
             self._code = method_code(LIMITED_METHODS[method])
             scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
@@ -215,7 +252,9 @@ class RateController:
         its parameters as :func:`vsrc.core.law.kernel_params` gives them, the static
         map's grid (the last nine arguments of ``vsrc.core._kernels.evaluate``), and the
         stale-data and rate-limit settings. The controller's own state (clock, held
-        scan, limiter) is not included: such a loop keeps its own.
+        scan, limiter) is not included: such a loop keeps its own. Only for the laws
+        (:attr:`compiled_loop`); a :class:`BaselineController` raises
+        ``NotImplementedError``.
         """
         return (
             self._code,
@@ -576,6 +615,239 @@ class RateController:
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+class BaselineController(RateController):
+    """A baseline safety filter of :mod:`vsrc.core.baselines` behind the controller's API.
+
+    Made by ``RateController(name, ...)`` for a name of :data:`BASELINE_METHODS`
+    (``isinstance(ctl, RateController)`` holds), or directly. Everything but the law
+    is as for the laws: a static map (``obstacles``) and/or a live scan per step, the
+    held scan copied when it is taken, the monotonic clock, the stale-data stop
+    (``max_data_age``), the override, ``status``/``detail``, :meth:`step` and
+    :meth:`step_into`; it never raises in a step.
+
+    Parameters
+    ----------
+    method : {"PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF"}
+        The filter.
+    params : Params or the filter's parameter class, optional
+        A :class:`~vsrc.core.params.Params` (default ``Params()``) is kept as
+        :attr:`params`, for callers that check a controller's parameters (the
+        simulator, the study); the filter does not read it. The filter's own
+        parameters are ``baseline_params`` — or, for short, ``params`` itself when it
+        is an instance of the filter's class (``PARAMS[method]``; :attr:`params` is
+        then ``Params()``). Defaults: ``PARAMS[method]()``, sized to the paper's robot.
+    obstacles, max_data_age, dt
+        As for :class:`RateController`.
+    scale_rate : None
+        The rate limiter is for the risk laws; a value raises ``ValueError``.
+    baseline_params : PX4Params, APParams, Nav2Params, ServoParams or CBFParams, optional
+        The filter's parameters (``vsrc.core.baselines.PARAMS[method]``).
+
+    Notes
+    -----
+    *Points.* Each step the filter sees the static map (in the order given)
+    followed by the held scan: the command equals
+    ``vsrc.core.baselines.step(method, stick, position, velocity,
+    concatenate([map, scan]), baseline_params)``. The filters read every point each
+    step (no grid), so a large map costs in proportion. A scan with a non-finite point
+    is refused (status ``INVALID_INPUT``, zero command, the held scan dropped), as
+    for the laws; the filters alone would skip such points.
+
+    *Override* passes the operator's command ``V_H = S_c·stick`` (the filter's
+    ``S_c``, the stick clipped to [-1, 1]) with status ``OVERRIDE``.
+
+    *Output* (:meth:`step_into`, :data:`vsrc.core.law.OUT`): ``VX``, ``VY`` the
+    filter's command; ``SCALE_X`` = ``SCALE_Y`` = ``Diagnostics.scale`` (``|cmd| /
+    |V_H|`` in [0, 1], 1 when ``V_H`` is 0); ``RISK`` = ``RISK_X`` = ``RISK_Y`` =
+    ``1 − scale``, the share of the operator's speed the filter removed (not a risk
+    in the paper's sense: the filters have none); the local frame the world axes;
+    no riskiest point (``HAS_RISKIEST_POINT`` 0, NaN); ``LIMIT`` 1. On a failure the
+    fail-safe vector, as for the laws. :meth:`diagnostics` gives the filter's own
+    :class:`~vsrc.core.baselines.Diagnostics` of the last tick it ran.
+
+    *Compiled loop*: none. :attr:`compiled_loop` is False and :meth:`loop_arguments`
+    raises ``NotImplementedError``; the simulator flies it through :meth:`step_into`
+    (its Python path: ``vsrc.sim.trial`` compiles only a plain ``RateController``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from vsrc import RateController
+    >>> wall = [(1.0, y / 100) for y in range(-300, 301)]
+    >>> ctl = RateController("PX4-CP", obstacles=wall)
+    >>> cmd = ctl.step((1.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    >>> cmd.status, round(float(cmd.velocity[0]), 6)  # 0.95·(1 − CP_DIST)
+    (<Status.OK: 'ok'>, 0.665)
+    >>> ctl.diagnostics().reason
+    'braking'
+    """
+
+    compiled_loop = False
+
+    def __init__(
+        self,
+        method: str,
+        params=None,
+        obstacles=None,
+        *,
+        scale_rate: float | None = None,
+        max_data_age: float | None = None,
+        dt: float = 0.01,
+        baseline_params=None,
+    ):
+        from vsrc.core.baselines import FILTERS, PARAMS
+
+        if not isinstance(method, str) or method not in BASELINE_METHODS:
+            raise ValueError(f"method must be one of {', '.join(BASELINE_METHODS)}, got {method!r}")
+        kind = PARAMS[method]
+        if isinstance(params, kind):
+            if baseline_params is not None:
+                raise ValueError(f"{method}: give its {kind.__name__} once, not twice")
+            params, baseline_params = None, params
+        self.method = method
+        self.params = Params() if params is None else params
+        if not isinstance(self.params, Params):
+            raise ValueError(
+                f"params must be a vsrc.Params or a {kind.__name__}, "
+                f"got {type(self.params).__name__}"
+            )
+        if baseline_params is not None and not isinstance(baseline_params, kind):
+            raise ValueError(
+                f"baseline_params must be a {kind.__name__} for {method}, "
+                f"got {type(baseline_params).__name__}"
+            )
+        if scale_rate is not None:
+            raise ValueError(
+                f"scale_rate: the rate limiter is for the risk laws, not {method}; "
+                f"got {scale_rate!r}"
+            )
+        self.scale_rate = None
+        self.max_data_age = _optional_number("max_data_age", max_data_age, "s")
+        if dt is None or _optional_number("dt", dt, "s") == 0.0:
+            raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
+        self.dt = float(dt)
+        self._filter = FILTERS[method](baseline_params)  # its own scratch buffers
+        self.baseline_params = self._filter.params
+        self._s_c = float(self.baseline_params.S_c)
+        points = np.ascontiguousarray(_map_points(obstacles), dtype=np.float64)
+        self._n_map = points.shape[0]
+        self._pts = points.copy()  # the map, then room for the held scan
+        self._view = self._pts[: self._n_map]  # what the filter reads: map + held scan
+        self._out = np.empty(K.N_OUT)
+        self._ran = False
+        self.detail = ""
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the held scan and the clock (a new flight); see :meth:`RateController.reset`."""
+        self._scan_time: float | None = None
+        self._now: float | None = None
+        self._hold_rows(0)
+
+    @property
+    def n_map_points(self) -> int:
+        """Number of points in the static map."""
+        return self._n_map
+
+    def loop_arguments(self) -> tuple:
+        """Not available: a baseline filter has no compiled trial loop."""
+        raise NotImplementedError(
+            f"{self.method} is a baseline filter: it has no compiled loop "
+            "(compiled_loop is False); step it with step_into (the simulator's Python path)"
+        )
+
+    def diagnostics(self):
+        """The filter's :class:`~vsrc.core.baselines.Diagnostics` of the last step it
+        ran (None before the first); not updated by a refused, stale or override step."""
+        return self._filter.diagnostics() if self._ran else None
+
+    def _hold_rows(self, m: int) -> None:
+        """Make the filter's view the map plus the first ``m`` held scan rows."""
+        n = self._n_map + m
+        if self._view.shape[0] != n:
+            self._view = self._pts[:n]
+
+    def _take_scan(self, obstacles, scan_time) -> None:
+        """Copy a new scan behind the map, checking it (refused: the held scan dropped)."""
+        self._hold_rows(0)  # a refused scan leaves nothing behind to reuse
+        self._scan_time = None
+        stamp = self._now if scan_time is None else _check_scan_time(scan_time, self._now)
+        if not (
+            type(obstacles) is _NDARRAY
+            and obstacles.dtype is _F8
+            and obstacles.ndim == 2
+            and obstacles.shape[1] == 2
+        ):
+            obstacles = np.asarray(as_points(obstacles, "scan"), dtype=np.float64)
+        m = obstacles.shape[0]
+        n = self._n_map + m
+        if n > self._pts.shape[0]:
+            grown = np.empty((n + m // 4, 2))
+            grown[: self._n_map] = self._pts[: self._n_map]
+            self._pts = grown
+        bad = K.copy_finite(self._pts[self._n_map : n], obstacles)
+        if bad >= 0:
+            raise ValueError(f"scan must be finite, got a bad point at row {bad}")
+        self._view = self._pts[:n]
+        self._scan_time = stamp
+
+    def _step(self, out, stick, position, velocity, obstacles, t, scan_time, override) -> Status:
+        self.detail = ""
+        try:
+            (sx, sy), (px, py), (vx, vy) = _vectors(stick, position, velocity)
+            if override is not False and override is not True and type(override) is not _NP_BOOL:
+                raise ValueError(f"override must be a bool, got {override!r}")
+            self._advance_clock(t)
+            if obstacles is not None:
+                self._take_scan(obstacles, scan_time)
+            elif scan_time is not None:
+                _check_scan_time(scan_time, self._now)
+            sx = min(max(sx, -1.0), 1.0)
+            sy = min(max(sy, -1.0), 1.0)
+            if override:
+                _baseline_out(out, self._s_c * sx, self._s_c * sy, 1.0)
+                return Status.OVERRIDE
+            if self.max_data_age is not None and (
+                self._scan_time is None or self._clock() - self._scan_time > self.max_data_age
+            ):
+                return self._fail_safe(out, Status.STALE_DATA)
+            if not (vx * vx + vy * vy < _INF):
+                raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
+            cx, cy, scale = self._filter.run(sx, sy, px, py, vx, vy, self._view)
+            self._ran = True
+            if not (cx - cx == 0.0 and cy - cy == 0.0 and 0.0 <= scale <= 1.0):
+                raise RuntimeError(f"{self.method} returned a non-finite command [{cx}, {cy}]")
+            _baseline_out(out, cx, cy, scale)
+        except ValueError as exc:
+            return self._fail_safe(out, Status.INVALID_INPUT, str(exc))
+        except Exception as exc:  # a safety filter must not crash the loop
+            return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
+        return _OK
+
+    def __repr__(self) -> str:
+        return (
+            f"RateController({self.method!r}, {self.baseline_params!r}, "
+            f"map of {self._n_map} points)"
+        )
+
+
+_BASELINE_OUT = np.zeros(K.N_OUT)
+_BASELINE_OUT[K.XAX] = 1.0
+_BASELINE_OUT[K.YAX + 1] = 1.0
+_BASELINE_OUT[K.QSTAR : K.QSTAR + 2] = np.nan
+_BASELINE_OUT[K.BAD_ROW] = -1.0
+_BASELINE_OUT[K.LIMIT] = 1.0
+
+
+def _baseline_out(out: np.ndarray, cx: float, cy: float, scale: float) -> None:
+    """Fill a kernel output vector for a baseline's command (BaselineController notes)."""
+    out[:] = _BASELINE_OUT
+    out[K.VX] = cx
+    out[K.VY] = cy
+    out[K.SCALE_X] = out[K.SCALE_Y] = scale
+    out[K.RISK] = out[K.RISK_X] = out[K.RISK_Y] = 1.0 - scale
 
 
 _F8 = np.dtype(np.float64)

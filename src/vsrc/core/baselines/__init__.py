@@ -24,8 +24,13 @@ CBF        braking-distance CBF QP (DAQP)               :mod:`.cbf`
 
 They never raise on finite input; non-finite obstacle points are skipped (not
 seen); a non-finite stick, position or velocity raises ``ValueError`` (the
-controller filters those). They reuse module-level scratch buffers, so call them
-from one thread at a time (processes are fine). See ``docs/baselines.md``.
+controller filters those). No module keeps mutable state: each filter is also a
+class, :data:`FILTERS` ``[name](params)``, whose instance holds its own scratch
+buffers (``run`` one tick on checked inputs, ``diagnostics`` of the last); ``step``
+makes a new one per call, and a :class:`~vsrc.core.controller.RateController`
+running a baseline keeps one. So they may be called from any number of threads.
+Through ``RateController(name, ...)`` they run behind the laws' API (static map or
+live scan, stale-data stop, override, status); see ``docs/baselines.md``.
 
 Examples
 --------
@@ -52,6 +57,7 @@ from vsrc.core.baselines.servo import ServoParams
 
 __all__ = [
     "BASELINES",
+    "FILTERS",
     "PARAMS",
     "APParams",
     "CBFParams",
@@ -70,6 +76,18 @@ BASELINES: dict[str, Callable[..., tuple[Any, Diagnostics]]] = {
     "CBF": cbf.step,
 }
 """Filter name -> its ``step(stick, position, velocity, points, params=None)``."""
+
+FILTERS = {
+    "PX4-CP": px4.Filter,
+    "AP-AVOID": ardupilot.Filter,
+    "NAV2-CM": nav2.Filter,
+    "SERVO": servo.Filter,
+    "CBF": cbf.Filter,
+}
+"""Filter name -> its class: ``FILTERS[name](params)`` holds one instance's state;
+``.run(sx, sy, px, py, vx, vy, points)`` on checked inputs (stick clipped, floats, a
+float64 (N, 2) array) returns ``(cmd_x, cmd_y, scale)``, ``.diagnostics()`` the last
+tick's :class:`Diagnostics`."""
 
 PARAMS = {
     "PX4-CP": PX4Params,

@@ -88,7 +88,7 @@ from vsrc.core.baselines._common import (
     speed_scale,
 )
 
-__all__ = ["APParams", "step"]
+__all__ = ["APParams", "Filter", "step"]
 
 FLT_EPSILON = 1.1920928955078125e-07
 NS = 8  # PROXIMITY_NUM_SECTORS
@@ -535,22 +535,98 @@ def kernel(
 
 
 _DEFAULT = APParams()
-_BUF: dict[str, tuple] = {}
 
 
-def _buffers():
-    b = _BUF.get("b")
-    if b is None:
-        b = (
-            np.empty(_N_OUT),
-            np.zeros((NS, 3)),
-            np.empty(NS),
-            np.zeros(NS, dtype=np.bool_),
-            np.empty((NS, 2)),
-            np.zeros((4, 2)),
+class Filter:
+    """ArduPilot simple avoidance as an object: its parameters and its own scratch
+    buffers (sectors, boundary, obstacles, quadrants, the kernel's output), so that
+    instances (one per :class:`~vsrc.core.controller.RateController`) share no
+    mutable state.
+
+    :meth:`run` computes one tick on validated inputs; :meth:`diagnostics` describes
+    the last one. :func:`step` is a new ``Filter`` per call.
+    """
+
+    __slots__ = ("params", "out", "obs", "dist", "valid", "bnd", "quads", "_vh")
+
+    def __init__(self, params: APParams | None = None):
+        p = _DEFAULT if params is None else params
+        if not isinstance(p, APParams):
+            raise ValueError(f"params must be an APParams, got {type(p).__name__}")
+        self.params = p
+        self.out = np.empty(_N_OUT)
+        self.obs = np.zeros((NS, 3))
+        self.dist = np.empty(NS)
+        self.valid = np.zeros(NS, dtype=np.bool_)
+        self.bnd = np.empty((NS, 2))
+        self.quads = np.zeros((4, 2))
+        self._vh = (0.0, 0.0)
+
+    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+        """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``. ``vx, vy`` unused."""
+        p = self.params
+        out = self.out
+        vhx, vhy = p.S_c * sx, p.S_c * sy
+        self._vh = (vhx, vhy)
+        kernel(
+            out,
+            self.obs,
+            self.dist,
+            self.valid,
+            self.bnd,
+            self.quads,
+            vhx,
+            vhy,
+            px,
+            py,
+            q,
+            p.AVOID_MARGIN,
+            p.AVOID_BEHAVE,
+            p.AVOID_BACKUP_SPD,
+            p.AVOID_BACKUP_DZ,
+            p.PSC_POSXY_P,
+            p.accel,
+            p.AC_AVOID_ACCEL_CMSS_MAX,
+            p.dt,
+            p.PROXIMITY_BOUNDARY_DIST_MIN,
+            p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
+            p.sensor_min_distance,
+            p.sensor_max_distance,
         )
-        _BUF["b"] = b
-    return b
+        cx, cy = float(out[_VX]), float(out[_VY])
+        return cx, cy, speed_scale(cx, cy, vhx, vhy)
+
+    def diagnostics(self) -> Diagnostics:
+        """The :class:`Diagnostics` of the last :meth:`run`."""
+        p, out, obs = self.params, self.out, self.obs
+        vhx, vhy = self._vh
+        lim = int(out[_LIM])
+        if lim >= 0:
+            ox, oy = float(obs[lim, 0]), float(obs[lim, 1])
+            n = math.hypot(ox, oy)
+            ldir = (ox / n, oy / n)
+            ldist = float(out[_LIMD])
+        else:
+            ldir, ldist = (0.0, 0.0), math.inf
+        backing = bool(out[_BACKING])
+        changed = lim >= 0
+        reason = "backing-up" if backing else ("slide" if p.AVOID_BEHAVE == 0 else "stop")
+        if not changed and not backing:
+            reason = "free"
+        return Diagnostics(
+            scale=speed_scale(float(out[_VX]), float(out[_VY]), vhx, vhy),
+            limiting_distance=ldist,
+            limiting_direction=ldir,
+            reason=reason,
+            extra={
+                "obstacle": lim,
+                "backup_velocity": (float(out[_BX]), float(out[_BY])),
+                "obstacles_m": obs[:, :2].copy() * 0.01,
+                "obstacle_valid": obs[:, 2].astype(bool),
+                "sector_distances": self.dist.copy(),
+            },
+        )
 
 
 def step(stick, position, velocity, points, params: APParams | None = None):
@@ -569,62 +645,6 @@ def step(stick, position, velocity, points, params: APParams | None = None):
     >>> round(float(cmd[0]), 6), abs(round(float(cmd[1]), 6)), diag.reason
     (0.62388, 0.0, 'slide')
     """
-    p = _DEFAULT if params is None else params
-    if not isinstance(p, APParams):
-        raise ValueError(f"params must be an APParams, got {type(p).__name__}")
-    sx, sy, px, py, _vx, _vy, q = prepare(stick, position, velocity, points)
-    out, obs, dist, valid, bnd, quads = _buffers()
-    vhx, vhy = p.S_c * sx, p.S_c * sy
-    kernel(
-        out,
-        obs,
-        dist,
-        valid,
-        bnd,
-        quads,
-        vhx,
-        vhy,
-        px,
-        py,
-        q,
-        p.AVOID_MARGIN,
-        p.AVOID_BEHAVE,
-        p.AVOID_BACKUP_SPD,
-        p.AVOID_BACKUP_DZ,
-        p.PSC_POSXY_P,
-        p.accel,
-        p.AC_AVOID_ACCEL_CMSS_MAX,
-        p.dt,
-        p.PROXIMITY_BOUNDARY_DIST_MIN,
-        p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
-        p.sensor_min_distance,
-        p.sensor_max_distance,
-    )
-    cmd = np.array([out[_VX], out[_VY]])
-    lim = int(out[_LIM])
-    if lim >= 0:
-        ox, oy = float(obs[lim, 0]), float(obs[lim, 1])
-        n = math.hypot(ox, oy)
-        ldir = (ox / n, oy / n)
-        ldist = float(out[_LIMD])
-    else:
-        ldir, ldist = (0.0, 0.0), math.inf
-    backing = bool(out[_BACKING])
-    changed = lim >= 0
-    reason = "backing-up" if backing else ("slide" if p.AVOID_BEHAVE == 0 else "stop")
-    if not changed and not backing:
-        reason = "free"
-    diag = Diagnostics(
-        scale=speed_scale(cmd[0], cmd[1], vhx, vhy),
-        limiting_distance=ldist,
-        limiting_direction=ldir,
-        reason=reason,
-        extra={
-            "obstacle": lim,
-            "backup_velocity": (float(out[_BX]), float(out[_BY])),
-            "obstacles_m": obs[:, :2].copy() * 0.01,
-            "obstacle_valid": obs[:, 2].astype(bool),
-            "sector_distances": dist.copy(),
-        },
-    )
-    return cmd, diag
+    f = Filter(params)
+    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    return np.array([cx, cy]), f.diagnostics()

@@ -75,6 +75,7 @@ primal feasibility tolerance is 1e-6, the bound we state).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -91,7 +92,7 @@ from vsrc.core.baselines._common import (
     speed_scale,
 )
 
-__all__ = ["CBFParams", "constraints", "step"]
+__all__ = ["CBFParams", "Filter", "constraints", "step"]
 
 SOLVER_TOL = 1e-6
 """Agreement with the exact QP solution we promise [m/s] (DAQP's primal tolerance)."""
@@ -229,28 +230,123 @@ def build(G, h, ids, dmin, b, px, py, vx, vy, pts, bcos, bsin, R, a_b, tau, delt
 
 
 _DEFAULT = CBFParams()
-_BUFS: dict = {}
 
 
-def _buffers(S):
-    got = _BUFS.get(S)
-    if got is None:
-        w = 360.0 / S
-        got = (
-            *boundary_vectors([j * w for j in range(1, S // 4)]),
-            np.empty(S),
-            np.empty(S),
-            np.empty((2 * S, 2)),
-            np.empty(2 * S),
-            np.empty(2 * S, dtype=np.int64),
-            np.full(2 * S, -1e30),
-            np.zeros(2 * S, dtype=np.intc),
-        )
-        _BUFS[S] = got
-    return got
+@functools.lru_cache(maxsize=16)
+def _boundaries(S: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors of the sector edges inside the first quadrant (read, never written)."""
+    w = 360.0 / S
+    return boundary_vectors([j * w for j in range(1, S // 4)])
 
 
 _H = np.eye(2)
+
+
+class Filter:
+    """The CBF filter as an object: its parameters and its own scratch buffers (sector
+    bounds, the constraint rows, DAQP's bound and sense vectors), so that instances
+    (one per :class:`~vsrc.core.controller.RateController`) share no mutable state.
+
+    :meth:`run` computes one tick on validated inputs (building the constraints and,
+    when ``V_H`` breaks one, solving the QP); :meth:`diagnostics` describes the last
+    one. :func:`step` is a new ``Filter`` per call.
+    """
+
+    __slots__ = (
+        "params", "bcos", "bsin", "dmin", "b", "G", "h", "ids", "lo", "sense", "_last",
+    )  # fmt: skip
+
+    def __init__(self, params: CBFParams | None = None):
+        p = _DEFAULT if params is None else params
+        if not isinstance(p, CBFParams):
+            raise ValueError(f"params must be a CBFParams, got {type(p).__name__}")
+        self.params = p
+        S = p.n_sectors
+        self.bcos, self.bsin = _boundaries(S)
+        self.dmin = np.empty(S)
+        self.b = np.empty(S)
+        self.G = np.empty((2 * S, 2))
+        self.h = np.empty(2 * S)
+        self.ids = np.empty(2 * S, dtype=np.int64)
+        self.lo = np.full(2 * S, -1e30)
+        self.sense = np.zeros(2 * S, dtype=np.intc)
+        self._last: tuple = (0.0, 0.0, 0.0, 0.0, 0, "zero-stick", [], None)
+
+    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+        """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``."""
+        p = self.params
+        vhx, vhy = p.S_c * sx, p.S_c * sy
+        U = math.hypot(vhx, vhy)
+        G, h, ids = self.G, self.h, self.ids
+        m, free = build(
+            G,
+            h,
+            ids,
+            self.dmin,
+            self.b,
+            px,
+            py,
+            vx,
+            vy,
+            q,
+            self.bcos,
+            self.bsin,
+            p.robot_radius,
+            p.alpha_brake * p.a_max,
+            p.tau,
+            p.delta,
+            vhx,
+            vhy,
+            U,
+        )
+        active: list[int] = []
+        rows = None
+        if U == 0.0:
+            cx, cy = 0.0, 0.0
+            reason = "zero-stick"
+        elif free:
+            cx, cy = vhx, vhy
+            reason = "free"
+        else:
+            x, _fval, flag, info = daqp.solve(
+                _H, np.array([-vhx, -vhy]), G[:m], h[:m], self.lo[:m], self.sense[:m]
+            )
+            if flag < 1:  # cannot happen (u = 0 is feasible); fail safe
+                cx, cy = 0.0, 0.0
+                reason = "solver-failed"
+            else:
+                u = np.asarray(x, dtype=np.float64)
+                cx, cy = float(u[0]), float(u[1])
+                reason = "barrier"
+                lam = np.asarray(info.get("lam", np.zeros(m)))
+                rows = np.nonzero(lam[:m] > 0.0)[0]
+                active = [int(ids[i]) for i in rows]
+        self._last = (cx, cy, vhx, vhy, m, reason, active, rows)
+        return cx, cy, speed_scale(cx, cy, vhx, vhy)
+
+    def diagnostics(self) -> Diagnostics:
+        """The :class:`Diagnostics` of the last :meth:`run`."""
+        p = self.params
+        S = p.n_sectors
+        cx, cy, vhx, vhy, m, reason, active, rows = self._last
+        dmin = self.dmin
+        if active:  # report the sector of the tightest active row
+            k = int(self.ids[rows[np.argmin(self.h[:m][rows])]]) % S
+        else:
+            k = int(np.argmin(dmin)) if reason == "barrier" else -1
+        if k >= 0 and math.isfinite(dmin[k]):
+            ang = (k + 0.5) * 2.0 * math.pi / S
+            ldist, ldir = float(dmin[k] + p.robot_radius), (math.cos(ang), math.sin(ang))
+        else:
+            ldist, ldir = math.inf, (0.0, 0.0)
+        return Diagnostics(
+            scale=speed_scale(cx, cy, vhx, vhy),
+            limiting_distance=ldist if reason == "barrier" else math.inf,
+            limiting_direction=ldir if reason == "barrier" else (0.0, 0.0),
+            reason=reason,
+            extra={"n_constraints": int(m), "active": active, "sector_bounds": self.b.copy()},
+        )
 
 
 def constraints(stick, position, velocity, points, params: CBFParams | None = None):
@@ -259,16 +355,17 @@ def constraints(stick, position, velocity, points, params: CBFParams | None = No
     ``ids`` name each row: ``k`` the edge at ``k·Δ``, ``S + k`` the centre of sector
     ``k``. ``dmin`` [m] and ``b`` [m/s] are per sector (inf when empty).
     """
-    p = _DEFAULT if params is None else params
+    f = Filter(params)
+    p = f.params
     sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
-    S = p.n_sectors
-    bcos, bsin, dmin, b, G, h, ids, lo, sense = _buffers(S)
     a_b = p.alpha_brake * p.a_max
-    sector_bounds(dmin, px, py, vx, vy, q, bcos, bsin, p.robot_radius, a_b, p.tau, p.delta, b)
+    sector_bounds(
+        f.dmin, px, py, vx, vy, q, f.bcos, f.bsin, p.robot_radius, a_b, p.tau, p.delta, f.b
+    )
     vh = np.array([p.S_c * sx, p.S_c * sy])
     U = math.hypot(vh[0], vh[1])
-    m = assemble(G, h, ids, b, U)
-    return vh, G[:m].copy(), h[:m].copy(), ids[:m].copy(), dmin.copy(), b.copy()
+    m = assemble(f.G, f.h, f.ids, f.b, U)
+    return vh, f.G[:m].copy(), f.h[:m].copy(), f.ids[:m].copy(), f.dmin.copy(), f.b.copy()
 
 
 def step(stick, position, velocity, points, params: CBFParams | None = None):
@@ -284,69 +381,6 @@ def step(stick, position, velocity, points, params: CBFParams | None = None):
     >>> round(float(cmd[0]) - math.sqrt(2 * 17.5 * 0.295), 9), abs(round(float(cmd[1]), 9))
     (0.0, 0.0)
     """
-    p = _DEFAULT if params is None else params
-    if not isinstance(p, CBFParams):
-        raise ValueError(f"params must be a CBFParams, got {type(p).__name__}")
-    sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
-    S = p.n_sectors
-    bcos, bsin, dmin, b, G, h, ids, lo, sense = _buffers(S)
-    vhx, vhy = p.S_c * sx, p.S_c * sy
-    U = math.hypot(vhx, vhy)
-    m, free = build(
-        G,
-        h,
-        ids,
-        dmin,
-        b,
-        px,
-        py,
-        vx,
-        vy,
-        q,
-        bcos,
-        bsin,
-        p.robot_radius,
-        p.alpha_brake * p.a_max,
-        p.tau,
-        p.delta,
-        vhx,
-        vhy,
-        U,
-    )
-    active = []
-    if U == 0.0:
-        u = np.zeros(2)
-        reason = "zero-stick"
-    elif free:
-        u = np.array([vhx, vhy])
-        reason = "free"
-    else:
-        Gm = G[:m]
-        hm = h[:m]
-        x, _fval, flag, info = daqp.solve(_H, np.array([-vhx, -vhy]), Gm, hm, lo[:m], sense[:m])
-        if flag < 1:  # cannot happen (u = 0 is feasible); fail safe
-            u = np.zeros(2)
-            reason = "solver-failed"
-        else:
-            u = np.asarray(x, dtype=np.float64)
-            reason = "barrier"
-            lam = np.asarray(info.get("lam", np.zeros(m)))
-            rows = np.nonzero(lam[:m] > 0.0)[0]
-            active = [int(ids[i]) for i in rows]
-    if active:  # report the sector of the tightest active row
-        k = int(ids[rows[np.argmin(hm[rows])]]) % S
-    else:
-        k = int(np.argmin(dmin)) if reason == "barrier" else -1
-    if k >= 0 and math.isfinite(dmin[k]):
-        ang = (k + 0.5) * 2.0 * math.pi / S
-        ldist, ldir = float(dmin[k] + p.robot_radius), (math.cos(ang), math.sin(ang))
-    else:
-        ldist, ldir = math.inf, (0.0, 0.0)
-    diag = Diagnostics(
-        scale=speed_scale(u[0], u[1], vhx, vhy),
-        limiting_distance=ldist if reason == "barrier" else math.inf,
-        limiting_direction=ldir if reason == "barrier" else (0.0, 0.0),
-        reason=reason,
-        extra={"n_constraints": int(m), "active": active, "sector_bounds": b.copy()},
-    )
-    return u, diag
+    f = Filter(params)
+    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    return np.array([cx, cy]), f.diagnostics()

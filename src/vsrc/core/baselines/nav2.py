@@ -52,6 +52,7 @@ time-to-contact, sampled at ``simulation_time_step``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -60,7 +61,7 @@ from numba import njit
 
 from vsrc.core.baselines._common import Diagnostics, prepare, speed_scale
 
-__all__ = ["Nav2Params", "step"]
+__all__ = ["Filter", "Nav2Params", "step"]
 
 _ACTIONS = ("free", "stop", "slowdown", "approach")
 
@@ -283,23 +284,88 @@ def kernel(
 
 
 _DEFAULT = Nav2Params()
-_CACHE: dict = {}
 _ORDER = {"PolygonStop": 0, "PolygonSlow": 1, "FootprintApproach": 2}
 
 
-def _prepared(p: Nav2Params):
-    got = _CACHE.get(p)
-    if got is None:
-        order = np.array([_ORDER[n] for n in p.polygons], dtype=np.int64)
-        got = (np.array(p.PolygonStop_points), np.array(p.PolygonSlow_points), order)
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        _CACHE[p] = got
-    return got
+@functools.lru_cache(maxsize=64)
+def _constants(p: Nav2Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two polygons and the processing order of ``p`` (read, never written)."""
+    order = np.array([_ORDER[n] for n in p.polygons], dtype=np.int64)
+    return np.array(p.PolygonStop_points), np.array(p.PolygonSlow_points), order
 
 
-_OUT = np.empty(4)
-_BUF = [np.empty(0), np.empty(0)]
+class Filter:
+    """The Nav2 Collision Monitor as an object: its parameters, their constants and its
+    own scratch buffers (the points in the base frame, grown as needed, and the
+    kernel's output), so that instances (one per
+    :class:`~vsrc.core.controller.RateController`) share no mutable state.
+
+    :meth:`run` computes one tick on validated inputs; :meth:`diagnostics` describes
+    the last one. :func:`step` is a new ``Filter`` per call.
+    """
+
+    __slots__ = ("params", "stop_poly", "slow_poly", "order", "flags", "out", "bx", "by", "_vh")
+
+    def __init__(self, params: Nav2Params | None = None):
+        p = _DEFAULT if params is None else params
+        if not isinstance(p, Nav2Params):
+            raise ValueError(f"params must be a Nav2Params, got {type(p).__name__}")
+        self.params = p
+        self.stop_poly, self.slow_poly, self.order = _constants(p)
+        self.flags = tuple(n in p.polygons for n in _ORDER)  # stop, slow, approach used
+        self.out = np.empty(4)
+        self.bx = np.empty(0)
+        self.by = np.empty(0)
+        self._vh = (0.0, 0.0)
+
+    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+        """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``. ``vx, vy`` unused."""
+        p = self.params
+        n = q.shape[0]
+        if self.bx.shape[0] < n:
+            self.bx = np.empty(2 * n)
+            self.by = np.empty(2 * n)
+        vhx, vhy = p.S_c * sx, p.S_c * sy
+        self._vh = (vhx, vhy)
+        out = self.out
+        use_stop, use_slow, use_app = self.flags
+        kernel(
+            out,
+            self.bx,
+            self.by,
+            vhx,
+            vhy,
+            px,
+            py,
+            q,
+            self.stop_poly,
+            p.PolygonStop_min_points,
+            self.slow_poly,
+            p.PolygonSlow_min_points,
+            p.PolygonSlow_slowdown_ratio,
+            p.FootprintApproach_radius,
+            p.FootprintApproach_min_points,
+            p.FootprintApproach_time_before_collision,
+            p.FootprintApproach_simulation_time_step,
+            use_stop,
+            use_slow,
+            use_app,
+            self.order,
+        )
+        cx, cy = float(out[0]), float(out[1])
+        return cx, cy, speed_scale(cx, cy, vhx, vhy)
+
+    def diagnostics(self) -> Diagnostics:
+        """The :class:`Diagnostics` of the last :meth:`run`."""
+        out = self.out
+        vhx, vhy = self._vh
+        action = int(out[2])
+        return Diagnostics(
+            scale=speed_scale(float(out[0]), float(out[1]), vhx, vhy),
+            reason=_ACTIONS[action],
+            extra={"collision_time": float(out[3]), "action": _ACTIONS[action]},
+        )
 
 
 def step(stick, position, velocity, points, params: Nav2Params | None = None):
@@ -319,44 +385,6 @@ def step(stick, position, velocity, points, params: Nav2Params | None = None):
     >>> cmd.round(6).tolist(), diag.reason, round(diag.extra["collision_time"], 9)
     ([0.25, 0.0], 'approach', 0.1)
     """
-    p = _DEFAULT if params is None else params
-    if not isinstance(p, Nav2Params):
-        raise ValueError(f"params must be a Nav2Params, got {type(p).__name__}")
-    sx, sy, px, py, _vx, _vy, q = prepare(stick, position, velocity, points)
-    stop_poly, slow_poly, order = _prepared(p)
-    if _BUF[0].shape[0] < q.shape[0]:
-        _BUF[0] = np.empty(2 * q.shape[0])
-        _BUF[1] = np.empty(2 * q.shape[0])
-    vhx, vhy = p.S_c * sx, p.S_c * sy
-    out = _OUT
-    kernel(
-        out,
-        _BUF[0],
-        _BUF[1],
-        vhx,
-        vhy,
-        px,
-        py,
-        q,
-        stop_poly,
-        p.PolygonStop_min_points,
-        slow_poly,
-        p.PolygonSlow_min_points,
-        p.PolygonSlow_slowdown_ratio,
-        p.FootprintApproach_radius,
-        p.FootprintApproach_min_points,
-        p.FootprintApproach_time_before_collision,
-        p.FootprintApproach_simulation_time_step,
-        "PolygonStop" in p.polygons,
-        "PolygonSlow" in p.polygons,
-        "FootprintApproach" in p.polygons,
-        order,
-    )
-    cmd = np.array([out[0], out[1]])
-    action = int(out[2])
-    diag = Diagnostics(
-        scale=speed_scale(cmd[0], cmd[1], vhx, vhy),
-        reason=_ACTIONS[action],
-        extra={"collision_time": float(out[3]), "action": _ACTIONS[action]},
-    )
-    return cmd, diag
+    f = Filter(params)
+    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    return np.array([cx, cy]), f.diagnostics()

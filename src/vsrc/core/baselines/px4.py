@@ -67,6 +67,7 @@ about obstacles between bin directions, or about the robot's own footprint.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -82,7 +83,7 @@ from vsrc.core.baselines._common import (
     speed_scale,
 )
 
-__all__ = ["PX4Params", "step"]
+__all__ = ["Filter", "PX4Params", "step"]
 
 UINT16_MAX = 65535
 
@@ -382,22 +383,94 @@ def kernel(
 
 
 _DEFAULT = PX4Params()
-_CACHE: dict = {}
 
 
-def _prepared(params: PX4Params):
-    got = _CACHE.get(params)
-    if got is None:
-        got = (
-            params.fov_mask(),
-            np.empty(params.n_bins, dtype=np.int64),
-            np.empty(_N_OUT),
-            *params.boundaries(),
+@functools.lru_cache(maxsize=64)
+def _constants(params: PX4Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The field-of-view mask and the bin boundaries of ``params`` (read, never written)."""
+    return (params.fov_mask(), *params.boundaries())
+
+
+class Filter:
+    """PX4 Collision Prevention as an object: its parameters, their constants and its
+    own scratch buffers (the bin map, the kernel's output), so that instances (one per
+    :class:`~vsrc.core.controller.RateController`) share no mutable state.
+
+    :meth:`run` computes one tick on validated inputs; :meth:`diagnostics` describes
+    the last one. :func:`step` is a new ``Filter`` per call.
+    """
+
+    __slots__ = ("params", "fov", "bcos", "bsin", "dist", "out", "_vh")
+
+    def __init__(self, params: PX4Params | None = None):
+        p = _DEFAULT if params is None else params
+        if not isinstance(p, PX4Params):
+            raise ValueError(f"params must be a PX4Params, got {type(p).__name__}")
+        self.params = p
+        self.fov, self.bcos, self.bsin = _constants(p)
+        self.dist = np.empty(p.n_bins, dtype=np.int64)
+        self.out = np.empty(_N_OUT)
+        self._vh = (0.0, 0.0)
+
+    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+        """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``."""
+        p = self.params
+        out = self.out
+        vhx, vhy = p.S_c * sx, p.S_c * sy
+        self._vh = (vhx, vhy)
+        kernel(
+            out,
+            self.dist,
+            self.bcos,
+            self.bsin,
+            vhx,
+            vhy,
+            px,
+            py,
+            vx,
+            vy,
+            q,
+            self.fov,
+            p.INTERNAL_MAP_INCREMENT_DEG,
+            p.CP_DIST,
+            p.CP_DELAY,
+            p.CP_GUIDE_ANG,
+            p.CP_GO_NO_DATA,
+            p.MPC_XY_P,
+            p.MPC_JERK_MAX,
+            p.MPC_ACC_HOR,
+            p.sensor_min_distance,
+            p.sensor_max_distance,
         )
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        _CACHE[params] = got
-    return got
+        cx, cy = float(out[_VX]), float(out[_VY])
+        return cx, cy, speed_scale(cx, cy, vhx, vhy)
+
+    def diagnostics(self) -> Diagnostics:
+        """The :class:`Diagnostics` of the last :meth:`run`."""
+        p, out, dist = self.params, self.out, self.dist
+        vhx, vhy = self._vh
+        limbin = int(out[_LIMBIN])
+        if limbin >= 0:
+            ang = math.radians(limbin * p.INTERNAL_MAP_INCREMENT_DEG)
+            d = dist[limbin]
+            ldist = math.inf if d == UINT16_MAX else float(d) * 0.01
+            ldir = (math.cos(ang), math.sin(ang))
+        else:
+            ldist, ldir = math.inf, (0.0, 0.0)
+        return Diagnostics(
+            scale=speed_scale(float(out[_VX]), float(out[_VY]), vhx, vhy),
+            limiting_distance=ldist,
+            limiting_direction=ldir,
+            reason=_REASONS[int(out[_REASON])],
+            extra={
+                "bin": limbin,
+                "setpoint_bin": int(out[_SPIDX0]),
+                "guided_bin": int(out[_SPIDX]),
+                "fov_bins": int(out[_NFOV]),
+                "bins_cm": dist.copy(),
+            },
+        )
 
 
 def step(stick, position, velocity, points, params: PX4Params | None = None):
@@ -423,56 +496,6 @@ def step(stick, position, velocity, points, params: PX4Params | None = None):
     >>> cmd.round(6).tolist(), diag.reason, diag.extra["bin"]
     ([0.665, 0.0], 'braking', 0)
     """
-    p = _DEFAULT if params is None else params
-    if not isinstance(p, PX4Params):
-        raise ValueError(f"params must be a PX4Params, got {type(p).__name__}")
-    sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
-    fov, dist, out, bcos, bsin = _prepared(p)
-    vhx, vhy = p.S_c * sx, p.S_c * sy
-    kernel(
-        out,
-        dist,
-        bcos,
-        bsin,
-        vhx,
-        vhy,
-        px,
-        py,
-        vx,
-        vy,
-        q,
-        fov,
-        p.INTERNAL_MAP_INCREMENT_DEG,
-        p.CP_DIST,
-        p.CP_DELAY,
-        p.CP_GUIDE_ANG,
-        p.CP_GO_NO_DATA,
-        p.MPC_XY_P,
-        p.MPC_JERK_MAX,
-        p.MPC_ACC_HOR,
-        p.sensor_min_distance,
-        p.sensor_max_distance,
-    )
-    cmd = np.array([out[_VX], out[_VY]])
-    limbin = int(out[_LIMBIN])
-    if limbin >= 0:
-        ang = math.radians(limbin * p.INTERNAL_MAP_INCREMENT_DEG)
-        d = dist[limbin]
-        ldist = math.inf if d == UINT16_MAX else float(d) * 0.01
-        ldir = (math.cos(ang), math.sin(ang))
-    else:
-        ldist, ldir = math.inf, (0.0, 0.0)
-    diag = Diagnostics(
-        scale=speed_scale(cmd[0], cmd[1], vhx, vhy),
-        limiting_distance=ldist,
-        limiting_direction=ldir,
-        reason=_REASONS[int(out[_REASON])],
-        extra={
-            "bin": limbin,
-            "setpoint_bin": int(out[_SPIDX0]),
-            "guided_bin": int(out[_SPIDX]),
-            "fov_bins": int(out[_NFOV]),
-            "bins_cm": dist.copy(),
-        },
-    )
-    return cmd, diag
+    f = Filter(params)
+    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    return np.array([cx, cy]), f.diagnostics()

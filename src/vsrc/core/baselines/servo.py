@@ -49,7 +49,7 @@ from numba import njit
 
 from vsrc.core.baselines._common import Diagnostics, check_fields, prepare, speed_scale
 
-__all__ = ["ServoParams", "step"]
+__all__ = ["Filter", "ServoParams", "step"]
 
 LOG_VAL = -math.log(0.001)
 
@@ -113,6 +113,55 @@ def kernel(px, py, pts, radius, threshold):
 _DEFAULT = ServoParams()
 
 
+class Filter:
+    """MoveIt Servo's collision scaling as an object (its parameters and the last
+    tick's result; no buffers), with the interface of the other filters: :meth:`run`
+    computes one tick on validated inputs, :meth:`diagnostics` describes the last one.
+    :func:`step` is a new ``Filter`` per call.
+    """
+
+    __slots__ = ("params", "_last")
+
+    def __init__(self, params: ServoParams | None = None):
+        p = _DEFAULT if params is None else params
+        if not isinstance(p, ServoParams):
+            raise ValueError(f"params must be a ServoParams, got {type(p).__name__}")
+        self.params = p
+        self._last: tuple = (0.0, 0.0, 0.0, 0.0, 1.0, math.inf, (0.0, 0.0), math.inf)
+
+    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+        """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``. ``vx, vy`` unused."""
+        p = self.params
+        vhx, vhy = p.S_c * sx, p.S_c * sy
+        if p.check_collisions:
+            scale, d, bi = kernel(px, py, q, p.robot_radius, p.scene_collision_proximity_threshold)
+        else:
+            scale, d, bi = 1.0, math.inf, -1
+        cx, cy = scale * vhx, scale * vhy
+        if bi >= 0:
+            dx, dy = float(q[bi, 0]) - px, float(q[bi, 1]) - py
+            n = math.hypot(dx, dy)
+            ldir = (dx / n, dy / n) if n > 0 else (0.0, 0.0)
+            ldist = n
+        else:
+            ldir, ldist = (0.0, 0.0), math.inf
+        self._last = (cx, cy, vhx, vhy, scale, d, ldir, ldist)
+        return cx, cy, speed_scale(cx, cy, vhx, vhy) if (vhx or vhy) else scale
+
+    def diagnostics(self) -> Diagnostics:
+        """The :class:`Diagnostics` of the last :meth:`run`."""
+        cx, cy, vhx, vhy, scale, d, ldir, ldist = self._last
+        reason = "halt" if scale == 0.0 else ("slowdown" if scale < 1.0 else "free")
+        return Diagnostics(
+            scale=speed_scale(cx, cy, vhx, vhy) if (vhx or vhy) else scale,
+            limiting_distance=ldist if scale < 1.0 else math.inf,
+            limiting_direction=ldir if scale < 1.0 else (0.0, 0.0),
+            reason=reason,
+            extra={"collision_velocity_scale": float(scale), "clearance": float(d)},
+        )
+
+
 def step(stick, position, velocity, points, params: ServoParams | None = None):
     """One tick of Servo's collision scaling: ``(command [m/s, world], Diagnostics)``.
 
@@ -125,29 +174,6 @@ def step(stick, position, velocity, points, params: ServoParams | None = None):
     >>> round(diag.scale * math.sqrt(1000), 9), diag.reason
     (1.0, 'slowdown')
     """
-    p = _DEFAULT if params is None else params
-    if not isinstance(p, ServoParams):
-        raise ValueError(f"params must be a ServoParams, got {type(p).__name__}")
-    sx, sy, px, py, _vx, _vy, q = prepare(stick, position, velocity, points)
-    vhx, vhy = p.S_c * sx, p.S_c * sy
-    if p.check_collisions:
-        scale, d, bi = kernel(px, py, q, p.robot_radius, p.scene_collision_proximity_threshold)
-    else:
-        scale, d, bi = 1.0, math.inf, -1
-    cmd = np.array([scale * vhx, scale * vhy])
-    if bi >= 0:
-        dx, dy = float(q[bi, 0]) - px, float(q[bi, 1]) - py
-        n = math.hypot(dx, dy)
-        ldir = (dx / n, dy / n) if n > 0 else (0.0, 0.0)
-        ldist = n
-    else:
-        ldir, ldist = (0.0, 0.0), math.inf
-    reason = "halt" if scale == 0.0 else ("slowdown" if scale < 1.0 else "free")
-    diag = Diagnostics(
-        scale=speed_scale(cmd[0], cmd[1], vhx, vhy) if (vhx or vhy) else scale,
-        limiting_distance=ldist if scale < 1.0 else math.inf,
-        limiting_direction=ldir if scale < 1.0 else (0.0, 0.0),
-        reason=reason,
-        extra={"collision_velocity_scale": float(scale), "clearance": float(d)},
-    )
-    return cmd, diag
+    f = Filter(params)
+    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    return np.array([cx, cy]), f.diagnostics()
