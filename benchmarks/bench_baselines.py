@@ -62,7 +62,7 @@ def controller_rows(cases: dict[str, tuple], rounds: int) -> list[str]:
     times: dict = {k: [] for k in fns}
     for _ in range(rounds):
         for k, fn in fns.items():
-            times[k].append(per_call(fn, repeats=1, number=1000))
+            times[k].append(per_call(fn, repeats=1, number=2000))
     med = {k: statistics.median(v) for k, v in times.items()}
     rows = [
         "| method | `step` [µs] | `step_into` [µs] | `step` ÷ R3's |",

@@ -207,6 +207,10 @@ class Command:
         """The status and its detail in one line: ``"invalid-input: stick must …"``."""
         return f"{self.status}: {self.detail}" if self.detail else str(self.status)
 
+    def __reduce__(self):
+        # Pickled and copied by its public attributes (the sentinel is not picklable).
+        return (Command, tuple(getattr(self, name) for name in _COMMAND_FIELDS))
+
     def __repr__(self) -> str:
         fields = ", ".join(f"{name}={getattr(self, name)!r}" for name in _COMMAND_FIELDS)
         return f"Command({fields})"
