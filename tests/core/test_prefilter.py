@@ -273,7 +273,8 @@ def test_points_beside_a_long_spine_where_the_prefilters_t_differs(
 def test_step_into_allocates_no_array_per_call_in_the_steady_state():
     """The documented allocation-free entry: with a reused ``out`` and a float64 scan,
     the traced peak memory of 200 steps stays below one copy of the scan (17 kB) and
-    one output vector; ``step`` itself builds a Command (a few small arrays) each call."""
+    one output vector; ``step`` itself builds a Command (one list of floats; its arrays
+    only when read) each call."""
     import tracemalloc
 
     rng = np.random.default_rng(2)

@@ -138,8 +138,9 @@ class RateController:
     buffers are the controller's too. Other scan layouts (lists, float32,
     Fortran order, read-only arrays) are converted into a new array first, as
     before. With a new 1,080-point scan every call, :meth:`step_into` costs about
-    5 µs and :meth:`step` 7 µs; with 100,000 points both about 0.26 ms
-    (``docs/performance.md``, "The law").
+    4.5 µs and :meth:`step` 5 µs (its :class:`Command` builds its arrays only when
+    they are read); with 100,000 points both about 0.26 ms (``docs/performance.md``,
+    "The law").
 
     *Override*: ``step(..., override=True)`` bypasses the risk scaling and the
     stale-data stop (the paper's case of sensors seeing an obstacle that is not
