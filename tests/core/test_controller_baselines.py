@@ -12,9 +12,9 @@ from vsrc import Params, RateController
 from vsrc.core import baselines
 from vsrc.core.baselines import BASELINES, PARAMS
 from vsrc.core.controller import (
+    ALL_METHODS,
     BASELINE_METHODS,
     CONTROLLER_METHODS,
-    LAW_METHODS,
     BaselineController,
 )
 from vsrc.core.law import N_OUT, OUT
@@ -55,7 +55,8 @@ HAND_WORKED = {
 
 def test_the_baselines_are_controller_methods():
     assert BASELINE_METHODS == tuple(BASELINES) == tuple(PARAMS)
-    assert (*LAW_METHODS, *BASELINE_METHODS) == CONTROLLER_METHODS
+    assert (*CONTROLLER_METHODS, *BASELINE_METHODS) == ALL_METHODS
+    assert not set(CONTROLLER_METHODS) & set(BASELINE_METHODS)
     for name in BASELINE_METHODS:
         ctl = RateController(name)
         assert type(ctl) is BaselineController and isinstance(ctl, RateController)
@@ -66,10 +67,9 @@ def test_the_baselines_are_controller_methods():
     assert RateController("R3").compiled_loop and type(RateController("R3")) is RateController
 
 
-def test_the_study_design_accepts_baseline_names():
-    from vsrc.study.protocol import check_design
-
-    check_design(("R3", *BASELINE_METHODS), ("hallway-1",), 1)
+def test_an_unknown_method_lists_every_name():
+    with pytest.raises(ValueError, match="R3-RL, PX4-CP, AP-AVOID, NAV2-CM, SERVO, CBF"):
+        RateController("PX4")
 
 
 @pytest.mark.parametrize("name", BASELINE_METHODS)

@@ -25,10 +25,10 @@ from vsrc.core.params import Params
 from vsrc.core.status import Status
 
 __all__ = [
+    "ALL_METHODS",
     "BASELINE_METHODS",
     "CONTROLLER_METHODS",
     "DEFAULT_SCALE_RATE",
-    "LAW_METHODS",
     "BaselineController",
     "RateController",
     "Status",
@@ -51,16 +51,19 @@ LIMITED_METHODS: dict[str, str] = {"R1-RL": "R1", "R2-RL": "R2", "R3-RL": "R3"}
 limiter on the other risk laws, so a study can test it where the scale does jump (C and
 H have no risk scale to limit)."""
 
+CONTROLLER_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
+"""The rate-control laws a :class:`RateController` runs, in its compiled trial loop
+too: the paper's five and R1-RL, R2-RL, R3-RL. (The baseline filters are
+:data:`BASELINE_METHODS`; :data:`ALL_METHODS` is both.)"""
+
 BASELINE_METHODS: tuple[str, ...] = ("PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF")
 """The five baseline safety filters of :mod:`vsrc.core.baselines`, run behind the
-controller's API (see :class:`BaselineController`; ``docs/baselines.md``)."""
+controller's API (see :class:`BaselineController`; ``docs/baselines.md``); no
+compiled loop."""
 
-LAW_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
-"""The rate-control laws: the paper's five and R1-RL, R2-RL, R3-RL (compiled loop)."""
-
-CONTROLLER_METHODS: tuple[str, ...] = (*LAW_METHODS, *BASELINE_METHODS)
-"""Every method a :class:`RateController` runs: the laws (:data:`LAW_METHODS`) and
-the baseline filters (:data:`BASELINE_METHODS`)."""
+ALL_METHODS: tuple[str, ...] = (*CONTROLLER_METHODS, *BASELINE_METHODS)
+"""Every method name ``RateController(method, ...)`` accepts: the laws, then the
+baseline filters."""
 
 
 class RateController:
@@ -196,7 +199,7 @@ class RateController:
                 self._code = method_code(method)
             except ValueError:
                 raise ValueError(
-                    f"method must be one of {', '.join(CONTROLLER_METHODS)}, got {method!r}"
+                    f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}"
                 ) from None
         self.method = method
         self.params = Params() if params is None else params
