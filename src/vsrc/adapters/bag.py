@@ -214,7 +214,7 @@ def filter_bag(
     src, dst : path
         Input bag; output bag directory (must not exist).
     method : str
-        Any :data:`vsrc.core.controller.CONTROLLER_METHODS` method.
+        Any :data:`vsrc.core.controller.ALL_METHODS` method.
     params : Params, optional
     joy, odom, scan : str
         Input topics (Joy, Odometry, LaserScan).

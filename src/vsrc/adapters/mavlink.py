@@ -269,7 +269,7 @@ class Bridge:
     Parameters
     ----------
     method : str
-        A :data:`vsrc.core.controller.CONTROLLER_METHODS` method.
+        A :data:`vsrc.core.controller.ALL_METHODS` method.
     params : Params, optional
     max_data_age : float
         Oldest position, attitude or obstacle data [s] the law may use.

@@ -627,7 +627,7 @@ def fly(
     ----------
     world : World, or a built-in name or TOML path
     method : str
-        A :data:`vsrc.core.controller.CONTROLLER_METHODS` name.
+        A :data:`vsrc.core.controller.ALL_METHODS` name.
     inputs : Input
     params : Params, optional
         Table I defaults when omitted.

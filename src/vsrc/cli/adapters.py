@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from vsrc.cli.options import VECTOR2, param_options, params_from, world_from
-from vsrc.core.controller import CONTROLLER_METHODS
+from vsrc.core.controller import ALL_METHODS
 
 __all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd", "register"]
 
@@ -58,7 +58,7 @@ def _url(ctx, param, value: str) -> str:
 )
 @click.option(
     "--method",
-    type=click.Choice(CONTROLLER_METHODS),
+    type=click.Choice(ALL_METHODS),
     default="R3",
     show_default=True,
     help="The law.",
@@ -323,7 +323,7 @@ def bag() -> None:
     type=click.Path(path_type=Path),
     help="The output bag (a new directory).",
 )
-@click.option("--method", type=click.Choice(CONTROLLER_METHODS), default="R3", show_default=True)
+@click.option("--method", type=click.Choice(ALL_METHODS), default="R3", show_default=True)
 @click.option("--joy", default="/joy", show_default=True, help="sensor_msgs/msg/Joy topic.")
 @click.option(
     "--joy-axes",

@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 
 from vsrc.cli.options import FiniteFloatRange, max_time_type, param_options, params_from
-from vsrc.core.controller import CONTROLLER_METHODS
+from vsrc.core.controller import ALL_METHODS
 
 __all__ = ["fly", "run"]
 
@@ -110,7 +110,7 @@ def _fmt(value: float, unit: str) -> str:
 @click.option("--world", "world_arg", default="hallway-1", show_default=True,
               metavar="NAME|PATH", help="A built-in world or a world TOML file.")  # fmt: skip
 @click.option("--method", default="R3", show_default=True,
-              type=click.Choice(CONTROLLER_METHODS),
+              type=click.Choice(ALL_METHODS),
               help="The rate-control law.")  # fmt: skip
 @input_options
 @click.option("--hud/--no-hud", default=False, show_default=True,

@@ -48,7 +48,7 @@ from vsrc.cli.options import (
     world_from,
 )
 from vsrc.cli.study import study as study_group
-from vsrc.core.controller import CONTROLLER_METHODS
+from vsrc.core.controller import ALL_METHODS
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.trial import MAX_TIME
 
@@ -267,7 +267,7 @@ def _pilot_help() -> str:
 )
 @click.option(
     "--method",
-    type=click.Choice(CONTROLLER_METHODS),
+    type=click.Choice(ALL_METHODS),
     required=True,
     help="The rate-control law flying the robot (R1-RL, R2-RL, R3-RL: with the rate limiter).",
 )

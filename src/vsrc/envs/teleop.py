@@ -62,7 +62,7 @@ import os
 import numpy as np
 
 from vsrc.adapters import require
-from vsrc.core.controller import CONTROLLER_METHODS, RateController
+from vsrc.core.controller import ALL_METHODS, RateController
 from vsrc.core.params import Params
 from vsrc.sim.dynamics import check_walls
 from vsrc.sim.fastloop import SOLID_CONTACT
@@ -95,7 +95,7 @@ class TeleopEnv(gym.Env):
     world : str, path or World
         A built-in world name (``"hallway-1"`` … ``"hallway-4"``) or a world TOML path.
     method : str
-        Any :data:`vsrc.core.controller.CONTROLLER_METHODS` method.
+        Any :data:`vsrc.core.controller.ALL_METHODS` method.
     sensor : str
         ``"map"`` (the perfect map) or ``"lidar"`` / ``"lidar:beams=…,range=…,…"``.
     params : Params, optional
@@ -124,9 +124,9 @@ class TeleopEnv(gym.Env):
         walls: str = "solid",
     ):
         self.walls = check_walls(walls)
-        if method not in CONTROLLER_METHODS:
+        if method not in ALL_METHODS:
             raise ValueError(
-                f"method must be one of {', '.join(CONTROLLER_METHODS)}, got {method!r}"
+                f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}"
             )
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(

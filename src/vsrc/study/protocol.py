@@ -47,7 +47,7 @@ def check_design(methods: tuple[str, ...], worlds: tuple[str, ...], repetitions:
     an integer from 1 to :data:`MAX_REPETITIONS`; every message begins with the
     field's name.
     """
-    from vsrc.core.controller import CONTROLLER_METHODS
+    from vsrc.core.controller import ALL_METHODS
 
     _check_names(methods, "methods")
     _check_names(worlds, "worlds")
@@ -57,9 +57,9 @@ def check_design(methods: tuple[str, ...], worlds: tuple[str, ...], repetitions:
         raise ValueError("methods must name at least one method")
     if len(set(methods)) != len(methods):
         raise ValueError(f"methods must not repeat, got {','.join(methods)}")
-    unknown = [m for m in methods if m not in CONTROLLER_METHODS]
+    unknown = [m for m in methods if m not in ALL_METHODS]
     if unknown:
-        known = ", ".join(CONTROLLER_METHODS)
+        known = ", ".join(ALL_METHODS)
         raise ValueError(f"methods: unknown method(s) {', '.join(unknown)}; known: {known}")
     if not worlds:
         raise ValueError("worlds must name at least one world")
