@@ -124,6 +124,10 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
         assert text in page, text
     for row in doc["paper_comparison"]:
         assert html.escape(row["claim"]) in page
+    head = doc["paper_headline"]
+    assert head["n_findings"] == len(doc["paper_comparison"])
+    assert html.escape(head["text"]) in page
+    assert page.index(html.escape(head["text"])) < page.index("Against the paper</h2>")
 
 
 def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
@@ -143,8 +147,10 @@ def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
     page = (out / "report.html").read_text(encoding="utf-8")
     assert "No tlx.csv" in page and "No rankings.csv" in page
     rows = {r["key"]: r for r in doc["paper_comparison"]}
-    assert rows["tlx_no_effect"]["agrees"] == "n/a"
-    assert rows["rank_favorite_R3"]["agrees"] == "n/a"
+    assert rows["tlx_no_effect"]["agrees"] == "untestable"
+    assert rows["rank_favorite_R3"]["agrees"] == "untestable"
+    assert "tlx.csv" in rows["tlx_no_effect"]["explanation"]
+    assert doc["paper_headline"]["counts"]["untestable"] >= 5  # the questionnaire findings
 
 
 # --- the paper's findings, decided mechanically ------------------------------------------------
@@ -152,7 +158,7 @@ def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
 
 def test_the_synthetic_study_agrees_with_the_paper_where_it_was_built_to(analysed):
     rows = {r["key"]: r for r in analysed[2]["paper_comparison"]}
-    assert set(r["agrees"] for r in rows.values()) <= {"yes", "no", "partly", "n/a"}
+    assert set(r["agrees"] for r in rows.values()) <= {"yes", "no", "partly", "untestable"}
     for key in (
         "time_anova",
         "time_R1_slowest",
@@ -187,17 +193,26 @@ def _row(doc, key):
     return {r.key: r for r in compare_with_paper(doc)}[key]
 
 
-def test_a_missing_significance_or_a_wrong_sign_is_partly_or_no_with_the_numbers():
+def test_a_missing_significance_or_a_wrong_sign_is_no_and_some_parts_partly():
     means = {"C": 25.0, "H": 25.0, "R1": 60.0, "R2": 30.0, "R3": 32.0}
     tukey = [("C", "R1", 0.001), ("H", "R1", 0.001), ("R1", "R2", 0.2), ("R1", "R3", 0.001),
              ("R2", "R3", 0.01)]  # fmt: skip
     slow = _row(_doc(means, tukey), "time_R1_slowest")
-    assert slow.agrees == "partly"
+    assert slow.agrees == "partly"  # three of four pairs significant
     assert "R1 is higher than R2 by 30 s, but not significant (Tukey p = 0.200)" in slow.explanation
     r2 = _row(_doc(means, tukey), "time_R2_gt_R3")
     assert r2.agrees == "no" and "R2 − R3 = -2 s" in r2.explanation
+    # every pair right-signed, none significant (the rANOVA was not): no, not partly
     gated = _row(_doc(means, tukey, anova_sig=False), "time_R1_slowest")
-    assert gated.agrees == "partly" and "rANOVA was not significant" in gated.explanation
+    assert gated.agrees == "no" and "rANOVA was not significant" in gated.explanation
+
+
+def test_a_right_sign_without_significance_is_no():
+    means = {"C": 25.0, "H": 25.0, "R1": 30.0, "R2": 31.0, "R3": 28.0}
+    doc = _doc(means, [("R2", "R3", 0.3)])
+    r2 = _row(doc, "time_R2_gt_R3")
+    assert r2.agrees == "no"
+    assert "R2 is higher than R3 by 3 s, but not significant (Tukey p = 0.300)" in r2.explanation
 
 
 def test_similarity_and_zero_rules():
@@ -211,11 +226,69 @@ def test_similarity_and_zero_rules():
     assert similar.agrees == "partly" and "C and R3 differ significantly" in similar.explanation
 
 
-def test_c_and_h_without_any_contact_agree_with_no_difference():
-    doc = {"methods": ["C", "H"], "metrics": {"t_collision": {"ttest_C_H": {
+def test_c_and_h_without_any_contact_are_untestable_not_agreeing():
+    doc = {"methods": ["C", "H"], "metrics": {"t_collision": {
+        "means": {"C": 0.0, "H": 0.0}, "n": {"C": 5, "H": 5}, "n_positive": {"C": 0, "H": 0},
+        "ttest_C_H": {
         "t": None, "df": 4, "p": None, "mean_diff": 0.0, "n_subjects": 5,
         "note": "the differences C − H are identical for every subject"}}}}  # fmt: skip
+    row = _row(doc, "contact_C_H")
+    assert row.agrees == "untestable"
+    assert "No subject touched a wall with C or H" in row.explanation
+    assert "C, H: 0 s for every subject" in row.study
+
+
+def test_a_t_test_on_real_contact_still_decides():
+    doc = {"methods": ["C", "H"], "metrics": {"t_collision": {
+        "means": {"C": 0.4, "H": 0.3}, "n": {"C": 5, "H": 5}, "n_positive": {"C": 3, "H": 2},
+        "ttest_C_H": {"t": 1.1, "df": 4, "p": 0.33, "mean_diff": 0.1,
+                      "n_subjects": 5}}}}  # fmt: skip
     assert _row(doc, "contact_C_H").agrees == "yes"
+
+
+def test_an_overshoot_anova_on_all_zeros_is_untestable_but_zero_contact_stays_yes():
+    zeros = {"C": 0.0, "H": 0.0, "R1": 0.0, "R2": 0.0, "R3": 0.0}
+    doc = _doc(zeros, [("R1", "R3", float("nan"))], metric="d_overshoot")
+    doc["metrics"]["d_overshoot"]["anova"] = {"F": None, "p": None, "p_gg": None,
+        "methods": ["R1", "R2", "R3"], "significant": False, "note": "no variance"}  # fmt: skip
+    from vsrc.study.paper import compare_with_paper
+
+    rows = {r.key: r for r in compare_with_paper(doc)}
+    assert rows["overshoot_anova"].agrees == "untestable"
+    assert "Every subject's value is 0 with R1, R2, R3" in rows["overshoot_anova"].explanation
+    assert rows["overshoot_R1_gt_R3"].agrees == "untestable"
+    assert rows["overshoot_R3_gt_C_H"].agrees == "untestable"
+    assert rows["overshoot_C_H_zero"].agrees == "yes"  # at most half above zero: all zero is it
+    contact = _doc(zeros, [], metric="t_collision")
+    assert _row(contact, "contact_zero_R").agrees == "yes"  # all zeros IS the finding
+
+
+def test_the_anova_findings_carry_the_papers_f_beside_the_studys():
+    means = {"C": 25.0, "H": 25.0, "R1": 60.0, "R2": 30.0, "R3": 32.0}
+    row = _row(_doc(means, []), "time_anova")
+    assert row.paper_F == 99.82 and row.study_F == 9.0 and row.study_p == 0.01
+    assert row.as_dict()["paper_F"] == 99.82
+    assert _row(_doc(means, []), "time_R1_slowest").paper_F is None
+
+
+def test_the_headline_counts_the_verdicts():
+    from vsrc.study.paper import AGREES, compare_with_paper, paper_headline
+
+    means = {"C": 25.0, "H": 25.0, "R1": 60.0, "R2": 30.0, "R3": 32.0}
+    tukey = [("C", "R1", 0.001), ("H", "R1", 0.001), ("R1", "R2", 0.001), ("R1", "R3", 0.001),
+             ("R2", "R3", 0.3)]  # fmt: skip
+    rows = compare_with_paper(_doc(means, tukey))
+    head = paper_headline(rows)
+    assert head["n_findings"] == len(rows) == sum(head["counts"].values())
+    assert set(head["counts"]) == set(AGREES)
+    by = {r.key: r.agrees for r in rows}
+    assert by["time_anova"] == by["time_R1_slowest"] == "yes"
+    assert by["time_R2_gt_R3"] == "no"
+    assert head["counts"]["yes"] == sum(v == "yes" for v in by.values())
+    assert head["text"].startswith(f"{head['counts']['yes']} of {len(rows)} findings")
+    assert "not reproduced: trial time: R2 > R3" in head["text"]
+    assert "untestable: " in head["text"] and "NASA-TLX: no effect of the method" in head["text"]
+    assert "time_R2_gt_R3" in head["no"] and "tlx_no_effect" in head["untestable"]
 
 
 def test_ranking_rules_count_ties_as_partly():
@@ -226,7 +299,7 @@ def test_ranking_rules_count_ties_as_partly():
     fav = _row(doc, "rank_favorite_R3")
     assert fav.agrees == "partly" and "a tie" in fav.explanation
     last = _row(doc, "rank_quick_R1_last")
-    assert last.agrees == "n/a"  # R1 was not in this study
+    assert last.agrees == "untestable"  # R1 was not in this study
 
 
 def test_doctests_of_the_paper_module_run():

@@ -40,7 +40,9 @@ th { background: #f5f5f5; } td.num { text-align: right; font-variant-numeric: ta
 figure { margin: 1rem 0; } figure img { max-width: 100%; border: 1px solid #eee; }
 figcaption { font-size: .9rem; color: #444; margin-top: .3rem; }
 .yes { background: #e3f4e1; } .no { background: #fbe3e1; } .partly { background: #fdf3d7; }
-.na { background: #eee; color: #666; } .note { color: #555; font-size: .88rem; }
+.na, .untestable { background: #eee; color: #666; }
+.note { color: #555; font-size: .88rem; }
+.headline { background: #f5f7fb; border: 1px solid #ccd6e6; padding: .5rem .8rem; }
 .sig { font-weight: 600; }
 .missing { background: #fbe3e1; border: 1px solid #e6b3ae; padding: .5rem .8rem; }
 """
@@ -314,7 +316,8 @@ def render_html(
     doc : dict
         The ``stats.json`` document (:func:`vsrc.study.report.analyze`).
     comparisons : sequence of Comparison
-        From :func:`~vsrc.study.paper.compare_with_paper`.
+        From :func:`~vsrc.study.paper.compare_with_paper`; their headline
+        (:func:`~vsrc.study.paper.paper_headline`) opens the page, after the lead.
     figures : dict of str to bytes
         PNG data by name (``metrics``, ``trajectories``, ``exit``, ``exit_profile``,
         ``tlx``, ``rankings``); missing names are left out. Figures are numbered in
@@ -333,6 +336,7 @@ def render_html(
     pairs = rate_limited_pairs(doc["methods"])
     parts = [
         *_head(doc, title, kind),
+        _headline(comparisons),
         *_trials_section(doc),
         *_performance_section(doc, fig),
         *_paper_section(comparisons, kind),
@@ -365,6 +369,19 @@ def _head(doc: dict, title: str, kind: str) -> list[str]:
         f"({_e(', '.join(methods))}), {n_trials} trials, of which {n_done} completed "
         f"({share:.1f}%).</p>",
     ]
+
+
+def _headline(comparisons: Sequence[Comparison]) -> str:
+    """How many of the paper's findings the study reproduces, which not, which untestable."""
+    from vsrc.study.paper import paper_headline
+
+    if not comparisons:
+        return ""
+    text = paper_headline(comparisons)["text"]
+    return (
+        f'<p class="headline"><b>Against the paper:</b> {_e(text)} '
+        '<span class="note">(each finding in “Against the paper” below)</span></p>'
+    )
 
 
 def _missing_notice(doc: dict) -> str:
@@ -529,11 +546,17 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
     rows = []
     for c in comparisons:
         cls = "na" if c.agrees == "n/a" else c.agrees
+        study = _e(c.study)
+        if c.paper_F is not None or c.study_F is not None:
+            study += (
+                f'<br><span class="note">F: paper {_f(c.paper_F, 4)}, '
+                f"{'simulation' if kind == 'simulated' else 'study'} {_f(c.study_F, 4)}</span>"
+            )
         rows.append(
             [
                 _e(c.claim),
                 _e(c.paper) + f' <span class="note">({_e(c.source)})</span>',
-                _e(c.study),
+                study,
                 f'<span class="{cls}">&nbsp;{_e(c.agrees)}&nbsp;</span>',
             ]
         )
@@ -541,8 +564,10 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
         "<h2>Against the paper</h2>",
         '<p class="note">Each finding of the paper (its §III-E; docs/method.md §11) checked by a '
         "fixed rule on this study's numbers: a difference counts when Tukey's test "
-        f"(after a significant rANOVA) gives p &lt; {ALPHA}; “partly” means some parts of "
-        "a finding hold, or the direction holds without significance.</p>",
+        f"(after a significant rANOVA) gives p &lt; {ALPHA}, and a right-signed difference "
+        "without significance does not; “partly” means some but not all parts of a finding "
+        "hold; “untestable” means the data cannot decide it (every value it concerns is "
+        "zero or missing, a method is absent, or a questionnaire file is).</p>",
         _table(["finding", "paper says", shows, "agrees"], rows, num_from=99),
     ]
     return parts + _departures(comparisons)
@@ -556,7 +581,7 @@ def _departures(comparisons: Sequence[Comparison]) -> list[str]:
         parts.append("<h3>Where the study departs from the paper</h3>")
         for c in departures:
             parts.append(f"<p><b>{_e(c.claim)}</b> ({_e(c.agrees)}). {_e(c.explanation)}</p>")
-    unchecked = [c for c in comparisons if c.agrees == "n/a" and not c.explanation]
+    unchecked = [c for c in comparisons if c.agrees in ("n/a", "untestable") and not c.explanation]
     if unchecked:
         parts.append(
             '<p class="note">Not checked (no data): '

@@ -5,39 +5,70 @@ docs/method.md §11's summary of them, with the rule that decides it from a stud
 statistics. :func:`compare_with_paper` applies every rule to a ``stats.json``
 document (or :class:`~vsrc.study.stats.StudyStats`) and returns one
 :class:`Comparison` per finding: what the paper says, what the study shows (its
-numbers), whether they agree (``yes``, ``no``, ``partly``, or ``n/a`` when the
-study lacks the data), and, when they do not fully agree, a sentence built from
-the numbers. No conclusion is written by hand.
+numbers), whether they agree (``yes``, ``no``, ``partly`` or ``untestable``), and,
+when they do not fully agree, a sentence built from the numbers. No conclusion is
+written by hand. :func:`paper_headline` counts the verdicts into one sentence, the
+report's headline.
+
+The verdicts
+------------
+``yes``
+    The study shows the finding: a significant effect in the paper's direction
+    where the paper reports one, no significant effect where it reports none.
+``partly``
+    A finding made of parts (pairs, methods, the leaders of a ranking) of which
+    some but not all are *yes*; or a ranking whose leaders include the paper's but
+    tie with others. A right-signed but non-significant difference is *no*, never
+    *partly*.
+``no``
+    No part is *yes*: the effect is missing, not significant or reversed.
+``untestable``
+    The study's data cannot decide the finding: every value the finding concerns is
+    zero or missing (e.g. no subject touched a wall with C or H, so the C-vs-H
+    t-test has nothing to test; no subject overshot, so an overshoot rANOVA has no
+    variance), a method it concerns is not in the study, the test could not be
+    computed, or ``tlx.csv``/``rankings.csv`` is absent. (This replaces the former
+    ``n/a``, which meant the same.) The ``zero`` and ``mostly_zero`` rules are the
+    exception: all zeros there *is* the finding, so they stay *yes*.
 
 The rules
 ---------
 ``anova``
-    The method has a significant effect: the study's rANOVA has ``p_GG < α``.
+    The method has a significant effect: the study's rANOVA has ``p_GG < α``;
+    *untestable* when every subject's value is 0 for every level, or the rANOVA
+    could not be computed. The paper's F stands beside the study's
+    (:attr:`Comparison.paper_F`, :attr:`Comparison.study_F`).
 ``greater`` (pairs ``(hi, lo)``)
     Per pair: *yes* when ``mean(hi) − mean(lo) > 0`` and Tukey's test is significant
-    (after a significant rANOVA, as in the paper); *partly* when the difference
-    has the right sign but is not significant; *no* when it has the wrong sign.
+    (after a significant rANOVA, as in the paper); *no* otherwise (a right sign
+    without significance is *no*; the explanation says which); *untestable* when
+    both methods are 0 for every subject.
 ``similar`` (a group)
-    Per pair of the group: *yes* when Tukey's test finds no significant difference.
+    Per pair of the group: *yes* when Tukey's test finds no significant difference;
+    *untestable* when both methods are 0 for every subject (there is nothing to
+    find similar).
 ``zero`` (methods)
     Per method: *yes* when every subject's mean is exactly 0.
 ``mostly_zero`` (methods)
     Per method: *yes* when at most half of the subjects have a mean above 0 (the
     paper: "only three operators overshot … when using Methods C and H").
 ``greater_mean`` (pairs)
-    Per pair: *yes* when ``mean(hi) > mean(lo)`` (no test; the paper ran none).
+    Per pair: *yes* when ``mean(hi) > mean(lo)`` (no test; the paper ran none);
+    *untestable* when both are 0 for every subject.
 ``ttest_ns``
-    The paired t-test C vs H is not significant (``p ≥ α``); C and H identical for
-    every subject also agree.
+    The paired t-test C vs H is not significant (``p ≥ α``); *untestable* when C
+    and H are 0 for every subject (no contact at all) or the test could not be
+    computed.
 ``tlx_ns``
-    The rANOVA on raw TLX is not significant.
+    The rANOVA on raw TLX is not significant; *untestable* without ``tlx.csv``.
 ``rank_most`` (question, rank, methods)
     The ``len(methods)`` methods given that rank (``-1``: the last rank) by the most
-    subjects are ``methods``: *yes* for all, *partly* for some, *no* for none.
+    subjects are ``methods``: *yes* for all, *partly* for some, *no* for none;
+    *untestable* without the question's rankings.
 
-A finding made of parts (pairs, methods) agrees *yes* when every part does, *no*
-when every part does not, and *partly* otherwise; parts the study cannot decide
-(a method absent) are *n/a* and make a *yes* only *partly*.
+A finding made of parts (pairs, methods) agrees *yes* when every part does,
+*partly* when some but not all do, *no* when none does and some part is *no*, and
+*untestable* when every part is.
 
 Notes
 -----
@@ -54,16 +85,18 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from vsrc.study.stats import ALPHA, METRIC_UNITS
 
-__all__ = ["PAPER_FINDINGS", "Comparison", "Finding", "compare_with_paper"]
+__all__ = ["PAPER_FINDINGS", "Comparison", "Finding", "compare_with_paper", "paper_headline"]
 
-AGREES = ("yes", "no", "partly", "n/a")
-"""The possible verdicts of a comparison."""
+AGREES = ("yes", "no", "partly", "untestable")
+"""The possible verdicts of a comparison (the former ``n/a`` is ``untestable``)."""
+
+UNTESTABLE = "untestable"
 
 
 @dataclass(frozen=True)
@@ -86,6 +119,8 @@ class Finding:
         One of the rules of this module's docstring.
     args : tuple
         The rule's arguments: pairs, methods, or ``(question, rank, methods)``.
+    paper_F : float or None
+        The paper's F statistic, for an ``anova`` finding.
     """
 
     key: str
@@ -95,12 +130,13 @@ class Finding:
     source: str
     rule: str
     args: tuple = ()
+    paper_F: float | None = None
 
 
 PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
         "time_anova", "t_trial", "trial time: the method has an effect",
-        "F(4,56) = 99.82, p < 0.0001", "paper §III-E", "anova",
+        "F(4,56) = 99.82, p < 0.0001", "paper §III-E", "anova", paper_F=99.82,
     ),
     Finding(
         "time_R1_slowest", "t_trial", "trial time: R1 ≫ C, H, R2, R3",
@@ -119,7 +155,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "distance_anova", "d_total", "total distance: the method has an effect",
-        "F(4,56) = 8.52, p < 0.0001", "paper §III-E", "anova",
+        "F(4,56) = 8.52, p < 0.0001", "paper §III-E", "anova", paper_F=8.52,
     ),
     Finding(
         "distance_R2_longest", "d_total", "total distance: R2 > H, R1, R3",
@@ -144,7 +180,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "overshoot_anova", "d_overshoot", "overshoot (R1, R2, R3): the method has an effect",
-        "F(2,28) = 26.183, p < 0.0001", "paper §III-E", "anova",
+        "F(2,28) = 26.183, p < 0.0001", "paper §III-E", "anova", paper_F=26.183,
     ),
     Finding(
         "overshoot_R1_gt_R3", "d_overshoot", "overshoot: R1 > R3",
@@ -206,9 +242,14 @@ class Comparison:
     study : str
         What the study shows: the numbers the rule used.
     agrees : str
-        ``yes``, ``no``, ``partly`` or ``n/a``.
+        One of :data:`AGREES`: ``yes``, ``no``, ``partly`` or ``untestable``.
     explanation : str
         Why it does not fully agree, built from the numbers; empty when it agrees.
+    paper_F, study_F : float or None
+        For an rANOVA finding (``anova``, ``tlx_ns``): the paper's F (None where it
+        gives none, as for TLX) and the study's (None when not computed).
+    study_p : float or None
+        The study's ``p_GG`` of that rANOVA.
     """
 
     key: str
@@ -219,8 +260,11 @@ class Comparison:
     study: str
     agrees: str
     explanation: str = ""
+    paper_F: float | None = None
+    study_F: float | None = None
+    study_p: float | None = None
 
-    def as_dict(self) -> dict[str, str]:
+    def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
@@ -247,15 +291,35 @@ def _df(x: Any) -> str:
 
 
 def _combine(parts: list[str]) -> str:
-    """One verdict from the parts' verdicts (see the module docstring)."""
-    decided = [p for p in parts if p != "n/a"]
-    if not decided:
-        return "n/a"
-    if all(p == "yes" for p in decided):
-        return "yes" if len(decided) == len(parts) else "partly"
-    if all(p == "no" for p in decided):
+    """One verdict from the parts' verdicts (see the module docstring): *yes* when all
+    are, *partly* when some are, *no* when none is and some part is decided, else
+    *untestable*."""
+    yes = sum(p == "yes" for p in parts)
+    if parts and yes == len(parts):
+        return "yes"
+    if yes:
+        return "partly"
+    if any(p != UNTESTABLE for p in parts):
         return "no"
-    return "partly"
+    return UNTESTABLE
+
+
+def _all_zero(m: dict, *methods: str) -> bool:
+    """Whether every subject's value is 0 for each of ``methods`` (all present)."""
+    n, positive, means = m.get("n") or {}, m.get("n_positive") or {}, m.get("means") or {}
+    return bool(methods) and all(
+        n.get(x) and positive.get(x) == 0 and means.get(x) == 0 for x in methods
+    )
+
+
+def _zero_text(methods: Sequence[str], unit: str) -> str:
+    which = ", ".join(methods)
+    return f"{which}: 0 {unit} for every subject".replace("  ", " ")
+
+
+def _zero_why(methods: Sequence[str]) -> str:
+    which = " and ".join(methods) if len(methods) <= 2 else ", ".join(methods)
+    return f"Every subject's value is 0 with {which}: there is nothing to test."
 
 
 # --- the rules ---------------------------------------------------------------------------
@@ -304,11 +368,18 @@ def _explain(why: str) -> str:
     return text
 
 
-def _rule_anova(f: Finding, m: dict) -> tuple[str, str, str]:
+def _rule_anova(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     anova = m.get("anova")
+    levels = tuple((anova or {}).get("methods") or (m.get("means") or {}))
+    if _all_zero(m, *levels):
+        return _zero_text(levels, unit), UNTESTABLE, _zero_why(levels)
     text = _anova_text(anova)
     if anova is None or anova.get("p_gg") is None:
-        return text, "n/a", "The rANOVA could not be computed, so the finding cannot be checked."
+        return (
+            text,
+            UNTESTABLE,
+            "The rANOVA could not be computed, so the finding cannot be checked.",
+        )
     if anova["p_gg"] < ALPHA:
         return text, "yes", ""
     return (
@@ -324,9 +395,14 @@ def _rule_greater(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     texts, verdicts, why = [], [], []
     for hi, lo in f.args:
         diff, pair = _tukey(m, hi, lo)
+        if _all_zero(m, hi, lo):
+            texts.append(_zero_text((hi, lo), unit))
+            verdicts.append(UNTESTABLE)
+            why.append(_zero_why((hi, lo)))
+            continue
         if pair is None or diff is None:
             texts.append(f"{hi} − {lo}: n/a")
-            verdicts.append("n/a")
+            verdicts.append(UNTESTABLE)
             why.append(_unchecked(m, hi, lo))
             continue
         sig = bool(pair["significant"]) and anova_sig
@@ -334,7 +410,7 @@ def _rule_greater(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
         if diff > 0 and sig:
             verdicts.append("yes")
         elif diff > 0:
-            verdicts.append("partly")
+            verdicts.append("no")
             reason = "the rANOVA was not significant" if not anova_sig else "not significant"
             why.append(
                 f"{hi} is higher than {lo} by {_num(diff, unit)}, but {reason} "
@@ -353,9 +429,14 @@ def _rule_similar(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     for i, a in enumerate(group):
         for b in group[i + 1 :]:
             diff, pair = _tukey(m, a, b)
+            if _all_zero(m, a, b):
+                texts.append(_zero_text((a, b), unit))
+                verdicts.append(UNTESTABLE)
+                why.append(_zero_why((a, b)))
+                continue
             if pair is None or diff is None:
                 texts.append(f"{a} − {b}: n/a")
-                verdicts.append("n/a")
+                verdicts.append(UNTESTABLE)
                 why.append(_unchecked(m, a, b))
                 continue
             texts.append(f"{a} − {b} = {_num(diff, unit, sign=True)} (Tukey {_p(pair['p'])})")
@@ -376,7 +457,7 @@ def _rule_zero(f: Finding, m: dict, unit: str, *, mostly: bool) -> tuple[str, st
         n = (m.get("n") or {}).get(method)
         if not n:
             texts.append(f"{method}: n/a")
-            verdicts.append("n/a")
+            verdicts.append(UNTESTABLE)
             why.append(_unchecked(m, method))
             continue
         positive = m["n_positive"][method]
@@ -397,9 +478,14 @@ def _rule_greater_mean(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     texts, verdicts, why = [], [], []
     for hi, lo in f.args:
         a, b = (m.get("means") or {}).get(hi), (m.get("means") or {}).get(lo)
+        if _all_zero(m, hi, lo):
+            texts.append(_zero_text((hi, lo), unit))
+            verdicts.append(UNTESTABLE)
+            why.append(_zero_why((hi, lo)))
+            continue
         if a is None or b is None:
             texts.append(f"{hi} vs {lo}: n/a")
-            verdicts.append("n/a")
+            verdicts.append(UNTESTABLE)
             why.append(_unchecked(m, hi, lo))
             continue
         texts.append(f"mean {hi} = {_num(a, unit)}, {lo} = {_num(b, unit)}")
@@ -409,16 +495,19 @@ def _rule_greater_mean(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     return "; ".join(texts), _combine(verdicts), " ".join(why)
 
 
-def _rule_ttest(f: Finding, m: dict) -> tuple[str, str, str]:
+def _rule_ttest(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     t = m.get("ttest_C_H")
+    if _all_zero(m, "C", "H"):
+        return (
+            _zero_text(("C", "H"), unit),
+            UNTESTABLE,
+            "No subject touched a wall with C or H: the t-test has nothing to compare.",
+        )
     if t is None:
-        return "no t-test", "n/a", "The study has no C vs H t-test."
+        return "no t-test", UNTESTABLE, "The study has no C vs H t-test."
     if t.get("t") is None:
-        diff = t.get("mean_diff")
-        if diff == 0 and (t.get("n_subjects") or 0) >= 2:
-            return f"C and H identical for every subject ({t.get('note')})", "yes", ""
         note = t.get("note") or "no reason given"
-        return "t-test not computed", "n/a", f"The t-test could not be computed: {note}."
+        return "t-test not computed", UNTESTABLE, f"The t-test could not be computed: {note}."
     text = (
         f"t({_df(t['df'])}) = {t['t']:.2f}, {_p(t['p'])}; "
         f"mean C − H = {_num(t.get('mean_diff'), 's', True)}"
@@ -431,11 +520,11 @@ def _rule_ttest(f: Finding, m: dict) -> tuple[str, str, str]:
 def _rule_tlx(f: Finding, stats: dict) -> tuple[str, str, str]:
     tlx = stats.get("tlx")
     if not tlx:
-        return "no TLX data", "n/a", ""
+        return "no TLX data", UNTESTABLE, "The study has no tlx.csv."
     anova = tlx.get("anova")
     text = "raw TLX: " + _anova_text(anova)
     if anova is None or anova.get("p_gg") is None:
-        return text, "n/a", "The rANOVA on raw TLX could not be computed."
+        return text, UNTESTABLE, "The rANOVA on raw TLX could not be computed."
     if anova["p_gg"] >= ALPHA:
         return text, "yes", ""
     return text, "no", f"The method had a significant effect on raw TLX ({_p(anova['p_gg'])})."
@@ -445,13 +534,14 @@ def _rule_rank(f: Finding, stats: dict) -> tuple[str, str, str]:
     question, rank, expected = f.args
     rankings = stats.get("rankings")
     if not rankings or question not in (rankings.get("counts") or {}):
-        return f"no '{question}' rankings", "n/a", ""
+        why = "The study has no rankings.csv." if not rankings else f"No '{question}' rankings."
+        return f"no '{question}' rankings", UNTESTABLE, why
     counts = rankings["counts"][question]
     index = rankings["n_ranks"] - 1 if rank == -1 else rank - 1
     order = list(rankings["methods"])
     absent = [m for m in expected if m not in order]
     if absent:
-        return f"{', '.join(absent)} not ranked", "n/a", _unchecked({}, *absent)
+        return f"{', '.join(absent)} not ranked", UNTESTABLE, _unchecked({}, *absent)
     tally = {m: counts[m][index] for m in order}
     which = "last" if rank == -1 else f"rank {rank}"
     n = rankings.get("n_subjects", {}).get(question)
@@ -494,7 +584,7 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
         m = (stats.get("metrics") or {}).get(f.metric) or {}
         unit = METRIC_UNITS.get(f.metric, "")
         if f.rule == "anova":
-            study, agrees, why = _rule_anova(f, m)
+            study, agrees, why = _rule_anova(f, m, unit)
         elif f.rule == "greater":
             study, agrees, why = _rule_greater(f, m, unit)
         elif f.rule == "similar":
@@ -504,13 +594,18 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
         elif f.rule == "greater_mean":
             study, agrees, why = _rule_greater_mean(f, m, unit)
         elif f.rule == "ttest_ns":
-            study, agrees, why = _rule_ttest(f, m)
+            study, agrees, why = _rule_ttest(f, m, unit)
         elif f.rule == "tlx_ns":
             study, agrees, why = _rule_tlx(f, stats)
         elif f.rule == "rank_most":
             study, agrees, why = _rule_rank(f, stats)
         else:  # pragma: no cover - PAPER_FINDINGS is fixed data
             raise ValueError(f"finding {f.key!r}: unknown rule {f.rule!r}")
+        anova = None
+        if f.rule == "anova":
+            anova = m.get("anova")
+        elif f.rule == "tlx_ns":
+            anova = (stats.get("tlx") or {}).get("anova")
         rows.append(
             Comparison(
                 key=f.key,
@@ -521,6 +616,52 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
                 study=study,
                 agrees=agrees,
                 explanation="" if agrees == "yes" else _explain(why),
+                paper_F=f.paper_F,
+                study_F=_finite((anova or {}).get("F")),
+                study_p=_finite((anova or {}).get("p_gg")),
             )
         )
     return rows
+
+
+def _finite(x: Any) -> float | None:
+    return float(x) if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
+    """The comparison with the paper in one sentence and its counts.
+
+    Parameters
+    ----------
+    comparisons : sequence of Comparison
+        From :func:`compare_with_paper`.
+
+    Returns
+    -------
+    dict
+        ``text``: "N of M findings of the paper reproduced (yes); partly: …; not
+        reproduced: …; untestable: …" (a list left out when empty); ``n_findings``
+        (M); ``counts``: the number of each verdict of :data:`AGREES`; ``yes``,
+        ``partly``, ``no``, ``untestable``: the keys of the findings with that
+        verdict.
+
+    Examples
+    --------
+    >>> rows = [Comparison("a", "t_trial", "A", "", "", "", "yes"),
+    ...         Comparison("b", "t_trial", "B", "", "", "", "untestable")]
+    >>> paper_headline(rows)["text"]
+    '1 of 2 findings of the paper reproduced (yes); untestable: B.'
+    """
+    by = {v: [c for c in comparisons if c.agrees == v] for v in AGREES}
+    n = len(comparisons)
+    parts = [f"{len(by['yes'])} of {n} findings of the paper reproduced (yes)"]
+    for verdict, label in (("partly", "partly"), ("no", "not reproduced"),
+                           (UNTESTABLE, "untestable")):  # fmt: skip
+        if by[verdict]:
+            parts.append(f"{label}: " + ", ".join(c.claim for c in by[verdict]))
+    return {
+        "text": "; ".join(parts) + ".",
+        "n_findings": n,
+        "counts": {v: len(by[v]) for v in AGREES},
+        **{v: [c.key for c in by[v]] for v in AGREES},
+    }

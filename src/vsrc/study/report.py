@@ -7,8 +7,8 @@ orchestrates. It reads the study directory (:mod:`vsrc.study.reading`), computes
 (:mod:`vsrc.study.figures`, :mod:`vsrc.study.html`) and writes to the report directory
 (default ``DIR/report``)::
 
-    stats.json          StudyStats.to_dict() plus the comparison with the paper and the
-                        planned trials that are missing
+    stats.json          StudyStats.to_dict() plus the comparison with the paper (and its
+                        headline) and the planned trials that are missing
     subject_means.csv   each subject's mean of each metric per method
     metrics.png         the paper's Fig. 5
     trajectories.png    every trial's path, per world and method (when logs exist)
@@ -38,7 +38,7 @@ from vsrc.files import write_atomic
 from vsrc.study.consistency import compare_with_plan
 from vsrc.study.exitprofile import ExitProfile, exit_profiles, target_span
 from vsrc.study.html import render_html
-from vsrc.study.paper import Comparison, compare_with_paper
+from vsrc.study.paper import Comparison, compare_with_paper, paper_headline
 from vsrc.study.reading import (
     Study,
     TrialLogs,
@@ -102,7 +102,8 @@ def analyze(
     dict
         The ``stats.json`` document (as ``json.load`` would return it): the shape of
         :meth:`~vsrc.study.stats.StudyStats.to_dict` plus ``paper_comparison`` (one
-        row per finding), ``exit_profile`` (per method with profiled logs,
+        row per finding), ``paper_headline`` (their verdicts counted,
+        :func:`~vsrc.study.paper.paper_headline`), ``exit_profile`` (per method with profiled logs,
         :meth:`~vsrc.study.exitprofile.ExitProfile.to_dict`: bin centres ``s`` [m],
         ``sigma_median``, ``sigma_q1``, ``sigma_q3`` [1], ``speed_median``,
         ``speed_q1``, ``speed_q3`` [m/s], ``n``, ``n_sigma``, ``n_trials``; NaN as
@@ -164,6 +165,7 @@ def _document(
     doc["rate_limited"] = jsonable(rate_limited_tests(stats.subject_means, pairs))
     doc["scale_rate"] = study_scale_rate(study)
     doc["paper_comparison"] = [c.as_dict() for c in comparisons]
+    doc["paper_headline"] = paper_headline(comparisons)
     doc["overshoot_share"] = overshoot_share(study.trials, stats.methods)
     doc["figures"] = [f"{name}.png" for name in figures]
     return doc
