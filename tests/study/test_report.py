@@ -126,8 +126,12 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
         assert html.escape(row["claim"]) in page
     head = doc["paper_headline"]
     assert head["n_findings"] == len(doc["paper_comparison"])
-    assert html.escape(head["text"]) in page
-    assert page.index(html.escape(head["text"])) < page.index("Against the paper</h2>")
+    first = f"Against the paper: {head['counts']['yes']} of {head['n_findings']} findings"
+    assert first in page
+    assert page.index(first) < page.index("Against the paper</h2>")
+    for verdict, label in (("partly", "Partly"), ("no", "Not reproduced"),
+                           ("untestable", "Untestable")):  # fmt: skip
+        assert (f"{label} ({len(head[verdict])})" in page) == bool(head[verdict])
 
 
 def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
@@ -255,7 +259,9 @@ def test_an_overshoot_anova_on_all_zeros_is_untestable_but_zero_contact_stays_ye
 
     rows = {r.key: r for r in compare_with_paper(doc)}
     assert rows["overshoot_anova"].agrees == "untestable"
-    assert "Every subject's value is 0 with R1, R2, R3" in rows["overshoot_anova"].explanation
+    assert "Every subject's value is 0 with R1, R2 and R3" in rows["overshoot_anova"].explanation
+    why = rows["overshoot_R3_gt_C_H"].explanation
+    assert why == "Every subject's value is 0 with R3, C and H: there is nothing to test."
     assert rows["overshoot_R1_gt_R3"].agrees == "untestable"
     assert rows["overshoot_R3_gt_C_H"].agrees == "untestable"
     assert rows["overshoot_C_H_zero"].agrees == "yes"  # at most half above zero: all zero is it

@@ -372,16 +372,29 @@ def _head(doc: dict, title: str, kind: str) -> list[str]:
 
 
 def _headline(comparisons: Sequence[Comparison]) -> str:
-    """How many of the paper's findings the study reproduces, which not, which untestable."""
+    """How many of the paper's findings the study reproduces, which not, which untestable
+    (:func:`~vsrc.study.paper.paper_headline`): one bold line, then one line per verdict."""
     from vsrc.study.paper import paper_headline
 
     if not comparisons:
         return ""
-    text = paper_headline(comparisons)["text"]
-    return (
-        f'<p class="headline"><b>Against the paper:</b> {_e(text)} '
-        '<span class="note">(each finding in “Against the paper” below)</span></p>'
-    )
+    head = paper_headline(comparisons)
+    claims = {c.key: c.claim for c in comparisons}
+    lines = [
+        f"<b>Against the paper: {head['counts']['yes']} of {head['n_findings']} findings "
+        "reproduced (yes).</b>"
+    ]
+    for verdict, label in (("partly", "Partly"), ("no", "Not reproduced"),
+                           ("untestable", "Untestable")):  # fmt: skip
+        keys = head[verdict]
+        if keys:
+            lines.append(
+                f'<span class="{verdict}">&nbsp;{label} ({len(keys)})&nbsp;</span> '
+                + _e("; ".join(claims[k] for k in keys))
+                + "."
+            )
+    lines.append('<span class="note">Each finding is in “Against the paper” below.</span>')
+    return '<p class="headline">' + "<br>".join(lines) + "</p>"
 
 
 def _missing_notice(doc: dict) -> str:

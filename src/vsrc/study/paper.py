@@ -318,8 +318,13 @@ def _zero_text(methods: Sequence[str], unit: str) -> str:
 
 
 def _zero_why(methods: Sequence[str]) -> str:
-    which = " and ".join(methods) if len(methods) <= 2 else ", ".join(methods)
-    return f"Every subject's value is 0 with {which}: there is nothing to test."
+    """Markers of the all-zero methods, merged by :func:`_explain` into one sentence."""
+    return " ".join(f"{_ZERO}{x}" for x in methods)
+
+
+def _and(items: Sequence[str]) -> str:
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 # --- the rules ---------------------------------------------------------------------------
@@ -356,16 +361,24 @@ def _unchecked(m: dict, *methods: str) -> str:
 
 
 _ABSENT = "\0absent:"
+_ZERO = "\0zero:"
 
 
 def _explain(why: str) -> str:
-    """Merge the absent-method markers of :func:`_unchecked` into one sentence, once."""
-    absent = list(dict.fromkeys(w[len(_ABSENT) :] for w in why.split() if w.startswith(_ABSENT)))
-    text = " ".join(w for w in why.split(" ") if w and not w.startswith(_ABSENT))
+    """Merge the absent-method markers of :func:`_unchecked` and the all-zero markers of
+    :func:`_zero_why` into one sentence each, once."""
+
+    def marked(marker: str) -> list[str]:
+        return list(dict.fromkeys(w[len(marker) :] for w in why.split() if w.startswith(marker)))
+
+    absent, zero = marked(_ABSENT), marked(_ZERO)
+    text = " ".join(w for w in why.split(" ") if w and not w.startswith("\0"))
+    if zero:
+        text = f"{text} Every subject's value is 0 with {_and(zero)}: there is nothing to test."
     if absent:
         verb = "is" if len(absent) == 1 else "are"
-        text = f"{text} {', '.join(absent)} {verb} not in this study.".strip()
-    return text
+        text = f"{text} {', '.join(absent)} {verb} not in this study."
+    return text.strip()
 
 
 def _rule_anova(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
