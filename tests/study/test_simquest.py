@@ -344,3 +344,25 @@ def test_a_simulated_study_with_questionnaires_is_analysed_like_a_real_one(simul
     assert rows["rank_favorite_R3"]["agrees"] != "untestable"
     assert (simulated / "report" / "tlx.png").exists()
     assert (simulated / "report" / "rankings.png").exists()
+
+
+def test_the_calibration_loss_is_zero_at_the_papers_results():
+    from vsrc.study.simquest import questionnaire_loss
+
+    paper = {
+        "first": {"favorite": {"C": 1, "H": 1, "R1": 2, "R2": 2, "R3": 9},
+                  "complex": {"C": 3, "H": 1, "R1": 2, "R2": 2, "R3": 7},
+                  "quick": {"C": 7, "H": 0, "R1": 0, "R2": 3, "R3": 5}},
+        "last": {"favorite": {"R1": 8}, "quick": {"R1": 14}},
+        "counts": {"favorite": {"R3": [9, 6, 0, 0, 0]}, "complex": {"R3": [7, 8, 0, 0, 0]}},
+        "n_subjects": {"quick": 15},
+        "tlx_p_gg": 0.4,
+    }  # fmt: skip
+    assert questionnaire_loss([paper]) == 0.0
+    worse = json.loads(json.dumps(paper))
+    worse["first"]["quick"].update(C=3, H=4)  # H among the quick leaders, C too few
+    worse["tlx_p_gg"] = 0.01
+    assert questionnaire_loss([worse]) == pytest.approx((16 + 16 + 6 + 4) / 1)
+    assert questionnaire_loss([paper, worse]) == pytest.approx(21.0)
+    tlx, ranks = _many(PLAIN, n=15)
+    assert questionnaire_loss([questionnaire_findings(tlx, ranks)]) > 0

@@ -33,7 +33,7 @@ from __future__ import annotations
 import io
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,7 @@ import pandas as pd
 
 from vsrc.files import write_atomic
 from vsrc.study.questionnaires import RANKING_QUESTIONS, TLX_SCALES
+from vsrc.study.stats import ALPHA
 
 __all__ = [
     "EXPERIENCE_FEATURES",
@@ -55,6 +56,7 @@ __all__ = [
     "answer_questionnaires",
     "method_costs",
     "questionnaire_findings",
+    "questionnaire_loss",
     "trial_experience",
     "write_questionnaires",
 ]
@@ -273,23 +275,23 @@ class QuestionnaireModel:
         If a parameter is not a finite number ≥ 0.
     """
 
-    # rankings: the mean weights per question
-    time_quick: float = 12.0
-    effort_quick: float = 4.0
-    risk_quick: float = 0.5
-    surprise_quick: float = 0.5
-    time_complex: float = 2.0
-    effort_complex: float = 1.0
-    risk_complex: float = 10.0
-    surprise_complex: float = 1.0
-    time_favorite: float = 6.0
-    effort_favorite: float = 2.0
-    risk_favorite: float = 5.0
-    surprise_favorite: float = 0.5
+    # rankings: the mean weights per question (fitted, docs/questionnaires.md)
+    time_quick: float = 27.0
+    effort_quick: float = 9.6
+    risk_quick: float = 25.0
+    surprise_quick: float = 2.8
+    time_complex: float = 0.44
+    effort_complex: float = 31.0
+    risk_complex: float = 22.0
+    surprise_complex: float = 10.0
+    time_favorite: float = 1.2
+    effort_favorite: float = 11.0
+    risk_favorite: float = 25.0
+    surprise_favorite: float = 0.22
     blocked_weight: float = 5.0
     failed_weight: float = 5.0
-    weight_sd: float = 0.5
-    ranking_noise: float = 0.3
+    weight_sd: float = 1.1
+    ranking_noise: float = 0.61
     # the costs
     contact_risk: float = 5.0
     overshoot_surprise: float = 1.0
@@ -347,18 +349,18 @@ class QuestionnaireModel:
 
 QUESTIONNAIRE_SPACE: dict[str, tuple[float, float]] = {
     "time_quick": (0.0, 60.0),
-    "effort_quick": (0.0, 30.0),
-    "risk_quick": (0.0, 20.0),
+    "effort_quick": (0.0, 60.0),
+    "risk_quick": (0.0, 100.0),
     "surprise_quick": (0.0, 10.0),
     "time_complex": (0.0, 30.0),
-    "effort_complex": (0.0, 30.0),
-    "risk_complex": (0.0, 60.0),
+    "effort_complex": (0.0, 60.0),
+    "risk_complex": (0.0, 100.0),
     "surprise_complex": (0.0, 10.0),
     "time_favorite": (0.0, 60.0),
-    "effort_favorite": (0.0, 30.0),
-    "risk_favorite": (0.0, 60.0),
+    "effort_favorite": (0.0, 60.0),
+    "risk_favorite": (0.0, 100.0),
     "surprise_favorite": (0.0, 10.0),
-    "weight_sd": (0.0, 1.5),
+    "weight_sd": (0.0, 2.0),
     "ranking_noise": (0.05, 3.0),
     "tlx_subject_sd": (0.0, 25.0),
     "tlx_block_sd": (0.0, 15.0),
@@ -694,3 +696,51 @@ def questionnaire_findings(tlx_df: pd.DataFrame | None, rankings_df: pd.DataFram
         anova = rm_anova(per_subject, "raw", study_methods(per_subject["method"]))
         out["tlx_F"], out["tlx_p"], out["tlx_p_gg"] = anova.F, anova.p, anova.p_gg
     return out
+
+
+def questionnaire_loss(findings: Sequence[Mapping[str, Any]]) -> float:
+    """How far simulated questionnaires are from the paper's, averaged over studies.
+
+    The loss the defaults of :class:`QuestionnaireModel` were fitted with
+    (docs/questionnaires.md). Per study (one :func:`questionnaire_findings` each),
+    with the paper's counts of 15 subjects scaled to the study's ``n``:
+
+    * squared errors of the first-choice counts: favourite R3 (9), complex R3 (7),
+      quick C (7), quick H (0), quick R3 (5, "nearly as many" as C; weight ½),
+      favourite R1 (2; weight ½), and of quick R1 last (14);
+    * ½ · (subjects ranking R3 4th or 5th)² for favourite and for complex (paper: none);
+    * ½ · (8 − subjects ranking R1 last favourite)² when below 8 (paper: "many");
+    * 6 when C and R3 are not the two most frequent quick first choices, 6 when R3 is
+      not the single most frequent favourite, 6 when not for complex (the paper
+      comparison's rules, :mod:`vsrc.study.paper`);
+    * 4 when the rANOVA on raw TLX is significant (paper: no effect).
+
+    Parameters
+    ----------
+    findings : sequence of dict
+        :func:`questionnaire_findings` of each simulated study (methods C, H, R1, R2, R3).
+
+    Returns
+    -------
+    float
+        The mean loss per study (0 is a perfect match).
+    """
+    if not findings:
+        raise ValueError("questionnaire_loss: no findings")
+    total = 0.0
+    for r in findings:
+        fq, c = r["first"], r["counts"]
+        k = r["n_subjects"]["quick"] / 15
+        total += (fq["favorite"]["R3"] - 9 * k) ** 2 + (fq["complex"]["R3"] - 7 * k) ** 2
+        total += (fq["quick"]["C"] - 7 * k) ** 2 + fq["quick"]["H"] ** 2
+        total += (r["last"]["quick"]["R1"] - 14 * k) ** 2
+        total += 0.5 * (fq["favorite"]["R1"] - 2 * k) ** 2 + 0.5 * (fq["quick"]["R3"] - 5 * k) ** 2
+        total += 0.5 * (sum(c["favorite"]["R3"][-2:]) ** 2 + sum(c["complex"]["R3"][-2:]) ** 2)
+        total += 0.5 * max(0.0, 8 * k - r["last"]["favorite"]["R1"]) ** 2
+        top = sorted(fq["quick"], key=lambda m: -fq["quick"][m])[:2]
+        total += 6 * (set(top) != {"C", "R3"})
+        for q in ("favorite", "complex"):
+            others = max(v for m, v in fq[q].items() if m != "R3")
+            total += 6 * (fq[q]["R3"] <= others)
+        total += 4 * bool(r["tlx_p_gg"] < ALPHA)
+    return total / len(findings)
