@@ -292,8 +292,8 @@ def test_the_headline_counts_the_verdicts():
     assert by["time_R2_gt_R3"] == "no"
     assert head["counts"]["yes"] == sum(v == "yes" for v in by.values())
     assert head["text"].startswith(f"{head['counts']['yes']} of {len(rows)} findings")
-    assert "not reproduced: trial time: R2 > R3" in head["text"]
-    assert "untestable: " in head["text"] and "NASA-TLX: no effect of the method" in head["text"]
+    assert "Not reproduced: trial time: R2 > R3" in head["text"]
+    assert "Untestable: " in head["text"] and "NASA-TLX: no effect of the method" in head["text"]
     assert "time_R2_gt_R3" in head["no"] and "tlx_no_effect" in head["untestable"]
 
 

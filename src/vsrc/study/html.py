@@ -562,7 +562,8 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
         study = _e(c.study)
         if c.paper_F is not None or c.study_F is not None:
             study += (
-                f'<br><span class="note">F: paper {_f(c.paper_F, 4)}, '
+                f'<br><span class="note">F: paper '
+                f"{'–' if c.paper_F is None else format(c.paper_F, 'g')}, "
                 f"{'simulation' if kind == 'simulated' else 'study'} {_f(c.study_F, 4)}</span>"
             )
         rows.append(
@@ -575,7 +576,7 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
         )
     parts = [
         "<h2>Against the paper</h2>",
-        '<p class="note">Each finding of the paper (its §III-E; docs/method.md §11) checked by a '
+        '<p class="note">Each finding of the paper (its §III-F; docs/method.md §11) checked by a '
         "fixed rule on this study's numbers: a difference counts when Tukey's test "
         f"(after a significant rANOVA) gives p &lt; {ALPHA}, and a right-signed difference "
         "without significance does not; “partly” means some but not all parts of a finding "

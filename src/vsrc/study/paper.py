@@ -1,6 +1,7 @@
 """The paper's findings as data, and a mechanical comparison of a study with them.
 
-Each :class:`Finding` is one claim of the paper's results (§III-E, Fig. 5–6) or of
+Each :class:`Finding` is one claim of the paper's results (§III-F "Experimental
+Results", Fig. 5–6; the sources used to say §III-E, its Data Analysis) or of
 docs/method.md §11's summary of them, with the rule that decides it from a study's
 statistics. :func:`compare_with_paper` applies every rule to a ``stats.json``
 document (or :class:`~vsrc.study.stats.StudyStats`) and returns one
@@ -136,16 +137,16 @@ class Finding:
 PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
         "time_anova", "t_trial", "trial time: the method has an effect",
-        "F(4,56) = 99.82, p < 0.0001", "paper §III-E", "anova", paper_F=99.82,
+        "F(4,56) = 99.82, p < 0.0001", "paper §III-F", "anova", paper_F=99.82,
     ),
     Finding(
         "time_R1_slowest", "t_trial", "trial time: R1 ≫ C, H, R2, R3",
-        "R1 significantly slower than the other four methods", "paper §III-E; docs/method.md §11",
+        "R1 significantly slower than the other four methods", "paper §III-F; docs/method.md §11",
         "greater", (("R1", "C"), ("R1", "H"), ("R1", "R2"), ("R1", "R3")),
     ),
     Finding(
         "time_R2_gt_R3", "t_trial", "trial time: R2 > R3",
-        "R2 significantly slower than R3", "docs/method.md §11; paper §III-E, its 'R1' read as R3",
+        "R2 significantly slower than R3", "docs/method.md §11; paper §III-F, its 'R1' read as R3",
         "greater", (("R2", "R3"),),
     ),
     Finding(
@@ -155,36 +156,36 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     ),
     Finding(
         "distance_anova", "d_total", "total distance: the method has an effect",
-        "F(4,56) = 8.52, p < 0.0001", "paper §III-E", "anova", paper_F=8.52,
+        "F(4,56) = 8.52, p < 0.0001", "paper §III-F", "anova", paper_F=8.52,
     ),
     Finding(
         "distance_R2_longest", "d_total", "total distance: R2 > H, R1, R3",
-        "R2 significantly longer than H, R1 and R3", "paper §III-E; docs/method.md §11",
+        "R2 significantly longer than H, R1 and R3", "paper §III-F; docs/method.md §11",
         "greater", (("R2", "H"), ("R2", "R1"), ("R2", "R3")),
     ),
     Finding(
         "distance_others_similar", "d_total", "total distance: C ≈ H ≈ R1 ≈ R3",
-        "no significant differences among C, H, R1 and R3", "paper §III-E",
+        "no significant differences among C, H, R1 and R3", "paper §III-F",
         "similar", (("C", "H", "R1", "R3"),),
     ),
     Finding(
         "contact_zero_R", "t_collision", "collision time: zero for R1, R2, R3",
         "no collisions with R1, R2, R3 (guaranteed collision-free)",
-        "paper §III-E; docs/method.md §11",
+        "paper §III-F; docs/method.md §11",
         "zero", ("R1", "R2", "R3"),
     ),
     Finding(
         "contact_C_H", "t_collision", "collision time: C ≈ H",
-        "paired t-test C vs H: no significant difference", "paper §III-E",
+        "paired t-test C vs H: no significant difference", "paper §III-F",
         "ttest_ns",
     ),
     Finding(
         "overshoot_anova", "d_overshoot", "overshoot (R1, R2, R3): the method has an effect",
-        "F(2,28) = 26.183, p < 0.0001", "paper §III-E", "anova", paper_F=26.183,
+        "F(2,28) = 26.183, p < 0.0001", "paper §III-F", "anova", paper_F=26.183,
     ),
     Finding(
         "overshoot_R1_gt_R3", "d_overshoot", "overshoot: R1 > R3",
-        "significantly less overshoot with R3 than with R1", "paper §III-E; docs/method.md §11",
+        "significantly less overshoot with R3 than with R1", "paper §III-F; docs/method.md §11",
         "greater", (("R1", "R3"),),
     ),
     Finding(
@@ -196,35 +197,35 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
         "overshoot_R3_gt_C_H", "d_overshoot", "overshoot: R3 > C, H (means)",
         "about half the subjects overshot with R3, three with C and H (not tested)",
-        "docs/method.md §11; paper §III-E, §IV", "greater_mean", (("R3", "C"), ("R3", "H")),
+        "docs/method.md §11; paper §III-F, §IV", "greater_mean", (("R3", "C"), ("R3", "H")),
     ),
     Finding(
         "overshoot_C_H_zero", "d_overshoot", "overshoot: C ≈ H ≈ 0",
-        "only three of 15 subjects overshot with C and H", "paper §III-E; docs/method.md §11",
+        "only three of 15 subjects overshot with C and H", "paper §III-F; docs/method.md §11",
         "mostly_zero", ("C", "H"),
     ),
     Finding(
         "tlx_no_effect", "tlx", "NASA-TLX: no effect of the method",
-        "no difference in the TLX ratings", "paper §III-E", "tlx_ns",
+        "no difference in the TLX ratings", "paper §III-F", "tlx_ns",
     ),
     Finding(
         "rank_favorite_R3", "rankings", "favourite method: R3",
-        "9 of 15 chose R3 as their favourite", "paper §III-E",
+        "9 of 15 chose R3 as their favourite", "paper §III-F",
         "rank_most", ("favorite", 1, ("R3",)),
     ),
     Finding(
         "rank_complex_R3", "rankings", "for a more complicated task: R3",
-        "7 of 15 would choose R3 for a more complicated task", "paper §III-E",
+        "7 of 15 would choose R3 for a more complicated task", "paper §III-F",
         "rank_most", ("complex", 1, ("R3",)),
     ),
     Finding(
         "rank_quick_C_R3", "rankings", "to be quick: C and R3 the top two",
-        "C and R3 the top two first choices to finish a task quickly", "paper §III-E",
+        "C and R3 the top two first choices to finish a task quickly", "paper §III-F",
         "rank_most", ("quick", 1, ("C", "R3")),
     ),
     Finding(
         "rank_quick_R1_last", "rankings", "to be quick: R1 last",
-        "14 of 15 ranked R1 last to finish a task quickly", "paper §III-E",
+        "14 of 15 ranked R1 last to finish a task quickly", "paper §III-F",
         "rank_most", ("quick", -1, ("R1",)),
     ),
 )  # fmt: skip
@@ -652,8 +653,9 @@ def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``text``: "N of M findings of the paper reproduced (yes); partly: …; not
-        reproduced: …; untestable: …" (a list left out when empty); ``n_findings``
+        ``text``: "N of M findings of the paper reproduced (yes). Partly: …. Not
+        reproduced: …. Untestable: …." (the claims separated by semicolons; a
+        sentence left out when it has none); ``n_findings``
         (M); ``counts``: the number of each verdict of :data:`AGREES`; ``yes``,
         ``partly``, ``no``, ``untestable``: the keys of the findings with that
         verdict.
@@ -663,17 +665,17 @@ def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
     >>> rows = [Comparison("a", "t_trial", "A", "", "", "", "yes"),
     ...         Comparison("b", "t_trial", "B", "", "", "", "untestable")]
     >>> paper_headline(rows)["text"]
-    '1 of 2 findings of the paper reproduced (yes); untestable: B.'
+    '1 of 2 findings of the paper reproduced (yes). Untestable: B.'
     """
     by = {v: [c for c in comparisons if c.agrees == v] for v in AGREES}
     n = len(comparisons)
-    parts = [f"{len(by['yes'])} of {n} findings of the paper reproduced (yes)"]
-    for verdict, label in (("partly", "partly"), ("no", "not reproduced"),
-                           (UNTESTABLE, "untestable")):  # fmt: skip
+    parts = [f"{len(by['yes'])} of {n} findings of the paper reproduced (yes)."]
+    for verdict, label in (("partly", "Partly"), ("no", "Not reproduced"),
+                           (UNTESTABLE, "Untestable")):  # fmt: skip
         if by[verdict]:
-            parts.append(f"{label}: " + ", ".join(c.claim for c in by[verdict]))
+            parts.append(f"{label}: " + "; ".join(c.claim for c in by[verdict]) + ".")
     return {
-        "text": "; ".join(parts) + ".",
+        "text": " ".join(parts),
         "n_findings": n,
         "counts": {v: len(by[v]) for v in AGREES},
         **{v: [c.key for c in by[v]] for v in AGREES},

@@ -664,7 +664,7 @@ def questionnaire_findings(tlx_df: pd.DataFrame | None, rankings_df: pd.DataFram
         ``n_subjects``: ``{question: n}``;
         ``tlx_F``, ``tlx_p``, ``tlx_p_gg``: the rANOVA of raw TLX over the methods
         (:func:`vsrc.study.stats.tlx_summary`; NaN without TLX data).
-        The paper (§III-E, §IV): favourite R3 9 of 15; complex R3 7 of 15; quick C 7,
+        The paper (§III-F, §IV): favourite R3 9 of 15; complex R3 7 of 15; quick C 7,
         H 0, R3 second; 14 of 15 ranked R1 last for quick; TLX no effect.
 
     Examples
