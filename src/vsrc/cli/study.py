@@ -211,7 +211,7 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
     from vsrc.pilots.population import load_population
     from vsrc.study.calibrate import (
         calibrate,
-        candidate_population,
+        fit_questionnaires,
         population_values,
         validate,
         validation_markdown,
@@ -228,8 +228,9 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
         start = population_values(load_population("paper"))  # the shipped fit goes first
         doc = calibrate(out, budget=budget, seeds=seeds, jobs=jobs, scheduler=scheduler,
                         progress=not no_progress, start=start)  # fmt: skip
+        doc = fit_questionnaires(out, jobs=jobs, scheduler=scheduler)
         if n_validate:
-            population = candidate_population(doc["parameters"])
+            population = load_population(out / "population.json")
             report = validate(population, seeds=n_validate, jobs=jobs, scheduler=scheduler)
             write_atomic(out / "validation.json", (json.dumps(report, indent=1) + "\n").encode())
             write_atomic(out / "validation.md", validation_markdown(report).encode())

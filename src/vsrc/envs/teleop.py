@@ -125,9 +125,7 @@ class TeleopEnv(gym.Env):
     ):
         self.walls = check_walls(walls)
         if method not in ALL_METHODS:
-            raise ValueError(
-                f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}"
-            )
+            raise ValueError(f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(
                 f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"

@@ -59,6 +59,8 @@ __all__ = [
     "calibrate",
     "candidate_population",
     "findings",
+    "fit_questionnaires",
+    "calibrate_questionnaires",
     "loss_terms",
     "plot_calibration",
     "population_values",
@@ -317,9 +319,11 @@ def loss_terms(achieved: Mapping[str, float]) -> dict[str, float]:
 
 
 def _rows_task(task: tuple) -> tuple[list[dict], str]:
-    """Fly one subject's session and return its trial rows only (no logs)."""
+    """Fly one subject's session and return its trial rows (no logs), each with what
+    the subject experienced (``row["experience"]``, for the questionnaires)."""
     from vsrc.pilots.synthetic import SyntheticPilot
-    from vsrc.study.simulate import _fly_one, _row
+    from vsrc.study.simquest import trial_experience
+    from vsrc.study.simulate import _fly_one, _interned, _row
 
     specs, _todo, params, config, worlds = task
     pilot = SyntheticPilot(params)
@@ -328,6 +332,8 @@ def _rows_task(task: tuple) -> tuple[list[dict], str]:
         trial = _fly_one(spec, pilot, config, worlds[spec.world])
         row = _row(spec, trial)
         row.pop("duration")
+        world = _interned(worlds[spec.world])
+        row["experience"] = trial_experience(trial.columns, trial.metrics, world)
         rows.append(row)
     return rows, __version__
 
@@ -344,8 +350,11 @@ def simulate_trials(
     jobs: int = 1,
     scheduler: str | None = None,
     config: Any = None,
-) -> list[pd.DataFrame]:
-    """Simulate the paper's design with ``population`` at each seed: its trial rows.
+    with_experiences: bool = False,
+) -> list:
+    """Simulate the paper's design with ``population`` at each seed: its trial rows
+    (one DataFrame per seed; with ``with_experiences``, a pair: the rows and what each
+    trial's subject experienced, :func:`~vsrc.study.simquest.trial_experience`).
 
     The subjects of every seed run as separate tasks on ``jobs`` local processes or
     the Dask cluster at ``scheduler`` (as :func:`~vsrc.study.simulate.simulate_study`
@@ -370,9 +379,17 @@ def simulate_trials(
     except ExecutionError as exc:
         message = str(exc)
     else:
-        return [
-            pd.DataFrame(by_seed[int(s)]).sort_values(["subject", "block", "trial"]) for s in seeds
-        ]
+        frames = []
+        for s in seeds:
+            rows = sorted(by_seed[int(s)], key=lambda r: (r["subject"], r["block"], r["trial"]))
+            experiences = [r.pop("experience") for r in rows]
+            trials = pd.DataFrame(rows)
+            if with_experiences:
+                keys = trials[["subject", "block", "method", "world"]]
+                frames.append((trials, pd.concat([keys, pd.DataFrame(experiences)], axis=1)))
+            else:
+                frames.append(trials)
+        return frames
     raise RuntimeError(message)
 
 
@@ -510,6 +527,35 @@ def calibrate(
     return _write_result(out, study, budget, seed_list)
 
 
+def fit_questionnaires(
+    out: str | os.PathLike,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    budget: int = 300,
+    config: Any = None,
+) -> dict:
+    """Stage 2: fit the questionnaire model to the fitted population's experiences at
+    the calibration seeds, and write it into ``calibration.json`` and
+    ``population.json`` (``questionnaire``). Returns the updated calibration document."""
+    out = Path(out)
+    doc = json.loads((out / "calibration.json").read_text())
+    population = candidate_population(doc["parameters"])
+    frames = simulate_trials(population, doc["seeds"], jobs=jobs, scheduler=scheduler,
+                             config=config, with_experiences=True)  # fmt: skip
+    experiences = {seed: e for seed, (_t, e) in zip(doc["seeds"], frames, strict=True)}
+    params, loss = calibrate_questionnaires(experiences, budget=budget)
+    doc["questionnaire"] = {"parameters": params, "loss": loss, "budget": budget}
+    doc["population"]["questionnaire"] = params
+    doc["population"]["provenance"]["questionnaire_loss"] = loss
+    write_atomic(out / "calibration.json", (json.dumps(doc, indent=1) + "\n").encode())
+    pop_doc = json.loads((out / "population.json").read_text())
+    pop_doc["questionnaire"] = params
+    pop_doc["provenance"]["questionnaire_loss"] = loss
+    write_atomic(out / "population.json", (json.dumps(pop_doc, indent=1) + "\n").encode())
+    return doc
+
+
 def _json_float(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
@@ -612,8 +658,9 @@ def validate(
     scheduler: str | None = None,
     config: Any = None,
 ) -> dict:
-    """Fly ``population`` on ``seeds`` held-out seeds (:data:`VALIDATION_SEED0` + i)
-    and report, per finding of the paper, the share of seeds at which it holds.
+    """Fly ``population`` on ``seeds`` held-out seeds (:data:`VALIDATION_SEED0` + i),
+    answer its questionnaires (the population's model), and report, per finding of
+    the paper, the share of seeds at which it holds.
 
     Returns ``{"seeds": [...], "findings": {key: {"claim", "paper", "yes", "partly",
     "no", "untestable", "verdicts"}}, "F": {metric: {"paper", "values",
@@ -622,15 +669,19 @@ def validate(
     factor of 3 of the paper's.
     """
     from vsrc.study.paper import compare_with_paper
+    from vsrc.study.simquest import questionnaire_model, simulated_answers
     from vsrc.study.stats import study_stats
 
     seed_list = [VALIDATION_SEED0 + i for i in range(seeds)]
-    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler, config=config)
+    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
+                             config=config, with_experiences=True)  # fmt: skip
+    model = questionnaire_model(population.questionnaire)
     verdicts: dict[str, list[str]] = {}
     claims: dict[str, tuple[str, str]] = {}
     f_values: dict[str, list[float]] = {m: [] for m in _PAPER_F}
-    for trials in frames:
-        stats = study_stats(trials)
+    for seed, (trials, experiences) in zip(seed_list, frames, strict=True):
+        tlx, rankings = simulated_answers(experiences, seed, model)
+        stats = study_stats(trials, tlx=tlx, rankings=rankings)
         for c in compare_with_paper(stats):
             verdicts.setdefault(c.key, []).append(c.agrees)
             claims[c.key] = (c.claim, c.paper)
@@ -690,114 +741,45 @@ def validation_shares(report: Mapping[str, Any]) -> dict[str, float]:
 
 # --- stage 2: the questionnaires ------------------------------------------------------------
 
-QUESTIONNAIRE_TARGETS: tuple[tuple[str, str, float, float], ...] = (
-    ("first.favorite.R3", "favourite: R3 first for 9 of 15", 9.0, 3.0),
-    ("first.favorite.R1", "favourite: R1 first for 2 of 15", 2.0, 2.0),
-    ("worst2.favorite.R3", "favourite: nobody ranks R3 4th or 5th", 0.0, 2.0),
-    ("first.complex.R3", "complex task: R3 first for 7 of 15", 7.0, 3.0),
-    ("worst2.complex.R3", "complex task: nobody ranks R3 4th or 5th", 0.0, 2.0),
-    ("first.quick.C", "quick: C first for 7 of 15", 7.0, 3.0),
-    ("first.quick.H", "quick: H first for nobody", 0.0, 2.0),
-    ("top2.quick.C_R3", "quick: C and R3 the two most frequent first choices", 0.0, 1.0),
-    ("last.quick.R1", "quick: R1 last for 14 of 15", 14.0, 2.0),
-    ("tlx_p", "raw TLX: no effect of the method (rANOVA p ≥ 0.05)", 0.05, 1.0),
-)
-"""The paper's questionnaire results (§III-E): key, text, paper value, tolerance. A
-count enters the loss as ``((n − paper)/tolerance)²``; ``top2`` as the number of C,
-R3 missing from the two most frequent first choices; ``tlx_p`` as
-``(log10(0.05/p))²`` when ``p < 0.05``."""
-
-
-def questionnaire_achieved(tlx: pd.DataFrame, rankings: pd.DataFrame) -> dict[str, float]:
-    """The values :data:`QUESTIONNAIRE_TARGETS` compare, from one study's answers."""
-    from vsrc.study.simquest import questionnaire_findings
-
-    q = questionnaire_findings(tlx, rankings)
-    out: dict[str, float] = {}
-    for key, *_ in QUESTIONNAIRE_TARGETS:
-        kind, _, rest = key.partition(".")
-        if kind in ("first", "last"):
-            question, method = rest.split(".")
-            out[key] = float(q[kind].get(question, {}).get(method, 0))
-        elif kind == "worst2":
-            question, method = rest.split(".")
-            counts = q["counts"].get(question, {}).get(method, [])
-            out[key] = float(sum(counts[-2:])) if counts else math.nan
-        elif kind == "top2":
-            first = q["first"].get("quick", {})
-            top = sorted(first, key=lambda m: -first[m])[:2]
-            out[key] = float(len({"C", "R3"} - set(top)))
-        else:
-            out[key] = float(q["tlx_p"])
-    return out
-
-
-def questionnaire_loss(achieved: Mapping[str, float]) -> dict[str, float]:
-    """One term ≥ 0 per questionnaire target (see :data:`QUESTIONNAIRE_TARGETS`)."""
-    terms = {}
-    for key, _text, paper, tol in QUESTIONNAIRE_TARGETS:
-        x = achieved.get(key, math.nan)
-        if not math.isfinite(x):
-            term = 4.0
-        elif key == "tlx_p":
-            term = 0.0 if x >= paper else math.log10(paper / max(x, 1e-12)) ** 2
-        else:
-            term = ((x - paper) / tol) ** 2
-        terms[key] = min(term, 16.0)
-    return terms
-
-
-def simulated_answers(
-    experiences: pd.DataFrame, seed: int, model: Any
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Every subject's TLX and rankings for one study's experiences (one row per
-    trial), each subject with its own generator ``default_rng([seed, 0x7A1, s])``."""
-    from vsrc.study.simquest import RANKING_COLUMNS, TLX_COLUMNS, answer_questionnaires
-
-    tlx_rows: list[dict] = []
-    ranking_rows: list[dict] = []
-    for subject, rows in experiences.groupby("subject", sort=True):
-        rng = np.random.default_rng([int(seed), 0x7A1, int(subject)])
-        tlx, ranks = answer_questionnaires(int(subject), rows, rng, model)
-        tlx_rows += tlx
-        ranking_rows += ranks
-    return (pd.DataFrame(tlx_rows, columns=list(TLX_COLUMNS)),
-            pd.DataFrame(ranking_rows, columns=list(RANKING_COLUMNS)))  # fmt: skip
-
 
 def calibrate_questionnaires(
-    experiences: Mapping[int, pd.DataFrame], *, budget: int = 400, sampler_seed: int = 0
-) -> tuple[dict[str, float], float, dict[str, float]]:
+    experiences: Mapping[int, pd.DataFrame], *, budget: int = 300, sampler_seed: int = 0
+) -> tuple[dict[str, float], float]:
     """Fit :class:`~vsrc.study.simquest.QuestionnaireModel` to the paper's TLX and
-    ranking results, given what the subjects experienced (per seed: one row per trial).
+    ranking results (:func:`~vsrc.study.simquest.questionnaire_loss`), given what the
+    fitted population's subjects experienced at each calibration seed (one row per
+    trial, :func:`~vsrc.study.simquest.trial_experience`).
 
-    Cheap (no flying): every candidate answers for the same experiences with the same
-    generators (common random numbers), by Optuna's TPE. Returns the fitted
-    parameters, the loss and its terms (mean over seeds).
+    Cheap (nothing is flown): every candidate answers for the same experiences with
+    the same generators (common random numbers), by Optuna's TPE; the model's
+    defaults are the first candidate. Returns the fitted parameters and the loss.
     """
     import optuna
 
-    from vsrc.study.simquest import QUESTIONNAIRE_SPACE, QuestionnaireModel
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(
-        direction="minimize",
-        sampler=optuna.samplers.TPESampler(seed=sampler_seed, multivariate=True),
+    from vsrc.study.simquest import (
+        QUESTIONNAIRE_SPACE,
+        QuestionnaireModel,
+        questionnaire_findings,
+        questionnaire_loss,
+        simulated_answers,
     )
 
-    def terms_of(params: Mapping[str, float]) -> dict[str, float]:
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, multivariate=True)
+    study = optuna.create_study(direction="minimize", sampler=sampler)
+
+    def loss(params: Mapping[str, float]) -> float:
         model = QuestionnaireModel(**params)
-        per_seed = [
-            questionnaire_loss(questionnaire_achieved(*simulated_answers(e, seed, model)))
+        found = [
+            questionnaire_findings(*simulated_answers(e, seed, model))
             for seed, e in experiences.items()
         ]
-        return {k: float(np.mean([t[k] for t in per_seed])) for k in per_seed[0]}
+        return float(questionnaire_loss(found))
 
     defaults = QuestionnaireModel()
     study.enqueue_trial({k: getattr(defaults, k) for k in QUESTIONNAIRE_SPACE})
     for _ in range(budget):
         trial = study.ask()
         params = {k: trial.suggest_float(k, lo, hi) for k, (lo, hi) in QUESTIONNAIRE_SPACE.items()}
-        study.tell(trial, float(sum(terms_of(params).values())))
-    best = dict(study.best_params)
-    return best, float(study.best_value), terms_of(best)
+        study.tell(trial, loss(params))
+    return dict(study.best_params), float(study.best_value)

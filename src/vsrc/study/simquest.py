@@ -605,6 +605,59 @@ def study_experiences(study_dir: str | os.PathLike) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["subject", "block", "method", "world", *EXPERIENCE_FEATURES])
 
 
+def questionnaire_model(params: Mapping[str, float]) -> QuestionnaireModel:
+    """A :class:`QuestionnaireModel` from a population file's ``questionnaire`` table;
+    ``ValueError`` naming an unknown field or a value that is not a finite number."""
+    known = {f.name for f in fields(QuestionnaireModel)}
+    for key, value in params.items():
+        if key not in known:
+            raise ValueError(
+                f"questionnaire: unknown field {key!r}; known: {', '.join(sorted(known))}"
+            )
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise ValueError(f"questionnaire.{key} must be a finite number, got {value!r}")
+    return QuestionnaireModel(**{k: float(v) for k, v in params.items()})
+
+
+def simulated_answers(
+    experiences: pd.DataFrame,
+    seed: int,
+    model: QuestionnaireModel = QuestionnaireModel(),  # noqa: B008 - frozen, immutable
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every subject's NASA-TLX and rankings from a study's experiences.
+
+    Parameters
+    ----------
+    experiences : pandas.DataFrame
+        One row per trial (:func:`study_experiences`).
+    seed : int
+        The study's seed: subject ``s`` answers with its own generator
+        ``numpy.random.default_rng([seed, 0x7A1, s])``, so a subject's answers do not
+        depend on the others.
+    model : QuestionnaireModel
+
+    Returns
+    -------
+    tlx, rankings : pandas.DataFrame
+        In the columns of ``tlx.csv`` and ``rankings.csv``.
+    """
+    tlx_rows: list[dict] = []
+    ranking_rows: list[dict] = []
+    for subject, rows in experiences.groupby("subject", sort=True):
+        rng = np.random.default_rng([int(seed), 0x7A1, int(subject)])
+        tlx, ranks = answer_questionnaires(int(subject), rows, rng, model)
+        tlx_rows += tlx
+        ranking_rows += ranks
+    return (
+        pd.DataFrame(tlx_rows, columns=list(TLX_COLUMNS)),
+        pd.DataFrame(ranking_rows, columns=list(RANKING_COLUMNS)),
+    )
+
+
 def add_questionnaires(
     study_dir: str | os.PathLike,
     seed: int = 0,
@@ -617,7 +670,7 @@ def add_questionnaires(
     study_dir : str or path-like
         A study directory with ``trials.csv`` and the trial logs.
     seed : int
-        Seeds one ``numpy.random.Generator``, used for the subjects in order.
+        The study's seed (:func:`simulated_answers`).
     model : QuestionnaireModel
         The model's parameters.
 
@@ -627,22 +680,9 @@ def add_questionnaires(
         The rows written to ``tlx.csv`` and ``rankings.csv``
         (:func:`write_questionnaires`).
     """
-    experiences = study_experiences(study_dir)
-    rng = np.random.default_rng(seed)
-    tlx_rows: list[dict] = []
-    ranking_rows: list[dict] = []
-    for subject, rows in experiences.groupby("subject", sort=True):
-        tlx, ranks = answer_questionnaires(int(subject), rows, rng, model)
-        tlx_rows += tlx
-        ranking_rows += ranks
-    write_questionnaires(study_dir, tlx_rows, ranking_rows)
-    return (
-        pd.DataFrame(tlx_rows, columns=list(TLX_COLUMNS)),
-        pd.DataFrame(ranking_rows, columns=list(RANKING_COLUMNS)),
-    )
-
-
-# --- the paper's findings --------------------------------------------------------------
+    tlx, rankings = simulated_answers(study_experiences(study_dir), seed, model)
+    write_questionnaires(study_dir, tlx.to_dict("records"), rankings.to_dict("records"))
+    return tlx, rankings
 
 
 def questionnaire_findings(tlx_df: pd.DataFrame | None, rankings_df: pd.DataFrame | None) -> dict:

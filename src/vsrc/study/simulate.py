@@ -205,7 +205,9 @@ class StudyConfig:
             spec = DEFAULT_POPULATION
         elif ":" not in spec and "=" in spec:
             spec = f"{DEFAULT_POPULATION}:{spec}"
-        resolve_population(spec)  # raises on a bad spec
+        from vsrc.study.simquest import questionnaire_model
+
+        questionnaire_model(resolve_population(spec).questionnaire)  # raises on a bad spec
         object.__setattr__(self, "population", spec.strip())
         check_walls(self.walls)
         if self.scale_rate is not None and not (
@@ -745,7 +747,31 @@ def simulate_study(
         _adopt_protocol(study, protocol)
         (study / "logs").mkdir(exist_ok=True)
         rows = _saved_rows(study, specs)
-        return _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress)
+        summary = _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress)
+        if len(rows) == len(specs) and (
+            summary.n_run
+            or not (study / "tlx.csv").exists()
+            or not (study / "rankings.csv").exists()
+        ):
+            _answer_questionnaires(study, config)
+        return summary
+
+
+def _answer_questionnaires(study: Path, config: StudyConfig) -> None:
+    """Every simulated subject's NASA-TLX and rankings, from what it experienced in its
+    trials (docs/questionnaires.md), in the files a real session writes. Written once
+    the whole design is flown (a subject answers after its last block, and the
+    rankings compare every method)."""
+    from vsrc.study.simquest import (
+        questionnaire_model,
+        simulated_answers,
+        study_experiences,
+        write_questionnaires,
+    )
+
+    model = questionnaire_model(resolve_population(config.population).questionnaire)
+    tlx, rankings = simulated_answers(study_experiences(study), config.seed, model)
+    write_questionnaires(study, tlx.to_dict("records"), rankings.to_dict("records"))
 
 
 def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) -> StudySummary:
