@@ -316,3 +316,25 @@ def test_a_subject_session_carries_over_and_does_not_depend_on_jobs(tmp_path):
     assert plain.n_run == a.n_run
     ta, tc = read_trials(tmp_path / "a"), read_trials(tmp_path / "c")
     assert not ta["t_trial"].equals(tc["t_trial"])
+
+
+def test_a_finished_simulated_study_answers_its_questionnaires(serial, tmp_path):
+    """Once every trial is flown the simulated subjects fill in the NASA-TLX and the
+    rankings, in a real session's files, and the report analyses them and says which
+    population flew."""
+    from vsrc.study.report import analyze
+
+    d, _ = serial
+    tlx, rankings = pd.read_csv(d / "tlx.csv"), pd.read_csv(d / "rankings.csv")
+    assert len(tlx) == SMALL.subjects * len(SMALL.methods)
+    assert len(rankings) == SMALL.subjects * 3 * len(SMALL.methods)
+    assert set(tlx["method"]) == set(SMALL.methods)
+    before = (d / "tlx.csv").read_bytes()
+    (d / "tlx.csv").unlink()
+    assert simulate_study(d, SMALL, jobs=1, progress=False).n_run == 0  # nothing to fly …
+    assert (d / "tlx.csv").read_bytes() == before  # … but the answers come back, the same
+    doc = analyze(d, tmp_path / "report")
+    assert doc["tlx"] is not None and doc["rankings"] is not None
+    assert doc["population"]["name"] == "paper"
+    html = (tmp_path / "report" / "report.html").read_text()
+    assert "The synthetic subjects" in html and "<b>paper</b>" in html

@@ -602,7 +602,13 @@ def _write_result(out: Path, study, budget: int, seed_list: list[int]) -> dict:
 
 
 def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
-    """Targets against achieved values (each calibration seed a dot), one row each."""
+    """Targets against achieved values (each calibration seed a dot), one row each.
+
+    Every row has its own scale, named in the axis label: F values as
+    ``log10(F / F_paper)`` (band: within 3×), Tukey pairs as the signed z (band:
+    significant, or not), counts as ``(n − n_paper) / 3`` (band: the target's
+    tolerance), the t-test as ``log10(p / 0.05)`` (band: not significant).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -610,38 +616,44 @@ def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
 
     targets = doc["targets"]
     achieved = doc["achieved"]
-    fig, ax = plt.subplots(figsize=(8.5, 0.28 * len(targets) + 1.2))
+    scale = {t.key: t.scale for t in TARGETS}
+    lo_x, hi_x = -4.0, 8.0
+    fig, ax = plt.subplots(figsize=(8.5, 0.28 * len(targets) + 1.5))
     for i, t in enumerate(targets):
         xs = [a.get(t["key"]) for a in achieved]
         xs = [x for x in xs if x is not None]
         y = len(targets) - i
-        kind = t["kind"]
+        kind, paper = t["kind"], t["paper"]
+        tol = scale.get(t["key"], 1.0) / 3.0
         if kind == "logratio":
-            shown = [math.log10(max(x, 1e-3) / t["paper"]) for x in xs]
-            goal = (0.0, 0.0)
+            shown = [math.log10(max(x, 1e-3) / paper) for x in xs]
+            goal = (-math.log10(3.0), math.log10(3.0))
         elif kind in ("significant", "similar"):
             shown = xs
-            goal = (2.5, 6.0) if kind == "significant" else (-1.5, 1.5)
+            goal = (2.5, hi_x) if kind == "significant" else (-1.5, 1.5)
         elif kind == "not_significant_p":
             shown = [math.log10(max(x, 1e-12) / 0.05) for x in xs]
-            goal = (0.0, 1.3)
+            goal = (0.0, hi_x)
         else:
-            shown = [(x - t["paper"]) / 3.0 for x in xs]
-            goal = {"at_least": (0.0, 1.0), "zero": (0.0, 0.0)}.get(kind, (0.0, 0.0))
-        ax.plot([goal[0], goal[1]], [y, y], color="tab:green", lw=6, alpha=0.35,
-                solid_capstyle="round")  # fmt: skip
-        ax.plot(shown, [y] * len(shown), "o", color="tab:blue", ms=4)
+            shown = [(x - paper) / 3.0 for x in xs]
+            goal = {"at_least": (0.0, hi_x), "at_most": (lo_x, 0.0), "zero": (-0.05, 0.05)}.get(
+                kind, (-tol, tol)
+            )
+        ax.plot(list(goal), [y, y], color="tab:green", lw=6, alpha=0.35, solid_capstyle="butt")
+        clipped = [min(max(x, lo_x + 0.1), hi_x - 0.1) for x in shown]
+        ax.plot(clipped, [y] * len(clipped), "o", color="tab:blue", ms=4)
     ax.set_yticks([len(targets) - i for i in range(len(targets))])
     ax.set_yticklabels([t["text"] for t in targets], fontsize=7)
     ax.axvline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel(
-        "achieved vs target (green: the target's range). F: log10(F/F_paper); "
-        "pairs: signed z; counts: (n − n_paper)/3; t-test: log10(p/0.05)",
+        "achieved against the paper (dots: calibration seeds; green: where the target is met)\n"
+        "F: log10(F / F_paper), band ×3; Tukey pairs: signed z; counts: (n − n_paper) / 3; "
+        "t-test: log10(p / 0.05)",
         fontsize=7,
     )
     ax.set_title(f"Calibration: loss {doc['loss']:.2f} after {doc['candidates_evaluated']} "
                  f"candidates, {len(achieved)} seeds", fontsize=9)  # fmt: skip
-    ax.set_xlim(-4, 6)
+    ax.set_xlim(lo_x, hi_x)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -340,6 +340,7 @@ def render_html(
         *_trials_section(doc),
         *_performance_section(doc, fig),
         *_paper_section(comparisons, kind),
+        *_population_section(doc),
         *_trajectories_section(fig),
         # the scale at the exit: each X against X-RL, or the profile alone
         *(_rate_limit_section(doc, pairs, fig) if pairs else _exit_profile_section(doc, fig)),
@@ -585,6 +586,50 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
         _table(["finding", "paper says", shows, "agrees"], rows, num_from=99),
     ]
     return parts + _departures(comparisons)
+
+
+def _population_section(doc: dict) -> list[str]:
+    """Which synthetic population flew a simulated study, where it comes from, and (for
+    a calibrated one) at how many held-out seeds each finding held."""
+    population = doc.get("population")
+    if not isinstance(population, dict):
+        return []
+    provenance = population.get("provenance") or {}
+    name = population.get("name", "?")
+    sha = str(population.get("sha256", ""))[:12]
+    spec = _e(population.get("spec", name))
+    text = (f"The simulated subjects were drawn from the population <b>{_e(name)}</b> "
+            f"(spec <code>{spec}</code>, sha256 {_e(sha)}…)")  # fmt: skip
+    if provenance.get("source") == "vsrc study calibrate":
+        text += (
+            f", fitted by <code>vsrc study calibrate</code> to the paper's results: loss "
+            f"{_f(provenance.get('loss'), 3)} after {provenance.get('candidates_evaluated', '?')} "
+            f"candidates on calibration seeds {_e(provenance.get('calibration_seeds', ''))} "
+            "(docs/calibration.md)"
+        )
+    elif provenance.get("source"):
+        text += f" ({_e(provenance['source'])})"
+    parts = ["<h2>The synthetic subjects</h2>", f"<p>{text}.</p>"]
+    validation = provenance.get("validation")
+    if isinstance(validation, dict) and validation.get("findings"):
+        n = len(validation.get("seeds", []))
+        rows = [
+            [_e(v.get("claim", k)), f"{100 * v.get('yes', 0.0):.0f}%",
+             f"{100 * v.get('untestable', 0.0):.0f}%"]
+            for k, v in validation["findings"].items()
+        ]  # fmt: skip
+        parts += [
+            f"<p>Held out from the fit: on {n} seeds never used to calibrate, the share of "
+            "simulated studies in which each finding of the paper holds (the rules above):</p>",
+            _table(["finding", "holds (yes)", "untestable"], rows),
+        ]
+        f_rows = [
+            [_e(m), _f(v.get("paper"), 4), f"{100 * v.get('within_3x', 0.0):.0f}%"]
+            for m, v in (validation.get("F") or {}).items()
+        ]
+        if f_rows:
+            parts.append(_table(["rANOVA", "paper F", "simulated F within 3× of it"], f_rows))
+    return parts
 
 
 def _departures(comparisons: Sequence[Comparison]) -> list[str]:

@@ -168,6 +168,9 @@ def _document(
     doc["paper_headline"] = paper_headline(comparisons)
     doc["overshoot_share"] = overshoot_share(study.trials, stats.methods)
     doc["figures"] = [f"{name}.png" for name in figures]
+    population = (study.protocol or {}).get("population")
+    if isinstance(population, dict):  # a simulated study's synthetic population
+        doc["population"] = jsonable(population)
     return doc
 
 

@@ -7,8 +7,8 @@ The same layout serves simulated studies (``vsrc study simulate``) and real ones
     DIR/trials.csv      one row per finished trial, TRIAL_COLUMNS
     DIR/logs/*.parquet  one 100 Hz log per trial (vsrc.sim.trial.LOG_COLUMNS)
     DIR/logs/*.json     a simulated trial's row, written just after its log
-    DIR/tlx.csv         NASA-TLX per subject and method block (real studies)
-    DIR/rankings.csv    the three rankings per subject (real studies)
+    DIR/tlx.csv         NASA-TLX per subject and method block (real or simulated)
+    DIR/rankings.csv    the three rankings per subject (real or simulated)
     DIR/.lock           the lock a running ``vsrc study simulate`` holds (study_lock)
 
 Every file is written atomically (a temporary file, then a rename), so a crash
