@@ -764,7 +764,8 @@ def calibrate_questionnaires(
 
     Cheap (nothing is flown): every candidate answers for the same experiences with
     the same generators (common random numbers), by Optuna's TPE; the model's
-    defaults are the first candidate. Returns the fitted parameters and the loss.
+    defaults are the first candidate. Only the ranking parameters are searched (the
+    TLX terms keep the model's defaults). Returns the fitted parameters and the loss.
     """
     import optuna
 
@@ -788,10 +789,14 @@ def calibrate_questionnaires(
         ]
         return float(questionnaire_loss(found))
 
+    # The ranking model only: the TLX terms keep their literature-set values
+    # (docs/questionnaires.md). The paper's TLX result is a null effect, and fitting
+    # rating noise to manufacture (or remove) one would say nothing about people.
+    space = {k: b for k, b in QUESTIONNAIRE_SPACE.items() if not k.startswith("tlx_")}
     defaults = QuestionnaireModel()
-    study.enqueue_trial({k: getattr(defaults, k) for k in QUESTIONNAIRE_SPACE})
+    study.enqueue_trial({k: getattr(defaults, k) for k in space})
     for _ in range(budget):
         trial = study.ask()
-        params = {k: trial.suggest_float(k, lo, hi) for k, (lo, hi) in QUESTIONNAIRE_SPACE.items()}
+        params = {k: trial.suggest_float(k, lo, hi) for k, (lo, hi) in space.items()}
         study.tell(trial, loss(params))
     return dict(study.best_params), float(study.best_value)
