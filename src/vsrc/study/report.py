@@ -108,6 +108,10 @@ def analyze(
         ``sigma_median``, ``sigma_q1``, ``sigma_q3`` [1], ``speed_median``,
         ``speed_q1``, ``speed_q3`` [m/s], ``n``, ``n_sigma``, ``n_trials``; NaN as
         null), ``overshoot_share``, ``figures`` (the PNG files written), the notes,
+        the comparison metrics ``min_clearance``, ``intent_fidelity``,
+        ``time_blocked``, ``jerk_rms`` under ``metrics`` and their per-world means
+        under ``comparison_by_world`` (when trial logs exist,
+        :mod:`vsrc.study.comparison`),
         and ``n_planned`` and ``missing_trials`` (``{subject, block, trial, method,
         world}`` each) from ``protocol.json``'s plan
         (:func:`~vsrc.study.consistency.compare_with_plan`; None and ``[]`` without
@@ -137,6 +141,7 @@ def analyze(
     comparisons = compare_with_paper(stats)
     notes = [*logs.notes, *world_notes, *(param_notes if profiles else []), *plan_notes]
     doc = _document(study, stats, profiles, comparisons, notes, list(pngs)) | plan
+    doc = _add_comparison(doc, study, params, stats.methods)
     return _write(out, study, stats, doc, comparisons, pngs)
 
 
@@ -168,6 +173,21 @@ def _document(
     doc["paper_headline"] = paper_headline(comparisons)
     doc["overshoot_share"] = overshoot_share(study.trials, stats.methods)
     doc["figures"] = [f"{name}.png" for name in figures]
+    return doc
+
+
+def _add_comparison(doc: dict, study: Study, params, methods: Sequence[str]) -> dict:
+    """Add the comparison metrics (:mod:`vsrc.study.comparison`) from the trial logs:
+    ``metrics[name]`` for each of ``min_clearance, intent_fidelity, time_blocked,
+    jerk_rms`` and ``comparison_by_world``; without logs, a note and neither."""
+    from vsrc.study.comparison import comparison_stats, study_comparison
+
+    frame, notes = study_comparison(study, params.S_c)
+    doc["notes"] = [*doc["notes"], *notes]
+    if len(frame):
+        metrics, by_world = comparison_stats(frame, methods)
+        doc["metrics"] = {**doc["metrics"], **metrics}
+        doc["comparison_by_world"] = by_world
     return doc
 
 

@@ -84,6 +84,7 @@ __all__ = [
     "TlxSummary",
     "TukeyPair",
     "jsonable",
+    "metric_stats",
     "overshoot_share",
     "paired_ttest",
     "ranking_summary",
@@ -1235,3 +1236,44 @@ def overshoot_share(trials: pd.DataFrame, methods: Sequence[str]) -> dict[str, f
         for m in methods
         if (done["method"] == m).any()
     }
+
+
+# --- further metrics (vsrc.study.comparison) ----------------------------------------------
+
+
+def metric_stats(
+    means: pd.DataFrame,
+    metric: str,
+    methods: Sequence[str],
+    *,
+    completed_only: bool = False,
+    notes: Sequence[str] = (),
+) -> MetricStats:
+    """A metric beyond the paper's four, analysed like ``t_trial``: the subject means'
+    mean, sd, median, n and n_positive per method, the rANOVA and Tukey's pairs over
+    every method of ``methods``.
+
+    Parameters
+    ----------
+    means : pandas.DataFrame
+        One row per subject and method, columns ``subject``, ``method`` and ``metric``.
+    metric : str
+    methods : sequence of str
+    completed_only : bool
+        Recorded in the result: whether the means used completed trials only.
+    notes : sequence of str
+    """
+    methods = tuple(methods)
+    mean, sd, median, n, positive = _describe(means, metric, methods)
+    return MetricStats(
+        metric=metric,
+        means=mean,
+        sds=sd,
+        medians=median,
+        n=n,
+        n_positive=positive,
+        anova=rm_anova(means, metric, methods),
+        tukey=tuple(tukey_rm(means, metric, methods)),
+        completed_only=completed_only,
+        notes=tuple(notes),
+    )
