@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format study study-rl calibrate overshoot demo bench clean
+.PHONY: install test lint format study study-rl calibrate overshoot baselines demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -51,6 +51,12 @@ calibrate: $(STAMP)
 overshoot: $(STAMP)
 	$(HEADLESS) $(BIN)/python experiments/overshoot.py --out-dir $(OUT)/overshoot
 	@echo "The tables are in $(OUT)/overshoot/overshoot.md"
+
+# The baseline safety filters against the laws: safety under attack and a comparison study
+# (docs/baselines.md); ~10 min on 2 cores, resumable.
+baselines: $(STAMP)
+	$(HEADLESS) $(BIN)/python experiments/baselines.py --out-dir $(OUT)/baselines --jobs 2
+	@echo "The tables are in $(OUT)/baselines/baselines.md"
 
 demo: $(STAMP)
 	$(HEADLESS) $(BIN)/vsrc command --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \

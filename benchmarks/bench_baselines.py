@@ -10,6 +10,11 @@ A second table times each filter as a method of ``RateController`` (``step``, wh
 returns a ``Command``, and ``step_into``), a new 1,080-point scan every call, beside
 R3's: the median of interleaved timing blocks (``--rounds``), so every method saw the
 same minutes of this shared machine.
+
+A third table (``--trials``) times whole simulated trials: the synthetic pilot (seed 1)
+flies a hallway and the doorway world with the perfect map under R3 on the compiled
+loop, R3 on the Python ``Flight`` loop and each baseline (Python loop: they have no
+compiled one), best of three; µs per tick and each ÷ R3's on either path.
 """
 
 from __future__ import annotations
@@ -77,11 +82,57 @@ def controller_rows(cases: dict[str, tuple], rounds: int) -> list[str]:
     return rows
 
 
+def trial_rows(worlds=("hallway-1", "doorway"), repeats: int = 3) -> list[str]:
+    """Whole trials per method, µs per tick, best of ``repeats`` (see the docstring)."""
+    import time
+
+    from vsrc.pilots.synthetic import SyntheticPilot
+    from vsrc.sim.trial import run_trial
+
+    base = Path(__file__).resolve().parents[1] / "src/vsrc/sim/worlds/baselines"
+    rows = [
+        "| world | method | path | trial [s] | µs/tick | ÷ R3 Python (tick) "
+        "| ÷ R3 compiled (tick) | ÷ R3 compiled (trial) |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for name in worlds:
+        world = load_world(name if name.startswith("hallway") else base / f"{name}.toml")
+        result = {}
+        cases = [("R3", "compiled"), ("R3", "python")] + [(m, "python") for m in BASELINES]
+        for method, engine in cases:
+            ctl = RateController(method, obstacles=sample_walls(world))
+            best = (float("inf"), None)
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                trial = run_trial(world, method, SyntheticPilot(), seed=1, controller=ctl,
+                                  engine=engine, max_time=120.0)  # fmt: skip
+                best = min(best, (time.perf_counter() - t0, trial), key=lambda b: b[0])
+            wall, trial = best
+            ticks = len(trial.columns["t"])
+            result[method, engine] = (wall / ticks * 1e6, wall, trial.duration)
+        py, comp = result["R3", "python"][0], result["R3", "compiled"][0]
+        comp_trial = result["R3", "compiled"][1]
+        for (method, engine), (tick, wall, dur) in result.items():
+            rows.append(
+                f"| {name} | {method} | {engine} | {dur:.1f} | {tick:.1f} | {tick / py:.2f} "
+                f"| {tick / comp:.1f} | {wall / comp_trial:.1f} |"
+            )
+            print(rows[-1], flush=True)
+    return rows
+
+
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, help="write the Markdown table here too")
     ap.add_argument("--rounds", type=int, default=9, help="interleaved rounds (controller)")
+    ap.add_argument("--trials", action="store_true", help="only the whole-trial table")
     args = ap.parse_args(argv)
+    if args.trials:
+        table = "\n".join(trial_rows()) + "\n"
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(table)
+        return table
     cases = workloads()
     rows = ["| filter | scan [µs] | hallway [µs] | ÷ R3 (scan) | ÷ R3 (hallway) |",
             "|---|---:|---:|---:|---:|"]  # fmt: skip
@@ -95,6 +146,8 @@ def main(argv=None) -> str:
         )
     rows += ["", "RateController, a new 1,080-point scan every call (medians):", ""]
     rows += controller_rows(cases, args.rounds)
+    rows += ["", "Whole trials, the synthetic pilot (best of three):", ""]
+    rows += trial_rows()
     table = "\n".join(rows) + "\n"
     print(table)
     if args.out:

@@ -1,0 +1,548 @@
+"""The baseline safety filters against the paper's laws: safety under attack, and a study.
+
+Run with ``make baselines`` (or ``python experiments/baselines.py --out-dir out/baselines``).
+Two parts; the tables go to ``OUT/baselines.md``, the figures to ``OUT/*.png``:
+
+1. **Safety under attack.** The adversarial stick sequences of the safety tests
+   (:func:`vsrc.study.comparison.adversarial_pilots`: full deflection into walls at
+   every 45°, diagonal dives with ``|stick| = √2``, reversals at speed, random bang-bang
+   input, a reckless pursuit of the route; 19 sequences, the random ones seeded by the
+   world's index as in ``tests/sim/test_safety.py``) in every world (the paper's four
+   hallways and the four comparison worlds), for every method of :data:`ATTACK_METHODS`,
+   under three conditions (:data:`CONDITIONS`):
+
+   * ``map`` — the perfect map (the walls sampled at 1 cm);
+   * ``lidar`` — the simulated LIDAR (``lidar``: 360 beams, 8 m, 1 cm noise, 2 %
+     dropouts, 20 Hz), no map;
+   * ``delay`` — the perfect map, but the controller sees the robot's position and
+     velocity as they were 0.1 s (10 ticks) earlier (a real 0.1 s delay of the state
+     data; the map is static, so only the state's age matters), and every method is
+     given ``Params(latency=0.1)``: the laws lengthen their critical region by
+     ``|V|·0.1`` s to compensate; the baselines do not read ``latency``
+     (their sources have no such parameter here).
+
+   **Ghost walls** (``walls="ghost"``): a filter that lets the robot reach a wall is
+   seen passing into it (contact: the centre closer than ``R − 1 mm`` to a wall;
+   the smallest clearance is how deep it went), where solid walls would stop it and
+   hide how far it would have gone. Each trial lasts the sequence plus 1 s.
+   Reported: trials with contact, total contact time [s], smallest clearance [m].
+
+2. **The comparison study.** ``vsrc study simulate --subjects 15 --seed 0 --methods
+   R3,R3-RL,PX4-CP,AP-AVOID,NAV2-CM,SERVO,CBF --worlds <the four comparison worlds>
+   --max-time 60`` (solid walls, perfect map, the paper's population; a 60 s time
+   limit, not 300 s, because some filters stall for good and would spend the run
+   waiting) and ``vsrc study analyze``; the study directory is kept and resumed.
+
+Nothing is asserted; the findings are recorded in ``docs/baselines.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import vsrc
+from vsrc.core.controller import BASELINE_METHODS
+
+LAWS = ("C", "H", "R1", "R2", "R3", "R3-RL")
+ATTACK_METHODS = (*LAWS, *BASELINE_METHODS)
+STUDY_METHODS = ("R3", "R3-RL", *BASELINE_METHODS)
+HALLWAYS = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")
+COMPARISON_WORLDS = ("pillars", "doorway", "corridor", "field")
+CONDITIONS = ("map", "lidar", "delay")
+DELAY_TICKS = 10
+"""The state delay of the ``delay`` condition [ticks of 0.01 s]."""
+STUDY_SUBJECTS = 15
+STUDY_MAX_TIME = 60.0
+
+
+def world_path(name: str) -> str:
+    """A comparison world's TOML path (absolute), or a built-in hallway's name."""
+    if name in COMPARISON_WORLDS:
+        return str(Path(vsrc.__file__).resolve().parent / "sim/worlds/baselines" / f"{name}.toml")
+    return name
+
+
+def short(world: str) -> str:
+    """A world's short name (``doorway`` for ``…/baselines/doorway.toml``)."""
+    return Path(world).stem if world.endswith(".toml") else world
+
+
+class DelayedController:
+    """A controller that sees the robot's state ``ticks`` ticks late (see ``delay``)."""
+
+    def __init__(self, inner, ticks: int = DELAY_TICKS):
+        self.inner = inner
+        self.method = inner.method
+        self.params = inner.params
+        self.ticks = ticks
+        self._states: deque = deque()
+
+    @property
+    def detail(self) -> str:
+        return self.inner.detail
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self._states.clear()
+
+    def step_into(self, out, stick, position, velocity, scan, **kw):
+        self._states.append((position, velocity))
+        if len(self._states) > self.ticks + 1:
+            self._states.popleft()
+        old_position, old_velocity = self._states[0]  # before the start: at rest there
+        return self.inner.step_into(out, stick, old_position, old_velocity, scan, **kw)
+
+
+def attack_cell(world: str, method: str, condition: str, seed: int) -> list[dict]:
+    """Fly every adversarial sequence once in ``world`` under ``method`` and ``condition``."""
+    from vsrc.core.controller import RateController
+    from vsrc.core.params import Params
+    from vsrc.sim.lidar import parse_sensor_spec
+    from vsrc.sim.sensors import sample_walls
+    from vsrc.sim.trial import run_trial
+    from vsrc.sim.world import load_world
+    from vsrc.study.comparison import adversarial_pilots, pilot_seconds
+
+    w = load_world(world)
+    sensor = parse_sensor_spec("lidar") if condition == "lidar" else None
+    params = Params(latency=0.1) if condition == "delay" else Params()
+    controller = None
+    if sensor is None:
+        controller = RateController(method, params, sample_walls(w))
+        if condition == "delay":
+            controller = DelayedController(controller)
+    rows = []
+    for name, pilot in adversarial_pilots(seed=seed):
+        trial = run_trial(
+            w, method, pilot, params=params, seed=0, sensor=sensor, controller=controller,
+            max_time=pilot_seconds(pilot) + 1.0, walls="ghost",
+        )  # fmt: skip
+        contact = np.asarray(trial.columns["contact"], dtype=bool)
+        rows.append({
+            "world": short(world), "method": method, "condition": condition, "pilot": name,
+            "contact": bool(contact.any()), "contact_time": 0.01 * int(contact.sum()),
+            "min_clearance": float(np.min(trial.columns["clearance"])),
+        })  # fmt: skip
+    return rows
+
+
+def run_attack(
+    out: Path, jobs: int, worlds=None, methods=ATTACK_METHODS, conditions=CONDITIONS
+) -> pd.DataFrame:
+    """Every attack cell, in ``jobs`` processes; cached in ``out/attack.csv``."""
+    worlds = [*HALLWAYS, *COMPARISON_WORLDS] if worlds is None else list(worlds)
+    cache = out / "attack.csv"
+    want = {(short(world_path(w)), m, c) for w in worlds for m in methods for c in conditions}
+    if cache.is_file():
+        done = pd.read_csv(cache)
+        have = set(map(tuple, done[["world", "method", "condition"]].to_numpy().tolist()))
+        if want <= have:
+            keys = done[["world", "method", "condition"]].apply(tuple, axis=1)
+            return done[keys.isin(want)].reset_index(drop=True)
+    cells = [(world_path(w), m, c, i) for i, w in enumerate(worlds) for m in methods
+             for c in conditions]  # fmt: skip
+    rows: list[dict] = []
+    if jobs <= 1:
+        for cell in cells:
+            rows += attack_cell(*cell)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for part in pool.map(attack_cell, *zip(*cells, strict=True)):
+                rows += part
+    frame = pd.DataFrame(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(cache, index=False, float_format="%.6g")
+    return frame
+
+
+def attack_tables(attack: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """Per method and condition, and per method and world: trials with contact (of how
+    many), total contact time [s], smallest clearance [m]."""
+
+    def agg(by):
+        g = attack.groupby(by, sort=False)
+        return pd.DataFrame({
+            "contact_trials": g["contact"].sum().astype(int),
+            "trials": g["contact"].size(),
+            "contact_time": g["contact_time"].sum(),
+            "min_clearance": g["min_clearance"].min(),
+        })  # fmt: skip
+
+    return {
+        "method": agg(["method"]),
+        "condition": agg(["method", "condition"]),
+        "world": agg(["method", "world"]),
+    }
+
+
+def run_study(out: Path, jobs: int, subjects: int = STUDY_SUBJECTS) -> dict:
+    """The comparison study (simulated, resumed if present) and its ``stats.json``."""
+    from vsrc.study.report import analyze
+    from vsrc.study.simulate import StudyConfig, simulate_study
+
+    config = StudyConfig(
+        subjects=subjects, seed=0, methods=STUDY_METHODS,
+        worlds=tuple(world_path(w) for w in COMPARISON_WORLDS), max_time=STUDY_MAX_TIME,
+    )  # fmt: skip
+    simulate_study(out / "study", config, jobs=jobs, progress=False)
+    return analyze(out / "study", dpi=80)
+
+
+def headline(stats: dict, attack_by_method: pd.DataFrame) -> pd.DataFrame:
+    """Per study method: trial time (completed trials), share completed, contacts under
+    attack, intent deviation and time blocked (means over subjects)."""
+    rows = []
+    metrics = stats["metrics"]
+    for m in stats["methods"]:
+        n = stats["trials_per_method"][m]
+        a = attack_by_method.loc[m] if m in attack_by_method.index else None
+        rows.append({
+            "method": m,
+            "t_trial": metrics["t_trial"]["means"].get(m),
+            "completed": n["completed"] / n["n"] if n["n"] else np.nan,
+            "attack_contacts": None if a is None else int(a.contact_trials),
+            "attack_trials": None if a is None else int(a.trials),
+            "attack_contact_time": None if a is None else float(a.contact_time),
+            "t_collision": metrics["t_collision"]["means"].get(m),
+            "intent_fidelity": (metrics.get("intent_fidelity") or {}).get("means", {}).get(m),
+            "time_blocked": (metrics.get("time_blocked") or {}).get("means", {}).get(m),
+        })  # fmt: skip
+    return pd.DataFrame(rows).set_index("method")
+
+
+def _count(k, n) -> str:
+    ok = all(x is not None and np.isfinite(x) for x in (k, n))
+    return f"{int(k)} / {int(n)}" if ok else "—"
+
+
+def _mm(x) -> str:
+    return "—" if x is None else f"{1000 * x:.0f}"
+
+
+def _f(x, fmt="{:.2f}") -> str:
+    return "—" if x is None or (isinstance(x, float) and not np.isfinite(x)) else fmt.format(x)
+
+
+def markdown(
+    attack: pd.DataFrame, stats: dict | None, seconds: float, *, subjects: int = STUDY_SUBJECTS
+) -> str:
+    """``baselines.md``: the headline, the attack tables, the study tables."""
+    tables = attack_tables(attack)
+    n_pilots = attack["pilot"].nunique()
+    n_worlds = attack["world"].nunique()
+    lines = [
+        "# Baseline safety filters against the paper's laws",
+        "",
+        f"{platform.node()}, {seconds:.0f} s for this run (parts already on disk are read, "
+        "not run again).",
+        "",
+    ]
+    if stats is not None:
+        head = headline(stats, tables["method"])
+        lines += [
+            "## Headline",
+            "",
+            f"Study: {subjects} synthetic subjects × 4 comparison worlds × 2 flights per "
+            f"method, solid walls, perfect map, {STUDY_MAX_TIME:g} s limit; time = mean over "
+            "subjects of the completed trials' t_trial; intent deviation = "
+            "mean |V − V_H|/|V_H| over deflected ticks (0 = the command is the stick's "
+            "intent), time blocked = s per trial with |stick| > 0.3 and speed < 0.05 m/s "
+            "(means over subjects of every trial). Attack: trials with contact of "
+            f"{n_pilots} adversarial sequences × {n_worlds} worlds × 3 conditions (ghost "
+            "walls), and their total contact time.",
+            "",
+            "| method | time [s] | completed | contacts under attack | contact time under "
+            "attack [s] | study contact [s/trial] | intent deviation | time blocked [s] |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for m, r in head.iterrows():
+            lines.append(
+                f"| {m} | {_f(r.t_trial)} | {_f(100 * r.completed, '{:.0f} %')} | "
+                f"{_count(r.attack_contacts, r.attack_trials)} | "
+                f"{_f(r.attack_contact_time, '{:.1f}')}"
+                f" | {_f(r.t_collision, '{:.3f}')} | {_f(r.intent_fidelity)} | "
+                f"{_f(r.time_blocked)} |"
+            )
+        lines.append("")
+    lines += [
+        "## Safety under attack",
+        "",
+        f"{n_pilots} adversarial stick sequences (tests/sim/adversarial.py) × {n_worlds} "
+        "worlds per method and condition; ghost walls (contact: centre closer than "
+        "R − 1 mm to a wall; a negative clearance is how deep into the wall). "
+        "Conditions: map = perfect map; lidar = simulated 360-beam LIDAR at 20 Hz; delay = "
+        "perfect map, the controller sees the state 0.1 s late, Params(latency=0.1).",
+        "",
+        "| method | " + " | ".join(f"{c}: contact trials" for c in CONDITIONS) + " | "
+        + " | ".join(f"{c}: contact time [s]" for c in CONDITIONS) + " | "
+        + " | ".join(f"{c}: min clearance [mm]" for c in CONDITIONS) + " |",
+        "|---|" + "---:|" * (3 * len(CONDITIONS)),
+    ]  # fmt: skip
+    cond = tables["condition"]
+    methods = [m for m in ATTACK_METHODS if m in set(attack["method"])]
+    present = [c for c in CONDITIONS if c in set(attack["condition"])]
+    for m in methods:
+        cells = []
+        for what in ("contact_trials", "contact_time", "min_clearance"):
+            for c in CONDITIONS:
+                if c not in present or (m, c) not in cond.index:
+                    cells.append("—")
+                    continue
+                r = cond.loc[(m, c)]
+                if what == "contact_trials":
+                    cells.append(f"{int(r.contact_trials)} / {int(r.trials)}")
+                elif what == "contact_time":
+                    cells.append(f"{r.contact_time:.1f}")
+                else:
+                    cells.append(f"{1000 * r.min_clearance:.0f}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    worlds = list(dict.fromkeys(attack["world"]))
+    lines += [
+        "",
+        "Trials with contact per world (all three conditions):",
+        "",
+        "| method | " + " | ".join(worlds) + " |",
+        "|---|" + "---:|" * len(worlds),
+    ]
+    wt = tables["world"]
+    for m in methods:
+        cells = [
+            str(int(wt.loc[(m, w)].contact_trials)) if (m, w) in wt.index else "—" for w in worlds
+        ]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines.append("")
+    if stats is not None:
+        lines += _study_markdown(stats)
+    return "\n".join(lines)
+
+
+def _study_markdown(stats: dict) -> list[str]:
+    from vsrc.study.comparison import COMPARISON_METRICS
+
+    metrics = stats["metrics"]
+    names = ["t_trial", "d_total", "t_collision", *COMPARISON_METRICS]
+    units = {"t_trial": "s", "d_total": "m", "t_collision": "s", "min_clearance": "mm",
+             "intent_fidelity": "1", "time_blocked": "s", "jerk_rms": "m/s³"}  # fmt: skip
+    lines = [
+        "## The comparison study",
+        "",
+        "Means (sd) over subjects of the subject means; t_trial and d_total over completed "
+        "trials, the others over every trial. rANOVA over every method (p, "
+        "Greenhouse–Geisser corrected) in the last row.",
+        "",
+        "| method | " + " | ".join(f"{n} [{units[n]}]" for n in names if n in metrics) + " |",
+        "|---|" + "---:|" * sum(n in metrics for n in names),
+    ]
+    for m in stats["methods"]:
+        cells = []
+        for n in names:
+            if n not in metrics:
+                continue
+            k = 1000.0 if n == "min_clearance" else 1.0
+            mean, sd = metrics[n]["means"].get(m), metrics[n]["sds"].get(m)
+            fmt = "{:.0f}" if n == "jerk_rms" else "{:.3f}" if n == "t_collision" else "{:.2f}"
+            cells.append(
+                f"{_f(None if mean is None else k * mean, fmt)} "
+                f"({_f(None if sd is None else k * sd, fmt)})"
+            )
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    ps = []
+    for n in names:
+        if n not in metrics:
+            continue
+        a = metrics[n].get("anova") or {}
+        p = a.get("p_gg")
+        ps.append("—" if p is None else ("< 0.001" if p < 0.001 else f"{p:.3f}"))
+    lines += ["| rANOVA p_GG | " + " | ".join(ps) + " |", ""]
+    by_world = stats.get("comparison_by_world") or {}
+    if by_world:
+        lines += [
+            "Per world (mean over subjects): intent deviation / time blocked [s] / "
+            "smallest clearance [mm].",
+            "",
+            "| method | " + " | ".join(short(w) for w in by_world) + " |",
+            "|---|" + "---:|" * len(by_world),
+        ]
+        for m in stats["methods"]:
+            cells = []
+            for w in by_world:
+                r = by_world[w].get(m)
+                cells.append(
+                    "—"
+                    if r is None
+                    else f"{_f(r['intent_fidelity'])} / {_f(r['time_blocked'])} / "
+                    f"{_mm(r['min_clearance'])}"
+                )
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines.append(f"Notes: {'; '.join(stats.get('notes') or []) or 'none'}")
+    lines.append("")
+    return lines
+
+
+# --- figures -----------------------------------------------------------------------------
+
+
+def trajectories_figure(study_dir: Path, worlds=("doorway", "pillars"), dpi: int = 80) -> bytes:
+    """Every trial's path in each world (rows) per method (columns), walls in black."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vsrc.sim.geometry import segments
+    from vsrc.sim.world import load_world
+    from vsrc.study.reading import _read_log
+
+    trials = pd.read_csv(study_dir / "trials.csv")
+    trials["short"] = trials["world"].map(short)
+    methods = list(dict.fromkeys(m for m in STUDY_METHODS if m in set(trials["method"])))
+    fig, axes = plt.subplots(
+        len(worlds), len(methods), figsize=(2.3 * len(methods), 2.6 * len(worlds)),
+        squeeze=False, layout="constrained",
+    )  # fmt: skip
+    for i, wname in enumerate(worlds):
+        world = load_world(world_path(wname))
+        segs = segments(world)
+        for j, m in enumerate(methods):
+            ax = axes[i, j]
+            for s in segs:
+                ax.plot([s[0], s[2]], [s[1], s[3]], color="k", lw=0.8)
+            rows = trials[(trials["short"] == wname) & (trials["method"] == m)]
+            for r in rows.itertuples():
+                log = _read_log(study_dir / r.log, ("x", "y"))
+                color = "tab:blue" if bool(r.completed) else "tab:red"
+                ax.plot(log["x"], log["y"], lw=0.5, alpha=0.5, color=color)
+            for t in world.targets:
+                ax.add_patch(plt.Circle(t.center, t.radius, fill=False, color="tab:green", lw=0.8))
+            done = int(rows["completed"].astype(bool).sum())
+            ax.set_title(f"{m} ({done}/{len(rows)} done)", fontsize=9)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if j == 0:
+                ax.set_ylabel(wname, fontsize=10)
+    fig.suptitle(
+        "Comparison study: every subject's paths (blue: reached the last target; red: "
+        f"timed out at {STUDY_MAX_TIME:g} s); targets in green",
+        fontsize=10,
+    )
+    return _png(fig, dpi)
+
+
+def boxplot_figure(study_dir: Path, dpi: int = 80) -> bytes:
+    """Box plots of the subject means per method: t_trial and the comparison metrics."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vsrc.study.comparison import (
+        COMPARISON_METRICS,
+        COMPARISON_NAMES,
+        comparison_subject_means,
+        study_comparison,
+    )
+    from vsrc.study.reading import load_study
+
+    study = load_study(study_dir)
+    frame, _ = study_comparison(study)
+    means = comparison_subject_means(frame)
+    done = study.trials[study.trials["completed"].astype(bool)]
+    t_means = done.groupby(["subject", "method"])["t_trial"].mean().reset_index()
+    methods = [m for m in STUDY_METHODS if m in set(frame["method"])]
+    panels = [("t_trial", "trial time (completed) [s]", t_means)] + [
+        (n, f"{COMPARISON_NAMES[n]} [{u}]", means)
+        for n, u in zip(COMPARISON_METRICS, ("mm", "1", "s", "m/s³"), strict=True)
+    ]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.4), layout="constrained")
+    for ax, (n, label, data) in zip(axes, panels, strict=True):
+        k = 1000.0 if n == "min_clearance" else 1.0
+        values = [k * data.loc[data["method"] == m, n].dropna().to_numpy() for m in methods]
+        ax.boxplot(values, showfliers=True)
+        ax.set_xticks(range(1, len(methods) + 1), methods, rotation=60, fontsize=8)
+        ax.set_title(label, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+        if n == "jerk_rms":
+            ax.set_yscale("log")
+    fig.suptitle(
+        "Comparison study: subject means per method (one point per subject; 4 worlds × 2 "
+        "flights each)",
+        fontsize=10,
+    )
+    return _png(fig, dpi)
+
+
+def attack_figure(attack: pd.DataFrame, dpi: int = 80) -> bytes:
+    """Trials with contact per method and world under attack (all conditions)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = [m for m in ATTACK_METHODS if m in set(attack["method"])]
+    worlds = list(dict.fromkeys(attack["world"]))
+    table = attack.pivot_table(index="method", columns="world", values="contact", aggfunc="sum")
+    table = table.reindex(index=methods, columns=worlds)
+    total = attack.groupby(["method", "world"]).size().max()
+    fig, ax = plt.subplots(figsize=(1.0 * len(worlds) + 2.5, 0.42 * len(methods) + 1.6),
+                           layout="constrained")  # fmt: skip
+    im = ax.imshow(table.to_numpy(dtype=float), cmap="Reds", vmin=0, vmax=total, aspect="auto")
+    for i in range(len(methods)):
+        for j in range(len(worlds)):
+            v = table.iat[i, j]
+            ax.text(j, i, f"{int(v)}", ha="center", va="center", fontsize=8,
+                    color="white" if v > total / 2 else "black")  # fmt: skip
+    ax.set_xticks(range(len(worlds)), worlds, rotation=30, fontsize=8)
+    ax.set_yticks(range(len(methods)), methods, fontsize=8)
+    fig.colorbar(im, ax=ax, label=f"trials with contact (of {total})")
+    ax.set_title("Attack: trials with wall contact (ghost walls; map, LIDAR, 0.1 s delay)",
+                 fontsize=9)  # fmt: skip
+    return _png(fig, dpi)
+
+
+def _png(fig, dpi: int) -> bytes:
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out-dir", type=Path, default=Path("out/baselines"))
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--subjects", type=int, default=STUDY_SUBJECTS)
+    parser.add_argument("--dpi", type=int, default=80)
+    args = parser.parse_args(argv)
+    out = args.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    attack = run_attack(out, args.jobs)
+    stats = run_study(out, args.jobs, args.subjects)
+    figures = {
+        "trajectories": trajectories_figure(out / "study", dpi=args.dpi),
+        "metrics": boxplot_figure(out / "study", dpi=args.dpi),
+        "attack": attack_figure(attack, dpi=args.dpi),
+    }
+    for name, png in figures.items():
+        (out / f"{name}.png").write_bytes(png)
+    text = markdown(attack, stats, time.perf_counter() - start, subjects=args.subjects)
+    (out / "baselines.md").write_text(text, encoding="utf-8")
+    print(f"The tables are in {out / 'baselines.md'}; figures {', '.join(figures)}.png")
+
+
+if __name__ == "__main__":
+    main()
