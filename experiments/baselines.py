@@ -391,49 +391,96 @@ def _study_markdown(stats: dict) -> list[str]:
 # --- figures -----------------------------------------------------------------------------
 
 
-def trajectories_figure(study_dir: Path, worlds=("doorway", "pillars"), dpi: int = 80) -> bytes:
-    """Every trial's path in each world (rows) per method (columns), walls in black."""
+ZOOM = {"doorway": (4.2, 7.8, 1.9, 4.1)}
+"""The part of a world the trajectory figure shows (x0, x1, y0, y1) [m]; whole otherwise."""
+
+
+def _walls(ax, segs: np.ndarray, radius: float) -> None:
+    """Walls in black, and in grey where the robot's centre would touch (within R)."""
+    import matplotlib.patches as mpatches
+
+    for x0, y0, x1, y1 in segs:
+        d = np.array([x1 - x0, y1 - y0])
+        n = np.array([-d[1], d[0]]) / max(float(np.hypot(*d)), 1e-12) * radius
+        quad = [(x0 + n[0], y0 + n[1]), (x1 + n[0], y1 + n[1]), (x1 - n[0], y1 - n[1]),
+                (x0 - n[0], y0 - n[1])]  # fmt: skip
+        ax.add_patch(mpatches.Polygon(quad, color="0.88", lw=0, zorder=0))
+        for x, y in ((x0, y0), (x1, y1)):
+            ax.add_patch(mpatches.Circle((x, y), radius, color="0.88", lw=0, zorder=0))
+        ax.plot([x0, x1], [y0, y1], color="k", lw=1.0, zorder=1)
+
+
+def trajectories_figure(study_dir: Path, world_name: str, dpi: int = 80) -> bytes:
+    """Every trial's path in one world, a panel per method (zoomed as :data:`ZOOM`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vsrc.core.params import Params
     from vsrc.sim.geometry import segments
     from vsrc.sim.world import load_world
     from vsrc.study.reading import _read_log
 
     trials = pd.read_csv(study_dir / "trials.csv")
     trials["short"] = trials["world"].map(short)
-    methods = list(dict.fromkeys(m for m in STUDY_METHODS if m in set(trials["method"])))
-    fig, axes = plt.subplots(
-        len(worlds), len(methods), figsize=(2.3 * len(methods), 2.6 * len(worlds)),
-        squeeze=False, layout="constrained",
-    )  # fmt: skip
-    for i, wname in enumerate(worlds):
-        world = load_world(world_path(wname))
-        segs = segments(world)
-        for j, m in enumerate(methods):
-            ax = axes[i, j]
-            for s in segs:
-                ax.plot([s[0], s[2]], [s[1], s[3]], color="k", lw=0.8)
-            rows = trials[(trials["short"] == wname) & (trials["method"] == m)]
-            for r in rows.itertuples():
-                log = _read_log(study_dir / r.log, ("x", "y"))
-                color = "tab:blue" if bool(r.completed) else "tab:red"
-                ax.plot(log["x"], log["y"], lw=0.5, alpha=0.5, color=color)
-            for t in world.targets:
-                ax.add_patch(plt.Circle(t.center, t.radius, fill=False, color="tab:green", lw=0.8))
-            done = int(rows["completed"].astype(bool).sum())
-            ax.set_title(f"{m} ({done}/{len(rows)} done)", fontsize=9)
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if j == 0:
-                ax.set_ylabel(wname, fontsize=10)
+    methods = [m for m in STUDY_METHODS if m in set(trials["method"])]
+    world = load_world(world_path(world_name))
+    segs = segments(world)
+    radius = Params().robot_radius
+    zoom = ZOOM.get(world_name)
+    xs, ys = segs[:, [0, 2]], segs[:, [1, 3]]
+    full = (xs.min() - 0.3, xs.max() + 0.3, ys.min() - 0.3, ys.max() + 0.3)
+    x0, x1, y0, y1 = zoom or full
+    cols = 4
+    rows_n = -(-(len(methods) + 1) // cols)
+    width = 3.4 * cols
+    height = rows_n * ((width / cols) * (y1 - y0) / (x1 - x0) + 0.75) + 1.0
+    fig, axes = plt.subplots(rows_n, cols, figsize=(width, height), squeeze=False,
+                             layout="constrained")  # fmt: skip
+    flat = axes.ravel()
+    for ax, m in zip(flat, methods, strict=False):
+        _walls(ax, segs, radius)
+        rows = trials[(trials["short"] == world_name) & (trials["method"] == m)]
+        for r in rows.itertuples():
+            log = _read_log(study_dir / r.log, ("x", "y"))
+            ok = bool(r.completed)
+            ax.plot(log["x"], log["y"], lw=0.6, alpha=0.45 if ok else 0.6,
+                    color="tab:blue" if ok else "tab:red", zorder=2)  # fmt: skip
+        for t in world.targets:
+            ax.add_patch(plt.Circle(t.center, t.radius, fill=False, color="tab:green", lw=1.2,
+                                    zorder=3))  # fmt: skip
+        done = int(rows["completed"].astype(bool).sum())
+        ax.set_title(f"{m}: {done} of {len(rows)} trials completed", fontsize=10)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+    key = flat[len(methods)]
+    if zoom is not None:  # the whole world, with the zoomed part marked
+        _walls(key, segs, radius)
+        key.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="tab:orange",
+                                    lw=1.5))  # fmt: skip
+        key.plot(*np.asarray(world.route).T, color="tab:green", lw=0.8, ls="--")
+        for t in world.targets:
+            key.add_patch(plt.Circle(t.center, t.radius, fill=False, color="tab:green", lw=1.0))
+        key.set_xlim(full[0], full[1])
+        key.set_ylim(full[2], full[3])
+        key.set_aspect("equal")
+        key.set_title("whole world, route dashed (orange: shown)", fontsize=10)
+        key.tick_params(labelsize=7)
+    else:
+        key.axis("off")
+    for ax in flat[len(methods) + 1 :]:
+        ax.axis("off")
+    fig.supxlabel("x [m]", fontsize=9)
+    fig.supylabel("y [m]", fontsize=9)
     fig.suptitle(
-        "Comparison study: every subject's paths (blue: reached the last target; red: "
-        f"timed out at {STUDY_MAX_TIME:g} s); targets in green",
-        fontsize=10,
+        f"Comparison study, world '{world_name}': every trial's path "
+        f"({trials['subject'].nunique()} subjects × 2 flights)\nblue: completed; red: not "
+        f"completed within {STUDY_MAX_TIME:g} s; green circles: targets; grey: within "
+        "R = 0.2 m of a wall (the robot's centre there is in contact)",
+        fontsize=11,
     )
     return _png(fig, dpi)
 
@@ -460,7 +507,12 @@ def boxplot_figure(study_dir: Path, dpi: int = 80) -> bytes:
     t_means = done.groupby(["subject", "method"])["t_trial"].mean().reset_index()
     methods = [m for m in STUDY_METHODS if m in set(frame["method"])]
     panels = [("t_trial", "trial time (completed) [s]", t_means)] + [
-        (n, f"{COMPARISON_NAMES[n]} [{u}]", means)
+        (
+            n,
+            f"{COMPARISON_NAMES[n]} [{u}]"
+            + ("\n(0: the command is the stick's)" if n == "intent_fidelity" else ""),
+            means,
+        )
         for n, u in zip(COMPARISON_METRICS, ("mm", "1", "s", "m/s³"), strict=True)
     ]
     fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.4), layout="constrained")
@@ -482,7 +534,7 @@ def boxplot_figure(study_dir: Path, dpi: int = 80) -> bytes:
 
 
 def attack_figure(attack: pd.DataFrame, dpi: int = 80) -> bytes:
-    """Trials with contact per method and world under attack (all conditions)."""
+    """Trials with contact per method and world under attack, a panel per condition."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -490,22 +542,34 @@ def attack_figure(attack: pd.DataFrame, dpi: int = 80) -> bytes:
 
     methods = [m for m in ATTACK_METHODS if m in set(attack["method"])]
     worlds = list(dict.fromkeys(attack["world"]))
-    table = attack.pivot_table(index="method", columns="world", values="contact", aggfunc="sum")
-    table = table.reindex(index=methods, columns=worlds)
-    total = attack.groupby(["method", "world"]).size().max()
-    fig, ax = plt.subplots(figsize=(1.0 * len(worlds) + 2.5, 0.42 * len(methods) + 1.6),
-                           layout="constrained")  # fmt: skip
-    im = ax.imshow(table.to_numpy(dtype=float), cmap="Reds", vmin=0, vmax=total, aspect="auto")
-    for i in range(len(methods)):
-        for j in range(len(worlds)):
-            v = table.iat[i, j]
-            ax.text(j, i, f"{int(v)}", ha="center", va="center", fontsize=8,
-                    color="white" if v > total / 2 else "black")  # fmt: skip
-    ax.set_xticks(range(len(worlds)), worlds, rotation=30, fontsize=8)
-    ax.set_yticks(range(len(methods)), methods, fontsize=8)
-    fig.colorbar(im, ax=ax, label=f"trials with contact (of {total})")
-    ax.set_title("Attack: trials with wall contact (ghost walls; map, LIDAR, 0.1 s delay)",
-                 fontsize=9)  # fmt: skip
+    conditions = [c for c in CONDITIONS if c in set(attack["condition"])]
+    total = int(attack.groupby(["method", "world", "condition"]).size().max())
+    labels = {"map": "perfect map", "lidar": "LIDAR (20 Hz)",
+              "delay": "perfect map, state 0.1 s late"}  # fmt: skip
+    fig, axes = plt.subplots(1, len(conditions), figsize=(4.3 * len(conditions) + 1.0, 5.2),
+                             squeeze=False, layout="constrained", sharey=True)  # fmt: skip
+    im = None
+    for ax, c in zip(axes[0], conditions, strict=True):
+        part = attack[attack["condition"] == c]
+        table = part.pivot_table(index="method", columns="world", values="contact", aggfunc="sum")
+        table = table.reindex(index=methods, columns=worlds)
+        im = ax.imshow(table.to_numpy(dtype=float), cmap="Reds", vmin=0, vmax=total,
+                       aspect="auto")  # fmt: skip
+        for i in range(len(methods)):
+            for j in range(len(worlds)):
+                v = table.iat[i, j]
+                text = "—" if not np.isfinite(v) else f"{int(v)}"
+                color = "white" if v > total / 2 else "black"
+                ax.text(j, i, text, ha="center", va="center", fontsize=8, color=color)
+        ax.set_xticks(range(len(worlds)), worlds, rotation=45, fontsize=8, ha="right")
+        ax.set_yticks(range(len(methods)), methods, fontsize=9)
+        ax.set_title(labels.get(c, c), fontsize=10)
+    fig.colorbar(im, ax=axes[0, -1], label=f"trials with contact (of {total} sequences)")
+    fig.suptitle(
+        f"Safety under attack: of {total} adversarial stick sequences per world, how many "
+        "touched a wall (ghost walls)",
+        fontsize=11,
+    )
     return _png(fig, dpi)
 
 
@@ -533,7 +597,8 @@ def main(argv=None) -> None:
     attack = run_attack(out, args.jobs)
     stats = run_study(out, args.jobs, args.subjects)
     figures = {
-        "trajectories": trajectories_figure(out / "study", dpi=args.dpi),
+        "trajectories-doorway": trajectories_figure(out / "study", "doorway", dpi=args.dpi),
+        "trajectories-pillars": trajectories_figure(out / "study", "pillars", dpi=args.dpi),
         "metrics": boxplot_figure(out / "study", dpi=args.dpi),
         "attack": attack_figure(attack, dpi=args.dpi),
     }
