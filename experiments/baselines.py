@@ -196,7 +196,9 @@ def run_study(out: Path, jobs: int, subjects: int = STUDY_SUBJECTS) -> dict:
     return analyze(out / "study", dpi=80)
 
 
-def headline(stats: dict, attack_by_method: pd.DataFrame) -> pd.DataFrame:
+def headline(
+    stats: dict, attack_by_method: pd.DataFrame, by_condition: pd.DataFrame | None = None
+) -> pd.DataFrame:
     """Per study method: trial time (completed trials), share completed, contacts under
     attack, intent deviation and time blocked (means over subjects)."""
     rows = []
@@ -211,6 +213,11 @@ def headline(stats: dict, attack_by_method: pd.DataFrame) -> pd.DataFrame:
             "attack_contacts": None if a is None else int(a.contact_trials),
             "attack_trials": None if a is None else int(a.trials),
             "attack_contact_time": None if a is None else float(a.contact_time),
+            "attack_by_condition": " · ".join(
+                str(int(by_condition.loc[(m, c)].contact_trials))
+                if by_condition is not None and (m, c) in by_condition.index else "—"
+                for c in CONDITIONS
+            ),
             "t_collision": metrics["t_collision"]["means"].get(m),
             "intent_fidelity": (metrics.get("intent_fidelity") or {}).get("means", {}).get(m),
             "time_blocked": (metrics.get("time_blocked") or {}).get("means", {}).get(m),
@@ -246,7 +253,7 @@ def markdown(
         "",
     ]
     if stats is not None:
-        head = headline(stats, tables["method"])
+        head = headline(stats, tables["method"], tables["condition"])
         lines += [
             "## Headline",
             "",
@@ -257,16 +264,18 @@ def markdown(
             "intent), time blocked = s per trial with |stick| > 0.3 and speed < 0.05 m/s "
             "(means over subjects of every trial). Attack: trials with contact of "
             f"{n_pilots} adversarial sequences × {n_worlds} worlds × 3 conditions (ghost "
-            "walls), and their total contact time.",
+            "walls), all three and per condition (of a third as many each), and their total "
+            "contact time.",
             "",
-            "| method | time [s] | completed | contacts under attack | contact time under "
-            "attack [s] | study contact [s/trial] | intent deviation | time blocked [s] |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|",
+            "| method | time [s] | completed | contacts under attack | map · LIDAR · delay "
+            "| contact time under attack [s] | study contact [s/trial] | intent deviation "
+            "| time blocked [s] |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for m, r in head.iterrows():
             lines.append(
                 f"| {m} | {_f(r.t_trial)} | {_f(100 * r.completed, '{:.0f} %')} | "
-                f"{_count(r.attack_contacts, r.attack_trials)} | "
+                f"{_count(r.attack_contacts, r.attack_trials)} | {r.attack_by_condition} | "
                 f"{_f(r.attack_contact_time, '{:.1f}')}"
                 f" | {_f(r.t_collision, '{:.3f}')} | {_f(r.intent_fidelity)} | "
                 f"{_f(r.time_blocked)} |"

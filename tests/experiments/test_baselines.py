@@ -59,8 +59,8 @@ def test_attack_tables_and_markdown(tiny_attack):
     assert head.loc["R3", "attack_contacts"] == 0 and head.loc["R3", "attack_trials"] == 19
     assert np.isnan(head.loc["CBF", "attack_contacts"]) and head.loc["CBF", "completed"] == 0.5
     text = baselines.markdown(frame, stats, 1.0)
-    assert "| R3 | 10.00 | 100 % | 0 / 19 |" in text
-    assert "| CBF | 12.00 | 50 % | — | — |" in text
+    assert "| R3 | 10.00 | 100 % | 0 / 19 | 0 · — · — |" in text
+    assert "| CBF | 12.00 | 50 % | — | — · — · — | — |" in text
 
 
 def test_delayed_controller_sees_the_state_ten_ticks_late():
