@@ -44,5 +44,5 @@ def test_no_overshoot_to_cut_gives_no_change():
     _, pairs = overshoot.summarize(_trials(rows))
     assert np.isnan(pairs[0]["d_overshoot_change"]) and np.isnan(pairs[0]["d_overshoot_p"])
     assert "| R3 → R3-RL | — | — | +0 % | — |" in overshoot.markdown(
-        {"default": (overshoot.summarize(_trials(rows))[0], pairs)}, 1.0
+        {"paper": (overshoot.summarize(_trials(rows))[0], pairs)}, 1.0
     )
