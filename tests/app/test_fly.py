@@ -281,3 +281,22 @@ def test_joystick_override_button_is_read():
     assert not js.read(0.0).override
     stick.buttons[1] = True
     assert js.read(0.01).override
+
+
+@pytest.mark.parametrize("method", ["PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF"])
+def test_the_app_flies_and_draws_every_baseline(method):
+    """A baseline filter flies in the app like a law: the HUD and the overlay draw its
+    (speed-ratio) scale, and the flight logs every tick."""
+    follower = RouteFollower()
+    follower.reset(WORLD)
+    holder = {}
+    inputs = ScriptedInput(lambda now: follower.act(holder["flight"].observation()))
+    display, flight, screen = flight_screen(inputs, method=method, max_frames=120)
+    holder["flight"] = flight
+    try:
+        display.run(screen)
+    finally:
+        display.close()
+    assert flight.k > 100 and flight.started
+    log = flight.log()
+    assert len(log) > 50 and np.isfinite(log[["cmd_x", "cmd_y"]].to_numpy()).all()

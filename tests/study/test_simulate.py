@@ -338,3 +338,4 @@ def test_a_finished_simulated_study_answers_its_questionnaires(serial, tmp_path)
     assert doc["population"]["name"] == "paper"
     html = (tmp_path / "report" / "report.html").read_text()
     assert "The synthetic subjects" in html and "<b>paper</b>" in html
+    assert "Comparison metrics" in html and "intent deviation" in html

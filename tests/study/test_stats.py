@@ -121,8 +121,12 @@ def test_greenhouse_geisser_epsilon_matches_the_double_centred_covariance(hand):
     assert a.p_gg == pytest.approx(sps.f.sf(15.2, 2 * 75 / 91, 6 * 75 / 91))
 
 
-@pytest.mark.parametrize(("seed", "n", "k"), [(0, 15, 5), (1, 8, 3), (2, 5, 4), (3, 6, 2)])
+@pytest.mark.parametrize(
+    ("seed", "n", "k"), [(0, 15, 5), (1, 8, 3), (2, 5, 4), (3, 6, 2), (4, 2, 3), (5, 2, 5)]
+)
 def test_rm_anova_matches_a_plain_numpy_implementation(seed, n, k):
+    """Also with 2 subjects and 3+ methods, where pingouin's Mauchly test divides by
+    zero and the formulas take over."""
     rng = np.random.default_rng(seed)
     y = rng.normal(size=(n, k)) + rng.normal(size=(n, 1)) + np.linspace(0, 1, k)
     y[:, -1] += rng.normal(0, 2, n)  # unequal variances: ε < 1
@@ -390,3 +394,16 @@ def test_importing_the_study_package_loads_neither_matplotlib_nor_pingouin():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_formula_path_equals_pingouin_where_both_work():
+    from vsrc.study.stats import _anova_by_formula
+
+    rng = np.random.default_rng(7)
+    y = rng.normal(size=(9, 4)) + np.linspace(0, 1, 4)
+    y[:, -1] += rng.normal(0, 2, 9)
+    methods = ["C", "H", "R1", "R2"]
+    a = rm_anova(long(y, methods), "y", methods)
+    b = _anova_by_formula(tuple(methods), y, a.ss_method, a.ss_error, [])
+    for field in ("F", "df1", "df2", "p", "eps_gg", "p_gg"):
+        assert getattr(b, field) == pytest.approx(getattr(a, field), rel=1e-9), field

@@ -482,6 +482,7 @@ def _performance_section(doc: dict, fig: _Figures) -> list[str]:
         "<h2>Performance</h2>",
         fig("metrics", _METRICS_ALT, _METRICS_CAPTION),
         *_means_table(doc),
+        *_comparison_table(doc),
         *_anova_table(doc),
         *_tukey_tables(doc),
         *_ttest_paragraph(doc),
@@ -501,6 +502,33 @@ def _means_table(doc: dict) -> list[str]:
     return [
         "<h3>Means per method</h3>",
         '<p class="note">Mean ± sd over subjects of each subject\'s mean; n = subjects.</p>',
+        _table(["metric", *map(_e, methods)], rows),
+    ]
+
+
+def _comparison_table(doc: dict) -> list[str]:
+    """The filter-comparison metrics (min clearance, intent deviation, time blocked,
+    command jerk; :mod:`vsrc.study.comparison`) per method, when the logs gave them."""
+    from vsrc.study.comparison import COMPARISON_METRICS, COMPARISON_NAMES, COMPARISON_UNITS
+
+    present = [n for n in COMPARISON_METRICS if n in doc["metrics"]]
+    if not present:
+        return []
+    methods, rows = doc["methods"], []
+    for name in present:
+        m = doc["metrics"][name]
+        cells = [f"{_e(COMPARISON_NAMES[name])} [{_e(COMPARISON_UNITS[name])}]"]
+        for method in methods:
+            mean, sd, n = m["means"].get(method), m["sds"].get(method), m["n"].get(method, 0)
+            cells.append(f"{_f(mean)} ± {_f(sd)} <span class='note'>({n})</span>")
+        rows.append(cells)
+    return [
+        "<h3>Comparison metrics</h3>",
+        '<p class="note">Beside the paper\'s four (docs/baselines.md): the smallest clearance '
+        "to a wall, the deviation of the command from the stick's intent "
+        "(mean |V − V_H| / |V_H| while the stick is deflected), the time the stick was "
+        "deflected past 0.3 with the robot below 0.05 m/s, and the RMS jerk of the command; "
+        "mean ± sd over subjects, every trial; rANOVA and Tukey in stats.json.</p>",
         _table(["metric", *map(_e, methods)], rows),
     ]
 

@@ -43,6 +43,7 @@ from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from vsrc import __version__
 from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateController
@@ -67,6 +68,7 @@ from vsrc.study.protocol import (
     check_design,
     subject_plan,
 )
+from vsrc.study.simquest import trial_experience
 from vsrc.study.storage import (
     TRIAL_COLUMNS,
     StudyDirError,
@@ -423,7 +425,10 @@ def _session(task: tuple):
             rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
             raise RuntimeError(f"{rel}: {problem}")
         if spec.key in todo:
-            yield _row(spec, trial), log_parquet_bytes(trial.columns)
+            row = _row(spec, trial)
+            # what the subject experienced, for its questionnaires (kept in the row file)
+            row["experience"] = trial_experience(trial.columns, trial.metrics, trial.world)
+            yield row, log_parquet_bytes(trial.columns)
 
 
 def _fly_task(task: tuple) -> tuple[list[tuple[dict, bytes]], str]:
@@ -753,25 +758,49 @@ def simulate_study(
             or not (study / "tlx.csv").exists()
             or not (study / "rankings.csv").exists()
         ):
-            _answer_questionnaires(study, config)
+            _answer_questionnaires(study, config, rows, worlds)
         return summary
 
 
-def _answer_questionnaires(study: Path, config: StudyConfig) -> None:
+def _answer_questionnaires(
+    study: Path, config: StudyConfig, rows: dict[tuple, dict], worlds: dict[str, StudyWorld]
+) -> None:
     """Every simulated subject's NASA-TLX and rankings, from what it experienced in its
     trials (docs/questionnaires.md), in the files a real session writes. Written once
     the whole design is flown (a subject answers after its last block, and the
-    rankings compare every method)."""
+    rankings compare every method). A trial's experience comes with its row (or, for
+    a row read back from ``trials.csv``, from its row file or its log)."""
+    from vsrc.sim.output import load_trial_log
     from vsrc.study.simquest import (
+        EXPERIENCE_FEATURES,
         questionnaire_model,
         simulated_answers,
-        study_experiences,
         write_questionnaires,
     )
 
+    records = []
+    for key in sorted(rows):
+        row = rows[key]
+        experience = row.get("experience")
+        if not isinstance(experience, dict):
+            saved = _row_file(study, _spec_of(row))
+            experience = saved.get("experience") if isinstance(saved, dict) else None
+        if not isinstance(experience, dict):
+            frame = load_trial_log(study / row["log"])
+            columns = {c: frame[c].to_numpy() for c in frame.columns if c != "status"}
+            experience = trial_experience(columns, row, worlds[row["world"]].world)
+        values = {f: (math.nan if experience.get(f) is None else experience[f])
+                  for f in EXPERIENCE_FEATURES}  # fmt: skip
+        records.append({"subject": row["subject"], "block": row["block"],
+                        "method": row["method"], "world": row["world"], **values})  # fmt: skip
     model = questionnaire_model(resolve_population(config.population).questionnaire)
-    tlx, rankings = simulated_answers(study_experiences(study), config.seed, model)
+    tlx, rankings = simulated_answers(pd.DataFrame(records), config.seed, model)
     write_questionnaires(study, tlx.to_dict("records"), rankings.to_dict("records"))
+
+
+def _spec_of(row: dict) -> TrialSpec:
+    """The plan's entry a row stands for (enough of it to name its files)."""
+    return TrialSpec(**{f.name: row[f.name] for f in fields(TrialSpec)})
 
 
 def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) -> StudySummary:

@@ -736,7 +736,13 @@ def rm_anova(
         warnings.simplefilter("ignore", RuntimeWarning)  # pingouin's own 0/0 checks
         warnings.simplefilter("ignore", DeprecationWarning)  # pingouin on pandas 3
         warnings.simplefilter("ignore", FutureWarning)
-        res = pg.rm_anova(data=long, dv=dv, within=within, subject=subject, correction=True)
+        try:
+            res = pg.rm_anova(data=long, dv=dv, within=within, subject=subject, correction=True)
+        except ZeroDivisionError:  # pingouin's Mauchly test with too few subjects
+            res = None
+    if res is None:
+        notes.append(f"{n} subjects: too few for Mauchly's test; F and ε from the formulas")
+        return _anova_by_formula(methods, y, ss_method, ss_error, notes)
     row = res.iloc[0]
     p = float(row["p_unc"])
     eps = float(row["eps"]) if "eps" in row else 1.0
@@ -750,6 +756,33 @@ def rm_anova(
         p=p,
         eps_gg=eps,
         p_gg=p_gg,
+        ss_method=ss_method,
+        ss_error=ss_error,
+        note=_join(notes),
+    )
+
+
+def _anova_by_formula(methods, y: np.ndarray, ss_method: float, ss_error: float, notes) -> Anova:
+    """The one-way rANOVA of ``y`` (subjects × levels) by the formulas of
+    :func:`rm_anova`'s notes, for the designs pingouin cannot test for sphericity."""
+    from scipy import stats as st
+
+    n, k = y.shape
+    df1, df2 = k - 1.0, (k - 1.0) * (n - 1.0)
+    F = (ss_method / df1) / (ss_error / df2)
+    s = np.cov(y, rowvar=False)
+    s = s - s.mean(axis=0) - s.mean(axis=1)[:, None] + s.mean()  # double-centred
+    eps = float(np.trace(s) ** 2 / ((k - 1) * np.trace(s @ s)))
+    eps = min(max(eps, 1.0 / (k - 1)), 1.0)
+    return Anova(
+        methods=methods,
+        n_subjects=n,
+        F=float(F),
+        df1=df1,
+        df2=df2,
+        p=float(st.f.sf(F, df1, df2)),
+        eps_gg=eps,
+        p_gg=float(st.f.sf(F, eps * df1, eps * df2)),
         ss_method=ss_method,
         ss_error=ss_error,
         note=_join(notes),
