@@ -124,3 +124,16 @@ def test_map_unordered_on_a_cluster_names_the_failed_item(cluster):
                                   describe=lambda x: f"item {x}", retries=0):  # fmt: skip
             got[x] = y
     assert all(got[x] == x * x for x in got)
+
+
+def test_the_calibration_runs_its_candidates_on_a_cluster(cluster):
+    """`vsrc study calibrate --scheduler`: a candidate's studies flown on the cluster
+    give the same findings as in this process."""
+    from vsrc.pilots.population import load_population
+    from vsrc.study.calibrate import simulate_trials
+
+    paper = load_population("paper")
+    here = simulate_trials(paper, [7, 8], jobs=1, config=CONFIG)
+    there = simulate_trials(paper, [7, 8], scheduler=cluster.scheduler_address, config=CONFIG)
+    for a, b in zip(here, there, strict=True):
+        assert a.reset_index(drop=True).equals(b.reset_index(drop=True))
