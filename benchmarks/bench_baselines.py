@@ -11,10 +11,11 @@ returns a ``Command``, and ``step_into``), a new 1,080-point scan every call, be
 R3's: the median of interleaved timing blocks (``--rounds``), so every method saw the
 same minutes of this shared machine.
 
-A third table (``--trials``) times whole simulated trials: the synthetic pilot (seed 1)
-flies a hallway and the doorway world with the perfect map under R3 on the compiled
-loop, R3 on the Python ``Flight`` loop and each baseline (Python loop: they have no
-compiled one), best of three; µs per tick and each ÷ R3's on either path.
+A third table (``--trials``) times whole simulated trials on the compiled loop: the
+synthetic pilot (seed 1) flies every paper world and the baselines' four, with the
+perfect map and with the LIDAR, under R3 and each baseline (at most 60 s); per method
+the median over interleaved repeats of the wall time per logged tick, and its ratio
+to R3's in the same rounds (issue 13's "no trial slower than 2× R3's").
 """
 
 from __future__ import annotations
@@ -82,42 +83,46 @@ def controller_rows(cases: dict[str, tuple], rounds: int) -> list[str]:
     return rows
 
 
-def trial_rows(worlds=("hallway-1", "doorway"), repeats: int = 3) -> list[str]:
-    """Whole trials per method, µs per tick, best of ``repeats`` (see the docstring)."""
+def trial_rows(repeats: int = 5) -> list[str]:
+    """Whole trials per method and world, µs per logged tick (see the docstring)."""
     import time
 
     from vsrc.pilots.synthetic import SyntheticPilot
+    from vsrc.sim.lidar import LidarParams
     from vsrc.sim.trial import run_trial
+    from vsrc.sim.world import world_names
 
     base = Path(__file__).resolve().parents[1] / "src/vsrc/sim/worlds/baselines"
+    worlds = [*world_names(), *(base / f"{w}.toml" for w in ("pillars", "doorway", "corridor",
+                                                               "field"))]  # fmt: skip
+    methods = ("R3", *BASELINES)
     rows = [
-        "| world | method | path | trial [s] | µs/tick | ÷ R3 Python (tick) "
-        "| ÷ R3 compiled (tick) | ÷ R3 compiled (trial) |",
-        "|---|---|---|---:|---:|---:|---:|---:|",
+        "| world | sensor | " + " | ".join(f"{m} µs/tick (÷ R3)" for m in methods) + " |",
+        "|---|---|" + "---:|" * len(methods),
     ]
-    for name in worlds:
-        world = load_world(name if name.startswith("hallway") else base / f"{name}.toml")
-        result = {}
-        cases = [("R3", "compiled"), ("R3", "python")] + [(m, "python") for m in BASELINES]
-        for method, engine in cases:
-            ctl = RateController(method, obstacles=sample_walls(world))
-            best = (float("inf"), None)
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                trial = run_trial(world, method, SyntheticPilot(), seed=1, controller=ctl,
-                                  engine=engine, max_time=120.0)  # fmt: skip
-                best = min(best, (time.perf_counter() - t0, trial), key=lambda b: b[0])
-            wall, trial = best
-            ticks = len(trial.columns["t"])
-            result[method, engine] = (wall / ticks * 1e6, wall, trial.duration)
-        py, comp = result["R3", "python"][0], result["R3", "compiled"][0]
-        comp_trial = result["R3", "compiled"][1]
-        for (method, engine), (tick, wall, dur) in result.items():
-            rows.append(
-                f"| {name} | {method} | {engine} | {dur:.1f} | {tick:.1f} | {tick / py:.2f} "
-                f"| {tick / comp:.1f} | {wall / comp_trial:.1f} |"
-            )
+    worst = dict.fromkeys(BASELINES, 0.0)
+    for path in worlds:
+        world = load_world(path)
+        name = getattr(path, "stem", path)
+        for sensor in (None, LidarParams()):
+            ctls = {m: RateController(m, obstacles=sample_walls(world)) for m in methods}
+            times: dict[str, list[float]] = {m: [] for m in methods}
+            for _ in range(repeats):  # interleaved: every method in the same minutes
+                for m in methods:
+                    ctl = None if sensor is not None else ctls[m]
+                    t0 = time.perf_counter()
+                    trial = run_trial(world, m, SyntheticPilot(), seed=1, controller=ctl,
+                                      sensor=sensor, engine="compiled", max_time=60.0)  # fmt: skip
+                    wall = time.perf_counter() - t0
+                    times[m].append(wall / len(trial.columns["t"]) * 1e6)
+            med = {m: statistics.median(v) for m, v in times.items()}
+            cells = [f"{med[m]:.1f} ({med[m] / med['R3']:.2f})" for m in methods]
+            for m in BASELINES:
+                worst[m] = max(worst[m], med[m] / med["R3"])
+            rows.append(f"| {name} | {'LIDAR' if sensor else 'map'} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
+    rows += ["", "Largest ÷ R3 over the worlds and sensors: "
+             + ", ".join(f"{m} {v:.2f}" for m, v in worst.items())]  # fmt: skip
     return rows
 
 
@@ -146,7 +151,7 @@ def main(argv=None) -> str:
         )
     rows += ["", "RateController, a new 1,080-point scan every call (medians):", ""]
     rows += controller_rows(cases, args.rounds)
-    rows += ["", "Whole trials, the synthetic pilot (best of three):", ""]
+    rows += ["", "Whole trials on the compiled loop, the synthetic pilot (medians):", ""]
     rows += trial_rows()
     table = "\n".join(rows) + "\n"
     print(table)

@@ -10,7 +10,8 @@ import pytest
 
 from vsrc import Params, RateController
 from vsrc.core import baselines
-from vsrc.core.baselines import BASELINES, PARAMS
+from vsrc.core.baselines import BASELINES, PARAMS, CBFParams
+from vsrc.core.baselines._tick import CODES
 from vsrc.core.controller import (
     ALL_METHODS,
     BASELINE_METHODS,
@@ -60,11 +61,17 @@ def test_the_baselines_are_controller_methods():
     for name in BASELINE_METHODS:
         ctl = RateController(name)
         assert type(ctl) is BaselineController and isinstance(ctl, RateController)
-        assert ctl.method == name and ctl.params == Params() and not ctl.compiled_loop
+        assert ctl.method == name and ctl.params == Params() and ctl.compiled_loop
         assert isinstance(ctl.baseline_params, PARAMS[name])
+        assert ctl.loop_arguments()[0] == -1  # no law: the loop runs the filter
+        assert ctl.filter_arguments()[0] == CODES[name]
+    r3 = RateController("R3")
+    assert r3.compiled_loop and type(r3) is RateController and r3.filter_arguments()[0] == -1
+    daqp = RateController("CBF", CBFParams(solver="daqp"))  # a Python call per solve
+    assert not daqp.compiled_loop
+    for method in (daqp.loop_arguments, daqp.filter_arguments):
         with pytest.raises(NotImplementedError, match="no compiled loop"):
-            ctl.loop_arguments()
-    assert RateController("R3").compiled_loop and type(RateController("R3")) is RateController
+            method()
 
 
 def test_an_unknown_method_lists_every_name():
@@ -257,14 +264,19 @@ def test_instances_share_no_state(name):
     assert not errors
 
 
-def test_the_simulator_flies_a_baseline_on_its_python_path():
+def test_the_simulator_flies_a_baseline_on_both_paths():
     from vsrc.pilots import ReplayPilot, SyntheticPilot
     from vsrc.sim.trial import run_trial
 
     pilot = ReplayPilot(sticks=[(1.0, 0.0)] * 60, buttons=[0] * 60)
-    trial = run_trial("hallway-1", "SERVO", pilot, max_time=0.5)
+    trial = run_trial("hallway-1", "SERVO", pilot, max_time=0.5)  # a replay: Python path
     assert len(trial.log) == 50 and (trial.log["status"] == "ok").all()
-    synthetic = run_trial("hallway-1", "PX4-CP", SyntheticPilot(), max_time=0.5, seed=0)
-    assert len(synthetic.log) > 0  # auto: the Python path (no compiled loop for a baseline)
-    with pytest.raises(ValueError, match="BaselineController"):
-        run_trial("hallway-1", "PX4-CP", SyntheticPilot(), max_time=0.5, engine="compiled")
+    runs = [
+        run_trial("hallway-1", "PX4-CP", SyntheticPilot(), max_time=0.5, seed=0, engine=engine)
+        for engine in ("python", "compiled")
+    ]  # (tests/sim/test_fastloop.py: every baseline and world, to the bit)
+    assert len(runs[0].log) > 0 and runs[0].log.equals(runs[1].log)
+    daqp = RateController("CBF", CBFParams(solver="daqp"))
+    with pytest.raises(ValueError, match="compiled loop"):
+        run_trial("hallway-1", "CBF", SyntheticPilot(), max_time=0.5, engine="compiled",
+                  controller=daqp)  # fmt: skip

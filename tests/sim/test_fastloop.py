@@ -2,18 +2,21 @@
 
 Same seed → the same log to the bit (positions to 1e-12 m is the issue's bound; the
 two paths agree exactly), the same metrics, the same presses and statuses: for every
-method, every built-in world, the perfect map and the LIDAR, and drawn pilots; under
+method (the laws and the baseline filters), every built-in world (and the
+baselines' four), the perfect map and the LIDAR, and drawn pilots; under
 solid walls (the default) and ghost walls, and with a clumsy pilot whose solid-wall
 trials touch and slide along the walls.
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from vsrc.core.controller import CONTROLLER_METHODS, RateController
+import vsrc.sim
+from vsrc.core.controller import BASELINE_METHODS, CONTROLLER_METHODS, RateController
 from vsrc.pilots import PilotParams, ReplayPilot, SyntheticPilot, draw_population
 from vsrc.pilots import _kernel as pilot_kernel
 from vsrc.sim.dynamics import DT
@@ -21,6 +24,8 @@ from vsrc.sim.lidar import LidarParams
 from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world, world_names
 
+BASELINE_DIR = Path(vsrc.sim.__file__).parent / "worlds" / "baselines"
+BASELINE_WORLD_NAMES = ("pillars", "doorway", "corridor", "field")
 POPULATION = draw_population(3, np.random.default_rng(5))
 CLUMSY = dataclasses.replace(PilotParams(), motor_noise=0.6, drift=0.8)
 """A pilot that hits the walls (the default pilot never does, even under C)."""
@@ -99,6 +104,25 @@ def test_a_lidar_too_slow_for_its_data_age_stops_alike():
 def test_drawn_pilots(k):
     python, compiled = both("hallway-4", "R2", POPULATION[k], seed=10 + k)
     assert python.completed
+    assert_same(python, compiled)
+
+
+BASELINE_WORLDS = [*world_names(), *(BASELINE_DIR / f"{w}.toml" for w in BASELINE_WORLD_NAMES)]
+
+
+@pytest.mark.parametrize("world", BASELINE_WORLDS, ids=lambda w: getattr(w, "stem", w))
+@pytest.mark.parametrize("method", BASELINE_METHODS)
+def test_every_baseline_and_world_with_the_map(world, method):
+    python, compiled = both(load_world(world), method, max_time=30.0)
+    assert len(python.log) > 100
+    assert_same(python, compiled)
+
+
+@pytest.mark.parametrize("method", BASELINE_METHODS)
+def test_every_baseline_with_the_lidar(method):
+    world = load_world(BASELINE_DIR / "doorway.toml")
+    python, compiled = both(world, method, sensor=LidarParams(), max_time=30.0)
+    assert (python.log["status"] == "ok").all()
     assert_same(python, compiled)
 
 

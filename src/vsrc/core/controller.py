@@ -166,8 +166,9 @@ class RateController:
     """
 
     compiled_loop: bool = True
-    """Whether a compiled trial loop can run this controller's law from
-    :meth:`loop_arguments` (True for the laws; False for a :class:`BaselineController`)."""
+    """Whether a compiled trial loop can run this controller from :meth:`loop_arguments`
+    and :meth:`filter_arguments` (True for the laws and the baselines, but for a CBF
+    solved by DAQP)."""
 
     def __new__(cls, method=None, *args, **kwargs):
         # A baseline filter's name makes a BaselineController (same API, its own step).
@@ -268,6 +269,13 @@ class RateController:
             -1.0 if self.max_data_age is None else self.max_data_age,
             self.dt,
         )
+
+    def filter_arguments(self) -> tuple:
+        """What a compiled control loop needs to run a baseline filter instead of a law:
+        the tuple of ``vsrc.core.baselines._tick.tick``'s filter arguments. For a law,
+        those of no filter (code -1), which tells such a loop to run the law of
+        :meth:`loop_arguments`."""
+        return _NO_FILTER_ARGS()
 
     def step(
         self,
@@ -651,13 +659,15 @@ class BaselineController(RateController):
 
     Notes
     -----
-    *Points.* Each step the filter sees the static map (in the order given)
-    followed by the held scan: the command equals
-    ``vsrc.core.baselines.step(method, stick, position, velocity,
-    concatenate([map, scan]), baseline_params)``. The filters read every point each
-    step (no grid), so a large map costs in proportion. A scan with a non-finite point
-    is refused (status ``INVALID_INPUT``, zero command, the held scan dropped), as
-    for the laws; the filters alone would skip such points.
+    *Points.* Each step the command equals ``vsrc.core.baselines.step(method, stick,
+    position, velocity, concatenate([map, scan]), baseline_params)``, the filter on
+    the static map followed by the held scan. It is computed on fewer points: those
+    that can change it, found in a tree of the map built once (the nearest accepted
+    point per angular bin; for NAV2-CM the points its polygons and swept footprint
+    can hold; ``vsrc.core.baselines._gather``), so a dense map costs little more
+    than a few points. A scan with a non-finite point is refused (status
+    ``INVALID_INPUT``, zero command, the held scan dropped), as for the laws; the
+    filters alone would skip such points.
 
     *Override* passes the operator's command ``V_H = S_c·stick`` (the filter's
     ``S_c``, the stick clipped to [-1, 1]) with status ``OVERRIDE``.
@@ -671,9 +681,12 @@ class BaselineController(RateController):
     fail-safe vector, as for the laws. :meth:`diagnostics` gives the filter's own
     :class:`~vsrc.core.baselines.Diagnostics` of the last tick it ran.
 
-    *Compiled loop*: none. :attr:`compiled_loop` is False and :meth:`loop_arguments`
-    raises ``NotImplementedError``; the simulator flies it through :meth:`step_into`
-    (its Python path: ``vsrc.sim.trial`` compiles only a plain ``RateController``).
+    *Compiled loop.* A step runs one compiled call, ``vsrc.core.baselines._tick.tick``;
+    a compiled trial loop (the synthetic pilot's) runs the same call from
+    :meth:`filter_arguments`, so the simulator's two paths fly a baseline the same
+    to the bit. Not for ``CBFParams(solver="daqp")`` (a Python call per solve):
+    :attr:`compiled_loop` is then False, :meth:`loop_arguments` raises
+    ``NotImplementedError`` and the simulator flies it through :meth:`step_into`.
 
     Examples
     --------
@@ -687,8 +700,6 @@ class BaselineController(RateController):
     >>> ctl.diagnostics().reason
     'braking'
     """
-
-    compiled_loop = False
 
     def __init__(
         self,
@@ -738,9 +749,18 @@ class BaselineController(RateController):
         points = np.ascontiguousarray(_map_points(obstacles), dtype=np.float64)
         self._n_map = points.shape[0]
         self._pts = points.copy()  # the map, then room for the held scan
-        self._view = self._pts[: self._n_map]  # what the filter reads: map + held scan
+        self._view = self._pts[: self._n_map]  # the map + the held scan
         self._out = np.empty(K.N_OUT)
         self._ran = False
+        self._last: tuple = ()  # the last run's stick, state and points read
+        self.compiled_loop = not (method == "CBF" and self.baseline_params.solver != "exact")
+        self._fa: tuple | None = None
+        if self.compiled_loop:
+            from vsrc.core.baselines._gather import MapTree
+            from vsrc.core.baselines._tick import Scratch, filter_arguments
+
+            self._fa = filter_arguments(method, self.baseline_params, MapTree.build(points))
+            self._scratch = Scratch(self._fa, self._n_map, 0)
         self.detail = ""
         self.reset()
 
@@ -749,6 +769,8 @@ class BaselineController(RateController):
         self._scan_time: float | None = None
         self._now: float | None = None
         self._hold_rows(0)
+        if self._fa is not None:
+            self._scratch.args[2][:] = -1  # no search seeds from an earlier flight
 
     @property
     def n_map_points(self) -> int:
@@ -756,16 +778,40 @@ class BaselineController(RateController):
         return self._n_map
 
     def loop_arguments(self) -> tuple:
-        """Not available: a baseline filter has no compiled trial loop."""
-        raise NotImplementedError(
-            f"{self.method} is a baseline filter: it has no compiled loop "
-            "(compiled_loop is False); step it with step_into (the simulator's Python path)"
-        )
+        """As for :meth:`RateController.loop_arguments`, for a loop that runs the filter
+        of :meth:`filter_arguments`: no law (code -1, an empty map) and no rate
+        limiter; the stale-data setting and ``dt``. ``NotImplementedError`` when
+        :attr:`compiled_loop` is False (a CBF solved by DAQP)."""
+        self._check_compiled()
+        return _baseline_loop_arguments(self.max_data_age, self.dt)
+
+    def filter_arguments(self) -> tuple:
+        """The filter's arguments of ``vsrc.core.baselines._tick.tick``: its code,
+        parameters, constants and the static map's tree (read, never written).
+        ``NotImplementedError`` when :attr:`compiled_loop` is False."""
+        return self._check_compiled()
+
+    def _check_compiled(self) -> tuple:
+        """The filter's arguments; ``NotImplementedError`` without a compiled loop."""
+        if self._fa is None:
+            raise NotImplementedError(
+                f"{self.method} with solver {self.baseline_params.solver!r} has no compiled "
+                "loop (compiled_loop is False); step it with step_into (the simulator's "
+                "Python path)"
+            )
+        return self._fa
 
     def diagnostics(self):
         """The filter's :class:`~vsrc.core.baselines.Diagnostics` of the last step it
-        ran (None before the first); not updated by a refused, stale or override step."""
-        return self._filter.diagnostics() if self._ran else None
+        ran (None before the first); not updated by a refused, stale or override step.
+        (The filter's own ``run`` on that step's inputs and the points it read.)"""
+        if not self._ran:
+            return None
+        if self._fa is not None and self._last:
+            *state, n = self._last
+            self._filter.run(*state, self._scratch.points(n))
+            self._last = ()  # run once; the filter keeps the result
+        return self._filter.diagnostics()
 
     def _hold_rows(self, m: int) -> None:
         """Make the filter's view the map plus the first ``m`` held scan rows."""
@@ -819,7 +865,14 @@ class BaselineController(RateController):
                 return self._fail_safe(out, Status.STALE_DATA)
             if not (vx * vx + vy * vy < _INF):
                 raise ValueError(f"velocity is too large to square, got [{vx}, {vy}]")
-            cx, cy, scale = self._filter.run(sx, sy, px, py, vx, vy, self._view)
+            if self._fa is None:
+                cx, cy, scale = self._filter.run(sx, sy, px, py, vx, vy, self._view)
+            else:
+                cx, cy, scale, n = _tick(
+                    *self._fa, *self._scratch_for(self._view.shape[0] - self._n_map),
+                    self._view[self._n_map :], sx, sy, px, py, vx, vy,
+                )  # fmt: skip
+                self._last = (sx, sy, px, py, vx, vy, n)
             self._ran = True
             if not (cx - cx == 0.0 and cy - cy == 0.0 and 0.0 <= scale <= 1.0):
                 raise RuntimeError(f"{self.method} returned a non-finite command [{cx}, {cy}]")
@@ -830,11 +883,63 @@ class BaselineController(RateController):
             return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
         return _OK
 
+    def _scratch_for(self, m: int) -> tuple:
+        """The filter's scratch buffers, grown for a scan of ``m`` points if needed."""
+        scratch = self._scratch
+        fa = self._check_compiled()
+        if fa[0] == _NAV2_CODE and scratch.args[0].shape[0] < self._n_map + m:
+            from vsrc.core.baselines._tick import Scratch
+
+            scratch = self._scratch = Scratch(fa, self._n_map, m + m // 4)
+        return scratch.args
+
     def __repr__(self) -> str:
         return (
             f"RateController({self.method!r}, {self.baseline_params!r}, "
             f"map of {self._n_map} points)"
         )
+
+
+_TICK = None
+_NAV2_CODE = 2  # vsrc.core.baselines._tick.CODES["NAV2-CM"] (reads every point of a region)
+
+
+def _tick(*args):
+    """``vsrc.core.baselines._tick.tick`` (imported on first use: the core imports
+    without compiling the baselines)."""
+    global _TICK
+    if _TICK is None:
+        from vsrc.core.baselines._tick import tick
+
+        _TICK = tick
+    return _TICK(*args)
+
+
+_NO_FILTER: tuple | None = None
+
+
+def _NO_FILTER_ARGS() -> tuple:
+    """``filter_arguments`` of no filter (built once)."""
+    global _NO_FILTER
+    if _NO_FILTER is None:
+        from vsrc.core.baselines._tick import filter_arguments
+
+        _NO_FILTER = filter_arguments(None, None, None)
+    return _NO_FILTER
+
+
+def _baseline_loop_arguments(max_data_age: float | None, dt: float) -> tuple:
+    """``loop_arguments`` for a loop that runs a baseline: no law, an empty map."""
+    from vsrc.core.law import kernel_params
+
+    return (
+        -1,
+        kernel_params(Params()),
+        *GridIndex.empty().args,
+        -1.0,
+        -1.0 if max_data_age is None else max_data_age,
+        dt,
+    )
 
 
 _BASELINE_OUT = np.zeros(K.N_OUT)

@@ -7,7 +7,8 @@ Python :class:`~vsrc.sim.trial.Flight` stepper — ``Flight.tick`` and
 ``RateController.step_into`` (clock, scan hand-over, stale-data stop, law, rate
 limiter), ``step_robot`` — calling the same compiled pilot tick
 (:func:`vsrc.pilots._kernel.act`), the same law kernel
-(:func:`vsrc.core._kernels.evaluate`) and the simulator's compiled pieces
+(:func:`vsrc.core._kernels.evaluate`) or baseline filter
+(:func:`vsrc.core.baselines._tick.tick`) and the simulator's compiled pieces
 (:mod:`vsrc.sim.fastloop`). ``tests/sim/test_fastloop.py`` pins that both paths fly the
 same trial to the bit, for every method, world and sensor.
 """
@@ -20,8 +21,17 @@ import numpy as np
 from numba import njit
 
 from vsrc.core import _kernels as K
+from vsrc.core.baselines._tick import fill_out, tick
 from vsrc.pilots._kernel import act
-from vsrc.sim.fastloop import OK_CODE, STALE_CODE, fail_safe, limit, scan, solid_move
+from vsrc.sim.fastloop import (
+    INTERNAL_CODE,
+    OK_CODE,
+    STALE_CODE,
+    fail_safe,
+    limit,
+    scan,
+    solid_move,
+)
 
 __all__ = ["fly", "kernels_cached"]
 
@@ -29,7 +39,7 @@ __all__ = ["fly", "kernels_cached"]
 @njit(cache=True)
 def fly(
     pilot_state, pilot_rng, code, kp, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
-    scale_rate, max_data_age, ctl_dt, start, centers, radii, lidar, segs, cos, sin,
+    scale_rate, max_data_age, ctl_dt, fa, sa, start, centers, radii, lidar, segs, cos, sin,
     max_range, noise, dropout, period, sensor_rng, a_max, n_ticks,
     rows, targets, buttons, statuses, solid, walls, r_s,
 ):  # fmt: skip
@@ -39,7 +49,11 @@ def fly(
     (:class:`~vsrc.pilots._kernel.PilotState`, from ``SyntheticPilot.reset``).
     ``code`` and ``kp`` are the law's kernel code and parameters, ``gpts … gny`` the
     static map's index (``GridIndex.args``), ``scale_rate`` and ``max_data_age`` the
-    controller's (negative: none), ``ctl_dt`` its ``dt``. ``start`` (2,) [m],
+    controller's (negative: none), ``ctl_dt`` its ``dt``. ``fa`` is the controller's
+    ``filter_arguments()`` and ``sa`` a baseline's scratch (``Scratch(...).args``):
+    with ``fa[0] >= 0`` the baseline filter runs instead of the law
+    (:func:`vsrc.core.baselines._tick.tick`, as ``BaselineController.step_into``
+    does). ``start`` (2,) [m],
     ``centers`` (T, 2) [m], ``radii`` (T,) [m]. With ``lidar`` true a scan is taken
     every ``period`` ticks from ``segs`` (the walls' segments) with the beams'
     ``cos``/``sin``, ``max_range`` [m], ``noise`` [m], ``dropout`` and ``sensor_rng``.
@@ -100,6 +114,15 @@ def fly(
         if max_data_age >= 0.0 and (not has_held or now - held_time > max_data_age):
             fail_safe(out)
             status = STALE_CODE
+        elif fa[0] >= 0:  # a baseline filter (BaselineController._step)
+            bsx = min(max(sx, -1.0), 1.0)
+            bsy = min(max(sy, -1.0), 1.0)
+            cx, cy, scale, _ = tick(*fa, *sa, held, bsx, bsy, px, py, vx, vy)
+            if cx - cx == 0.0 and cy - cy == 0.0 and 0.0 <= scale <= 1.0:
+                fill_out(out, cx, cy, scale)
+            else:
+                fail_safe(out)
+                status = INTERNAL_CODE
         else:
             K.evaluate(out, code, sx, sy, px, py, vx, vy, S_c, P_c, R, kp_a_max, d_c, s_d,
                        latency, held, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny)  # fmt: skip

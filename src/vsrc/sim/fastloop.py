@@ -2,8 +2,8 @@
 
 :func:`vsrc.sim.trial.run_trial` flies a trial in compiled code when its pilot offers
 a compiled loop (the :class:`CompiledPilot` protocol; the synthetic pilot's is
-:func:`vsrc.pilots.fastloop.fly`) and the law is a built-in
-:class:`~vsrc.core.controller.RateController`; everything else (custom pilots, the
+:func:`vsrc.pilots.fastloop.fly`) and the controller a built-in law or baseline
+filter (``controller.compiled_loop``); everything else (custom pilots, the
 replay pilot, the app) goes through the Python :class:`~vsrc.sim.trial.Flight`
 stepper. This module holds what such a loop needs from the simulator, each a
 line-by-line transcription of its Python original with the same floating-point
@@ -40,7 +40,7 @@ __all__ = [
 
 STATUS_CODES = ("ok", "override", "stale-data", "invalid-input", "internal-error")
 """The controller status of a logged tick, by code (the values of ``Status``)."""
-OK_CODE, STALE_CODE = 0, 2
+OK_CODE, STALE_CODE, INTERNAL_CODE = 0, 2, 4
 
 
 class CompiledPilot(Protocol):

@@ -11,7 +11,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 import pandas as pd
 
-from vsrc.core.controller import RateController
+from vsrc.core.controller import BaselineController, RateController
 from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.core.status import Status
@@ -392,7 +392,8 @@ def run_trial(
     engine : {"auto", "compiled", "python"}
         Where the loop runs. ``"compiled"``: the whole trial in compiled code
         (:mod:`vsrc.sim.fastloop`), for a pilot with a compiled loop (the synthetic
-        pilot) and a :class:`RateController`; ``"python"``: the :class:`Flight`
+        pilot) and a controller with one (a law or a baseline filter:
+        ``controller.compiled_loop``); ``"python"``: the :class:`Flight`
         stepper, for any pilot; ``"auto"`` (default): compiled when possible. Both
         give the same trial, to the bit.
     walls : {"solid", "ghost"}
@@ -453,7 +454,8 @@ def run_trial(
     if engine == "compiled" and not compiled:
         raise ValueError(
             "engine='compiled' needs a pilot with a compiled loop (SyntheticPilot) and a "
-            f"RateController; got {type(pilot).__name__} and {type(flight.controller).__name__}"
+            "controller with one (compiled_loop); got "
+            f"{type(pilot).__name__} and {flight.controller!r}"
         )
     if compiled and engine != "python":
         return _fly_compiled(flight, pilot, int(round(max_time / DT)), seed)
@@ -471,12 +473,15 @@ def _can_compile(pilot: object, controller: object) -> bool:
         getattr(pilot, "compiled_fly", None) is not None
         and getattr(pilot, "state", None) is not None
         and getattr(pilot, "rng", None) is not None
-        and type(controller) is RateController
+        and type(controller) in (RateController, BaselineController)
+        and controller.compiled_loop
     )
 
 
 def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Trial:
     """Fly a prepared flight in compiled code (see :mod:`vsrc.sim.fastloop`)."""
+    from vsrc.core.baselines._tick import Scratch
+
     ctl = flight.controller
     rows = np.empty((n_ticks, len(_ROW_COLUMNS)))
     targets = np.empty(n_ticks, dtype=np.int64)
@@ -489,8 +494,10 @@ def _fly_compiled(flight: Flight, pilot, n_ticks: int, seed: int | None) -> Tria
         segs, cos, sin = lidar.beams
         lp = lidar.params
         sensor = (lp.range, lp.noise, lp.dropout, lidar.period_ticks)
+    fa = ctl.filter_arguments()
+    sa = Scratch(fa, ctl.n_map_points, cos.shape[0]).args
     n, _, completed = pilot.compiled_fly(
-        pilot.state, pilot.rng, *ctl.loop_arguments(),
+        pilot.state, pilot.rng, *ctl.loop_arguments(), fa, sa,
         np.array(flight.position), np.array(flight._centers).reshape(-1, 2),
         np.array(flight._radii, dtype=np.float64), lidar is not None, segs, cos, sin, *sensor,
         flight._rng, flight._a_max, n_ticks, rows, targets, buttons, statuses,

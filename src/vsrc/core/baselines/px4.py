@@ -228,8 +228,21 @@ def fill_bins(dist, px, py, pts, bcos, bsin, fov, min_d, max_d):
 
 
 @njit(cache=True, error_model="numpy")
+def bin_directions(n, inc):
+    """Unit vectors (n, 2) of the bins' start angles ``i·inc`` [deg]: the ``cos``/``sin``
+    :func:`constrain` reads for each bin (computed once, with the source's arithmetic)."""
+    d = np.empty((n, 2))
+    for i in range(n):
+        ang = (i * inc) * (math.pi / 180.0)
+        d[i, 0] = math.cos(ang)
+        d[i, 1] = math.sin(ang)
+    return d
+
+
+@njit(cache=True, error_model="numpy")
 def constrain(
     out,
+    bdir,
     vhx,
     vhy,
     vx,
@@ -247,7 +260,8 @@ def constrain(
     min_d,
     max_d,
 ):
-    """``_calculateConstrainedSetpoint`` on a filled map; writes the kernel's output."""
+    """``_calculateConstrainedSetpoint`` on a filled map; writes the kernel's output.
+    ``bdir`` is :func:`bin_directions` ``(n, inc)``."""
     n = dist.shape[0]
     out[:] = 0.0
     out[_LIMBIN] = -1.0
@@ -294,16 +308,14 @@ def constrain(
             best = cost
             new_sp = bi
     if new_sp != sp:
-        ang = (new_sp * inc) * (math.pi / 180.0)
-        dirx = math.cos(ang)
-        diry = math.sin(ang)
+        dirx = bdir[new_sp, 0]
+        diry = bdir[new_sp, 1]
         sp = new_sp
     out[_SPIDX] = sp
     reason = 0
     for i in range(n):
-        ang = (i * inc) * (math.pi / 180.0)
-        bx = math.cos(ang)
-        by = math.sin(ang)
+        bx = bdir[i, 0]
+        by = bdir[i, 1]
         if dist[i] > min_cm and dist[i] < UINT16_MAX:
             if dirx * bx + diry * by > 0.0:
                 distance = dist[i] * 0.01
@@ -340,6 +352,7 @@ def kernel(
     dist,
     bcos,
     bsin,
+    bdir,
     vhx,
     vhy,
     px,
@@ -363,6 +376,7 @@ def kernel(
     fill_bins(dist, px, py, pts, bcos, bsin, fov, min_d, max_d)
     constrain(
         out,
+        bdir,
         vhx,
         vhy,
         vx,
@@ -386,9 +400,11 @@ _DEFAULT = PX4Params()
 
 
 @functools.lru_cache(maxsize=64)
-def _constants(params: PX4Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The field-of-view mask and the bin boundaries of ``params`` (read, never written)."""
-    return (params.fov_mask(), *params.boundaries())
+def _constants(params: PX4Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The field-of-view mask, the bin boundaries and the bins' directions of ``params``
+    (read, never written)."""
+    bdir = bin_directions(params.n_bins, params.INTERNAL_MAP_INCREMENT_DEG)
+    return (params.fov_mask(), *params.boundaries(), bdir)
 
 
 class Filter:
@@ -400,14 +416,14 @@ class Filter:
     the last one. :func:`step` is a new ``Filter`` per call.
     """
 
-    __slots__ = ("params", "fov", "bcos", "bsin", "dist", "out", "_vh")
+    __slots__ = ("params", "fov", "bcos", "bsin", "bdir", "dist", "out", "_vh")
 
     def __init__(self, params: PX4Params | None = None):
         p = _DEFAULT if params is None else params
         if not isinstance(p, PX4Params):
             raise ValueError(f"params must be a PX4Params, got {type(p).__name__}")
         self.params = p
-        self.fov, self.bcos, self.bsin = _constants(p)
+        self.fov, self.bcos, self.bsin, self.bdir = _constants(p)
         self.dist = np.empty(p.n_bins, dtype=np.int64)
         self.out = np.empty(_N_OUT)
         self._vh = (0.0, 0.0)
@@ -424,6 +440,7 @@ class Filter:
             self.dist,
             self.bcos,
             self.bsin,
+            self.bdir,
             vhx,
             vhy,
             px,

@@ -1,0 +1,117 @@
+"""A baseline's compiled tick on the points found equals the filter on everything.
+
+``vsrc.core.baselines._tick.tick`` runs a filter on the map points the tree finds and
+the held scan (its reduction of both); the command must be the filter's on the whole
+map and scan, to the bit, and its reaches must be safe (a point beyond changes
+nothing).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vsrc.core.baselines import FILTERS, PARAMS, CBFParams, Nav2Params, PX4Params, ServoParams
+from vsrc.core.baselines import _tick as T
+from vsrc.core.baselines._gather import MapTree
+from vsrc.sim.sensors import sample_walls
+from vsrc.sim.world import load_world
+
+NAMES = tuple(T.CODES)
+HALLWAY = sample_walls(load_world("hallway-3"))
+VARIANTS = {  # non-default parameters that change what is gathered
+    "PX4-CP": PX4Params(INTERNAL_MAP_INCREMENT_DEG=5.0, sensor_min_distance=0.25,
+                        sensor_max_distance=4.0, fov_start_deg=30.0, fov_width_deg=200.0),
+    "NAV2-CM": Nav2Params(polygons=("FootprintApproach", "PolygonStop")),
+    "SERVO": ServoParams(check_collisions=False),
+    "CBF": CBFParams(n_sectors=8, alpha_brake=0.3),
+}  # fmt: skip
+
+
+def states(rng, n):
+    """Random states in and around hallway-3: position, velocity, stick."""
+    pos = np.column_stack([rng.uniform(-1, 26, n), rng.uniform(-1, 9, n)])
+    vel = rng.uniform(-5, 5, (n, 2))
+    stick = rng.uniform(-1.2, 1.2, (n, 2)).clip(-1, 1)
+    stick[: n // 10] = 0.0
+    return pos, vel, stick
+
+
+def run(name, params, tree, scratch, scan, stick, pos, vel):
+    fa = T.filter_arguments(name, params, tree)
+    return T.tick(*fa, *scratch.args, scan, *stick, *pos, *vel)
+
+
+CASES = [(name, PARAMS[name]()) for name in NAMES] + list(VARIANTS.items())
+IDS = [f"{name}-{'default' if i < len(NAMES) else 'variant'}" for i, (name, _) in enumerate(CASES)]
+
+
+@pytest.mark.parametrize(("name", "params"), CASES, ids=IDS)
+def test_tick_is_the_filter_on_the_whole_map_and_scan(name, params):
+    tree = MapTree.build(HALLWAY)
+    fa = T.filter_arguments(name, params, tree)
+    scratch = T.Scratch(fa, len(HALLWAY), 400)
+    filt = FILTERS[name](params)
+    rng = np.random.default_rng(7)
+    pos, vel, stick = states(rng, 300)
+    for k in range(300):
+        scan = np.zeros((0, 2))
+        if k % 3:
+            scan = pos[k] + rng.uniform(-3, 3, (rng.integers(1, 400), 2))
+        args = (*stick[k], *pos[k], *vel[k])
+        cx, cy, scale, n = T.tick(*fa, *scratch.args, scan, *args)
+        want = filt.run(*args, np.concatenate([HALLWAY, scan]))
+        assert (cx, cy) == want[:2]
+        assert scale == pytest.approx(want[2], rel=1e-15, abs=1e-15)
+        assert n <= scratch.args[0].shape[0]
+        again = filt.run(*args, scratch.points(n))  # the points it read suffice
+        assert again[:2] == want[:2]
+
+
+@pytest.mark.parametrize("name", ["CBF", "SERVO", "NAV2-CM"])
+def test_a_point_beyond_the_reach_changes_nothing(name):
+    """The reaches that bound what CBF, SERVO and NAV2-CM read are safe: a point just
+    beyond leaves the filter's command (on everything) unchanged."""
+    params = PARAMS[name]()
+    filt = FILTERS[name](params)
+    rng = np.random.default_rng(3)
+    fp = T.filter_arguments(name, params, None)[1]
+    for _ in range(300):
+        stick = tuple(rng.uniform(-1, 1, 2))
+        vel = tuple(rng.uniform(-6, 6, 2))
+        vhx, vhy = 5.0 * stick[0], 5.0 * stick[1]
+        ang = rng.uniform(0, 2 * np.pi)
+        u = np.array([np.cos(ang), np.sin(ang)])
+        copies = 1
+        if name == "CBF":
+            reach = T.cbf_reach(vhx, vhy, *vel, fp)
+        elif name == "SERVO":
+            reach = params.robot_radius + params.scene_collision_proximity_threshold
+        else:  # beside the sweep: outside the polygons' disc and the footprint's capsule
+            speed = np.hypot(vhx, vhy)
+            if speed > 0:
+                u = np.array([-vhy, vhx]) / speed
+            vertices = np.array(params.PolygonStop_points + params.PolygonSlow_points)
+            reach = max(np.hypot(*vertices.T).max(), params.FootprintApproach_radius) + 1e-6
+            copies = 6  # enough to trigger any of its polygons
+        far = np.repeat([(reach + 1e-9) * u], copies, axis=0)
+        near = rng.uniform(-1, 1, (20, 2))
+        without = filt.run(*stick, 0.0, 0.0, *vel, near)
+        with_far = filt.run(*stick, 0.0, 0.0, *vel, np.concatenate([near, far]))
+        assert with_far[:2] == without[:2]
+
+
+def test_filter_arguments_checks_the_solver_and_no_filter():
+    assert T.filter_arguments(None, None, None)[0] == T.NO_FILTER
+    with pytest.raises(ValueError, match="exact solver"):
+        T.filter_arguments("CBF", CBFParams(solver="daqp"), None)
+
+
+def test_fill_out_is_the_controllers_output():
+    from vsrc.core.controller import _baseline_out
+    from vsrc.core.law import N_OUT
+
+    a, b = np.empty(N_OUT), np.empty(N_OUT)
+    T.fill_out(a, 1.5, -0.25, 0.4)
+    _baseline_out(b, 1.5, -0.25, 0.4)
+    np.testing.assert_array_equal(a, b)
