@@ -179,8 +179,8 @@ def fly(
 
 def kernels_cached() -> bool:
     """Whether numba's on-disk cache holds the compiled loop (a warm start: about a
-    second to load instead of ~40 s to compile everything). Reads numba's cache index; any doubt
-    counts as not cached."""
+    second to load instead of about a minute to compile everything). Reads numba's
+    cache index; any doubt counts as not cached."""
     try:
         return bool(fly._cache._cache_file._load_index())
     except Exception:

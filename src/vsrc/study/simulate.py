@@ -892,7 +892,7 @@ def _warm_up(task: tuple, announce: bool) -> None:
 
     if announce and not kernels_cached():
         print(
-            "compiling kernels, first run only (about 40 s; cached for later runs)…",
+            "compiling kernels, first run only (about a minute; cached for later runs)…",
             file=sys.stderr,
             flush=True,
         )

@@ -115,3 +115,21 @@ def test_fill_out_is_the_controllers_output():
     T.fill_out(a, 1.5, -0.25, 0.4)
     _baseline_out(b, 1.5, -0.25, 0.4)
     np.testing.assert_array_equal(a, b)
+
+
+def test_px4_sticks_on_its_bin_boundaries():
+    """PX4-CP searches only the bins its guidance and limits can read: sticks on and a
+    hair off every bin boundary (where the setpoint's bin is decided by rounding)."""
+    params = PARAMS["PX4-CP"]()
+    tree = MapTree.build(HALLWAY)
+    fa = T.filter_arguments("PX4-CP", params, tree)
+    scratch = T.Scratch(fa, len(HALLWAY), 0)
+    filt = FILTERS["PX4-CP"](params)
+    rng = np.random.default_rng(11)
+    for k in range(36 * 3):
+        ang = np.radians(10.0 * (k // 3)) + (k % 3 - 1) * 1e-15
+        stick = (0.9 * np.cos(ang), 0.9 * np.sin(ang))
+        pos = (rng.uniform(0, 25), rng.uniform(0, 8))
+        vel = tuple(rng.uniform(-3, 3, 2))
+        cx, cy, _, _ = T.tick(*fa, *scratch.args, np.zeros((0, 2)), *stick, *pos, *vel)
+        assert (cx, cy) == filt.run(*stick, *pos, *vel, HALLWAY)[:2]

@@ -11,7 +11,14 @@ from numba import njit
 from vsrc.core.index import as_points
 from vsrc.core.law import as_vector
 
-__all__ = ["Diagnostics", "boundary_vectors", "check_fields", "prepare", "quadrant_bin"]
+__all__ = [
+    "Diagnostics",
+    "boundary_vectors",
+    "check_fields",
+    "first_quadrant",
+    "prepare",
+    "quadrant_bin",
+]
 
 S_C_DEFAULT = 5.0
 """The stick gain of this robot [m/s per unit stick] (paper Table I, ``Params().S_c``)."""
@@ -77,6 +84,22 @@ def boundary_vectors(angles_deg) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, inline="always")
+def first_quadrant(dx, dy):
+    """``(q, x, y)``: the quadrant of the direction (dx, dy) by its signs (0 for
+    ``dx > 0, dy >= 0``, then counter-clockwise) and the direction turned into the
+    first quadrant by an exact swap and sign change; ``q`` -1 for (0, 0)."""
+    if dx > 0.0 and dy >= 0.0:
+        return 0, dx, dy
+    if dx <= 0.0 and dy > 0.0:
+        return 1, dy, -dx
+    if dx < 0.0 and dy <= 0.0:
+        return 2, -dx, -dy
+    if dx >= 0.0 and dy < 0.0:
+        return 3, -dy, dx
+    return -1, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
 def quadrant_bin(dx, dy, bcos, bsin):
     """Angular bin of the direction (dx, dy) without atan2: ``(quadrant, c)``.
 
@@ -87,15 +110,8 @@ def quadrant_bin(dx, dy, bcos, bsin):
     The bin of angle θ is then ``quadrant·per_quadrant + c``: the same as
     ``floor(θ / width)`` except for directions within rounding of a boundary.
     """
-    if dx > 0.0 and dy >= 0.0:
-        q, x, y = 0, dx, dy
-    elif dx <= 0.0 and dy > 0.0:
-        q, x, y = 1, dy, -dx
-    elif dx < 0.0 and dy <= 0.0:
-        q, x, y = 2, -dx, -dy
-    elif dx >= 0.0 and dy < 0.0:
-        q, x, y = 3, -dy, dx
-    else:
+    q, x, y = first_quadrant(dx, dy)
+    if q < 0:
         return 0, 0
     c = 0
     for j in range(bcos.shape[0]):

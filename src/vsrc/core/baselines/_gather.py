@@ -21,9 +21,13 @@ they need: they return on those points what they return on the map. A node is
 skipped when its box lies outside ``(min_d, max_d)``, or when in every bin of the
 box's bearings a point already read is no farther than the box: none of its points
 can lower a bin's minimum (a tie leaves it, also in PX4's whole centimetres) or
-fill an empty bin. A box that does not hold the robot is seen within an arc under
-360° from its clockwise-most to its counter-clockwise-most corner; its points' bins
-lie on that arc.
+fill an empty bin. A box that does not hold the robot is seen within an arc of at
+most 180° from its clockwise-most to its counter-clockwise-most corner; its points'
+bins lie on that arc. In a leaf only the points nearer than the farthest minimum
+among its open bins are binned, and a leaf within one bin gives only its nearest
+point. The last call's answers are read first (the robot has moved little since):
+they bound the search from the start, and any start gives the same minima. A filter
+whose command this tick cannot depend on some bins (PX4-CP) searches only the others.
 
 *A region* (:func:`in_region`). NAV2-CM counts the points inside polygons around the
 robot and inside its footprint swept along the command; it needs every point of
@@ -40,6 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from vsrc.core.baselines._common import first_quadrant
 
 __all__ = ["MapTree", "bin_of", "in_region", "nearest_per_bin"]
 
@@ -172,15 +178,8 @@ def bin_of(dx, dy, bcos, bsin, per_q, nb):
     quadrant ``q`` and count ``c`` of :func:`~vsrc.core.baselines._common.quadrant_bin`
     (the same sign tests and cross products; ``c`` found by bisection, as the
     boundaries are sorted by angle)."""
-    if dx > 0.0 and dy >= 0.0:
-        q, x, y = 0, dx, dy
-    elif dx <= 0.0 and dy > 0.0:
-        q, x, y = 1, dy, -dx
-    elif dx < 0.0 and dy <= 0.0:
-        q, x, y = 2, -dx, -dy
-    elif dx >= 0.0 and dy < 0.0:
-        q, x, y = 3, -dy, dx
-    else:
+    q, x, y = first_quadrant(dx, dy)
+    if q < 0:
         return 0
     lo = 0
     hi = bcos.shape[0]
@@ -190,7 +189,8 @@ def bin_of(dx, dy, bcos, bsin, per_q, nb):
             lo = mid + 1
         else:
             hi = mid
-    return (q * per_q + lo) % nb
+    b = q * per_q + lo  # in [0, nb]: nb only where the last bin wraps (ArduPilot's)
+    return b - nb if b >= nb else b
 
 
 @njit(cache=True, inline="always")
@@ -237,7 +237,8 @@ def _box_bins(tbox, k, px, py, bcos, bsin, per_q, nb):
     else:
         ax, ay, bx, by = x0, y1, x1, y1
     b0 = bin_of(ax - px, ay - py, bcos, bsin, per_q, nb)
-    return b0, (bin_of(bx - px, by - py, bcos, bsin, per_q, nb) - b0) % nb
+    span = bin_of(bx - px, by - py, bcos, bsin, per_q, nb) - b0
+    return b0, span + nb if span < 0 else span
 
 
 @njit(cache=True, inline="always")
@@ -317,7 +318,9 @@ def nearest_per_bin(
             b0, span = _box_bins(tbox, k, px, py, bcos, bsin, per_q, nb)
         cap2 = -1.0
         for o in range(span + 1):
-            b = (b0 + o) % nb
+            b = b0 + o
+            if b >= nb:
+                b -= nb
             if active[b] and best2[b] > near2:  # (bmin[b] > near, or a hair wider)
                 cap2 = max(cap2, best2[b])
         if cap2 < 0.0:

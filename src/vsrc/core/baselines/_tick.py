@@ -236,14 +236,14 @@ def _binned(buf, bmin, barg, sarg, active, gcos, gsin, per_q, tpts, tstart, tend
 
 
 @njit(cache=True)
-def _px4_bins_read(active, dirx, diry, ang, inc, guide_ang, bdir):
+def _px4_bins_read(active, dirx, diry, inc, guide_ang, bdir):
     """The PX4 bins ``constrain`` can read this tick (``px4.constrain``): the guidance
     window ``sp ± (g + 1)`` around the setpoint's bin ``sp``, and every bin in front
     (``d·b > 0``) of a direction it can adopt — the setpoint's own, or a bin's of
     ``sp ± g`` — with a hair of slack. The others' distances cannot change the
     command (nor the bin count, which does not depend on the points)."""
     n = active.shape[0]
-    deg = ang * (180.0 / math.pi)
+    deg = math.atan2(diry, dirx) * (180.0 / math.pi)  # as constrain: the same sp
     if deg < 0.0:
         deg += 360.0
     sp = np.int64(math.floor(deg / inc))
@@ -327,8 +327,7 @@ def tick(
                        fov, fp[1], fp[2], fp[3], fp[4], fp[5] != 0.0, fp[6], fp[7], fp[8],
                        fp[9], fp[10])  # fmt: skip
             return kout[px4._VX], kout[px4._VY], 1.0, 0
-        _px4_bins_read(active, vhx / length, vhy / length, math.atan2(vhy, vhx), fp[1], fp[4],
-                       poly_a)  # fmt: skip
+        _px4_bins_read(active, vhx / length, vhy / length, fp[1], fp[4], poly_a)
     n = _binned(buf, bmin, barg, sarg, active, gcos, gsin, ip[0], tpts, tstart, tend,
                 tbox, tc0, tc1, n_roots, held, px, py, min_d, max_d)  # fmt: skip
     q = buf[:n]
