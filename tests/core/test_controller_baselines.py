@@ -23,6 +23,16 @@ from vsrc.core.status import Status
 
 WALL_1M = np.array([(1.0, y / 100) for y in range(-300, 301)])  # 1 m ahead, ±3 m
 
+# The tests that compare successive steps with one-tick filters take AP-AVOID without
+# its one stateful step, limit_accel (AVOID_ACCEL_MAX 0 disables it); the state it
+# carries across steps is tested in tests/core/baselines/test_tick.py.
+_STATELESS = {"AP-AVOID": baselines.APParams(AVOID_ACCEL_MAX=0.0)}
+
+
+def _bp(name):
+    """The baseline parameters these tests use: the defaults, AP-AVOID stateless."""
+    return _STATELESS.get(name)
+
 
 def _scan(rng, n=1_080, lo=0.4, hi=3.0):
     """n returns all round at random ranges [m] (a LIDAR scan around the origin)."""
@@ -82,10 +92,10 @@ def test_an_unknown_method_lists_every_name():
 @pytest.mark.parametrize("name", BASELINE_METHODS)
 def test_hand_worked_case_with_a_map_and_with_a_scan(name):
     stick, pos, vel, pts, want = HAND_WORKED[name]
-    direct, _ = baselines.step(name, stick, pos, vel, pts)
+    direct, _ = baselines.step(name, stick, pos, vel, pts, _bp(name))
     np.testing.assert_allclose(direct, want, atol=1e-6)
-    by_map = RateController(name, obstacles=pts).step(stick, pos, vel)
-    by_scan = RateController(name).step(stick, pos, vel, pts)
+    by_map = RateController(name, obstacles=pts, baseline_params=_bp(name)).step(stick, pos, vel)
+    by_scan = RateController(name, baseline_params=_bp(name)).step(stick, pos, vel, pts)
     for cmd in (by_map, by_scan):
         assert cmd.status is Status.OK and cmd.detail == ""
         assert cmd.velocity.tolist() == direct.tolist()  # the same floats
@@ -95,14 +105,16 @@ def test_hand_worked_case_with_a_map_and_with_a_scan(name):
 def test_map_then_scan_is_the_filter_on_both(name):
     rng = np.random.default_rng(1)
     walls = np.array([(x / 100, s * 0.5) for x in range(-200, 201) for s in (-1, 1)])
-    ctl = RateController(name, obstacles=walls)
+    ctl = RateController(name, obstacles=walls, baseline_params=_bp(name))
     for k in range(20):
         scan = _scan(rng, 200, 0.35, 2.0)
         stick = tuple(rng.uniform(-1, 1, 2).tolist())
         pos = (float(rng.uniform(-0.1, 0.1)), float(rng.uniform(-0.1, 0.1)))
         vel = tuple(rng.uniform(-2, 2, 2).tolist())
         cmd = ctl.step(stick, pos, vel, scan, t=0.01 * k)
-        direct, diag = baselines.step(name, stick, pos, vel, np.concatenate([walls, scan]))
+        direct, diag = baselines.step(
+            name, stick, pos, vel, np.concatenate([walls, scan]), _bp(name)
+        )
         assert cmd.status is Status.OK
         assert cmd.velocity.tolist() == direct.tolist()
         assert cmd.scale_x == cmd.scale_y == diag.scale
@@ -113,13 +125,13 @@ def test_map_then_scan_is_the_filter_on_both(name):
 def test_the_scan_is_held_and_copied(name):
     stick, pos, vel, pts, _ = HAND_WORKED[name]
     buf = pts.copy()
-    ctl = RateController(name)
+    ctl = RateController(name, baseline_params=_bp(name))
     first = ctl.step(stick, pos, vel, buf).velocity.tolist()
     buf[:] = 100.0  # the caller reuses its buffer: the held copy is unchanged
     again = ctl.step(stick, pos, vel)  # no new scan: the held one
     assert again.velocity.tolist() == first
     empty = ctl.step(stick, pos, vel, np.empty((0, 2)))  # a scan that saw nothing
-    free, _ = baselines.step(name, stick, pos, vel, np.empty((0, 2)))
+    free, _ = baselines.step(name, stick, pos, vel, np.empty((0, 2)), _bp(name))
     assert empty.velocity.tolist() == free.tolist()
 
 
@@ -174,7 +186,7 @@ def test_override_passes_the_operators_command(name):
 @pytest.mark.parametrize("name", BASELINE_METHODS)
 def test_invalid_input_fails_safe(name):
     stick, pos, vel, pts, _ = HAND_WORKED[name]
-    ctl = RateController(name, obstacles=pts)
+    ctl = RateController(name, obstacles=pts, baseline_params=_bp(name))
     zero = [0.0, 0.0]
     bad = [
         ((float("nan"), 0.0), pos, vel, {}),
@@ -202,7 +214,8 @@ def test_invalid_input_fails_safe(name):
     alone = ctl.step(stick, pos, vel, t=1.3)  # the map alone, the bad scan dropped
     assert (
         alone.ok
-        and alone.velocity.tolist() == baselines.step(name, stick, pos, vel, pts)[0].tolist()
+        and alone.velocity.tolist()
+        == baselines.step(name, stick, pos, vel, pts, _bp(name))[0].tolist()
     )
     wrong = ctl.step(stick, pos, vel, np.zeros((3, 3)), t=1.4)
     assert wrong.status is Status.INVALID_INPUT and "scan" in wrong.detail
@@ -240,8 +253,11 @@ def test_instances_share_no_state(name):
     rng = np.random.default_rng(2)
     scans = [_scan(rng, 300, 0.3, 1.5) for _ in range(2)]
     stick, pos, vel = (0.8, 0.3), (0.0, -0.1), (2.0, 0.0)
-    want = [baselines.step(name, stick, pos, vel, q)[0].tolist() for q in scans]
-    a, b = RateController(name), RateController(name)
+    want = [baselines.step(name, stick, pos, vel, q, _bp(name))[0].tolist() for q in scans]
+    a, b = (
+        RateController(name, baseline_params=_bp(name)),
+        RateController(name, baseline_params=_bp(name)),
+    )
     for k in range(3):
         ra = a.step(stick, pos, vel, scans[0] if k == 0 else None)
         rb = b.step(stick, pos, vel, scans[1] if k == 0 else None)
@@ -249,10 +265,10 @@ def test_instances_share_no_state(name):
     errors: list = []
 
     def fly(i):
-        ctl = RateController(name)
+        ctl = RateController(name, baseline_params=_bp(name))
         for _ in range(200):
             got = ctl.step(stick, pos, vel, scans[i]).velocity.tolist()
-            direct = baselines.step(name, stick, pos, vel, scans[i])[0].tolist()
+            direct = baselines.step(name, stick, pos, vel, scans[i], _bp(name))[0].tolist()
             if got != want[i] or direct != want[i]:
                 errors.append((i, got, direct))
 

@@ -771,6 +771,7 @@ class BaselineController(RateController):
         self._hold_rows(0)
         if self._fa is not None:
             self._scratch.args[2][:] = -1  # no search seeds from an earlier flight
+            self._scratch.args[16][:] = 0.0  # apstate: AP-AVOID's limit_accel, fresh
 
     @property
     def n_map_points(self) -> int:
@@ -808,8 +809,11 @@ class BaselineController(RateController):
         if not self._ran:
             return None
         if self._fa is not None and self._last:
-            *state, n = self._last
-            self._filter.run(*state, self._scratch.points(n))
+            *state, n, age = self._last
+            if self._fa[0] == _PX4_CODE:
+                self._filter.run(*state, self._scratch.points(n), data_age=age)
+            else:  # AP-AVOID's filter holds the state the tick started from
+                self._filter.run(*state, self._scratch.points(n))
             self._last = ()  # run once; the filter keeps the result
         return self._filter.diagnostics()
 
@@ -868,11 +872,16 @@ class BaselineController(RateController):
             if self._fa is None:
                 cx, cy, scale = self._filter.run(sx, sy, px, py, vx, vy, self._view)
             else:
+                # The age of the points: the held scan's when there is one (the map's
+                # points get it too: one timestamp, as PX4's fused map), else 0.
+                age = self._clock() - self._scan_time if self._scan_time is not None else 0.0
+                sa = self._scratch_for(self._view.shape[0] - self._n_map)
+                if self._fa[0] == _AP_CODE:  # diagnostics() reruns from this state
+                    self._filter.state[:] = sa[16]
                 cx, cy, scale, n = _tick(
-                    *self._fa, *self._scratch_for(self._view.shape[0] - self._n_map),
-                    self._view[self._n_map :], sx, sy, px, py, vx, vy,
+                    *self._fa, *sa, self._view[self._n_map :], age, sx, sy, px, py, vx, vy,
                 )  # fmt: skip
-                self._last = (sx, sy, px, py, vx, vy, n)
+                self._last = (sx, sy, px, py, vx, vy, n, age)
             self._ran = True
             if not (cx - cx == 0.0 and cy - cy == 0.0 and 0.0 <= scale <= 1.0):
                 raise RuntimeError(f"{self.method} returned a non-finite command [{cx}, {cy}]")
@@ -902,6 +911,8 @@ class BaselineController(RateController):
 
 _TICK = None
 _NAV2_CODE = 2  # vsrc.core.baselines._tick.CODES["NAV2-CM"] (reads every point of a region)
+_PX4_CODE = 0  # CODES["PX4-CP"] (reads the points' age)
+_AP_CODE = 1  # CODES["AP-AVOID"] (keeps limit_accel's state in Scratch.args[16])
 
 
 def _tick(*args):

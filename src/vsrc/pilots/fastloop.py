@@ -117,7 +117,8 @@ def fly(
         elif fa[0] >= 0:  # a baseline filter (BaselineController._step)
             bsx = min(max(sx, -1.0), 1.0)
             bsy = min(max(sy, -1.0), 1.0)
-            cx, cy, scale, _ = tick(*fa, *sa, held, bsx, bsy, px, py, vx, vy)
+            age = now - held_time if has_held else 0.0  # the held scan's age (PX4-CP)
+            cx, cy, scale, _ = tick(*fa, *sa, held, age, bsx, bsy, px, py, vx, vy)
             if cx - cx == 0.0 and cy - cy == 0.0 and 0.0 <= scale <= 1.0:
                 fill_out(out, cx, cy, scale)
             else:

@@ -74,11 +74,15 @@ def px4_bins(position, points, p):
     return dist
 
 
-def px4_step(stick, position, velocity, points, p):
-    """``_calculateConstrainedSetpoint`` + ``_adaptSetpointDirection`` (see vsrc...px4)."""
+def px4_step(stick, position, velocity, points, p, data_age=0.0):
+    """``_calculateConstrainedSetpoint`` + ``_adaptSetpointDirection`` (see vsrc...px4);
+    the points are ``data_age`` [s] old (one timestamp for the map and every bin)."""
     sx, sy = _clip_stick(stick)
     vh = (p.S_c * sx, p.S_c * sy)
+    if not data_age < 0.5:  # RANGE_STREAM_TIMEOUT_US: "allow no movement"
+        return np.array([vh[0] * 0.0, vh[1] * 0.0])
     dist = px4_bins(position, points, p)
+    max_cm = int(100.0 * p.sensor_max_distance + 0.5)  # _data_maxranges [cm]
     n, inc = p.n_bins, p.INTERNAL_MAP_INCREMENT_DEG
     length = math.sqrt(vh[0] ** 2 + vh[1] ** 2)
     if not length > 0.001:
@@ -113,7 +117,10 @@ def px4_step(stick, position, velocity, points, p):
         if min_cm < dist[i] < UINT16_MAX:
             if dx * bx + dy * by > 0.0:
                 vpar = max(0.0, velocity[0] * bx + velocity[1] * by)
-                stop = max(0.0, dist[i] * 0.01 - min_keep - vpar * p.CP_DELAY)
+                delay = vpar * p.CP_DELAY
+                if dist[i] * 0.01 < max_cm * 0.01:  # distance < max_range
+                    delay += vpar * data_age
+                stop = max(0.0, dist[i] * 0.01 - min_keep - delay)
                 limit = min(
                     p.MPC_XY_P * stop,
                     px4_max_speed_from_distance(p.MPC_JERK_MAX, p.MPC_ACC_HOR, stop, 0.0),
@@ -271,8 +278,12 @@ def ap_segment_plane_intersect(start, end, normal, point):
     return not (sI < 0.0 or sI > 1.0)
 
 
-def ap_step(stick, position, velocity, points, p):
-    """``adjust_velocity`` with the proximity path only (slide or stop)."""
+def ap_step(stick, position, velocity, points, p, state=None):
+    """``adjust_velocity`` with the proximity path only (slide or stop), then
+    ``limit_accel``. ``state`` is a list ``[has_limited, ms since the last limit,
+    prev_x, prev_y]`` (cm/s), updated in place; None: a fresh ``AC_Avoid``."""
+    if state is None:
+        state = [0.0, 0.0, 0.0, 0.0]
     sx, sy = _clip_stick(stick)
     _, _, bnd, obstacles = ap_boundary(position, points, p)
     kP, dt = p.PSC_POSXY_P, p.dt
@@ -327,7 +338,33 @@ def ap_step(stick, position, velocity, points, p):
         for a in range(2):
             if not _is_zero(bk[a]):
                 v[a] = max(v[a], bk[a]) if _is_pos(bk[a]) else min(v[a], bk[a])
+    original = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
+    v = ap_limit_accel(original, v, p.AVOID_ACCEL_MAX, dt, state)
     return np.array([v[0] * 0.01, v[1] * 0.01])
+
+
+def ap_limit_accel(original, modified, accel_max, dt, state):
+    """``AC_Avoid::limit_accel`` + ``adjust_velocity``'s ``_last_limit_time`` update;
+    the clock advances ``dt`` per call; ``AC_AVOID_ACCEL_TIMEOUT_MS`` = 200."""
+
+    def equal(a, b):  # Vector3::operator== (is_equal per component)
+        return all(abs(x - y) < FLT_EPSILON for x, y in zip(a, b, strict=True))
+
+    since = state[1] + dt * 1000.0 if state[0] else math.inf
+    modified = list(modified)
+    if not equal(original, modified) and not _is_zero(accel_max) and _is_pos(dt):
+        if since > 200.0:
+            state[2], state[3] = original
+        acc = [(modified[a] - state[2 + a]) / dt for a in range(2)]
+        n = math.sqrt(acc[0] ** 2 + acc[1] ** 2)
+        if n > accel_max * 100.0:
+            modified = [(acc[a] / n * (accel_max * 100.0)) * dt + state[2 + a] for a in range(2)]
+        state[2], state[3] = modified
+    if not equal(original, modified):
+        state[0], state[1] = 1.0, 0.0
+    elif state[0]:
+        state[1] = since
+    return modified
 
 
 def _ap_limit_velocity_3d(v, o, margin, kP, accel, dt):

@@ -25,6 +25,7 @@ from vsrc.core.baselines import (
     servo,
     step,
 )
+from vsrc.core.baselines._common import prepare
 
 TOL = 1e-9
 rad = math.radians
@@ -117,6 +118,45 @@ def test_px4_wall_at_two_metres_moving():
     p = PX4Params(CP_GUIDE_ANG=0.0)
     cmd, _ = px4.step((1, 0), (0, 0), (1, 0), wall_x(2.0, -10, 10), p)
     np.testing.assert_allclose(cmd, [0.95 * 1.3, 0.0], atol=TOL)
+
+
+def test_px4_data_age_adds_to_the_delay_distance():
+    """delay = v∥·(CP_DELAY + data_age) for a bin holding an obstacle: wall at 2 m,
+    1 m/s, no guidance: 0.95·(2 − 0.3 − (0.4 + age)); age 0 is today's result."""
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    wall = wall_x(2.0, -10, 10)
+    fresh, _ = px4.step((1, 0), (0, 0), (1, 0), wall, p)
+    assert px4.step((1, 0), (0, 0), (1, 0), wall, p, data_age=0.0)[0].tolist() == fresh.tolist()
+    for age in (0.1, 0.25, 0.45):
+        cmd, diag = px4.step((1, 0), (0, 0), (1, 0), wall, p, data_age=age)
+        np.testing.assert_allclose(cmd, [0.95 * (1.3 - age), 0.0], atol=TOL)
+        assert diag.reason == "braking"
+    # at rest (v∥ = 0) the age costs nothing
+    cmd, _ = px4.step((1, 0), (0, 0), (0, 0), wall, p, data_age=0.45)
+    np.testing.assert_allclose(cmd, [0.95 * 1.7, 0.0], atol=TOL)
+
+
+def test_px4_data_age_ignores_bins_with_nothing_in_range():
+    """``distance < max_range``: a bin reading "nothing within 8 m" (max + 1 cm) gets
+    no age term. A wall 7.9 m ahead vs 8.5 m ahead (out of range) at 2 m/s."""
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    far, _ = px4.step((1, 0), (0, 0), (2, 0), wall_x(8.5, -10, 10), p, data_age=0.4)
+    assert far.tolist() == [5.0, 0.0]  # stop = 8.01 − 0.3 − 0.8 > 5/0.95
+    near, _ = px4.step((1, 0), (0, 0), (2, 0), wall_x(7.9, -30, 30), p, data_age=0.4)
+    np.testing.assert_allclose(near, [min(5.0, 0.95 * (7.9 - 0.3 - 2 * 0.8)), 0.0], atol=TOL)
+
+
+def test_px4_stale_data_allows_no_movement():
+    """Data 500 ms old or older (RANGE_STREAM_TIMEOUT_US): setpoint · 0, any stick,
+    even with nothing around; just younger is still flown."""
+    for stick in [(1, 0), (-0.3, 0.8), (0, 0), (0.0001, 0)]:
+        for pts in (wall_x(2.0), []):
+            cmd, diag = px4.step(stick, (0, 0), (0, 0), pts, data_age=0.5)
+            assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stale"
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_x(2.0), data_age=0.4999)
+    assert cmd[0] > 0 and diag.reason == "braking"
+    with pytest.raises(ValueError, match="data_age"):
+        px4.step((1, 0), (0, 0), (0, 0), [], data_age=-0.1)
 
 
 def test_px4_shipped_accelerations_make_the_jerk_curve_bind():
@@ -247,10 +287,15 @@ def test_px4_ported_jerkLimit():
 
 
 # ---------------------------------------------------------------------- AP-AVOID
+# The law of one tick without limit_accel (AVOID_ACCEL_MAX 0 disables it); the
+# default's ramp toward the same values is tested below.
+NO_RAMP = APParams(AVOID_ACCEL_MAX=0.0)
+
+
 def test_ap_post_ahead_linear_zone():
     """A post at 1 m is an octagon of inradius cos 22.5° in the boundary; the three
     faces facing it cut the speed to kP·(cos 22.5° − 0.3) (< a/kP² = 1 m: linear)."""
-    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], NO_RAMP)
     np.testing.assert_allclose(cmd, [math.cos(rad(22.5)) - 0.3, 0.0], atol=TOL)
     assert diag.reason == "slide"
 
@@ -258,7 +303,7 @@ def test_ap_post_ahead_linear_zone():
 def test_ap_post_ahead_sqrt_zone():
     """Post at 3 m: d = 3 cos 22.5° − 0.3 > 1 m, v = sqrt(2·a·(d − a/(2kP²))), a = 1 m/s²
     (AC_AVOID_ACCEL_CMSS_MAX caps the robot's 35)."""
-    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(3.0, 0.0)])
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(3.0, 0.0)], NO_RAMP)
     d = 3 * math.cos(rad(22.5)) - 0.3
     np.testing.assert_allclose(cmd, [math.sqrt(2 * 1.0 * (d - 0.5)), 0.0], atol=1e-9)
 
@@ -266,24 +311,96 @@ def test_ap_post_ahead_sqrt_zone():
 def test_ap_post_to_the_side_slides_along_it():
     """A post at (0, 1): only the face at 45° limits; the tangential part is kept:
     v = V_H + n·(kP·(cos 22.5° − 0.3) − V_H·n), n = (√½, √½)."""
-    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(0.0, 1.0)])
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(0.0, 1.0)], NO_RAMP)
     n = np.array([math.sqrt(0.5), math.sqrt(0.5)])
     vh = np.array([5.0, 0.0])
     np.testing.assert_allclose(cmd, vh + n * ((math.cos(rad(22.5)) - 0.3) - vh @ n), atol=TOL)
 
 
 def test_ap_backs_away_inside_the_margin():
-    cmd, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)])
+    cmd, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)], NO_RAMP)
     assert diag.reason == "backing-up"
     assert cmd[0] < 0.0 and np.linalg.norm(cmd) <= 0.75 + 1e-12
+    ramped, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)])  # from rest
+    assert diag.reason == "backing-up" and diag.extra["accel_limited"]
+    np.testing.assert_allclose(ramped, cmd / np.linalg.norm(cmd) * 0.03, atol=1e-12)
 
 
 def test_ap_stop_behaviour_limits_toward_the_post_not_away():
-    p = APParams(AVOID_BEHAVE=1)
+    p = APParams(AVOID_BEHAVE=1, AVOID_ACCEL_MAX=0.0)
     cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], p)
     assert cmd[0] <= math.cos(rad(22.5)) - 0.3 + 1e-9
     cmd, _ = ardupilot.step((-1, 0), (0, 0), (0, 0), [(1.0, 0.0)], p)
     np.testing.assert_allclose(cmd, [-5.0, 0.0], atol=TOL)
+
+
+def _ap_ticks(filt, sticks, pts):
+    """Successive ticks of one filter at the origin, at rest: the commands."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    return [np.array(filt.run(*s, 0.0, 0.0, 0.0, 0.0, pts)[:2]) for s in sticks]
+
+
+POST_V = math.cos(math.radians(22.5)) - 0.3  # the post at 1 m: the one-tick law's speed
+
+
+def test_ap_limit_accel_ramps_a_step_change_by_accel_max_dt():
+    """limit_accel: avoidance starts (no limit for > 200 ms: the previous output is
+    reset to the pilot's 5 m/s), and its output may change by AVOID_ACCEL_MAX·dt =
+    3·0.01 = 0.03 m/s per tick: 4.97, 4.94, … until it meets the slide's 0.624 m/s
+    (after ceil((5 − 0.624)/0.03) = 146 ticks), then holds it."""
+    filt = ardupilot.Filter()
+    cmds = _ap_ticks(filt, [(1.0, 0.0)] * 160, [(1.0, 0.0)])
+    for k in range(145):
+        np.testing.assert_allclose(cmds[k], [5.0 - 0.03 * (k + 1), 0.0], atol=1e-9)
+    assert 5.0 - 0.03 * 146 < POST_V < 5.0 - 0.03 * 145
+    for k in range(145, 160):
+        np.testing.assert_allclose(cmds[k], [POST_V, 0.0], atol=1e-9)
+    assert filt.diagnostics().extra["accel_limited"] is False
+    prev = filt.diagnostics().extra["prev_avoid_velocity"]
+    np.testing.assert_allclose(prev, [POST_V, 0], atol=TOL)
+
+
+def test_ap_limit_accel_zero_disables_it_and_step_is_one_tick_from_rest():
+    off = ardupilot.Filter(NO_RAMP)
+    for cmd in _ap_ticks(off, [(1.0, 0.0)] * 3, [(1.0, 0.0)]):
+        np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
+    assert off.state.tolist() == [1.0, 0.0, 0.0, 0.0]  # only _last_limit_time moves
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])  # fresh: 1st tick
+    np.testing.assert_allclose(cmd, [4.97, 0.0], atol=1e-9)
+    assert diag.extra["accel_limited"] and diag.reason == "slide"
+    # dt = 0 (!is_positive(dt)) also returns unlimited
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], APParams(dt=0.0))
+    np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
+
+
+def test_ap_limit_accel_unchanged_velocity_is_left_alone():
+    """No obstacle: original == modified, limit_accel returns at once (no state)."""
+    filt = ardupilot.Filter()
+    cmds = _ap_ticks(filt, [(1.0, 0.0), (0.3, -0.2)], np.zeros((0, 2)))
+    np.testing.assert_array_equal(cmds, [[5.0, 0.0], [1.5, -1.0]])
+    assert filt.state.tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_ap_limit_accel_memory_and_its_200_ms_reset():
+    """After avoidance stops acting, its previous output is kept for 200 ms
+    (AC_AVOID_ACCEL_TIMEOUT_MS): acting again within 20 ticks ramps from it, at the
+    21st tick (210 ms > 200) from the pilot's velocity again. reset() is fresh."""
+    post = [(1.0, 0.0)]
+    for gap, first in ((20, 4.97 - 0.03), (21, 4.97)):
+        filt = ardupilot.Filter()
+        _ap_ticks(filt, [(1.0, 0.0)], post)  # acts once: output 4.97
+        _ap_ticks(filt, [(-1.0, 0.0)] * (gap - 1), post)  # away from it: not acting
+        np.testing.assert_allclose(_ap_ticks(filt, [(1.0, 0.0)], post)[0], [first, 0], atol=1e-9)
+    filt.reset()
+    assert filt.state.tolist() == [0.0] * ardupilot.STATE_LEN
+    np.testing.assert_allclose(_ap_ticks(filt, [(1.0, 0.0)], post)[0], [4.97, 0], atol=1e-9)
+
+
+def test_ap_limit_accel_limits_the_vector_change():
+    """The pull-back is along (modified − previous): the change has length 0.03."""
+    filt = ardupilot.Filter()
+    a, b = _ap_ticks(filt, [(1.0, 0.0), (0.0, 1.0)], [(1.0, 0.0), (0.0, 1.0)])
+    assert np.linalg.norm(b - a) == pytest.approx(0.03, abs=1e-12)
 
 
 def test_ap_sqrt_controller_zones():
@@ -450,6 +567,42 @@ def test_kernel_agrees_with_reference(name, stick, position, velocity, points):
     cmd, _ = fast(stick, position, velocity, points, p)
     expected = slow(stick, position, velocity, points, p)
     np.testing.assert_allclose(cmd, expected, atol=tol, rtol=0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    stick=S.sticks,
+    position=S.vectors,
+    velocity=S.velocities,
+    points=S.obstacle_lists,
+    age=st.floats(0.0, 0.6),
+)
+def test_px4_kernel_agrees_with_reference_with_data_age(stick, position, velocity, points, age):
+    cmd, _ = px4.step(stick, position, velocity, points, PX4Params(), data_age=age)
+    want = ref.px4_step(stick, position, velocity, points, PX4Params(), data_age=age)
+    np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
+
+
+@pytest.mark.parametrize("behave", [0, 1])
+@settings(max_examples=60, deadline=None)
+@given(
+    ticks=st.lists(st.tuples(S.sticks, st.integers(0, 2)), min_size=1, max_size=40),
+    position=S.vectors,
+    points=S.obstacle_lists,
+    accel_max=st.sampled_from([3.0, 0.0, 35.0, 0.5]),
+)
+def test_ap_kernel_agrees_with_reference_over_ticks(behave, ticks, position, points, accel_max):
+    """limit_accel's state: one Filter and the reference's state list over a
+    sequence of ticks (stick, and which of three point sets: points, none, half)."""
+    p = APParams(AVOID_BEHAVE=behave, AVOID_ACCEL_MAX=accel_max)
+    filt, state = ardupilot.Filter(p), [0.0, 0.0, 0.0, 0.0]
+    sets = [points, [], points[: len(points) // 2]]
+    for stick, which in ticks:
+        args = prepare(stick, position, (0.0, 0.0), sets[which])
+        cmd = filt.run(*args)[:2]
+        want = ref.ap_step(stick, position, (0.0, 0.0), sets[which], p, state)
+        np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
+        np.testing.assert_allclose(filt.state, state, atol=1e-7, rtol=0)
 
 
 @pytest.mark.parametrize("name", sorted(REFS))

@@ -39,7 +39,7 @@ def states(rng, n):
 
 def run(name, params, tree, scratch, scan, stick, pos, vel):
     fa = T.filter_arguments(name, params, tree)
-    return T.tick(*fa, *scratch.args, scan, *stick, *pos, *vel)
+    return T.tick(*fa, *scratch.args, scan, 0.0, *stick, *pos, *vel)
 
 
 CASES = [(name, PARAMS[name]()) for name in NAMES] + list(VARIANTS.items())
@@ -54,18 +54,30 @@ def test_tick_is_the_filter_on_the_whole_map_and_scan(name, params):
     filt = FILTERS[name](params)
     rng = np.random.default_rng(7)
     pos, vel, stick = states(rng, 300)
+    kw = {}
     for k in range(300):
         scan = np.zeros((0, 2))
         if k % 3:
             scan = pos[k] + rng.uniform(-3, 3, (rng.integers(1, 400), 2))
         args = (*stick[k], *pos[k], *vel[k])
-        cx, cy, scale, n = T.tick(*fa, *scratch.args, scan, *args)
-        want = filt.run(*args, np.concatenate([HALLWAY, scan]))
+        age = 0.0
+        if name == "PX4-CP":  # the points' age: 0, a LIDAR's, or stale
+            age = float(rng.choice([0.0, rng.uniform(0, 0.3), 0.5, 0.7]))
+            kw = {"data_age": age}
+        before = filt.state.copy() if name == "AP-AVOID" else None  # limit_accel's
+        cx, cy, scale, n = T.tick(*fa, *scratch.args, scan, age, *args)
+        want = filt.run(*args, np.concatenate([HALLWAY, scan]), **kw)
         assert (cx, cy) == want[:2]
         assert scale == pytest.approx(want[2], rel=1e-15, abs=1e-15)
         assert n <= scratch.args[0].shape[0]
-        again = filt.run(*args, scratch.points(n))  # the points it read suffice
+        if before is not None:  # the tick and the filter carry the same state
+            assert scratch.args[16].tolist() == filt.state.tolist()
+            after = filt.state.copy()
+            filt.state[:] = before
+        again = filt.run(*args, scratch.points(n), **kw)  # the points it read suffice
         assert again[:2] == want[:2]
+        if before is not None:
+            assert filt.state.tolist() == after.tolist()
 
 
 @pytest.mark.parametrize("name", ["CBF", "SERVO", "NAV2-CM"])
@@ -115,3 +127,53 @@ def test_fill_out_is_the_controllers_output():
     T.fill_out(a, 1.5, -0.25, 0.4)
     _baseline_out(b, 1.5, -0.25, 0.4)
     np.testing.assert_array_equal(a, b)
+
+
+def test_controller_carries_limit_accel_state_and_reset_forgets_it():
+    """BaselineController's AP-AVOID is one Filter over successive steps (its
+    limit_accel state in Scratch.args), its diagnostics those of that step;
+    reset() is a fresh filter."""
+    from vsrc import RateController
+    from vsrc.core import baselines
+
+    post = np.array([(1.0, 0.0), (0.2, 1.0)])
+    ctl = RateController("AP-AVOID", obstacles=post)
+    filt = FILTERS["AP-AVOID"]()
+    rng = np.random.default_rng(5)
+    for k in range(60):
+        stick = tuple(rng.uniform(-1, 1, 2)) if k % 7 else (1.0, 0.0)
+        cmd = ctl.step(stick, (0.0, 0.0), (0.0, 0.0), t=0.01 * k)
+        want = filt.run(*stick, 0.0, 0.0, 0.0, 0.0, post)
+        assert cmd.ok and cmd.velocity.tolist() == list(want[:2])
+        diag = ctl.diagnostics()
+        assert diag.extra["accel_limited"] == filt.diagnostics().extra["accel_limited"]
+        assert diag.scale == filt.diagnostics().scale
+    assert ctl._scratch.args[16].tolist() == filt.state.tolist()
+    ctl.reset()
+    assert ctl._scratch.args[16].tolist() == [0.0] * 4
+    first = ctl.step((1.0, 0.0), (0.0, 0.0), (0.0, 0.0), t=0.0)
+    fresh, _ = baselines.step("AP-AVOID", (1.0, 0.0), (0.0, 0.0), (0.0, 0.0), post)
+    assert first.velocity.tolist() == fresh.tolist()  # a fresh tick
+    assert np.linalg.norm(fresh - [5.0, 0.0]) == pytest.approx(0.03, abs=1e-12)
+
+
+def test_controller_passes_the_held_scans_age_to_px4():
+    """data_age = now − the held scan's time (0 without a scan): the delay distance
+    grows with it, and a scan 0.5 s old stops PX4-CP (reason ``stale``)."""
+    from vsrc import RateController
+    from vsrc.core.baselines import px4
+
+    wall = np.array([(2.0, y / 100) for y in range(-1000, 1001)])
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    ctl = RateController("PX4-CP", baseline_params=p)
+    ctl.step((1.0, 0.0), (0.0, 0.0), (1.0, 0.0), wall, t=0.0)
+    for t, age in [(0.0, 0.0), (0.1, 0.1), (0.3, 0.3), (0.5, 0.5)]:
+        cmd = ctl.step((1.0, 0.0), (0.0, 0.0), (1.0, 0.0), t=t)
+        want, diag = px4.step((1.0, 0.0), (0.0, 0.0), (1.0, 0.0), wall, p, data_age=age)
+        assert cmd.velocity.tolist() == want.tolist()
+        assert ctl.diagnostics().reason == diag.reason
+    assert diag.reason == "stale" and want.tolist() == [0.0, 0.0]
+    on_map = RateController("PX4-CP", obstacles=wall, baseline_params=p)  # no scan: 0
+    for t in (0.0, 1.0):
+        cmd = on_map.step((1.0, 0.0), (0.0, 0.0), (1.0, 0.0), t=t)
+        assert cmd.velocity.tolist() == px4.step((1, 0), (0, 0), (1, 0), wall, p)[0].tolist()

@@ -84,7 +84,7 @@ def filter_arguments(method: str | None, params, tree: MapTree | None) -> tuple:
         fp = [p.S_c, p.AVOID_MARGIN, float(p.AVOID_BEHAVE), p.AVOID_BACKUP_SPD,
               p.AVOID_BACKUP_DZ, p.PSC_POSXY_P, p.accel, p.AC_AVOID_ACCEL_CMSS_MAX, p.dt,
               p.PROXIMITY_BOUNDARY_DIST_MIN, p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
-              p.sensor_min_distance, p.sensor_max_distance]  # fmt: skip
+              p.sensor_min_distance, p.sensor_max_distance, p.AVOID_ACCEL_MAX]  # fmt: skip
         ip = [2, ardupilot.NS]
     elif code == NAV2:
         pa, pb, order = nav2._constants(p)
@@ -126,7 +126,12 @@ def filter_arguments(method: str | None, params, tree: MapTree | None) -> tuple:
 class Scratch:
     """The buffers one filter's :func:`tick` writes (one per controller or trial):
     ``args`` is the tuple :func:`tick` takes after the filter's, sized for ``n_map``
-    map points and scans of up to ``n_scan`` points (Nav2 reads them all)."""
+    map points and scans of up to ``n_scan`` points (Nav2 reads them all).
+
+    The last buffer, ``apstate``, is the one that lives across ticks: AP-AVOID's
+    ``limit_accel`` memory (``ardupilot.STATE_LEN`` floats, zeros = fresh; a new
+    ``Scratch`` is a fresh filter, and ``BaselineController.reset`` zeroes it). The
+    others are rewritten every tick."""
 
     __slots__ = ("args",)
 
@@ -151,6 +156,7 @@ class Scratch:
             np.ones(nb, dtype=np.bool_),  # live: the bins searched this tick
             np.zeros((nb, 3)),  # owork: AP's obstacles
             np.empty((nb + 4, 2)),  # awork: AP's boundary, then its quadrants
+            np.zeros(ardupilot.STATE_LEN),  # apstate: AP's limit_accel state (kept)
         )
 
     def points(self, n: int) -> np.ndarray:
@@ -267,14 +273,16 @@ def tick(
     code, fp, ip, gcos, gsin, fov, poly_a, poly_b, order,
     tpts, tstart, tend, tbox, tc0, tc1, n_roots,
     buf, bmin, barg, sarg, bx, by, kout, iwork, gwork, hwork, dwork, ework, vwork, live,
-    owork, awork, held, sx, sy, px, py, vx, vy,
+    owork, awork, apstate, held, data_age, sx, sy, px, py, vx, vy,
 ):  # fmt: skip
     """One tick of filter ``code``: ``(cmd_x, cmd_y, scale, n)``.
 
     The filter's arguments (:func:`filter_arguments`), its scratch
-    (``Scratch.args``), the held scan ``held`` (M, 2) [m, finite], the stick
-    (clipped), position and velocity. ``n`` is the number of points the kernel read
-    (``buf[:n]``). The stick is clipped by the caller.
+    (``Scratch.args``), the held scan ``held`` (M, 2) [m, finite], the age of the
+    points ``data_age`` [s] (read by PX4-CP only: 0 for the static map), the stick
+    (clipped), position and velocity. AP-AVOID reads and updates ``apstate``. ``n``
+    is the number of points the kernel read (``buf[:n]``). The stick is clipped by
+    the caller.
     """
     vhx = fp[0] * sx
     vhy = fp[0] * sy
@@ -325,8 +333,10 @@ def tick(
         if not (length > 0.001):  # the kernel passes V_H without reading its map
             px4.kernel(kout, iwork[:nb], gcos, gsin, poly_a, vhx, vhy, px, py, vx, vy, buf[:0],
                        fov, fp[1], fp[2], fp[3], fp[4], fp[5] != 0.0, fp[6], fp[7], fp[8],
-                       fp[9], fp[10])  # fmt: skip
-            return kout[px4._VX], kout[px4._VY], 1.0, 0
+                       fp[9], fp[10], data_age)  # fmt: skip
+            cx = kout[px4._VX]
+            cy = kout[px4._VY]
+            return cx, cy, _speed_scale(cx, cy, vhx, vhy), 0
         _px4_bins_read(active, vhx / length, vhy / length, math.atan2(vhy, vhx), fp[1], fp[4],
                        poly_a)  # fmt: skip
     n = _binned(buf, bmin, barg, sarg, active, gcos, gsin, ip[0], tpts, tstart, tend,
@@ -335,7 +345,7 @@ def tick(
     if code == PX4:
         px4.kernel(kout, iwork[:nb], gcos, gsin, poly_a, vhx, vhy, px, py, vx, vy, q, fov,
                    fp[1], fp[2], fp[3], fp[4], fp[5] != 0.0, fp[6], fp[7], fp[8], fp[9],
-                   fp[10])  # fmt: skip
+                   fp[10], data_age)  # fmt: skip
         cx = kout[px4._VX]
         cy = kout[px4._VY]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
@@ -343,7 +353,7 @@ def tick(
         ns = ardupilot.NS
         ardupilot.kernel(kout, owork, dwork, vwork, awork[:ns], awork[ns : ns + 4],
                          vhx, vhy, px, py, q, fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7],
-                         fp[8], fp[9], fp[10], fp[11], fp[12])  # fmt: skip
+                         fp[8], fp[9], fp[10], fp[11], fp[12], fp[13], apstate)  # fmt: skip
         cx = kout[ardupilot._VX]
         cy = kout[ardupilot._VY]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n

@@ -47,12 +47,43 @@ What it does (transcribed; arithmetic in cm like the source)
    away faster). A back-away vector exactly on an axis (a component exactly zero)
    falls in no quadrant and is dropped, as in the source.
 
+5. ``limit_accel`` (the one stateful step modelled; ``adjust_velocity`` calls it
+   last, on the desired velocity before avoidance ``original`` and after it
+   ``modified``)::
+
+       if original == modified or is_zero(AVOID_ACCEL_MAX) or !is_positive(dt): return
+       if millis() - _last_limit_time > AC_AVOID_ACCEL_TIMEOUT_MS (200):
+           _prev_avoid_vel = original              // avoidance was off a while: reset
+       accel = (modified - _prev_avoid_vel) / dt
+       if |accel| > AVOID_ACCEL_MAX: modified = accel/|accel| · AVOID_ACCEL_MAX · dt
+                                                + _prev_avoid_vel
+       _prev_avoid_vel = modified
+
+   and then, in ``adjust_velocity``, ``_last_limit_time = millis()`` whenever the
+   final ``modified != original``. ``==`` is ArduPilot's ``Vector3::operator==``
+   (``is_equal`` per component: closer than ``FLT_EPSILON``, in cm/s). So the
+   avoidance's output may move away from the previous tick's output by at most
+   ``AVOID_ACCEL_MAX·dt`` per tick while it acts; when it has not acted for more
+   than 200 ms, the ramp starts from the pilot's own velocity. Read at
+   ``00b94dd7`` (``AC_Avoid::limit_accel`` and the end of ``adjust_velocity``);
+   ``AC_AVOID_ACCEL_TIMEOUT_MS`` and the members ``_last_limit_time`` (zero at
+   construction) and ``_prev_avoid_vel`` in ``AC_Avoid.h`` (stored at ArduPilot
+   ``92775c33``); ``Vector3::operator==`` in ``libraries/AP_Math/vector3.cpp``
+   (stored at ``063394c9``).
+
+   The state is a float64 array of :data:`STATE_LEN` (zeros: a fresh
+   ``AC_Avoid``, never limited): ``[has_limited, ms since the last limit,
+   _prev_avoid_vel.x, .y]`` (velocities in cm/s, like the source). The clock
+   ``millis()`` advances by ``dt`` (``APParams.dt``, in ms) per call: the kernel is
+   called once per control tick of ``dt``. A fresh state behaves as a vehicle
+   long in flight (``millis() − 0 > 200``: the first limit starts from
+   ``original``).
+
 The braking acceleration is ``min(accel, AC_AVOID_ACCEL_CMSS_MAX)``: ArduPilot caps
 it at 1 m/s² whatever the vehicle can do; this transcription keeps the cap.
 
-Not modelled (stateful): ``limit_accel`` (``AVOID_ACCEL_MAX``, a rate limit on the
-change of the avoidance output), the proximity low-pass filter (``PRX_FILT``) and
-the face time-outs. The data is taken as a fresh scan each tick, yaw 0 (body =
+Not modelled (stateful): the proximity low-pass filter (``PRX_FILT``) and the face
+time-outs. The data is taken as a fresh scan each tick, yaw 0 (body =
 world frame); ArduPilot's yaw is clockwise, the boundary is mirror-symmetric so the
 counter-clockwise angles used here give the same result.
 
@@ -88,7 +119,7 @@ from vsrc.core.baselines._common import (
     speed_scale,
 )
 
-__all__ = ["APParams", "Filter", "step"]
+__all__ = ["APParams", "Filter", "STATE_LEN", "step"]
 
 FLT_EPSILON = 1.1920928955078125e-07
 NS = 8  # PROXIMITY_NUM_SECTORS
@@ -96,8 +127,13 @@ SECTOR_DEG = 45.0
 
 BCOS, BSIN = boundary_vectors([22.5, 67.5])  # sector edges inside the first quadrant
 
-_VX, _VY, _BACKING, _BX, _BY, _LIM, _LIMD, _NVALID = range(8)
-_N_OUT = 8
+_VX, _VY, _BACKING, _BX, _BY, _LIM, _LIMD, _NVALID, _ACCLIM = range(9)
+_N_OUT = 9
+
+AC_AVOID_ACCEL_TIMEOUT_MS = 200.0  # AC_Avoid.h
+STATE_LEN = 4
+"""Length of the kernel's ``state`` (``limit_accel``'s memory; zeros = fresh)."""
+_S_HAS, _S_SINCE, _S_PVX, _S_PVY = range(STATE_LEN)
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,8 +151,8 @@ class APParams:
     AVOID_BACKUP_DZ : float
         Breach of the margin below which it does not back away [m] (0.10).
     AVOID_ACCEL_MAX : float
-        Rate limit of the avoidance output [m/s²] (3.0). Kept for the record; not
-        applied (it needs the previous tick's output).
+        ``limit_accel``: the largest change of the avoidance output [m/s²] per
+        second while avoidance acts (3.0, shipped); 0 disables the limit.
     PSC_POSXY_P : float
         kP of the sqrt controller [1/s] (1.0).
     accel : float
@@ -192,6 +228,49 @@ def _is_positive(x):
 @njit(cache=True, inline="always")
 def _is_negative(x):
     return x <= -FLT_EPSILON
+
+
+@njit(cache=True, inline="always")
+def _is_equal(a, b):
+    """AP_Math ``is_equal`` for floats: ``fabsf(a - b) < FLT_EPSILON``."""
+    return abs(a - b) < FLT_EPSILON
+
+
+@njit(cache=True, error_model="numpy")
+def limit_accel(ovx, ovy, mvx, mvy, accel_max_m, dt, state):
+    """``AC_Avoid::limit_accel`` and the ``_last_limit_time`` update that follows it in
+    ``adjust_velocity`` (cm/s in and out, ``accel_max_m`` [m/s²], ``dt`` [s]).
+
+    ``(ovx, ovy)`` is the velocity before avoidance, ``(mvx, mvy)`` after it; returns
+    the limited velocity and whether it was pulled back, and updates ``state``
+    (:data:`STATE_LEN`: has-limited flag, ms since the last limit, previous output).
+    """
+    since = state[_S_SINCE] + dt * 1000.0 if state[_S_HAS] != 0.0 else math.inf
+    pulled = False
+    if (
+        not (_is_equal(ovx, mvx) and _is_equal(ovy, mvy))
+        and not _is_zero(accel_max_m)
+        and _is_positive(dt)
+    ):
+        if since > AC_AVOID_ACCEL_TIMEOUT_MS:  # avoidance was off: start from original
+            state[_S_PVX] = ovx
+            state[_S_PVY] = ovy
+        ax = (mvx - state[_S_PVX]) / dt
+        ay = (mvy - state[_S_PVY]) / dt
+        max_accel_cm = accel_max_m * 100.0
+        alen = math.sqrt(ax * ax + ay * ay)
+        if alen > max_accel_cm:
+            mvx = (ax / alen * max_accel_cm) * dt + state[_S_PVX]
+            mvy = (ay / alen * max_accel_cm) * dt + state[_S_PVY]
+            pulled = True
+        state[_S_PVX] = mvx
+        state[_S_PVY] = mvy
+    if not (_is_equal(ovx, mvx) and _is_equal(ovy, mvy)):  # _last_limit_time = now
+        state[_S_HAS] = 1.0
+        state[_S_SINCE] = 0.0
+    elif state[_S_HAS] != 0.0:
+        state[_S_SINCE] = since
+    return mvx, mvy, pulled
 
 
 @njit(cache=True, error_model="numpy")
@@ -441,8 +520,12 @@ def kernel(
     ddef,
     min_d,
     max_d,
+    accel_max_m,
+    state,
 ):
-    """One tick of ``adjust_velocity`` (proximity only); cm inside, m/s out."""
+    """One tick of ``adjust_velocity`` (proximity only, then ``limit_accel``); cm
+    inside, m/s out. ``state`` (:data:`STATE_LEN`, zeros = fresh) is read and
+    updated: ``limit_accel``'s memory across ticks."""
     fill_sectors(dist, valid, px, py, pts, min_d, max_d)
     build_boundary(bnd, dist, valid, dmin, ddef)
     nvalid = 0
@@ -524,6 +607,8 @@ def kernel(
             vx = max(vx, bkx) if _is_positive(bkx) else min(vx, bkx)
         if not _is_zero(bky):
             vy = max(vy, bky) if _is_positive(bky) else min(vy, bky)
+    vx, vy, pulled = limit_accel(dvx, dvy, vx, vy, accel_max_m, dt, state)
+    out[_ACCLIM] = 1.0 if pulled else 0.0
     out[_VX] = vx * 0.01
     out[_VY] = vy * 0.01
     out[_BACKING] = backing
@@ -543,11 +628,16 @@ class Filter:
     instances (one per :class:`~vsrc.core.controller.RateController`) share no
     mutable state.
 
+    It also owns ``state`` (:data:`STATE_LEN` floats), ``limit_accel``'s memory
+    across ticks (the previous output and the time since avoidance last acted):
+    successive :meth:`run` calls are successive ticks of ``dt``; :meth:`reset`
+    zeroes it (a fresh ``AC_Avoid``).
+
     :meth:`run` computes one tick on validated inputs; :meth:`diagnostics` describes
-    the last one. :func:`step` is a new ``Filter`` per call.
+    the last one. :func:`step` is a new ``Filter`` per call (one tick from rest).
     """
 
-    __slots__ = ("params", "out", "obs", "dist", "valid", "bnd", "quads", "_vh")
+    __slots__ = ("params", "out", "obs", "dist", "valid", "bnd", "quads", "state", "_vh")
 
     def __init__(self, params: APParams | None = None):
         p = _DEFAULT if params is None else params
@@ -560,7 +650,12 @@ class Filter:
         self.valid = np.zeros(NS, dtype=np.bool_)
         self.bnd = np.empty((NS, 2))
         self.quads = np.zeros((4, 2))
+        self.state = np.zeros(STATE_LEN)
         self._vh = (0.0, 0.0)
+
+    def reset(self) -> None:
+        """Forget ``limit_accel``'s memory (a fresh ``AC_Avoid``)."""
+        self.state[:] = 0.0
 
     def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
         """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
@@ -593,6 +688,8 @@ class Filter:
             p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
             p.sensor_min_distance,
             p.sensor_max_distance,
+            p.AVOID_ACCEL_MAX,
+            self.state,
         )
         cx, cy = float(out[_VX]), float(out[_VY])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)
@@ -625,6 +722,11 @@ class Filter:
                 "obstacles_m": obs[:, :2].copy() * 0.01,
                 "obstacle_valid": obs[:, 2].astype(bool),
                 "sector_distances": self.dist.copy(),
+                "accel_limited": bool(out[_ACCLIM]),
+                "prev_avoid_velocity": (
+                    float(self.state[_S_PVX]) * 0.01,
+                    float(self.state[_S_PVY]) * 0.01,
+                ),
             },
         )
 
@@ -633,17 +735,25 @@ def step(stick, position, velocity, points, params: APParams | None = None):
     """One tick of ArduPilot simple avoidance: ``(command [m/s, world], Diagnostics)``.
 
     ``velocity`` is accepted for the common signature; ArduPilot's avoidance uses
-    only the desired velocity ``S_c·stick`` and the obstacles.
+    only the desired velocity ``S_c·stick`` and the obstacles. A new
+    :class:`Filter` per call: one tick of a fresh ``AC_Avoid``, so ``limit_accel``
+    starts from the pilot's velocity (use a :class:`Filter` for successive ticks).
 
     Examples
     --------
     A post 1 m ahead becomes an octagon of inradius ``cos 22.5°`` in the boundary;
     the speed toward it is cut to the sqrt controller's linear zone
-    ``kP·(cos 22.5° − 0.3)`` m/s.
+    ``kP·(cos 22.5° − 0.3)`` m/s — without ``limit_accel``:
 
-    >>> cmd, diag = step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])
+    >>> cmd, diag = step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], APParams(AVOID_ACCEL_MAX=0))
     >>> round(float(cmd[0]), 6), abs(round(float(cmd[1]), 6)), diag.reason
     (0.62388, 0.0, 'slide')
+
+    With it (shipped 3 m/s²), the first tick may move only ``3·dt`` = 0.03 m/s away
+    from the pilot's 5 m/s:
+
+    >>> round(float(step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])[0][0]), 6)
+    4.97
     """
     f = Filter(params)
     cx, cy, _ = f.run(*prepare(stick, position, velocity, points))

@@ -43,9 +43,48 @@ range, ``UINT16_MAX`` when the bin is outside the sensor's field of view (no dat
 
 A perfect map or a LIDAR scan gives the bin distances here: bin ``floor(θ/10°)`` of
 each point at bearing θ from the robot centre takes the nearest range (the bin
-assignment of ``_addDistanceSensorData``). The data is fresh every tick, so the
-``data_age`` term and the stale-data Loiter switch never act. PX4 computes in
-``float``; this transcription computes in double (results differ by float rounding).
+assignment of ``_addDistanceSensorData``). PX4 computes in ``float``; this
+transcription computes in double (results differ by float rounding).
+
+Data age (transcribed; ``data_age`` [s], the age of the points: 0 for a static map)
+----------------------------------------------------------------------------------
+In the version read, ``_calculateConstrainedSetpoint`` uses the age of the data
+three ways (``RANGE_STREAM_TIMEOUT_US`` = 500 ms and ``TIMEOUT_HOLD_US`` = 5 s are
+``CollisionPrevention.hpp`` constants at the same commit)::
+
+    if ((constrain_time - _obstacle_map_body_frame.timestamp) < RANGE_STREAM_TIMEOUT_US) {
+        ...
+        for each bin i:
+            const hrt_abstime data_age = constrain_time - _data_timestamps[i];
+            if (data_age > RANGE_STREAM_TIMEOUT_US) distances[i] = UINT16_MAX;  // no data
+            ...
+            float delay_distance = curr_vel_parallel * col_prev_dly;
+            if (distance < max_range)
+                delay_distance += curr_vel_parallel * (data_age * 1e-6f);
+            const float stop_distance = max(0, distance - min_dist_to_keep - delay_distance);
+        ...
+    } else {
+        setpoint = setpoint * 0;         // "allow no movement"
+        // and, after TIMEOUT_HOLD_US of stale data (warning at most once a second,
+        // CP active for longer than that): _publishVehicleCmdDoLoiter()
+    }
+
+So (1) every bin that holds an obstacle (``distance < max_range``: not the
+"nothing in range" value ``max + 1 cm``) adds ``v∥·data_age`` to the delay
+distance: the robot may have moved toward it since the data was taken; (2) data
+older than 500 ms is no data; (3) a map older than 500 ms stops the vehicle (the
+setpoint times 0, whatever its length), and after 5 s PX4 switches to Loiter. The
+upstream acceleration version (PX4/PX4-Autopilot, stored at ``001d722a``,
+``_getVelocityCompensationAcceleration``) keeps the same ``v∥·data_age`` term.
+
+Here the points have one age, ``data_age`` (the fused map's timestamp is the scan's,
+and every bin's timestamp is too), so (3) comes first: ``data_age >= 0.5`` gives a
+zero command (reason ``stale``), and (2) can then never act (a bin older than 0.5 s
+only exists with per-bin timestamps). (1) is applied as in the source, in seconds.
+The Loiter switch is not modelled: Loiter holds position, i.e. the zero command
+the filter already gives from 0.5 s; the latch (the pilot must switch mode back)
+is what the controller's own stale-data stop, ``max_data_age``, provides outside
+the filter (``STALE_DATA``, zero) — set ``max_data_age=5.0`` for PX4's hold time.
 
 Sizing to this robot (0.2 m disk, 35 m/s², 100 Hz, S_c = 5 m/s)
 -------------------------------------------------------------------
@@ -90,7 +129,10 @@ UINT16_MAX = 65535
 # output slots of the kernel
 _VX, _VY, _VMAX, _SPLEN, _LIMBIN, _SPIDX0, _SPIDX, _NFOV, _REASON = range(9)
 _N_OUT = 9
-_REASONS = ("free", "braking", "no-data", "no-fov", "zero-stick")
+_REASONS = ("free", "braking", "no-data", "no-fov", "zero-stick", "stale")
+
+RANGE_STREAM_TIMEOUT = 0.5  # [s] RANGE_STREAM_TIMEOUT_US (CollisionPrevention.hpp)
+TIMEOUT_HOLD = 5.0  # [s] TIMEOUT_HOLD_US: the Loiter switch (not modelled, see above)
 
 
 @dataclass(frozen=True, slots=True)
@@ -259,9 +301,11 @@ def constrain(
     acc,
     min_d,
     max_d,
+    data_age,
 ):
     """``_calculateConstrainedSetpoint`` on a filled map; writes the kernel's output.
-    ``bdir`` is :func:`bin_directions` ``(n, inc)``."""
+    ``bdir`` is :func:`bin_directions` ``(n, inc)``; ``data_age`` [s] the age of the
+    map's data (module docstring, "Data age")."""
     n = dist.shape[0]
     out[:] = 0.0
     out[_LIMBIN] = -1.0
@@ -272,6 +316,13 @@ def constrain(
         if dist[i] < UINT16_MAX:
             num_fov += 1
     out[_NFOV] = num_fov
+    if not (data_age < RANGE_STREAM_TIMEOUT):  # stale map: "allow no movement"
+        out[_VX] = vhx * 0.0
+        out[_VY] = vhy * 0.0
+        out[_REASON] = 5
+        out[_SPIDX0] = -1.0
+        out[_SPIDX] = -1.0
+        return
     if not (length > 0.001):
         out[_VX] = vhx
         out[_VY] = vhy
@@ -285,6 +336,7 @@ def constrain(
     vel_max = length
     min_cm = np.int64(100.0 * min_d + 0.5) if min_d > 0.0 else np.int64(0)
     min_keep = max(min_cm / 100.0, cp_dist)
+    max_cm = np.int64(100.0 * max_d + 0.5)  # _data_maxranges: the sensor's range [cm]
     deg = math.atan2(diry, dirx) * (180.0 / math.pi)
     if deg < 0.0:
         deg += 360.0
@@ -321,6 +373,8 @@ def constrain(
                 distance = dist[i] * 0.01
                 vpar = max(0.0, vx * bx + vy * by)
                 delay = vpar * cp_delay
+                if dist[i] < max_cm:  # distance < max_range: an obstacle, not "none"
+                    delay += vpar * data_age
                 stop = max(0.0, distance - min_keep - delay)
                 v_pos = xy_p * stop
                 v_smooth = compute_max_speed_from_distance(jerk, acc, stop, 0.0)
@@ -371,8 +425,10 @@ def kernel(
     acc,
     min_d,
     max_d,
+    data_age,
 ):
-    """One tick: fill the map from ``pts``, then constrain the setpoint."""
+    """One tick: fill the map from ``pts`` (data ``data_age`` [s] old), then constrain
+    the setpoint."""
     fill_bins(dist, px, py, pts, bcos, bsin, fov, min_d, max_d)
     constrain(
         out,
@@ -393,6 +449,7 @@ def kernel(
         acc,
         min_d,
         max_d,
+        data_age,
     )
 
 
@@ -428,9 +485,10 @@ class Filter:
         self.out = np.empty(_N_OUT)
         self._vh = (0.0, 0.0)
 
-    def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
+    def run(self, sx, sy, px, py, vx, vy, q, data_age=0.0) -> tuple[float, float, float]:
         """One tick on checked inputs (stick clipped to [-1, 1], floats, ``q`` a float64
-        (N, 2) array): the command [m/s] and ``Diagnostics.scale``."""
+        (N, 2) array): the command [m/s] and ``Diagnostics.scale``. ``data_age`` [s] is
+        the age of the points (0: fresh, e.g. the static map; >= 0.5: stale, zero)."""
         p = self.params
         out = self.out
         vhx, vhy = p.S_c * sx, p.S_c * sy
@@ -459,6 +517,7 @@ class Filter:
             p.MPC_ACC_HOR,
             p.sensor_min_distance,
             p.sensor_max_distance,
+            float(data_age),
         )
         cx, cy = float(out[_VX]), float(out[_VY])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)
@@ -490,7 +549,7 @@ class Filter:
         )
 
 
-def step(stick, position, velocity, points, params: PX4Params | None = None):
+def step(stick, position, velocity, points, params: PX4Params | None = None, data_age=0.0):
     """One tick of PX4 Collision Prevention: ``(command [m/s, world], Diagnostics)``.
 
     Parameters
@@ -503,6 +562,8 @@ def step(stick, position, velocity, points, params: PX4Params | None = None):
     points : array_like, shape (N, 2)
         Obstacle points [m, world frame]; N may be 0 (nothing in range).
     params : PX4Params, optional
+    data_age : float, optional
+        Age of the points [s] (0: fresh); see the module docstring, "Data age".
 
     Examples
     --------
@@ -513,6 +574,10 @@ def step(stick, position, velocity, points, params: PX4Params | None = None):
     >>> cmd.round(6).tolist(), diag.reason, diag.extra["bin"]
     ([0.665, 0.0], 'braking', 0)
     """
+    age = float(data_age)
+    if not (0.0 <= age < math.inf):
+        raise ValueError(f"data_age must be a finite number >= 0 [s], got {data_age!r}")
     f = Filter(params)
-    cx, cy, _ = f.run(*prepare(stick, position, velocity, points))
+    sx, sy, px, py, vx, vy, q = prepare(stick, position, velocity, points)
+    cx, cy, _ = f.run(sx, sy, px, py, vx, vy, q, data_age=age)
     return np.array([cx, cy]), f.diagnostics()
