@@ -761,6 +761,7 @@ class BaselineController(RateController):
 
             self._fa = filter_arguments(method, self.baseline_params, MapTree.build(points))
             self._scratch = Scratch(self._fa, self._n_map, 0)
+            self._entry = _tick_entry(self._fa, self._scratch.args)
         self.detail = ""
         self.reset()
 
@@ -878,7 +879,7 @@ class BaselineController(RateController):
                 sa = self._scratch_for(self._view.shape[0] - self._n_map)
                 if self._fa[0] == _AP_CODE:  # diagnostics() reruns from this state
                     self._filter.state[:] = sa[16]
-                cx, cy, scale, n = _tick(
+                cx, cy, scale, n = self._entry(
                     *self._fa, *sa, self._view[self._n_map :], age, sx, sy, px, py, vx, vy,
                 )  # fmt: skip
                 self._last = (sx, sy, px, py, vx, vy, n, age)
@@ -909,21 +910,29 @@ class BaselineController(RateController):
         )
 
 
-_TICK = None
 _NAV2_CODE = 2  # vsrc.core.baselines._tick.CODES["NAV2-CM"] (reads every point of a region)
 _PX4_CODE = 0  # CODES["PX4-CP"] (reads the points' age)
 _AP_CODE = 1  # CODES["AP-AVOID"] (keeps limit_accel's state in Scratch.args[16])
 
 
-def _tick(*args):
-    """``vsrc.core.baselines._tick.tick`` (imported on first use: the core imports
-    without compiling the baselines)."""
-    global _TICK
-    if _TICK is None:
-        from vsrc.core.baselines._tick import tick
+_TICK_ENTRIES: dict = {}
 
-        _TICK = tick
-    return _TICK(*args)
+
+def _tick_entry(fa: tuple, scratch: tuple):
+    """``vsrc.core.baselines._tick.tick`` compiled for the argument types of this
+    filter's arguments and scratch (all the controller's own arrays), a held scan (a
+    C-contiguous row slice of the controller's buffer) and floats: called without
+    numba's type dispatch, which costs ~0.15 µs an argument (~6 µs for its 41). One
+    entry per signature, shared."""
+    import numba
+
+    from vsrc.core.baselines._tick import tick
+
+    sig = tuple(numba.typeof(a) for a in (*fa, *scratch, np.empty((0, 2)))) + (numba.float64,) * 7
+    entry = _TICK_ENTRIES.get(sig)
+    if entry is None:
+        entry = _TICK_ENTRIES[sig] = tick.compile(sig)
+    return entry
 
 
 _NO_FILTER: tuple | None = None

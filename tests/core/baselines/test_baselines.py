@@ -290,6 +290,7 @@ def test_px4_ported_jerkLimit():
 # The law of one tick without limit_accel (AVOID_ACCEL_MAX 0 disables it); the
 # default's ramp toward the same values is tested below.
 NO_RAMP = APParams(AVOID_ACCEL_MAX=0.0)
+SHIPPED = APParams(AVOID_ACCEL_MAX=3.0)  # ArduPilot's shipped value: the hand-worked ramps
 
 
 def test_ap_post_ahead_linear_zone():
@@ -321,7 +322,7 @@ def test_ap_backs_away_inside_the_margin():
     cmd, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)], NO_RAMP)
     assert diag.reason == "backing-up"
     assert cmd[0] < 0.0 and np.linalg.norm(cmd) <= 0.75 + 1e-12
-    ramped, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)])  # from rest
+    ramped, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)], SHIPPED)  # from rest
     assert diag.reason == "backing-up" and diag.extra["accel_limited"]
     np.testing.assert_allclose(ramped, cmd / np.linalg.norm(cmd) * 0.03, atol=1e-12)
 
@@ -348,7 +349,7 @@ def test_ap_limit_accel_ramps_a_step_change_by_accel_max_dt():
     reset to the pilot's 5 m/s), and its output may change by AVOID_ACCEL_MAX·dt =
     3·0.01 = 0.03 m/s per tick: 4.97, 4.94, … until it meets the slide's 0.624 m/s
     (after ceil((5 − 0.624)/0.03) = 146 ticks), then holds it."""
-    filt = ardupilot.Filter()
+    filt = ardupilot.Filter(SHIPPED)
     cmds = _ap_ticks(filt, [(1.0, 0.0)] * 160, [(1.0, 0.0)])
     for k in range(145):
         np.testing.assert_allclose(cmds[k], [5.0 - 0.03 * (k + 1), 0.0], atol=1e-9)
@@ -365,8 +366,10 @@ def test_ap_limit_accel_zero_disables_it_and_step_is_one_tick_from_rest():
     for cmd in _ap_ticks(off, [(1.0, 0.0)] * 3, [(1.0, 0.0)]):
         np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
     assert off.state.tolist() == [1.0, 0.0, 0.0, 0.0]  # only _last_limit_time moves
-    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])  # fresh: 1st tick
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], SHIPPED)  # fresh: 1st tick
     np.testing.assert_allclose(cmd, [4.97, 0.0], atol=1e-9)
+    sized, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])  # the default: 35 m/s²
+    np.testing.assert_allclose(sized, [4.65, 0.0], atol=1e-9)
     assert diag.extra["accel_limited"] and diag.reason == "slide"
     # dt = 0 (!is_positive(dt)) also returns unlimited
     cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], APParams(dt=0.0))
@@ -375,7 +378,7 @@ def test_ap_limit_accel_zero_disables_it_and_step_is_one_tick_from_rest():
 
 def test_ap_limit_accel_unchanged_velocity_is_left_alone():
     """No obstacle: original == modified, limit_accel returns at once (no state)."""
-    filt = ardupilot.Filter()
+    filt = ardupilot.Filter(SHIPPED)
     cmds = _ap_ticks(filt, [(1.0, 0.0), (0.3, -0.2)], np.zeros((0, 2)))
     np.testing.assert_array_equal(cmds, [[5.0, 0.0], [1.5, -1.0]])
     assert filt.state.tolist() == [0.0, 0.0, 0.0, 0.0]
@@ -387,7 +390,7 @@ def test_ap_limit_accel_memory_and_its_200_ms_reset():
     21st tick (210 ms > 200) from the pilot's velocity again. reset() is fresh."""
     post = [(1.0, 0.0)]
     for gap, first in ((20, 4.97 - 0.03), (21, 4.97)):
-        filt = ardupilot.Filter()
+        filt = ardupilot.Filter(SHIPPED)
         _ap_ticks(filt, [(1.0, 0.0)], post)  # acts once: output 4.97
         _ap_ticks(filt, [(-1.0, 0.0)] * (gap - 1), post)  # away from it: not acting
         np.testing.assert_allclose(_ap_ticks(filt, [(1.0, 0.0)], post)[0], [first, 0], atol=1e-9)
@@ -398,7 +401,7 @@ def test_ap_limit_accel_memory_and_its_200_ms_reset():
 
 def test_ap_limit_accel_limits_the_vector_change():
     """The pull-back is along (modified − previous): the change has length 0.03."""
-    filt = ardupilot.Filter()
+    filt = ardupilot.Filter(SHIPPED)
     a, b = _ap_ticks(filt, [(1.0, 0.0), (0.0, 1.0)], [(1.0, 0.0), (0.0, 1.0)])
     assert np.linalg.norm(b - a) == pytest.approx(0.03, abs=1e-12)
 

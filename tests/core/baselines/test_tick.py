@@ -172,7 +172,7 @@ def test_controller_carries_limit_accel_state_and_reset_forgets_it():
     first = ctl.step((1.0, 0.0), (0.0, 0.0), (0.0, 0.0), t=0.0)
     fresh, _ = baselines.step("AP-AVOID", (1.0, 0.0), (0.0, 0.0), (0.0, 0.0), post)
     assert first.velocity.tolist() == fresh.tolist()  # a fresh tick
-    assert np.linalg.norm(fresh - [5.0, 0.0]) == pytest.approx(0.03, abs=1e-12)
+    assert np.linalg.norm(fresh - [5.0, 0.0]) == pytest.approx(0.35, abs=1e-12)  # 35·dt
 
 
 def test_controller_passes_the_held_scans_age_to_px4():

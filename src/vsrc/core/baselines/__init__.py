@@ -1,6 +1,7 @@
 """Five baseline safety filters that people fly today, transcribed from their sources.
 
-Each is a pure function of one control tick with the same signature::
+Each is a function of one control tick with the same signature (a fresh filter:
+ArduPilot's acceleration limit, the one part with memory, starts from rest)::
 
     command, diagnostics = step(stick, position, velocity, points, params)
 
@@ -12,23 +13,24 @@ robot, see each module). ``command`` is the velocity to send [m/s, world frame],
 shape (2,); ``diagnostics`` a :class:`Diagnostics` (``scale`` in [0, 1], the
 limiting distance and direction, the filter's reason).
 
-=========  ===========================================  ===========================
-name       filter                                       module
-=========  ===========================================  ===========================
-PX4-CP     PX4 Collision Prevention                     :mod:`.px4`
-AP-AVOID   ArduPilot AC_Avoid, proximity path           :mod:`.ardupilot`
-NAV2-CM    Nav2 Collision Monitor                       :mod:`.nav2`
-SERVO      MoveIt Servo collision velocity scaling      :mod:`.servo`
-CBF        braking-distance CBF QP (DAQP)               :mod:`.cbf`
-=========  ===========================================  ===========================
+=========  =============================================  =========================
+name       filter                                         module
+=========  =============================================  =========================
+PX4-CP     PX4 Collision Prevention                       :mod:`.px4`
+AP-AVOID   ArduPilot AC_Avoid, proximity path             :mod:`.ardupilot`
+NAV2-CM    Nav2 Collision Monitor                         :mod:`.nav2`
+SERVO      MoveIt Servo collision velocity scaling        :mod:`.servo`
+CBF        braking-distance CBF QP (closed form or DAQP)  :mod:`.cbf`
+=========  =============================================  =========================
 
 They never raise on finite input; non-finite obstacle points are skipped (not
 seen); a non-finite stick, position or velocity raises ``ValueError`` (the
 controller filters those). No module keeps mutable state: each filter is also a
 class, :data:`FILTERS` ``[name](params)``, whose instance holds its own scratch
-buffers (``run`` one tick on checked inputs, ``diagnostics`` of the last); ``step``
-makes a new one per call, and a :class:`~vsrc.core.controller.RateController`
-running a baseline keeps one. So they may be called from any number of threads.
+buffers and memory (``run`` one tick on checked inputs, ``diagnostics`` of the
+last; ArduPilot's ``reset``); ``step`` makes a new one per call, and a
+:class:`~vsrc.core.controller.RateController` running a baseline keeps one, over
+its steps. So they may be called from any number of threads.
 Through ``RateController(name, ...)`` they run behind the laws' API (static map or
 live scan, stale-data stop, override, status); see ``docs/baselines.md``.
 

@@ -8,7 +8,7 @@ ArduPilot ``libraries/AC_Avoidance/AC_Avoid.cpp`` at commit
 ``limit_velocity_2D``, ``calc_backup_velocity_2D``, ``find_max_quadrant_velocity``,
 ``get_max_speed``, ``get_stopping_distance``, the parameter table ``var_info``
 (``AVOID_MARGIN`` 2 m, ``AVOID_BEHAVE`` slide for Copter, ``AVOID_BACKUP_SPD``
-0.75 m/s, ``AVOID_BACKUP_DZ`` 0.1 m, ``AVOID_ACCEL_MAX`` 3 m/s²) and
+0.75 m/s, ``AVOID_BACKUP_DZ`` 0.1 m, ``AVOID_ACCEL_MAX`` 3 m/s², sized here to 35) and
 ``AC_AVOID_ACCEL_CMSS_MAX`` = 100 cm/s² of ``AC_Avoid.h``; ``sqrt_controller`` of
 ``libraries/AP_Math/control.cpp``; ``point_on_line_closest_to_other_point``,
 ``segment_to_segment_closest_point`` and ``segment_plane_intersect`` of
@@ -152,7 +152,11 @@ class APParams:
         Breach of the margin below which it does not back away [m] (0.10).
     AVOID_ACCEL_MAX : float
         ``limit_accel``: the largest change of the avoidance output [m/s²] per
-        second while avoidance acts (3.0, shipped); 0 disables the limit.
+        second while avoidance acts; 0 disables the limit. 35 (this robot's
+        acceleration, as ``accel``); shipped 3.0, sized for a copter whose position
+        controller shapes the pilot's velocity at a few m/s². Against a stick mapped
+        straight to a velocity, as here, the shipped value lets the robot reach a
+        wall before the avoidance can act (docs/baselines.md, AP-AVOID).
     PSC_POSXY_P : float
         kP of the sqrt controller [1/s] (1.0).
     accel : float
@@ -173,7 +177,7 @@ class APParams:
     AVOID_BEHAVE: int = 0
     AVOID_BACKUP_SPD: float = 0.75
     AVOID_BACKUP_DZ: float = 0.10
-    AVOID_ACCEL_MAX: float = 3.0
+    AVOID_ACCEL_MAX: float = 35.0
     PSC_POSXY_P: float = 1.0
     accel: float = 35.0
     AC_AVOID_ACCEL_CMSS_MAX: float = 1.0
@@ -749,10 +753,13 @@ def step(stick, position, velocity, points, params: APParams | None = None):
     >>> round(float(cmd[0]), 6), abs(round(float(cmd[1]), 6)), diag.reason
     (0.62388, 0.0, 'slide')
 
-    With it (shipped 3 m/s²), the first tick may move only ``3·dt`` = 0.03 m/s away
-    from the pilot's 5 m/s:
+    With it (the default 35 m/s², this robot's), the first tick may move only
+    ``35·dt`` = 0.35 m/s away from the pilot's 5 m/s; with the shipped 3 m/s², 0.03:
 
     >>> round(float(step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])[0][0]), 6)
+    4.65
+    >>> shipped = APParams(AVOID_ACCEL_MAX=3.0)
+    >>> round(float(step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], shipped)[0][0]), 6)
     4.97
     """
     f = Filter(params)
