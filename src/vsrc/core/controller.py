@@ -922,8 +922,9 @@ def _tick_entry(fa: tuple, scratch: tuple):
     """``vsrc.core.baselines._tick.tick`` compiled for the argument types of this
     filter's arguments and scratch (all the controller's own arrays), a held scan (a
     C-contiguous row slice of the controller's buffer) and floats: called without
-    numba's type dispatch, which costs ~0.15 µs an argument (~6 µs for its 41). One
-    entry per signature, shared."""
+    numba's type dispatch (about 1 µs of its 41 arguments; their unboxing remains).
+    One entry per signature, shared. A call with other types raises, and the step
+    fails safe."""
     import numba
 
     from vsrc.core.baselines._tick import tick
