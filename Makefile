@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format study study-rl calibrate overshoot baselines demo bench clean
+.PHONY: install test lint format study study-rl calibrate overshoot baselines sensitivity demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +57,12 @@ overshoot: $(STAMP)
 baselines: $(STAMP)
 	$(HEADLESS) $(BIN)/python experiments/baselines.py --out-dir $(OUT)/baselines --jobs 2
 	@echo "The tables are in $(OUT)/baselines/baselines.md"
+
+# The baseline filters' safety parameters varied one at a time: contacts under attack
+# and the synthetic pilot's progress (docs/baselines.md, "Parameter sensitivity"); ~1 min.
+sensitivity: $(STAMP)
+	$(HEADLESS) $(BIN)/python experiments/sensitivity.py --out-dir $(OUT)/sensitivity --jobs 2
+	@echo "The tables are in $(OUT)/sensitivity/sensitivity.md"
 
 demo: $(STAMP)
 	$(HEADLESS) $(BIN)/vsrc command --stick 0.8,0.3 --position 0,-0.1 --velocity 2,0 \
