@@ -29,9 +29,11 @@ def test_every_new_trait_is_neutral_at_its_default():
     trial, to the bit, as a pilot whose new fields are set to the same neutral values."""
     p = PilotParams()
     assert (p.risk_acceptance, p.windup, p.slow_gain, p.practice, p.lapse_rate,
-            p.trial_jitter) == (0, 0, 0, 0, 0, 0)  # fmt: skip
+            p.trial_jitter, p.lapse_guard, p.judge_accel,
+            p.slow_locality) == (0, 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
     a = _fly(p, "R3", [3])[0]
-    b = _fly(replace(p, slow_memory=7.0, practice_exponent=2.0, lapse_duration=1.0), "R3", [3])[0]
+    b = _fly(replace(p, slow_memory=7.0, practice_exponent=2.0, lapse_duration=1.0,
+                     lapse_guard=3.0), "R3", [3])[0]  # fmt: skip
     assert np.array_equal(a.columns["x"], b.columns["x"])
 
 
@@ -136,6 +138,117 @@ def test_lapses_hold_the_stick_for_their_duration_at_their_rate():
     none = _fly(PilotParams(), "C", [0])[0]
     s = np.column_stack([none.columns["stick_x"], none.columns["stick_y"]])
     assert not np.any(np.all(s[1:26] == s[:25], axis=1) & np.any(s[1:26] != 0, axis=1))
+
+
+def _lapse_starts(trial):
+    """Ticks at which a run of 25 or more identical, non-zero sticks (a lapse) begins."""
+    s = np.column_stack([trial.columns["stick_x"], trial.columns["stick_y"]])
+    same = np.all(s[1:] == s[:-1], axis=1) & np.any(s[1:] != 0, axis=1)
+    starts, n = [], 0
+    for k, flag in enumerate(same):
+        n = n + 1 if flag else 0
+        if n == 25:
+            starts.append(k - 24)
+    return starts
+
+
+def test_no_lapse_starts_near_the_target_within_the_guard():
+    """With ``lapse_guard`` no lapse begins while the target is nearer than the guard
+    (the terminal phase holds the attention); farther away lapses go on as before."""
+    from vsrc.sim.world import load_world
+
+    centers = np.array([t.center for t in load_world("hallway-1").targets])
+
+    def start_distances(guard):
+        out = []
+        for t in _fly(PilotParams(lapse_rate=2.0, lapse_duration=0.3, lapse_guard=guard),
+                      "C", range(4)):  # fmt: skip
+            xy = np.column_stack([t.columns["x"], t.columns["y"]])
+            target = np.minimum(np.asarray(t.columns["target"], dtype=int), len(centers) - 1)
+            for k in _lapse_starts(t):
+                out.append(float(np.hypot(*(xy[k] - centers[target[k]]))))
+        return np.array(out)
+
+    free, guarded = start_distances(0.0), start_distances(1.0)
+    assert np.sum(free < 0.6) >= 5  # without the guard, lapses start near the targets
+    assert len(guarded) >= 10  # and with it, still elsewhere
+    # believed and true distance differ by the perceptual error (a few cm) and the
+    # robot's motion over the delay: none starts well inside the guard
+    assert np.all(guarded > 0.6)
+
+
+class _Recorder(SyntheticPilot):
+    """A synthetic pilot that keeps its gain and its expected velocity after each tick."""
+
+    def act(self, obs):
+        out = super().act(obs)
+        self.trace.append((self.state.f[K.GAIN], self.state.f[K.MVX], self.state.f[K.MVY]))
+        return out
+
+
+def _judged_ticks(params: PilotParams, method="R1"):
+    """Per tick of one trial: the expectation's acceleration the pilot read (its
+    expected velocity a delay ago, differenced) and whether the gain moved other than
+    by relaxing toward 1 (that is, the response was judged)."""
+    pilot = _Recorder(params)
+    pilot.trace = []
+    run_trial("hallway-1", method, pilot, seed=0, max_time=40, engine="python")
+    g, mvx, mvy = np.array(pilot.trace).T
+    n = int(round(params.delay / K.DT))
+    leak = K.DT / params.correction_memory
+    k = np.arange(n + 2, len(g))
+    accel = np.hypot(mvx[k - n] - mvx[k - n - 1], mvy[k - n] - mvy[k - n - 1]) / K.DT
+    relaxed = g[k - 1] + (1.0 - g[k - 1]) * leak
+    judged = (np.abs(g[k] - relaxed) > 1e-12) & (g[k] != 1.0)  # (1.0: a reset by an escape)
+    return accel, judged
+
+
+def test_judge_accel_judges_the_response_only_in_steady_motion():
+    """With ``judge_accel`` the gain learns only on ticks whose expected velocity (a
+    delay ago) accelerated no faster than it; without it, also in the transients."""
+    base = PilotParams(correction_gain=3.0)
+    accel, judged = _judged_ticks(replace(base, judge_accel=3.0))
+    assert judged.sum() > 100  # it still learns, in steady motion
+    assert not np.any(judged & (accel > 3.0 * (1 + 1e-9)))
+    accel, judged = _judged_ticks(base)
+    assert np.sum(judged & (accel > 3.0)) > 20  # the gate is what keeps them out
+
+
+def _learned_mapping(params: PilotParams, method: str):
+    pilot = SyntheticPilot(params)
+    times = [run_trial(f"hallway-{1 + s % 4}", method, pilot, seed=s, max_time=90).metrics.t_trial
+             for s in range(8)]  # fmt: skip
+    f = pilot.state.f
+    u = np.arange(11) / 10
+    if params.slow_locality > 0:
+        return 1.0 + np.array([K.slow_at(f, x, params.slow_locality) for x in u]), times
+    return np.full(11, 1.0 + f[K.SLOW]), times
+
+
+def test_slow_locality_learns_h_s_stick_to_speed_curve_over_a_block():
+    """With a local slow process, a block of H teaches the pilot H's static curve: it
+    pushes harder at small deflections (below P_c = 0.5, where H's speed goes with the
+    square of the stick) and not at large ones; under C it learns no curve. The scalar
+    slow process cannot, and its pilot creeps to H's targets more slowly."""
+    mapped = PilotParams(slow_gain=1.0, slow_locality=15.0, judge_accel=2.0, delay=0.35)
+    gain, times = _learned_mapping(mapped, "H")
+    # H's inverse at the feed-forward deflection u < 0.5 is sqrt(0.5 / u): 2.24 at 0.1
+    assert gain[1] > 1.6 and gain[1] > gain[2] > gain[3] > gain[5]
+    assert np.all(np.abs(gain[6:] - 1.0) < 0.1)
+    c_gain, _ = _learned_mapping(mapped, "C")
+    assert np.all(np.abs(c_gain - 1.0) < 0.15)
+    _, scalar_times = _learned_mapping(replace(mapped, slow_locality=0.0), "H")
+    assert np.mean(times) < np.mean(scalar_times) - 1.0
+
+
+def test_the_local_kernel_weights_what_is_learned_by_distance():
+    """What is taught at one deflection reaches another by the Gaussian kernel."""
+    f = np.zeros(K.N_F)
+    K._learn_at(f, 0.2, 10.0, 1.0, 0.0)
+    nodes = f[K.W0 :]
+    assert nodes[2] == pytest.approx(1.0)
+    assert nodes[5] == pytest.approx(math.exp(-0.5 * (10.0 * 0.3) ** 2))
+    assert K.slow_at(f, 0.2, 10.0) > K.slow_at(f, 0.5, 10.0) > K.slow_at(f, 0.9, 10.0) > 0.0
 
 
 def test_trial_jitter_varies_the_speed_from_trial_to_trial():

@@ -14,6 +14,7 @@ from vsrc.study.calibrate import (
     calibrate,
     candidate_population,
     findings,
+    fit_questionnaires,
     loss_terms,
     population_values,
     simulate_trials,
@@ -51,11 +52,21 @@ def test_a_study_that_meets_every_target_scores_zero():
         ("p_contact_C_H", 0.005, 1.0),  # log10(0.05/0.005)²
         ("p_contact_C_H", math.nan, 0.0),  # untestable: the counts carry the penalty
         ("n_contact_R", 2.0, 16.0),  # 10 per subject, capped at 16
+        ("n_overshoot_R2", 0.0, 0.0),  # weight 0: reported and validated, not fitted
+        ("z_d_total_R2_R1", -3.0, 0.0),
     ],
 )
 def test_each_kind_of_target_enters_the_loss_as_documented(key, value, term):
     achieved = {**_perfect(), key: value}
     assert loss_terms(achieved)[key] == pytest.approx(term)
+
+
+def test_only_r2_s_path_and_overshoot_targets_are_left_out_of_the_fit():
+    """Weight 0 marks the targets SPEC's R2 cannot reach (docs/calibration.md); every
+    other finding of the paper is fitted at weight 1."""
+    unfitted = {t.key for t in TARGETS if t.weight == 0.0}
+    assert unfitted == {"n_overshoot_R2", "z_d_total_R2_H", "z_d_total_R2_R1", "z_d_total_R2_R3"}
+    assert all(t.weight == 1.0 for t in TARGETS if t.key not in unfitted)
 
 
 def test_a_point_of_the_space_round_trips_through_a_population():
@@ -111,6 +122,16 @@ def test_calibrate_writes_its_results_and_resumes(tmp_path):
         calibrate(out, budget=4, seeds=2, config=TINY, progress=False)
     population = load_population(out / "population.json")  # loadable as --population
     assert population.name == "paper"
+
+
+def test_stage_two_fits_the_questionnaires_on_more_seeds_than_stage_one(tmp_path):
+    out = tmp_path / "cal"
+    calibrate(out, budget=1, seeds=1, config=TINY, progress=False)
+    doc = fit_questionnaires(out, seeds=2, budget=2, config=TINY)
+    assert doc["questionnaire"]["seeds"] == [1000, 1001]
+    assert doc["seeds"] == [1000]  # stage 1's
+    saved = json.loads((out / "population.json").read_text())
+    assert saved["questionnaire"] == doc["questionnaire"]["parameters"]
 
 
 def test_bad_budget_and_seeds_are_one_line(tmp_path):

@@ -8,12 +8,13 @@ and draw the same normals from the same generator. The model itself is described
 :mod:`vsrc.pilots.synthetic` and ``docs/pilot.md``; this module only transcribes it.
 
 State layout (indices below): ``f`` float state, ``i`` integer state, ``c`` the
-per-pilot constants, ``ring`` the delay line of observations (one row per tick,
-``RING_*`` columns), ``frac`` the press fraction per target, ``z`` the block of
-standard normals, and the route's legs: ``lseg`` (one row per segment of every leg:
-``ax, ay, ux, uy, length, s0``), ``lmeta`` (per leg: first segment, segment count,
-first profile sample), ``lend`` (per leg: its length [m]), ``lprof`` (per 5 cm
-sample: planned speed [m/s], clearance ahead [m]); ``walls`` (per wall segment
+per-pilot constants, ``ring`` the delay line of observations (one row per tick: the
+seen ``px, py, vx, vy, target``, the internal model's ``mvx, mvy, mpx, mpy`` and the
+feed-forward deflection ``u`` of the command then), ``frac`` the press fraction per
+target, ``z`` the block of standard normals, and the route's legs: ``lseg`` (one row
+per segment of every leg: ``ax, ay, ux, uy, length, s0``), ``lmeta`` (per leg: first
+segment, segment count, first profile sample), ``lend`` (per leg: its length [m]),
+``lprof`` (per 5 cm sample: planned speed [m/s], clearance ahead [m]); ``walls`` (per wall segment
 ``ax, ay, dx, dy, |d|²``), ``centers`` and ``radii``.
 
 The generator is not part of the state: unboxing a ``numpy.random.Generator`` costs
@@ -31,13 +32,15 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["PilotState", "act", "needs_normals"]
+__all__ = ["PilotState", "act", "needs_normals", "slow_at"]
 
 # float state
 (NPX, NPY, NVX, NVY, DRX, DRY, GAIN, HX, HY, FX, FY, MVX, MVY, MPX, MPY, RELEASE_T, CHECK_T,
  NEXT_PRESS_T, STUCK_T, ESCAPE_T, ESCAPE_X, ESCAPE_Y, SLOW, LAPSE_END, SX_OUT,
- SY_OUT) = range(26)  # fmt: skip
-N_F = 26
+ SY_OUT, DIST, ULAST) = range(28)  # fmt: skip
+SLOW_NODES = 11  # nodes of the deflection-specific slow process, at u = 0, 0.1, …, 1
+W0 = 28  # f[W0 + k]: the deflection-specific slow process's weight at node k
+N_F = W0 + SLOW_NODES
 # integer state
 J, SEG, K, ZI, ZLEN, CHECK_J, BUTTON, SATURATED = range(8)
 N_I = 8
@@ -45,8 +48,9 @@ N_I = 8
 (C_M, C_RHO, C_RC, C_POS_NOISE, C_WEBER, C_DELAY, C_HOMING, C_SQRT2B, C_CRUISE, C_STEER,
  C_LOOK, C_PRESS_SPEED, C_PRESS_DURATION, C_INV_S, C_SCALE, C_GAIN_DT, C_LEAK, C_ALPHA,
  C_KAPPA, C_MOTOR, C_TREMOR, C_DRIFT_RHO, C_DRIFT_C, C_DV_MAX, C_STYLE, C_WINDUP, C_SLOW_DT,
- C_SLOW_LEAK, C_LAPSE_Z, C_LAPSE_TIME, C_ZNEED) = range(31)  # fmt: skip
-N_C = 31
+ C_SLOW_LEAK, C_LAPSE_Z, C_LAPSE_TIME, C_ZNEED, C_LAPSE_GUARD, C_JUDGE_ACCEL,
+ C_SLOW_LOCAL) = range(34)  # fmt: skip
+N_C = 34
 
 DT = 0.01  # the simulator's tick [s] (vsrc.sim.dynamics.DT; a test ties the two)
 DS = 0.05  # sampling of the speed profile along a leg [m]
@@ -64,8 +68,13 @@ _STUCK_TIME = 0.5  # how long before the pilot notices and backs away [s]
 _ESCAPE_SPEED = 1.0  # speed asked for while backing away [m/s]
 _ESCAPE_TIME = 0.5  # how long it backs away [s]
 _JUDGE_SPEED2 = 1.0**2  # (expected speed above which the pilot judges the response)² [m²/s²]
+# (expected speed above which the deflection-specific slow process learns)²: five times
+# the perceptual speed noise at rest [m²/s²]
+_MAP_JUDGE_SPEED2 = (5.0 * _SPEED_NOISE_FLOOR) ** 2
 _GAIN_MIN, _GAIN_MAX = 0.2, 10.0  # range of the push-harder gain [1]
 _SLOW_MIN, _SLOW_MAX = -0.5, 1.0  # range of the slow process's share of the gain [1]
+_LOCAL_MAX = _GAIN_MAX - 1.0  # upper bound of a deflection-specific weight [1]
+_NODE_STEP = 1.0 / (SLOW_NODES - 1)  # spacing of the nodes in deflection [stick units]
 _CHECK_AFTER = 0.15  # time after the delay at which the pilot judges a press [s]
 _RETRY_SHRINK = 0.6  # factor on the press radius after a press that did not count [1]
 NOISE_BLOCK = 8 * 1024  # standard normals drawn from the generator at a time
@@ -87,6 +96,32 @@ class PilotState(NamedTuple):
     walls: np.ndarray
     centers: np.ndarray
     radii: np.ndarray
+
+
+@njit(cache=True)
+def slow_at(f, u, local):
+    """The deflection-specific slow process read at feed-forward deflection ``u``
+    [stick units]: the kernel-weighted mean of its node weights ``f[W0:]``, with
+    Gaussian kernels of width ``1/local`` stick units (Nadaraya–Watson). [1]"""
+    num = 0.0
+    den = 0.0
+    for k in range(SLOW_NODES):
+        d = local * (u - k * _NODE_STEP)
+        w = math.exp(-0.5 * d * d)
+        num += f[W0 + k] * w
+        den += w
+    return num / den
+
+
+@njit(cache=True)
+def _learn_at(f, u, local, step, leak):
+    """Teach the node weights ``step`` [1] learned at deflection ``u``, each node by its
+    kernel weight (the local generalisation), then let every node forget by ``leak``."""
+    for k in range(SLOW_NODES):
+        d = local * (u - k * _NODE_STEP)
+        w = f[W0 + k] + step * math.exp(-0.5 * d * d)
+        w -= w * leak
+        f[W0 + k] = _SLOW_MIN if w < _SLOW_MIN else _LOCAL_MAX if w > _LOCAL_MAX else w
 
 
 @njit(cache=True)
@@ -232,6 +267,7 @@ def act(t, px, py, vx, vy, target, state, rng):
             ring[r, 6] = 0.0
             ring[r, 7] = 0.0
             ring[r, 8] = 0.0
+            ring[r, 9] = 0.0
     mvx = f[MVX]
     mvy = f[MVY]
     mpx = f[MPX]
@@ -246,6 +282,7 @@ def act(t, px, py, vx, vy, target, state, rng):
     ring[w, 6] = mvy
     ring[w, 7] = mpx
     ring[w, 8] = mpy
+    ring[w, 9] = f[ULAST]
     rd = (k + 1) % m
     dpx = ring[rd, 0]
     dpy = ring[rd, 1]
@@ -256,6 +293,7 @@ def act(t, px, py, vx, vy, target, state, rng):
     mvy_old = ring[rd, 6]
     mpx_old = ring[rd, 7]
     mpy_old = ring[rd, 8]
+    u_old = ring[rd, 9]
     i_[K] = k + 1
     zi = i_[ZI]
     if zi + c[C_ZNEED] > i_[ZLEN]:
@@ -272,7 +310,7 @@ def act(t, px, py, vx, vy, target, state, rng):
         i_[ZI] = zi + 8
         if t < f[LAPSE_END]:
             return f[SX_OUT], f[SY_OUT], i_[BUTTON] != 0
-        if zl > lapse_z and i_[BUTTON] == 0:
+        if zl > lapse_z and i_[BUTTON] == 0 and f[DIST] >= c[C_LAPSE_GUARD]:
             f[LAPSE_END] = t + c[C_LAPSE_TIME]
             return f[SX_OUT], f[SY_OUT], False
     npx = f[NPX] = rho * f[NPX] + rc * z[zi]
@@ -313,6 +351,7 @@ def act(t, px, py, vx, vy, target, state, rng):
     tx = cx - ex
     ty = cy - ey
     dist = math.sqrt(tx * tx + ty * ty)
+    f[DIST] = dist  # (a lapse does not start this close to the target: lapse_guard)
 
     # 3. Guidance: desired velocity along the leg (pure pursuit), or homing.
     vdx, vdy, homing, seg = _guide(
@@ -349,12 +388,20 @@ def act(t, px, py, vx, vy, target, state, rng):
 
     # 5. Internal model: stick = gain · v_des / expected_scale. The gain grows when the
     # robot is seen slower than the model expected for the feed-forward, shrinks when it
-    # is seen faster, and relaxes to 1 when there is nothing to judge.
+    # is seen faster, and relaxes to 1 when there is nothing to judge. With judge_accel,
+    # the response is judged only while the expected velocity is steady.
     gain = f[GAIN]
     slow = f[SLOW]
     coef = 0.0
     expected2 = mvx_old * mvx_old + mvy_old * mvy_old
-    if expected2 > _JUDGE_SPEED2:
+    steady = True
+    judge_accel = c[C_JUDGE_ACCEL]
+    if judge_accel > 0.0 and m > 1:  # the expectation's acceleration a delay ago
+        nx = (k + 2) % m
+        eax = (ring[nx, 5] - mvx_old) * (1.0 / DT)
+        eay = (ring[nx, 6] - mvy_old) * (1.0 / DT)
+        steady = eax * eax + eay * eay <= judge_accel * judge_accel
+    if steady and expected2 > _JUDGE_SPEED2:
         deficit = 1.0 - (svx * mvx_old + svy * mvy_old) / expected2
         deficit = -2.0 if deficit < -2.0 else 1.0 if deficit > 1.0 else deficit
         if deficit < 0.0 or i_[SATURATED] == 0:
@@ -364,7 +411,26 @@ def act(t, px, py, vx, vy, target, state, rng):
             if held > 0.5:  # toward the gain 1/rho that would give what it wants
                 rho = seen_speed / (scale * held)
                 coef = c[C_WINDUP] * (1.0 - gain * rho)
-    if c[C_SLOW_DT] == 0.0 and slow == 0.0:  # one adaptive process
+    local = c[C_SLOW_LOCAL]
+    if local > 0.0:  # a fast process and a slow mapping over the deflection, summed
+        coef_map = coef  # the mapping also learns from slow steady moves
+        if steady and i_[SATURATED] == 0 and _MAP_JUDGE_SPEED2 < expected2 <= _JUDGE_SPEED2:
+            coef_map = 1.0 - (svx * mvx_old + svy * mvy_old) / expected2
+            coef_map = -2.0 if coef_map < -2.0 else 1.0 if coef_map > 1.0 else coef_map
+        fast = gain - 1.0 - slow_at(f, f[ULAST], local)
+        fast += c[C_GAIN_DT] * coef * gain
+        fast -= fast * c[C_LEAK]
+        # credited to the deflection of the command whose response was judged
+        _learn_at(f, u_old, local, c[C_SLOW_DT] * coef_map * gain, c[C_SLOW_LEAK])
+        u = (-vdx if vdx < 0.0 else vdx) * inv_s
+        u_y = (-vdy if vdy < 0.0 else vdy) * inv_s
+        if u_y > u:
+            u = u_y
+        u = 1.0 if u > 1.0 else u
+        f[ULAST] = u
+        gain = 1.0 + fast + slow_at(f, u, local)
+        gain = _GAIN_MIN if gain < _GAIN_MIN else _GAIN_MAX if gain > _GAIN_MAX else gain
+    elif c[C_SLOW_DT] == 0.0 and slow == 0.0:  # one adaptive process
         if coef != 0.0:
             gain += c[C_GAIN_DT] * coef * gain
         gain += (1.0 - gain) * c[C_LEAK]

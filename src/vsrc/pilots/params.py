@@ -106,6 +106,28 @@ class PilotParams:
         Trial-to-trial variation of the style [1], ``≥ 0``: the sd of a log factor
         drawn once per trial on ``cruise_speed`` and ``brake_decel`` (and inversely
         on ``steer_time``).
+    lapse_guard : float
+        Distance to the current target [m] within which no lapse starts, ``0 ≤
+        lapse_guard ≤ 10`` (0: lapses start anywhere). Attention is withdrawn from a
+        task least when it demands most: the terminal phase of an aimed movement is
+        under visual control, and mind wandering falls with task demand.
+    judge_accel : float
+        Largest acceleration of the expected velocity at which the pilot judges the
+        robot's response [m/s²], ``0 ≤ judge_accel ≤ 100`` (0: it judges at any
+        acceleration). People are poor judges of acceleration and compare speeds
+        over a few hundred milliseconds, so a controlled element's gain is judged in
+        steady motion; errors of the transients (starting, braking) then no longer
+        drive the adaptive gain.
+    slow_locality : float
+        How locally the slow adaptive process generalises over the stick [1/stick
+        unit], ``0 ≤ slow_locality ≤ 100`` (0: one number for every deflection, the
+        two-state model). Above 0 the slow process is a learned mapping: what it
+        learns while commanding the feed-forward deflection ``u`` (``|v_des|∞ /
+        expected_scale``, capped at 1) reaches deflection ``u′`` with weight
+        ``exp(−½ (slow_locality·(u − u′))²)`` (local generalisation of a visuomotor
+        remapping), and it also learns from steady moves slower than 1 m/s. A
+        static stick-to-speed nonlinearity is learned over a block; a scale that
+        follows the walls is learned only as its mean at each deflection.
 
     Raises
     ------
@@ -141,6 +163,9 @@ class PilotParams:
     lapse_rate: float = 0.0
     lapse_duration: float = 0.4
     trial_jitter: float = 0.0
+    lapse_guard: float = 0.0
+    judge_accel: float = 0.0
+    slow_locality: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -190,6 +215,9 @@ FIELD_RANGES: dict[str, tuple[float, bool, float]] = {
     "lapse_rate": (0.0, False, 10.0),
     "lapse_duration": (0.0, False, 5.0),
     "trial_jitter": (0.0, False, 1.0),
+    "lapse_guard": (0.0, False, 10.0),
+    "judge_accel": (0.0, False, 100.0),
+    "slow_locality": (0.0, False, 100.0),
 }
 FIELD_UNITS: dict[str, str] = {
     "delay": "[s]", "lag": "[s]", "motor_noise": "[1]", "tremor": "[stick units]", "drift": "[1]",
@@ -200,7 +228,8 @@ FIELD_UNITS: dict[str, str] = {
     "expected_scale": "[m/s per unit stick]", "expected_accel": "[m/s²]",
     "risk_acceptance": "[m]", "windup": "[1]", "slow_gain": "[1/s]", "slow_memory": "[s]",
     "practice": "[1]", "practice_exponent": "[1]", "lapse_rate": "[1/s]",
-    "lapse_duration": "[s]", "trial_jitter": "[1]",
+    "lapse_duration": "[s]", "trial_jitter": "[1]", "lapse_guard": "[m]",
+    "judge_accel": "[m/s²]", "slow_locality": "[1/stick unit]",
 }  # fmt: skip
 
 

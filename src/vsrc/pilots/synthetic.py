@@ -267,19 +267,23 @@ class SyntheticPilot:
             p.tremor, drift_rho, p.drift * math.sqrt(1.0 - drift_rho * drift_rho),
             p.expected_accel * DT, self._style(), p.windup, p.slow_gain * DT,
             DT / p.slow_memory, lapse_z, p.lapse_duration, 9 if lapse_z == math.inf else 10,
+            p.lapse_guard, p.judge_accel, p.slow_locality,
         ])  # fmt: skip
-        slow = 0.0 if self.state is None else float(self.state.f[_k.SLOW])  # carried over
-        self.trials_flown += 1
         f = np.zeros(_k.N_F)
-        f[_k.SLOW] = slow  # the slow adaptive process, as the last trial left it
-        f[_k.GAIN] = 1.0 + slow  # how much harder than the internal model says it pushes
+        if self.state is not None:  # the slow adaptive process, as the last trial left it
+            f[_k.SLOW] = self.state.f[_k.SLOW]
+            f[_k.W0 :] = self.state.f[_k.W0 :]
+        self.trials_flown += 1
+        # how much harder than the internal model says it pushes, at rest (deflection 0)
+        slow = _k.slow_at(f, 0.0, p.slow_locality) if p.slow_locality > 0.0 else f[_k.SLOW]
+        f[_k.GAIN] = 1.0 + slow
         f[_k.CHECK_T] = -1.0  # time to judge the last press; < 0: none pending
         f[_k.ESCAPE_T] = -1.0  # end of the current escape from a wall [s]; < 0: none
         self.state = _k.PilotState(
             f=f,
             i=np.zeros(_k.N_I, dtype=np.int64),
             c=const,
-            ring=np.zeros((n + 1, 9)),
+            ring=np.zeros((n + 1, 10)),
             frac=np.full(len(radii), p.press_fraction),
             z=np.zeros(_k.NOISE_BLOCK),
             lseg=lseg,

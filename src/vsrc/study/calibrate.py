@@ -102,13 +102,16 @@ SPACE: tuple[Parameter, ...] = (
     Parameter("windup_sd", "sd", "windup", 0.0, 0.4),
     Parameter("correction_gain", "center", "correction_gain", 0.5, 6.0, log=True),
     Parameter("correction_gain_sd", "sd", "correction_gain", 0.1, 0.8),
-    Parameter("slow_gain", "center", "slow_gain", 0.0, 0.5),
+    Parameter("slow_gain", "center", "slow_gain", 0.0, 3.0),
+    Parameter("slow_locality", "center", "slow_locality", 0.0, 30.0),
+    Parameter("judge_accel", "center", "judge_accel", 0.0, 20.0),
     Parameter("practice", "center", "practice", 0.0, 0.4),
     Parameter("lapse_rate", "center", "lapse_rate", 0.0, 0.3),
     Parameter("lapse_rate_sd", "sd", "lapse_rate", 0.0, 1.0),
+    Parameter("lapse_guard", "center", "lapse_guard", 0.0, 3.0),
     Parameter("trial_jitter", "center", "trial_jitter", 0.0, 0.15),
     Parameter("motor_noise", "center", "motor_noise", 0.03, 0.15, log=True),
-    Parameter("delay", "center", "delay", 0.2, 0.35),
+    Parameter("delay", "center", "delay", 0.2, 0.45),
     Parameter("delay_sd", "sd", "delay", 0.05, 0.3),
     Parameter("homing_time", "center", "homing_time", 0.2, 0.5),
     Parameter("brake_decel", "center", "brake_decel", 2.0, 8.0, log=True),
@@ -202,6 +205,7 @@ class Target:
     text : str
         The finding in words.
     weight : float
+        Its factor in the loss (0: reported and validated, not fitted).
     """
 
     key: str
@@ -221,8 +225,8 @@ TARGETS: tuple[Target, ...] = (
     Target("z_t_trial_R2_R3", 0, "significant", text="t_trial R2 > R3 (Tukey)"),
     *(Target(f"z_t_trial_{a}_{b}", 0, "similar", text=f"t_trial {a} ≈ {b}")
       for a, b in (("C", "H"), ("C", "R3"), ("H", "R3"))),
-    *(Target(f"z_d_total_R2_{m}", 0, "significant", text=f"d_total R2 > {m} (Tukey)")
-      for m in ("H", "R1", "R3")),
+    *(Target(f"z_d_total_R2_{m}", 0, "significant", text=f"d_total R2 > {m} (Tukey)",
+             weight=0.0) for m in ("H", "R1", "R3")),
     *(Target(f"z_d_total_{a}_{b}", 0, "similar", text=f"d_total {a} ≈ {b}")
       for a, b in (("C", "H"), ("C", "R1"), ("C", "R3"), ("H", "R1"), ("H", "R3"),
                    ("R1", "R3"))),
@@ -233,12 +237,16 @@ TARGETS: tuple[Target, ...] = (
     Target("n_contact_R", 0, "zero", text="no contact under R1, R2, R3"),
     Target("n_overshoot_C_H", 3, "count", 2, "3 of 15 overshoot under C or H"),
     Target("n_overshoot_R1", 13, "at_least", 2, "nearly all overshoot under R1 (≥ 13)"),
-    Target("n_overshoot_R2", 13, "at_least", 2, "nearly all overshoot under R2 (≥ 13)"),
+    Target("n_overshoot_R2", 13, "at_least", 2, "nearly all overshoot under R2 (≥ 13)",
+           weight=0.0),
     Target("n_overshoot_R3", 7.5, "count", 3, "about half overshoot under R3"),
 )  # fmt: skip
 """The paper's results as the loss sees them (docs/calibration.md lists them with
 their sources). A study where a value cannot be computed (an F of all-zero data)
-scores the target's worst value, 4."""
+scores the target's worst value, 4. Weight 0: reported and validated, not fitted —
+R2's longest path and its "nearly all" overshoot follow from how R2 slows a robot
+along a hallway, which SPEC's R2 hardly does; the pilots could reach them only by
+erring under every method, which would cost the C and H findings."""
 
 
 def _z(pair) -> float:
@@ -533,19 +541,28 @@ def fit_questionnaires(
     jobs: int = 1,
     scheduler: str | None = None,
     budget: int = 300,
+    seeds: int = 12,
     config: Any = None,
 ) -> dict:
     """Stage 2: fit the questionnaire model to the fitted population's experiences at
-    the calibration seeds, and write it into ``calibration.json`` and
-    ``population.json`` (``questionnaire``). Returns the updated calibration document."""
+    ``seeds`` calibration seeds (1000, 1001, …; at least stage 1's), and write it into
+    ``calibration.json`` and ``population.json`` (``questionnaire``). Returns the
+    updated calibration document.
+
+    More seeds than stage 1's: the ranking model is cheap to evaluate once the
+    experiences are flown, and its counts (9 of 15 …) over two studies of 15 subjects
+    fit their noise. On 2026-12-20 the favourite-R3 finding held at 60 % of 20 unseen
+    seeds when fitted on 2 seeds, 75 % on 6 and 90 % on 12 (docs/calibration.md)."""
     out = Path(out)
     doc = json.loads((out / "calibration.json").read_text())
     population = candidate_population(doc["parameters"])
-    frames = simulate_trials(population, doc["seeds"], jobs=jobs, scheduler=scheduler,
+    seed_list = [CALIBRATION_SEED0 + i for i in range(max(seeds, len(doc["seeds"])))]
+    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
                              config=config, with_experiences=True)  # fmt: skip
-    experiences = {seed: e for seed, (_t, e) in zip(doc["seeds"], frames, strict=True)}
+    experiences = {seed: e for seed, (_t, e) in zip(seed_list, frames, strict=True)}
     params, loss = calibrate_questionnaires(experiences, budget=budget)
-    doc["questionnaire"] = {"parameters": params, "loss": loss, "budget": budget}
+    doc["questionnaire"] = {"parameters": params, "loss": loss, "budget": budget,
+                            "seeds": seed_list}  # fmt: skip
     doc["population"]["questionnaire"] = params
     doc["population"]["provenance"]["questionnaire_loss"] = loss
     write_atomic(out / "calibration.json", (json.dumps(doc, indent=1) + "\n").encode())
@@ -617,6 +634,7 @@ def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
     targets = doc["targets"]
     achieved = doc["achieved"]
     scale = {t.key: t.scale for t in TARGETS}
+    weight = {t.key: t.weight for t in TARGETS}
     lo_x, hi_x = -4.0, 8.0
     fig, ax = plt.subplots(figsize=(8.5, 0.28 * len(targets) + 1.5))
     for i, t in enumerate(targets):
@@ -639,14 +657,18 @@ def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
             goal = {"at_least": (0.0, hi_x), "at_most": (lo_x, 0.0), "zero": (-0.05, 0.05)}.get(
                 kind, (-tol, tol)
             )
-        ax.plot(list(goal), [y, y], color="tab:green", lw=6, alpha=0.35, solid_capstyle="butt")
+        fitted = weight.get(t["key"], 1.0) > 0.0  # weight 0: validated, not fitted (grey)
+        ax.plot(list(goal), [y, y], color="tab:green" if fitted else "0.6", lw=6, alpha=0.35,
+                solid_capstyle="butt")  # fmt: skip
         clipped = [min(max(x, lo_x + 0.1), hi_x - 0.1) for x in shown]
         ax.plot(clipped, [y] * len(clipped), "o", color="tab:blue", ms=4)
     ax.set_yticks([len(targets) - i for i in range(len(targets))])
-    ax.set_yticklabels([t["text"] for t in targets], fontsize=7)
+    ax.set_yticklabels([t["text"] + ("" if weight.get(t["key"], 1.0) > 0.0 else " [weight 0]")
+                        for t in targets], fontsize=7)  # fmt: skip
     ax.axvline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel(
-        "achieved against the paper (dots: calibration seeds; green: where the target is met)\n"
+        "achieved against the paper (dots: calibration seeds; green: where the target is met;"
+        " grey: weight 0, reported, not fitted)\n"
         "F: log10(F / F_paper), band ×3; Tukey pairs: signed z; counts: (n − n_paper) / 3; "
         "t-test: log10(p / 0.05)",
         fontsize=7,
