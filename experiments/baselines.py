@@ -619,4 +619,7 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (ValueError, OSError) as exc:  # a study directory that holds another study, …
+        raise SystemExit(f"baselines: {exc}") from None

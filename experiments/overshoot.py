@@ -16,7 +16,7 @@ plausible human, not a fit):
 
 * ``paper`` — the default population;
 * ``careful`` — the documented careful subject (``docs/pilot.md`` §1–5);
-* ``slow`` — ``delay=0.35``: a slow visuomotor reaction (top of the 0.2–0.35 s range);
+* ``slow`` — ``delay=0.45``: a slow visuomotor reaction (top of the 0.2–0.45 s range);
 * ``adapting`` — ``correction_gain=6``: re-learns the stick gain in about 0.2 s;
 * ``late-braking`` — ``brake_decel=8,homing_time=0.2``: brakes late and hard;
 * ``sloppy`` — ``motor_noise=0.15,lag=0.2``: a noisy, sluggish hand.
@@ -52,7 +52,7 @@ from vsrc.study.storage import read_trials
 POPULATIONS: dict[str, str | None] = {
     "paper": None,
     "careful": "careful",
-    "slow": "paper:delay=0.35",
+    "slow": "paper:delay=0.45",
     "adapting": "paper:correction_gain=6",
     "late-braking": "paper:brake_decel=8,homing_time=0.2",
     "sloppy": "paper:motor_noise=0.15,lag=0.2",
@@ -223,4 +223,7 @@ def main(argv=None) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (ValueError, OSError) as exc:  # a study directory that holds another study, …
+        raise SystemExit(f"overshoot: {exc}") from None

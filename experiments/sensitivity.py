@@ -364,4 +364,7 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (ValueError, OSError) as exc:  # a study directory that holds another study, …
+        raise SystemExit(f"sensitivity: {exc}") from None
