@@ -1,8 +1,10 @@
 """Each error-making trait of the synthetic pilot, shown by the behaviour it causes.
 
 The traits of docs/pilot.md §6 (risk acceptance, windup at the stop, the slow adaptive
-process, practice, lapses, trial-to-trial variation) are all neutral at 0, where the
-model is the careful one of before; each test turns one on and shows its effect.
+process, practice, lapses, trial-to-trial variation, the lapse guard near a target, the
+response judged in steady motion, the slow process as a mapping over the stick) are all
+neutral at 0, where the model is the careful one of before; each test turns one on and
+shows its effect.
 """
 
 from __future__ import annotations

@@ -202,3 +202,17 @@ def test_a_population_file_in_any_key_order_draws_the_same_subjects(tmp_path):
     assert draw_population(6, rng(1), population=again) == draw_population(
         6, rng(1), population=paper
     )
+
+
+def test_every_error_making_trait_varies_between_the_paper_s_subjects():
+    """Each trait of docs/pilot.md §6 has a spread in the default population."""
+    from vsrc.pilots.population import load_population
+
+    paper = load_population("paper")
+    traits = ("risk_acceptance", "windup", "slow_gain", "practice", "lapse_rate",
+              "trial_jitter", "lapse_guard", "judge_accel", "slow_locality")  # fmt: skip
+    missing = [t for t in traits if t not in paper.spreads or paper.spreads[t].sd <= 0.0]
+    assert missing == []
+    subjects = draw_population(15, np.random.default_rng(0), population=paper)
+    for t in traits:
+        assert len({getattr(s, t) for s in subjects}) > 1, t

@@ -103,13 +103,19 @@ SPACE: tuple[Parameter, ...] = (
     Parameter("correction_gain", "center", "correction_gain", 0.5, 6.0, log=True),
     Parameter("correction_gain_sd", "sd", "correction_gain", 0.1, 0.8),
     Parameter("slow_gain", "center", "slow_gain", 0.0, 3.0),
+    Parameter("slow_gain_sd", "sd", "slow_gain", 0.05, 0.8),
     Parameter("slow_locality", "center", "slow_locality", 0.0, 30.0),
+    Parameter("slow_locality_sd", "sd", "slow_locality", 0.05, 0.8),
     Parameter("judge_accel", "center", "judge_accel", 0.0, 20.0),
+    Parameter("judge_accel_sd", "sd", "judge_accel", 0.05, 0.8),
     Parameter("practice", "center", "practice", 0.0, 0.4),
+    Parameter("practice_sd", "sd", "practice", 0.05, 0.8),
     Parameter("lapse_rate", "center", "lapse_rate", 0.0, 0.3),
     Parameter("lapse_rate_sd", "sd", "lapse_rate", 0.0, 1.0),
     Parameter("lapse_guard", "center", "lapse_guard", 0.0, 3.0),
+    Parameter("lapse_guard_sd", "sd", "lapse_guard", 0.05, 1.0),
     Parameter("trial_jitter", "center", "trial_jitter", 0.0, 0.15),
+    Parameter("trial_jitter_sd", "sd", "trial_jitter", 0.05, 0.8),
     Parameter("motor_noise", "center", "motor_noise", 0.03, 0.15, log=True),
     Parameter("delay", "center", "delay", 0.2, 0.45),
     Parameter("delay_sd", "sd", "delay", 0.05, 0.3),
@@ -122,7 +128,8 @@ SPACE: tuple[Parameter, ...] = (
 """What the calibration may move, with its bounds (every other field stays at the
 ``careful`` population's value)."""
 
-_LINEAR_SPREADS = {"risk_acceptance", "windup"}  # fields whose spread is on the linear scale
+# fields whose spread is on the linear scale
+_LINEAR_SPREADS = {"risk_acceptance", "windup", "lapse_guard"}
 _STYLE = ("cruise_speed", "steer_time", "brake_decel", "homing_time")
 
 
