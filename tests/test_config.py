@@ -89,3 +89,15 @@ def test_every_command_that_flies_a_law_takes_the_law_options(command):
     for flag in ("--config", "--S-c", "--P-c", "--robot-radius", "--a-max", "--d-c", "--s-d",
                  "--latency", "--margin"):  # fmt: skip
         assert flag in out.output, (command, flag)
+
+
+@pytest.mark.parametrize(
+    ("text", "named"),
+    [('[params]\n"a\\nb" = 1\n', "[params].'a\\nb': unknown key"),
+     ('"x\\ny" = 1\n', "'x\\ny': unknown table")],
+)  # fmt: skip
+def test_a_key_with_a_newline_is_named_on_one_line(tmp_path, text, named):
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError) as e:
+        load_config(path)
+    assert "\n" not in str(e.value) and named in str(e.value)

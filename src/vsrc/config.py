@@ -108,6 +108,12 @@ def _number(value: Any, where: str) -> float:
     return x
 
 
+def _key(key: str) -> str:
+    """A TOML key as it may appear in a one-line message (quoted keys may hold any
+    character, a newline included)."""
+    return key if key.isprintable() and key.strip() == key and 0 < len(key) <= 60 else repr(key)
+
+
 def _table(data: dict, name: str, allowed: list[str], src: str) -> dict[str, float]:
     table = data.get(name, {})
     if not isinstance(table, dict):
@@ -115,7 +121,7 @@ def _table(data: dict, name: str, allowed: list[str], src: str) -> dict[str, flo
     unknown = [k for k in table if k not in allowed]
     if unknown:
         raise ConfigError(
-            f"{src}: [{name}].{unknown[0]}: unknown key; allowed: {', '.join(allowed)}"
+            f"{src}: [{name}].{_key(unknown[0])}: unknown key; allowed: {', '.join(allowed)}"
         )
     return {k: _number(v, f"{src}: [{name}].{k}") for k, v in table.items()}
 
@@ -149,7 +155,9 @@ def load_config(path: str | os.PathLike) -> Config:
         )
     unknown = [k for k in data if k not in _TABLES]
     if unknown:
-        raise ConfigError(f"{src}: {unknown[0]}: unknown table; allowed: {', '.join(_TABLES)}")
+        raise ConfigError(
+            f"{src}: {_key(unknown[0])}: unknown table; allowed: {', '.join(_TABLES)}"
+        )
     law = _table(data, "params", [f.name for f in fields(Params)], src)
     population = _table(data, "population", [f.name for f in fields(PilotParams)], src)
     config = Config(law, population, path)

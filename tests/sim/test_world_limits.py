@@ -319,3 +319,13 @@ def test_finite_numbers_are_still_floats_exactly():
     world = World.from_toml(VALID.replace("start = [1, 1]", "start = [0.1, 9999.999999999998]"))
     assert world.start.tolist() == [0.1, 9999.999999999998]
     assert math.isfinite(world.start[1])
+
+
+@pytest.mark.parametrize("where", ["top", "target"])
+def test_an_unknown_key_with_a_newline_is_named_on_one_line(where):
+    """(Found by the property test above: a target table {"\\n": None}.)"""
+    data = valid_dict()
+    (data if where == "top" else data["targets"][0])["\n"] = None
+    with pytest.raises(WorldError) as e:
+        World.from_dict(data, source="g.toml")
+    assert "\n" not in str(e.value) and "'\\n': unknown key" in str(e.value)

@@ -182,6 +182,14 @@ def _show(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _key(key: Any) -> str:
+    """A table key as a field name: itself when it is a plain one-line name, else its
+    :func:`_show` (a key may be any string, a newline included)."""
+    if isinstance(key, str) and key and key.isprintable() and key.strip() == key:
+        return key if len(key) <= 60 else _show(key)
+    return _show(key)
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
@@ -452,7 +460,7 @@ class World:
         unknown = [k for k in data if k not in _TOP_KEYS]
         if unknown:
             raise WorldError(
-                src, unknown[0], f"unknown key; allowed keys are {', '.join(_TOP_KEYS)}"
+                src, _key(unknown[0]), f"unknown key; allowed keys are {', '.join(_TOP_KEYS)}"
             )
         for key in _REQUIRED_TOP_KEYS:
             if key not in data:
@@ -483,7 +491,7 @@ class World:
             if unknown:
                 raise WorldError(
                     src,
-                    f"{field}.{unknown[0]}",
+                    f"{field}.{_key(unknown[0])}",
                     f"unknown key; allowed keys are {', '.join(_TARGET_KEYS)}",
                 )
             if "center" not in t:
