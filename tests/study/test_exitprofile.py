@@ -79,7 +79,7 @@ def _hand_log() -> pd.DataFrame:
         "vx": [1.0] * 2 + [3.0] * 5,
         "vy": [0.0] * 2 + [4.0] * 5,  # speed 5 m/s on the last leg
         "stick_x": [1.0] * 6 + [0.0],  # last row: stick centred, σ undefined
-        "stick_y": [0.0] * n,
+        "stick_y": [0.0] * 4 + [1.5, 0.0, 0.0],  # row 5: y beyond the stop, clipped to 1
         "cmd_x": [5.0, 5.0, 1.0, 2.5, 5.0, 5.0, 0.0],  # |V_H| = 5 m/s at full stick
         "cmd_y": [0.0] * n,
         "target": [2, 2, 3, 3, 3, 3, 3],
@@ -88,13 +88,15 @@ def _hand_log() -> pd.DataFrame:
 
 
 def test_exit_profile_of_a_hand_made_log_in_hallway_1():
-    """s = x − 17 on y = 7; σ = |cmd| / 5; speed |(3, 4)| = 5; only target 3's rows."""
+    """s = x − 17 on y = 7; σ = |cmd| / |V_H| (5, or 5·√2 on the clipped diagonal);
+    speed |(3, 4)| = 5; stick |P| with each axis clipped; only target 3's rows."""
     profile = exit_profile(_hand_log(), load_world("hallway-1"))
-    assert list(profile.columns) == ["s", "sigma", "speed"]
+    assert list(profile.columns) == ["s", "sigma", "speed", "stick"]
     assert profile["s"].tolist() == pytest.approx([-1.0, -0.5, 0.0, 0.5, 1.0])
-    assert profile["sigma"].iloc[:4].tolist() == pytest.approx([0.2, 0.5, 1.0, 1.0])
+    assert profile["sigma"].iloc[:4].tolist() == pytest.approx([0.2, 0.5, 1.0 / np.sqrt(2), 1.0])
     assert np.isnan(profile["sigma"].iloc[4])
     assert profile["speed"].tolist() == pytest.approx([5.0] * 5)
+    assert profile["stick"].tolist() == pytest.approx([1.0, 1.0, np.sqrt(2), 1.0, 0.0])
 
 
 def test_exit_profile_uses_the_study_params():
@@ -152,6 +154,19 @@ def test_binned_profile_medians_quartiles_and_counts_by_hand():
     d = p.to_dict()
     assert d["sigma_median"][2] is None and d["n"] == [4, 1, 0]
     assert {"s", "sigma_median", "sigma_q1", "sigma_q3", "speed_median", "n"} <= set(d)
+    assert np.isnan(p.stick_median).all() and d["stick_median"] == [None] * 3  # no stick column
+
+
+def test_binned_profile_pools_the_stick_like_the_speed():
+    """A frame with ``stick`` and one without: the bins hold only the ticks that have it."""
+    a = pd.DataFrame({"s": [0.1, 0.2, 0.3, 1.5], "sigma": 1.0, "speed": 1.0,
+                      "stick": [0.2, 0.6, 1.0, 1.4]})  # fmt: skip
+    b = pd.DataFrame({"s": [0.5], "sigma": 1.0, "speed": 1.0})
+    p = binned_profile([a, b], bins=[0.0, 1.0, 2.0])
+    assert p.stick_median.tolist() == pytest.approx([0.6, 1.4])
+    assert p.stick_q1[0] == pytest.approx(0.4) and p.stick_q3[0] == pytest.approx(0.8)
+    assert p.n.tolist() == [4, 1]  # b's tick counts in n, not in the stick's quartiles
+    assert p.to_dict()["stick_q3"] == pytest.approx([0.8, 1.4])
 
 
 def test_binned_profile_defaults_and_empty_input():

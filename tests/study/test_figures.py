@@ -251,6 +251,26 @@ def test_exit_profile_figure_has_two_labelled_panels_and_marks_the_exit_and_targ
     assert "last target" in legend and any(text.startswith("median above") for text in legend)
 
 
+def test_exit_profile_figure_adds_the_stick_panel_when_the_profiles_have_it():
+    """With a stick column: a third panel, |P| from 0 to 1.5 with the stop at 1 dotted, one
+    median line per method, the x label moved to it; without one (above): two panels."""
+    from vsrc.study.exitprofile import binned_profile
+
+    s = np.linspace(-2.9, 1.4, 200)
+    frame = pd.DataFrame({"s": s, "sigma": 1.0, "speed": 1.0, "stick": np.where(s < 0, 1.0, 0.3)})
+    fig = fg.exit_profile_figure({"R1": binned_profile([frame])}, ["R1"], target_spans=[(0.8, 1.2)])
+    top, middle, bottom = fig.axes
+    assert bottom.get_ylabel() == "stick |P| [1]" and bottom.get_ylim() == (0.0, 1.5)
+    assert bottom.get_xlabel() == "distance past the hallway exit [m]" and not middle.get_xlabel()
+    medians = [ln for ln in bottom.lines if ln.get_label() == "R1 (1 trial)"]
+    assert len(medians) == 1
+    assert np.nanmax(medians[0].get_ydata()) == pytest.approx(1.0)
+    assert np.nanmin(medians[0].get_ydata()) == pytest.approx(0.3)
+    assert any(ln.get_ydata()[0] == 1.0 and ln.get_linestyle() == ":" for ln in bottom.lines)
+    assert len([ln for ln in bottom.lines if ln.get_gid() == "exit"]) == 1
+    assert top.get_title(loc="left").startswith("Scale, speed and stick")
+
+
 def test_exit_profile_figure_keeps_sigma_to_1_05_when_no_median_exceeds_it():
     profiles = _profiles()
     del profiles["C"]

@@ -9,7 +9,9 @@ measures that jump from the trial logs, for any method:
   (H's ``S_c·S_h·P`` for every law but C, ``S_c·P`` for C). C and H give σ = 1, R1
   its ``1 − C_r``, a rate-limited law the limited scale.
 - :func:`exit_profile` — the last leg of one trial, tick by tick: distance past the
-  exit ``s`` [m], ``sigma`` [1] and ``speed`` [m/s].
+  exit ``s`` [m], ``sigma`` [1], ``speed`` [m/s] and the operator's ``stick``
+  deflection ``|P|`` [1] (a risk law's low σ met by a stick held at its stop is what
+  surges the robot when σ recovers).
 - :func:`binned_profile` — many trials pooled and binned by ``s``: medians and
   quartiles per bin (an :class:`ExitProfile`); :func:`exit_profiles` does it for
   each method of a study.
@@ -190,6 +192,9 @@ def exit_profile(
             :func:`risk_scale` of the tick's stick and command.
         ``speed`` [m/s]
             ``|(vx, vy)|``, the robot's actual speed.
+        ``stick`` [1]
+            ``|P|``, the stick's deflection with each axis clipped to [-1, 1] as the
+            laws do (up to √2 on a diagonal).
 
     Raises
     ------
@@ -211,11 +216,13 @@ def exit_profile(
     s = (col("x") - m[0]) * e[0] + (col("y") - m[1]) * e[1]
     stick = np.column_stack([col("stick_x"), col("stick_y")])
     cmd = np.column_stack([col("cmd_x"), col("cmd_y")])
+    clipped = np.clip(stick, -1.0, 1.0)
     return pd.DataFrame(
         {
             "s": s,
             "sigma": risk_scale(stick, cmd, params, method),
             "speed": np.hypot(col("vx"), col("vy")),
+            "stick": np.hypot(clipped[:, 0], clipped[:, 1]),
         }
     )
 
@@ -236,6 +243,9 @@ class ExitProfile:
         Median and quartiles of σ [1] over the bin's ticks, NaN ticks left out.
     speed_median, speed_q1, speed_q3 : ndarray, shape (B,)
         Median and quartiles of the speed [m/s] over the bin's ticks.
+    stick_median, stick_q1, stick_q3 : ndarray, shape (B,)
+        Median and quartiles of the stick deflection ``|P|`` [1] over the bin's
+        ticks (NaN where the frames have no ``stick`` column).
     n : ndarray of int, shape (B,)
         Ticks in the bin.
     n_sigma : ndarray of int, shape (B,)
@@ -254,6 +264,9 @@ class ExitProfile:
     speed_median: np.ndarray
     speed_q1: np.ndarray
     speed_q3: np.ndarray
+    stick_median: np.ndarray
+    stick_q1: np.ndarray
+    stick_q3: np.ndarray
     n: np.ndarray
     n_sigma: np.ndarray
     n_trials: np.ndarray
@@ -268,7 +281,7 @@ class ExitProfile:
 
         out: dict[str, list] = {"s": floats(self.s)}
         for name in ("sigma_median", "sigma_q1", "sigma_q3", "speed_median", "speed_q1",
-                     "speed_q3"):  # fmt: skip
+                     "speed_q3", "stick_median", "stick_q1", "stick_q3"):  # fmt: skip
             out[name] = floats(getattr(self, name))
         for name in ("n", "n_sigma", "n_trials"):
             out[name] = [int(v) for v in getattr(self, name)]
@@ -289,7 +302,8 @@ def binned_profile(profiles: Sequence[pd.DataFrame], bins=DEFAULT_BINS) -> ExitP
     Parameters
     ----------
     profiles : sequence of pandas.DataFrame
-        One frame per trial, columns ``s``, ``sigma``, ``speed``; may be empty.
+        One frame per trial, columns ``s``, ``sigma``, ``speed`` and, optionally,
+        ``stick`` (NaN when absent); may be empty.
     bins : array_like, shape (B + 1,)
         Increasing bin edges in ``s`` [m]; default :data:`DEFAULT_BINS`. Ticks
         outside ``[bins[0], bins[-1])`` are left out.
@@ -327,18 +341,21 @@ def binned_profile(profiles: Sequence[pd.DataFrame], bins=DEFAULT_BINS) -> ExitP
         s = np.concatenate([f["s"].to_numpy(dtype=float) for f in frames])
         sigma = np.concatenate([f["sigma"].to_numpy(dtype=float) for f in frames])
         speed = np.concatenate([f["speed"].to_numpy(dtype=float) for f in frames])
+        stick = np.concatenate([f["stick"].to_numpy(dtype=float) if "stick" in f.columns
+                                else np.full(len(f), np.nan) for f in frames])  # fmt: skip
         trial = np.repeat(np.arange(len(frames)), [len(f) for f in frames])
     else:
-        s = sigma = speed = np.zeros(0)
+        s = sigma = speed = stick = np.zeros(0)
         trial = np.zeros(0, dtype=int)
     idx = np.searchsorted(edges, s, side="right") - 1
     inside = (idx >= 0) & (idx < n_bins) & np.isfinite(s)
-    stats = np.full((6, n_bins), np.nan)
+    stats = np.full((9, n_bins), np.nan)
     counts = np.zeros((3, n_bins), dtype=int)
     for b in range(n_bins):
         sel = inside & (idx == b)
         stats[:3, b] = _quartiles(sigma[sel])
-        stats[3:, b] = _quartiles(speed[sel])
+        stats[3:6, b] = _quartiles(speed[sel])
+        stats[6:, b] = _quartiles(stick[sel])
         counts[:, b] = sel.sum(), np.isfinite(sigma[sel]).sum(), np.unique(trial[sel]).size
     centres = (edges[:-1] + edges[1:]) / 2.0
     return ExitProfile(edges, centres, *stats, *counts, int(np.unique(trial[inside]).size))

@@ -598,15 +598,17 @@ def exit_profile_figure(
 ) -> Figure:
     """The risk scale and the speed against distance past the hallway exit, per method.
 
-    Two panels sharing the x axis ``s`` (distance past the exit along ``ê``, the
+    Three panels sharing the x axis ``s`` (distance past the exit along ``ê``, the
     direction from the exit's midpoint to the last target [m]): on top the risk
     scale ``σ = |V| / |V_0|`` [1] (the commanded speed as a share of the same law's
-    without risk, :func:`vsrc.study.exitprofile.risk_scale`), below the robot's
-    speed [m/s]. For each method: the median over the pooled ticks of every trial's
-    last leg (line; dashed for the rate-limited ``-RL`` methods) and the
-    inter-quartile range (band). A dashed vertical line marks the exit (``s = 0``), a
-    red span each world's last target (centre ± radius), a dotted line σ = 1 (no risk
-    scaling: C and H). A jump of σ at 0 is what a rate limiter removes; a flat σ ≈ 1
+    without risk, :func:`vsrc.study.exitprofile.risk_scale`), then the robot's
+    speed [m/s], then the operator's stick deflection ``|P|`` [1] (the last panel
+    only when the profiles have it). For each method: the median over the pooled
+    ticks of every trial's last leg (line; dashed for the rate-limited ``-RL``
+    methods) and the inter-quartile range (band). A dashed vertical line marks the
+    exit (``s = 0``), a red span each world's last target (centre ± radius), a dotted
+    line σ = 1 (no risk scaling: C and H) and, on the stick panel, the stick's stop
+    along one axis. A jump of σ at 0 is what a rate limiter removes; a flat σ ≈ 1
     means there is no jump to limit. A median above the σ axis is marked by a
     triangle on its top edge.
 
@@ -637,9 +639,13 @@ def exit_profile_figure(
 
     from vsrc.sim.graphics import TARGET_COLOR
 
-    fig = Figure(figsize=(width, 0.68 * width), layout="constrained")
-    ax_sigma, ax_speed = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1.15, 1]})
     drawn = [m for m in methods if m in profiles_by_method]
+    with_stick = any(np.isfinite(profiles_by_method[m].stick_median).any() for m in drawn)
+    fig = Figure(figsize=(width, (0.95 if with_stick else 0.68) * width), layout="constrained")
+    ratios = [1.15, 1, 0.8] if with_stick else [1.15, 1]
+    axes = fig.subplots(len(ratios), 1, sharex=True, gridspec_kw={"height_ratios": ratios})
+    ax_sigma, ax_speed = axes[0], axes[1]
+    ax_stick = axes[2] if with_stick else None
     if sigma_top is None:
         sigma_top = _sigma_top([profiles_by_method[m] for m in drawn])
     off_scale = False
@@ -655,8 +661,10 @@ def exit_profile_figure(
         _profile_band(ax_speed, p.s, p.speed_median, p.speed_q1, p.speed_q3, color, label, ls)
         if np.isfinite(p.speed_q3).any():
             speed_top = max(speed_top, float(np.nanmax(p.speed_q3)))
+        if ax_stick is not None:
+            _profile_band(ax_stick, p.s, p.stick_median, p.stick_q1, p.stick_q3, color, label, ls)
     spans = sorted({(round(lo, 3), round(hi, 3)) for lo, hi in target_spans})
-    for ax in (ax_sigma, ax_speed):
+    for ax in axes:
         for lo, hi in spans:
             ax.axvspan(lo, hi, color=TARGET_COLOR, alpha=0.12, lw=0, zorder=1, gid="target")
         ax.axvline(0.0, color="0.25", ls="--", lw=1.0, zorder=1.5, gid="exit")
@@ -670,11 +678,16 @@ def exit_profile_figure(
         ax_speed.set_xlim(float(edges[0]), float(edges[-1]))
     ax_sigma.set_ylim(0.0, sigma_top)
     ax_sigma.set_ylabel("risk scale σ = |V| / |V_0| [1]")
-    ax_sigma.set_title("Scale and speed on the last leg (median; band: quartiles)",
+    ax_sigma.set_title(("Scale, speed and stick" if with_stick else "Scale and speed")
+                       + " on the last leg (median; band: quartiles)",
                        loc="left", fontsize=10)  # fmt: skip
     ax_speed.set_ylim(0.0, speed_top * 1.08 if speed_top > 0 else 1.0)
     ax_speed.set_ylabel("speed [m/s]")
-    ax_speed.set_xlabel("distance past the hallway exit [m]")
+    if ax_stick is not None:
+        ax_stick.set_ylim(0.0, 1.5)
+        ax_stick.axhline(1.0, color="0.45", ls=":", lw=0.9, zorder=1.5)
+        ax_stick.set_ylabel("stick |P| [1]")
+    axes[-1].set_xlabel("distance past the hallway exit [m]")
     handles, labels = ax_sigma.get_legend_handles_labels()
     if spans:
         handles.append(Patch(color=TARGET_COLOR, alpha=0.25, label="last target"))

@@ -13,7 +13,7 @@ orchestrates. It reads the study directory (:mod:`vsrc.study.reading`), computes
     metrics.png         the paper's Fig. 5
     trajectories.png    every trial's path, per world and method (when logs exist)
     exit.png            paths at the hallway exit under each X and X-RL (when both exist)
-    exit_profile.png    risk scale and speed against distance past the exit, per method
+    exit_profile.png    risk scale, speed and stick against distance past the exit, per method
                         (when logs with stick and command columns exist)
     tlx.png             NASA-TLX (when tlx.csv exists)
     rankings.png        the rankings (when rankings.csv exists)
@@ -106,8 +106,9 @@ def analyze(
         :func:`~vsrc.study.paper.paper_headline`), ``exit_profile`` (per method with profiled logs,
         :meth:`~vsrc.study.exitprofile.ExitProfile.to_dict`: bin centres ``s`` [m],
         ``sigma_median``, ``sigma_q1``, ``sigma_q3`` [1], ``speed_median``,
-        ``speed_q1``, ``speed_q3`` [m/s], ``n``, ``n_sigma``, ``n_trials``; NaN as
-        null), ``overshoot_share``, ``figures`` (the PNG files written), the notes,
+        ``speed_q1``, ``speed_q3`` [m/s], ``stick_median``, ``stick_q1``,
+        ``stick_q3`` [1], ``n``, ``n_sigma``, ``n_trials``; NaN as null),
+        ``overshoot_share``, ``figures`` (the PNG files written), the notes,
         the comparison metrics ``min_clearance``, ``intent_fidelity``,
         ``time_blocked``, ``jerk_rms`` under ``metrics`` and their per-world means
         under ``comparison_by_world`` (when trial logs exist,
