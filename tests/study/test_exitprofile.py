@@ -188,3 +188,26 @@ def test_doctests_of_the_exitprofile_module_run():
     import doctest
 
     assert doctest.testmod(exitprofile, raise_on_error=False).failed == 0
+
+
+def test_what_the_laws_do_along_hallway_1s_exit():
+    """docs/method.md §5.6: on the centreline at 4 m/s, stick full forward, R1 stays low
+    and rises past the exit, R2 leaves the whole push in the last metre of the hallway and
+    drops to R1's level past the exit, R3 leaves (nearly) all of it throughout."""
+    import vsrc
+    from vsrc.sim.sensors import sample_walls
+
+    world = load_world("hallway-1")
+    walls = sample_walls(world)
+
+    def share(method, s):
+        v = vsrc.command(method, stick=(1.0, 0.0), position=(17.0 + s, 7.0), velocity=(4.0, 0.0),
+                         obstacles=walls)  # fmt: skip
+        return float(v[0]) / 5.0
+
+    table = {m: [share(m, s) for s in (-4.0, -2.0, -0.5, 0.25, 1.0)] for m in ("R1", "R2", "R3")}
+    r1, r2, r3 = table["R1"], table["R2"], table["R3"]
+    assert r1 == pytest.approx([0.070, 0.070, 0.070, 0.083, 0.213], abs=0.002)
+    assert r2 == pytest.approx([0.302, 0.767, 1.0, 0.081, 0.247], abs=0.002)
+    assert r3[:4] == pytest.approx([1.0] * 4) and 0.9 < r3[4] <= 1.0
+    assert r2[3] < 0.1 * r2[2]  # the drop at the exit: R2 brakes a robot leaving the hallway
