@@ -251,9 +251,10 @@ TARGETS: tuple[Target, ...] = (
 """The paper's results as the loss sees them (docs/calibration.md lists them with
 their sources). A study where a value cannot be computed (an F of all-zero data)
 scores the target's worst value, 4. Weight 0: reported and validated, not fitted —
-R2's longest path and its "nearly all" overshoot follow from how R2 slows a robot
-along a hallway, which SPEC's R2 hardly does; the pilots could reach them only by
-erring under every method, which would cost the C and H findings."""
+R2's longest path and its "nearly all" overshoot would need R2 to slow a robot along a
+hallway and jump at the exit; SPEC's R2 hardly slows it there and drops at the exit
+(docs/method.md §5.6), so the pilots could reach them only by erring under every
+method, which would cost the C and H findings."""
 
 
 def _z(pair) -> float:
