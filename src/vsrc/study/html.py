@@ -187,18 +187,20 @@ class _Figures:
         return _figure(self.pngs[name], alt, f"<b>Fig. {self.count}.</b> {caption}")
 
 
-_EXIT_PROFILE_ALT = "risk scale and speed past the hallway exit, per method"
+_EXIT_PROFILE_ALT = "risk scale, speed and stick past the hallway exit, per method"
 _EXIT_PROFILE_CAPTION = (
     "The risk scale σ = |V| / |V_0| (top: the commanded speed as a share of what the same "
     "law would command with no risk for the same stick, V_0 = S_c·S_h·P, or S_c·P for C; "
-    "C and H are 1, a risk law its scale) and "
-    "the robot's speed (bottom) against the distance past the hallway exit, along the "
+    "C and H are 1, a risk law its scale), "
+    "the robot's speed (middle) and the stick's deflection |P| (bottom, each axis at most 1) "
+    "against the distance past the hallway exit, along the "
     "direction from the exit's midpoint to the last target, on every trial's last leg, "
     "pooled over worlds and subjects: median over the 100 Hz ticks in 0.25 m bins (line; "
     "dashed: rate-limited methods) and quartiles (band); ticks with |V_0| &lt; 0.05 m/s "
     "(stick near centre) are left out of σ. Dashed line: the exit; red: the last target; "
     "triangles, if any: medians above the σ axis. <b>Reading it:</b> a jump of σ at 0 is what the "
-    "limiter removes; a flat σ ≈ 1 means there is no jump to limit."
+    "limiter removes; a flat σ ≈ 1 means there is no jump to limit; a stick held at its stop "
+    "while σ rises is what surges the robot."
 )
 
 
