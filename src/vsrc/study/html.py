@@ -294,7 +294,8 @@ def _exit_profile_section(doc: dict, fig: _Figures) -> list[str]:
         "<h2>Scale at the hallway exit</h2>",
         "<p>The paper saw subjects overshoot the last target just past the hallway exit, "
         "where the risk scale jumps up as the hallway opens. This shows whether the scale "
-        "does jump there under each method.</p>",
+        "does jump there under each method, and whether the subjects were still pushing "
+        "when it did.</p>",
         fig("exit_profile", _EXIT_PROFILE_ALT, _EXIT_PROFILE_CAPTION),
         _exit_profile_table(doc.get("exit_profile") or {}, doc["methods"]),
     ]
