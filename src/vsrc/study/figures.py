@@ -596,10 +596,11 @@ def exit_profile_figure(
     sigma_top: float | None = None,
     width: float = 8.5,
 ) -> Figure:
-    """The risk scale and the speed against distance past the hallway exit, per method.
+    """The risk scale, the speed and the stick against distance past the hallway exit.
 
-    Three panels sharing the x axis ``s`` (distance past the exit along ``ê``, the
-    direction from the exit's midpoint to the last target [m]): on top the risk
+    Per method, in three panels sharing the x axis ``s`` (distance past the exit
+    along ``ê``, the direction from the exit's midpoint to the last target [m]): on
+    top the risk
     scale ``σ = |V| / |V_0|`` [1] (the commanded speed as a share of the same law's
     without risk, :func:`vsrc.study.exitprofile.risk_scale`), then the robot's
     speed [m/s], then the operator's stick deflection ``|P|`` [1] (the last panel
