@@ -3,7 +3,7 @@
 Run with ``python benchmarks/bench_baselines.py``. Two workloads, 1,080 points each:
 a 360-beam-like scan of random points around the robot (as ``bench_core``), and the
 hallway walls sampled at 1 cm near the robot. Every filter sees the same states;
-each figure is the best of several timing blocks of ``vsrc.core.baselines.step``
+each figure is the best of several timing blocks of ``vsrc.baselines.step``
 (for the baselines) and ``vsrc.command`` (for R3). Nothing is asserted.
 
 A second table times each filter as a method of ``RateController`` (``step``, which
@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from vsrc import RateController, command
-from vsrc.core.baselines import BASELINES, step
+from vsrc.baselines import BASELINES, step
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import load_world
 
@@ -87,9 +87,9 @@ def trial_rows(repeats: int = 5) -> list[str]:
     """Whole trials per method and world, µs per logged tick (see the docstring)."""
     import time
 
+    from vsrc.engine.trial import run_trial
     from vsrc.pilots.synthetic import SyntheticPilot
     from vsrc.sim.lidar import LidarParams
-    from vsrc.sim.trial import run_trial
     from vsrc.sim.world import world_names
 
     base = Path(__file__).resolve().parents[1] / "src/vsrc/sim/worlds/baselines"

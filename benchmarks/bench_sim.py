@@ -27,13 +27,13 @@ from numba import njit
 
 from vsrc.core import _kernels as K
 from vsrc.core.controller import RateController
+from vsrc.engine.output import log_parquet_bytes
+from vsrc.engine.trial import run_trial
 from vsrc.pilots import _kernel as P
 from vsrc.pilots.synthetic import SyntheticPilot
 from vsrc.sim.geometry import segments
 from vsrc.sim.lidar import LidarParams
-from vsrc.sim.output import log_parquet_bytes
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.trial import run_trial
 from vsrc.sim.world import load_world
 
 REPEATS = 7
@@ -117,8 +117,8 @@ def _pilot_loop(obs, state, rng):
 
 
 def breakdown(method: str = "R3", name: str = "hallway-1") -> list[str]:
+    from vsrc.engine.trial import _log_columns
     from vsrc.sim.metrics import trial_metrics
-    from vsrc.sim.trial import _log_columns
 
     world = load_world(name)
     ctl = controller_for(world, method, None)

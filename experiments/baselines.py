@@ -4,7 +4,7 @@ Run with ``make baselines`` (or ``python experiments/baselines.py --out-dir out/
 Two parts; the tables go to ``OUT/baselines.md``, the figures to ``OUT/*.png``:
 
 1. **Safety under attack.** The adversarial stick sequences of the safety tests
-   (:func:`vsrc.study.comparison.adversarial_pilots`: full deflection into walls at
+   (:func:`vsrc.pilots.adversarial.adversarial_pilots`: full deflection into walls at
    every 45°, diagonal dives with ``|stick| = √2``, reversals at speed, random bang-bang
    input, a reckless pursuit of the route; 19 sequences, the random ones seeded by the
    world's index as in ``tests/sim/test_safety.py``) in every world (the paper's four
@@ -105,11 +105,11 @@ def attack_cell(world: str, method: str, condition: str, seed: int) -> list[dict
     """Fly every adversarial sequence once in ``world`` under ``method`` and ``condition``."""
     from vsrc.core.controller import RateController
     from vsrc.core.params import Params
+    from vsrc.engine.trial import run_trial
+    from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
     from vsrc.sim.lidar import parse_sensor_spec
     from vsrc.sim.sensors import sample_walls
-    from vsrc.sim.trial import run_trial
     from vsrc.sim.world import load_world
-    from vsrc.study.comparison import adversarial_pilots, pilot_seconds
 
     w = load_world(world)
     sensor = parse_sensor_spec("lidar") if condition == "lidar" else None
@@ -185,7 +185,7 @@ def attack_tables(attack: pd.DataFrame) -> dict[str, pd.DataFrame]:
 
 def run_study(out: Path, jobs: int, subjects: int = STUDY_SUBJECTS) -> dict:
     """The comparison study (simulated, resumed if present) and its ``stats.json``."""
-    from vsrc.study.report import analyze
+    from vsrc.analysis.report import analyze
     from vsrc.study.simulate import StudyConfig, simulate_study
 
     config = StudyConfig(
@@ -284,7 +284,7 @@ def markdown(
     lines += [
         "## Safety under attack",
         "",
-        f"{n_pilots} adversarial stick sequences (tests/sim/adversarial.py) × {n_worlds} "
+        f"{n_pilots} adversarial stick sequences (vsrc.pilots.adversarial) × {n_worlds} "
         "worlds per method and condition; ghost walls (contact: centre closer than "
         "R − 1 mm to a wall; a negative clearance is how deep into the wall). "
         "Conditions: map = perfect map; lidar = simulated 360-beam LIDAR at 20 Hz; delay = "
@@ -334,7 +334,7 @@ def markdown(
 
 
 def _study_markdown(stats: dict) -> list[str]:
-    from vsrc.study.comparison import COMPARISON_METRICS
+    from vsrc.analysis.comparison import COMPARISON_METRICS
 
     metrics = stats["metrics"]
     names = ["t_trial", "d_total", "t_collision", *COMPARISON_METRICS]
@@ -426,10 +426,10 @@ def trajectories_figure(study_dir: Path, world_name: str, dpi: int = 80) -> byte
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vsrc.analysis.reading import _read_log
     from vsrc.core.params import Params
     from vsrc.sim.geometry import segments
     from vsrc.sim.world import load_world
-    from vsrc.study.reading import _read_log
 
     trials = pd.read_csv(study_dir / "trials.csv")
     trials["short"] = trials["world"].map(short)
@@ -501,13 +501,13 @@ def boxplot_figure(study_dir: Path, dpi: int = 80) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vsrc.study.comparison import (
+    from vsrc.analysis.comparison import (
         COMPARISON_METRICS,
         COMPARISON_NAMES,
         comparison_subject_means,
         study_comparison,
     )
-    from vsrc.study.reading import load_study
+    from vsrc.analysis.reading import load_study
 
     study = load_study(study_dir)
     frame, _ = study_comparison(study)

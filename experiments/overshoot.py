@@ -43,10 +43,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from vsrc.analysis.report import rate_limited_pairs, rate_limited_tests
+from vsrc.analysis.stats import subject_means
 from vsrc.core.controller import DEFAULT_SCALE_RATE
-from vsrc.study.report import rate_limited_pairs, rate_limited_tests
 from vsrc.study.simulate import StudyConfig, simulate_study
-from vsrc.study.stats import subject_means
 from vsrc.study.storage import read_trials
 
 POPULATIONS: dict[str, str | None] = {

@@ -6,7 +6,7 @@ safety parameters (:data:`SWEEPS`) are varied over a few values around the defau
 one at a time, the others at their defaults. Each setting is measured twice:
 
 * **Safety under attack** — the adversarial stick sequences of
-  ``experiments/baselines.py`` (:func:`vsrc.study.comparison.adversarial_pilots`,
+  ``experiments/baselines.py`` (:func:`vsrc.pilots.adversarial.adversarial_pilots`,
   the random ones seeded by the world's index as there, so the defaults' rows are
   the ``make baselines`` numbers) in :data:`ATTACK_WORLDS`, ghost walls, conditions
   ``map`` (perfect map) and ``delay`` (the controller sees the state 0.1 s late:
@@ -18,7 +18,7 @@ one at a time, the others at their defaults. Each setting is measured twice:
   flying :data:`PROGRESS_WORLDS` with seeds :data:`PROGRESS_SEEDS`, solid walls,
   the perfect map, a :data:`MAX_TIME` limit. Reported: share completed, mean trial
   time of the completed trials, and the means over the trials of the study's
-  intent deviation and time blocked (:func:`vsrc.study.comparison.comparison_metrics`).
+  intent deviation and time blocked (:func:`vsrc.analysis.comparison.comparison_metrics`).
 
 Output: ``OUT/sensitivity.csv`` (one row per setting), ``OUT/sensitivity.md`` (one
 table per filter) and ``OUT/sensitivity.png``. Nothing is asserted; the findings
@@ -73,7 +73,7 @@ COLUMNS = (
 def baseline_params(name: str, parameter: str, value: float):
     """The filter's params with ``parameter = value``, the rest at their defaults
     (raises ``ValueError`` if the params class rejects the value)."""
-    from vsrc.core.baselines import PARAMS
+    from vsrc.baselines import PARAMS
 
     cls = PARAMS[name]
     if parameter not in {f.name for f in dataclasses.fields(cls)}:
@@ -82,7 +82,7 @@ def baseline_params(name: str, parameter: str, value: float):
 
 
 def default_value(name: str, parameter: str) -> float:
-    from vsrc.core.baselines import PARAMS
+    from vsrc.baselines import PARAMS
 
     return float(getattr(PARAMS[name](), parameter))
 
@@ -105,13 +105,14 @@ def run_setting(
     max_time: float = MAX_TIME,
 ) -> dict:
     """One setting of one filter: its attack and progress measures (a row of the CSV)."""
+    from vsrc.analysis.comparison import comparison_metrics
     from vsrc.core.controller import RateController
     from vsrc.core.params import Params
+    from vsrc.engine.trial import run_trial
     from vsrc.pilots import SyntheticPilot
+    from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
     from vsrc.sim.sensors import sample_walls
-    from vsrc.sim.trial import run_trial
     from vsrc.sim.world import load_world
-    from vsrc.study.comparison import adversarial_pilots, comparison_metrics, pilot_seconds
 
     bp = baseline_params(name, parameter, value)
     contacts = {c: 0 for c in conditions}

@@ -13,9 +13,9 @@ from click.testing import CliRunner
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 from vsrc.cli import main  # noqa: E402
+from vsrc.engine.output import load_trial_log, trial_record  # noqa: E402
+from vsrc.engine.trial import run_trial  # noqa: E402
 from vsrc.pilots import ReplayPilot  # noqa: E402
-from vsrc.sim.output import load_trial_log, trial_record  # noqa: E402
-from vsrc.sim.trial import run_trial  # noqa: E402
 from vsrc.sim.world import load_world, world_names  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -11,7 +11,7 @@ def test_public_api():
         assert hasattr(vsrc, name), name
     assert vsrc.METHODS == ("C", "H", "R1", "R2", "R3")
     assert vsrc.load_world("hallway-1").name == "hallway-1"
-    assert vsrc.run_trial.__module__ == "vsrc.sim.trial"
+    assert vsrc.run_trial.__module__ == "vsrc.engine.trial"
 
 
 def test_import_vsrc_loads_only_the_core():
@@ -27,7 +27,7 @@ def test_import_vsrc_loads_only_the_core():
 def test_core_and_sim_import_without_matplotlib_or_pygame():
     """``import vsrc`` (and vsrc.core, vsrc.sim) loads neither matplotlib nor pygame."""
     code = (
-        "import sys, vsrc, vsrc.core, vsrc.sim, vsrc.sim.trial, vsrc.pilots;"
+        "import sys, vsrc, vsrc.core, vsrc.sim, vsrc.engine.trial, vsrc.pilots;"
         "bad = [m for m in ('matplotlib', 'pygame') if m in sys.modules];"
         "print(','.join(bad))"
     )

@@ -10,12 +10,14 @@ See the README for a tour and ``docs/develop.md`` for the conventions.
 from vsrc.core import (
     METHODS,
     Command,
+    Controller,
     CriticalRegion,
     Params,
     RateController,
     command,
     critical_region,
     evaluate,
+    make_controller,
 )
 
 __version__ = "0.1.0"
@@ -31,7 +33,7 @@ def __getattr__(name: str):
 
         return load_world
     if name == "run_trial":
-        from vsrc.sim.trial import run_trial
+        from vsrc.engine.trial import run_trial
 
         return run_trial
     raise AttributeError(f"module 'vsrc' has no attribute {name!r}")
@@ -40,6 +42,7 @@ def __getattr__(name: str):
 __all__ = [
     "METHODS",
     "Command",
+    "Controller",
     "CriticalRegion",
     "Params",
     "RateController",
@@ -48,5 +51,6 @@ __all__ = [
     "critical_region",
     "evaluate",
     "load_world",
+    "make_controller",
     "run_trial",
 ]

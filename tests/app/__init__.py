@@ -18,7 +18,7 @@ __all__ = ["RouteFollower", "SessionDriver", "drive_session", "killable_session"
 
 
 class RouteFollower:
-    """A :class:`vsrc.sim.trial.Pilot` that flies the route and presses in each target.
+    """A :class:`vsrc.pilots.base.Pilot` that flies the route and presses in each target.
 
     Parameters
     ----------
@@ -77,7 +77,7 @@ def record_replay(path, world="hallway-1", method="C", max_time=120.0) -> int:
     Returns the number of rows (ticks). The flight is deterministic, so replaying
     the file under the same method flies the same trial.
     """
-    from vsrc.sim.trial import run_trial
+    from vsrc.engine.trial import run_trial
 
     trial = run_trial(world, method, RouteFollower(), max_time=max_time)
     assert trial.completed, f"the route follower did not finish {world} under {method}"

@@ -30,9 +30,9 @@ from vsrc.app.inputs import (  # noqa: E402
 )
 from vsrc.app.render import Renderer  # noqa: E402
 from vsrc.core.params import Params  # noqa: E402
+from vsrc.engine.trial import Flight, run_trial  # noqa: E402
 from vsrc.pilots import ReplayPilot  # noqa: E402
 from vsrc.sim.dynamics import DT  # noqa: E402
-from vsrc.sim.trial import Flight, run_trial  # noqa: E402
 from vsrc.sim.world import load_world  # noqa: E402
 
 WORLD = load_world("hallway-1")

@@ -40,8 +40,8 @@ def keys(*ks):
 
 
 def test_scales_and_questions_match_the_analysis():
-    """The form writes the columns vsrc.study.stats reads."""
-    from vsrc.study import stats
+    """The form writes the columns vsrc.analysis.stats reads."""
+    from vsrc.analysis import stats
 
     assert TLX_SCALES == stats.TLX_SCALES
     assert RANKING_QUESTIONS == stats.RANKING_QUESTIONS

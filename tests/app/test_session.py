@@ -27,7 +27,7 @@ from vsrc.app.session import (  # noqa: E402
     remaining_steps,
     session_steps,
 )
-from vsrc.sim.output import load_trial_log  # noqa: E402
+from vsrc.engine.output import load_trial_log  # noqa: E402
 from vsrc.study.protocol import subject_order  # noqa: E402
 from vsrc.study.storage import TRIAL_COLUMNS, StudyDirError, read_trials  # noqa: E402
 

@@ -15,10 +15,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from vsrc.engine.trial import run_trial
 from vsrc.pilots import SyntheticPilot
 from vsrc.pilots import _kernel as K
 from vsrc.pilots.params import PilotParams
-from vsrc.sim.trial import run_trial
 
 
 def _fly(params: PilotParams, method: str, seeds, world="hallway-1", pilot=None, **kw):

@@ -192,8 +192,8 @@ def test_a_log_replayed_in_its_own_world_within_a_millimetre_is_silent(tmp_path,
 
 
 def test_a_trial_log_replayed_in_the_built_in_world_it_came_from_is_silent(tmp_path):
-    from vsrc.sim.output import save_trial
-    from vsrc.sim.trial import run_trial
+    from vsrc.engine.output import save_trial
+    from vsrc.engine.trial import run_trial
 
     trial = run_trial("hallway-3", "C", ReplayPilot([(0.5, 0.0)] * 20), max_time=0.2)
     save_trial(trial, tmp_path, figure=False)

@@ -14,9 +14,10 @@ import pytest
 import vsrc.pilots.planning
 import vsrc.pilots.population
 import vsrc.pilots.synthetic
+from vsrc.engine.trial import run_trial
 from vsrc.pilots import PilotParams, SyntheticPilot, draw_population, make_pilot, pilot_kinds
+from vsrc.pilots.base import Observation
 from vsrc.sim.dynamics import DT, step_robot
-from vsrc.sim.trial import Observation, run_trial
 from vsrc.sim.world import Target, World, load_world
 
 BUILTINS = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")

@@ -79,9 +79,9 @@ def test_importing_vsrc_sim_does_not_import_matplotlib():
 
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from vsrc.engine.trial import LOG_COLUMNS, run_trial  # noqa: E402
 from vsrc.pilots import ReplayPilot  # noqa: E402
 from vsrc.sim.graphics import draw_trajectory, trajectory_figure  # noqa: E402
-from vsrc.sim.trial import LOG_COLUMNS, run_trial  # noqa: E402
 
 
 def hand_log(xy, *, contact=None, button=None, target=None, dt=0.01):

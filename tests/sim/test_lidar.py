@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from tests.sim.adversarial import adversarial_pilots
 from vsrc import Params
+from vsrc.engine.trial import run_trial
 from vsrc.pilots import ReplayPilot
+from vsrc.pilots.adversarial import adversarial_pilots
 from vsrc.sim.lidar import Lidar, LidarParams, parse_sensor_spec
-from vsrc.sim.trial import run_trial
 from vsrc.sim.world import Target, World
 
 # Two parallel walls right of the origin: x = 1 (from y = -1 to 1) hides x = 2 behind it

@@ -8,8 +8,8 @@ C and H, which ignore risk, do make contact under the same inputs.
 
 import pytest
 
-from tests.sim.adversarial import adversarial_pilots
-from vsrc.sim.trial import run_trial
+from vsrc.engine.trial import run_trial
+from vsrc.pilots.adversarial import adversarial_pilots
 from vsrc.sim.world import world_names
 
 

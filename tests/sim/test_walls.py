@@ -14,13 +14,13 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from tests.sim.adversarial import adversarial_pilots
 from vsrc.core.params import Params
+from vsrc.engine.trial import Flight, run_trial
 from vsrc.pilots import ReplayPilot, SyntheticPilot
+from vsrc.pilots.adversarial import adversarial_pilots
+from vsrc.sim.contact import nearest_distance, solid_move
 from vsrc.sim.dynamics import DT, step_robot
-from vsrc.sim.fastloop import nearest_distance, solid_move
 from vsrc.sim.geometry import CONTACT_TOLERANCE, crossed_segment, segments
-from vsrc.sim.trial import Flight, run_trial
 from vsrc.sim.world import load_world, world_names
 
 R_S = 0.2 - CONTACT_TOLERANCE  # 0.199 m

@@ -130,7 +130,7 @@ def test_the_calibration_runs_its_candidates_on_a_cluster(cluster):
     """`vsrc study calibrate --scheduler`: a candidate's studies flown on the cluster
     give the same findings as in this process."""
     from vsrc.pilots.population import load_population
-    from vsrc.study.calibrate import simulate_trials
+    from vsrc.population.calibrate import simulate_trials
 
     paper = load_population("paper")
     here = simulate_trials(paper, [7, 8], jobs=1, config=CONFIG)

@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 import vsrc.study
-from vsrc.study import figures, questionnaires, stats
+from vsrc.analysis import figures, stats
+from vsrc.study import questionnaires
 
 
 def test_stats_and_figures_use_the_questionnaires_constants_themselves():

@@ -322,7 +322,7 @@ def test_a_finished_simulated_study_answers_its_questionnaires(serial, tmp_path)
     """Once every trial is flown the simulated subjects fill in the NASA-TLX and the
     rankings, in a real session's files, and the report analyses them and says which
     population flew."""
-    from vsrc.study.report import analyze
+    from vsrc.analysis.report import analyze
 
     d, _ = serial
     tlx, rankings = pd.read_csv(d / "tlx.csv"), pd.read_csv(d / "rankings.csv")

@@ -155,7 +155,7 @@ def test_a_log_with_the_wrong_number_of_rows_is_redone(study, capsys):
     """A readable log of another length is not the trial its row describes."""
     logs = sorted(study.glob("logs/*.parquet"))
     short = pd.read_parquet(logs[0]).iloc[:10]
-    from vsrc.sim.output import log_parquet_bytes
+    from vsrc.engine.output import log_parquet_bytes
 
     logs[0].write_bytes(log_parquet_bytes(short))
     assert run(study).n_run == 1
@@ -182,7 +182,7 @@ def test_the_bad_logs_row_is_dropped_from_trials_csv_at_once(study, monkeypatch)
 
 def test_a_trial_whose_pilot_never_moved_has_an_empty_log_and_resumes(study):
     """t_trial NaN (no command ever) means a log of 0 rows: done, not redone."""
-    from vsrc.sim.output import log_parquet_bytes
+    from vsrc.engine.output import log_parquet_bytes
 
     trials = pd.read_csv(study / "trials.csv")
     log = study / trials["log"][0]

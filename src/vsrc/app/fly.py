@@ -6,7 +6,7 @@ A :class:`Display` owns the window, the loop clock and the input, and runs one
 1. takes every pending pygame event: Q/Esc and closing the window quit (a session
    asks first), the screen takes its keys, every other event goes to the input;
 2. lets the screen advance to the frame's time — a :class:`FlightScreen` runs as many
-   :class:`~vsrc.sim.trial.Flight` ticks of ``DT`` = 10 ms as the time since the last
+   :class:`~vsrc.engine.trial.Flight` ticks of ``DT`` = 10 ms as the time since the last
    frame demands (an accumulator), at most :data:`MAX_TICKS_PER_FRAME`; each tick
    reads the input once;
 3. draws the screen and flips the display, then waits for the next frame.
@@ -38,10 +38,10 @@ from typing import Any, Protocol
 from vsrc.app.inputs import DISCONNECTED, NO_JOYSTICK, Input, InputState, require_pygame
 from vsrc.app.render import COLORS, Renderer, Text, draw_banner, draw_card
 from vsrc.core.params import Params
+from vsrc.engine.trial import Flight, Trial
 from vsrc.files import write_atomic
 from vsrc.sim.dynamics import DT
 from vsrc.sim.lidar import LidarParams
-from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import World, load_world
 
 __all__ = [
@@ -640,7 +640,7 @@ def fly(
     screenshot : path, optional
         Save the last frame as a PNG.
     log_dir : path, optional
-        Save the flight (if it started) with :func:`vsrc.sim.output.save_trial`:
+        Save the flight (if it started) with :func:`vsrc.engine.output.save_trial`:
         ``log.parquet``, ``metrics.json`` and, with matplotlib, ``trajectory.png``.
     size : (int, int)
         Window size [px].
@@ -657,7 +657,7 @@ def fly(
         robot and the banner says so.
     walls : {"solid", "ghost"}
         Solid walls (default) stop the robot; ghost walls let it pass
-        (:class:`~vsrc.sim.trial.Flight`).
+        (:class:`~vsrc.engine.trial.Flight`).
 
     Returns
     -------
@@ -717,7 +717,7 @@ def fly(
 
 
 def _save(trial: Trial, log_dir: str | os.PathLike) -> dict[str, Path]:
-    from vsrc.sim.output import save_trial
+    from vsrc.engine.output import save_trial
 
     try:
         import matplotlib  # noqa: F401

@@ -321,7 +321,7 @@ class Renderer:
         hints: str = "",
         banner: str | None = None,
     ) -> None:
-        """Draw a frame of ``flight`` (a :class:`vsrc.sim.trial.Flight`) onto ``surface``.
+        """Draw a frame of ``flight`` (a :class:`vsrc.engine.trial.Flight`) onto ``surface``.
 
         Parameters
         ----------

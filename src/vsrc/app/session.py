@@ -49,9 +49,9 @@ from vsrc.app.forms import RANKING_QUESTIONS, TLX_SCALES, RankingForm, TlxForm
 from vsrc.app.inputs import Input
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
+from vsrc.engine.output import log_parquet_bytes
+from vsrc.engine.trial import Flight, Trial
 from vsrc.files import write_atomic
-from vsrc.sim.output import log_parquet_bytes
-from vsrc.sim.trial import Flight, Trial
 from vsrc.sim.world import load_world, world_names
 from vsrc.study.protocol import TrialSpec, check_design, subject_order, subject_plan
 from vsrc.study.storage import (

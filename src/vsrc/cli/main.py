@@ -49,8 +49,8 @@ from vsrc.cli.options import (
 )
 from vsrc.cli.study import study as study_group
 from vsrc.core.controller import ALL_METHODS
+from vsrc.engine.trial import MAX_TIME
 from vsrc.sim.lidar import parse_sensor_spec
-from vsrc.sim.trial import MAX_TIME
 
 __all__ = ["main"]
 
@@ -320,8 +320,8 @@ def simulate_cmd(
     pilot's first non-zero stick and ends when the button is pressed inside the
     last target, or at --max-time. Prints the four metrics and the files written.
     """
-    from vsrc.sim.output import save_trial
-    from vsrc.sim.trial import run_trial
+    from vsrc.engine.output import save_trial
+    from vsrc.engine.trial import run_trial
     from vsrc.sim.world import WorldError, check_world
 
     params = params_from(param_values)

@@ -265,8 +265,8 @@ class FiniteFloatRange(click.FloatRange):
 
 
 def max_time_type() -> FiniteFloatRange:
-    """``--max-time``: finite seconds in (0, MAX_TIME] (``vsrc.sim.trial.MAX_TIME``)."""
-    from vsrc.sim.trial import MAX_TIME
+    """``--max-time``: finite seconds in (0, MAX_TIME] (``vsrc.engine.trial.MAX_TIME``)."""
+    from vsrc.engine.trial import MAX_TIME
 
     return FiniteFloatRange(0.0, MAX_TIME, min_open=True)
 

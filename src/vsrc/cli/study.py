@@ -147,7 +147,7 @@ def simulate_cmd(
               help="Report directory [default: STUDY_DIR/report].")  # fmt: skip
 def analyze_cmd(study_dir, out) -> None:
     """Statistics, figures and an HTML report of a study directory (docs/method.md §11)."""
-    from vsrc.study.report import analyze
+    from vsrc.analysis.report import analyze
     from vsrc.study.storage import StudyDirError
 
     out = out or study_dir / "report"
@@ -209,7 +209,7 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
 
     from vsrc.files import write_atomic
     from vsrc.pilots.population import load_population
-    from vsrc.study.calibrate import (
+    from vsrc.population.calibrate import (
         calibrate,
         fit_questionnaires,
         population_values,

@@ -3,7 +3,7 @@
 Importing this package never imports pygame or matplotlib.
 """
 
-from vsrc.core.controller import RateController
+from vsrc.core.controller import Controller, RateController, make_controller
 from vsrc.core.law import METHODS, Command, command, evaluate
 from vsrc.core.params import Params
 from vsrc.core.region import CriticalRegion, critical_region
@@ -11,10 +11,12 @@ from vsrc.core.region import CriticalRegion, critical_region
 __all__ = [
     "METHODS",
     "Command",
+    "Controller",
     "CriticalRegion",
     "Params",
     "RateController",
     "command",
     "critical_region",
     "evaluate",
+    "make_controller",
 ]

@@ -536,22 +536,33 @@ def _map_candidates(gpts, gstart, gbox, gnx, ix0, ix1, iy0, iy1, geom, frame, r2
 
 
 @njit(cache=True, error_model="numpy")
-def evaluate(
+def evaluate(out, law, Px, Py, px, py, vx, vy, scan):
+    """Evaluate a law on the scan points and the gridded map, into ``out``.
+
+    ``law`` is a :class:`vsrc.core.law.LawArgs`: the method code, the parameters
+    ``(S_c, P_c, R, a_max, d_c, s_d, latency)`` — ``R`` the critical region's radius
+    (robot radius plus margin) [m], ``latency`` the delay [s] whose flight distance
+    lengthens the spine — and the map's :class:`~vsrc.core.index.GridArgs`: ``points``
+    (N, 2) sorted by cell, ``ids`` their original indices, ``start`` (nx·ny + 1) the
+    cell offsets, ``box`` (nx·ny, 4) each cell's points' bounding box (x0, x1, y0,
+    y1), the grid origin ``x0, y0`` [m] and the cell size ``cell`` [m]. ``scan`` is
+    (M, 2). ``out`` (N_OUT,) receives the result (see the layout constants);
+    ``out[BAD_ROW] >= 0`` flags a non-finite point.
+    """
+    S_c, P_c, R, a_max, d_c, s_d, latency = law.params
+    g = law.grid
+    _evaluate_args(out, law.code, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
+                   latency, scan, g.points, g.ids, g.start, g.box, g.x0, g.y0, g.cell, g.nx,
+                   g.ny)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _evaluate_args(
     out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
     scan, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
 ):  # fmt: skip
-    """Evaluate law ``method`` on the scan points and the gridded map, into ``out``.
-
-    ``R`` is the critical region's radius (robot radius plus margin) [m] and
-    ``latency`` the delay [s] whose flight distance lengthens the spine.
-
-    ``scan`` is (M, 2); the map is ``gpts`` (N, 2) sorted by cell, ``gidx`` their
-    original indices, ``gstart`` (gnx·gny + 1) the cell offsets, ``gbox`` (gnx·gny,
-    4) each cell's points' bounding box (x0, x1, y0, y1), ``gx0, gy0`` the
-    grid origin [m] and ``gh`` the cell size [m]. ``out`` (N_OUT,) receives the
-    result (see the layout constants); ``out[BAD_ROW] >= 0`` flags a non-finite
-    point.
-    """
+    """:func:`evaluate` with the bundle unpacked (compiled apart: inlined into a function
+    whose arguments are tuples, the law runs ~50 % slower)."""
     _evaluate(out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
               scan, np.empty((0, 2)), gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
               np.empty(0, dtype=np.int64), np.empty(WORK))  # fmt: skip

@@ -5,10 +5,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["GridIndex", "as_points"]
+__all__ = ["GridArgs", "GridIndex", "as_points"]
 
 # Cells per point the grid aims for (about 4 points a cell in a uniform map),
 # and the smallest cell [m]: finer cells only add loop overhead.
@@ -44,6 +45,22 @@ def as_points(obstacles, name: str = "obstacles") -> np.ndarray:
     if q.ndim != 2 or q.shape[1] != 2:
         raise ValueError(f"{name} must have shape (N, 2) [m], got shape {q.shape}")
     return np.ascontiguousarray(q)
+
+
+class GridArgs(NamedTuple):
+    """A :class:`GridIndex` as the compiled law reads it (:attr:`GridIndex.args`): the
+    sorted points [m], their original indices, the cell offsets, the cells' boxes [m],
+    the grid's origin [m], cell size [m] and cells along x and y."""
+
+    points: np.ndarray
+    ids: np.ndarray
+    start: np.ndarray
+    box: np.ndarray
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,9 +159,9 @@ class GridIndex:
         return self.points.shape[0]
 
     @functools.cached_property
-    def args(self) -> tuple:
-        """The arguments :func:`vsrc.core._kernels.evaluate` takes for the map."""
-        return (
-            self.points, self.ids, self.start, self.box, self.x0, self.y0, self.cell, self.nx,
-            self.ny,
+    def args(self) -> GridArgs:
+        """The map as :func:`vsrc.core._kernels.evaluate` takes it (a :class:`GridArgs`)."""
+        return GridArgs(
+            self.points, self.ids, self.start, self.box, float(self.x0), float(self.y0),
+            float(self.cell), int(self.nx), int(self.ny),
         )  # fmt: skip

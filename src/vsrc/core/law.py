@@ -6,16 +6,16 @@ import functools
 import math
 import struct
 import threading
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from vsrc.core import _kernels as K
-from vsrc.core.index import GridIndex, as_points
+from vsrc.core.index import GridArgs, GridIndex, as_points
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 
-__all__ = ["METHODS", "N_OUT", "OUT", "Command", "command", "evaluate"]
+__all__ = ["METHODS", "N_OUT", "OUT", "Command", "LawArgs", "command", "evaluate"]
 
 METHODS: tuple[str, ...] = tuple(K.METHOD_CODES)
 """The paper's method names, in the paper's order."""
@@ -258,14 +258,37 @@ _PLAIN_NUMBERS = (float, int, np.float64)
 def kernel_params(params: Params) -> tuple[float, ...]:
     """The law parameters in the kernel's order (region radius = robot radius + margin)."""
     return (
-        params.S_c,
-        params.P_c,
-        params.robot_radius + params.margin,
-        params.a_max,
-        params.d_c,
-        params.s_d,
-        params.latency,
+        float(params.S_c),
+        float(params.P_c),
+        float(params.robot_radius + params.margin),
+        float(params.a_max),
+        float(params.d_c),
+        float(params.s_d),
+        float(params.latency),
     )
+
+
+class LawArgs(NamedTuple):
+    """A law as the compiled kernel :func:`vsrc.core._kernels.evaluate` takes it.
+
+    Attributes
+    ----------
+    code : int
+        The method's kernel code (:func:`method_code`); -1 for no law.
+    params : tuple of float
+        :func:`kernel_params`: ``(S_c, P_c, R + margin, a_max, d_c, s_d, latency)``.
+    grid : GridArgs
+        The static map's grid (:attr:`vsrc.core.index.GridIndex.args`).
+    """
+
+    code: int
+    params: tuple[float, ...]
+    grid: GridArgs
+
+
+def law_args(code: int, params: Params, index: GridIndex) -> LawArgs:
+    """The :class:`LawArgs` of law ``code`` with ``params`` and the map ``index``."""
+    return LawArgs(int(code), kernel_params(params), index.args)
 
 
 _KERNEL_TYPES = None
@@ -347,12 +370,12 @@ def run_kernel(
     velocity: tuple[float, float],
     scan: np.ndarray,
     index: GridIndex,
-    kparams: tuple[float, ...],
+    params: Params,
     out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Call the compiled law on validated inputs; returns the kernel's output vector.
 
-    ``kparams`` is :func:`kernel_params` of the law's Params. The kernel clips the
+    ``params`` are the law's parameters. The kernel clips the
     stick (docs/method.md §2); ``velocity`` must square to a finite number. ``out``, if given,
     is a float64 array of shape (N_OUT,) that receives it.
     """
@@ -360,7 +383,7 @@ def run_kernel(
         raise ValueError(f"velocity is too large to square, got [{velocity[0]}, {velocity[1]}]")
     if out is None:
         out = np.empty(K.N_OUT)
-    K.evaluate(out, code, *stick, *position, *velocity, *kparams, scan, *index.args)  # type: ignore[call-arg]
+    K.evaluate(out, law_args(code, params, index), *stick, *position, *velocity, scan)
     return out
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import enum
 
-__all__ = ["Status"]
+__all__ = ["STATUS_CODES", "Status"]
 
 
 class Status(enum.StrEnum):
@@ -44,3 +44,8 @@ class Status(enum.StrEnum):
     def moves(self) -> bool:
         """Whether a command with this status may be non-zero (``OK`` or ``OVERRIDE``)."""
         return self in (Status.OK, Status.OVERRIDE)
+
+
+STATUS_CODES: tuple[str, ...] = tuple(s.value for s in Status)
+"""The statuses by code, as compiled loops and trial logs number them (``ok`` = 0, …)."""
+OK_CODE, OVERRIDE_CODE, STALE_CODE, INVALID_CODE, INTERNAL_CODE = range(len(STATUS_CODES))

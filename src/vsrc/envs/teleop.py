@@ -2,7 +2,7 @@
 
 The agent is the operator: its action is the stick, the law (``method``) turns it
 into a velocity command, and the simulator's physics and rules
-(:class:`vsrc.sim.trial.Flight`: 100 Hz, ``step_robot``, the perfect map or the
+(:class:`vsrc.engine.trial.Flight`: 100 Hz, ``step_robot``, the perfect map or the
 simulated LIDAR) move the robot. One env step is one 10 ms tick.
 
 Spaces
@@ -64,12 +64,12 @@ import numpy as np
 from vsrc.adapters import require
 from vsrc.core.controller import ALL_METHODS, RateController
 from vsrc.core.params import Params
+from vsrc.engine.trial import Flight
+from vsrc.sim.contact import SOLID_CONTACT
 from vsrc.sim.dynamics import check_walls
-from vsrc.sim.fastloop import SOLID_CONTACT
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
 from vsrc.sim.lidar import Lidar, LidarParams, parse_sensor_spec
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.trial import Flight
 from vsrc.sim.world import World, load_world
 
 gym = require("gymnasium", "gym", "vsrc/Teleop-v0")
@@ -107,7 +107,7 @@ class TeleopEnv(gym.Env):
         Frame size [px] for rendering.
     walls : {"solid", "ghost"}
         Solid walls (default) stop the robot; ghost walls let it pass
-        (:class:`~vsrc.sim.trial.Flight`).
+        (:class:`~vsrc.engine.trial.Flight`).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}

@@ -3,7 +3,7 @@
 :class:`~vsrc.pilots.synthetic.SyntheticPilot` keeps its state in the arrays of a
 :class:`PilotState` tuple and calls :func:`act` once per tick, from Python (the
 ``Flight`` stepper, the app) or from the compiled trial loop
-(:mod:`vsrc.sim.fastloop`), so both paths run the same arithmetic on the same state
+(:mod:`vsrc.engine.loop`), so both paths run the same arithmetic on the same state
 and draw the same normals from the same generator. The model itself is described in
 :mod:`vsrc.pilots.synthetic` and ``docs/pilot.md``; this module only transcribes it.
 

@@ -4,7 +4,7 @@ Two file formats (README, "Replay CSV"):
 
 * a CSV with a header naming at least ``stick_x, stick_y, button`` (other columns
   are ignored), one row per 10 ms tick; blank lines are skipped;
-* a trial's ``log.parquet`` (:mod:`vsrc.sim.output`), whose ``stick_x, stick_y,
+* a trial's ``log.parquet`` (:mod:`vsrc.engine.output`), whose ``stick_x, stick_y,
   button`` columns are replayed and whose first ``x, y`` is the start of the world
   it was recorded in.
 
@@ -29,12 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from vsrc.sim.trial import Observation
+from vsrc.pilots.base import Observation
+from vsrc.pilots.compiled import REPLAY, PilotArgs, empty_state
 from vsrc.sim.world import World
 
 __all__ = ["MAX_REPLAY_BYTES", "START_TOLERANCE", "ReplayPilot"]
 
 REPLAY_COLUMNS = ("stick_x", "stick_y", "button")
+_EMPTY_STATE = empty_state()
 
 MAX_REPLAY_BYTES: int = 256 * 1024 * 1024
 """Largest replay file [bytes]: a CSV of an hour's ticks (360 000 rows) is ~5 MiB."""
@@ -102,6 +104,8 @@ class ReplayPilot:
         self._sticks = [tuple(r) for r in s.tolist()]
         self._buttons = [bool(x) for x in b.tolist()]
         self._k = 0
+        self._args: PilotArgs | None = None  # the compiled twin, made on first use
+        self._rng: np.random.Generator | None = None
         self.start = None if start is None else tuple(float(v) for v in np.reshape(start, 2))
         self.source = None if source is None else str(source)
         self._warned = False
@@ -215,6 +219,7 @@ class ReplayPilot:
         position and are never checked.
         """
         self._k = 0
+        self._rng = rng
         if world is None or self.start is None or self._warned:
             return
         sx, sy = (float(v) for v in world.start)
@@ -228,6 +233,21 @@ class ReplayPilot:
                 UserWarning,
                 stacklevel=2,
             )
+
+    @property
+    def rng(self) -> np.random.Generator | None:
+        """The trial's generator (from :meth:`reset`; a replay draws nothing from it)."""
+        return self._rng
+
+    def compiled(self) -> PilotArgs:
+        """This replay for the engine's compiled loop: the sticks and buttons as arrays,
+        and the next row (the loop advances its own copy: call after :meth:`reset`)."""
+        if self._args is None:
+            sticks = np.array(self._sticks, dtype=np.float64).reshape(-1, 2)
+            buttons = np.array(self._buttons, dtype=np.bool_)
+            self._args = PilotArgs(REPLAY, _EMPTY_STATE, sticks, buttons, np.zeros(1, np.int64))
+        self._args.k[0] = self._k
+        return self._args
 
     def act(self, obs: Observation | None) -> tuple[tuple[float, float], bool]:
         k = self._k

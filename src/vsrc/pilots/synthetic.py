@@ -38,7 +38,7 @@ Each 10 ms tick :meth:`SyntheticPilot.act`
    When a firm push gets no motion for 0.5 s (a law holding the robot at a wall), it
    backs away from the nearest wall for 0.5 s and tries again.
 
-It sees only the :class:`~vsrc.sim.trial.Observation` (time, position, velocity,
+It sees only the :class:`~vsrc.pilots.base.Observation` (time, position, velocity,
 target index, world); it never sees the method, scale factors or risks, and imports
 nothing from :mod:`vsrc.core`. All randomness comes from the generator given to
 :meth:`SyntheticPilot.reset`. Worlds without a ``route`` get one from
@@ -46,7 +46,7 @@ nothing from :mod:`vsrc.core`. All randomness comes from the generator given to
 
 Examples
 --------
->>> from vsrc.sim.trial import run_trial
+>>> from vsrc.engine import run_trial
 >>> trial = run_trial("hallway-1", "C", SyntheticPilot(), seed=1, max_time=180)
 >>> trial.completed
 True
@@ -62,14 +62,14 @@ import numpy as np
 from scipy.special import ndtri
 
 from vsrc.pilots import _kernel as _k
-from vsrc.pilots import fastloop
 from vsrc.pilots._kernel import CREEP, DS  # one owner of each model constant
+from vsrc.pilots.base import Observation
+from vsrc.pilots.compiled import SYNTHETIC, PilotArgs
 from vsrc.pilots.params import PilotParams, params_from_options
 from vsrc.pilots.planning import plan_route
 from vsrc.pilots.population import draw_population
 from vsrc.sim.dynamics import DT, ROBOT_RADIUS  # the robot disk as drawn on the screen
 from vsrc.sim.geometry import distance_to_segments, segments
-from vsrc.sim.trial import Observation
 from vsrc.sim.world import World
 
 __all__ = ["ROBOT_RADIUS", "PilotParams", "SyntheticPilot"]
@@ -316,10 +316,10 @@ class SyntheticPilot:
         self.trials_flown = 0
         self.state = None
 
-    compiled_fly = staticmethod(fastloop.fly)
-    """The compiled trial loop (:func:`vsrc.pilots.fastloop.fly`) that flies this pilot
-    with :attr:`state` and :attr:`rng`: the ``CompiledPilot`` protocol of
-    :mod:`vsrc.sim.fastloop`."""
+    def compiled(self) -> PilotArgs:
+        """This pilot for the engine's compiled loop: its code and :attr:`state` (the
+        state the Python :meth:`act` updates too; valid after :meth:`reset`)."""
+        return PilotArgs(SYNTHETIC, self.state, _NO_STICKS, _NO_BUTTONS, _NO_ROW)
 
     @property
     def rng(self) -> np.random.Generator | None:
@@ -339,6 +339,11 @@ class SyntheticPilot:
         vx, vy = obs.velocity
         sx, sy, button = _k.act(obs.t, px, py, vx, vy, obs.target, state, None)
         return (sx, sy), button
+
+
+_NO_STICKS = np.zeros((0, 2))
+_NO_BUTTONS = np.zeros(0, dtype=np.bool_)
+_NO_ROW = np.zeros(1, dtype=np.int64)
 
 
 def _route_arrays(world: World, p: PilotParams) -> tuple[np.ndarray, ...]:

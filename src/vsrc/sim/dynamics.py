@@ -1,10 +1,11 @@
-"""Point-robot dynamics of the simulated study (docs/method.md §6, paper §III-A)."""
+"""The simulator's clock and wall models, and the paper's point mass in one call
+(docs/method.md §6, paper §III-A). Vehicles are :mod:`vsrc.sim.plants`."""
 
 from __future__ import annotations
 
-import math
-
 from vsrc.core.params import ROBOT_RADIUS
+from vsrc.sim.contact import solid_move
+from vsrc.sim.plants import point_mass_step
 
 __all__ = ["DT", "ROBOT_RADIUS", "WALLS", "check_walls", "step_robot"]
 
@@ -34,14 +35,15 @@ def step_robot(
     segs=None,
     r_s: float = 0.0,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Advance the point robot by one tick.
+    """Advance the paper's point mass by one tick (:class:`vsrc.sim.plants.PointMass`'s
+    step, with the walls' contact rule).
 
     The velocity moves toward the command by at most ``a_max·dt`` (the change is
     cut to that length, keeping its direction), then the position moves with the
     new velocity (semi-implicit Euler). Without ``segs`` (ghost walls) walls do not
     stop the robot. With ``segs`` (solid walls) the move is swept against them and the
     centre kept at distance ``>= r_s`` from every segment, sliding along the walls it
-    touches (:func:`vsrc.sim.fastloop.solid_move` states the rule; docs/method.md §6).
+    touches (:func:`vsrc.sim.contact.solid_move` states the rule; docs/method.md §6).
 
     Parameters
     ----------
@@ -74,18 +76,11 @@ def step_robot(
     >>> tuple(round(c, 12) for c in v), tuple(round(c, 12) for c in p)
     ((0.35, 0.0), (0.0035, 0.0))
     """
-    dvx = command[0] - velocity[0]
-    dvy = command[1] - velocity[1]
-    n = math.sqrt(dvx * dvx + dvy * dvy)
-    limit = a_max * dt
-    if n > limit:
-        dvx *= limit / n
-        dvy *= limit / n
-    vx = velocity[0] + dvx
-    vy = velocity[1] + dvy
+    x, y = float(position[0]), float(position[1])
+    px, py, vx, vy = point_mass_step(
+        float(a_max), x, y, float(velocity[0]), float(velocity[1]), float(command[0]),
+        float(command[1]), float(dt),
+    )  # fmt: skip
     if segs is not None:
-        from vsrc.sim.fastloop import solid_move
-
-        x, y, vx, vy = solid_move(position[0], position[1], vx, vy, dt, segs, r_s)
-        return (x, y), (vx, vy)
-    return (position[0] + vx * dt, position[1] + vy * dt), (vx, vy)
+        px, py, vx, vy = solid_move(x, y, vx, vy, float(dt), segs, float(r_s))
+    return (px, py), (vx, vy)

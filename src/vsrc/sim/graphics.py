@@ -324,7 +324,7 @@ def _check_log(log: pd.DataFrame) -> None:
     if missing:
         raise ValueError(
             f"log is missing column(s) {', '.join(missing)}; a trial log has the columns "
-            "vsrc.sim.trial.LOG_COLUMNS"
+            "vsrc.engine.trial.LOG_COLUMNS"
         )
 
 
@@ -334,7 +334,7 @@ def _button_presses(log: pd.DataFrame, world: World) -> tuple[np.ndarray, np.nda
     A press is a row whose ``button`` is down while the row before had it up (the
     first row counts as a press when its button is down). It reaches the target
     when the robot centre is within the current target's radius, the rule of
-    :func:`vsrc.sim.trial.run_trial`.
+    :func:`vsrc.engine.trial.run_trial`.
 
     Parameters
     ----------
@@ -406,7 +406,7 @@ def draw_trajectory(
     world : World
         The world the trial was flown in.
     log : pandas.DataFrame
-        A trial log (:data:`vsrc.sim.trial.LOG_COLUMNS`; this uses ``t, x, y,
+        A trial log (:data:`vsrc.engine.trial.LOG_COLUMNS`; this uses ``t, x, y,
         vx, vy, risk, contact, target, button``).
     robot_radius : float
         Robot radius R [m], for the start disk and the end ring.

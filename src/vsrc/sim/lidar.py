@@ -31,7 +31,7 @@ from numba import njit
 from vsrc.sim.geometry import segments
 from vsrc.sim.world import World
 
-__all__ = ["Lidar", "LidarParams", "parse_sensor_spec"]
+__all__ = ["Lidar", "LidarParams", "parse_sensor_spec", "scan_points"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,3 +193,30 @@ def parse_sensor_spec(spec: str | None) -> LidarParams | None:
         except ValueError:
             raise ValueError(f"sensor {spec!r}: {key} must be a number, got {value!r}") from None
     return LidarParams(**values)
+
+
+@njit(cache=True)
+def scan_points(px, py, segs, cos, sin, max_range, noise, dropout, rng):
+    """:meth:`Lidar.scan` transcribed for compiled loops (the engine's): the returns
+    seen from (px, py) as world points, the same draws from ``rng`` in the same order
+    (a test ties the two)."""
+    r = _cast(px, py, cos, sin, segs, max_range)
+    n = r.shape[0]
+    seen = np.empty(n, dtype=np.bool_)
+    for b in range(n):
+        seen[b] = math.isfinite(r[b])
+    if dropout > 0:
+        u = rng.random(n)
+        for b in range(n):
+            seen[b] = seen[b] and u[b] >= dropout
+    idx = np.flatnonzero(seen)
+    rs = r[idx]
+    if noise > 0:
+        rs = rs + rng.normal(0.0, noise, rs.shape[0])
+    keep = np.flatnonzero((rs > 0) & (rs <= max_range))
+    out = np.empty((keep.shape[0], 2))
+    for m in range(keep.shape[0]):
+        b = idx[keep[m]]
+        out[m, 0] = px + rs[keep[m]] * cos[b]
+        out[m, 1] = py + rs[keep[m]] * sin[b]
+    return out

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from vsrc.sim.trial import MAX_TIME  # the owner; re-exported for the study's bounds
+from vsrc.engine.trial import MAX_TIME  # the owner; re-exported for the study's bounds
 
 __all__ = [
     "MAX_JOBS",

@@ -1,8 +1,8 @@
 """The study's questionnaires: the NASA-TLX subscales and the three rankings (docs/method.md §10).
 
 The one owner of their names and wording. The app's forms (:mod:`vsrc.app.forms`)
-ask them, :mod:`vsrc.study.stats` summarises their answers and
-:mod:`vsrc.study.figures` labels them; all three import them from here.
+ask them, :mod:`vsrc.analysis.stats` summarises their answers and
+:mod:`vsrc.analysis.figures` labels them; all three import them from here.
 """
 
 from __future__ import annotations

@@ -19,10 +19,9 @@ the subject experienced in its own trials, in three steps:
 3. :func:`write_questionnaires` — the two files, in the session's format, so that
    ``vsrc study analyze`` treats a simulated study like a real one.
 
-:func:`questionnaire_findings` reduces the answers to the paper's questionnaire
-findings (first and last choices per question, the rANOVA on raw TLX), the targets
-a calibration of :class:`QuestionnaireModel` (bounds :data:`QUESTIONNAIRE_SPACE`)
-would fit.
+The paper's questionnaire findings measured on the answers, and the loss a calibration
+of :class:`QuestionnaireModel` (bounds :data:`QUESTIONNAIRE_SPACE`) fits, are
+:mod:`vsrc.population.questionnaires`.
 
 Everything random comes from the ``rng`` passed in; nothing here imports pygame. The
 model, its sources and its calibration are described in docs/questionnaires.md.
@@ -33,7 +32,7 @@ from __future__ import annotations
 import io
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -43,7 +42,6 @@ import pandas as pd
 
 from vsrc.files import write_atomic
 from vsrc.study.questionnaires import RANKING_QUESTIONS, TLX_SCALES
-from vsrc.study.stats import ALPHA
 
 __all__ = [
     "EXPERIENCE_FEATURES",
@@ -55,8 +53,6 @@ __all__ = [
     "QuestionnaireModel",
     "answer_questionnaires",
     "method_costs",
-    "questionnaire_findings",
-    "questionnaire_loss",
     "trial_experience",
     "write_questionnaires",
 ]
@@ -114,7 +110,7 @@ def trial_experience(columns: Mapping[str, Any], metrics: Any, world: Any) -> di
     Parameters
     ----------
     columns : mapping of str to numpy.ndarray
-        The trial's log columns (:data:`vsrc.sim.trial.LOG_COLUMNS`; at least ``t, vx,
+        The trial's log columns (:data:`vsrc.engine.trial.LOG_COLUMNS`; at least ``t, vx,
         vy, stick_x, stick_y, target, button``), one entry per 100 Hz tick.
     metrics : TrialMetrics
         ``t_trial, d_total, t_collision, d_overshoot`` of the trial (anything with
@@ -575,9 +571,9 @@ def study_experiences(study_dir: str | os.PathLike) -> pd.DataFrame:
     StudyDirError
         As :func:`vsrc.study.storage.read_trials`.
     FileNotFoundError, ValueError
-        As :func:`vsrc.sim.output.load_trial_log` for a missing or broken log.
+        As :func:`vsrc.engine.output.load_trial_log` for a missing or broken log.
     """
-    from vsrc.sim.output import load_trial_log
+    from vsrc.engine.output import load_trial_log
     from vsrc.sim.world import load_world
     from vsrc.study.storage import read_trials
 
@@ -683,104 +679,3 @@ def add_questionnaires(
     tlx, rankings = simulated_answers(study_experiences(study_dir), seed, model)
     write_questionnaires(study_dir, tlx.to_dict("records"), rankings.to_dict("records"))
     return tlx, rankings
-
-
-def questionnaire_findings(tlx_df: pd.DataFrame | None, rankings_df: pd.DataFrame | None) -> dict:
-    """The paper's questionnaire findings, measured on a study's answers.
-
-    Parameters
-    ----------
-    tlx_df : pandas.DataFrame or None
-        ``tlx.csv`` (:data:`TLX_COLUMNS`).
-    rankings_df : pandas.DataFrame or None
-        ``rankings.csv`` (:data:`RANKING_COLUMNS`).
-
-    Returns
-    -------
-    dict
-        ``first``: ``{question: {method: subjects who ranked it 1}}``;
-        ``last``: ``{question: {method: subjects who ranked it last}}``;
-        ``counts``: ``{question: {method: [subjects who gave rank 1, 2, …]}}``;
-        ``n_subjects``: ``{question: n}``;
-        ``tlx_F``, ``tlx_p``, ``tlx_p_gg``: the rANOVA of raw TLX over the methods
-        (:func:`vsrc.study.stats.tlx_summary`; NaN without TLX data).
-        The paper (§III-F, §IV): favourite R3 9 of 15; complex R3 7 of 15; quick C 7,
-        H 0, R3 second; 14 of 15 ranked R1 last for quick; TLX no effect.
-
-    Examples
-    --------
-    >>> import pandas as pd
-    >>> r = pd.DataFrame({"subject": [1, 1], "question": ["quick"] * 2,
-    ...                   "method": ["C", "R1"], "rank": [1, 2]})
-    >>> questionnaire_findings(None, r)["last"]["quick"]
-    {'C': 0, 'R1': 1}
-    """
-    from vsrc.study.stats import ranking_summary, rm_anova, study_methods
-
-    out: dict[str, Any] = {"first": {}, "last": {}, "counts": {}, "n_subjects": {}}
-    if rankings_df is not None and len(rankings_df):
-        summary = ranking_summary(rankings_df)
-        for q in summary.questions:
-            counts = summary.counts[q]
-            out["first"][q] = {m: int(counts[m][0]) for m in summary.methods}
-            out["last"][q] = {m: int(counts[m][-1]) for m in summary.methods}
-            out["counts"][q] = {m: [int(c) for c in counts[m]] for m in summary.methods}
-            out["n_subjects"][q] = int(summary.n_subjects[q])
-    out["tlx_F"] = out["tlx_p"] = out["tlx_p_gg"] = math.nan
-    if tlx_df is not None and len(tlx_df):
-        # as tlx_summary's rANOVA on raw TLX, without its Tukey tests (a calibration
-        # calls this in a loop)
-        frame = tlx_df.assign(method=tlx_df["method"].astype(str))
-        frame["raw"] = frame.loc[:, list(TLX_SCALES)].astype(float).mean(axis=1)
-        per_subject = frame.groupby(["subject", "method"], sort=False, as_index=False)["raw"].mean()
-        anova = rm_anova(per_subject, "raw", study_methods(per_subject["method"]))
-        out["tlx_F"], out["tlx_p"], out["tlx_p_gg"] = anova.F, anova.p, anova.p_gg
-    return out
-
-
-def questionnaire_loss(findings: Sequence[Mapping[str, Any]]) -> float:
-    """How far simulated questionnaires are from the paper's, averaged over studies.
-
-    The loss the defaults of :class:`QuestionnaireModel` were fitted with
-    (docs/questionnaires.md). Per study (one :func:`questionnaire_findings` each),
-    with the paper's counts of 15 subjects scaled to the study's ``n``:
-
-    * squared errors of the first-choice counts: favourite R3 (9), complex R3 (7),
-      quick C (7), quick H (0), quick R3 (5, "nearly as many" as C; weight ½),
-      favourite R1 (2; weight ½), and of quick R1 last (14);
-    * ½ · (subjects ranking R3 4th or 5th)² for favourite and for complex (paper: none);
-    * ½ · (8 − subjects ranking R1 last favourite)² when below 8 (paper: "many");
-    * 6 when C and R3 are not the two most frequent quick first choices, 6 when R3 is
-      not the single most frequent favourite, 6 when not for complex (the paper
-      comparison's rules, :mod:`vsrc.study.paper`);
-    * 4 when the rANOVA on raw TLX is significant (paper: no effect).
-
-    Parameters
-    ----------
-    findings : sequence of dict
-        :func:`questionnaire_findings` of each simulated study (methods C, H, R1, R2, R3).
-
-    Returns
-    -------
-    float
-        The mean loss per study (0 is a perfect match).
-    """
-    if not findings:
-        raise ValueError("questionnaire_loss: no findings")
-    total = 0.0
-    for r in findings:
-        fq, c = r["first"], r["counts"]
-        k = r["n_subjects"]["quick"] / 15
-        total += (fq["favorite"]["R3"] - 9 * k) ** 2 + (fq["complex"]["R3"] - 7 * k) ** 2
-        total += (fq["quick"]["C"] - 7 * k) ** 2 + fq["quick"]["H"] ** 2
-        total += (r["last"]["quick"]["R1"] - 14 * k) ** 2
-        total += 0.5 * (fq["favorite"]["R1"] - 2 * k) ** 2 + 0.5 * (fq["quick"]["R3"] - 5 * k) ** 2
-        total += 0.5 * (sum(c["favorite"]["R3"][-2:]) ** 2 + sum(c["complex"]["R3"][-2:]) ** 2)
-        total += 0.5 * max(0.0, 8 * k - r["last"]["favorite"]["R1"]) ** 2
-        top = sorted(fq["quick"], key=lambda m: -fq["quick"][m])[:2]
-        total += 6 * (set(top) != {"C", "R3"})
-        for q in ("favorite", "complex"):
-            others = max(v for m, v in fq[q].items() if m != "R3")
-            total += 6 * (fq[q]["R3"] <= others)
-        total += 4 * bool(r["tlx_p_gg"] < ALPHA)
-    return total / len(findings)

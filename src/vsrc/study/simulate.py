@@ -41,22 +41,29 @@ import time
 from dataclasses import asdict, dataclass, field, fields
 from functools import lru_cache, partial
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
 
 from vsrc import __version__
-from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS, RateController
+from vsrc.core.controller import (
+    DEFAULT_SCALE_RATE,
+    LIMITED_METHODS,
+    Controller,
+    make_controller,
+)
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
+from vsrc.engine.output import log_parquet_bytes
+from vsrc.engine.trial import run_trial
 from vsrc.files import remove_stray_temporaries, write_atomic
 from vsrc.pilots.population import DEFAULT_POPULATION, draw_population, resolve_population
 from vsrc.pilots.synthetic import PilotParams, SyntheticPilot
 from vsrc.sim.dynamics import check_walls
 from vsrc.sim.lidar import parse_sensor_spec
-from vsrc.sim.output import log_parquet_bytes
+from vsrc.sim.plants import DEFAULT_VEHICLE, make_vehicle, vehicle_spec
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.trial import run_trial
 from vsrc.sim.world import World, check_world, load_world, world_names
 from vsrc.study.executors import ExecutionError, check_scheduler, map_unordered
 from vsrc.study.protocol import (
@@ -92,7 +99,12 @@ __all__ = [
     "MAX_TIME",
     "StudyConfig",
     "StudySummary",
+    "SubjectTask",
+    "fly_subject",
+    "plan_study",
     "simulate_study",
+    "subject_tasks",
+    "trial_row",
 ]
 
 _NEWER_DEFAULTS = {"sensor": None, "population": None, "walls": "ghost"}
@@ -104,6 +116,10 @@ _OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recor
 def _upgraded(config: dict) -> dict:
     """A ``protocol.json`` config as this version would write it for the same study."""
     config = {**_NEWER_DEFAULTS, **config}
+    if "vehicle" not in config:  # before vehicles: the point mass braked at the law's a_max
+        params = config.get("params")
+        a_max = params.get("a_max", 35.0) if isinstance(params, dict) else 35.0
+        config["vehicle"] = f"point-mass:a_max={float(a_max)!r}"
     population = config["population"]
     if population is None:  # before named populations: the careful one
         config["population"] = "careful"
@@ -172,7 +188,15 @@ class StudyConfig:
     walls : {"solid", "ghost"}
         Solid walls (default) stop the robot disk; ghost walls let it pass (the
         simulator before solid walls; a ``protocol.json`` without the field was
-        flown with them). See :func:`~vsrc.sim.trial.run_trial`.
+        flown with them). See :func:`~vsrc.engine.trial.run_trial`.
+    vehicle : str or Plant
+        The vehicle every trial flies (:func:`~vsrc.sim.plants.make_vehicle`): a
+        built-in's spec (``"point-mass"``, the default; ``"point-mass:a_max=20"``), a
+        user plant's import path (``"package.module:Class"``, built with no arguments)
+        or a :class:`~vsrc.sim.plants.Plant` object (picklable, for ``jobs > 1``; each
+        trial resets it). Stored as its spec (``point-mass:a_max=35.0``; a
+        ``protocol.json`` without the field was flown on the point mass with the law's
+        ``a_max``).
     """
 
     subjects: int = 15
@@ -186,6 +210,7 @@ class StudyConfig:
     scale_rate: float | None = None
     population: str = DEFAULT_POPULATION
     walls: str = "solid"
+    vehicle: Any = DEFAULT_VEHICLE
 
     def __post_init__(self) -> None:
         """Check every field: ``ValueError`` beginning with the field's name, never
@@ -212,6 +237,9 @@ class StudyConfig:
         questionnaire_model(resolve_population(spec).questionnaire)  # raises on a bad spec
         object.__setattr__(self, "population", spec.strip())
         check_walls(self.walls)
+        plant = make_vehicle(self.vehicle)  # raises on a bad spec or object
+        if isinstance(self.vehicle, str):
+            object.__setattr__(self, "vehicle", vehicle_spec(plant))
         if self.scale_rate is not None and not (
             isinstance(self.scale_rate, int | float)
             and not isinstance(self.scale_rate, bool)
@@ -241,6 +269,7 @@ class StudyConfig:
         d["methods"] = list(self.methods)
         d["worlds"] = list(self.worlds)
         d["params"] = asdict(self.params)
+        d["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else vehicle_spec(self.vehicle)
         return d
 
 
@@ -362,14 +391,14 @@ def _population_record(spec: str) -> dict:
 @lru_cache(maxsize=64)
 def _controller(
     world: StudyWorld, method: str, params: Params, sensor: str | None, scale_rate: float | None
-) -> RateController:
+) -> Controller:
     """One controller per world, method and parameters in each worker process (building
     the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial."""
-    rate = scale_rate if method in LIMITED_METHODS else None
+    options = {"scale_rate": scale_rate} if method in LIMITED_METHODS else {}
     lidar = parse_sensor_spec(sensor)
     if lidar is not None:
-        return RateController(method, params, max_data_age=3.0 / lidar.rate, scale_rate=rate)
-    return RateController(method, params, sample_walls(world.world), scale_rate=rate)
+        return make_controller(method, params, max_data_age=3.0 / lidar.rate, **options)
+    return make_controller(method, params, sample_walls(world.world), **options)
 
 
 @lru_cache(maxsize=64)
@@ -392,10 +421,15 @@ def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world:
         sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
         walls=config.walls,
+        vehicle=config.vehicle,
     )
 
 
-def _row(spec: TrialSpec, trial) -> dict:
+def trial_row(spec: TrialSpec, trial) -> dict:
+    """A flown trial's row of ``trials.csv`` (the plan's fields, the four metrics,
+    ``completed`` and the log's name), with ``duration`` (the logged time [s], not
+    written) and ``experience`` (what the subject experienced, for its questionnaires:
+    :func:`~vsrc.study.simquest.trial_experience`; kept in the row file)."""
     rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
     return {
         **spec.as_dict(),
@@ -403,31 +437,63 @@ def _row(spec: TrialSpec, trial) -> dict:
         "completed": trial.completed,
         "log": rel,
         "duration": trial.duration,
+        "experience": trial_experience(trial.columns, trial.metrics, trial.world),
     }
 
 
-def _session(task: tuple):
+class SubjectTask(NamedTuple):
+    """One subject's session to fly (:func:`subject_tasks`; a task for any process or
+    machine: it pickles).
+
+    Attributes
+    ----------
+    session : tuple of TrialSpec
+        All the subject's trials, in session order (block, trial).
+    todo : frozenset
+        The keys (``TrialSpec.key``) of the trials still to save.
+    pilot : PilotParams
+        The subject.
+    config : StudyConfig
+    worlds : dict of str to StudyWorld
+        The worlds the session flies.
+    """
+
+    session: tuple[TrialSpec, ...]
+    todo: frozenset
+    pilot: PilotParams
+    config: StudyConfig
+    worlds: dict[str, StudyWorld]
+
+
+def fly_subject(task: SubjectTask):
     """Fly one subject's session: every trial of the subject in the order of the plan,
     with one pilot, so that what it learns carries from trial to trial and block to
-    block (``docs/pilot.md``). Yields ``(row, log bytes)`` for each trial in ``todo``
-    as it ends. A resumed subject is flown again from its first trial (the session is
-    deterministic), keeping only the trials not yet saved. A trial that fails raises
-    one ``RuntimeError`` line naming its log (a plain error: it pickles)."""
-    specs, todo, params, config, worlds = task
-    pilot = SyntheticPilot(params)
-    for spec in specs:
+    block (``docs/pilot.md``). Yields ``(spec, trial, row)`` for every trial as it ends
+    (``row``: :func:`trial_row`). A trial that fails raises one ``RuntimeError`` line
+    naming its log (a plain error: it pickles).
+
+    The public entry to a subject's trials for other runners (the calibration flies
+    candidate populations with it); :func:`simulate_study` saves what it yields.
+    """
+    pilot = SyntheticPilot(task.pilot)
+    for spec in task.session:
         problem = None
         try:
-            trial = _fly_one(spec, pilot, config, worlds[spec.world])
+            trial = _fly_one(spec, pilot, task.config, task.worlds[spec.world])
         except Exception as exc:  # one line naming the trial, whatever it was
             problem = f"{type(exc).__name__}: {exc}"
         if problem is not None:
             rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
             raise RuntimeError(f"{rel}: {problem}")
-        if spec.key in todo:
-            row = _row(spec, trial)
-            # what the subject experienced, for its questionnaires (kept in the row file)
-            row["experience"] = trial_experience(trial.columns, trial.metrics, trial.world)
+        yield spec, trial, trial_row(spec, trial)
+
+
+def _session(task: SubjectTask):
+    """:func:`fly_subject`, yielding ``(row, log bytes)`` for each trial in ``todo``. A
+    resumed subject is flown again from its first trial (the session is deterministic),
+    keeping only the trials not yet saved."""
+    for spec, trial, row in fly_subject(task):
+        if spec.key in task.todo:
             yield row, log_parquet_bytes(trial.columns)
 
 
@@ -770,7 +836,7 @@ def _answer_questionnaires(
     the whole design is flown (a subject answers after its last block, and the
     rankings compare every method). A trial's experience comes with its row (or, for
     a row read back from ``trials.csv``, from its row file or its log)."""
-    from vsrc.sim.output import load_trial_log
+    from vsrc.engine.output import load_trial_log
     from vsrc.study.simquest import (
         EXPERIENCE_FEATURES,
         questionnaire_model,
@@ -835,8 +901,10 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) 
     )
 
 
-def _subject_tasks(specs, todo, pilots, config, worlds) -> list[tuple]:
-    """One task per subject with trials to fly: all its trials in session order."""
+def subject_tasks(specs, todo, pilots, config, worlds) -> list[SubjectTask]:
+    """One :class:`SubjectTask` per subject with trials in ``todo`` to fly: all its
+    trials in session order, its pilot (``pilots[subject]``) and the worlds it flies
+    (``worlds``: name -> :class:`StudyWorld`)."""
     by_subject: dict[int, list[TrialSpec]] = {}
     for spec in specs:
         by_subject.setdefault(spec.subject, []).append(spec)
@@ -847,7 +915,7 @@ def _subject_tasks(specs, todo, pilots, config, worlds) -> list[tuple]:
         if mine:
             session = sorted(session, key=lambda s: (s.block, s.trial))
             used = {s.world: worlds[s.world] for s in session}
-            tasks.append((tuple(session), mine, pilots[subject], config, used))
+            tasks.append(SubjectTask(tuple(session), mine, pilots[subject], config, used))
     return tasks
 
 
@@ -860,7 +928,7 @@ def _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
     and are saved here. A task that fails raises one :class:`StudyDirError` line
     naming it.
     """
-    tasks = _subject_tasks(specs, todo, pilots, config, worlds)
+    tasks = subject_tasks(specs, todo, pilots, config, worlds)
     work = partial(_fly_and_save_task, study) if scheduler is None else _fly_task
     try:
         for _task, (out, version) in map_unordered(
@@ -888,7 +956,7 @@ def _warm_up(task: tuple, announce: bool) -> None:
     """Load (or, on a fresh machine, compile) the compiled trial loop in this process
     before any worker starts, so the workers inherit it and the progress bar's rate is
     the study's own from its first trial; say so when it must compile."""
-    from vsrc.pilots.fastloop import kernels_cached
+    from vsrc.engine.loop import kernels_cached
 
     if announce and not kernels_cached():
         print(
@@ -901,6 +969,7 @@ def _warm_up(task: tuple, announce: bool) -> None:
         world.world, spec.method, SyntheticPilot(pilot), params=config.params, seed=0,
         max_time=0.05, sensor=parse_sensor_spec(config.sensor),
         controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+        vehicle=config.vehicle,
     )  # fmt: skip
 
 

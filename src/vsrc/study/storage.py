@@ -5,7 +5,7 @@ The same layout serves simulated studies (``vsrc study simulate``) and real ones
 
     DIR/protocol.json   the design: methods, worlds, seed, every subject's orders
     DIR/trials.csv      one row per finished trial, TRIAL_COLUMNS
-    DIR/logs/*.parquet  one 100 Hz log per trial (vsrc.sim.trial.LOG_COLUMNS)
+    DIR/logs/*.parquet  one 100 Hz log per trial (vsrc.engine.trial.LOG_COLUMNS)
     DIR/logs/*.json     a simulated trial's row, written just after its log
     DIR/tlx.csv         NASA-TLX per subject and method block (real or simulated)
     DIR/rankings.csv    the three rankings per subject (real or simulated)

@@ -1,0 +1,637 @@
+"""The five baseline filters: hand-worked cases, ported source tests, and agreement
+of the compiled kernels with the plain references in ``reference.py``."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tests.baselines import reference as ref
+from tests.core import strategies as S
+from vsrc.baselines import (
+    BASELINES,
+    PARAMS,
+    APParams,
+    CBFParams,
+    Nav2Params,
+    PX4Params,
+    ServoParams,
+    ardupilot,
+    cbf,
+    nav2,
+    px4,
+    servo,
+    step,
+)
+from vsrc.baselines._common import prepare
+
+TOL = 1e-9
+rad = math.radians
+
+
+def wall_x(x, lo=-3.0, hi=3.0):
+    """A wall at ``x`` sampled every 1 cm from ``lo`` to ``hi`` in y."""
+    n = int(round((hi - lo) * 100))
+    return [(x, lo + k / 100) for k in range(n + 1)]
+
+
+def wall_y(y, lo=-3.0, hi=3.0):
+    n = int(round((hi - lo) * 100))
+    return [(lo + k / 100, y) for k in range(n + 1)]
+
+
+def ring(radius, n=720, center=(0.0, 0.0)):
+    return [
+        (
+            center[0] + radius * math.cos(2 * math.pi * k / n),
+            center[1] + radius * math.sin(2 * math.pi * k / n),
+        )
+        for k in range(n)
+    ]
+
+
+# ------------------------------------------------------------------ every filter
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_no_points_passes_the_operator_command_unchanged(name):
+    for stick in [(1, 0), (0.3, -0.7), (-1, 1)]:
+        cmd, diag = step(name, stick, (0, 0), (1, 1), [])
+        np.testing.assert_allclose(cmd, 5 * np.array(stick, float), atol=TOL)
+        assert diag.scale == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_stick_at_zero_gives_zero(name):
+    cmd, diag = step(name, (0, 0), (0, 0), (2, 0), wall_x(1.0))
+    assert cmd.tolist() == [0.0, 0.0]
+    assert 0.0 <= diag.scale <= 1.0
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_never_raises_on_odd_but_finite_input(name):
+    odd = [
+        np.empty((0, 2)),
+        None,
+        [(0.0, 0.0)],  # a point at the centre
+        [(1e300, -1e300), (1e-300, 0.0)],
+        [(np.nan, 1.0), (np.inf, 0.0), (0.5, 0.0)],  # bad returns are skipped
+        wall_x(0.1),  # inside the robot
+    ]
+    for pts in odd:
+        for stick in [(1, 0), (0, 0), (2, -3)]:
+            cmd, diag = step(name, stick, (0, 0), (3, -1), pts)
+            assert cmd.shape == (2,) and np.isfinite(cmd).all()
+            assert 0.0 <= diag.scale <= 1.0
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_params_are_frozen_and_validated(name):
+    p = PARAMS[name]()
+    with pytest.raises(AttributeError):
+        p.S_c = 1.0
+    with pytest.raises(ValueError, match="S_c"):
+        PARAMS[name](S_c=-1.0)
+    with pytest.raises(ValueError, match="one of"):
+        step("nope", (0, 0), (0, 0), (0, 0), [])
+
+
+# ------------------------------------------------------------------------ PX4-CP
+def test_px4_wall_ahead_at_rest_is_limited_by_the_position_gain():
+    """stop = 1.00 − CP_DIST = 0.7 m; min(0.95·0.7, jerk curve 6.33) = 0.665 m/s."""
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_x(1.0))
+    np.testing.assert_allclose(cmd, [0.95 * (1.00 - 0.3), 0.0], atol=TOL)
+    assert diag.reason == "braking" and diag.extra["bin"] == 0
+    assert diag.limiting_distance == pytest.approx(1.0)
+
+
+def test_px4_delay_eats_the_margin_at_speed():
+    """At 2 m/s, CP_DELAY·v = 0.8 m > 1.0 − 0.3: nothing left, the command is 0."""
+    cmd, _ = px4.step((1, 0), (0, 0), (2, 0), wall_x(1.0))
+    assert cmd.tolist() == [0.0, 0.0]
+
+
+def test_px4_wall_at_two_metres_moving():
+    """stop = 2.00 − 0.3 − 1·0.4 = 1.3 m → 0.95·1.3 = 1.235 m/s (no guidance: with
+    guidance the setpoint turns 30° toward the wall's farther bins, as the next
+    test's side wall shows; CP_DIST·50 = 15 per bin is a weak deviation cost)."""
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    cmd, _ = px4.step((1, 0), (0, 0), (1, 0), wall_x(2.0, -10, 10), p)
+    np.testing.assert_allclose(cmd, [0.95 * 1.3, 0.0], atol=TOL)
+
+
+def test_px4_data_age_adds_to_the_delay_distance():
+    """delay = v∥·(CP_DELAY + data_age) for a bin holding an obstacle: wall at 2 m,
+    1 m/s, no guidance: 0.95·(2 − 0.3 − (0.4 + age)); age 0 is today's result."""
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    wall = wall_x(2.0, -10, 10)
+    fresh, _ = px4.step((1, 0), (0, 0), (1, 0), wall, p)
+    assert px4.step((1, 0), (0, 0), (1, 0), wall, p, data_age=0.0)[0].tolist() == fresh.tolist()
+    for age in (0.1, 0.25, 0.45):
+        cmd, diag = px4.step((1, 0), (0, 0), (1, 0), wall, p, data_age=age)
+        np.testing.assert_allclose(cmd, [0.95 * (1.3 - age), 0.0], atol=TOL)
+        assert diag.reason == "braking"
+    # at rest (v∥ = 0) the age costs nothing
+    cmd, _ = px4.step((1, 0), (0, 0), (0, 0), wall, p, data_age=0.45)
+    np.testing.assert_allclose(cmd, [0.95 * 1.7, 0.0], atol=TOL)
+
+
+def test_px4_data_age_ignores_bins_with_nothing_in_range():
+    """``distance < max_range``: a bin reading "nothing within 8 m" (max + 1 cm) gets
+    no age term. A wall 7.9 m ahead vs 8.5 m ahead (out of range) at 2 m/s."""
+    p = PX4Params(CP_GUIDE_ANG=0.0)
+    far, _ = px4.step((1, 0), (0, 0), (2, 0), wall_x(8.5, -10, 10), p, data_age=0.4)
+    assert far.tolist() == [5.0, 0.0]  # stop = 8.01 − 0.3 − 0.8 > 5/0.95
+    near, _ = px4.step((1, 0), (0, 0), (2, 0), wall_x(7.9, -30, 30), p, data_age=0.4)
+    np.testing.assert_allclose(near, [min(5.0, 0.95 * (7.9 - 0.3 - 2 * 0.8)), 0.0], atol=TOL)
+
+
+def test_px4_stale_data_allows_no_movement():
+    """Data 500 ms old or older (RANGE_STREAM_TIMEOUT_US): setpoint · 0, any stick,
+    even with nothing around; just younger is still flown."""
+    for stick in [(1, 0), (-0.3, 0.8), (0, 0), (0.0001, 0)]:
+        for pts in (wall_x(2.0), []):
+            cmd, diag = px4.step(stick, (0, 0), (0, 0), pts, data_age=0.5)
+            assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stale"
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_x(2.0), data_age=0.4999)
+    assert cmd[0] > 0 and diag.reason == "braking"
+    with pytest.raises(ValueError, match="data_age"):
+        px4.step((1, 0), (0, 0), (0, 0), [], data_age=-0.1)
+
+
+def test_px4_shipped_accelerations_make_the_jerk_curve_bind():
+    """MPC_ACC_HOR 3, MPC_JERK_MAX 8 (shipped), wall at 3 m: b = 4·9/8 = 4.5,
+    v = ½(−4.5 + sqrt(4.5² + 8·3·2.7)) = 2.361 < 0.95·2.7."""
+    p = PX4Params(MPC_ACC_HOR=3.0, MPC_JERK_MAX=8.0, CP_GUIDE_ANG=0.0)
+    cmd, _ = px4.step((1, 0), (0, 0), (0, 0), wall_x(3.0, -10, 10), p)
+    expected = 0.5 * (-4.5 + math.sqrt(4.5**2 + 8 * 3 * 2.7))
+    np.testing.assert_allclose(cmd, [expected, 0.0], atol=TOL)
+
+
+def test_px4_side_wall_guidance_turns_away_and_slows():
+    """Wall y = 0.5, stick +x. Guidance moves the setpoint to bin 34 (340°, cost
+    30 − 801 − 801 the least); then bin 4 (40°, 65 cm) binds: 0.95·0.35/cos 60°."""
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_y(0.5))
+    speed = 0.95 * (0.65 - 0.3) / math.cos(rad(60))
+    np.testing.assert_allclose(
+        cmd, [speed * math.cos(rad(340)), speed * math.sin(rad(340))], atol=TOL
+    )
+    assert diag.extra["guided_bin"] == 34 and diag.extra["bin"] == 4
+
+
+def test_px4_side_wall_without_guidance_slides_slowly():
+    """CP_GUIDE_ANG 0: the direction is kept; bin 5 (50°, 58 cm) binds: 0.95·0.28/cos 50°."""
+    cmd, _ = px4.step((1, 0), (0, 0), (0, 0), wall_y(0.5), PX4Params(CP_GUIDE_ANG=0.0))
+    np.testing.assert_allclose(cmd, [0.95 * 0.28 / math.cos(rad(50)), 0.0], atol=TOL)
+
+
+def test_px4_backing_away_from_a_wall_is_free():
+    cmd, _ = px4.step((-1, 0), (0, 0), (0, 0), wall_x(0.45))
+    np.testing.assert_allclose(cmd, [-5.0, 0.0], atol=TOL)
+
+
+def test_px4_compute_max_speed_from_distance():
+    assert px4.compute_max_speed_from_distance(8.0, 3.0, 0.0, 0.0) == 0.0
+    v = px4.compute_max_speed_from_distance(8.0, 3.0, 1.0, 0.0)
+    # it solves v² = 2a·(x − v·2a/j): the braking with the jerk ramp delay
+    assert v**2 == pytest.approx(2 * 3.0 * (1.0 - v * 2 * 3.0 / 8.0))
+
+
+# Ported from PX4-Autopilot src/lib/collision_prevention/CollisionPreventionTest.cpp
+# (velocity-setpoint version): noSensorData, testBehaviorOnWithObstacleMessage,
+# testBehaviorOnWithDistanceMessage, noBias, outsideFOV, jerkLimit. Not ported: the
+# map-filling tests (addDistanceSensorData, addObstacleSensorData_*: message formats
+# and attitudes; here the map is filled from points at yaw 0), the timing tests
+# (testPurgeOldData, testNoRangeData: this function is stateless, fed a fresh scan),
+# behaviorOff (CP_DIST <= 0 is refused by PX4Params instead).
+SP10 = dict(S_c=10.0)  # the tests' setpoints are 10 m/s
+
+
+def test_px4_ported_noSensorData():
+    p = PX4Params(CP_DIST=10.0, fov_width_deg=0.0, **SP10)
+    cmd, diag = px4.step((1, 0), (0, 0), (2, 0), [], p)
+    assert cmd.tolist() == [0.0, 0.0] and diag.reason == "no-fov"
+
+
+def test_px4_ported_testBehaviorOnWithObstacleMessage():
+    """Obstacles at 1.01 m in the message bins 0–9 (0–45°), CP_DIST 10, no guidance."""
+    p = PX4Params(
+        CP_DIST=10.0, CP_GUIDE_ANG=0.0, sensor_min_distance=1.0, sensor_max_distance=100.0, **SP10
+    )
+    pts = [(1.01 * math.cos(rad(5 * i)), 1.01 * math.sin(rad(5 * i))) for i in range(10)]
+    cmd1, _ = px4.step((1, 0), (0, 0), (2, 0), pts, p)
+    cmd2, _ = px4.step((-1, 0), (0, 0), (2, 0), pts, p)
+    assert np.linalg.norm(cmd1) == 0.0
+    assert cmd2.tolist() == [-10.0, 0.0]
+
+
+def test_px4_ported_testBehaviorOnWithDistanceMessage():
+    """A forward sensor (50° FOV) reading 1.1 m, CP_DIST 10: forward blocked by the
+    obstacle, backward blocked for lack of data."""
+    p = PX4Params(
+        CP_DIST=10.0,
+        sensor_min_distance=1.0,
+        sensor_max_distance=100.0,
+        fov_start_deg=-20.0,
+        fov_width_deg=41.0,
+        **SP10,
+    )
+    pts = [(1.1 * math.cos(rad(a)), 1.1 * math.sin(rad(a))) for a in np.arange(-20, 30, 0.5)]
+    cmd1, _ = px4.step((1, 0), (0, 0), (2, 0), pts, p)
+    cmd2, d2 = px4.step((-1, 0), (0, 0), (2, 0), pts, p)
+    assert np.linalg.norm(cmd1) == 0.0
+    assert np.linalg.norm(cmd2) == 0.0 and d2.reason == "no-data"
+
+
+def test_px4_ported_noBias():
+    p = PX4Params(CP_DIST=5.0, sensor_min_distance=1.0, sensor_max_distance=20.0, **SP10)
+    cmd, _ = px4.step((1, 0), (0, 0), (2, 0), ring(7.0), p)
+    np.testing.assert_allclose(cmd / np.linalg.norm(cmd), [1.0, 0.0], atol=1e-12)
+
+
+def test_px4_ported_outsideFOV():
+    """FOV 45°–225° (here bins 50°–220°), obstacles at 7 m, CP_DIST 5: inside the FOV
+    limited but moving, outside zero. Angles within CP_GUIDE_ANG of the FOV edge are
+    left out: in the version transcribed, guidance turns such setpoints into it."""
+    p = PX4Params(
+        CP_DIST=5.0,
+        sensor_min_distance=1.0,
+        sensor_max_distance=20.0,
+        fov_start_deg=50.0,
+        fov_width_deg=171.0,
+        **SP10,
+    )
+    pts = [(x, y) for x, y in ring(7.0) if 45 < math.degrees(math.atan2(y, x)) % 360 < 225]
+    for a in range(0, 360, 5):
+        stick = (math.cos(rad(a)), math.sin(rad(a)))
+        cmd, _ = px4.step(np.clip(stick, -1, 1), (0, 0), (2, 0), pts, p)
+        n = np.linalg.norm(cmd)
+        if 80 < a < 200:
+            assert 0.0 < n < 10.0, a
+        elif a >= 260 or a < 20:
+            assert n == 0.0, a
+
+
+def test_px4_ported_jerkLimit():
+    """Shipped MPC_ACC_HOR/MPC_JERK_MAX; with jerk 0.1 the setpoint is > 10× slower."""
+    base = dict(
+        CP_DIST=5.0, sensor_min_distance=1.0, sensor_max_distance=20.0, MPC_ACC_HOR=3.0, **SP10
+    )
+    cmd_default, _ = px4.step(
+        (1, 0), (0, 0), (2, 0), ring(7.0), PX4Params(MPC_JERK_MAX=8.0, **base)
+    )
+    cmd_limited, _ = px4.step(
+        (1, 0), (0, 0), (2, 0), ring(7.0), PX4Params(MPC_JERK_MAX=0.1, **base)
+    )
+    assert np.linalg.norm(cmd_limited) * 10 < np.linalg.norm(cmd_default)
+
+
+# ---------------------------------------------------------------------- AP-AVOID
+# The law of one tick without limit_accel (AVOID_ACCEL_MAX 0 disables it); the
+# default's ramp toward the same values is tested below.
+NO_RAMP = APParams(AVOID_ACCEL_MAX=0.0)
+SHIPPED = APParams(AVOID_ACCEL_MAX=3.0)  # ArduPilot's shipped value: the hand-worked ramps
+
+
+def test_ap_post_ahead_linear_zone():
+    """A post at 1 m is an octagon of inradius cos 22.5° in the boundary; the three
+    faces facing it cut the speed to kP·(cos 22.5° − 0.3) (< a/kP² = 1 m: linear)."""
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], NO_RAMP)
+    np.testing.assert_allclose(cmd, [math.cos(rad(22.5)) - 0.3, 0.0], atol=TOL)
+    assert diag.reason == "slide"
+
+
+def test_ap_post_ahead_sqrt_zone():
+    """Post at 3 m: d = 3 cos 22.5° − 0.3 > 1 m, v = sqrt(2·a·(d − a/(2kP²))), a = 1 m/s²
+    (AC_AVOID_ACCEL_CMSS_MAX caps the robot's 35)."""
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(3.0, 0.0)], NO_RAMP)
+    d = 3 * math.cos(rad(22.5)) - 0.3
+    np.testing.assert_allclose(cmd, [math.sqrt(2 * 1.0 * (d - 0.5)), 0.0], atol=1e-9)
+
+
+def test_ap_post_to_the_side_slides_along_it():
+    """A post at (0, 1): only the face at 45° limits; the tangential part is kept:
+    v = V_H + n·(kP·(cos 22.5° − 0.3) − V_H·n), n = (√½, √½)."""
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(0.0, 1.0)], NO_RAMP)
+    n = np.array([math.sqrt(0.5), math.sqrt(0.5)])
+    vh = np.array([5.0, 0.0])
+    np.testing.assert_allclose(cmd, vh + n * ((math.cos(rad(22.5)) - 0.3) - vh @ n), atol=TOL)
+
+
+def test_ap_backs_away_inside_the_margin():
+    cmd, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)], NO_RAMP)
+    assert diag.reason == "backing-up"
+    assert cmd[0] < 0.0 and np.linalg.norm(cmd) <= 0.75 + 1e-12
+    ramped, diag = ardupilot.step((0, 0), (0, 0), (0, 0), [(0.15, 0.05)], SHIPPED)  # from rest
+    assert diag.reason == "backing-up" and diag.extra["accel_limited"]
+    np.testing.assert_allclose(ramped, cmd / np.linalg.norm(cmd) * 0.03, atol=1e-12)
+
+
+def test_ap_stop_behaviour_limits_toward_the_post_not_away():
+    p = APParams(AVOID_BEHAVE=1, AVOID_ACCEL_MAX=0.0)
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], p)
+    assert cmd[0] <= math.cos(rad(22.5)) - 0.3 + 1e-9
+    cmd, _ = ardupilot.step((-1, 0), (0, 0), (0, 0), [(1.0, 0.0)], p)
+    np.testing.assert_allclose(cmd, [-5.0, 0.0], atol=TOL)
+
+
+def _ap_ticks(filt, sticks, pts):
+    """Successive ticks of one filter at the origin, at rest: the commands."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    return [np.array(filt.run(*s, 0.0, 0.0, 0.0, 0.0, pts)[:2]) for s in sticks]
+
+
+POST_V = math.cos(math.radians(22.5)) - 0.3  # the post at 1 m: the one-tick law's speed
+
+
+def test_ap_limit_accel_ramps_a_step_change_by_accel_max_dt():
+    """limit_accel: avoidance starts (no limit for > 200 ms: the previous output is
+    reset to the pilot's 5 m/s), and its output may change by AVOID_ACCEL_MAX·dt =
+    3·0.01 = 0.03 m/s per tick: 4.97, 4.94, … until it meets the slide's 0.624 m/s
+    (after ceil((5 − 0.624)/0.03) = 146 ticks), then holds it."""
+    filt = ardupilot.Filter(SHIPPED)
+    cmds = _ap_ticks(filt, [(1.0, 0.0)] * 160, [(1.0, 0.0)])
+    for k in range(145):
+        np.testing.assert_allclose(cmds[k], [5.0 - 0.03 * (k + 1), 0.0], atol=1e-9)
+    assert 5.0 - 0.03 * 146 < POST_V < 5.0 - 0.03 * 145
+    for k in range(145, 160):
+        np.testing.assert_allclose(cmds[k], [POST_V, 0.0], atol=1e-9)
+    assert filt.diagnostics().extra["accel_limited"] is False
+    prev = filt.diagnostics().extra["prev_avoid_velocity"]
+    np.testing.assert_allclose(prev, [POST_V, 0], atol=TOL)
+
+
+def test_ap_limit_accel_zero_disables_it_and_step_is_one_tick_from_rest():
+    off = ardupilot.Filter(NO_RAMP)
+    for cmd in _ap_ticks(off, [(1.0, 0.0)] * 3, [(1.0, 0.0)]):
+        np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
+    assert off.state.tolist() == [1.0, 0.0, 0.0, 0.0]  # only _last_limit_time moves
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], SHIPPED)  # fresh: 1st tick
+    np.testing.assert_allclose(cmd, [4.97, 0.0], atol=1e-9)
+    sized, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])  # the default: 35 m/s²
+    np.testing.assert_allclose(sized, [4.65, 0.0], atol=1e-9)
+    assert diag.extra["accel_limited"] and diag.reason == "slide"
+    # dt = 0 (!is_positive(dt)) also returns unlimited
+    cmd, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], APParams(dt=0.0))
+    np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
+
+
+def test_ap_limit_accel_unchanged_velocity_is_left_alone():
+    """No obstacle: original == modified, limit_accel returns at once (no state)."""
+    filt = ardupilot.Filter(SHIPPED)
+    cmds = _ap_ticks(filt, [(1.0, 0.0), (0.3, -0.2)], np.zeros((0, 2)))
+    np.testing.assert_array_equal(cmds, [[5.0, 0.0], [1.5, -1.0]])
+    assert filt.state.tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_ap_limit_accel_memory_and_its_200_ms_reset():
+    """After avoidance stops acting, its previous output is kept for 200 ms
+    (AC_AVOID_ACCEL_TIMEOUT_MS): acting again within 20 ticks ramps from it, at the
+    21st tick (210 ms > 200) from the pilot's velocity again. reset() is fresh."""
+    post = [(1.0, 0.0)]
+    for gap, first in ((20, 4.97 - 0.03), (21, 4.97)):
+        filt = ardupilot.Filter(SHIPPED)
+        _ap_ticks(filt, [(1.0, 0.0)], post)  # acts once: output 4.97
+        _ap_ticks(filt, [(-1.0, 0.0)] * (gap - 1), post)  # away from it: not acting
+        np.testing.assert_allclose(_ap_ticks(filt, [(1.0, 0.0)], post)[0], [first, 0], atol=1e-9)
+    filt.reset()
+    assert filt.state.tolist() == [0.0] * ardupilot.STATE_LEN
+    np.testing.assert_allclose(_ap_ticks(filt, [(1.0, 0.0)], post)[0], [4.97, 0], atol=1e-9)
+
+
+def test_ap_limit_accel_limits_the_vector_change():
+    """The pull-back is along (modified − previous): the change has length 0.03."""
+    filt = ardupilot.Filter(SHIPPED)
+    a, b = _ap_ticks(filt, [(1.0, 0.0), (0.0, 1.0)], [(1.0, 0.0), (0.0, 1.0)])
+    assert np.linalg.norm(b - a) == pytest.approx(0.03, abs=1e-12)
+
+
+def test_ap_sqrt_controller_zones():
+    assert ardupilot.sqrt_controller(50.0, 1.0, 100.0, 0.0) == 50.0  # linear
+    assert ardupilot.sqrt_controller(300.0, 1.0, 100.0, 0.0) == pytest.approx(
+        math.sqrt(2 * 100 * 250)
+    )
+    assert ardupilot.sqrt_controller(1.0, 1.0, 100.0, 0.5) == 1.0  # |error|/dt cap: 2, no cut
+
+
+# ----------------------------------------------------------------------- NAV2-CM
+def test_nav2_approach_wall_at_one_metre():
+    """The footprint moves 0.5 m per 0.1 s step and first overlaps at the 2nd step,
+    reported as time 0.1 s: 5·0.1/2.0 = 0.25 m/s."""
+    cmd, diag = nav2.step((1, 0), (0, 0), (0, 0), wall_x(1.0))
+    np.testing.assert_allclose(cmd, [0.25, 0.0], atol=TOL)
+    assert diag.reason == "approach" and diag.extra["collision_time"] == pytest.approx(0.1)
+
+
+def test_nav2_approach_wall_at_three_metres():
+    """First overlap at pose 3.0 m, the 6th step, time 0.5 s: 5·0.5/2 = 1.25 m/s."""
+    cmd, _ = nav2.step((1, 0), (0, 0), (0, 0), wall_x(3.0))
+    np.testing.assert_allclose(cmd, [1.25, 0.0], atol=1e-9)
+
+
+def test_nav2_stop_polygon_and_backing_away():
+    pts = [(0.25, y / 100) for y in range(-10, 11)]
+    cmd, diag = nav2.step((1, 0), (0, 0), (0, 0), pts)
+    assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stop"
+    # pushing away: the polygons face −x; only the ±0.4 m slowdown square holds the points
+    cmd, diag = nav2.step((-1, 0), (0, 0), (0, 0), pts)
+    np.testing.assert_allclose(cmd, [-1.5, 0.0], atol=TOL)
+    assert diag.reason == "slowdown"
+
+
+def test_nav2_min_points():
+    pts = [(0.25, 0.0), (0.25, 0.01), (0.25, 0.02)]  # 3 < min_points 4: no stop
+    cmd, diag = nav2.step((1, 0), (0, 0), (0, 0), pts)
+    assert diag.reason != "stop"
+
+
+def test_nav2_side_walls_slide_at_full_speed_or_slow_in_a_doorway():
+    cmd, _ = nav2.step((1, 0), (0, 0), (0, 0), wall_y(0.5) + wall_y(-0.5))
+    np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)
+    cmd, diag = nav2.step((1, 0), (0, 0), (0, 0), wall_y(0.35) + wall_y(-0.35))
+    np.testing.assert_allclose(cmd, [1.5, 0.0], atol=TOL)  # slowdown_ratio 0.3
+    assert diag.reason == "slowdown"
+
+
+def test_nav2_polygons_follow_the_command_direction():
+    """The same wall, rotated with the stick, gives the same speed."""
+    a = rad(30)
+    c, s = math.cos(a), math.sin(a)
+    rotated = [(x * c - y * s, x * s + y * c) for x, y in wall_x(1.0)]
+    cmd, _ = nav2.step((c, s), (0, 0), (0, 0), rotated)
+    np.testing.assert_allclose(cmd, [0.25 * c, 0.25 * s], atol=1e-9)
+
+
+# ------------------------------------------------------------------------- SERVO
+def test_servo_scale_formula():
+    k = -math.log(0.001) / 0.36
+    for d in [0.01, 0.1, 0.18, 0.3]:
+        cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2 + d, 0.0)])
+        np.testing.assert_allclose(cmd, [5 * math.exp(k * (d - 0.36)), 0.0], atol=TOL)
+    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.56, 0.0)])  # at the threshold
+    np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)
+    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)])  # contact: halt
+    assert cmd.tolist() == [0.0, 0.0] and diag.reason == "halt"
+
+
+def test_servo_scales_the_whole_command_even_away_and_along():
+    cmd_away, _ = servo.step((-1, 0), (0, 0), (0, 0), [(0.38, 0.0)])
+    cmd_along, _ = servo.step((0, 1), (0, 0), (0, 0), [(0.38, 0.0)])
+    s = 5 / math.sqrt(1000)
+    np.testing.assert_allclose(cmd_away, [-s, 0.0], atol=TOL)
+    np.testing.assert_allclose(cmd_along, [0.0, s], atol=TOL)
+
+
+def test_servo_shipped_threshold_and_switch():
+    cmd, _ = servo.step(
+        (1, 0), (0, 0), (0, 0), [(0.25, 0.0)], ServoParams(scene_collision_proximity_threshold=0.02)
+    )
+    np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)  # 5 cm clearance > 2 cm
+    cmd, _ = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)], ServoParams(check_collisions=False))
+    np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)
+
+
+# --------------------------------------------------------------------------- CBF
+def test_cbf_wall_ahead_at_rest_and_moving():
+    """Wall at 0.5 m: b = sqrt(2·17.5·(0.3 − τ·v_n − δ)) on the edge at 0°."""
+    cmd, diag = cbf.step((1, 0), (0, 0), (0, 0), wall_x(0.5))
+    np.testing.assert_allclose(cmd, [math.sqrt(35 * 0.295), 0.0], atol=1e-9)
+    assert diag.reason == "barrier"
+    cmd, _ = cbf.step((1, 0), (0, 0), (2, 0), wall_x(0.5))
+    np.testing.assert_allclose(cmd, [math.sqrt(35 * (0.3 - 0.02 - 0.005)), 0.0], atol=1e-9)
+
+
+def test_cbf_side_wall_slides_and_keeps_every_point_constraint():
+    pts = wall_y(0.5)
+    cmd, _ = cbf.step((1, 0.3), (0, 0), (0, 0), pts)
+    assert cmd[0] > 3.0 and cmd[1] < 1.5  # slides along, pushed off the wall
+    n, b = ref.cbf_point_bounds((0, 0), (0, 0), pts, CBFParams())
+    assert np.all(n @ cmd <= b + cbf.SOLVER_TOL)
+
+
+def test_cbf_backing_away_is_free():
+    cmd, _ = cbf.step((-1, 0), (0, 0), (0, 0), wall_x(0.25))
+    np.testing.assert_allclose(cmd, [-5.0, 0.0], atol=TOL)
+
+
+def test_cbf_flight_never_touches_the_wall():
+    """Full stick at a wall from rest, and at 45°, with the simulator's dynamics."""
+    from vsrc.sim.dynamics import step_robot
+
+    pts = np.array(wall_x(2.0, -10, 10))
+    for stick in [(1, 0), (1, 1), (1, -0.2)]:
+        p, v = (0.0, 0.0), (0.0, 0.0)
+        for _ in range(300):
+            u, _ = cbf.step(stick, p, v, pts)
+            p, v = step_robot(p, v, tuple(u), 35.0)
+            assert 2.0 - p[0] > 0.2, (stick, p)
+
+
+def test_cbf_reduction_is_conservative_and_pruning_exact():
+    rng = np.random.default_rng(1)
+    p = CBFParams()
+    for _ in range(200):
+        pts = rng.uniform(-2, 2, (40, 2))
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) > 0.25]
+        stick = rng.uniform(-1, 1, 2)
+        vel = rng.uniform(-4, 4, 2)
+        cmd, _ = cbf.step(stick, (0, 0), vel, pts, p)
+        n, b = ref.cbf_point_bounds((0, 0), vel, pts, p)
+        assert np.all(n @ cmd <= b + cbf.SOLVER_TOL)
+        G, h = ref.cbf_constraints((0, 0), vel, pts, p)
+        np.testing.assert_allclose(cmd, ref.qp_exact(5 * stick, G, h), atol=cbf.SOLVER_TOL)
+
+
+@settings(max_examples=200, deadline=None)
+@given(stick=S.sticks, velocity=S.velocities, points=S.obstacle_lists)
+def test_cbf_command_meets_every_point_constraint(stick, velocity, points):
+    """The sector reduction is conservative: each point's own barrier holds."""
+    cmd, _ = cbf.step(stick, (0, 0), velocity, points)
+    n, b = ref.cbf_point_bounds((0, 0), velocity, points, CBFParams())
+    assert np.all(n @ cmd <= b + cbf.SOLVER_TOL)
+
+
+# -------------------------------------------------- compiled kernels vs references
+REFS = {
+    "PX4-CP": (px4.step, ref.px4_step, PX4Params(), TOL),
+    "AP-AVOID": (ardupilot.step, ref.ap_step, APParams(), TOL),
+    "AP-AVOID-stop": (ardupilot.step, ref.ap_step, APParams(AVOID_BEHAVE=1), TOL),
+    "NAV2-CM": (nav2.step, ref.nav2_step, Nav2Params(), TOL),
+    "SERVO": (servo.step, ref.servo_step, ServoParams(), TOL),
+    "CBF": (cbf.step, ref.cbf_step, CBFParams(), cbf.SOLVER_TOL),
+}
+
+
+@pytest.mark.parametrize("name", sorted(REFS))
+@settings(max_examples=150, deadline=None)
+@given(stick=S.sticks, position=S.vectors, velocity=S.velocities, points=S.obstacle_lists)
+def test_kernel_agrees_with_reference(name, stick, position, velocity, points):
+    fast, slow, p, tol = REFS[name]
+    cmd, _ = fast(stick, position, velocity, points, p)
+    expected = slow(stick, position, velocity, points, p)
+    np.testing.assert_allclose(cmd, expected, atol=tol, rtol=0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    stick=S.sticks,
+    position=S.vectors,
+    velocity=S.velocities,
+    points=S.obstacle_lists,
+    age=st.floats(0.0, 0.6),
+)
+def test_px4_kernel_agrees_with_reference_with_data_age(stick, position, velocity, points, age):
+    cmd, _ = px4.step(stick, position, velocity, points, PX4Params(), data_age=age)
+    want = ref.px4_step(stick, position, velocity, points, PX4Params(), data_age=age)
+    np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
+
+
+@pytest.mark.parametrize("behave", [0, 1])
+@settings(max_examples=60, deadline=None)
+@given(
+    ticks=st.lists(st.tuples(S.sticks, st.integers(0, 2)), min_size=1, max_size=40),
+    position=S.vectors,
+    points=S.obstacle_lists,
+    accel_max=st.sampled_from([3.0, 0.0, 35.0, 0.5]),
+)
+def test_ap_kernel_agrees_with_reference_over_ticks(behave, ticks, position, points, accel_max):
+    """limit_accel's state: one Filter and the reference's state list over a
+    sequence of ticks (stick, and which of three point sets: points, none, half)."""
+    p = APParams(AVOID_BEHAVE=behave, AVOID_ACCEL_MAX=accel_max)
+    filt, state = ardupilot.Filter(p), [0.0, 0.0, 0.0, 0.0]
+    sets = [points, [], points[: len(points) // 2]]
+    for stick, which in ticks:
+        args = prepare(stick, position, (0.0, 0.0), sets[which])
+        cmd = filt.run(*args)[:2]
+        want = ref.ap_step(stick, position, (0.0, 0.0), sets[which], p, state)
+        np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
+        np.testing.assert_allclose(filt.state, state, atol=1e-7, rtol=0)
+
+
+@pytest.mark.parametrize("name", sorted(REFS))
+@settings(max_examples=40, deadline=None)
+@given(
+    stick=S.sticks,
+    position=st.tuples(S.coordinate(-0.5, 0.5), S.coordinate(-0.5, 0.5)),
+    velocity=S.velocities,
+    shift=S.coordinate(0.3, 1.5),
+)
+def test_kernel_agrees_with_reference_on_walls(name, stick, position, velocity, shift):
+    """Dense 1 cm walls near the robot (a corridor and its end), where bins and
+    sectors are full and ties common."""
+    fast, slow, p, tol = REFS[name]
+    pts = wall_y(shift) + wall_y(-shift - 0.2) + wall_x(shift + 0.7, -2, 2)
+    cmd, _ = fast(stick, position, velocity, pts, p)
+    np.testing.assert_allclose(cmd, slow(stick, position, velocity, pts, p), atol=tol, rtol=0)
+
+
+@pytest.mark.parametrize("name", sorted(REFS))
+def test_kernel_agrees_with_reference_on_a_1080_point_scan(name):
+    fast, slow, p, tol = REFS[name]
+    rng = np.random.default_rng(7)
+    ang = np.linspace(0, 2 * np.pi, 1080, endpoint=False)
+    r = rng.uniform(0.3, 3.0, 1080)
+    pts = np.c_[0.1 + r * np.cos(ang), -0.2 + r * np.sin(ang)]
+    for stick, vel in [((1, 0.2), (2, 0)), ((-0.4, 0.9), (0, 0)), ((0.7, -0.7), (-3, 1))]:
+        cmd, _ = fast(stick, (0.1, -0.2), vel, pts, p)
+        np.testing.assert_allclose(cmd, slow(stick, (0.1, -0.2), vel, pts, p), atol=tol, rtol=0)
