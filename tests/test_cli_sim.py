@@ -406,3 +406,54 @@ def test_simulate_rejects_an_unknown_walls_value(tmp_path, replay_csv):
                  "--walls=wood", f"--out={tmp_path / 'o'}")  # fmt: skip
     assert result.exit_code == 2
     assert "--walls" in result.output and "wood" in result.output
+
+
+# --- --vehicle -----------------------------------------------------------------------------
+
+
+def test_simulate_flies_the_vehicle_named_and_records_it(replay_csv, tmp_path):
+    out = tmp_path / "slow"
+    result = run(
+        "simulate",
+        "--world=hallway-1",
+        "--method=C",
+        f"--pilot=replay:{replay_csv}",
+        "--max-time=1",
+        "--vehicle=point-mass:a_max=20",
+        "--no-figure",
+        f"--out={out}",
+    )
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "metrics.json").read_text())
+    assert record["vehicle"] == "point-mass:a_max=20.0"
+    log = load_trial_log(out / "log.parquet")
+    assert log["vx"].iloc[1] == pytest.approx(0.2)  # 20 m/s² · 10 ms, not the law's 35
+    mine = tmp_path / "mine"
+    result = run("simulate", "--world=hallway-1", "--method=C", f"--pilot=replay:{replay_csv}",
+                 "--max-time=1", "--vehicle=tests.engine.user_plants:FirstOrderLag",
+                 "--no-figure", f"--out={mine}")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads((mine / "metrics.json").read_text())["vehicle"] == (
+        "tests.engine.user_plants:FirstOrderLag"
+    )
+
+
+@pytest.mark.parametrize(
+    ("spec", "says"),
+    [("jet", "unknown vehicle 'jet'"), ("point-mass:a_max=-1", "a_max must be a finite"),
+     ("point-mass:warp=9", "unknown option 'warp=9'")],
+)  # fmt: skip
+def test_a_bad_vehicle_is_one_line_naming_the_option(spec, says, replay_csv, tmp_path):
+    result = CliRunner().invoke(main, ["simulate", "--world=hallway-1", "--method=C",
+                                       f"--pilot=replay:{replay_csv}", f"--vehicle={spec}",
+                                       f"--out={tmp_path / 'x'}"])  # fmt: skip
+    assert result.exit_code == 2 and "'--vehicle'" in result.output and says in result.output
+    assert "Traceback" not in result.output and not (tmp_path / "x").exists()
+
+
+def test_mavlink_sim_refuses_the_laws_a_max_for_its_vehicle():
+    pytest.importorskip("pymavlink")
+    result = CliRunner().invoke(main, ["mavlink-sim", "--listen", "udpout:127.0.0.1:1",
+                                       "--a-max", "20", "--duration", "0.1"])  # fmt: skip
+    assert result.exit_code == 2
+    assert "--vehicle point-mass:a_max=20" in result.output and "Traceback" not in result.output

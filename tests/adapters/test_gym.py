@@ -154,3 +154,15 @@ def test_walls_solid_hold_the_robot_on_the_wall_ghost_let_it_through(walls):
     assert any(contacts)
     with pytest.raises(ValueError, match="walls must be"):
         TeleopEnv(walls="glass")
+
+
+def test_the_env_flies_the_vehicle_it_is_given():
+    """``vehicle=``: a slower point mass gains 0.2 m/s a step at full stick, not 0.35."""
+    env = TeleopEnv(world="hallway-1", method="C", vehicle="point-mass:a_max=20")
+    env.reset(seed=0)
+    obs, *_ = env.step(np.array([1.0, 0.0], np.float32))
+    assert obs[2] == pytest.approx(0.2, abs=1e-6)
+    obs, *_ = env.step(np.array([1.0, 0.0], np.float32))
+    assert obs[2] == pytest.approx(0.4, abs=1e-6)
+    with pytest.raises(ValueError, match="unknown vehicle 'jet'"):
+        TeleopEnv(vehicle="jet")

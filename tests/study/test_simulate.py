@@ -339,3 +339,49 @@ def test_a_finished_simulated_study_answers_its_questionnaires(serial, tmp_path)
     html = (tmp_path / "report" / "report.html").read_text()
     assert "The synthetic subjects" in html and "<b>paper</b>" in html
     assert "Comparison metrics" in html and "intent deviation" in html
+
+
+def test_a_users_vehicle_flies_the_study_and_is_its_protocol(tmp_path):
+    """A plant of the user's own (here a first-order lag, by its import path) flies every
+    trial of a study; protocol.json records it, and another vehicle is another study."""
+    from tests.engine.user_plants import FirstOrderLag
+    from vsrc.engine.output import load_trial_log as load
+
+    lag = replace(CLUMSY_STUDY, vehicle="tests.engine.user_plants:FirstOrderLag")
+    assert lag.vehicle == "tests.engine.user_plants:FirstOrderLag"
+    simulate_study(tmp_path / "lag", lag, jobs=1, progress=False)
+    simulate_study(tmp_path / "pm", CLUMSY_STUDY, jobs=1, progress=False)
+    config = json.loads((tmp_path / "lag" / "protocol.json").read_text())["config"]
+    assert config["vehicle"] == "tests.engine.user_plants:FirstOrderLag"
+    assert json.loads((tmp_path / "pm" / "protocol.json").read_text())["config"]["vehicle"] == (
+        "point-mass:a_max=35.0"
+    )
+    a, b = _rows(tmp_path / "lag"), _rows(tmp_path / "pm")
+    log_a = load(tmp_path / "lag" / a["log"].iloc[0])
+    log_b = load(tmp_path / "pm" / b["log"].iloc[0])
+    assert not log_a["vx"].equals(log_b["vx"])  # the lag's own velocities are in the log
+    # the same vehicle given as an object is the same study, and resumes
+    same = replace(CLUMSY_STUDY, vehicle=FirstOrderLag())
+    assert simulate_study(tmp_path / "lag", same, jobs=1, progress=False).n_run == 0
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(tmp_path / "lag", CLUMSY_STUDY, jobs=1, progress=False)
+
+
+def test_a_protocol_without_a_vehicle_flew_the_point_mass_at_the_laws_a_max(tmp_path):
+    """Before vehicles the robot braked at the law's a_max: such a study resumes as the
+    point mass with that a_max, and today's default vehicle is then another study."""
+    from vsrc import Params
+
+    config = replace(CLUMSY_STUDY, params=Params(a_max=20.0), vehicle="point-mass:a_max=20")
+    simulate_study(tmp_path, config, jobs=1, progress=False)
+    protocol = json.loads((tmp_path / "protocol.json").read_text())
+    del protocol["config"]["vehicle"]
+    (tmp_path / "protocol.json").write_text(json.dumps(protocol))
+    assert simulate_study(tmp_path, config, jobs=1, progress=False).n_run == 0
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(tmp_path, replace(config, vehicle="point-mass"), jobs=1, progress=False)
+
+
+def test_a_bad_vehicle_is_refused_by_the_config():
+    with pytest.raises(ValueError, match="unknown vehicle 'jet'"):
+        replace(SMALL, vehicle="jet")

@@ -451,16 +451,19 @@ def _axis(value: int) -> float:
 class SimVehicle:
     """The simulator's robot as a MAVLink vehicle: state, sensor and set-point handling.
 
-    The world's x, y are used as NED x, y (north, east). Dynamics are
-    :func:`vsrc.sim.dynamics.step_robot` at 100 Hz toward the last velocity
-    set-point; a set-point older than ``setpoint_timeout`` counts as zero (an
-    autopilot's own offboard-loss fail-safe). The heading ``yaw`` is constant.
+    The world's x, y are used as NED x, y (north, east). The dynamics are the
+    vehicle's (:mod:`vsrc.sim.plants`; the paper's point mass by default), stepped at
+    100 Hz toward the last velocity set-point; a set-point older than
+    ``setpoint_timeout`` counts as zero (an autopilot's own offboard-loss fail-safe).
+    The walls do not stop it (they are ghosts: how deep it goes is measured). The
+    heading ``yaw`` is constant.
 
     Parameters
     ----------
     world : World
     params : Params, optional
-        ``a_max`` and ``robot_radius`` come from here.
+        ``robot_radius`` (for contact and clearance) comes from here; no law runs in
+        the vehicle.
     yaw : float
         Constant heading [rad, clockwise from north].
     frame : int
@@ -469,6 +472,8 @@ class SimVehicle:
         The LIDAR's range [m] (72 beams of 5°, no noise).
     setpoint_timeout : float
         [s].
+    vehicle : Plant or str, optional
+        The vehicle's dynamics (:func:`~vsrc.sim.plants.make_vehicle`).
     """
 
     BINS = 72
@@ -484,9 +489,11 @@ class SimVehicle:
         frame: int = MAV_FRAME_BODY_FRD,
         max_range: float = 8.0,
         setpoint_timeout: float = 0.5,
+        vehicle=None,
     ):
         from vsrc.sim.geometry import segments
         from vsrc.sim.lidar import Lidar, LidarParams
+        from vsrc.sim.plants import make_vehicle
 
         if frame not in (MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED):
             raise ValueError(
@@ -504,6 +511,8 @@ class SimVehicle:
         self._segs = segments(world)
         self.position = (float(world.start[0]), float(world.start[1]))
         self.velocity = (0.0, 0.0)
+        self.plant = make_vehicle(vehicle)
+        self.plant.reset(np.array(self.position), np.zeros(2))
         self.setpoint = (0.0, 0.0)
         self.setpoint_time: float | None = None
         self.t = 0.0
@@ -520,15 +529,14 @@ class SimVehicle:
 
     def step(self, dt: float = 0.01) -> None:
         """Advance the dynamics by one tick and update clearance and contact."""
-        from vsrc.sim.dynamics import step_robot
         from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments
 
         v = self.setpoint
         if self.setpoint_time is None or self.t - self.setpoint_time > self.setpoint_timeout:
             v = (0.0, 0.0)
-        self.position, self.velocity = step_robot(
-            self.position, self.velocity, v, self.params.a_max, dt
-        )
+        p, u = self.plant.step(np.array(v, dtype=np.float64), dt)
+        self.position = (float(p[0]), float(p[1]))
+        self.velocity = (float(u[0]), float(u[1]))
         self.t += dt
         d = float(distance_to_segments(np.array([self.position]), self._segs)[0])
         self.min_clearance = min(self.min_clearance, d - self.params.robot_radius)

@@ -620,6 +620,7 @@ def fly(
     on_frame: Callable[[Display, Screen], None] | None = None,
     sensor: LidarParams | None = None,
     walls: str = "solid",
+    vehicle=None,
 ) -> FlyResult:
     """Fly one trial in a window (``vsrc fly``): the flight, then its metrics.
 
@@ -658,6 +659,9 @@ def fly(
     walls : {"solid", "ghost"}
         Solid walls (default) stop the robot; ghost walls let it pass
         (:class:`~vsrc.engine.trial.Flight`).
+    vehicle : Plant or str, optional
+        The vehicle flown (:func:`~vsrc.sim.plants.make_vehicle`); the paper's point
+        mass by default.
 
     Returns
     -------
@@ -665,7 +669,7 @@ def fly(
     """
     world = world if isinstance(world, World) else load_world(world)
     params = Params() if params is None else params
-    flight = Flight(world, method, params, sensor=sensor, walls=walls)
+    flight = Flight(world, method, params, sensor=sensor, walls=walls, vehicle=vehicle)
     warm_up(world, method, params)
     display = Display(
         inputs,

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import click
 
-from vsrc.cli.options import VECTOR2, param_options, params_from, world_from
+from vsrc.cli.options import VECTOR2, param_options, params_from, vehicle_option, world_from
 from vsrc.core.controller import ALL_METHODS
+from vsrc.core.params import Params
 
 __all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd", "register"]
 
@@ -233,16 +234,25 @@ def _stick_file(path: Path):
     callback=_positive,
     help="Stop after this many seconds. [default: run until Ctrl-C]",
 )
+@vehicle_option
 @param_options
 def mavlink_sim_cmd(
-    url, world, yaw_deg, frame, max_range, stick, stick_file, duration, **param_values
+    url, world, yaw_deg, frame, max_range, stick, stick_file, duration, vehicle, **param_values
 ):
     """A simulated MAVLink vehicle for `vsrc mavlink`: the simulator's robot and LIDAR.
 
     Sends HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE; follows
-    SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero after 0.5 s without one).
+    SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero after 0.5 s without one)
+    with the --vehicle's dynamics. No law runs here: of the law's options only
+    --robot-radius is read (for contact).
     """
     params = params_from(param_values)
+    if params.a_max != Params().a_max:
+        raise click.BadParameter(
+            "the simulated vehicle's acceleration is its own: use --vehicle "
+            f"point-mass:a_max={params.a_max:g} (--a-max is the law's, and no law runs here)",
+            param_hint="'--a-max'",
+        )
     if not math.isfinite(yaw_deg):
         raise click.BadParameter(f"must be finite, got {yaw_deg!r}", param_hint="'--yaw'")
     if stick is not None and stick_file is not None:
@@ -262,12 +272,14 @@ def mavlink_sim_cmd(
         script = lambda t: stick  # noqa: E731
     elif stick_file is not None:
         script = _stick_file(stick_file)
+    plant = vehicle
     vehicle = SimVehicle(
         w,
         params,
         yaw=math.radians(yaw_deg),
         max_range=max_range,
         frame=MAV_FRAME_BODY_FRD if frame == "body" else MAV_FRAME_LOCAL_NED,
+        vehicle=plant,
     )
     sim = SimLink(url, vehicle, stick=script, echo=click.echo)
     try:

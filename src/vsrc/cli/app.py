@@ -12,7 +12,13 @@ from pathlib import Path
 
 import click
 
-from vsrc.cli.options import FiniteFloatRange, max_time_type, param_options, params_from
+from vsrc.cli.options import (
+    FiniteFloatRange,
+    max_time_type,
+    param_options,
+    params_from,
+    vehicle_option,
+)
 from vsrc.core.controller import ALL_METHODS
 
 __all__ = ["fly", "run"]
@@ -134,9 +140,10 @@ def _fmt(value: float, unit: str) -> str:
 @click.option("--sensor", "sensor_spec", default=None, metavar="SPEC",
               help="'map' (every wall, the default) or "
               "'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]'.")  # fmt: skip
+@vehicle_option
 @param_options
 def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
-        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec,
+        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec, vehicle,
         **param_values):  # fmt: skip
     """Fly one trial in a window: an overhead view, physics at 100 Hz.
 
@@ -180,6 +187,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
             fps=fps,
             sensor=sensor,
             params=params,
+            vehicle=vehicle,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None

@@ -43,6 +43,7 @@ from vsrc.cli.options import (
     pilot_from,
     save_figure,
     situation_options,
+    vehicle_option,
     walls_option,
     warn_if_clipped,
     world_from,
@@ -309,9 +310,10 @@ def _pilot_help() -> str:
     help="Write trajectory.png (needs matplotlib).",
 )
 @walls_option
+@vehicle_option
 @param_options
 def simulate_cmd(
-    world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, walls,
+    world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, walls, vehicle,
     **param_values,
 ):  # fmt: skip
     """Fly one simulated trial and save its log, metrics and trajectory figure.
@@ -345,7 +347,7 @@ def simulate_cmd(
             warnings.simplefilter("always", UserWarning)
             trial = run_trial(
                 world, method, pilot, params=params, seed=seed, max_time=max_time,
-                sensor=sensor, walls=walls,
+                sensor=sensor, walls=walls, vehicle=vehicle,
             )  # fmt: skip
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None

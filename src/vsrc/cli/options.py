@@ -59,6 +59,34 @@ def walls_option(f):
     )(f)
 
 
+def vehicle_spec_from(value: str, hint: str = "'--vehicle'") -> str:
+    """The canonical spec of a ``--vehicle`` value (``point-mass:a_max=35.0``); a bad
+    one becomes a click error naming the option."""
+    from vsrc.sim.plants import make_vehicle, vehicle_spec
+
+    try:
+        return vehicle_spec(make_vehicle(value))
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def vehicle_option(f):
+    """Add ``--vehicle NAME[:key=value,…]`` (``vehicle``, its canonical spec): the
+    vehicle flown (:mod:`vsrc.sim.plants`), the paper's point mass by default."""
+    from vsrc.sim.plants import DEFAULT_VEHICLE
+
+    return click.option(
+        "--vehicle",
+        default=DEFAULT_VEHICLE,
+        show_default=True,
+        metavar="NAME[:KEY=VALUE,...]",
+        callback=lambda ctx, param, value: vehicle_spec_from(value),
+        help="The vehicle flown: 'point-mass' (the paper's, a_max=35 m/s²; "
+        "'point-mass:a_max=20'), or a plant of your own as 'package.module:Class' "
+        "(docs/vehicles.md). Its physics; the law's assumed braking is --a-max.",
+    )(f)
+
+
 # Params field -> (option, help text); the defaults shown are Params' own.
 _PARAM_OPTIONS = {
     "S_c": ("--S-c", "constant scale factor S_c [m/s per unit stick]"),

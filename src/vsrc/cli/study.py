@@ -11,6 +11,7 @@ from vsrc.cli.options import (
     config_from,
     param_options,
     params_from,
+    vehicle_option,
     walls_option,
 )
 from vsrc.core.controller import DEFAULT_SCALE_RATE
@@ -78,6 +79,7 @@ def study() -> None:
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @walls_option
+@vehicle_option
 @param_options
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
@@ -95,6 +97,7 @@ def simulate_cmd(
     no_progress,
     out,
     walls,
+    vehicle,
     **param_values,
 ) -> None:
     """Run the simulated within-subject study (docs/method.md §10) into OUT."""
@@ -120,6 +123,7 @@ def simulate_cmd(
             scale_rate=scale_rate,
             population=population,
             walls=walls,
+            vehicle=vehicle,
             params=params,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),

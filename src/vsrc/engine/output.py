@@ -21,8 +21,9 @@ back as such. ``metrics.json`` is one object::
       "method": "R3",
       "seed": 0,                # null when none was given
       "params": {"S_c": 5.0, "P_c": 0.5, "robot_radius": 0.2, "a_max": 35.0,
-                 "d_c": 0.3, "s_d": 1.0},
-      "vsrc_version": "0.1.0"
+                 "d_c": 0.3, "s_d": 1.0, "latency": 0.0, "margin": 0.0},   # the law's
+      "vehicle": "point-mass:a_max=35.0",   # the vehicle flown (vsrc.sim.plants)
+      "vsrc_version": "0.2.0"
     }
 
 Every file is written atomically (a temporary file in the same directory, then
@@ -112,6 +113,7 @@ def trial_record(trial: Trial) -> dict[str, Any]:
         method=trial.method,
         seed=None if trial.seed is None else int(trial.seed),
         params={f.name: float(getattr(trial.params, f.name)) for f in fields(trial.params)},
+        vehicle=trial.vehicle,
         vsrc_version=__version__,
     )
     return record

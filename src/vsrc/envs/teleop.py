@@ -62,13 +62,14 @@ import os
 import numpy as np
 
 from vsrc.adapters import require
-from vsrc.core.controller import ALL_METHODS, RateController
+from vsrc.core.controller import ALL_METHODS, make_controller
 from vsrc.core.params import Params
 from vsrc.engine.trial import Flight
 from vsrc.sim.contact import SOLID_CONTACT
 from vsrc.sim.dynamics import check_walls
 from vsrc.sim.geometry import CONTACT_TOLERANCE, distance_to_segments, segments
 from vsrc.sim.lidar import Lidar, LidarParams, parse_sensor_spec
+from vsrc.sim.plants import make_vehicle
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import World, load_world
 
@@ -108,6 +109,9 @@ class TeleopEnv(gym.Env):
     walls : {"solid", "ghost"}
         Solid walls (default) stop the robot; ghost walls let it pass
         (:class:`~vsrc.engine.trial.Flight`).
+    vehicle : str or Plant
+        The vehicle flown (:func:`~vsrc.sim.plants.make_vehicle`): ``"point-mass"``
+        (the default, the paper's) or another spec or plant; reset with every episode.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
@@ -122,8 +126,10 @@ class TeleopEnv(gym.Env):
         render_mode: str | None = None,
         size: tuple[int, int] = (1280, 720),
         walls: str = "solid",
+        vehicle="point-mass",
     ):
         self.walls = check_walls(walls)
+        self.vehicle = make_vehicle(vehicle)  # ValueError naming a bad spec
         if method not in ALL_METHODS:
             raise ValueError(f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -140,10 +146,10 @@ class TeleopEnv(gym.Env):
         self.render_mode = render_mode
         self.size = (int(size[0]), int(size[1]))
         if self.sensor is None:
-            self._controller = RateController(method, self.params, sample_walls(self.world))
+            self._controller = make_controller(method, self.params, sample_walls(self.world))
             self._ranges_lidar = None
         else:
-            self._controller = RateController(
+            self._controller = make_controller(
                 method, self.params, max_data_age=3.0 / self.sensor.rate
             )
             self._ranges_lidar = Lidar(self.world, self.sensor)
@@ -180,7 +186,7 @@ class TeleopEnv(gym.Env):
         sensor_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
         self.flight = Flight(
             self.world, self.method, self.params, self._controller,
-            sensor=self.sensor, rng=sensor_rng, walls=self.walls,
+            sensor=self.sensor, rng=sensor_rng, walls=self.walls, vehicle=self.vehicle,
         )  # fmt: skip
         self.steps = 0
         self._last_stick = (0.0, 0.0)

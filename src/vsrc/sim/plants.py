@@ -247,13 +247,25 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
     spec : str or Plant, optional
         ``NAME`` or ``NAME:key=value,…`` with ``NAME`` one of :func:`vehicle_names`
         and the keys the fields of its parameter class (:class:`PointMassParams` for
-        ``point-mass``); None for :data:`DEFAULT_VEHICLE`.
+        ``point-mass``); or a plant of the user's own by its import path,
+        ``package.module:Class`` (built with no arguments); None for
+        :data:`DEFAULT_VEHICLE`.
 
     Raises
     ------
     ValueError
         One line naming the vehicle, the key and the value for an unknown name, an
-        unknown key or a bad value; or for an object that is not a :class:`Plant`.
+        unknown key or a bad value, a class that cannot be imported or built; or for
+        an object that is not a :class:`Plant`.
+
+    Examples
+    --------
+    >>> make_vehicle("point-mass:a_max=20").params.a_max
+    20.0
+    >>> make_vehicle("jet")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown vehicle 'jet'; known: point-mass, or a plant's import path mod:Class
     """
     if spec is None:
         spec = DEFAULT_VEHICLE
@@ -267,7 +279,12 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
     name, _, rest = spec.partition(":")
     name = name.strip()
     if name not in _VEHICLES:
-        raise ValueError(f"unknown vehicle {name!r}; known: {', '.join(vehicle_names())}")
+        if rest.strip() and all(part.isidentifier() for part in rest.strip().split(".")):
+            return _user_plant(name, rest.strip())
+        raise ValueError(
+            f"unknown vehicle {name!r}; known: {', '.join(vehicle_names())}, "
+            "or a plant's import path mod:Class"
+        )
     kind, plant = _VEHICLES[name]
     known = [f.name for f in fields(kind)]
     values: dict[str, float] = {}
@@ -285,12 +302,37 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
     return plant(kind(**values))
 
 
+def _user_plant(module: str, qualname: str) -> Plant:
+    """The plant class ``module:qualname`` built with no arguments (``ValueError``)."""
+    import importlib
+
+    spec = f"{module}:{qualname}"
+    try:
+        obj: object = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+    except Exception as exc:  # ImportError, AttributeError, or the module's own error
+        raise ValueError(f"vehicle {spec}: cannot import it: {type(exc).__name__}: {exc}") from None
+    try:
+        plant = obj()  # type: ignore[operator]
+    except Exception as exc:
+        raise ValueError(f"vehicle {spec}: cannot build it: {type(exc).__name__}: {exc}") from None
+    if not isinstance(plant, Plant):
+        raise ValueError(f"vehicle {spec}: not a Plant (it needs reset and step)")
+    return plant
+
+
 def vehicle_spec(plant: Plant) -> str:
-    """The spec that names a built-in plant (``point-mass:a_max=35``); the class name
-    for any other plant (it cannot be rebuilt from a spec)."""
+    """The spec that names a plant: a built-in's with its parameters
+    (``point-mass:a_max=35.0``), a user plant's import path (``package.module:Class``),
+    or only its class name when it cannot be imported by name (a class of ``__main__``,
+    or one defined in a function)."""
     for name, (kind, cls) in _VEHICLES.items():
         if type(plant) is cls:
             params = plant.params  # type: ignore[attr-defined]
             items = ",".join(f"{f.name}={getattr(params, f.name)!r}" for f in fields(kind))
             return f"{name}:{items}" if items else name
-    return type(plant).__name__
+    cls = type(plant)
+    if cls.__module__ == "__main__" or "<locals>" in cls.__qualname__:
+        return cls.__qualname__
+    return f"{cls.__module__}:{cls.__qualname__}"
