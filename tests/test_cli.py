@@ -329,3 +329,32 @@ def test_group_help_lists_the_subcommands():
     result = run("--help")
     assert result.exit_code == 0
     assert "command" in result.stdout and "field" in result.stdout
+
+
+def test_the_lazy_listing_is_each_commands_own_help():
+    """vsrc --help lists the subcommands from a table; each line is the command's own."""
+    import importlib
+
+    from vsrc.cli.main import COMMANDS
+
+    assert set(COMMANDS) == set(main.list_commands(None))
+    for name, (path, help_text) in COMMANDS.items():
+        module, _, attribute = path.partition(":")
+        command = getattr(importlib.import_module(module), attribute)
+        assert command.name == name
+        own = (command.help or "").strip().split("\n\n")[0].replace("\n", " ")
+        assert " ".join(own.split()) == help_text, name
+
+
+def test_vsrc_help_imports_no_numerics():
+    """The root's help starts without numba, numpy, pandas or scipy (a fresh process)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nfrom click.testing import CliRunner\nfrom vsrc.cli import main\n"
+        "r = CliRunner().invoke(main, ['--help'])\nassert r.exit_code == 0, r.output\n"
+        "print(sorted(m for m in ('numba', 'numpy', 'pandas', 'scipy') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr

@@ -83,6 +83,7 @@ def test_metrics_json_has_the_documented_keys_and_the_trial_values(trial_c, tmp_
         "method",
         "seed",
         "params",
+        "vehicle",
         "vsrc_version",
     ]
     m = trial_c.metrics

@@ -9,7 +9,12 @@ import numpy as np
 
 from vsrc.core import _kernels as K
 from vsrc.core.checks import check_scan_time, map_points, optional_number, vectors
-from vsrc.core.controller import BASELINE_METHODS, Controller, LoopFilter
+from vsrc.core.controller import (
+    BASELINE_METHODS,
+    Controller,
+    LoopFilter,
+    build_on_first_call,
+)
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.law import law_args
 from vsrc.core.params import Params
@@ -161,7 +166,8 @@ class BaselineController(Controller):
 
             self._fa = filter_arguments(method, self.baseline_params, MapTree.build(points))
             self._scratch = Scratch(self._fa, self._n_map, 0)
-            self._entry = _tick_entry(self._fa, self._scratch.args)
+            fa, sa = self._fa, self._scratch.args
+            self._entry = build_on_first_call(self, "_entry", lambda: _tick_entry(fa, sa))
         self.detail = ""
         self.reset()
 

@@ -17,7 +17,7 @@ from vsrc.cli.options import VECTOR2, param_options, params_from, vehicle_option
 from vsrc.core.controller import ALL_METHODS
 from vsrc.core.params import Params
 
-__all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd", "register"]
+__all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd"]
 
 
 def _require(module: str, extra: str, what: str):
@@ -465,10 +465,3 @@ def bag_plot(src, out, odom, status_topic, dpi):
     fig = plot_filtered(path_df, status_df, title=f"{src.name}: {method}")
     save_figure(fig, out, dpi)
     click.echo(str(out))
-
-
-def register(group: click.Group) -> None:
-    """Add this module's commands to the ``vsrc`` group."""
-    group.add_command(mavlink_cmd)
-    group.add_command(mavlink_sim_cmd)
-    group.add_command(bag)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from vsrc.cli.lazy import LazyGroup
 from vsrc.cli.options import (
     FiniteFloatRange,
     config_from,
@@ -30,7 +31,16 @@ def _csv_list(value: str | None) -> tuple[str, ...] | None:
     return items
 
 
-@click.group("study")
+@click.group(
+    "study",
+    cls=LazyGroup,
+    lazy={
+        "run": (
+            "vsrc.cli.app:run",
+            "Run one subject's study session (docs/method.md §10), or resume it.",
+        )
+    },
+)
 def study() -> None:
     """The paper's user study: simulate it, run it with people, analyse it."""
 

@@ -1,22 +1,17 @@
 """Pure numerics of the variable-scaling laws: no files, clocks, windows or globals.
 
-Importing this package never imports pygame or matplotlib.
+Importing this package never imports pygame or matplotlib; its names load on first
+use (``lazy_loader``), the compiled law (numba) with the first of them that needs it.
 """
 
-from vsrc.core.controller import Controller, RateController, make_controller
-from vsrc.core.law import METHODS, Command, command, evaluate
-from vsrc.core.params import Params
-from vsrc.core.region import CriticalRegion, critical_region
+import lazy_loader as _lazy
 
-__all__ = [
-    "METHODS",
-    "Command",
-    "Controller",
-    "CriticalRegion",
-    "Params",
-    "RateController",
-    "command",
-    "critical_region",
-    "evaluate",
-    "make_controller",
-]
+__getattr__, __dir__, __all__ = _lazy.attach(
+    __name__,
+    submod_attrs={
+        "controller": ["Controller", "RateController", "make_controller"],
+        "law": ["METHODS", "Command", "command", "evaluate"],
+        "params": ["Params"],
+        "region": ["CriticalRegion", "critical_region"],
+    },
+)

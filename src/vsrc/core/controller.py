@@ -451,8 +451,10 @@ class RateController(Controller):
         self._hold_n = 0  # its length
         ix = self._index
         self._map = (ix.points, ix.ids, ix.start, ix.box) if len(ix) else None
-        self._entry = _packed_entry()
-        self._entry_scan = _scan_entry()
+        # The undispatched kernel entries, loaded on the first step that needs one (a
+        # simulator that flies this controller's law in its own compiled loop never does).
+        self._entry = build_on_first_call(self, "_entry", _packed_entry)
+        self._entry_scan = build_on_first_call(self, "_entry_scan", _scan_entry)
         self._out_ok: np.ndarray = self._out  # the last ``out`` found usable
         self.detail = ""
         self.reset()
@@ -699,6 +701,18 @@ class RateController(Controller):
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+def build_on_first_call(owner: object, name: str, make):
+    """A stand-in for ``owner.<name>``, an entry that ``make()`` builds: the first call
+    builds it, puts it in its place and calls it; later calls go straight to it."""
+
+    def first(*args):
+        entry = make()
+        setattr(owner, name, entry)
+        return entry(*args)
+
+    return first
 
 
 def make_controller(method: str, params=None, obstacles=None, **options) -> Controller:

@@ -39,8 +39,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from vsrc.sim.geometry import distance_to_segments, segments
 from vsrc.sim.world import World
@@ -145,6 +143,8 @@ def plan_route(
     if free_idx.size == 0:
         raise ValueError(f"plan_route: no point of the map is {clearance} m from the walls")
     ends = [int(free_idx[np.argmin(np.sum((cells[free_idx] - p) ** 2, axis=1))]) for p in stops]
+    from scipy.sparse.csgraph import dijkstra  # here: ~0.15 s to import, rarely needed
+
     _, pred = dijkstra(graph, directed=False, indices=ends[:-1], return_predecessors=True)
 
     path = [stops[0]]
@@ -190,6 +190,8 @@ def _grid_graph(free, dist, nx, ny, h, preferred):
         cols.append(index[b][ok])
         weights.append(h * math.hypot(dx, dy) * 0.5 * (grid_cost[a][ok] + grid_cost[b][ok]))
     n = nx * ny
+    from scipy.sparse import coo_matrix
+
     return coo_matrix(
         (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
     ).tocsr()

@@ -39,7 +39,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from scipy.special import ndtr, ndtri
+from scipy.special import ndtr, ndtri, stdtr, stdtrit
 
 from vsrc.pilots.params import FIELD_RANGES, PilotParams, params_from_options, parse_options
 
@@ -353,12 +353,12 @@ def draw_population(
         lo, hi = ndtr(-_CUT), ndtr(_CUT)
         z = ndtri(lo + (hi - lo) * u)
     else:
-        from scipy.stats import t as student_t
-
         # Scaled to the normal's quartiles (the same middle, heavier tails), then cut.
-        scale = float(ndtri(0.75) / student_t.ppf(0.75, tail))
-        lo, hi = (student_t.cdf(c / scale, tail) for c in (-_TAIL_CUT, _TAIL_CUT))
-        z = scale * student_t.ppf(lo + (hi - lo) * u, tail)
+        # (stdtr and stdtrit are the Student-t cdf and ppf: what scipy.stats.t calls,
+        # without importing scipy.stats, ~0.5 s.)
+        scale = float(ndtri(0.75) / stdtrit(tail, 0.75))
+        lo, hi = (stdtr(tail, c / scale) for c in (-_TAIL_CUT, _TAIL_CUT))
+        z = scale * stdtrit(tail, lo + (hi - lo) * u)
     defaults = PilotParams() if center is None else center
     out = []
     for row in z:
