@@ -6,6 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 BLOCK = """
 import sys
 for name in ("pymavlink", "pymavlink.mavutil", "rosbags", "rosbags.rosbag2", "gymnasium"):
@@ -29,6 +31,7 @@ def test_import_vsrc_does_not_import_gymnasium():
     assert res.stdout.strip() == "False", res.stderr
 
 
+@pytest.mark.slow
 def test_missing_extra_is_one_line_naming_the_extra():
     code = BLOCK + (
         "from vsrc.cli import main\nimport sys\nsys.argv = ['vsrc'] + sys.argv[1:]\nmain()\n"

@@ -298,6 +298,7 @@ def fly(
     return vehicle, bridge, setpoints, cut_at
 
 
+@pytest.mark.slow
 def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
     vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN)
@@ -309,6 +310,7 @@ def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     assert vehicle.contact
 
 
+@pytest.mark.slow
 def test_what_goes_on_the_wire(box_world):
     """The vehicle receives SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED, type mask
     3527, vz = 0, aimed at it, at --rate; and a MAV_TYPE_ONBOARD_CONTROLLER HEARTBEAT at 1 Hz."""
@@ -325,6 +327,7 @@ def test_what_goes_on_the_wire(box_world):
     assert 2 <= len(beats) <= 4 and all(0.8 < dt < 1.3 for dt in np.diff(beats))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("frame", [MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED])
 def test_yawed_vehicle_stops_short(box_world, frame):
     """Yaw 90°: stick forward flies east (world +y); the scan, in BODY_FRD (rotated by
@@ -344,6 +347,7 @@ def cut_stick(sim, bridge):
     return "stick"
 
 
+@pytest.mark.slow
 def test_cut_obstacle_stream_zeroes_setpoints_within_max_data_age():
     """After the last OBSTACLE_DISTANCE, set-points are zero from max_data_age + one tick on."""
     _, bridge, sps, _ = fly("hallway-1", "R3", 2.0, cut=cut_obstacles)
@@ -353,6 +357,7 @@ def test_cut_obstacle_stream_zeroes_setpoints_within_max_data_age():
     assert any(sp.vx > 0.5 for sp in sps if sp.t < last_scan)
 
 
+@pytest.mark.slow
 def test_cut_stick_stream_zeroes_setpoints_within_half_a_second():
     _, bridge, sps, _ = fly("hallway-1", "R3", 2.0, cut=cut_stick)
     last_stick = bridge.stick_time
@@ -361,6 +366,7 @@ def test_cut_stick_stream_zeroes_setpoints_within_half_a_second():
     assert any(sp.vx > 0.5 for sp in sps if sp.t < last_stick)
 
 
+@pytest.mark.slow
 def test_dead_link_is_reported_and_retried():
     """Nobody answers: after link_timeout the bridge says so, reopens, and sends zeros."""
     lines: list[str] = []
@@ -380,6 +386,7 @@ def test_dead_link_is_reported_and_retried():
     assert setpoints and all((sp.vx, sp.vy) == (0.0, 0.0) for sp in setpoints)
 
 
+@pytest.mark.slow
 def test_cli_mavlink_and_mavlink_sim_as_processes(box_world, tmp_path):
     """`vsrc mavlink-sim --stick-file` and `vsrc mavlink` over loopback: R3 stops short."""
     import socket

@@ -116,6 +116,7 @@ def tiny_study(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_analyze_writes_the_comparison_metrics(tiny_study, tmp_path):
     from vsrc.analysis.report import analyze
 

@@ -304,6 +304,7 @@ def test_nothing_is_clipped_at_the_figure_edge(stats):
             assert tight.y0 >= box.y0 - 1 and tight.y1 <= box.y1 + 1
 
 
+@pytest.mark.slow
 def test_figures_leave_no_pyplot_state_and_import_matplotlib_lazily():
     code = """
 import sys

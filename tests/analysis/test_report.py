@@ -316,6 +316,7 @@ def test_doctests_of_the_paper_module_run():
     assert doctest.testmod(paper, raise_on_error=False).failed == 0
 
 
+@pytest.mark.slow
 def test_a_study_with_r3_and_r3_rl_gets_the_rate_limit_section(tmp_path):
     """Both R3 and R3-RL present: a table of their means and changes, and the exit close-up."""
     study_dir = write_synthetic_study(tmp_path / "rl", n_subjects=4, methods=("C", "R3", "R3-RL"),
@@ -336,6 +337,7 @@ def _figure_numbers(page: str) -> list[int]:
     return [int(n) for n in re.findall(r"<b>Fig\. (\d+)\.</b>", page)]
 
 
+@pytest.mark.slow
 def test_every_x_and_x_rl_pair_gets_a_block_and_the_exit_profile(tmp_path):
     """R1/R1-RL and R3/R3-RL: one row block each, the exit close-up of all four, the
     exit profile of every method in stats.json and on the page, figures numbered 1, 2, …"""

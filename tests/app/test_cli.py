@@ -21,6 +21,7 @@ def replay_csv(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_fly_headless_replay_with_log_and_screenshot(tmp_path, replay_csv):
     shot = tmp_path / "img" / "fly.png"
     result = CliRunner().invoke(fly, [

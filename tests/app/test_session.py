@@ -152,6 +152,7 @@ def test_a_directory_of_another_design_is_refused(tmp_path):
         StudySession(sim, SessionConfig(subject=1, **SHORT)).open()
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill(tmp_path):
     """Killed after the first trial is saved: the rerun goes on at the TLX of block 1."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy",

@@ -86,6 +86,7 @@ def unit_rows(angles):
 
 
 # ------------------------------------------------------------------ random polygons
+@pytest.mark.slow
 def test_qp2_agrees_with_enumeration_and_daqp_on_random_polygons():
     rng = np.random.default_rng(11)
     n_act = [0, 0, 0]
@@ -99,6 +100,7 @@ def test_qp2_agrees_with_enumeration_and_daqp_on_random_polygons():
     assert min(n_act) > 100  # all three cases exercised
 
 
+@pytest.mark.slow
 def test_qp2_agrees_on_the_filters_own_constraint_rows():
     """The rows ``cbf.constraints`` builds on random scenes (pruned, as the filter
     solves them), and the unpruned sector rows of the reference."""
@@ -191,6 +193,7 @@ def test_qp2_nearly_parallel_rows(eps):
         np.testing.assert_allclose(u, daqp_solve(G, h, v), atol=1e-6, rtol=0)
 
 
+@pytest.mark.slow
 def test_qp2_thirty_two_constraints():
     """The filter's largest case: all 32 sector rows, every sector occupied."""
     S = 16

@@ -94,6 +94,7 @@ def test_the_tree_partitions_the_points_into_boxes():
     assert len(G.MapTree.build(np.zeros((0, 2)))) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BINNINGS)
 def test_nearest_per_bin_on_the_hallway(name):
     binning = BINNINGS[name]

@@ -14,6 +14,7 @@ from vsrc import METHODS, Params, RateController, command
 TOL = 1e-9
 
 
+@pytest.mark.slow
 @settings(max_examples=1000, deadline=None)
 @given(S.methods, S.sticks, S.vectors, S.velocities, S.obstacle_lists, S.obstacle_lists)
 def test_step_equals_command_on_map_then_scan(method, stick, position, velocity, map_, scan):
@@ -26,6 +27,7 @@ def test_step_equals_command_on_map_then_scan(method, stick, position, velocity,
                                rtol=0, atol=TOL)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_large_map_equals_full_scan_reference():
     """A 20,000-point map, 300 random states, every method: the grid prunes nothing that counts."""
     rng = np.random.default_rng(7)

@@ -44,6 +44,7 @@ def test_every_method_draws_the_hallway_case(method):
     assert render(fig).startswith(b"\x89PNG")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "situation",
     [
@@ -133,6 +134,7 @@ def test_legend_lies_outside_the_axes_so_it_hides_no_data():
     assert any("command of C" in t for t in labels)
 
 
+@pytest.mark.slow
 def test_everything_drawn_fits_inside_the_figure():
     """No clipped title, legend or colorbar label."""
     for situation in (HALLWAY, WALL_AHEAD, ((0, 0), (0, 0), (0, 0), HALLWAY_Q)):
@@ -144,6 +146,7 @@ def test_everything_drawn_fits_inside_the_figure():
         assert used.x1 <= w + 1e-6 and used.y1 <= h + 1e-6
 
 
+@pytest.mark.slow
 def test_local_frame_key_appears_only_for_r2_and_r3_with_a_riskiest_point():
     for method in vsrc.METHODS:
         ax = field_figure(method, *HALLWAY).axes[0]

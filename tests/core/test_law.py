@@ -56,6 +56,7 @@ def test_hallway_diagnostics_by_hand():
     assert cmd.riskiest_point.tolist() == [0.0, -0.5]  # the wall point beside the spine
 
 
+@pytest.mark.slow
 @settings(max_examples=3000, deadline=None)
 @given(S.methods, S.sticks, S.vectors, S.velocities, S.obstacle_lists)
 @example("R2", (1.0, 0.0), (0.0, 0.0), (0.0, 0.0), [(0.0, 0.0)])  # point at p, robot at rest
@@ -75,6 +76,7 @@ def test_fast_path_equals_reference(method, stick, position, velocity, obstacles
         np.testing.assert_array_equal(cmd.riskiest_point, diag["riskiest_point"])
 
 
+@pytest.mark.slow
 @settings(max_examples=800, deadline=None)
 @given(S.sticks, S.vectors, S.velocities, S.obstacle_lists)
 def test_invariants(stick, position, velocity, obstacles):

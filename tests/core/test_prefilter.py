@@ -160,6 +160,7 @@ def test_non_finite_and_huge_points_in_any_chunk():
 # --- the controller's allocation-free path --------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(S.methods, S.sticks, S.vectors, S.velocities, S.obstacle_lists, st.integers(0, 2**32 - 1))
 def test_step_with_an_array_scan_copied_in_the_kernel_equals_the_reference(

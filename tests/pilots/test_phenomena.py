@@ -253,6 +253,7 @@ def test_the_local_kernel_weights_what_is_learned_by_distance():
     assert K.slow_at(f, 0.2, 10.0) > K.slow_at(f, 0.5, 10.0) > K.slow_at(f, 0.9, 10.0) > 0.0
 
 
+@pytest.mark.slow
 def test_trial_jitter_varies_the_speed_from_trial_to_trial():
     """Each trial draws one log-normal factor of the style with sd trial_jitter."""
     p = PilotParams(trial_jitter=0.1)

@@ -105,6 +105,7 @@ def test_findings_of_a_small_study_and_the_same_trials_as_the_study_runner(tmp_p
         assert list(saved[col]) == pytest.approx(list(trials[col]), abs=1e-6)  # csv: 6 places
 
 
+@pytest.mark.slow
 def test_calibrate_writes_its_results_and_resumes(tmp_path):
     out = tmp_path / "cal"
     doc = calibrate(out, budget=2, seeds=1, config=TINY, progress=False)
@@ -124,6 +125,7 @@ def test_calibrate_writes_its_results_and_resumes(tmp_path):
     assert population.name == "paper"
 
 
+@pytest.mark.slow
 def test_stage_two_fits_the_questionnaires_on_more_seeds_than_stage_one(tmp_path):
     out = tmp_path / "cal"
     calibrate(out, budget=1, seeds=1, config=TINY, progress=False)
@@ -147,6 +149,7 @@ def test_bad_budget_and_seeds_are_one_line(tmp_path):
         calibrate(tmp_path, budget=0)
 
 
+@pytest.mark.slow
 def test_validation_reports_the_share_of_seeds_per_finding():
     from vsrc.analysis.paper import PAPER_FINDINGS
     from vsrc.population.calibrate import VALIDATION_SEED0, validate, validation_markdown

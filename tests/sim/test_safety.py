@@ -13,8 +13,11 @@ from vsrc.pilots.adversarial import adversarial_pilots
 from vsrc.sim.world import world_names
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("world", world_names())
+# hallway-1 stays in the fast tier (`make check`); the other worlds are slow.
+@pytest.mark.parametrize(
+    "world",
+    [pytest.param(w, marks=[] if w == "hallway-1" else [pytest.mark.slow]) for w in world_names()],
+)
 def test_risk_methods_never_touch_a_wall_and_c_h_do(world):
     seen = {m: [] for m in ("C", "H", "R1", "R2", "R3")}
     for name, pilot in adversarial_pilots(seed=world_names().index(world)):

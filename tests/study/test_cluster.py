@@ -51,6 +51,7 @@ def serial(tmp_path_factory):
     return files(d)
 
 
+@pytest.mark.slow
 def test_cluster_results_are_byte_identical_to_one_job(cluster, serial, tmp_path):
     summary = simulate_study(tmp_path / "s", CONFIG, scheduler=cluster.scheduler_address,
                              progress=False)  # fmt: skip
@@ -101,6 +102,7 @@ def test_a_client_killed_mid_run_resumes(cluster, serial, tmp_path):
     assert files(study) == serial
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
     import vsrc.study.executors as executors
 
@@ -126,6 +128,7 @@ def test_map_unordered_on_a_cluster_names_the_failed_item(cluster):
     assert all(got[x] == x * x for x in got)
 
 
+@pytest.mark.slow
 def test_the_calibration_runs_its_candidates_on_a_cluster(cluster):
     """`vsrc study calibrate --scheduler`: a candidate's studies flown on the cluster
     give the same findings as in this process."""

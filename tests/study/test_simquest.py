@@ -310,6 +310,7 @@ def simulated(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_a_simulated_study_with_questionnaires_is_analysed_like_a_real_one(simulated):
     from click.testing import CliRunner
 

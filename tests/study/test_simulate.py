@@ -34,6 +34,7 @@ def test_writes_trials_logs_and_protocol(serial):
     assert summary.speed > 0
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_jobs(serial, tmp_path):
     d, _ = serial
     simulate_study(tmp_path, SMALL, jobs=2, progress=False)
@@ -254,6 +255,7 @@ def test_cli_study_simulate_walls_option(tmp_path):
     assert result.exit_code == 2 and "wood" in result.output
 
 
+@pytest.mark.slow
 def test_cli_simulate_and_analyze(tmp_path):
     from click.testing import CliRunner
 
@@ -298,6 +300,7 @@ def test_protocol_records_the_population_and_refuses_a_changed_one(tmp_path):
         simulate_study(tmp_path / "s", cfg, jobs=1, progress=False)
 
 
+@pytest.mark.slow
 def test_a_subject_session_carries_over_and_does_not_depend_on_jobs(tmp_path):
     """Each subject's trials are flown in the order of the plan by one pilot, so a
     trait carried across trials (the slow process) changes later trials, and the
@@ -318,6 +321,7 @@ def test_a_subject_session_carries_over_and_does_not_depend_on_jobs(tmp_path):
     assert not ta["t_trial"].equals(tc["t_trial"])
 
 
+@pytest.mark.slow
 def test_a_finished_simulated_study_answers_its_questionnaires(serial, tmp_path):
     """Once every trial is flown the simulated subjects fill in the NASA-TLX and the
     rankings, in a real session's files, and the report analyses them and says which
