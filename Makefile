@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install test lint format study study-rl calibrate overshoot baselines sensitivity demo bench clean
+.PHONY: install check test lint format study study-rl calibrate overshoot baselines sensitivity demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,8 +25,17 @@ format: $(STAMP)
 	$(BIN)/ruff format src tests benchmarks experiments
 	$(BIN)/ruff check --fix src tests benchmarks experiments
 
+# pytest-xdist workers: auto = one per core. PYTEST_WORKERS=0 runs in one process
+# (for a debugger); numba's on-disk cache is shared by the workers (FAST_TIER_NOTES.md).
+PYTEST_WORKERS ?= auto
+
+# The fast tier: lint and every test not marked slow, in parallel (~1 min here).
+check: lint
+	$(HEADLESS) $(BIN)/python -m pytest -m "not slow" -n $(PYTEST_WORKERS)
+
+# The whole suite, slow tests included: what CI and the README run.
 test: lint
-	$(HEADLESS) $(BIN)/python -m pytest
+	$(HEADLESS) $(BIN)/python -m pytest -n $(PYTEST_WORKERS)
 
 # The main job: the paper's 15-subject study with synthetic pilots, and its report.
 study: $(STAMP)
