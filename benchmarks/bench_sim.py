@@ -94,14 +94,12 @@ def single_trials() -> list[str]:
 
 
 @njit(cache=True)
-def _kernel_loop(log, code, kp, scan, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny):
+def _kernel_loop(log, law, scan):
     out = np.empty(K.N_OUT)
-    S_c, P_c, R, a_max, d_c, s_d, latency = kp
     acc = 0.0
     for i in range(log.shape[0]):
-        K.evaluate(out, code, log[i, 5], log[i, 6], log[i, 1], log[i, 2], log[i, 3], log[i, 4],
-                   S_c, P_c, R, a_max, d_c, s_d, latency, scan, gpts, gidx, gstart, gbox, gx0,
-                   gy0, gh, gnx, gny)  # fmt: skip
+        K.evaluate(out, law, log[i, 5], log[i, 6], log[i, 1], log[i, 2], log[i, 3], log[i, 4],
+                   scan)  # fmt: skip
         acc += out[0]
     return acc
 
@@ -129,8 +127,7 @@ def breakdown(method: str = "R3", name: str = "hallway-1") -> list[str]:
     log = np.column_stack([c["t"], c["x"], c["y"], c["vx"], c["vy"], c["stick_x"],
                            c["stick_y"]])  # fmt: skip
     scan = np.zeros((0, 2))
-    code, kp, *grid = ctl.loop_arguments()[:11]  # the law's code, parameters, map grid
-    args = (code, kp, scan, *grid)
+    args = (ctl.loop_filter().law, scan)  # the law's code, parameters, map grid
     _kernel_loop(log, *args)
     kernel, _ = best(lambda: _kernel_loop(log, *args))
     obs = np.column_stack([c["t"], c["x"], c["y"], c["vx"], c["vy"], c["target"]])
