@@ -167,6 +167,7 @@ class BaselineController(Controller):
             self._fa = filter_arguments(method, self.baseline_params, MapTree.build(points))
             self._scratch = Scratch(self._fa, self._n_map, 0)
             fa, sa = self._fa, self._scratch.args
+            self._flat = (*fa[:-1], *fa.tree)  # the filter's arguments as _tick takes them
             self._entry = build_on_first_call(self, "_entry", lambda: _tick_entry(fa, sa))
         self.detail = ""
         self.reset()
@@ -285,7 +286,7 @@ class BaselineController(Controller):
                 if self._fa.code == _AP_CODE:  # diagnostics() reruns from this state
                     self._filter.state[:] = sa.apstate
                 cx, cy, scale, n = self._entry(
-                    self._fa, sa, self._view[self._n_map :], age, sx, sy, px, py, vx, vy,
+                    *self._flat, *sa, self._view[self._n_map :], age, sx, sy, px, py, vx, vy,
                 )  # fmt: skip
                 self._last = (sx, sy, px, py, vx, vy, n, age)
             self._ran = True
@@ -324,20 +325,21 @@ _TICK_ENTRIES: dict = {}
 
 
 def _tick_entry(fa: FilterArgs, scratch: ScratchArgs):
-    """``vsrc.baselines._tick.tick`` compiled for the argument types of this
-    filter's arguments and scratch (all the controller's own arrays), a held scan (a
-    C-contiguous row slice of the controller's buffer) and floats: called without
-    numba's type dispatch (about 1 µs of its arguments' typing; their unboxing remains).
-    One entry per signature, shared. A call with other types raises, and the step
-    fails safe."""
+    """``vsrc.baselines._tick.tick``'s flat body (``_tick``) compiled for the argument
+    types of this filter's arguments and scratch (all the controller's own arrays), a
+    held scan (a C-contiguous row slice of the controller's buffer) and floats: called
+    with the bundles unpacked (unboxing 33 arrays one by one is ~1 µs faster than as
+    nested tuples) and without numba's type dispatch (about 1 µs more). One entry per
+    signature, shared. A call with other types raises, and the step fails safe."""
     import numba
 
-    from vsrc.baselines._tick import tick
+    from vsrc.baselines._tick import _tick
 
-    sig = tuple(numba.typeof(a) for a in (fa, scratch, np.empty((0, 2)))) + (numba.float64,) * 7
+    flat = (*fa[:-1], *fa.tree, *scratch, np.empty((0, 2)))
+    sig = tuple(numba.typeof(a) for a in flat) + (numba.float64,) * 7
     entry = _TICK_ENTRIES.get(sig)
     if entry is None:
-        entry = _TICK_ENTRIES[sig] = tick.compile(sig)
+        entry = _TICK_ENTRIES[sig] = _tick.compile(sig)
     return entry
 
 

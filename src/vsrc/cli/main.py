@@ -18,12 +18,18 @@ mavlink, …      :mod:`vsrc.cli.adapters`     the MAVLink bridge and vehicle, R
 
 from __future__ import annotations
 
-import click
+import time
 
-from vsrc import __version__
-from vsrc.cli.lazy import LazyGroup
+START = time.perf_counter()
+"""When the ``vsrc`` command started (this module's import, ~0.03 s after Python's
+start), for the whole command's wall time (``vsrc study simulate`` reports it)."""
 
-__all__ = ["COMMANDS", "main"]
+import click  # noqa: E402 - after START, which times the imports too
+
+from vsrc import __version__  # noqa: E402
+from vsrc.cli.lazy import LazyGroup  # noqa: E402
+
+__all__ = ["COMMANDS", "START", "main"]
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "command": ("vsrc.cli.laws:command_cmd", "Evaluate the rate-control laws for one situation."),

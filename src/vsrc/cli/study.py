@@ -149,9 +149,15 @@ def simulate_cmd(
         f"{summary.n_completed} reached the last target."
     )
     if summary.n_run:
+        import time
+
+        from vsrc.cli.main import START
+
+        whole = time.perf_counter() - START
         click.echo(
             f"Simulated {summary.simulated_time:,.0f} s of trials in {summary.wall_time:,.1f} s "
-            f"wall time: {summary.speed:,.0f}× real time."
+            f"wall time: {summary.speed:,.0f}× real time; the whole command {whole:,.1f} s: "
+            f"{summary.simulated_time / whole:,.0f}× real time."
         )
 
 

@@ -551,18 +551,19 @@ def evaluate(out, law, Px, Py, px, py, vx, vy, scan):
     """
     S_c, P_c, R, a_max, d_c, s_d, latency = law.params
     g = law.grid
-    _evaluate_args(out, law.code, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
+    evaluate_args(out, law.code, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d,
                    latency, scan, g.points, g.ids, g.start, g.box, g.x0, g.y0, g.cell, g.nx,
                    g.ny)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def _evaluate_args(
+def evaluate_args(
     out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
     scan, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
 ):  # fmt: skip
-    """:func:`evaluate` with the bundle unpacked (compiled apart: inlined into a function
-    whose arguments are tuples, the law runs ~50 % slower)."""
+    """:func:`evaluate` with the :class:`~vsrc.core.law.LawArgs` unpacked: what a compiled
+    loop calls every tick after unpacking the bundle once (compiled apart: inlined into a
+    function whose arguments are tuples, the law runs ~50 % slower)."""
     _evaluate(out, method, Px, Py, px, py, vx, vy, S_c, P_c, R, a_max, d_c, s_d, latency,
               scan, np.empty((0, 2)), gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny,
               np.empty(0, dtype=np.int64), np.empty(WORK))  # fmt: skip

@@ -132,19 +132,14 @@ def _limit(out, stick_x, stick_y, S_c, P_c, sigma, rise):
 
 
 @njit(cache=True)
-def advance(plant, px, py, cx, cy, dt, solid, walls, r_s):
+def advance(code, params, state, px, py, cx, cy, dt, solid, walls, r_s):
     """One tick of the vehicle and the walls from position ``(px, py)`` [m] (the
     plant's): the compiled plant's step under the command ``(cx, cy)`` [m/s], then the
     contact rule (:func:`~vsrc.sim.contact.resolve_contact`), the plant told of a
-    correction. Returns ``(px, py, vx, vy)`` [m, m/s]. The Python ``Flight`` calls it
-    for a plant with a compiled twin, the compiled loop :func:`_advance`: one
+    correction. Returns ``(px, py, vx, vy)`` [m, m/s]. The plant is its
+    :class:`~vsrc.sim.plants.PlantArgs` unpacked (``code, params, state``). The Python
+    ``Flight`` calls it for a plant with a compiled twin, the compiled loop too: one
     implementation."""
-    return _advance(plant.code, plant.params, plant.state, px, py, cx, cy, dt, solid, walls, r_s)
-
-
-@njit(cache=True)
-def _advance(code, params, state, px, py, cx, cy, dt, solid, walls, r_s):
-    """:func:`advance` with the plant's :class:`~vsrc.sim.plants.PlantArgs` unpacked."""
     x, y, ux, uy = step_twin(code, params, state, cx, cy, dt)
     if solid:
         x, y, ux, uy, changed = resolve_contact(px, py, x, y, ux, uy, dt, walls, r_s)
@@ -186,8 +181,9 @@ def _fly(
 ):  # fmt: skip
     """:func:`fly` with its bundles unpacked, compiled apart (a loop compiled with tuple
     arguments runs ~15 % slower)."""
-    S_c = law.params[0]
-    P_c = law.params[1]
+    code = law.code
+    S_c, P_c, R, kp_a_max, d_c, s_d, latency = law.params
+    gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx, gny = law.grid
     px = start[0]
     py = start[1]
     vx = 0.0
@@ -260,7 +256,9 @@ def _fly(
                 _fail_safe(out)
                 status = INTERNAL_CODE
         else:
-            K.evaluate(out, law, sx, sy, px, py, vx, vy, held)
+            K.evaluate_args(out, code, sx, sy, px, py, vx, vy, S_c, P_c, R, kp_a_max, d_c, s_d,
+                            latency, held, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx,
+                            gny)  # fmt: skip
             if scale_rate >= 0.0:
                 sigma = _limit(out, sx, sy, S_c, P_c, sigma, scale_rate * elapsed)
         # The log row: the state at the start of the tick, the stick, the law's output.
@@ -288,8 +286,8 @@ def _fly(
                     completed = True
                     break
         was_down = button
-        px, py, vx, vy = _advance(plant_code, plant_params, plant_state, px, py, cmd_x, cmd_y,
-                                  0.01, solid, walls, r_s)  # fmt: skip
+        px, py, vx, vy = advance(plant_code, plant_params, plant_state, px, py, cmd_x, cmd_y,
+                                 0.01, solid, walls, r_s)  # fmt: skip
     return n, k, completed
 
 

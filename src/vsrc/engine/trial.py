@@ -306,8 +306,10 @@ class Flight:
         if self.twin is not None:
             from vsrc.engine.loop import advance
 
-            x, y, vx, vy = advance(self.twin, self.position[0], self.position[1], cx, cy, DT,
-                                   self._solid, self.segments, self.r_s)  # fmt: skip
+            twin = self.twin
+            x, y, vx, vy = advance(twin.code, twin.params, twin.state, self.position[0],
+                                   self.position[1], cx, cy, DT, self._solid, self.segments,
+                                   self.r_s)  # fmt: skip
         else:
             x, y, vx, vy = _plant_move(self.plant, self.position, (cx, cy))
             if self._solid:

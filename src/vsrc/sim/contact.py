@@ -296,7 +296,7 @@ def slide(qx, qy, vx, vy, segs, r_s):
     return _slide(qx, qy, vx, vy, segs, cand, nc, r_s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def resolve_contact(px, py, p1x, p1y, v1x, v1y, dt, segs, r_s):
     """Where a plant's step from ``p`` to ``(p1, v1)`` ends among solid walls:
     ``(x, y, vx, vy, changed)``.
