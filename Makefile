@@ -26,7 +26,8 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks experiments
 
 # pytest-xdist workers: auto = one per core. PYTEST_WORKERS=0 runs in one process
-# (for a debugger); numba's on-disk cache is shared by the workers (FAST_TIER_NOTES.md).
+# (for a debugger); numba's on-disk cache is shared by the workers
+# (docs/performance.md, "numba's cache with several workers").
 PYTEST_WORKERS ?= auto
 
 # The fast tier: lint and every test not marked slow, in parallel (~1 min here).

@@ -358,3 +358,23 @@ def test_vsrc_help_imports_no_numerics():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_the_console_script_freezes_the_collector_before_exit_and_main_does_not():
+    """``vsrc`` (``vsrc.cli.main:run``) freezes what the command made out of the garbage
+    collector on its way out, whatever the exit; ``main`` in-process does not."""
+    import subprocess
+    import sys
+
+    code = (
+        "import gc, sys\nfrom vsrc.cli.main import main, run\n"
+        "sys.argv = ['vsrc', '--version']\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\nprint(gc.get_freeze_count())\n"
+        "for argv in (['vsrc', '--version'], ['vsrc', 'no-such-command']):\n"
+        "    sys.argv = argv\n    gc.unfreeze()\n"
+        "    try:\n        run()\n    except SystemExit as exc:\n"
+        "        print(exc.code, gc.get_freeze_count() > 0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    version = "vsrc " + vsrc.__version__
+    assert out.stdout.split("\n") == [version, "0", version, "0 True", "2 True", ""], out

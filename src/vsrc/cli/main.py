@@ -18,6 +18,7 @@ mavlink, …      :mod:`vsrc.cli.adapters`     the MAVLink bridge and vehicle, R
 
 from __future__ import annotations
 
+import gc
 import time
 
 START = time.perf_counter()
@@ -29,7 +30,7 @@ import click  # noqa: E402 - after START, which times the imports too
 from vsrc import __version__  # noqa: E402
 from vsrc.cli.lazy import LazyGroup  # noqa: E402
 
-__all__ = ["COMMANDS", "START", "main"]
+__all__ = ["COMMANDS", "START", "main", "run"]
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "command": ("vsrc.cli.laws:command_cmd", "Evaluate the rate-control laws for one situation."),
@@ -78,3 +79,17 @@ def main() -> None:
     Positions are in metres and velocities in metres per second, world frame
     (x right, y up); vectors are written X,Y, e.g. --velocity 2,0.
     """
+
+
+def run() -> None:
+    """The ``vsrc`` console script: :func:`main`, then the objects the command made
+    frozen out of the garbage collector (:func:`gc.freeze`) before Python exits, so its
+    exit does not traverse them. With numba's kernels loaded that traversal took ~0.4 s
+    of a command's wall time (at exit, no Python frame running; measured 2026-12-24).
+    Everything the command wrote is closed by then, and objects are still freed by
+    reference counting. Only the process's own entry point does this: ``main`` called
+    in-process (tests, ``CliRunner``) leaves the collector alone."""
+    try:
+        main()
+    finally:
+        gc.freeze()
