@@ -18,6 +18,7 @@ from vsrc.core.controller import (
 from vsrc.core.index import GridIndex, as_points
 from vsrc.core.law import law_args
 from vsrc.core.params import Params
+from vsrc.core.shaper import aware_args
 from vsrc.core.status import Status
 
 if TYPE_CHECKING:
@@ -197,6 +198,7 @@ class BaselineController(Controller):
             -1.0,
             -1.0 if self.max_data_age is None else self.max_data_age,
             self.dt,
+            _NO_AWARE,
         )
 
     def _check_compiled(self) -> FilterArgs:
@@ -344,6 +346,7 @@ def _tick_entry(fa: FilterArgs, scratch: ScratchArgs):
 
 
 _NO_LAW = law_args(-1, Params(), GridIndex.empty())  # what a baseline's loop gives the law
+_NO_AWARE = aware_args(None, "current")  # a baseline runs without the vehicle's options
 
 
 _BASELINE_OUT = np.zeros(K.N_OUT)

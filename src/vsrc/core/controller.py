@@ -32,6 +32,7 @@ from vsrc.core.law import (
     packed_inputs,
 )
 from vsrc.core.params import Params
+from vsrc.core.shaper import REGION_SPEEDS, Shaper, aware_args, region_velocity, shape_step
 from vsrc.core.status import Status
 
 __all__ = [
@@ -95,6 +96,9 @@ class LoopFilter(NamedTuple):
         The stale-data limit [s]; -1 for none.
     dt : float
         The controller's ``dt`` [s] (the elapsed time of a first step).
+    aware : ndarray
+        The vehicle's options (:func:`~vsrc.core.shaper.aware_args`): ``[accel, jerk,
+        region_max]``, ``accel`` -1 without a shaper.
     """
 
     law: LawArgs
@@ -102,6 +106,7 @@ class LoopFilter(NamedTuple):
     scale_rate: float
     max_data_age: float
     dt: float
+    aware: np.ndarray
 
 
 class Controller(abc.ABC):
@@ -413,6 +418,8 @@ class RateController(Controller):
         max_data_age: float | None = None,
         dt: float = 0.01,
         baseline_params=None,
+        shaper: Shaper | None = None,
+        region_speed: str = "current",
     ):
         if baseline_params is not None:
             raise ValueError(
@@ -438,6 +445,17 @@ class RateController(Controller):
         if dt is None or optional_number("dt", dt, "s") == 0.0:
             raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
         self.dt = float(dt)
+        if shaper is not None and not isinstance(shaper, Shaper):
+            raise ValueError(f"shaper must be a vsrc.Shaper or None, got {shaper!r}")
+        if region_speed not in REGION_SPEEDS:
+            raise ValueError(
+                f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {region_speed!r}"
+            )
+        self.shaper = shaper
+        self.region_speed = region_speed
+        self._shape = np.zeros(4)  # the shaped command and its acceleration
+        if shaper is not None or region_speed != "current":
+            self._step = self._step_vehicle  # type: ignore[method-assign]
         self._index = GridIndex.build(map_points(obstacles))
         self._kp = kernel_params(self.params)
         self._out = np.empty(K.N_OUT)  # the kernel's output, reused every step
@@ -470,6 +488,7 @@ class RateController(Controller):
         self._scan_time: float | None = None
         self._now: float | None = None
         self._sigma = 1.0
+        self._shape[:] = 0.0
 
     @property
     def n_map_points(self) -> int:
@@ -490,10 +509,48 @@ class RateController(Controller):
             -1.0 if self.scale_rate is None else self.scale_rate,
             -1.0 if self.max_data_age is None else self.max_data_age,
             self.dt,
+            aware_args(self.shaper, self.region_speed),
         )
 
+    def _step_vehicle(
+        self, out, stick, position, velocity, obstacles, t, scan_time, override
+    ) -> Status:
+        """:meth:`_step` with the vehicle's options (``shaper``, ``region_speed``;
+        :mod:`vsrc.core.shaper`): the law sees the region's velocity, and its output is
+        shaped. A fail-safe step sends zero at once and restarts the shaper from zero."""
+        shape = self._shape
+        now = self._now
+        law_velocity = velocity
+        if self.region_speed == "max":
+            try:
+                ((vx, vy),) = vectors((0.0, 0.0), (0.0, 0.0), velocity)[2:]
+            except (ValueError, TypeError):
+                pass  # the law's own checks refuse it, with their message
+            else:
+                law_velocity = region_velocity(vx, vy, shape[0], shape[1])
+        status = self._step_law(
+            out, stick, position, law_velocity, obstacles, t, scan_time, override
+        )
+        if status is not Status.OK and status is not Status.OVERRIDE:
+            shape[:] = 0.0
+            return status
+        if self.shaper is not None:
+            elapsed = self.dt if now is None else self._now - now
+            if elapsed > 0.0:
+                ux, uy = shape_step(self.shaper.accel, self.shaper.jerk, shape, out[K.VX],
+                                    out[K.VY], elapsed)  # fmt: skip
+            else:
+                ux, uy = shape[0], shape[1]
+            out[K.VX] = ux
+            out[K.VY] = uy
+        else:
+            shape[0] = out[K.VX]
+            shape[1] = out[K.VY]
+        return status
+
     def _step(self, out, stick, position, velocity, obstacles, t, scan_time, override) -> Status:
-        """:meth:`step_into` with positional arguments (the one implementation).
+        """:meth:`step_into` with positional arguments (the one implementation; with the
+        vehicle's options, :meth:`_step_vehicle` takes its place and calls this one).
 
         The common case (three tuples of floats, a float or no ``t``, a float64 C scan
         or none, no rate limit, no stale-data check) runs inline, without a Python
@@ -590,6 +647,8 @@ class RateController(Controller):
         if self.scale_rate is not None:
             self._limit(out, stick, self.scale_rate * elapsed)
         return _OK
+
+    _step_law = _step
 
     def _run(self, out: np.ndarray, code: int, stick, position, velocity) -> None:
         """Call the compiled law (``evaluate_packed``) on validated inputs, into ``out``.

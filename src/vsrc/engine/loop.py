@@ -35,13 +35,14 @@ from numba import njit
 
 from vsrc.baselines._tick import fill_out, tick
 from vsrc.core import _kernels as K
+from vsrc.core.shaper import region_velocity, shape_step
 from vsrc.core.status import INTERNAL_CODE, OK_CODE, STALE_CODE
 from vsrc.engine.columns import KERNEL_SLOTS, N_STATE
 from vsrc.pilots._kernel import act
 from vsrc.pilots.compiled import REPLAY
 from vsrc.sim.contact import resolve_contact
 from vsrc.sim.lidar import scan_points
-from vsrc.sim.plants import reset_twin, step_twin
+from vsrc.sim.plants import correct_twin, reset_twin, step_twin
 
 __all__ = [
     "LogArrays",
@@ -144,7 +145,7 @@ def advance(code, params, state, px, py, cx, cy, dt, solid, walls, r_s):
     if solid:
         x, y, ux, uy, changed = resolve_contact(px, py, x, y, ux, uy, dt, walls, r_s)
         if changed:
-            reset_twin(code, params, state, x, y, ux, uy)
+            correct_twin(code, params, state, x, y, ux, uy)
     return x, y, ux, uy
 
 
@@ -164,7 +165,7 @@ def fly(pilot, pilot_rng, filt, scratch, plant, task, sensor, sensor_rng, log):
     """
     return _fly(
         pilot.code, pilot.state, pilot.sticks, pilot.buttons, pilot.k, pilot_rng, filt.law,
-        filt.baseline, filt.scale_rate, filt.max_data_age, filt.dt, scratch, plant.code,
+        filt.baseline, filt.scale_rate, filt.max_data_age, filt.dt, filt.aware, scratch, plant.code,
         plant.params, plant.state, task.start, task.centers, task.radii, task.n_ticks, task.solid,
         task.walls, task.r_s, sensor.on, sensor.segs, sensor.cos, sensor.sin, sensor.max_range,
         sensor.noise, sensor.dropout, sensor.period, sensor_rng, log.rows, log.targets,
@@ -175,8 +176,8 @@ def fly(pilot, pilot_rng, filt, scratch, plant, task, sensor, sensor_rng, log):
 @njit(cache=True)
 def _fly(
     pilot_code, pilot_state, sticks, pushes, row, pilot_rng, law, baseline, scale_rate,
-    max_data_age, ctl_dt, scratch, plant_code, plant_params, plant_state, start, centers, radii,
-    n_ticks, solid, walls, r_s, lidar, segs, cos, sin, max_range, noise,
+    max_data_age, ctl_dt, aware, scratch, plant_code, plant_params, plant_state, start,
+    centers, radii, n_ticks, solid, walls, r_s, lidar, segs, cos, sin, max_range, noise,
     dropout, period, sensor_rng, rows, targets, buttons, statuses,
 ):  # fmt: skip
     """:func:`fly` with its bundles unpacked, compiled apart (a loop compiled with tuple
@@ -204,6 +205,9 @@ def _fly(
     now = 0.0
     has_now = False
     sigma = 1.0
+    shaping = aware[0] >= 0.0  # the command shaper (vsrc.core.shaper)
+    region_max = aware[2] > 0.0
+    shape = np.zeros(4)  # the command last sent (shaped) and its acceleration
     out = np.empty(K.N_OUT)
     n_kernel = KERNEL_SLOTS.shape[0]
     n = 0
@@ -256,11 +260,28 @@ def _fly(
                 _fail_safe(out)
                 status = INTERNAL_CODE
         else:
-            K.evaluate_args(out, code, sx, sy, px, py, vx, vy, S_c, P_c, R, kp_a_max, d_c, s_d,
-                            latency, held, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx,
+            lvx = vx
+            lvy = vy
+            if region_max:
+                lvx, lvy = region_velocity(vx, vy, shape[0], shape[1])
+            K.evaluate_args(out, code, sx, sy, px, py, lvx, lvy, S_c, P_c, R, kp_a_max, d_c,
+                            s_d, latency, held, gpts, gidx, gstart, gbox, gx0, gy0, gh, gnx,
                             gny)  # fmt: skip
             if scale_rate >= 0.0:
                 sigma = _limit(out, sx, sy, S_c, P_c, sigma, scale_rate * elapsed)
+        if shaping or region_max:  # RateController._step_vehicle
+            if status != OK_CODE:
+                shape[:] = 0.0
+            elif shaping:
+                if elapsed > 0.0:
+                    out[K.VX], out[K.VY] = shape_step(aware[0], aware[1], shape, out[K.VX],
+                                                      out[K.VY], elapsed)  # fmt: skip
+                else:
+                    out[K.VX] = shape[0]
+                    out[K.VY] = shape[1]
+            else:
+                shape[0] = out[K.VX]
+                shape[1] = out[K.VY]
         # The log row: the state at the start of the tick, the stick, the law's output.
         rows[n, 0] = (kk - k0) * 0.01
         rows[n, 1] = px

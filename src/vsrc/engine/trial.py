@@ -316,8 +316,9 @@ class Flight:
                 x, y, vx, vy, changed = resolve_contact(
                     self.position[0], self.position[1], x, y, vx, vy, DT, self.segments, self.r_s
                 )
-                if changed:
-                    self.plant.reset(np.array((x, y)), np.array((vx, vy)))
+                if changed:  # the plant's own correct() if it has one, else reset()
+                    tell = getattr(self.plant, "correct", None) or self.plant.reset
+                    tell(np.array((x, y)), np.array((vx, vy)))
         self.position = (x, y)
         self.velocity = (vx, vy)
 

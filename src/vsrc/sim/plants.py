@@ -10,14 +10,23 @@ telling the plant the corrected state through :meth:`Plant.reset`
 Built-in vehicles are named by a spec, ``NAME`` or ``NAME:key=value,…``
 (:func:`make_vehicle`; ``vsrc simulate --vehicle …``):
 
-============  ==========================================================  ============
-name          vehicle                                                     parameters
-============  ==========================================================  ============
-point-mass    the paper's point mass (§III-A): the velocity moves toward  :class:`PointMassParams`
-              the command by at most ``a_max·dt``, then ``p += v·dt``
-============  ==========================================================  ============
+==============  ===================================================  =================
+name            vehicle                                              parameters
+==============  ===================================================  =================
+``point-mass``  the paper's point mass (§III-A): the velocity moves  ``PointMassParams``
+                toward the command by at most ``a_max·dt``, then
+                ``p += v·dt``
+``lag``         a first-order velocity lag with a pure delay and     ``LagParams``
+                acceleration and jerk limits (:mod:`vsrc.sim.lag`)
+``px4-like``    a multicopter under a velocity controller after      ``Px4LikeParams``
+                PX4's ``mc_pos_control`` (:mod:`vsrc.sim.multicopter`)
+``rotorpy:SET`` rotorpy's ``Multirotor``, parameter set ``SET``       ``RotorpyParams``
+                (``hummingbird``, ``crazyflie``, …), under vsrc's
+                PX4-style velocity loop; the ``[vehicles]`` extra,
+                Python path (:mod:`vsrc.sim.rotorpy_vehicle`)
+==============  ===================================================  =================
 
-A built-in vehicle has a *compiled twin* (:meth:`PointMass.compiled`, a
+The compiled vehicles have a *compiled twin* (:meth:`CompiledPlant.compiled`, a
 :class:`PlantArgs`): the same step as a numba kernel (:func:`plant_step`, dispatched
 by the plant's code), so that a trial flies it in compiled code; the Python class
 calls the same kernel, so both paths are one implementation. A vehicle written by a
@@ -44,14 +53,25 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numba import njit
 
+from vsrc.sim.lag import LagParams, lag_correct, lag_reset, lag_state, lag_step
+from vsrc.sim.multicopter import N_PX4_STATE, Px4LikeParams, px4_correct, px4_reset, px4_step
+
 __all__ = [
     "DEFAULT_VEHICLE",
+    "LAG",
     "N_STATE",
     "POINT_MASS",
+    "PX4_LIKE",
+    "CompiledPlant",
+    "Lag",
+    "LagParams",
     "Plant",
     "PlantArgs",
     "PointMass",
     "PointMassParams",
+    "Px4Like",
+    "Px4LikeParams",
+    "correct_twin",
     "make_vehicle",
     "plant_reset",
     "plant_step",
@@ -67,6 +87,10 @@ DEFAULT_VEHICLE = "point-mass"
 
 POINT_MASS = 0
 """The compiled twin's code of :class:`PointMass`."""
+LAG = 1
+"""The compiled twin's code of :class:`Lag`."""
+PX4_LIKE = 2
+"""The compiled twin's code of :class:`Px4Like`."""
 
 N_STATE = 4
 """Slots of a compiled plant's state every plant has: ``px, py, vx, vy``."""
@@ -83,7 +107,10 @@ class Plant(Protocol):
 
     def reset(self, position: np.ndarray, velocity: np.ndarray) -> None:
         """Put the vehicle at ``position`` moving at ``velocity`` (a new trial, or the
-        state the walls left it in after a step)."""
+        state the walls left it in after a step). A plant may also define
+        ``correct(position, velocity)``: the walls' corrections then go there instead,
+        so that it can keep its internal state (a controller, a delay line) through a
+        contact."""
 
     def step(self, command: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Fly one tick of ``dt`` seconds under the commanded velocity ``command``;
@@ -133,8 +160,53 @@ class PointMassParams:
             raise ValueError(f"point-mass: a_max must be a finite number > 0 [m/s²], got {a!r}")
         object.__setattr__(self, "a_max", float(a))
 
+    def kernel_params(self) -> np.ndarray:
+        """The parameters in the order the kernel reads them."""
+        return np.array([self.a_max])
 
-class PointMass:
+
+class CompiledPlant:
+    """A built-in vehicle with a compiled twin: its :meth:`step` and :meth:`reset` are
+    the kernels the compiled loop runs (:func:`plant_step`, :func:`plant_reset`), on
+    one shared state. Subclasses set ``NAME``, ``CODE`` and ``PARAMS`` (the parameter
+    class) and may size the state (:meth:`_state`)."""
+
+    NAME = ""
+    CODE = -1
+    PARAMS: type = object
+
+    def __init__(self, params=None):
+        self.params = self.PARAMS() if params is None else params
+        if not isinstance(self.params, self.PARAMS):
+            raise ValueError(
+                f"{self.NAME}: params must be a {self.PARAMS.__name__}, "
+                f"got {type(self.params).__name__}"
+            )
+        self._args = PlantArgs(self.CODE, self.params.kernel_params(), self._state())
+
+    def _state(self) -> np.ndarray:
+        return np.zeros(N_STATE)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"
+
+    def compiled(self) -> PlantArgs:
+        """The compiled twin: :func:`plant_step` on it is this plant's :meth:`step`
+        (the two share the state)."""
+        return self._args
+
+    def reset(self, position, velocity) -> None:
+        """Put the vehicle at ``position`` [m] in steady flight at ``velocity`` [m/s]."""
+        plant_reset(self._args, float(position[0]), float(position[1]), float(velocity[0]),
+                    float(velocity[1]))  # fmt: skip
+
+    def step(self, command, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """One tick under ``command`` [m/s]: the new (position [m], velocity [m/s])."""
+        px, py, vx, vy = plant_step(self._args, float(command[0]), float(command[1]), float(dt))
+        return np.array((px, py)), np.array((vx, vy))
+
+
+class PointMass(CompiledPlant):
     """The paper's point mass as a :class:`Plant` (docs/method.md §6, paper §III-A).
 
     Each tick the velocity moves toward the command by at most ``a_max·dt`` (the change
@@ -147,31 +219,44 @@ class PointMass:
         Table I's ``a_max`` = 35 m/s² by default.
     """
 
-    def __init__(self, params: PointMassParams | None = None):
-        self.params = PointMassParams() if params is None else params
-        if not isinstance(self.params, PointMassParams):
-            raise ValueError(
-                f"point-mass: params must be a PointMassParams, got {type(self.params).__name__}"
-            )
-        self._args = PlantArgs(POINT_MASS, np.array([self.params.a_max]), np.zeros(N_STATE))
+    NAME = "point-mass"
+    CODE = POINT_MASS
+    PARAMS = PointMassParams
 
-    def __repr__(self) -> str:
-        return f"PointMass({self.params!r})"
 
-    def compiled(self) -> PlantArgs:
-        """The compiled twin: :func:`plant_step` on it is this plant's :meth:`step`
-        (the two share the state)."""
-        return self._args
+class Lag(CompiledPlant):
+    """A velocity loop as a first-order lag with a pure delay and acceleration and jerk
+    limits (:mod:`vsrc.sim.lag`).
 
-    def reset(self, position, velocity) -> None:
-        """Put the vehicle at ``position`` [m] moving at ``velocity`` [m/s]."""
-        plant_reset(self._args, float(position[0]), float(position[1]), float(velocity[0]),
-                    float(velocity[1]))  # fmt: skip
+    Parameters
+    ----------
+    params : LagParams, optional
+    """
 
-    def step(self, command, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """One tick under ``command`` [m/s]: the new (position [m], velocity [m/s])."""
-        px, py, vx, vy = plant_step(self._args, float(command[0]), float(command[1]), float(dt))
-        return np.array((px, py)), np.array((vx, vy))
+    NAME = "lag"
+    CODE = LAG
+    PARAMS = LagParams
+
+    def _state(self) -> np.ndarray:
+        return lag_state(self.params)
+
+
+class Px4Like(CompiledPlant):
+    """A multicopter under a velocity controller after PX4's ``mc_pos_control``
+    (:mod:`vsrc.sim.multicopter`).
+
+    Parameters
+    ----------
+    params : Px4LikeParams, optional
+        PX4 v1.14's shipped defaults.
+    """
+
+    NAME = "px4-like"
+    CODE = PX4_LIKE
+    PARAMS = Px4LikeParams
+
+    def _state(self) -> np.ndarray:
+        return np.zeros(N_PX4_STATE)
 
 
 @njit(cache=True)
@@ -203,6 +288,10 @@ def plant_step(plant, cx, cy, dt):
 def step_twin(code, params, state, cx, cy, dt):
     """:func:`plant_step` with the :class:`PlantArgs` unpacked (for compiled loops, which
     keep them apart: it is faster), dispatching by ``code``."""
+    if code == LAG:
+        return lag_step(params, state, cx, cy, dt)
+    if code == PX4_LIKE:
+        return px4_step(params, state, cx, cy, dt)
     px, py, vx, vy = point_mass_step(params[0], state[0], state[1], state[2], state[3], cx, cy,
                                      dt)  # fmt: skip
     state[0] = px
@@ -221,22 +310,47 @@ def plant_reset(plant, px, py, vx, vy):
 
 @njit(cache=True)
 def reset_twin(code, params, state, px, py, vx, vy):
-    """:func:`plant_reset` with the :class:`PlantArgs` unpacked."""
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
+    """:func:`plant_reset` with the :class:`PlantArgs` unpacked: steady flight at
+    ``(vx, vy)`` from ``(px, py)`` (each vehicle's own meaning of it)."""
+    if code == LAG:
+        lag_reset(params, state, px, py, vx, vy)
+    elif code == PX4_LIKE:
+        px4_reset(params, state, px, py, vx, vy)
+    else:
+        state[0] = px
+        state[1] = py
+        state[2] = vx
+        state[3] = vy
+
+
+@njit(cache=True)
+def correct_twin(code, params, state, px, py, vx, vy):
+    """The walls moved the compiled plant to ``(px, py)`` at ``(vx, vy)`` (the contact
+    rule): its position and velocity are set, and whatever else it keeps (a delay
+    line, a controller's state) stays."""
+    if code == LAG:
+        lag_correct(state, px, py, vx, vy)
+    elif code == PX4_LIKE:
+        px4_correct(state, px, py, vx, vy)
+    else:
+        state[0] = px
+        state[1] = py
+        state[2] = vx
+        state[3] = vy
 
 
 _VEHICLES: dict[str, tuple[type, type]] = {
     "point-mass": (PointMassParams, PointMass),
+    "lag": (LagParams, Lag),
+    "px4-like": (Px4LikeParams, Px4Like),
 }
 """Vehicle name -> (its parameter class, its plant class)."""
 
 
 def vehicle_names() -> tuple[str, ...]:
-    """The built-in vehicles' names, the default first."""
-    return tuple(_VEHICLES)
+    """The built-in vehicles' names, the default first (``rotorpy:SET`` last: it needs
+    the ``[vehicles]`` extra)."""
+    return (*_VEHICLES, "rotorpy:SET")
 
 
 def make_vehicle(spec: str | Plant | None = None) -> Plant:
@@ -262,10 +376,10 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
     --------
     >>> make_vehicle("point-mass:a_max=20").params.a_max
     20.0
-    >>> make_vehicle("jet")
+    >>> make_vehicle("jet")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: unknown vehicle 'jet'; known: point-mass, or a plant's import path mod:Class
+    ValueError: unknown vehicle 'jet'; known: point-mass, lag, px4-like, rotorpy:SET, or a ...
     """
     if spec is None:
         spec = DEFAULT_VEHICLE
@@ -278,6 +392,8 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
         )
     name, _, rest = spec.partition(":")
     name = name.strip()
+    if name == "rotorpy":
+        return _rotorpy(rest)
     if name not in _VEHICLES:
         if rest.strip() and all(part.isidentifier() for part in rest.strip().split(".")):
             return _user_plant(name, rest.strip())
@@ -286,20 +402,39 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
             "or a plant's import path mod:Class"
         )
     kind, plant = _VEHICLES[name]
+    return plant(kind(**_options(name, kind, rest)))
+
+
+def _options(name: str, kind: type, text: str) -> dict[str, float]:
+    """``key=value,…`` as numbers for the fields of ``kind`` (``ValueError`` naming the
+    vehicle and the option)."""
     known = [f.name for f in fields(kind)]
     values: dict[str, float] = {}
-    for item in filter(None, (part.strip() for part in rest.split(","))):
-        key, eq, text = item.partition("=")
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        key, eq, value = item.partition("=")
         key = key.strip()
         if not eq or key not in known:
             raise ValueError(f"vehicle {name}: unknown option {item!r}; known: {', '.join(known)}")
         try:
-            values[key] = float(text)
+            values[key] = float(value)
         except ValueError:
             raise ValueError(
-                f"vehicle {name}: {key} must be a number, got {text.strip()!r}"
+                f"vehicle {name}: {key} must be a number, got {value.strip()!r}"
             ) from None
-    return plant(kind(**values))
+    return values
+
+
+def _rotorpy(rest: str) -> Plant:
+    """``rotorpy:SET[:key=value,…]`` (:mod:`vsrc.sim.rotorpy_vehicle`)."""
+    from vsrc.sim.rotorpy_vehicle import RotorpyParams, RotorpyVehicle
+
+    name, _, text = rest.partition(":")
+    name = name.strip() or "hummingbird"
+    if "=" in name:
+        raise ValueError(
+            f"vehicle rotorpy: give the parameter set first, e.g. rotorpy:hummingbird:{name}"
+        )
+    return RotorpyVehicle(name, RotorpyParams(**_options("rotorpy", RotorpyParams, text)))
 
 
 def _user_plant(module: str, qualname: str) -> Plant:
@@ -327,6 +462,9 @@ def vehicle_spec(plant: Plant) -> str:
     (``point-mass:a_max=35.0``), a user plant's import path (``package.module:Class``),
     or only its class name when it cannot be imported by name (a class of ``__main__``,
     or one defined in a function)."""
+    spec = getattr(plant, "spec", None)
+    if type(plant).__name__ == "RotorpyVehicle" and isinstance(spec, str):
+        return spec
     for name, (kind, cls) in _VEHICLES.items():
         if type(plant) is cls:
             params = plant.params  # type: ignore[attr-defined]
