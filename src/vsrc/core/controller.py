@@ -535,7 +535,7 @@ class RateController(Controller):
             shape[:] = 0.0
             return status
         if self.shaper is not None:
-            elapsed = self.dt if now is None else self._now - now
+            elapsed = self.dt if now is None or self._now is None else self._now - now
             if elapsed > 0.0:
                 ux, uy = shape_step(self.shaper.accel, self.shaper.jerk, shape, out[K.VX],
                                     out[K.VY], elapsed)  # fmt: skip
