@@ -13,5 +13,6 @@ __getattr__, __dir__, __all__ = _lazy.attach(
         "law": ["METHODS", "Command", "command", "evaluate"],
         "params": ["Params"],
         "region": ["CriticalRegion", "critical_region"],
+        "shaper": ["Shaper"],
     },
 )

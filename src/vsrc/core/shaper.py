@@ -19,7 +19,8 @@ the law's model of the vehicle true again:
 
 With ``Params.latency`` covering the vehicle's lag behind the shaped command (its
 delay, its time constant and the shaper's jerk ramp ``accel/jerk``), these restore the
-guarantee on every vehicle vsrc ships; ``vsrc tune`` finds the numbers from a log.
+guarantee on the vehicles vsrc ships (:mod:`vsrc.sim.vehicle_options`, measured under
+the attack programs).
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ class LagParams:
     multicopter's velocity loop (docs/vehicles.md): ``a_max`` = g·tan 45° (PX4's
     ``MPC_TILTMAX_AIR`` at hover thrust), ``j_max`` ≈ g·220 °/s (the tilt rate limit
     ``MC_ROLLRATE_MAX`` at level flight), ``tau`` and ``delay`` of the order of a
-    MAVLink velocity set-point's path to the motors; ``vsrc tune`` fits them to a log.
+    MAVLink velocity set-point's path to the motors.
 
     Attributes
     ----------

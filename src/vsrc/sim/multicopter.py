@@ -4,13 +4,15 @@ controller after PX4's ``mc_pos_control`` (v1.14), compiled (docs/vehicles.md).
 The chain, each tick of ``dt`` under the commanded velocity ``c``:
 
 1. **Set-point smoothing** (the stick's velocity set-point in Position mode,
-   ``FlightTaskManualAcceleration`` / ``VelocitySmoothing``): the set-point ``v_s``
-   moves toward ``c`` with acceleration at most ``MPC_ACC_HOR`` and jerk at most
-   ``MPC_JERK_MAX``; the acceleration it asks for is the largest from which it can
-   still stop at ``c`` within the jerk limit, ``min(MPC_ACC_HOR, √(2·MPC_JERK_MAX·|e|),
-   |e|/dt)`` along ``e = c − v_s``. This is a jerk-limited filter in the spirit of
-   PX4's time-optimal ``VelocitySmoothing``, not a transcription of it. ``inf`` for
-   both turns it off (an Offboard velocity set-point goes to the controller as is).
+   ``ManualVelocitySmoothingXY``: one ``VelocitySmoothing`` filter per axis): on each
+   axis the set-point moves toward ``c`` with acceleration at most ``MPC_ACC_HOR`` and
+   jerk at most ``MPC_JERK_MAX``; the acceleration it asks for is the largest from
+   which it can still stop at ``c`` within the jerk limit, ``min(MPC_ACC_HOR,
+   √(2·MPC_JERK_MAX·|e|), |e|/dt)`` toward ``e = c − v_s``. This is a jerk-limited
+   filter in the spirit of PX4's time-optimal ``VelocitySmoothing``, not a
+   transcription of it, and without its time synchronisation of the two axes.
+   ``inf`` for both turns it off (an Offboard velocity set-point goes to the
+   controller as is).
 2. **Velocity control** (``PositionControl::_velocityControl``): the acceleration
    set-point is the smoothing's acceleration (feed-forward) plus
    ``MPC_XY_VEL_P_ACC·(v_s − v) + ∫ MPC_XY_VEL_I_ACC·(v_s − v) − MPC_XY_VEL_D_ACC·v̇``.
@@ -135,6 +137,19 @@ def _cut(x, y, limit):
 
 
 @njit(cache=True)
+def _smooth_axis(s, a, c, acc, jerk, dt):
+    """One axis of the set-point filter: the set-point ``s`` and its acceleration ``a``
+    one step toward ``c``."""
+    e = c - s
+    want = 0.0
+    if e != 0.0:
+        want = math.copysign(min(acc, math.sqrt(2.0 * jerk * abs(e)), abs(e) / dt), e)
+    a += min(max(want - a, -jerk * dt), jerk * dt)
+    a = min(max(a, -acc), acc)
+    return s + a * dt, a
+
+
+@njit(cache=True)
 def _drag(params, vx, vy):
     """The drag deceleration per unit mass at ``(vx, vy)`` [m/s²]."""
     speed = math.sqrt(vx * vx + vy * vy)
@@ -197,20 +212,9 @@ def px4_control(params, state, cx, cy, vx, vy, dt):
         sy = cy
         sax = 0.0
         say = 0.0
-    else:
-        ex = cx - sx
-        ey = cy - sy
-        e = math.sqrt(ex * ex + ey * ey)
-        wx = 0.0
-        wy = 0.0
-        if e > 0.0:
-            want = min(acc_hor, math.sqrt(2.0 * jerk * e), e / dt)
-            wx = want * ex / e
-            wy = want * ey / e
-        jx, jy = _cut(wx - sax, wy - say, jerk * dt)
-        sax, say = _cut(sax + jx, say + jy, acc_hor)
-        sx += sax * dt
-        sy += say * dt
+    else:  # per axis, as ManualVelocitySmoothingXY's two VelocitySmoothing filters
+        sx, sax = _smooth_axis(sx, sax, cx, acc_hor, jerk, dt)
+        sy, say = _smooth_axis(sy, say, cy, acc_hor, jerk, dt)
     evx = sx - vx
     evy = sy - vy
     ix, iy = _cut(state[8] + vel_i * evx * dt, state[9] + vel_i * evy * dt, a_tilt)

@@ -405,16 +405,20 @@ def make_vehicle(spec: str | Plant | None = None) -> Plant:
     return plant(kind(**_options(name, kind, rest)))
 
 
-def _options(name: str, kind: type, text: str) -> dict[str, float]:
-    """``key=value,…`` as numbers for the fields of ``kind`` (``ValueError`` naming the
-    vehicle and the option)."""
+def _options(name: str, kind: type, text: str) -> dict[str, float | str]:
+    """``key=value,…`` for the fields of ``kind``: numbers, or text for a field whose
+    default is text (``ValueError`` naming the vehicle and the option)."""
     known = [f.name for f in fields(kind)]
-    values: dict[str, float] = {}
+    text_fields = {f.name for f in fields(kind) if isinstance(f.default, str)}
+    values: dict[str, float | str] = {}
     for item in filter(None, (part.strip() for part in text.split(","))):
         key, eq, value = item.partition("=")
         key = key.strip()
         if not eq or key not in known:
             raise ValueError(f"vehicle {name}: unknown option {item!r}; known: {', '.join(known)}")
+        if key in text_fields:
+            values[key] = value.strip()
+            continue
         try:
             values[key] = float(value)
         except ValueError:

@@ -1,0 +1,98 @@
+"""The filter's options that keep R1–R3 off the walls on each built-in vehicle
+(docs/vehicles.md, docs/method.md §14), and how to build the controller from them.
+
+The paper's laws assume a vehicle whose velocity follows the command at once with
+braking up to ``Params.a_max``. On a vehicle with its own velocity loop that is false,
+and R1–R3 fly into walls (``make vehicles``). :class:`VehicleOptions` are the options
+that make it true again: the command shaper (its acceleration ``accel``, the law's
+``a_max`` set to it), the critical region on the larger of the vehicle's and the
+command's speed, and a ``latency`` (plus, where needed, a ``margin``) that covers the
+vehicle's lag behind the shaped command. :data:`RECOMMENDED` holds the options found
+for each built-in vehicle at its default parameters, checked under the attack
+programs on that vehicle by ``experiments/vehicles.py`` and ``tests/sim/
+test_vehicle_safety.py``. For a vehicle of your own, find them the same way: fly the
+attack programs on its model (``experiments/vehicles.py --vehicle SPEC``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from vsrc.core.params import Params
+from vsrc.core.shaper import REGION_SPEEDS, Shaper
+
+__all__ = ["PAPER", "RECOMMENDED", "VehicleOptions", "recommended"]
+
+
+@dataclass(frozen=True)
+class VehicleOptions:
+    """The filter's options for one vehicle.
+
+    Attributes
+    ----------
+    a_max : float
+        The law's assumed braking [m/s²] (``Params.a_max``).
+    latency : float
+        The law's latency [s] (``Params.latency``): the vehicle's lag behind the command.
+    margin : float
+        The critical region's margin [m] (``Params.margin``).
+    shaper : Shaper or None
+        The command shaper (its ``accel`` should be ``a_max``).
+    region_speed : str
+        ``"current"`` (the paper's) or ``"max"``.
+    """
+
+    a_max: float = 35.0
+    latency: float = 0.0
+    margin: float = 0.0
+    shaper: Shaper | None = None
+    region_speed: str = "current"
+
+    def __post_init__(self):
+        if self.region_speed not in REGION_SPEEDS:
+            raise ValueError(
+                f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {self.region_speed!r}"
+            )
+        self.params()  # checks the numbers
+
+    def params(self, base: Params | None = None) -> Params:
+        """``base`` (Table I's defaults) with this vehicle's ``a_max``, ``latency`` and
+        ``margin``."""
+        return dataclasses.replace(
+            Params() if base is None else base,
+            a_max=self.a_max,
+            latency=self.latency,
+            margin=self.margin,
+        )
+
+    def controller_options(self) -> dict:
+        """The keyword arguments of :class:`~vsrc.RateController` besides the params."""
+        return {"shaper": self.shaper, "region_speed": self.region_speed}
+
+
+PAPER = VehicleOptions()
+"""The paper's options: Table I's ``a_max`` = 35 m/s², no latency, no shaper."""
+
+RECOMMENDED: dict[str, VehicleOptions] = {
+    "point-mass": PAPER,
+    "lag": VehicleOptions(a_max=5.0, latency=0.25, shaper=Shaper(5.0), region_speed="max"),
+    "px4-like": VehicleOptions(
+        a_max=3.0, latency=0.4, margin=0.05, shaper=Shaper(3.0), region_speed="max"
+    ),
+    "rotorpy:hummingbird": VehicleOptions(
+        a_max=6.0, latency=0.3, shaper=Shaper(6.0), region_speed="max"
+    ),
+}
+"""Options for each built-in vehicle at its default parameters (docs/vehicles.md)."""
+
+
+def recommended(vehicle: str) -> VehicleOptions:
+    """:data:`RECOMMENDED`'s options for a built-in vehicle's name (``ValueError``
+    naming the vehicles it has)."""
+    try:
+        return RECOMMENDED[vehicle]
+    except KeyError:
+        raise ValueError(
+            f"no recommended options for vehicle {vehicle!r}; known: {', '.join(RECOMMENDED)}"
+        ) from None

@@ -1,0 +1,65 @@
+"""The guarantee on vehicles: R1–R3 under the attack programs, flown on the lag,
+px4-like and rotorpy vehicles, with the paper's options (they hit the walls) and with
+the vehicle's recommended options (vsrc.sim.vehicle_options.RECOMMENDED: they do not).
+
+Ghost walls, so that a filter that lets a vehicle reach a wall is seen passing into it:
+contact is the centre closer than R − 1 mm to a wall (the smallest clearance < −1 mm).
+"""
+
+import numpy as np
+import pytest
+
+from vsrc import RateController
+from vsrc.engine import run_trial
+from vsrc.pilots.adversarial import adversarial_pilots
+from vsrc.sim.sensors import sample_walls
+from vsrc.sim.vehicle_options import PAPER, recommended
+from vsrc.sim.world import load_world, world_names
+
+LAWS = ("R1", "R2", "R3")
+
+
+def _least(world_name, vehicle, options, programs=None):
+    """The smallest clearance [m] of each (method, program) flown on ``vehicle``."""
+    world = load_world(world_name)
+    points = sample_walls(world)
+    params = options.params()
+    out = {}
+    for name, pilot in adversarial_pilots(seed=world_names().index(world_name)):
+        if programs is not None and name not in programs:
+            continue
+        for method in LAWS:
+            ctl = RateController(method, params, obstacles=points, **options.controller_options())
+            trial = run_trial(world, method, pilot, params=params, controller=ctl,
+                              vehicle=vehicle, walls="ghost", max_time=7.0)  # fmt: skip
+            out[method, name] = float(np.min(trial.columns["clearance"]))
+    return out
+
+
+def _worlds():
+    return [pytest.param(w, marks=[] if w == "hallway-1" else [pytest.mark.slow])
+            for w in world_names()[:4]]  # fmt: skip
+
+
+@pytest.mark.parametrize("world", _worlds())
+@pytest.mark.parametrize("vehicle", ["lag", "px4-like"])
+def test_the_recommended_options_keep_r1_r3_off_the_walls_and_the_papers_do_not(vehicle, world):
+    tuned = _least(world, vehicle, recommended(vehicle))
+    hits = {k: round(v, 4) for k, v in tuned.items() if v < -0.001}
+    assert not hits, f"{vehicle} in {world}, recommended options: {hits}"
+    paper = _least(world, vehicle, PAPER)
+    assert sum(v < -0.001 for v in paper.values()) >= len(paper) // 3  # the test can fail
+
+
+@pytest.mark.slow
+def test_the_recommended_options_keep_the_hummingbird_off_the_walls():
+    """rotorpy's quadrotor (Python path, ~2 ms a step): into a side wall, the end
+    wall and the corners of hallway-1, with both options."""
+    pytest.importorskip("rotorpy")
+    programs = ("straight-0deg", "straight-90deg", "dive-11")
+    tuned = _least("hallway-1", "rotorpy:hummingbird", recommended("rotorpy:hummingbird"),
+                   programs)  # fmt: skip
+    hits = {k: round(v, 4) for k, v in tuned.items() if v < -0.001}
+    assert not hits, f"hummingbird, recommended options: {hits}"
+    paper = _least("hallway-1", "rotorpy:hummingbird", PAPER, programs)
+    assert sum(v < -0.001 for v in paper.values()) >= len(paper) // 2
