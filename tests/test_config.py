@@ -101,3 +101,68 @@ def test_a_key_with_a_newline_is_named_on_one_line(tmp_path, text, named):
     with pytest.raises(ConfigError) as e:
         load_config(path)
     assert "\n" not in str(e.value) and named in str(e.value)
+
+
+CONTROLLER = (
+    "[params]\na_max = 6.0\nlatency = 0.3\n[controller]\nshaper_accel = 6.0\nshaper_jerk = inf\n"
+    'region_speed = "max"\nscale_rate = 2.0\n'
+)
+
+
+def test_the_controller_table_builds_the_same_controller_as_the_api(tmp_path):
+    """RateController.from_config(FILE, method) is the controller of --config FILE: the
+    file's [params] and [controller]; keyword options win."""
+    import numpy as np
+
+    from vsrc import Params, RateController, Shaper
+
+    path = write(tmp_path, CONTROLLER)
+    ctl = RateController.from_config(path, "R3", obstacles=np.array([[2.0, 0.0]]))
+    assert ctl.params == Params(a_max=6.0, latency=0.3)
+    assert ctl.shaper == Shaper(6.0) and ctl.region_speed == "max" and ctl.scale_rate == 2.0
+    again = RateController.from_config(path, "R3", region_speed="current")
+    assert again.region_speed == "current"
+    assert load_config(path).controller_options() == {
+        "shaper": Shaper(6.0), "region_speed": "max", "scale_rate": 2.0,
+    }  # fmt: skip
+    with pytest.raises(ConfigError, match=r"\[controller\]: the filter's options are for"):
+        RateController.from_config(path, "PX4-CP")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[controller]\nshaper_accel = 0\n", "[controller]: shaper accel must be a number > 0"),
+        ("[controller]\nshaper_jerk = 5\n", "[controller].shaper_jerk: needs shaper_accel"),
+        ("[controller]\nregion_speed = 1\n", "[controller].region_speed: must be one of"),
+        ("[controller]\nshaper = 5\n", "[controller].shaper: unknown key; allowed: shaper_accel"),
+        ("[controller]\nscale_rate = inf\n", "[controller].scale_rate: must be finite"),
+    ],
+)
+def test_a_bad_controller_table_is_one_line_naming_the_key(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert message in str(err.value) and str(path) in str(err.value)
+
+
+def test_simulate_takes_the_controller_options_from_the_file_and_the_command_line(tmp_path):
+    """--config's [controller] shapes the command (its first step from rest is
+    accel·dt); --shaper on the command line wins; a bad --shaper is one line."""
+    import pandas as pd
+
+    path = write(tmp_path, CONTROLLER)
+    base = ["simulate", "--world", "hallway-1", "--method", "R3", "--pilot", "replay:",
+            "--max-time", "1", "--no-figure"]  # fmt: skip
+    rows = tmp_path / "stick.csv"
+    rows.write_text("stick_x,stick_y,button\n" + "1.0,0.0,0\n" * 50)
+    base[base.index("replay:")] = f"replay:{rows}"
+    for extra, first in (([], 0.06), (["--shaper", "3"], 0.03)):
+        out = CliRunner().invoke(main, [*base, "--config", path, *extra,
+                                        "--out", tmp_path / str(first)])  # fmt: skip
+        assert out.exit_code == 0, out.output
+        log = pd.read_parquet(tmp_path / str(first) / "log.parquet")
+        assert abs(log["cmd_x"].iloc[0] - first) < 1e-12
+    out = CliRunner().invoke(main, [*base, "--shaper", "3,4,5", "--out", tmp_path / "x"])
+    assert out.exit_code == 2
+    assert "Invalid value for '--shaper': give ACCEL or ACCEL,JERK, got '3,4,5'" in out.output

@@ -36,7 +36,7 @@ LAYERS: dict[str, int] = {
 }
 """Layer of each top-level module or subpackage of ``vsrc``."""
 
-ROOT_NAMES = {"load_world": "sim", "run_trial": "engine"}
+ROOT_NAMES = {"load_world": "sim", "run_trial": "engine", "make_vehicle": "sim", "Plant": "sim"}
 """Names the package root re-exports from above the core (lazily)."""
 
 

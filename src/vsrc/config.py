@@ -9,6 +9,11 @@ Every command that flies or evaluates a law takes ``--config FILE.toml``::
     latency = 0.05              # [s]
     margin = 0.04               # [m]
 
+    [controller]                # the filter's options for a real vehicle (docs/vehicles.md)
+    shaper_accel = 6.0          # [m/s²] the command shaper; shaper_jerk [m/s³] optional
+    region_speed = "max"        # "current" (the paper's) or "max"
+    scale_rate = 2.0            # [1/s] the rate limiter
+
     [population]                # studies only: the median synthetic subject
     delay = 0.35                # PilotParams fields (docs/pilot.md), in their units
     correction_gain = 3.0
@@ -31,27 +36,23 @@ Examples
 
 from __future__ import annotations
 
-import math
 import os
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from vsrc.core.config_file import (
+    CONFIG_SCHEMA_VERSION,
+    ConfigError,
+    controller_options,
+    number,
+    read_config,
+    table,
+)
 from vsrc.core.params import Params
 from vsrc.pilots.params import PilotParams, params_from_options, parse_options
 
 __all__ = ["CONFIG_SCHEMA_VERSION", "Config", "ConfigError", "load_config"]
-
-CONFIG_SCHEMA_VERSION: int = 1
-"""The configuration-file schema this module reads."""
-
-_MAX_BYTES = 1 << 20  # a configuration file is a few lines; refuse anything over 1 MiB
-_TABLES = ("params", "population")
-
-
-class ConfigError(ValueError):
-    """A configuration file is missing, malformed, or breaks a field's rule."""
 
 
 @dataclass(frozen=True)
@@ -66,11 +67,15 @@ class Config:
         The ``[population]`` table: :class:`~vsrc.pilots.params.PilotParams` fields.
     source : Path or None
         The file read.
+    controller : dict
+        The ``[controller]`` table: the filter's options
+        (:mod:`vsrc.core.config_file`).
     """
 
     law: dict[str, float] = field(default_factory=dict)
     population: dict[str, float] = field(default_factory=dict)
     source: Path | None = None
+    controller: dict[str, Any] = field(default_factory=dict)
 
     def params(self, **overrides: float) -> Params:
         """:class:`vsrc.Params` from the file, with ``overrides`` (e.g. command-line
@@ -81,6 +86,14 @@ class Config:
             if any(f"Params.{k} " in str(exc) for k in overrides):
                 raise
             raise ConfigError(f"{self.source}: [params]: {exc}") from None
+
+    def controller_options(self, **overrides: Any) -> dict[str, Any]:
+        """The :class:`~vsrc.RateController` options of the file's ``[controller]``
+        (``shaper``, ``region_speed``, ``scale_rate``: those it sets), with
+        ``overrides`` that are not None winning."""
+        out = controller_options(self.controller, str(self.source))
+        out.update({k: v for k, v in overrides.items() if v is not None})
+        return out
 
     def population_spec(self, spec: str | None = None) -> str | None:
         """The ``--population`` spec of the file's table merged with ``spec`` (which wins,
@@ -99,33 +112,6 @@ class Config:
         return f"{name}:{joined}" if name else joined
 
 
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ConfigError(f"{where}: must be finite, got {value!r}")
-    return x
-
-
-def _key(key: str) -> str:
-    """A TOML key as it may appear in a one-line message (quoted keys may hold any
-    character, a newline included)."""
-    return key if key.isprintable() and key.strip() == key and 0 < len(key) <= 60 else repr(key)
-
-
-def _table(data: dict, name: str, allowed: list[str], src: str) -> dict[str, float]:
-    table = data.get(name, {})
-    if not isinstance(table, dict):
-        raise ConfigError(f"{src}: {name}: must be a table [{name}], got {table!r}")
-    unknown = [k for k in table if k not in allowed]
-    if unknown:
-        raise ConfigError(
-            f"{src}: [{name}].{_key(unknown[0])}: unknown key; allowed: {', '.join(allowed)}"
-        )
-    return {k: _number(v, f"{src}: [{name}].{k}") for k, v in table.items()}
-
-
 def load_config(path: str | os.PathLike) -> Config:
     """Read and validate a configuration file (see the module docstring).
 
@@ -137,31 +123,10 @@ def load_config(path: str | os.PathLike) -> Config:
     """
     path = Path(path)
     src = str(path)
-    try:
-        if path.stat().st_size > _MAX_BYTES:
-            raise ConfigError(f"{src}: larger than {_MAX_BYTES} bytes; not a configuration file")
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{src}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{src}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{src}: invalid TOML: {exc}") from None
-    version = data.pop("schema_version", CONFIG_SCHEMA_VERSION)
-    if type(version) is not int or version != CONFIG_SCHEMA_VERSION:
-        raise ConfigError(
-            f"{src}: schema_version: unsupported {version!r}; this vsrc reads "
-            f"{CONFIG_SCHEMA_VERSION}"
-        )
-    unknown = [k for k in data if k not in _TABLES]
-    if unknown:
-        raise ConfigError(
-            f"{src}: {_key(unknown[0])}: unknown table; allowed: {', '.join(_TABLES)}"
-        )
-    law = _table(data, "params", [f.name for f in fields(Params)], src)
-    population = _table(data, "population", [f.name for f in fields(PilotParams)], src)
-    config = Config(law, population, path)
-    config.params()  # the law's rules, checked together
+    data, law, controller = read_config(path)
+    raw = table(data, "population", [f.name for f in fields(PilotParams)], src)
+    population = {k: number(v, f"{src}: [population].{k}") for k, v in raw.items()}
+    config = Config(law, population, path, controller)
     try:
         params_from_options(PilotParams(), {k: str(v) for k, v in population.items()})
     except ValueError as exc:

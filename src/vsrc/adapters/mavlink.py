@@ -308,10 +308,13 @@ class Bridge:
         stick_frame: str = "body",
         stick_timeout: float = STICK_TIMEOUT,
         link_timeout: float = LINK_TIMEOUT,
+        controller_options: dict | None = None,
     ):
         if stick_frame not in ("body", "ned"):
             raise ValueError(f"stick_frame must be 'body' or 'ned', got {stick_frame!r}")
-        self.controller = RateController(method, params, max_data_age=max_data_age)
+        self.controller = RateController(
+            method, params, max_data_age=max_data_age, **(controller_options or {})
+        )
         self.max_data_age = float(max_data_age)
         self.stick_frame = stick_frame
         self.stick_timeout = stick_timeout

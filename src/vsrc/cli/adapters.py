@@ -13,7 +13,15 @@ from pathlib import Path
 
 import click
 
-from vsrc.cli.options import VECTOR2, param_options, params_from, vehicle_option, world_from
+from vsrc.cli.options import (
+    VECTOR2,
+    filter_options,
+    filter_options_from,
+    param_options,
+    params_from,
+    vehicle_option,
+    world_from,
+)
 from vsrc.core.controller import ALL_METHODS
 from vsrc.core.params import Params
 
@@ -102,6 +110,7 @@ def _url(ctx, param, value: str) -> str:
     callback=_positive,
     help="Stop after this many seconds. [default: run until Ctrl-C]",
 )
+@filter_options
 @param_options
 def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, duration, **param_values):
     """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
@@ -112,12 +121,14 @@ def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, durati
     World frame = local NED x, y. See docs/mavlink.md.
     """
     params = params_from(param_values)
+    options = filter_options_from(param_values)
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
     _require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
     from vsrc.adapters.mavlink import Bridge, BridgeLink, LinkError, local_stick
 
-    bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame)
+    bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
+                    controller_options=options)  # fmt: skip
     local = None
     if input_kind != "mavlink":
         try:

@@ -82,9 +82,60 @@ def vehicle_option(f):
         metavar="NAME[:KEY=VALUE,...]",
         callback=lambda ctx, param, value: vehicle_spec_from(value),
         help="The vehicle flown: 'point-mass' (the paper's, a_max=35 m/s²; "
-        "'point-mass:a_max=20'), or a plant of your own as 'package.module:Class' "
-        "(docs/vehicles.md). Its physics; the law's assumed braking is --a-max.",
+        "'point-mass:a_max=20'), 'lag', 'px4-like', 'rotorpy:hummingbird' (the [vehicles] "
+        "extra), or a plant of your own as 'package.module:Class' (docs/vehicles.md). "
+        "Its physics; the law's assumed braking is --a-max.",
     )(f)
+
+
+def filter_options(f):
+    """Add ``--shaper ACCEL[,JERK]`` and ``--region-speed``: the filter's options for a
+    real vehicle (:mod:`vsrc.core.shaper`), by default the ``--config`` file's
+    ``[controller]`` (read them with :func:`filter_options_from`)."""
+    f = click.option(
+        "--region-speed",
+        type=click.Choice(["current", "max"]),
+        default=None,
+        help="Build the critical region on the vehicle's velocity ('current', the "
+        "paper's) or on the larger of it and the command last sent ('max'). "
+        "[default: current]",
+    )(f)
+    return click.option(
+        "--shaper",
+        "shaper_spec",
+        default=None,
+        metavar="ACCEL[,JERK]",
+        help="Shape the command to at most ACCEL m/s² (and JERK m/s³), so that a vehicle "
+        "with its own velocity loop can track it; set --a-max to ACCEL (docs/vehicles.md). "
+        "[default: none]",
+    )(f)
+
+
+def filter_options_from(values: dict) -> dict:
+    """Pop ``--shaper`` and ``--region-speed`` from ``values``: the controller's options
+    (``shaper``, ``region_speed``, ``scale_rate``), the command line over the
+    ``--config`` file's ``[controller]`` (call after :func:`params_from`)."""
+    from vsrc.core.shaper import Shaper
+
+    spec = values.pop("shaper_spec", None)
+    region = values.pop("region_speed", None)
+    shaper = None
+    if spec is not None:
+        parts = [p.strip() for p in str(spec).split(",")]
+        try:
+            if not 1 <= len(parts) <= 2:
+                raise ValueError(f"give ACCEL or ACCEL,JERK, got {spec!r}")
+            try:
+                numbers = [float(p) for p in parts]
+            except ValueError:
+                raise ValueError(f"must be numbers ACCEL[,JERK], got {spec!r}") from None
+            shaper = Shaper(*numbers)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--shaper'") from None
+    try:
+        return config_from().controller_options(shaper=shaper, region_speed=region)
+    except ConfigError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--config'") from None
 
 
 # Params field -> (option, help text); the defaults shown are Params' own.

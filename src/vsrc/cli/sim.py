@@ -11,6 +11,8 @@ import click
 
 from vsrc.cli.options import (
     _PARAM_DEFAULTS,
+    filter_options,
+    filter_options_from,
     max_time_type,
     param_options,
     params_from,
@@ -95,6 +97,7 @@ def _pilot_help() -> str:
 )
 @walls_option
 @vehicle_option
+@filter_options
 @param_options
 def simulate_cmd(
     world_arg, method, pilot_spec, seed, max_time, sensor_spec, out, figure, walls, vehicle,
@@ -111,6 +114,7 @@ def simulate_cmd(
     from vsrc.sim.world import WorldError, check_world
 
     params = params_from(param_values)
+    options = filter_options_from(param_values)
     world = world_from(world_arg)
     try:  # load_world checked the default radius; this robot's may differ (cached)
         check_world(world, params.robot_radius)
@@ -131,7 +135,7 @@ def simulate_cmd(
             warnings.simplefilter("always", UserWarning)
             trial = run_trial(
                 world, method, pilot, params=params, seed=seed, max_time=max_time,
-                sensor=sensor, walls=walls, vehicle=vehicle,
+                sensor=sensor, walls=walls, vehicle=vehicle, controller_options=options,
             )  # fmt: skip
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None

@@ -477,6 +477,32 @@ class RateController(Controller):
         self.detail = ""
         self.reset()
 
+    @classmethod
+    def from_config(cls, path, method: str, obstacles=None, **options) -> Controller:
+        """The controller ``--config FILE`` makes on the command line: the file's
+        ``[params]`` and ``[controller]`` tables (:mod:`vsrc.core.config_file`; its
+        ``[population]`` is a study's, not the filter's), for ``method``, with the
+        static map ``obstacles``. ``options`` (RateController's keywords) win over the
+        file. A baseline's name gives its :class:`~vsrc.baselines.BaselineController`,
+        which takes no ``[controller]`` options.
+
+        Raises
+        ------
+        ConfigError
+            (a ``ValueError``) naming the file, the table and the key."""
+        from vsrc.core.config_file import controller_options, read_config
+
+        _, law, controller = read_config(path)
+        chosen = {**controller_options(controller, str(path)), **options}
+        if method in BASELINE_METHODS and controller:
+            from vsrc.core.config_file import ConfigError
+
+            raise ConfigError(
+                f"{path}: [controller]: the filter's options are for the laws, not the "
+                f"baseline {method}"
+            )
+        return make_controller(method, Params(**law), obstacles, **chosen)
+
     def reset(self) -> None:
         """Forget the held scan, the clock and the limiter's state (a new flight).
 

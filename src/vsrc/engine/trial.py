@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from vsrc.core.controller import Controller, make_controller
+from vsrc.core.controller import BASELINE_METHODS, Controller, make_controller
 from vsrc.core.law import N_OUT, OUT
 from vsrc.core.params import Params
 from vsrc.core.status import STATUS_CODES, Status
@@ -203,6 +203,7 @@ class Flight:
         rng: np.random.Generator | None = None,
         walls: str = "solid",
         vehicle: Plant | str | None = None,
+        controller_options: dict | None = None,
     ):
         self.walls = check_walls(walls)
         self.world = world
@@ -210,11 +211,20 @@ class Flight:
         self.params = params
         self.lidar = None if sensor is None else Lidar(world, sensor)
         self.rng = np.random.default_rng() if rng is None else rng
+        options = dict(controller_options or {})
+        if options and controller is not None:
+            raise ValueError("give controller_options or a controller, not both")
+        if options and method in BASELINE_METHODS:
+            raise ValueError(
+                f"controller_options ({', '.join(options)}) are for the laws, not the "
+                f"baseline {method}"
+            )
         if controller is None:
             if self.lidar is None:
-                controller = make_controller(method, params, sample_walls(world))
+                controller = make_controller(method, params, sample_walls(world), **options)
             else:
-                controller = make_controller(method, params, max_data_age=3.0 / sensor.rate)
+                controller = make_controller(method, params, max_data_age=3.0 / sensor.rate,
+                                             **options)  # fmt: skip
         self.controller = controller
         self.plant = make_vehicle(vehicle)
         twin = getattr(self.plant, "compiled", None)
@@ -389,6 +399,7 @@ def run_trial(
     engine: str = "auto",
     walls: str = "solid",
     vehicle: Plant | str | None = None,
+    controller_options: dict | None = None,
 ) -> Trial:
     """Fly one trial and return its log and metrics.
 
@@ -442,6 +453,10 @@ def run_trial(
         The vehicle: a :class:`~vsrc.sim.plants.Plant` (any object with ``reset`` and
         ``step``) or a built-in's spec (:func:`~vsrc.sim.plants.make_vehicle`);
         ``"point-mass"`` (the paper's, ``a_max`` = 35 m/s²) by default.
+    controller_options : dict, optional
+        Keyword options of the controller built when ``controller`` is omitted: a law's
+        vehicle options (``shaper``, ``region_speed``; :mod:`vsrc.core.shaper`) and
+        ``scale_rate`` (:class:`~vsrc.RateController`).
 
     Raises
     ------
@@ -494,6 +509,7 @@ def run_trial(
     flight = Flight(
         world, method, params, controller, sensor=sensor,
         rng=np.random.default_rng(sensor_seed), walls=walls, vehicle=vehicle,
+        controller_options=controller_options,
     )  # fmt: skip
     pilot.reset(world, np.random.default_rng(pilot_seed))
     pilot_twin = _compiled_pilot(pilot)
