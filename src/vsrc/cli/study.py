@@ -10,6 +10,8 @@ from vsrc.cli.lazy import LazyGroup
 from vsrc.cli.options import (
     FiniteFloatRange,
     config_from,
+    filter_options,
+    filter_options_from,
     param_options,
     params_from,
     vehicle_option,
@@ -90,6 +92,7 @@ def study() -> None:
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @walls_option
 @vehicle_option
+@filter_options
 @param_options
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Study directory (created; resumed if it holds this study).")  # fmt: skip
@@ -115,6 +118,9 @@ def simulate_cmd(
     from vsrc.study.storage import StudyDirError
 
     params = params_from(param_values)
+    options = filter_options_from(param_values)
+    if scale_rate is None:
+        scale_rate = options.get("scale_rate")
     if scheduler is not None and jobs is not None:
         raise click.BadParameter(
             "--jobs sets local processes; with --scheduler the cluster's workers run the "
@@ -134,6 +140,8 @@ def simulate_cmd(
             population=population,
             walls=walls,
             vehicle=vehicle,
+            shaper=options.get("shaper"),
+            region_speed=options.get("region_speed", "current"),
             params=params,
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),

@@ -48,6 +48,7 @@ import pandas as pd
 
 from vsrc import __version__
 from vsrc.core.controller import (
+    BASELINE_METHODS,
     DEFAULT_SCALE_RATE,
     LIMITED_METHODS,
     Controller,
@@ -55,6 +56,7 @@ from vsrc.core.controller import (
 )
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
+from vsrc.core.shaper import REGION_SPEEDS, Shaper
 from vsrc.engine.output import log_parquet_bytes
 from vsrc.engine.trial import run_trial
 from vsrc.files import remove_stray_temporaries, write_atomic
@@ -107,7 +109,13 @@ __all__ = [
     "trial_row",
 ]
 
-_NEWER_DEFAULTS = {"sensor": None, "population": None, "walls": "ghost"}
+_NEWER_DEFAULTS = {
+    "sensor": None,
+    "population": None,
+    "walls": "ghost",
+    "shaper": None,
+    "region_speed": "current",
+}
 """Config keys added after the first release, as a study that predates them has them
 (a study from before solid walls was flown with ghost walls)."""
 _OLD_SCALE_RATE = 1.0  # [1/s] the -RL methods' rate before scale_rate was recorded
@@ -197,6 +205,13 @@ class StudyConfig:
         trial resets it). Stored as its spec (``point-mass:a_max=35.0``; a
         ``protocol.json`` without the field was flown on the point mass with the law's
         ``a_max``).
+    shaper : Shaper, optional
+        The laws' command shaper (:class:`~vsrc.Shaper`; docs/vehicles.md); the
+        baselines fly without it. Stored as ``{"accel", "jerk"}`` (``jerk`` null for
+        none) or null.
+    region_speed : {"current", "max"}
+        The laws' critical region on the vehicle's speed (the paper's) or on the larger
+        of it and the command's (docs/vehicles.md).
     """
 
     subjects: int = 15
@@ -211,6 +226,8 @@ class StudyConfig:
     population: str = DEFAULT_POPULATION
     walls: str = "solid"
     vehicle: Any = DEFAULT_VEHICLE
+    shaper: Shaper | None = None
+    region_speed: str = "current"
 
     def __post_init__(self) -> None:
         """Check every field: ``ValueError`` beginning with the field's name, never
@@ -237,6 +254,12 @@ class StudyConfig:
         questionnaire_model(resolve_population(spec).questionnaire)  # raises on a bad spec
         object.__setattr__(self, "population", spec.strip())
         check_walls(self.walls)
+        if self.shaper is not None and not isinstance(self.shaper, Shaper):
+            raise ValueError(f"shaper must be a vsrc.Shaper or None, got {self.shaper!r}")
+        if self.region_speed not in REGION_SPEEDS:
+            raise ValueError(
+                f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {self.region_speed!r}"
+            )
         plant = make_vehicle(self.vehicle)  # raises on a bad spec or object
         if isinstance(self.vehicle, str):
             object.__setattr__(self, "vehicle", vehicle_spec(plant))
@@ -270,6 +293,9 @@ class StudyConfig:
         d["worlds"] = list(self.worlds)
         d["params"] = asdict(self.params)
         d["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else vehicle_spec(self.vehicle)
+        if self.shaper is not None:
+            jerk = self.shaper.jerk
+            d["shaper"] = {"accel": self.shaper.accel, "jerk": None if math.isinf(jerk) else jerk}
         return d
 
 
@@ -390,11 +416,23 @@ def _population_record(spec: str) -> dict:
 
 @lru_cache(maxsize=64)
 def _controller(
-    world: StudyWorld, method: str, params: Params, sensor: str | None, scale_rate: float | None
+    world: StudyWorld,
+    method: str,
+    params: Params,
+    sensor: str | None,
+    scale_rate: float | None,
+    shaper: Shaper | None = None,
+    region_speed: str = "current",
 ) -> Controller:
     """One controller per world, method and parameters in each worker process (building
-    the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial."""
-    options = {"scale_rate": scale_rate} if method in LIMITED_METHODS else {}
+    the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial.
+    The vehicle's options (``shaper``, ``region_speed``) go to the laws only."""
+    options: dict[str, Any] = {"scale_rate": scale_rate} if method in LIMITED_METHODS else {}
+    if method not in BASELINE_METHODS:
+        if shaper is not None:
+            options["shaper"] = shaper
+        if region_speed != "current":
+            options["region_speed"] = region_speed
     lidar = parse_sensor_spec(sensor)
     if lidar is not None:
         return make_controller(method, params, max_data_age=3.0 / lidar.rate, **options)
@@ -419,7 +457,15 @@ def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world:
         seed=spec.seed,
         max_time=config.max_time,
         sensor=parse_sensor_spec(config.sensor),
-        controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+        controller=_controller(
+            world,
+            spec.method,
+            config.params,
+            config.sensor,
+            config.scale_rate,
+            config.shaper,
+            config.region_speed,
+        ),  # fmt: skip
         walls=config.walls,
         vehicle=config.vehicle,
     )
@@ -968,7 +1014,8 @@ def _warm_up(task: tuple, announce: bool) -> None:
     run_trial(
         world.world, spec.method, SyntheticPilot(pilot), params=config.params, seed=0,
         max_time=0.05, sensor=parse_sensor_spec(config.sensor),
-        controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate),
+        controller=_controller(world, spec.method, config.params, config.sensor, config.scale_rate,
+                               config.shaper, config.region_speed),  # fmt: skip
         vehicle=config.vehicle,
     )  # fmt: skip
 
