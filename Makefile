@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install check test lint format study study-rl calibrate overshoot baselines sensitivity demo bench clean
+.PHONY: install check test lint format study study-rl calibrate overshoot baselines vehicles sensitivity demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -67,6 +67,13 @@ overshoot: $(STAMP)
 baselines: $(STAMP)
 	$(HEADLESS) $(BIN)/python experiments/baselines.py --out-dir $(OUT)/baselines --jobs 2
 	@echo "The tables are in $(OUT)/baselines/baselines.md"
+
+# The guarantee per vehicle: step responses, attacks, flyability and studies on every
+# built-in vehicle with the paper's and the recommended options; regenerates the
+# measured part of docs/vehicles.md (~10 min).
+vehicles: $(STAMP)
+	$(HEADLESS) $(BIN)/python experiments/vehicles.py --out-dir $(OUT)/vehicles --jobs 2
+	@echo "The tables are in $(OUT)/vehicles/vehicles.md and docs/vehicles.md"
 
 # The baseline filters' safety parameters varied one at a time: contacts under attack
 # and the synthetic pilot's progress (docs/baselines.md, "Parameter sensitivity"); ~1 min.

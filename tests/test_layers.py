@@ -32,6 +32,7 @@ LAYERS: dict[str, int] = {
     "app": 7,
     "adapters": 8,
     "envs": 8,
+    "tune": 8,  # a vehicle from its flight log (reads bags like the adapters)
     "cli": 9,
 }
 """Layer of each top-level module or subpackage of ``vsrc``."""

@@ -56,3 +56,18 @@ def test_slide_removes_only_the_push_into_touched_walls():
     assert slide(1.0, R_S, 2.0, 3.0, FLOOR, R_S) == (2.0, 3.0)  # leaving: kept
     assert slide(1.0, 1.0, 2.0, -3.0, FLOOR, R_S) == (2.0, -3.0)  # not touching: kept
     assert slide(R_S, R_S, -1.0, -1.0, CORNER, R_S) == (0.0, 0.0)  # into a corner
+
+
+def test_a_vanishing_velocity_next_to_a_wall_is_no_move():
+    """A lagging vehicle's velocity decays toward zero through denormal numbers
+    (1e-160 m/s): its move's square underflows to 0, which must read as no move, not a
+    division by zero (found flying the lag vehicle in a study)."""
+    import numpy as np
+
+    from vsrc.sim.contact import resolve_contact
+
+    segs = np.array([[0.0, 0.0, 10.0, 0.0]])
+    r_s = 0.199
+    x, y, vx, vy, _ = resolve_contact(5.0, r_s, 5.0, r_s, 3e-161, -1.5e-160, 0.01, segs, r_s)
+    assert (x, y) == (5.0, r_s)
+    assert abs(vx) < 1e-150 and abs(vy) < 1e-150

@@ -11,7 +11,7 @@ import pytest
 
 from vsrc import RateController
 from vsrc.engine import run_trial
-from vsrc.pilots.adversarial import adversarial_pilots
+from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.vehicle_options import PAPER, recommended
 from vsrc.sim.world import load_world, world_names
@@ -31,7 +31,8 @@ def _least(world_name, vehicle, options, programs=None):
         for method in LAWS:
             ctl = RateController(method, params, obstacles=points, **options.controller_options())
             trial = run_trial(world, method, pilot, params=params, controller=ctl,
-                              vehicle=vehicle, walls="ghost", max_time=7.0)  # fmt: skip
+                              vehicle=vehicle, walls="ghost",
+                              max_time=pilot_seconds(pilot) + 1.0)  # fmt: skip
             out[method, name] = float(np.min(trial.columns["clearance"]))
     return out
 

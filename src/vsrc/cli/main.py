@@ -13,6 +13,7 @@ study           :mod:`vsrc.cli.study`        simulate, run (:mod:`vsrc.cli.app`)
                                              calibrate a study
 fly             :mod:`vsrc.cli.app`          fly a trial in a window
 mavlink, …      :mod:`vsrc.cli.adapters`     the MAVLink bridge and vehicle, ROS 2 bags
+tune            :mod:`vsrc.cli.tune`         a vehicle from its flight log, the options
 ==============  ===========================  ==================================================
 """
 
@@ -66,6 +67,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bag": (
         "vsrc.cli.adapters:bag",
         "Safety-filter and plot recorded ROS 2 bags (rosbag2: SQLite3 or MCAP).",
+    ),
+    "tune": (
+        "vsrc.cli.tune:tune_cmd",
+        "Identify a vehicle from a flight log and write the --config file that makes the "
+        "filter safe on it.",
     ),
 }
 """Subcommand -> (where it lives, its one-line help), for :class:`LazyGroup`."""

@@ -239,7 +239,7 @@ def _sweep(px, py, vx, vy, dt, segs, r_s):
         wx, wy = sx, sy
         mx = wx * dt if f == 1.0 else wx * (dt * f)
         my = wy * dt if f == 1.0 else wy * (dt * f)
-        if mx == 0.0 and my == 0.0:
+        if mx * mx + my * my == 0.0:  # no move, or one whose square underflows (< 1e-154 m)
             blocked = False
             break
         tau = math.inf

@@ -78,7 +78,7 @@ RECOMMENDED: dict[str, VehicleOptions] = {
     "point-mass": PAPER,
     "lag": VehicleOptions(a_max=5.0, latency=0.25, shaper=Shaper(5.0), region_speed="max"),
     "px4-like": VehicleOptions(
-        a_max=3.0, latency=0.4, margin=0.05, shaper=Shaper(3.0), region_speed="max"
+        a_max=2.0, latency=0.5, margin=0.05, shaper=Shaper(2.0), region_speed="max"
     ),
     "rotorpy:hummingbird": VehicleOptions(
         a_max=6.0, latency=0.3, shaper=Shaper(6.0), region_speed="max"
