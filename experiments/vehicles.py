@@ -79,6 +79,8 @@ def step_response(vehicle: str) -> tuple[dict, np.ndarray, np.ndarray]:
     n = 300
     plant = make_vehicle(vehicle)
     plant.reset(np.zeros(2), np.zeros(2))
+    plant.step(np.array([5.0, 0.0]), DT)  # loads the kernels: not timed
+    plant.reset(np.zeros(2), np.zeros(2))
     t0 = time.perf_counter()
     rise = np.array([plant.step(np.array([5.0, 0.0]), DT)[1][0] for _ in range(n)])
     per_step = (time.perf_counter() - t0) / n
@@ -222,6 +224,18 @@ def leg(vehicle: str, options: str) -> dict:
             "x": x, "y": np.asarray(trial.columns["y"])}  # fmt: skip
 
 
+def wall_flight(vehicle: str, options: str, world: str, method: str, program: str):
+    """One attack program flown again (ghost walls), for the figure."""
+    from vsrc.engine.trial import run_trial
+    from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
+
+    opts = _options(vehicle, options)
+    pilot = dict(adversarial_pilots(seed=WORLDS.index(world)))[program]
+    return run_trial(world, method, pilot, params=opts.params(), seed=0, vehicle=vehicle,
+                     controller_options=opts.controller_options(), walls="ghost",
+                     max_time=pilot_seconds(pilot) + 1.0)  # fmt: skip
+
+
 def exit_flight(vehicle: str, options: str, seed: int = 3):
     """A synthetic subject flying hallway-1 under R3 (its path, for the figure)."""
     from vsrc.engine.trial import run_trial
@@ -234,7 +248,7 @@ def exit_flight(vehicle: str, options: str, seed: int = 3):
     return trial
 
 
-def figures(out: Path, steps: list, legs: list, flights: dict) -> None:
+def figures(out: Path, steps: list, into: dict, case: tuple, flights: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -254,31 +268,27 @@ def figures(out: Path, steps: list, legs: list, flights: dict) -> None:
     fig.savefig(out / "steps.png", dpi=110)
     plt.close(fig)
 
-    world = load_world("hallway-1")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
-    for ax, view in zip(axes, ("wall", "exit"), strict=True):
+    world_name, method, program = case
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
+    panels = ((axes[0], load_world(world_name), into,
+               f"Hummingbird, {method} under the attack '{program}' ({world_name})"),
+              (axes[1], load_world("hallway-1"), flights,
+               "Hummingbird, R3, a synthetic subject through hallway-1"))  # fmt: skip
+    for ax, world, trials, title in panels:
         for wall in world.walls:
             ax.plot(wall[:, 0], wall[:, 1], color="k", lw=1.2)
+        for options, trial in trials.items():
+            x = np.asarray(trial.columns["x"])
+            y = np.asarray(trial.columns["y"])
+            least = 1000 * float(np.min(trial.columns["clearance"]))
+            ax.plot(x, y, lw=1.2, label=f"{options} options: least clearance {least:.0f} mm")
         ax.set_aspect("equal")
-        if view == "wall":
-            for item in legs:
-                if item["vehicle"] == "rotorpy:hummingbird":
-                    ax.plot(item["x"], item["y"] + (0.02 if item["options"] == "paper" else 0),
-                            label=f"R3, {item['options']} options: stops at x = "
-                            f"{item['stop_x']:.2f} m")  # fmt: skip
-            ax.axvline(12.5 - 0.2, color="r", lw=0.6, ls=":")
-            ax.set(xlim=(7.5, 13.2), ylim=(2.2, 4.0),
-                   title="Hummingbird, full stick into hallway-1's end wall")  # fmt: skip
-        else:
-            for options, trial in flights.items():
-                ax.plot(trial.columns["x"], trial.columns["y"], lw=1,
-                        label=f"R3, {options}: {'done' if trial.completed else 'not done'} in "
-                        f"{trial.metrics.t_trial:.0f} s, least clearance "
-                        f"{1000 * float(np.min(trial.columns['clearance'])):.0f} mm")  # fmt: skip
-            ax.set(xlim=(7.5, 19.5), ylim=(1.8, 8.6),
-                   title="Hummingbird, a synthetic subject through hallway-1")  # fmt: skip
-        ax.legend(fontsize=7, loc="lower right")
-        ax.set(xlabel="x [m]", ylabel="y [m]")
+        ax.set(xlabel="x [m]", ylabel="y [m]", title=title)
+        ax.legend(fontsize=8, loc="lower right")
+    axes[1].set(xlim=(7.5, 19.5), ylim=(1.8, 8.6))
+    xs = np.concatenate([np.asarray(t.columns["x"]) for t in into.values()])
+    ys = np.concatenate([np.asarray(t.columns["y"]) for t in into.values()])
+    axes[0].set(xlim=(xs.min() - 1, xs.max() + 1), ylim=(ys.min() - 1, ys.max() + 1))
     fig.savefig(out / "trajectories.png", dpi=110)
     plt.close(fig)
 
@@ -310,12 +320,16 @@ def study(out: Path, vehicle: str, options: str, jobs: int) -> dict:
             "t_trial": float(g.loc[g["completed"], "t_trial"].mean()),
             "t_collision": float(g["t_collision"].mean()),
             "d_overshoot": float(g["d_overshoot"].mean()),
-            "wall_per_trial": wall / summary.n_run if summary.n_run else math.nan,
+            "wall_per_second": wall / summary.simulated_time if summary.n_run else math.nan,
         })  # fmt: skip
     return rows
 
 
 # -- the report ------------------------------------------------------------------------
+
+
+def _f(x, digits: int) -> str:
+    return "—" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
 
 def _mm(x) -> str:
@@ -368,13 +382,13 @@ def markdown(steps, attack, legs, studies, seconds) -> str:
     lines += ["", "![trajectories](vehicles-trajectories.png)", "",
               "### Studies (the paper's population, fitted to the point mass)", "",
               "| vehicle | options | method | trials | completed | t_trial [s] | "
-              "t_collision [s] | d_overshoot [m] | wall time a trial |",
+              "t_collision [s] | d_overshoot [m] | wall time per simulated second |",
               "|---|---|---|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     for r in studies:
         lines.append(
             f"| `{r['vehicle']}` | {r['options']} | {r['method']} | {r['trials']} | "
-            f"{100 * r['completed']:.0f} % | {r['t_trial']:.1f} | {r['t_collision']:.2f} | "
-            f"{r['d_overshoot']:.2f} | {1000 * r['wall_per_trial']:.0f} ms |"
+            f"{100 * r['completed']:.0f} % | {_f(r['t_trial'], 1)} | {r['t_collision']:.2f} | "
+            f"{r['d_overshoot']:.2f} | {1000 * r['wall_per_second']:.1f} ms |"
         )
     return "\n".join(lines) + "\n"
 
@@ -404,14 +418,23 @@ def main(argv=None) -> None:
                                                                  args.jobs)))  # fmt: skip
     legs = [leg(v, o) for v in (*COMPILED, *ROTORPY) for o in ("paper", "recommended")
             if not (v == "point-mass" and o == "recommended")]  # fmt: skip
+    worst = attack[(attack.vehicle == "rotorpy:hummingbird") & (attack.options == "paper")
+                   & attack.method.isin(LAWS)]  # fmt: skip
+    worst = worst.loc[worst["min_clearance"].idxmin()]
+    into = {o: wall_flight("rotorpy:hummingbird", o, worst["world"], worst["method"],
+                           worst["pilot"]) for o in ("paper", "recommended")}  # fmt: skip
     flights = {o: exit_flight("rotorpy:hummingbird", o) for o in ("paper", "recommended")}
-    figures(out, steps, legs, flights)
-    studies = []
-    for vehicle in (*COMPILED, *ROTORPY):
-        for options in ("paper", "recommended"):
-            if vehicle == "point-mass" and options == "recommended":
-                continue
-            studies += study(out, vehicle, options, args.jobs)
+    figures(out, steps, into, (worst["world"], worst["method"], worst["pilot"]), flights)
+
+    def all_studies():
+        rows = []
+        for vehicle in (*COMPILED, *ROTORPY):
+            for options in ("paper", "recommended"):
+                if not (vehicle == "point-mass" and options == "recommended"):
+                    rows += study(out, vehicle, options, args.jobs)
+        return pd.DataFrame(rows)
+
+    studies = cached(out / "studies.csv", all_studies).to_dict("records")
     text = markdown([s[0] for s in steps], attack, legs, studies, time.perf_counter() - t0)
     (out / "vehicles.md").write_text(text)
     docs = args.docs

@@ -265,14 +265,16 @@ def fly(
     rate=50.0,
     params=None,
     received=None,
+    plant=None,
+    controller_options=None,
 ):
     """Run mavlink-sim and the bridge in two threads for ``seconds``; ``cut(sim)`` at half time."""
-    vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame)
+    vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame, vehicle=plant)
     hook = None if received is None else (lambda m, t: received.append((m.to_dict(), t)))
     sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None,
                   on_message=hook)  # fmt: skip
     sim.connect()
-    bridge = Bridge(method, params, max_data_age=0.5)
+    bridge = Bridge(method, params, max_data_age=0.5, controller_options=controller_options)
     bridge.warm_up()
     setpoints = []
     link = BridgeLink(
@@ -308,6 +310,27 @@ def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
     assert any(sp.status == "ok" for sp in sps)
     vehicle, _, _, _ = fly(box_world, "C", 1.5)
     assert vehicle.contact
+
+
+@pytest.mark.slow
+def test_on_a_vehicle_that_lags_the_bridge_needs_the_vehicles_options(box_world):
+    """mavlink-sim flying px4-like (PX4's velocity chain and limits): with the paper's
+    options R3's set-points drive it into the wall 4 m ahead; with px4-like's
+    recommended options (shaper, region on the larger speed, latency, margin) through
+    the bridge it stops short."""
+    import dataclasses
+
+    from vsrc.sim.vehicle_options import recommended
+
+    vehicle, _, _, _ = fly(box_world, "R3", 6.0, params=SENSOR_MARGIN, plant="px4-like")
+    assert vehicle.contact
+    opts = recommended("px4-like")
+    params = dataclasses.replace(opts.params(), margin=opts.margin + SENSOR_MARGIN.margin)
+    vehicle, _, sps, _ = fly(box_world, "R3", 6.0, params=params, plant="px4-like",
+                             controller_options=opts.controller_options())  # fmt: skip
+    assert not vehicle.contact and vehicle.min_clearance > 0.0
+    assert vehicle.position[0] > 2.5  # it went most of the way
+    assert any(sp.status == "ok" for sp in sps)
 
 
 @pytest.mark.slow

@@ -102,3 +102,21 @@ def test_fly_bad_options_are_one_line_naming_the_option(args, option):
 
     out = CliRunner().invoke(fly, ["--headless", "--frames", "2", "--input", "keyboard", *args])
     assert out.exit_code == 2 and option in out.output and "Traceback" not in out.output
+
+
+def test_fly_on_a_vehicle_with_the_filters_options(tmp_path, replay_csv):
+    """vsrc fly --vehicle lag --shaper 3: the log's first command is 3 m/s² × 10 ms and
+    metrics.json names the vehicle."""
+    import pandas as pd
+
+    result = CliRunner().invoke(fly, [
+        "--world", "hallway-1", "--method", "R3", "--input", f"replay:{replay_csv}",
+        "--headless", "--frames", "300", "--vehicle", "lag", "--shaper", "3",
+        "--region-speed", "max", "--a-max", "3", "--log", str(tmp_path / "run"),
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    log = pd.read_parquet(tmp_path / "run" / "log.parquet")
+    speed = (log["cmd_x"] ** 2 + log["cmd_y"] ** 2) ** 0.5
+    assert abs(speed.iloc[0] - 0.03) < 1e-9
+    assert (speed.diff().abs().dropna() <= 0.03 + 1e-9).all()
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["vehicle"].startswith("lag:")

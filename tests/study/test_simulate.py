@@ -389,3 +389,31 @@ def test_a_protocol_without_a_vehicle_flew_the_point_mass_at_the_laws_a_max(tmp_
 def test_a_bad_vehicle_is_refused_by_the_config():
     with pytest.raises(ValueError, match="unknown vehicle 'jet'"):
         replace(SMALL, vehicle="jet")
+
+
+def test_the_filters_vehicle_options_fly_the_laws_and_are_the_protocol(tmp_path):
+    """shaper and region_speed go to the laws' controllers (the first command of every
+    trial is accel·dt), protocol.json records them, a study without them resumes as the
+    paper's, and other options are another study."""
+    from vsrc import Shaper
+    from vsrc.engine.output import load_trial_log as load
+
+    shaped = replace(CLUMSY_STUDY, vehicle="lag", shaper=Shaper(4.0), region_speed="max")
+    simulate_study(tmp_path / "s", shaped, jobs=1, progress=False)
+    config = json.loads((tmp_path / "s" / "protocol.json").read_text())["config"]
+    assert config["shaper"] == {"accel": 4.0, "jerk": None} and config["region_speed"] == "max"
+    rows = _rows(tmp_path / "s")
+    for rel in rows["log"]:
+        log = load(tmp_path / "s" / rel)
+        first = (log["cmd_x"].iloc[0] ** 2 + log["cmd_y"].iloc[0] ** 2) ** 0.5
+        assert first <= 0.04 + 1e-12
+    with pytest.raises(StudyDirError, match="other settings"):
+        simulate_study(tmp_path / "s", replace(shaped, shaper=Shaper(5.0)), jobs=1,
+                       progress=False)  # fmt: skip
+    simulate_study(tmp_path / "p", CLUMSY_STUDY, jobs=1, progress=False)
+    protocol = json.loads((tmp_path / "p" / "protocol.json").read_text())
+    del protocol["config"]["shaper"], protocol["config"]["region_speed"]
+    (tmp_path / "p" / "protocol.json").write_text(json.dumps(protocol))
+    assert simulate_study(tmp_path / "p", CLUMSY_STUDY, jobs=1, progress=False).n_run == 0
+    with pytest.raises(ValueError, match="region_speed must be one of current, max"):
+        replace(SMALL, region_speed="fast")

@@ -621,6 +621,7 @@ def fly(
     sensor: LidarParams | None = None,
     walls: str = "solid",
     vehicle=None,
+    controller_options=None,
 ) -> FlyResult:
     """Fly one trial in a window (``vsrc fly``): the flight, then its metrics.
 
@@ -662,6 +663,8 @@ def fly(
     vehicle : Plant or str, optional
         The vehicle flown (:func:`~vsrc.sim.plants.make_vehicle`); the paper's point
         mass by default.
+    controller_options : dict, optional
+        The law's vehicle options (``shaper``, ``region_speed``; docs/vehicles.md).
 
     Returns
     -------
@@ -669,7 +672,8 @@ def fly(
     """
     world = world if isinstance(world, World) else load_world(world)
     params = Params() if params is None else params
-    flight = Flight(world, method, params, sensor=sensor, walls=walls, vehicle=vehicle)
+    flight = Flight(world, method, params, sensor=sensor, walls=walls, vehicle=vehicle,
+                    controller_options=controller_options)  # fmt: skip
     warm_up(world, method, params)
     display = Display(
         inputs,

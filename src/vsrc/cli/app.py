@@ -14,6 +14,8 @@ import click
 
 from vsrc.cli.options import (
     FiniteFloatRange,
+    filter_options,
+    filter_options_from,
     max_time_type,
     param_options,
     params_from,
@@ -141,6 +143,7 @@ def _fmt(value: float, unit: str) -> str:
               help="'map' (every wall, the default) or "
               "'lidar[:beams=360,range=8,noise=0.01,dropout=0.02,rate=20]'.")  # fmt: skip
 @vehicle_option
+@filter_options
 @param_options
 def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
         hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec, vehicle,
@@ -154,6 +157,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
     from vsrc.sim.world import WorldError, check_world, load_world
 
     params = params_from(param_values)
+    options = filter_options_from(param_values)
     _check_headless(headless, frames, "nobody can press Q in a headless run")
     if screenshot is not None and screenshot.suffix.lower() != ".png":
         raise click.BadParameter("the screenshot must be a .png file", param_hint="'--screenshot'")
@@ -188,6 +192,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
             sensor=sensor,
             params=params,
             vehicle=vehicle,
+            controller_options=options,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None

@@ -32,7 +32,7 @@ from vsrc.core.law import (
     packed_inputs,
 )
 from vsrc.core.params import Params
-from vsrc.core.shaper import REGION_SPEEDS, Shaper, aware_args, region_velocity, shape_step
+from vsrc.core.shaper import REGION_SPEEDS, Shaper, aware_args, shape_step
 from vsrc.core.status import Status
 
 __all__ = [
@@ -548,12 +548,17 @@ class RateController(Controller):
         now = self._now
         law_velocity = velocity
         if self.region_speed == "max":
+            # region_velocity, inline: a bad velocity (NaN, inf, wrong length or type) is
+            # never replaced (the comparison fails or raises), so the law refuses it
             try:
-                ((vx, vy),) = vectors((0.0, 0.0), (0.0, 0.0), velocity)[2:]
-            except (ValueError, TypeError):
+                vx = float(velocity[0])
+                vy = float(velocity[1])
+                ux = float(shape[0])
+                uy = float(shape[1])
+                if len(velocity) == 2 and ux * ux + uy * uy > vx * vx + vy * vy:
+                    law_velocity = (ux, uy)
+            except (TypeError, ValueError, IndexError):
                 pass  # the law's own checks refuse it, with their message
-            else:
-                law_velocity = region_velocity(vx, vy, shape[0], shape[1])
         status = self._step_law(
             out, stick, position, law_velocity, obstacles, t, scan_time, override
         )
