@@ -296,3 +296,19 @@ def test_custom_message_types_are_copied_from_a_bare_mcap(tmp_path):
         conns = [c for c in r.connections if c.topic == "/thing"]
         ((_, t, raw),) = list(r.messages(conns))
     assert t == 5 and store.deserialize_cdr(raw, "my_pkg/msg/Thing").a == 1.5
+
+
+def test_the_filters_vehicle_options_shape_the_twists(tmp_path):
+    """controller_options (vsrc bag filter --shaper): the first Twist is accel·dt long, the
+    next ones grow by at most accel·(bag time between Joy messages)."""
+    from vsrc import Shaper
+
+    msgs, expected = scenario()
+    src, dst = tmp_path / "in", tmp_path / "out"
+    write_bag(src, msgs, "mcap")
+    filter_bag(src, dst, scan_pose=SCAN_POSE, controller_options={"shaper": Shaper(2.0)})
+    twists = read_topic(dst, "/cmd_vel_safe")
+    speeds = [math.hypot(tw.linear.x, tw.linear.y) for _, tw, _ in twists]
+    assert abs(speeds[0] - 0.02) < 1e-9
+    assert speeds[1] - speeds[0] <= 2.0 * 0.12 + 1e-9 and speeds[2] - speeds[1] <= 2.0 * 0.08 + 1e-9
+    assert max(math.hypot(*e) for e in expected) > speeds[-1]  # the shaper held them back

@@ -166,3 +166,20 @@ def test_the_env_flies_the_vehicle_it_is_given():
     assert obs[2] == pytest.approx(0.4, abs=1e-6)
     with pytest.raises(ValueError, match="unknown vehicle 'jet'"):
         TeleopEnv(vehicle="jet")
+
+
+def test_the_env_takes_the_filters_vehicle_options():
+    """Teleop-v0 on a lag vehicle with a shaper: its controller carries the options, and
+    a bad one is the controller's one-line ValueError."""
+    import pytest
+
+    from vsrc import Shaper
+    from vsrc.envs.teleop import TeleopEnv
+
+    env = TeleopEnv(vehicle="lag", controller_options={"shaper": Shaper(3.0),
+                                                        "region_speed": "max"})  # fmt: skip
+    assert env._controller.shaper == Shaper(3.0) and env._controller.region_speed == "max"
+    env.reset(seed=0)
+    env.step(np.array([1.0, 0.0], dtype=np.float32))
+    with pytest.raises(ValueError, match="region_speed must be one of"):
+        TeleopEnv(controller_options={"region_speed": "fast"})

@@ -206,6 +206,7 @@ def filter_bag(
     status_topic: str = "/vsrc/status",
     max_data_age: float = 0.5,
     storage: str | None = None,
+    controller_options: dict | None = None,
 ) -> FilterSummary:
     """Safety-filter bag ``src`` into a new bag ``dst`` (module docstring for the rules).
 
@@ -228,6 +229,8 @@ def filter_bag(
         Oldest odometry or scan [s, bag time] the law may use.
     storage : {"sqlite3", "mcap"}, optional
         Output storage; default: the input's.
+    controller_options : dict, optional
+        The law's vehicle options (``shaper``, ``region_speed``; docs/vehicles.md).
 
     Returns
     -------
@@ -266,8 +269,9 @@ def filter_bag(
             )
         try:
             controller = RateController(
-                method, params, max_data_age=max_data_age if scan_c is not None else None
-            )
+                method, params, max_data_age=max_data_age if scan_c is not None else None,
+                **(controller_options or {}),
+            )  # fmt: skip
         except ValueError as exc:
             raise BagError(f"--method/law options: {exc}") from None
         if storage is None:

@@ -396,6 +396,7 @@ def bag() -> None:
     default=None,
     help="Output storage. [default: the input's]",
 )
+@filter_options
 @param_options
 def bag_filter(
     src,
@@ -418,6 +419,7 @@ def bag_filter(
     docs/bag.md for the frames, pairing and fail-safe rules.
     """
     params = params_from(param_values)
+    options = filter_options_from(param_values)
     _require("rosbags.rosbag2", "ros", "vsrc bag")
     from vsrc.adapters.bag import BagError, filter_bag
 
@@ -436,6 +438,7 @@ def bag_filter(
             status_topic=status_topic,
             max_data_age=max_data_age,
             storage=storage,
+            controller_options=options,
         )
     except BagError as exc:
         raise click.ClickException(str(exc)) from None

@@ -112,6 +112,9 @@ class TeleopEnv(gym.Env):
     vehicle : str or Plant
         The vehicle flown (:func:`~vsrc.sim.plants.make_vehicle`): ``"point-mass"``
         (the default, the paper's) or another spec or plant; reset with every episode.
+    controller_options : dict, optional
+        The law's vehicle options (``shaper``, ``region_speed``; docs/vehicles.md), as
+        :class:`~vsrc.RateController` takes them.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
@@ -127,8 +130,10 @@ class TeleopEnv(gym.Env):
         size: tuple[int, int] = (1280, 720),
         walls: str = "solid",
         vehicle="point-mass",
+        controller_options: dict | None = None,
     ):
         self.walls = check_walls(walls)
+        options = dict(controller_options or {})
         self.vehicle = make_vehicle(vehicle)  # ValueError naming a bad spec
         if method not in ALL_METHODS:
             raise ValueError(f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}")
@@ -146,11 +151,13 @@ class TeleopEnv(gym.Env):
         self.render_mode = render_mode
         self.size = (int(size[0]), int(size[1]))
         if self.sensor is None:
-            self._controller = make_controller(method, self.params, sample_walls(self.world))
+            self._controller = make_controller(
+                method, self.params, sample_walls(self.world), **options
+            )
             self._ranges_lidar = None
         else:
             self._controller = make_controller(
-                method, self.params, max_data_age=3.0 / self.sensor.rate
+                method, self.params, max_data_age=3.0 / self.sensor.rate, **options
             )
             self._ranges_lidar = Lidar(self.world, self.sensor)
         n_beams = 0 if self.sensor is None else self.sensor.beams
