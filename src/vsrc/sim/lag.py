@@ -15,8 +15,9 @@ Each tick of ``dt`` under the command ``c`` (world frame, vectors in the plane):
 With ``j_max = a_max = inf`` and no delay this is the discrete first-order lag
 ``v ← v + (c − v)·dt/τ``. A reset puts the vehicle in steady flight at the given
 velocity: no acceleration, and the delay line full of that velocity (it has been
-commanded for a while). A correction by the walls (:func:`lag_correct`) sets the
-position and velocity and keeps the delay line and the acceleration.
+commanded for a while). A correction by the walls
+(:func:`~vsrc.sim.plants.correct_twin`) sets the position and velocity and keeps the
+delay line and the acceleration.
 
 The kernels' state: ``px, py, vx, vy, ax, ay, head``, then the delay line's
 ``capacity`` commands (x, y pairs).
@@ -30,9 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from vsrc.sim.motion import integrate, set_motion
 from vsrc.sim.vparams import check_number
 
-__all__ = ["LagParams", "lag_correct", "lag_reset", "lag_state", "lag_step"]
+__all__ = ["LagParams", "lag_reset", "lag_state", "lag_step"]
 
 _HEAD = 6
 _RING = 7
@@ -93,26 +95,13 @@ def lag_state(params: LagParams) -> np.ndarray:
 def lag_reset(params, state, px, py, vx, vy):
     """Steady flight at ``(vx, vy)`` from ``(px, py)``: no acceleration, the delay line
     full of that velocity."""
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
+    set_motion(state, px, py, vx, vy)
     state[4] = 0.0
     state[5] = 0.0
     state[_HEAD] = 0.0
     for i in range(_RING, state.shape[0], 2):
         state[i] = vx
         state[i + 1] = vy
-
-
-@njit(cache=True)
-def lag_correct(state, px, py, vx, vy):
-    """The walls moved the vehicle to ``(px, py)`` at ``(vx, vy)``: the delay line and
-    the acceleration stay."""
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
 
 
 @njit(cache=True)
@@ -153,14 +142,6 @@ def lag_step(params, state, cx, cy, dt):
     if an > params[2]:
         ax *= params[2] / an
         ay *= params[2] / an
-    vx += ax * dt
-    vy += ay * dt
-    px = state[0] + vx * dt
-    py = state[1] + vy * dt
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
     state[4] = ax
     state[5] = ay
-    return px, py, vx, vy
+    return integrate(state, ax, ay, dt)

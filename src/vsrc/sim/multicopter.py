@@ -36,7 +36,8 @@ port of PX4's simulated quadrotor (``px4_sihsim_quadx_params.py``): parasitic dr
 
 A reset puts the vehicle in steady flight at the given velocity (the set-point equal
 to it, the tilt and the integrator holding the drag). A correction by the walls
-(:func:`px4_correct`) sets the position and velocity and keeps the controller's state.
+(:func:`~vsrc.sim.plants.correct_twin`) sets the position and velocity and keeps the
+controller's state.
 
 The kernels' state: ``px, py, vx, vy``, the set-point ``sx, sy``, its acceleration
 ``sax, say``, the integrator ``ix, iy``, the tilt ``tx, ty`` [rad] and the last
@@ -51,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from vsrc.sim.motion import integrate, set_motion
 from vsrc.sim.vparams import check_number
 
 __all__ = [
@@ -58,7 +60,6 @@ __all__ = [
     "N_PX4_STATE",
     "Px4LikeParams",
     "px4_control",
-    "px4_correct",
     "px4_reset",
     "px4_step",
 ]
@@ -163,10 +164,7 @@ def px4_reset(params, state, px, py, vx, vy):
     and the integrator holding the drag."""
     for i in range(state.shape[0]):
         state[i] = 0.0
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
+    set_motion(state, px, py, vx, vy)
     state[4] = vx
     state[5] = vy
     dx, dy = _drag(params, vx, vy)
@@ -178,16 +176,6 @@ def px4_reset(params, state, px, py, vx, vy):
         tilt = math.atan(n / GRAVITY)
         state[10] = tilt * dx / n
         state[11] = tilt * dy / n
-
-
-@njit(cache=True)
-def px4_correct(state, px, py, vx, vy):
-    """The walls moved the vehicle to ``(px, py)`` at ``(vx, vy)``: the controller's
-    state stays."""
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
 
 
 @njit(cache=True)
@@ -258,16 +246,8 @@ def px4_step(params, state, cx, cy, dt):
     dx, dy = _drag(params, vx, vy)
     ax -= dx
     ay -= dy
-    vx += ax * dt
-    vy += ay * dt
-    px = state[0] + vx * dt
-    py = state[1] + vy * dt
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
     state[10] = tx
     state[11] = ty
     state[12] = ax
     state[13] = ay
-    return px, py, vx, vy
+    return integrate(state, ax, ay, dt)

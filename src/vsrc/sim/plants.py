@@ -53,8 +53,9 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numba import njit
 
-from vsrc.sim.lag import LagParams, lag_correct, lag_reset, lag_state, lag_step
-from vsrc.sim.multicopter import N_PX4_STATE, Px4LikeParams, px4_correct, px4_reset, px4_step
+from vsrc.sim.lag import LagParams, lag_reset, lag_state, lag_step
+from vsrc.sim.motion import set_motion
+from vsrc.sim.multicopter import N_PX4_STATE, Px4LikeParams, px4_reset, px4_step
 
 __all__ = [
     "DEFAULT_VEHICLE",
@@ -294,10 +295,7 @@ def step_twin(code, params, state, cx, cy, dt):
         return px4_step(params, state, cx, cy, dt)
     px, py, vx, vy = point_mass_step(params[0], state[0], state[1], state[2], state[3], cx, cy,
                                      dt)  # fmt: skip
-    state[0] = px
-    state[1] = py
-    state[2] = vx
-    state[3] = vy
+    set_motion(state, px, py, vx, vy)
     return px, py, vx, vy
 
 
@@ -317,10 +315,7 @@ def reset_twin(code, params, state, px, py, vx, vy):
     elif code == PX4_LIKE:
         px4_reset(params, state, px, py, vx, vy)
     else:
-        state[0] = px
-        state[1] = py
-        state[2] = vx
-        state[3] = vy
+        set_motion(state, px, py, vx, vy)
 
 
 @njit(cache=True)
@@ -328,15 +323,7 @@ def correct_twin(code, params, state, px, py, vx, vy):
     """The walls moved the compiled plant to ``(px, py)`` at ``(vx, vy)`` (the contact
     rule): its position and velocity are set, and whatever else it keeps (a delay
     line, a controller's state) stays."""
-    if code == LAG:
-        lag_correct(state, px, py, vx, vy)
-    elif code == PX4_LIKE:
-        px4_correct(state, px, py, vx, vy)
-    else:
-        state[0] = px
-        state[1] = py
-        state[2] = vx
-        state[3] = vy
+    set_motion(state, px, py, vx, vy)
 
 
 _VEHICLES: dict[str, tuple[type, type]] = {
