@@ -137,7 +137,9 @@ def test_the_recommendation_keeps_the_fitted_vehicle_off_the_walls(tmp_path, flo
     assert result["contacts"] == 0 and result["trials"] == 57
     assert options.shaper is not None and options.shaper.accel == options.a_max
     assert options.latency >= fit.params.tau + fit.params.delay
-    assert tried[-1][0] == options
+    safe = [(o, v) for o, r, v in tried if v is not None]
+    assert all(r["contacts"] > 0 for _, r, v in tried if v is None)
+    assert (options, max(v for _, v in safe)) in safe  # the fastest of the safe ones
 
 
 @pytest.mark.slow
@@ -151,5 +153,5 @@ def test_the_command_writes_the_config_the_report_and_the_figure(tmp_path, flown
     ctl = RateController.from_config(out, "R3")
     assert ctl.region_speed == "max" and ctl.shaper.accel == ctl.params.a_max
     report = out.with_suffix(".md").read_text()
-    assert "| 0.08 s |" in report and "0 of 228" in report
+    assert "| 0.08 s |" in report and "0 of 228" in report and "m/s |" in report
     assert out.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"

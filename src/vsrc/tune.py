@@ -24,10 +24,12 @@ keep R1–R3 off the walls on it (docs/vehicles.md, "Tuning from a flight log").
    squares on the velocity the model flies under the logged command, from the logged
    initial velocity. The measure of fit: RMSE [m/s] and R² of the velocity. Also
    measured straight from the log: the largest acceleration and deceleration reached.
-3. **Check** (:func:`recommend`): the shaper's ``accel`` at half the fitted ``a_max``
-   (at most 6 m/s²), ``latency`` from the fitted delay plus time constant, then the
-   attack programs flown on the fitted ``lag`` in the paper's four hallways under
-   R1–R3; ``latency`` and then ``margin`` are raised until no program touches a wall.
+3. **Check** (:func:`recommend`): the shaper's ``accel`` at 90, 70 and 50 % of the
+   braking the vehicle showed (the fitted ``a_max`` or the log's largest deceleration,
+   the smaller); for each, ``latency`` from the vehicle's lag (delay + time constant +
+   ``accel/j_max``) and then a ``margin`` are raised until R1–R3 touch no wall in any
+   attack program flown on the fitted ``lag`` in the paper's four hallways; of the safe
+   sets, the one with which R3 flies hallway-1's first leg fastest.
 4. **Write** ``FILE.toml`` (``[params]`` and ``[controller]``, for ``--config`` and
    :meth:`~vsrc.RateController.from_config`), ``FILE.md`` (a one-page report) and
    ``FILE.png`` (the measured and fitted velocity).
@@ -356,34 +358,71 @@ def attack(vehicle: str, options: VehicleOptions, worlds=None) -> dict:
     return {"trials": trials, "contacts": contacts, "least": least}
 
 
+def leg_speed(vehicle: str, options: VehicleOptions) -> float:
+    """Flyability: R3's mean speed [m/s] at full stick along hallway-1's first leg (from
+    its entrance, x = 8 m, to 0.7 m before the corner's centreline, x = 11.3 m)."""
+    from vsrc.engine.trial import run_trial
+    from vsrc.pilots.adversarial import straight
+
+    trial = run_trial("hallway-1", "R3", straight(0.0, 12.0), params=options.params(),
+                      controller_options=options.controller_options(), vehicle=vehicle,
+                      walls="ghost", max_time=12.0)  # fmt: skip
+    x = np.asarray(trial.columns["x"])
+    t = np.asarray(trial.columns["t"])
+    i0, i1 = int(np.argmax(x >= 8.0)), int(np.argmax(x >= 11.3))
+    return float((x[i1] - x[i0]) / (t[i1] - t[i0])) if i1 > i0 else 0.0
+
+
+SHARES = (0.9, 0.7, 0.5)
+"""The shaper's ``accel`` tried, as shares of the braking the vehicle showed."""
+
+
 def recommend(fit: LagFit, worlds=None, log=None) -> tuple[VehicleOptions, dict, list]:
-    """The options for the fitted vehicle (module notes, step 3): the first of the
-    candidates with no contact, its attack result, and every candidate tried."""
+    """The options for the fitted vehicle (module notes, step 3): for each shaper
+    ``accel`` (:data:`SHARES` of the braking it showed), the smallest ``latency`` (from
+    the vehicle's lag ``τ + delay + accel/j_max``, × 1, 1.25, 1.5, 2, plus two ticks),
+    then ``margin`` 0.05 m, under which no attack program touches a wall; of those, the
+    one with the fastest flight along hallway-1's first leg. Returns it, its attack
+    result and every candidate tried ``(options, result, leg speed or None)``."""
     from vsrc.core.shaper import Shaper
     from vsrc.sim.plants import Lag, vehicle_spec
 
     p = fit.params
     vehicle = vehicle_spec(Lag(p))
-    accel = round(min(6.0, 0.5 * min(p.a_max, fit.decel if fit.decel > 0 else p.a_max)), 2)
-    lag = p.tau + p.delay
-    tried = []
-    for margin in (0.0, 0.05, 0.1):
-        for factor in (1.25, 1.5, 2.0, 3.0):
-            latency = round(lag * factor + 2 * DT, 3)
-            options = VehicleOptions(a_max=accel, latency=latency, margin=margin,
-                                     shaper=Shaper(accel), region_speed="max")  # fmt: skip
-            result = attack(vehicle, options, worlds)
-            tried.append((options, result))
-            if log is not None:
-                log(f"  a_max = shaper {accel:g} m/s², latency {latency:g} s, margin "
-                    f"{margin:g} m: {result['contacts']} of {result['trials']} attack "
-                    "trials touched")  # fmt: skip
-            if result["contacts"] == 0:
-                return options, result, tried
-    raise TuneError(
-        f"{fit.params}: no option tried keeps the fitted vehicle off the walls "
-        f"(the last: {tried[-1][1]['contacts']} contacts); the vehicle may not stop when told"
-    )
+    brake = min(p.a_max, fit.decel) if fit.decel > 0 else p.a_max
+    tried: list = []
+    for share in SHARES:
+        accel = round(share * brake, 2)
+        lag = p.tau + p.delay + accel / p.j_max
+        found = False
+        for margin in (0.0, 0.05):
+            for factor in (1.0, 1.25, 1.5, 2.0):
+                latency = round(lag * factor + 2 * DT, 3)
+                options = VehicleOptions(a_max=accel, latency=latency, margin=margin,
+                                         shaper=Shaper(accel), region_speed="max")  # fmt: skip
+                result = attack(vehicle, options, worlds)
+                speed = leg_speed(vehicle, options) if result["contacts"] == 0 else None
+                tried.append((options, result, speed))
+                if log is not None:
+                    fly = (
+                        "" if speed is None else f"; R3 along hallway-1's first leg {speed:.2f} m/s"
+                    )
+                    log(f"  a_max = shaper {accel:g} m/s², latency {latency:g} s, margin "
+                        f"{margin:g} m: {result['contacts']} of {result['trials']} attack "
+                        f"trials touched{fly}")  # fmt: skip
+                if speed is not None:
+                    found = True
+                    break
+            if found:
+                break
+    safe = [(o, r, v) for o, r, v in tried if v is not None]
+    if not safe:
+        raise TuneError(
+            f"{fit.params}: no option tried keeps the fitted vehicle off the walls "
+            f"(the last: {tried[-1][1]['contacts']} contacts); the vehicle may not stop when told"
+        )
+    options, result, _ = max(safe, key=lambda item: item[2])
+    return options, result, tried
 
 
 # -- the whole job ---------------------------------------------------------------------------
@@ -478,18 +517,21 @@ def _report(source, fit, options, result, tried, figure) -> str:
         "",
         "R1–R3, every program in the four hallways, ghost walls (contact: closer than R − 1 mm).",
         "",
-        "| a_max = shaper accel | latency | margin | contacts | least clearance |",
-        "|---:|---:|---:|---:|---:|",
+        "| a_max = shaper accel | latency | margin | contacts | least clearance | "
+        "R3 along hallway-1's first leg |",
+        "|---:|---:|---:|---:|---:|---:|",
     ]
-    for o, r in tried:
+    for o, r, v in tried:
+        speed = "—" if v is None else f"{v:.2f} m/s"
         lines.append(f"| {o.a_max:g} m/s² | {o.latency:g} s | {o.margin:g} m | "
                      f"{r['contacts']} of {r['trials']} | "
-                     f"{1000 * r['least']:.1f} mm |")  # fmt: skip
+                     f"{1000 * r['least']:.1f} mm | {speed} |")  # fmt: skip
     lines += [
         "",
         f"Recommended (written to the `.toml`): `a_max` = shaper `accel` = {options.a_max:g} "
         f"m/s², `latency` {options.latency:g} s, `margin` {options.margin:g} m, "
-        f"`region_speed` = {options.region_speed}. Shown on the fitted model only: fly the "
+        f"`region_speed` = {options.region_speed}: of the safe candidates, the one that "
+        "flies hallway-1's first leg fastest. Shown on the fitted model only: fly the "
         "attack programs on the real vehicle (or its own simulator) before trusting it.",
     ]
     return "\n".join(lines) + "\n"

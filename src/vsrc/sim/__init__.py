@@ -3,7 +3,9 @@
 ``world`` (TOML worlds), ``geometry`` (wall segments, distances), ``sensors`` (the
 perfect map) and ``lidar`` (a simulated 2D LIDAR), ``plants`` (vehicles: the
 :class:`Plant` protocol and the built-in ones), ``contact`` (the solid walls' rule),
-``dynamics`` (the clock and the wall models), ``metrics`` (a trial's four metrics).
+``dynamics`` (the clock and the wall models), ``metrics`` (a trial's four metrics),
+``vehicle_options`` (the filter's recommended options per vehicle); rotorpy's quadrotor
+is :mod:`vsrc.sim.rotorpy_vehicle` (the ``[vehicles]`` extra, imported only when used).
 The trial loop that puts them together is :mod:`vsrc.engine`.
 
 Drawing lives in :mod:`vsrc.sim.graphics`, which needs matplotlib
@@ -21,9 +23,13 @@ from vsrc.sim.geometry import (
     signed_side,
 )
 from vsrc.sim.plants import (
+    Lag,
+    LagParams,
     Plant,
     PointMass,
     PointMassParams,
+    Px4Like,
+    Px4LikeParams,
     make_vehicle,
     vehicle_names,
 )
@@ -40,9 +46,13 @@ from vsrc.sim.world import (
 
 __all__ = [
     "CONTACT_TOLERANCE",
+    "Lag",
+    "LagParams",
     "Plant",
     "PointMass",
     "PointMassParams",
+    "Px4Like",
+    "Px4LikeParams",
     "Target",
     "World",
     "WorldError",

@@ -76,12 +76,12 @@ PAPER = VehicleOptions()
 
 RECOMMENDED: dict[str, VehicleOptions] = {
     "point-mass": PAPER,
-    "lag": VehicleOptions(a_max=5.0, latency=0.25, shaper=Shaper(5.0), region_speed="max"),
+    "lag": VehicleOptions(a_max=9.0, latency=0.25, shaper=Shaper(9.0), region_speed="max"),
     "px4-like": VehicleOptions(
         a_max=2.0, latency=0.5, margin=0.05, shaper=Shaper(2.0), region_speed="max"
     ),
     "rotorpy:hummingbird": VehicleOptions(
-        a_max=6.0, latency=0.3, shaper=Shaper(6.0), region_speed="max"
+        a_max=8.0, latency=0.3, shaper=Shaper(8.0), region_speed="max"
     ),
 }
 """Options for each built-in vehicle at its default parameters (docs/vehicles.md)."""
