@@ -378,3 +378,28 @@ def test_the_console_script_freezes_the_collector_before_exit_and_main_does_not(
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     version = "vsrc " + vsrc.__version__
     assert out.stdout.split("\n") == [version, "0", version, "0 True", "2 True", ""], out
+
+
+@pytest.mark.parametrize("name", ["PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF"])
+def test_command_runs_one_tick_of_a_fresh_baseline_with_its_diagnostics(name, tmp_path):
+    """vsrc command --method BASELINE: the command of one step of a fresh filter on the
+    obstacles (what RateController(name, obstacles=…).step gives), and its diagnostics."""
+    import numpy as np
+
+    from vsrc import RateController
+
+    wall = tmp_path / "wall.csv"
+    save_points(wall, np.column_stack([np.full(201, 1.0), np.linspace(-1, 1, 201)]))
+    args = ["command", "--stick", "1,0.2", "--position", "0,0", "--velocity", "0.5,0",
+            "--obstacles", str(wall), "--method", name, "--method", "R3"]  # fmt: skip
+    out = run(*args, "--json")
+    assert out.exit_code == 0, out.output
+    got = json.loads(out.stdout)["methods"]
+    ctl = RateController(name, obstacles=np.column_stack([np.full(201, 1.0),
+                                                          np.linspace(-1, 1, 201)]))  # fmt: skip
+    want = ctl.step((1.0, 0.2), (0.0, 0.0), (0.5, 0.0))
+    assert got[name]["velocity"] == want.velocity.tolist()
+    assert got[name]["diagnostics"]["reason"] == ctl.diagnostics().reason
+    assert "diagnostics" not in got["R3"]
+    table = run(*args)
+    assert table.exit_code == 0 and f"{name}: {ctl.diagnostics().reason}, scale" in table.stdout

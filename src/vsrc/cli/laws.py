@@ -20,7 +20,11 @@ from vsrc.cli.options import (
     situation_options,
     warn_if_clipped,
 )
+from vsrc.core.controller import BASELINE_METHODS
 from vsrc.core.law import METHODS, Command
+
+COMMAND_METHODS = (*METHODS, *BASELINE_METHODS)
+"""``vsrc command --method`` choices: the five laws and the baseline filters."""
 
 __all__ = ["command_cmd", "command_json", "field_cmd", "print_table"]
 
@@ -33,9 +37,10 @@ __all__ = ["command_cmd", "command_json", "field_cmd", "print_table"]
 @click.option(
     "--method",
     "methods",
-    type=click.Choice(METHODS),
+    type=click.Choice(COMMAND_METHODS),
     multiple=True,
-    help="A law to evaluate; repeat for several. [default: all, in the order C H R1 R2 R3]",
+    help="A law to evaluate, or a baseline filter (one tick of a fresh filter, with its "
+    "diagnostics); repeat for several. [default: the laws, in the order C H R1 R2 R3]",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of a table.")
 @param_options
@@ -49,7 +54,14 @@ def command_cmd(stick, position, velocity, obstacles, methods, as_json, **param_
     points = obstacles_from(obstacles)
     warn_if_clipped(stick)
     methods = methods or METHODS
-    results = {m: evaluate_or_fail(m, stick, position, velocity, points, params) for m in methods}
+    results = {}
+    diagnostics = {}
+    for m in methods:
+        if m in BASELINE_METHODS:
+            results[m], diagnostics[m] = baseline_tick(m, stick, position, velocity, points,
+                                                       params)  # fmt: skip
+        else:
+            results[m] = evaluate_or_fail(m, stick, position, velocity, points, params)
     if as_json:
         inputs = {
             "stick": list(stick),
@@ -60,9 +72,65 @@ def command_cmd(stick, position, velocity, obstacles, methods, as_json, **param_
             "params": {f.name: getattr(params, f.name) for f in fields(params)},
         }
         out = {"inputs": inputs, "methods": {m: command_json(c) for m, c in results.items()}}
+        for m, d in diagnostics.items():
+            out["methods"][m]["diagnostics"] = diagnostics_json(d)
         click.echo(json.dumps(out, indent=2))
         return
     print_table(results, stick, position, velocity, obstacles, len(points), params)
+    for m, d in diagnostics.items():
+        scalars = {k: v for k, v in d.extra.items() if np.ndim(v) == 0}
+        arrays = [k for k in d.extra if k not in scalars]
+        extra = ", ".join(f"{k} {v}" for k, v in scalars.items())
+        if arrays:
+            extra += ("; " if extra else "") + f"{', '.join(arrays)} in --json"
+        where = (
+            "" if math.isinf(d.limiting_distance)
+            else f", limited by an obstacle {d.limiting_distance:.6f} m away toward "
+            f"({d.limiting_direction[0]:.6f}, {d.limiting_direction[1]:.6f})"
+        )  # fmt: skip
+        click.echo(f"{m}: {d.reason}, scale {d.scale:.6f}{where}" + (f"; {extra}" if extra else ""))
+
+
+def baseline_tick(method: str, stick, position, velocity, points, params):
+    """One tick of a fresh baseline filter (its default parameters; the law's ``params``
+    give S_c, P_c and the robot radius): its :class:`vsrc.Command` and diagnostics."""
+    from vsrc.core.controller import make_controller
+
+    try:
+        ctl = make_controller(method, params, points)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    cmd = ctl.step(tuple(map(float, stick)), tuple(map(float, position)),
+                   tuple(map(float, velocity)))  # fmt: skip
+    if cmd.status.value not in ("ok", "override"):
+        raise click.ClickException(f"{method}: {cmd.status.value}: {ctl.detail}")
+    return cmd, ctl.diagnostics()
+
+
+def diagnostics_json(d) -> dict:
+    """A baseline's :class:`~vsrc.baselines.Diagnostics` as JSON-ready values (an
+    infinite distance: null)."""
+    return {
+        "reason": d.reason,
+        "scale": d.scale,
+        "limiting_distance": None if math.isinf(d.limiting_distance) else d.limiting_distance,
+        "limiting_direction": list(d.limiting_direction),
+        "extra": {k: _plain(v) for k, v in d.extra.items()},
+    }
+
+
+def _plain(value):
+    """A diagnostics value as JSON: arrays and tuples as lists, numpy scalars as Python
+    numbers, a non-finite float as null."""
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def command_json(cmd: Command) -> dict:
