@@ -85,11 +85,15 @@ def test_bin_angles_clockwise_from_forward_and_north():
 
 
 def test_increment_f_and_offset_and_skipped_bins():
-    """increment_f wins over increment; offset shifts bin 0; 65535, > max, < min are skipped."""
+    """increment_f wins over increment; offset shifts bin 0; 65535 and > max are skipped;
+    a reading below min_distance, 0 ("practically touching") included, is an obstacle
+    that close, never free space (MAVLink's OBSTACLE_DISTANCE; issue: closer than
+    min_distance read as free space let the vehicle fly 5 m/s at a wall 0.4 m ahead)."""
     d = empty_bins()
     d[1] = 150  # at −10 + 1·2.5 = −7.5°
     d[2] = 2000  # beyond max_distance: nothing seen
-    d[3] = 5  # below min_distance: invalid
+    d[3] = 5  # below min_distance: an obstacle at 5 cm
+    d[4] = 0  # touching
     pts = obstacle_points(
         d,
         increment=5,
@@ -99,8 +103,29 @@ def test_increment_f_and_offset_and_skipped_bins():
         max_distance=1000,
         frame=MAV_FRAME_LOCAL_NED,
     )
-    a = math.radians(-7.5)
-    np.testing.assert_allclose(pts, [[1.5 * math.cos(a), 1.5 * math.sin(a)]], atol=1e-12)
+    want = [(1.5, -7.5), (0.05, -2.5), (0.0, 0.0)]
+    np.testing.assert_allclose(
+        pts, [[r * math.cos(math.radians(a)), r * math.sin(math.radians(a))] for r, a in want],
+        atol=1e-12,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("lo", "hi", "offset"), [(500, 100, 0.0), (10, 0, 0.0), (-1, 100, 0.0), (10, 100, math.nan)]
+)
+def test_a_bad_range_or_offset_is_refused_not_read_as_free_space(lo, hi, offset):
+    d = empty_bins()
+    d[0] = 40
+    with pytest.raises(ValueError, match="OBSTACLE_DISTANCE (range|angle_offset)"):
+        obstacle_points(d, increment=5, angle_offset=offset, min_distance=lo, max_distance=hi,
+                        frame=MAV_FRAME_LOCAL_NED)  # fmt: skip
+    b = Bridge("R3")
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(msg("OBSTACLE_DISTANCE", distances=d, increment=5, increment_f=0.0,
+                 angle_offset=offset, min_distance=lo, max_distance=hi,
+                 frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    assert b.dropped.startswith("OBSTACLE_DISTANCE")
+    assert b.tick(0.01).status.startswith("stale-data")  # no scan: zero, not free space
 
 
 def test_unknown_frame_is_an_error_naming_it():
@@ -227,6 +252,42 @@ def test_bridge_ignores_ground_station_heartbeats():
     assert not b.link_alive(0.0)
     b.handle(msg("HEARTBEAT", type=2, autopilot=12), 0.0)
     assert b.link_alive(1.0) and not b.link_alive(3.5)
+
+
+def test_state_from_another_system_or_a_second_autopilot_is_ignored():
+    """Once the vehicle's HEARTBEAT is heard, LOCAL_POSITION_NED and ATTITUDE from another
+    system id are ignored (issue: a second system's position at (50, 50) was used), and a
+    second autopilot's HEARTBEAT does not retarget the set-points."""
+
+    def src(system, kind, **fields):
+        m = msg(kind, **fields)
+        m.get_srcSystem = lambda: system
+        m.get_srcComponent = lambda: 1
+        return m
+
+    b = Bridge("R3")
+    b.handle(src(1, "HEARTBEAT", type=2, autopilot=12), 0.0)
+    b.handle(src(1, "LOCAL_POSITION_NED", x=1.0, y=2.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(src(7, "LOCAL_POSITION_NED", x=50.0, y=50.0, vx=0.0, vy=0.0), 0.1)
+    assert b.position == (1.0, 2.0) and "system 7" in b.dropped
+    b.handle(src(7, "ATTITUDE", yaw=1.0), 0.1)
+    b.handle(src(7, "HEARTBEAT", type=2, autopilot=12), 0.2)
+    assert b.vehicle == (1, 1) and "second autopilot (7, 1)" in b.dropped
+
+
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_a_non_finite_attitude_or_position_is_dropped_and_never_raises(bad):
+    """ATTITUDE with yaw = ±inf or NaN (issue: math domain error, the bridge exited) is
+    dropped; with no valid yaw the data goes stale and the set-point is zero."""
+    b = Bridge("R3")
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(msg("ATTITUDE", yaw=bad), 0.0)
+    assert b.yaw is None and "non-finite yaw" in b.dropped
+    b.handle(msg("LOCAL_POSITION_NED", x=bad, y=0.0, vx=0.0, vy=0.0), 0.0)
+    assert b.position == (0.0, 0.0) and "non-finite" in b.dropped
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=0), 0.0)
+    sp = b.tick(0.01)
+    assert (sp.vx, sp.vy) == (0.0, 0.0) and sp.status != "ok"
 
 
 def test_check_url_and_port_in_use():

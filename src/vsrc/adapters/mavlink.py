@@ -172,9 +172,10 @@ def obstacle_points(
     Parameters
     ----------
     distances : sequence of int
-        ``distances[i]`` [cm]; :data:`UINT16_MAX` = no obstacle, above
-        ``max_distance`` = nothing seen, below ``min_distance`` = invalid (all three
-        skipped).
+        ``distances[i]`` [cm]; :data:`UINT16_MAX` = unknown and above ``max_distance``
+        = no obstacle (both skipped); a reading below ``min_distance`` (0: "practically
+        touching", MAVLink's definition) is an obstacle at the distance read: closer
+        than the sensor can measure is never free space.
     increment : float
         Angular width of a bin [deg] (the message's uint8 field).
     increment_f : float
@@ -199,7 +200,9 @@ def obstacle_points(
     Raises
     ------
     ValueError
-        For a frame other than those three, or a bin width that is not positive.
+        For a frame other than those three, a bin width that is not positive, a range
+        that is not ``0 <= min_distance <= max_distance`` with ``max_distance > 0``, or
+        a non-finite ``angle_offset``.
 
     Examples
     --------
@@ -223,10 +226,21 @@ def obstacle_points(
             f"OBSTACLE_DISTANCE frame must be MAV_FRAME_BODY_FRD (12), MAV_FRAME_LOCAL_NED (1) "
             f"or MAV_FRAME_GLOBAL (0), got {frame}"
         )
+    lo, hi = float(min_distance), float(max_distance)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi and hi > 0):
+        raise ValueError(
+            f"OBSTACLE_DISTANCE range must be 0 <= min_distance <= max_distance, max_distance "
+            f"> 0 [cm], got min_distance {min_distance!r}, max_distance {max_distance!r}"
+        )
+    offset = float(angle_offset)
+    if not math.isfinite(offset):
+        raise ValueError(f"OBSTACLE_DISTANCE angle_offset must be finite, got {angle_offset!r}")
     d = np.asarray(distances, dtype=np.float64)
     i = np.arange(d.shape[0])
-    valid = (d != UINT16_MAX) & (d <= max_distance) & (d >= min_distance)
-    angle = base + np.radians(float(angle_offset) + i[valid] * step)
+    # MAVLink: UINT16_MAX unknown, above max_distance no obstacle; a reading below
+    # min_distance (0: "practically touching") is an obstacle at least that close
+    valid = (d != UINT16_MAX) & (d <= hi)
+    angle = base + np.radians(offset + i[valid] * step)
     r = d[valid] * 0.01
     return np.column_stack([position[0] + r * np.cos(angle), position[1] + r * np.sin(angle)])
 
@@ -344,12 +358,22 @@ class Bridge:
         """Take one message (a pymavlink message, or any object with ``get_type()``
         and the message's fields) received at bridge time ``now`` [s]."""
         kind = msg.get_type()
+        if kind in ("LOCAL_POSITION_NED", "ATTITUDE") and not self._from_vehicle(msg, kind):
+            return
         if kind == "LOCAL_POSITION_NED":
-            self.position = (float(msg.x), float(msg.y))
-            self.velocity = (float(msg.vx), float(msg.vy))
+            state = (float(msg.x), float(msg.y), float(msg.vx), float(msg.vy))
+            if not all(math.isfinite(v) for v in state):
+                self.dropped = f"LOCAL_POSITION_NED with a non-finite value {state}"
+                return
+            self.position = state[:2]
+            self.velocity = state[2:]
             self.position_time = now
         elif kind == "ATTITUDE":
-            self.yaw = float(msg.yaw)
+            yaw = float(msg.yaw)
+            if not math.isfinite(yaw):
+                self.dropped = f"ATTITUDE with a non-finite yaw {yaw!r}"
+                return
+            self.yaw = yaw
             self.yaw_time = now
         elif kind == "OBSTACLE_DISTANCE":
             self._obstacles(msg, now)
@@ -358,9 +382,28 @@ class Bridge:
         elif kind == "HEARTBEAT":
             if msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID:
                 return  # a ground station or another companion, not the vehicle
-            self.heartbeat_time = now
             if hasattr(msg, "get_srcSystem"):
-                self.vehicle = (msg.get_srcSystem(), msg.get_srcComponent())
+                source = (msg.get_srcSystem(), msg.get_srcComponent())
+                if self.vehicle is not None and source != self.vehicle:
+                    self.dropped = (
+                        f"HEARTBEAT of a second autopilot {source}; set-points stay with "
+                        f"{self.vehicle}"
+                    )
+                    return
+                self.vehicle = source
+            self.heartbeat_time = now
+
+    def _from_vehicle(self, msg: Any, kind: str) -> bool:
+        """Whether a state message comes from the vehicle the set-points go to (the first
+        autopilot heard; any source before one is heard)."""
+        if self.vehicle is None or not hasattr(msg, "get_srcSystem"):
+            return True
+        if msg.get_srcSystem() == self.vehicle[0]:
+            return True
+        self.dropped = (
+            f"{kind} from system {msg.get_srcSystem()}, not the vehicle's {self.vehicle[0]}"
+        )
+        return False
 
     def set_stick(self, forward: float, right: float, now: float) -> None:
         """Set the stick from a local input: ``forward``, ``right`` in [-1, 1]."""
@@ -727,6 +770,7 @@ class BridgeLink:
         self.conn: Any = None
         self.sent = 0
         self._status: str | None = None
+        self._dropped: str | None = None  # the last reason reported for an ignored message
         self._said_dead = False
         self._said_stick = False
         self._boot = clock()
@@ -842,6 +886,10 @@ class BridgeLink:
         if key != self._status:
             self.echo(f"status: {sp.status}")
             self._status = key
+        dropped = self.bridge.dropped
+        if dropped is not None and dropped != self._dropped:
+            self.echo(f"ignored: {dropped}")
+        self._dropped = dropped
         if sp.stick_ok == self._said_stick and self.local_input is None:
             self._said_stick = not sp.stick_ok
             if not sp.stick_ok:
