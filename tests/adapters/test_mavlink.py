@@ -290,6 +290,46 @@ def test_a_non_finite_attitude_or_position_is_dropped_and_never_raises(bad):
     assert (sp.vx, sp.vy) == (0.0, 0.0) and sp.status != "ok"
 
 
+def test_a_sensor_that_moves_its_offsets_is_not_locked_out_and_a_silent_one_is_stale():
+    """One OBSTACLE_DISTANCE at a new angle_offset used to lock the vehicle out for good
+    (the odd sector went stale forever) and the sector table grew with every new offset:
+    a sector whose directions newer sectors of the same sensor cover is dropped. Parts
+    of a sweep that cover different directions are all kept, so one that falls silent
+    still makes the data stale."""
+
+    def sweep(offset, n=72, step=5.0):
+        d = [300] * n
+        return msg("OBSTACLE_DISTANCE", distances=d, increment=int(step), increment_f=step,
+                   angle_offset=offset, min_distance=10, max_distance=1000,
+                   frame=MAV_FRAME_LOCAL_NED)  # fmt: skip
+
+    def state(b, t):
+        b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), t)
+        b.handle(msg("ATTITUDE", yaw=0.0), t)
+        b.handle(msg("MANUAL_CONTROL", x=500, y=0), t)
+
+    b = Bridge("R3", max_data_age=0.5)
+    for k in range(30):  # a full 360° sweep; once, at k = 3, a glitch at offset 2.5°
+        t = 0.1 * k
+        state(b, t)
+        b.handle(sweep(2.5 if k == 3 else 0.0), t)
+        status = b.tick(t + 0.01).status
+    assert status == "ok" and len(b._sectors) == 1
+    for k in range(30):  # offsets that move on every message
+        t = 3.0 + 0.1 * k
+        state(b, t)
+        b.handle(sweep(0.37 * k), t)
+    assert b.tick(t + 0.01).status == "ok" and len(b._sectors) == 1
+    halves = Bridge("R3", max_data_age=0.5)  # 144 bins of 2.5° in two halves
+    for k in range(10):
+        t = 0.1 * k
+        state(halves, t)
+        halves.handle(sweep(0.0, n=72, step=2.5), t)
+        if k < 3:  # the back half falls silent after 0.2 s
+            halves.handle(sweep(180.0, n=72, step=2.5), t)
+    assert len(halves._sectors) == 2 and halves.tick(1.0).status.startswith("stale-data")
+
+
 def test_check_url_and_port_in_use():
     """A bad URL and a port already bound are one-line errors naming the URL."""
     assert check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"

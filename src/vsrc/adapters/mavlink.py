@@ -346,6 +346,7 @@ class Bridge:
         self._scan: np.ndarray | None = None
         self._scan_time: float | None = None
         self._sectors: dict[tuple, tuple[np.ndarray, float]] = {}
+        self._spans: dict[tuple, tuple[float, float, int]] = {}  # offset, bin width, bins
 
     def warm_up(self) -> None:
         """Compile the law now (numba, seconds on a cold cache), not on the first tick."""
@@ -434,12 +435,31 @@ class Bridge:
             (msg.get_srcSystem(), msg.get_srcComponent()) if hasattr(msg, "get_srcSystem") else None
         )
         key = (src, int(msg.frame), round(float(msg.angle_offset), 2))
+        step = float(msg.increment_f) if msg.increment_f else float(msg.increment)
         self._sectors[key] = (points, now)
+        self._spans[key] = (float(msg.angle_offset), step, len(msg.distances))
+        self._supersede(key)
         # The scan is every sector's latest points; it is as old as its oldest sector, so a
         # sector (a sensor, or one part of a > 72-bin sweep) that stops means stale data.
         self._scan = np.concatenate([p for p, _ in self._sectors.values()])
         self._scan_time = min(t for _, t in self._sectors.values())
         self.dropped = None
+
+    def _supersede(self, key: tuple) -> None:
+        """Drop the sectors of ``key``'s sensor (sender and frame) whose every bin
+        direction lies within newer sectors of the same sensor: a sensor that moved
+        its offsets (one message at a new ``angle_offset`` used to leave the old sector
+        to go stale for good, and the table grew without bound). A sector no newer one
+        covers stays, and makes the scan stale when it is: directions not seen again are
+        never taken for free space."""
+        mine = [k for k in self._sectors if k[:2] == key[:2]]
+        mine.sort(key=lambda k: self._sectors[k][1])  # oldest first
+        for i, old in enumerate(mine[:-1]):
+            newer = [self._spans[k] for k in mine[i + 1 :]]
+            offset, step, n = self._spans[old]
+            if all(_covered((offset + j * step) % 360.0, newer) for j in range(n)):
+                del self._sectors[old]
+                del self._spans[old]
 
     # -- output
 
@@ -482,6 +502,17 @@ class Bridge:
             if age > self.max_data_age:
                 return f"stale-data: ATTITUDE {age:.2f} s old"
         return None
+
+
+def _covered(angle: float, spans) -> bool:
+    """Whether the direction ``angle`` [deg] lies within the bins of a sector
+    ``(offset, bin width, bins)`` in ``spans``: from half a bin before its first bin's
+    direction to half a bin after its last (a sector of 360° or more covers all)."""
+    for offset, step, n in spans:
+        width = n * step
+        if width >= 360.0 or (angle - (offset - step / 2.0)) % 360.0 <= width + 1e-9:
+            return True
+    return False
 
 
 def _axis(value: int) -> float:
