@@ -565,3 +565,38 @@ def test_local_keyboard_and_joystick_inputs(monkeypatch):
     assert forward == pytest.approx(0.5) and right == 0.0
     assert local_stick("joystick")(0.2) == (0.0, 0.0)
     pygame.quit()
+
+
+def test_extreme_options_and_a_serial_url_are_one_line_or_safe(monkeypatch):
+    """mavlink-sim --range beyond uint16 centimetres, a serial URL without pyserial: one
+    line, no traceback; --yaw 1e300 is wrapped (ATTITUDE.yaw is a float32); a command
+    float32 cannot hold (--S-c 1e39) goes out as zero with a status."""
+    import importlib.util
+
+    from click.testing import CliRunner
+
+    from vsrc import Params
+    from vsrc.cli import main
+
+    out = CliRunner().invoke(main, ["mavlink-sim", "--listen", "udpout:127.0.0.1:9",
+                                    "--range", "1e9", "--duration", "0.1"])  # fmt: skip
+    assert out.exit_code == 2 and "must be at most 655 [m]" in out.output
+    assert "Traceback" not in out.output
+    out = CliRunner().invoke(main, ["mavlink-sim", "--listen", "udpout:127.0.0.1:9",
+                                    "--yaw", "1e300", "--duration", "0.2"])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "serial" else real(name, *a))  # fmt: skip
+    with pytest.raises(ValueError, match="a serial link needs pyserial"):
+        check_url("/dev/ttyUSB0")
+    monkeypatch.undo()
+    b = Bridge("C", Params(S_c=1e39))
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(msg("ATTITUDE", yaw=0.0), 0.0)
+    b.handle(msg("OBSTACLE_DISTANCE", distances=empty_bins(), increment=5, increment_f=0.0,
+                 angle_offset=0.0, min_distance=10, max_distance=1000,
+                 frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=0), 0.0)
+    sp = b.tick(0.01)
+    assert (sp.vx, sp.vy) == (0.0, 0.0) and "beyond float32" in sp.status

@@ -84,6 +84,8 @@ __all__ = [
     "obstacle_points",
 ]
 
+FLOAT32_MAX = 3.4028234663852886e38
+"""The largest float32: MAVLink's float fields hold no more."""
 UINT16_MAX = 65535
 """``OBSTACLE_DISTANCE.distances[i]`` meaning "no obstacle" in that bin."""
 
@@ -487,6 +489,11 @@ class Bridge:
             stick, self.position, self.velocity, obstacles=scan, t=now, scan_time=self._scan_time
         )
         vx, vy = (float(v) for v in cmd.velocity)
+        if not (abs(vx) <= FLOAT32_MAX and abs(vy) <= FLOAT32_MAX):
+            # SET_POSITION_TARGET_LOCAL_NED carries float32: a command it cannot hold
+            # (an absurd S_c) goes out as zero, never as an exception in the link
+            return Setpoint(now, 0.0, 0.0, "internal-error: set-point beyond float32", stick,
+                            stick_ok)  # fmt: skip
         return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok)
 
     def _stale(self, now: float) -> str | None:
@@ -679,6 +686,12 @@ def check_url(url: str) -> str:
         return url
     device = url.split(",")[0]
     if device.startswith("/dev/") or device.upper().startswith("COM") or os.path.exists(device):
+        import importlib.util
+
+        if importlib.util.find_spec("serial") is None:  # pymavlink's serial links need it
+            raise ValueError(
+                f"connection {url!r}: a serial link needs pyserial (pip install pyserial)"
+            )
         return url
     raise ValueError(
         f"connection {url!r} is not udpin:/udpout:/udp:/tcp:/tcpin:HOST:PORT or a serial device"

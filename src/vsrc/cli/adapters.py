@@ -28,6 +28,11 @@ from vsrc.core.params import Params
 __all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd"]
 
 
+MAX_SIM_RANGE = 655.0
+"""[m] the longest range OBSTACLE_DISTANCE's uint16 centimetres hold (65534 cm, less a
+margin for max_distance + 1)."""
+
+
 def _require(module: str, extra: str, what: str):
     from vsrc.adapters import MissingExtraError, require
 
@@ -266,6 +271,13 @@ def mavlink_sim_cmd(
         )
     if not math.isfinite(yaw_deg):
         raise click.BadParameter(f"must be finite, got {yaw_deg!r}", param_hint="'--yaw'")
+    yaw_deg = math.remainder(yaw_deg, 360.0)  # ATTITUDE.yaw is a float32 in (-π, π]
+    if max_range > MAX_SIM_RANGE:
+        raise click.BadParameter(
+            f"must be at most {MAX_SIM_RANGE:g} [m] (OBSTACLE_DISTANCE holds uint16 "
+            f"centimetres), got {max_range:g}",
+            param_hint="'--range'",
+        )
     if stick is not None and stick_file is not None:
         raise click.UsageError("give --stick or --stick-file, not both")
     w = world_from(world)
