@@ -207,19 +207,13 @@ def cached(path: Path, make) -> pd.DataFrame:
 
 
 def leg(vehicle: str, options: str) -> dict:
-    """R3 at full stick along hallway-1's first leg (module notes, part 3)."""
-    from vsrc.engine.trial import run_trial
-    from vsrc.pilots.adversarial import straight
+    """R3 at full stick along hallway-1's first leg (module notes, part 3;
+    :func:`vsrc.tune.leg_flight`, the flight ``vsrc tune`` ranks its candidates by)."""
+    from vsrc.tune import leg_flight, leg_speed
 
-    opts = _options(vehicle, options)
-    trial = run_trial("hallway-1", "R3", straight(0.0, 12.0), params=opts.params(),
-                      controller_options=opts.controller_options(), vehicle=vehicle,
-                      walls="ghost", max_time=12.0)  # fmt: skip
+    trial = leg_flight(vehicle, _options(vehicle, options))
     x = np.asarray(trial.columns["x"])
-    t = np.asarray(trial.columns["t"])
-    i0, i1 = int(np.argmax(x >= 8.0)), int(np.argmax(x >= 11.3))
-    speed = (x[i1] - x[i0]) / (t[i1] - t[i0]) if i1 > i0 else math.nan
-    return {"vehicle": vehicle, "options": options, "leg_speed": speed,
+    return {"vehicle": vehicle, "options": options, "leg_speed": leg_speed(trial),
             "stop_x": float(x.max()), "min_clearance": float(np.min(trial.columns["clearance"])),
             "x": x, "y": np.asarray(trial.columns["y"])}  # fmt: skip
 

@@ -155,3 +155,13 @@ def test_the_command_writes_the_config_the_report_and_the_figure(tmp_path, flown
     report = out.with_suffix(".md").read_text()
     assert "| 0.08 s |" in report and "0 of 228" in report and "m/s |" in report
     assert out.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_an_output_that_cannot_be_written_is_one_line_before_any_work(tmp_path, flown):
+    path = tmp_path / "log.csv"
+    _noisy(flown).to_csv(path, index=False)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    out = CliRunner().invoke(main, ["tune", str(path), "--out", str(blocker / "x.toml")])
+    assert out.exit_code == 1 and "cannot write there" in out.output
+    assert "fitted lag" not in out.output and "Traceback" not in out.output

@@ -38,6 +38,7 @@ keep R1–R3 off the walls on it (docs/vehicles.md, "Tuning from a flight log").
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -358,15 +359,21 @@ def attack(vehicle: str, options: VehicleOptions, worlds=None) -> dict:
     return {"trials": trials, "contacts": contacts, "least": least}
 
 
-def leg_speed(vehicle: str, options: VehicleOptions) -> float:
-    """Flyability: R3's mean speed [m/s] at full stick along hallway-1's first leg (from
-    its entrance, x = 8 m, to 0.7 m before the corner's centreline, x = 11.3 m)."""
+def leg_flight(vehicle: str, options: VehicleOptions):
+    """R3 at full stick along hallway-1's first leg (the start, the entrance and the
+    first corner lie on one line), ghost walls: the :class:`~vsrc.engine.trial.Trial`."""
     from vsrc.engine.trial import run_trial
     from vsrc.pilots.adversarial import straight
 
-    trial = run_trial("hallway-1", "R3", straight(0.0, 12.0), params=options.params(),
-                      controller_options=options.controller_options(), vehicle=vehicle,
-                      walls="ghost", max_time=12.0)  # fmt: skip
+    return run_trial("hallway-1", "R3", straight(0.0, 12.0), params=options.params(),
+                     controller_options=options.controller_options(), vehicle=vehicle,
+                     walls="ghost", max_time=12.0)  # fmt: skip
+
+
+def leg_speed(trial) -> float:
+    """Flyability: the mean speed [m/s] of a :func:`leg_flight` from the leg's entrance,
+    x = 8 m, to 0.7 m before the corner's centreline, x = 11.3 m (0 if it never gets
+    there)."""
     x = np.asarray(trial.columns["x"])
     t = np.asarray(trial.columns["t"])
     i0, i1 = int(np.argmax(x >= 8.0)), int(np.argmax(x >= 11.3))
@@ -401,7 +408,7 @@ def recommend(fit: LagFit, worlds=None, log=None) -> tuple[VehicleOptions, dict,
                 options = VehicleOptions(a_max=accel, latency=latency, margin=margin,
                                          shaper=Shaper(accel), region_speed="max")  # fmt: skip
                 result = attack(vehicle, options, worlds)
-                speed = leg_speed(vehicle, options) if result["contacts"] == 0 else None
+                speed = leg_speed(leg_flight(vehicle, options)) if result["contacts"] == 0 else None
                 tried.append((options, result, speed))
                 if log is not None:
                     fly = (
@@ -434,6 +441,12 @@ def tune(path, out, *, cmd_topic="/cmd_vel", odom_topic="/odom", worlds=None, ec
     out = Path(out)
     if out.suffix.lower() != ".toml":
         raise TuneError(f"{out}: the output must be a .toml file (the --config it writes)")
+    try:  # before a minute of work: the output directory must be writable
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TuneError(f"{out}: cannot write there: {exc.strerror or exc}") from None
+    if not os.access(out.parent, os.W_OK):
+        raise TuneError(f"{out}: cannot write there: {out.parent} is not writable")
     log = read_flight_log(path, cmd_topic=cmd_topic, odom_topic=odom_topic)
     fit = fit_lag(log)
     p = fit.params

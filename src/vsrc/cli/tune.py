@@ -34,6 +34,12 @@ def tune_cmd(log, out, cmd_topic, odom_topic) -> None:
                                     echo=click.echo)  # fmt: skip
     except TuneError as exc:
         raise click.ClickException(str(exc)) from None
+    except ImportError as exc:  # matplotlib for the figure
+        raise click.ClickException(f"{exc}: pip install 'vsrc[tune]'") from None
+    except OSError as exc:
+        raise click.BadParameter(
+            f"cannot write {out}: {exc.strerror or exc}", param_hint="'--out'"
+        ) from None
     click.echo(
         f"wrote {out} (a_max {options.a_max:g}, latency {options.latency:g}, margin "
         f"{options.margin:g}, shaper {options.shaper.accel:g}, region_speed "  # type: ignore[union-attr]

@@ -538,6 +538,21 @@ class RateController(Controller):
             aware_args(self.shaper, self.region_speed),
         )
 
+    def _region(self, velocity):
+        """The velocity the region is built on under ``region_speed="max"``
+        (:func:`~vsrc.core.shaper.region_velocity`'s rule, in Python: no compiled call
+        for two comparisons): the command last sent if it is faster, else ``velocity``
+        as given. A bad velocity (NaN, inf, a wrong length or type) is returned as is,
+        for the law's own checks to refuse with their message."""
+        try:
+            vx, vy = float(velocity[0]), float(velocity[1])
+            if len(velocity) != 2:
+                return velocity
+        except (TypeError, ValueError, IndexError):
+            return velocity
+        ux, uy = float(self._shape[0]), float(self._shape[1])
+        return (ux, uy) if ux * ux + uy * uy > vx * vx + vy * vy else velocity
+
     def _step_vehicle(
         self, out, stick, position, velocity, obstacles, t, scan_time, override
     ) -> Status:
@@ -546,19 +561,7 @@ class RateController(Controller):
         shaped. A fail-safe step sends zero at once and restarts the shaper from zero."""
         shape = self._shape
         now = self._now
-        law_velocity = velocity
-        if self.region_speed == "max":
-            # region_velocity, inline: a bad velocity (NaN, inf, wrong length or type) is
-            # never replaced (the comparison fails or raises), so the law refuses it
-            try:
-                vx = float(velocity[0])
-                vy = float(velocity[1])
-                ux = float(shape[0])
-                uy = float(shape[1])
-                if len(velocity) == 2 and ux * ux + uy * uy > vx * vx + vy * vy:
-                    law_velocity = (ux, uy)
-            except (TypeError, ValueError, IndexError):
-                pass  # the law's own checks refuse it, with their message
+        law_velocity = velocity if self.region_speed != "max" else self._region(velocity)
         status = self._step_law(
             out, stick, position, law_velocity, obstacles, t, scan_time, override
         )
