@@ -17,6 +17,7 @@ attack programs on its model (``experiments/vehicles.py --vehicle SPEC``).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from vsrc.core.params import Params
@@ -41,6 +42,9 @@ class VehicleOptions:
         The command shaper (its ``accel`` should be ``a_max``).
     region_speed : str
         ``"current"`` (the paper's) or ``"max"``.
+    vehicle_accel : float
+        The largest acceleration the vehicle reaches [m/s²] (its step response,
+        docs/vehicles.md), used by :meth:`seen_late`.
     """
 
     a_max: float = 35.0
@@ -48,6 +52,7 @@ class VehicleOptions:
     margin: float = 0.0
     shaper: Shaper | None = None
     region_speed: str = "current"
+    vehicle_accel: float = 35.0
 
     def __post_init__(self):
         if self.region_speed not in REGION_SPEEDS:
@@ -55,6 +60,34 @@ class VehicleOptions:
                 f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {self.region_speed!r}"
             )
         self.params()  # checks the numbers
+        a = self.vehicle_accel
+        if isinstance(a, bool) or not isinstance(a, int | float) or not math.isfinite(a) or a <= 0:
+            raise ValueError(f"vehicle_accel must be a finite number > 0 [m/s²], got {a!r}")
+
+    def seen_late(self, delay: float) -> VehicleOptions:
+        """These options for a filter that sees the vehicle's state ``delay`` seconds
+        late (a slow state estimate, a link, a sensor's latency).
+
+        In ``delay`` the vehicle moved on by what its seen velocity carries it, plus at
+        most ``vehicle_accel·delay²/2`` by accelerating, and its velocity changed by at
+        most ``vehicle_accel·delay``, in any direction. So ``latency`` grows by ``delay``
+        (the spine by ``|V|·delay``: where the seen velocity carried it), ``margin`` by
+        ``vehicle_accel·delay²`` (twice the position it can gain: the second half for
+        the velocity it gained, which the region built on the old velocity does not
+        see; with the first half alone, ``px4-like``'s R2 touched a wall in one of 228
+        attack programs under a 0.1 s delay, 19 mm deep), and the region is built on
+        the larger of the seen and the commanded speed (the command last sent is not
+        late). docs/method.md §14.
+        """
+        d = delay
+        if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d < 0:
+            raise ValueError(f"delay must be a finite number >= 0 [s], got {d!r}")
+        return dataclasses.replace(
+            self,
+            latency=self.latency + d,
+            margin=self.margin + self.vehicle_accel * d * d,
+            region_speed="max",
+        )
 
     def params(self, base: Params | None = None) -> Params:
         """``base`` (Table I's defaults) with this vehicle's ``a_max``, ``latency`` and
@@ -76,12 +109,19 @@ PAPER = VehicleOptions()
 
 RECOMMENDED: dict[str, VehicleOptions] = {
     "point-mass": PAPER,
-    "lag": VehicleOptions(a_max=9.0, latency=0.25, shaper=Shaper(9.0), region_speed="max"),
+    "lag": VehicleOptions(
+        a_max=9.0, latency=0.25, shaper=Shaper(9.0), region_speed="max", vehicle_accel=9.8
+    ),
     "px4-like": VehicleOptions(
-        a_max=2.0, latency=0.5, margin=0.05, shaper=Shaper(2.0), region_speed="max"
+        a_max=2.0,
+        latency=0.5,
+        margin=0.05,
+        shaper=Shaper(2.0),
+        region_speed="max",
+        vehicle_accel=3.1,
     ),
     "rotorpy:hummingbird": VehicleOptions(
-        a_max=8.0, latency=0.3, shaper=Shaper(8.0), region_speed="max"
+        a_max=8.0, latency=0.3, shaper=Shaper(8.0), region_speed="max", vehicle_accel=9.8
     ),
 }
 """Options for each built-in vehicle at its default parameters (docs/vehicles.md)."""
