@@ -2,9 +2,11 @@
 
 Run with ``python benchmarks/bench_mavlink.py`` (needs ``vsrc[mavlink]``). A bench
 "vehicle" (plain pymavlink on ``udpin:127.0.0.1:0``) streams HEARTBEAT (1 Hz),
-LOCAL_POSITION_NED and ATTITUDE (50 Hz), OBSTACLE_DISTANCE (10 Hz, 72 bins with a wall
-3 m ahead) and MANUAL_CONTROL (about 20 Hz, at random 40–60 ms intervals so that it is not
-phase-locked to the bridge's tick, a new x value each message); the bridge
+LOCAL_POSITION_NED and ATTITUDE (50 Hz), OBSTACLE_DISTANCE (10 Hz, 72 bins with an
+obstacle 3 m to the right, out of the set-points' way, so that the bridge's
+link-timeout check runs but does not cut them) and MANUAL_CONTROL (about 20 Hz, at
+random 40–60 ms intervals so that it is not phase-locked to the bridge's tick, a new x
+value each message); the bridge
 (:class:`vsrc.adapters.mavlink.BridgeLink`, method C so that each set-point's vx names
 the stick it came from, ``vx = S_c·x/1000``) runs in a thread and sends
 SET_POSITION_TARGET_LOCAL_NED at ``--rate``.
@@ -50,7 +52,7 @@ def measure(rate: float, seconds: float, method: str = "C") -> dict:
     latencies: list[float] = []
     arrivals: list[float] = []
     bins = [UINT16_MAX] * 72
-    bins[0] = 300
+    bins[18] = 300  # 90° right of the heading: east, beside the northward set-points
     start = clock()
     next_state = next_scan = next_stick = next_beat = start
     k = 0

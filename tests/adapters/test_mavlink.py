@@ -227,7 +227,7 @@ def half_sweep(offset, distance_cm):
 def test_a_144_bin_sweep_in_two_messages_is_seen_whole_and_each_half_must_stay_fresh():
     """Two sectors (offsets 0° and 180°, 72 bins of 2.5° each): the law sees both halves;
     when one half stops arriving the data is stale after max_data_age."""
-    b = Bridge("R3", max_data_age=0.5, stick_frame="ned")
+    b = Bridge("R3", max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
     b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=-1.0), 0.0)
     b.handle(half_sweep(0.0, 100), 0.0)  # a circle of radius 1 m, front half
     b.handle(half_sweep(180.0, 60), 0.0)  # back half at 0.6 m
@@ -238,7 +238,7 @@ def test_a_144_bin_sweep_in_two_messages_is_seen_whole_and_each_half_must_stay_f
                           0.6 * np.column_stack([-np.cos(a), -np.sin(a)])])  # fmt: skip
     expected = command("R3", (-1.0, -0.3), (0.0, 0.0), (0.0, -1.0), pts)
     np.testing.assert_allclose((sp.vx, sp.vy), expected, atol=1e-9)
-    assert sp.status == "ok"
+    assert sp.status == "ok" and sp.hold_limit > math.hypot(sp.vx, sp.vy)  # not cut
     b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=-1.0), 0.4)
     b.handle(msg("MANUAL_CONTROL", x=-1000, y=-300), 0.4)
     b.handle(half_sweep(0.0, 100), 0.4)  # only the front half is refreshed
@@ -375,7 +375,8 @@ def fly(
     sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, echo=lambda s: None,
                   on_message=hook)  # fmt: skip
     sim.connect()
-    bridge = Bridge(method, params, max_data_age=0.5, controller_options=controller_options)
+    bridge = Bridge(method, params, max_data_age=0.5, controller_options=controller_options,
+                    link_timeout=vehicle.setpoint_timeout)  # fmt: skip
     bridge.warm_up()
     setpoints = []
     link = BridgeLink(
@@ -402,15 +403,20 @@ def fly(
 
 
 @pytest.mark.slow
-def test_r3_stops_short_of_the_wall_and_c_hits_it(box_world):
-    """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x)."""
-    vehicle, _, sps, _ = fly(box_world, "R3", 2.5, params=SENSOR_MARGIN)
+def test_r3_stops_short_of_the_wall_and_so_does_c_held_by_the_link_timeout(box_world):
+    """Full forward stick toward a wall 4 m ahead (yaw 0: forward = north = world +x).
+    R3 stops short by its law; C, which knows no walls, is stopped by the bridge's
+    check that every set-point can be held for the link timeout (0.5 s here)."""
+    vehicle, _, sps, _ = fly(box_world, "R3", 4.0, params=SENSOR_MARGIN)
     assert not vehicle.contact and vehicle.min_clearance > -1e-3
     assert vehicle.position[0] > 4.0  # it went most of the way
-    assert abs(vehicle.velocity[0]) < 0.05  # and stopped
+    assert abs(vehicle.velocity[0]) < 0.05  # and stopped (near the wall the hold check
+    # slows the last approach: the room left shrinks with a time constant ≈ the timeout)
     assert any(sp.status == "ok" for sp in sps)
-    vehicle, _, _, _ = fly(box_world, "C", 1.5)
-    assert vehicle.contact
+    vehicle, _, sps, _ = fly(box_world, "C", 2.5, params=SENSOR_MARGIN)
+    assert not vehicle.contact and vehicle.position[0] > 4.0
+    assert any(sp.hold_limit < 4.0 and math.hypot(sp.vx, sp.vy) == pytest.approx(sp.hold_limit)
+               for sp in sps)  # fmt: skip
 
 
 @pytest.mark.slow
@@ -492,10 +498,10 @@ def test_cut_stick_stream_zeroes_setpoints_within_half_a_second():
 
 @pytest.mark.slow
 def test_dead_link_is_reported_and_retried():
-    """Nobody answers: after link_timeout the bridge says so, reopens, and sends zeros."""
+    """Nobody answers: after heartbeat_timeout the bridge says so, reopens, and sends zeros."""
     lines: list[str] = []
     setpoints = []
-    bridge = Bridge("R3", link_timeout=0.3)
+    bridge = Bridge("R3", heartbeat_timeout=0.3)
     quiet = open_link("udpin:127.0.0.1:0", source_system=9, source_component=1)  # never replies
     port = quiet.port.getsockname()[1]
     link = BridgeLink(f"udpout:127.0.0.1:{port}", bridge, rate=50, echo=lines.append,
@@ -600,3 +606,130 @@ def test_extreme_options_and_a_serial_url_are_one_line_or_safe(monkeypatch):
     b.handle(msg("MANUAL_CONTROL", x=1000, y=0), 0.0)
     sp = b.tick(0.01)
     assert (sp.vx, sp.vy) == (0.0, 0.0) and "beyond float32" in sp.status
+
+
+# --- when the bridge dies ------------------------------------------------------------------
+
+
+def fly_until_killed(world, kill_at, *, vehicle_hold, bridge_hold, method="R3", stick=(1.0, 0.0)):
+    """The bridge and a vehicle in one loop, without sockets (the vehicle's messages
+    handed to the bridge as they are made): vehicle physics at 100 Hz, state and stick at
+    50 Hz, the scan at 20 Hz, set-points at 50 Hz. At ``kill_at`` [s] the bridge stops
+    (as under kill -9: nothing more is sent); the vehicle flies its last set-point for
+    ``vehicle_hold`` [s], then brakes, and is flown until it has stopped."""
+    vehicle = SimVehicle(load_world(world), setpoint_timeout=vehicle_hold)
+    bridge = Bridge(method, SENSOR_MARGIN, max_data_age=0.5, link_timeout=bridge_hold)
+    end = kill_at + vehicle_hold + 3.0
+    k = 0
+    while k * 0.01 < end:
+        t = k * 0.01
+        if t < kill_at:
+            if k % 2 == 0:
+                (x, y), (vx, vy) = vehicle.position, vehicle.velocity
+                bridge.handle(msg("LOCAL_POSITION_NED", x=x, y=y, vx=vx, vy=vy), t)
+                bridge.handle(msg("ATTITUDE", yaw=vehicle.yaw), t)
+                bridge.handle(msg("MANUAL_CONTROL", x=int(stick[0] * 1000),
+                                  y=int(stick[1] * 1000)), t)  # fmt: skip
+            if k % 5 == 0:
+                bridge.handle(msg("OBSTACLE_DISTANCE", **vehicle.obstacle_distance()), t)
+            if k % 2 == 0:
+                sp = bridge.tick(t)
+                vehicle.command(sp.vx, sp.vy, t)
+        vehicle.step(0.01)
+        k += 1
+    assert math.hypot(*vehicle.velocity) < 1e-6  # it stopped
+    return vehicle
+
+
+MOMENTS = np.linspace(0.2, 7.8, 20)
+"""20 moments of a full-stick approach to the wall 4 m ahead [s]."""
+
+
+@pytest.mark.parametrize("hold", [1.0, 3.0])  # PX4's COM_OF_LOSS_T, ArduPilot's GUID_TIMEOUT
+def test_killed_at_20_moments_the_vehicle_stops_short(box_world, hold):
+    """The bridge killed at 20 moments of a full-stick approach, against a vehicle that
+    flies the last set-point for ``hold`` seconds and then brakes: no contact, when the
+    bridge's --link-timeout is the vehicle's."""
+    for kill_at in MOMENTS:
+        v = fly_until_killed(box_world, kill_at, vehicle_hold=hold, bridge_hold=hold)
+        assert not v.contact and v.min_clearance > -1e-3, (hold, kill_at, v.min_clearance)
+    assert v.position[0] > 3.0  # by the last moments it had flown most of the way
+
+
+def test_a_bridge_that_assumes_a_shorter_hold_lets_the_vehicle_hit(box_world):
+    """The test above can fail: a bridge told 0 s, on a vehicle that holds for 1 s."""
+    hits = [fly_until_killed(box_world, t, vehicle_hold=1.0, bridge_hold=0.0).contact
+            for t in MOMENTS]  # fmt: skip
+    assert sum(hits) >= 3
+
+
+def test_link_timeout_is_checked():
+    from click.testing import CliRunner
+
+    from vsrc.cli import main
+
+    for bad in (-1.0, math.nan, math.inf, 61.0, True, "1"):
+        with pytest.raises(ValueError, match="link_timeout must be a number in"):
+            Bridge("R3", link_timeout=bad)
+    for cmd, url in (("mavlink", "--connect"), ("mavlink-sim", "--listen")):
+        for bad in ("-1", "nan", "1e9"):
+            out = CliRunner().invoke(main, [cmd, url, "udpout:127.0.0.1:9",
+                                            "--link-timeout", bad])  # fmt: skip
+            assert out.exit_code == 2 and "'--link-timeout'" in out.output, out.output
+            assert "must be a number in [0, 60] [s]" in out.output
+            assert "Traceback" not in out.output
+
+
+def kill_bridge_process(world, after, *, hold=0.5, bridge_hold=None):
+    """`vsrc mavlink` as a process against mavlink-sim's vehicle (in a thread, holding
+    set-points for ``hold`` s), killed with SIGKILL ``after`` seconds after its first
+    set-point; the vehicle is flown on until 3 s after the kill. The bridge's
+    --link-timeout is ``bridge_hold`` (default: ``hold``)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    vehicle = SimVehicle(load_world(world), setpoint_timeout=hold)
+    first = []
+
+    def hook(m, t):
+        if not first and m.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+            first.append(t)
+
+    sim = SimLink("udpin:127.0.0.1:0", vehicle, stick=lambda t: (1.0, 0.0),
+                  echo=lambda s: None, on_message=hook)  # fmt: skip
+    sim.connect()
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, kwargs={"stop": stop})
+    thread.start()
+    vsrc = [sys.executable, "-c", "from vsrc.cli import main; main()"]
+    bridge = subprocess.Popen(
+        [*vsrc, "mavlink", "--connect", f"udpout:127.0.0.1:{sim.port}", "--method", "R3",
+         "--margin", "0.01", "--link-timeout", str(hold if bridge_hold is None else bridge_hold),
+         "--duration", "60"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not first and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert first, "the bridge sent no set-point"
+        time.sleep(max(0.0, first[0] + after - time.monotonic()))
+        bridge.send_signal(signal.SIGKILL)
+        bridge.wait(timeout=10)
+        time.sleep(3.0)
+    finally:
+        if bridge.poll() is None:
+            bridge.kill()
+        stop.set()
+        thread.join(timeout=10)
+    return vehicle
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("after", [0.4, 1.2, 2.0])
+def test_kill_9_of_the_bridge_process_leaves_the_vehicle_short_of_the_wall(box_world, after):
+    vehicle = kill_bridge_process(box_world, after)
+    assert not vehicle.contact and vehicle.min_clearance > -1e-3, vehicle.min_clearance
+    assert math.hypot(*vehicle.velocity) < 0.05 and vehicle.position[0] > 1.5

@@ -44,7 +44,11 @@ Fail-safes (:class:`Bridge`): position (or, when it is needed, attitude) older t
 ``max_data_age`` → zero set-points, status ``"stale-data: …"``; obstacle data older
 than that → zero set-points, status ``"stale-data"`` (the controller's own check);
 no ``MANUAL_CONTROL`` for :data:`STICK_TIMEOUT` → zero stick. Ages are measured from
-the message's arrival on the bridge's monotonic clock.
+the message's arrival on the bridge's monotonic clock. *When the bridge dies* the
+vehicle flies its last set-point for its offboard-loss timeout, then brakes: every
+set-point is therefore cut to a speed it can fly for ``link_timeout``
+(:data:`LINK_TIMEOUT`) and still stop short of the scan's obstacles
+(:func:`vsrc.core.hold.hold_speed`, ``Setpoint.hold_limit``).
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ from vsrc.core.controller import RateController
 from vsrc.core.params import Params
 
 __all__ = [
+    "HEARTBEAT_TIMEOUT",
     "LINK_TIMEOUT",
     "MAV_FRAME_BODY_FRD",
     "MAV_FRAME_GLOBAL",
@@ -110,7 +115,18 @@ STICK_TIMEOUT = 0.5
 """No ``MANUAL_CONTROL`` for this long [s] → the stick reads zero."""
 
 LINK_TIMEOUT = 3.0
+"""How long [s] the vehicle may keep flying the last set-point when the stream stops
+(``--link-timeout``): every set-point is one it can fly that long and still brake short
+of every obstacle (:func:`vsrc.core.hold.hold_speed`). The default is the longer of
+the two autopilots' shipped defaults: ArduPilot Copter's guided-mode timeout
+(``GUID_TIMEOUT``, 3 s) and PX4's offboard-loss timeout (``COM_OF_LOSS_T``, 1 s);
+docs/mavlink.md, "When the bridge dies"."""
+
+HEARTBEAT_TIMEOUT = 3.0
 """No ``HEARTBEAT`` from the vehicle for this long [s] → the link is reported dead."""
+
+MAX_LINK_TIMEOUT = 60.0
+"""The longest ``link_timeout`` taken [s] (PX4's ``COM_OF_LOSS_T`` goes to 60 s)."""
 
 _NORTH_ALIGNED = (MAV_FRAME_GLOBAL, MAV_FRAME_LOCAL_NED)
 _NUMBER = re.compile(r"\d+(\.\d+)?")
@@ -266,6 +282,10 @@ class Setpoint:
         The stick used, in the world (NED) frame.
     stick_ok : bool
         False when the stick was zeroed because no stick arrived for :data:`STICK_TIMEOUT`.
+    hold_limit : float
+        The largest speed [m/s] along the law's command that the vehicle could fly for
+        the bridge's ``link_timeout`` and still brake short of every obstacle seen
+        (``inf``: nothing in the way); the set-point is cut to it.
     """
 
     t: float
@@ -274,6 +294,7 @@ class Setpoint:
     status: str
     stick: tuple[float, float]
     stick_ok: bool
+    hold_limit: float = math.inf
 
 
 class Bridge:
@@ -294,6 +315,12 @@ class Bridge:
     stick_timeout : float
         No stick for this long [s] → zero stick.
     link_timeout : float
+        How long [s] the vehicle keeps flying the last set-point if the set-points stop
+        (the autopilot's offboard-loss timeout, :data:`LINK_TIMEOUT`). Every set-point
+        is cut to a speed the vehicle can fly for ``link_timeout`` + ``params.latency``
+        + the position's age and then brake from at ``params.a_max`` with its disc
+        (``robot_radius`` + ``margin``) short of every obstacle in the scan.
+    heartbeat_timeout : float
         No vehicle HEARTBEAT for this long [s] → :meth:`link_alive` is False.
 
     Examples
@@ -311,6 +338,12 @@ class Bridge:
     >>> sp = b.tick(0.02)
     >>> sp.status, sp.vx, sp.vy
     ('ok', 5.0, 0.0)
+    >>> b.handle(M(get_type=lambda: "OBSTACLE_DISTANCE", distances=[300] * 72,
+    ...            increment=5, increment_f=0.0, angle_offset=0.0, min_distance=10,
+    ...            max_distance=1000, frame=MAV_FRAME_BODY_FRD), 0.02)
+    >>> sp = b.tick(0.04)     # walls 3 m away: 5 m/s held for 3 s would not stop in time
+    >>> round(sp.vx, 3), round(sp.hold_limit, 3)   # 2.8 m of room, 3.04 s on hold
+    (0.917, 0.917)
     >>> b.tick(0.6).status   # position, attitude and scan are 0.6 s old
     'stale-data: LOCAL_POSITION_NED 0.60 s old'
     """
@@ -324,17 +357,25 @@ class Bridge:
         stick_frame: str = "body",
         stick_timeout: float = STICK_TIMEOUT,
         link_timeout: float = LINK_TIMEOUT,
+        heartbeat_timeout: float = HEARTBEAT_TIMEOUT,
         controller_options: dict | None = None,
     ):
         if stick_frame not in ("body", "ned"):
             raise ValueError(f"stick_frame must be 'body' or 'ned', got {stick_frame!r}")
+        lt = link_timeout
+        if (isinstance(lt, bool) or not isinstance(lt, int | float) or not math.isfinite(lt)
+                or not 0 <= lt <= MAX_LINK_TIMEOUT):  # fmt: skip
+            raise ValueError(
+                f"link_timeout must be a number in [0, {MAX_LINK_TIMEOUT:g}] [s], got {lt!r}"
+            )
         self.controller = RateController(
             method, params, max_data_age=max_data_age, **(controller_options or {})
         )
         self.max_data_age = float(max_data_age)
         self.stick_frame = stick_frame
         self.stick_timeout = stick_timeout
-        self.link_timeout = link_timeout
+        self.link_timeout = float(link_timeout)
+        self.heartbeat_timeout = heartbeat_timeout
         self.position: tuple[float, float] | None = None
         self.velocity = (0.0, 0.0)
         self.position_time: float | None = None
@@ -346,6 +387,7 @@ class Bridge:
         self.vehicle: tuple[int, int] | None = None  # (system id, component id)
         self.dropped: str | None = None  # why the last OBSTACLE_DISTANCE was not used
         self._scan: np.ndarray | None = None
+        self._points = np.empty((0, 2))  # every current sector's points (the hold check)
         self._scan_time: float | None = None
         self._sectors: dict[tuple, tuple[np.ndarray, float]] = {}
         self._spans: dict[tuple, tuple[float, float, int]] = {}  # offset, bin width, bins
@@ -443,7 +485,7 @@ class Bridge:
         self._supersede(key)
         # The scan is every sector's latest points; it is as old as its oldest sector, so a
         # sector (a sensor, or one part of a > 72-bin sweep) that stops means stale data.
-        self._scan = np.concatenate([p for p, _ in self._sectors.values()])
+        self._scan = self._points = np.concatenate([p for p, _ in self._sectors.values()])
         self._scan_time = min(t for _, t in self._sectors.values())
         self.dropped = None
 
@@ -466,8 +508,10 @@ class Bridge:
     # -- output
 
     def link_alive(self, now: float) -> bool:
-        """Whether a vehicle HEARTBEAT arrived within ``link_timeout``."""
-        return self.heartbeat_time is not None and now - self.heartbeat_time <= self.link_timeout
+        """Whether a vehicle HEARTBEAT arrived within ``heartbeat_timeout``."""
+        return (
+            self.heartbeat_time is not None and now - self.heartbeat_time <= self.heartbeat_timeout
+        )
 
     def stick_world(self, now: float) -> tuple[tuple[float, float], bool]:
         """The stick in NED and whether it is fresh (else it is zero)."""
@@ -494,7 +538,24 @@ class Bridge:
             # (an absurd S_c) goes out as zero, never as an exception in the link
             return Setpoint(now, 0.0, 0.0, "internal-error: set-point beyond float32", stick,
                             stick_ok)  # fmt: skip
-        return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok)
+        limit = self._hold_limit((vx, vy), now)
+        speed = math.hypot(vx, vy)
+        if speed > limit:
+            vx, vy = vx * limit / speed, vy * limit / speed
+        return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok, limit)
+
+    def _hold_limit(self, command: tuple[float, float], now: float) -> float:
+        """The speed along ``command`` the vehicle may fly for the link timeout (and the
+        law's latency, and the age of the position it was computed from) and still
+        brake short of the scan's obstacles (:func:`vsrc.core.hold.hold_speed`)."""
+        from vsrc.core.hold import hold_speed
+
+        p = self.controller.params
+        return hold_speed(
+            self.position, command, self._points,
+            hold=self.link_timeout + p.latency + (now - self.position_time),
+            a_max=p.a_max, radius=p.robot_radius + p.margin,
+        )  # fmt: skip
 
     def _stale(self, now: float) -> str | None:
         if self.position_time is None:
@@ -761,7 +822,7 @@ class BridgeLink:
     each second and a ``SET_POSITION_TARGET_LOCAL_NED`` each ``1/rate`` s, report
     status changes through ``echo``. A connection that fails is closed and reopened
     every ``reconnect_delay`` s until it works; a vehicle silent for
-    :data:`LINK_TIMEOUT` is reported (set-points keep flowing: zero, since the data
+    :data:`HEARTBEAT_TIMEOUT` is reported (set-points keep flowing: zero, since the data
     is then stale).
 
     Parameters
@@ -952,16 +1013,17 @@ class BridgeLink:
                 self.echo("link: vehicle HEARTBEAT back")
             return
         last = max(self._boot, b.heartbeat_time or self._boot, self._reopened)
-        if now - last <= b.link_timeout:
+        if now - last <= b.heartbeat_timeout:
             return
         if not self._said_dead:
             self._said_dead = True
             self.echo(
-                f"link: no HEARTBEAT from the vehicle on {self.url} for {b.link_timeout:g} s; "
+                f"link: no HEARTBEAT from the vehicle on {self.url} for "
+                f"{b.heartbeat_timeout:g} s; "
                 "sending zero set-points and still listening"
             )
         self._reopened = now
-        if not _listens(self.url):  # an outgoing connection: reopen it, every link_timeout
+        if not _listens(self.url):  # an outgoing connection: reopen it, every heartbeat_timeout
             self.echo(f"link: reopening {self.url}")
             self.close()
 

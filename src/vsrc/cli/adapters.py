@@ -48,6 +48,16 @@ def _positive(ctx, param, value):
     return value
 
 
+def _link_timeout(ctx, param, value):
+    from vsrc.adapters.mavlink import MAX_LINK_TIMEOUT
+
+    if not (math.isfinite(value) and 0 <= value <= MAX_LINK_TIMEOUT):
+        raise click.BadParameter(
+            f"must be a number in [0, {MAX_LINK_TIMEOUT:g}] [s], got {value!r}"
+        )
+    return value
+
+
 def _url(ctx, param, value: str) -> str:
     from vsrc.adapters.mavlink import check_url
 
@@ -109,6 +119,16 @@ def _url(ctx, param, value: str) -> str:
     help="Stick forward/right along the vehicle's body axes rotated by yaw, or along north/east.",
 )
 @click.option(
+    "--link-timeout",
+    type=float,
+    default=3.0,
+    show_default=True,
+    callback=_link_timeout,
+    help="How long the vehicle keeps flying the last set-point when they stop [s] (PX4 "
+    "COM_OF_LOSS_T, ArduPilot GUID_TIMEOUT): every set-point can be flown that long and "
+    "still brake short of the obstacles seen.",
+)
+@click.option(
     "--duration",
     type=float,
     default=None,
@@ -117,7 +137,10 @@ def _url(ctx, param, value: str) -> str:
 )
 @filter_options
 @param_options
-def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, duration, **param_values):
+def mavlink_cmd(
+    url, method, input_kind, rate, max_data_age, stick_frame, link_timeout, duration,
+    **param_values,
+):  # fmt: skip
     """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
 
     Reads HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE (and
@@ -133,7 +156,7 @@ def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, durati
     from vsrc.adapters.mavlink import Bridge, BridgeLink, LinkError, local_stick
 
     bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
-                    controller_options=options)  # fmt: skip
+                    link_timeout=link_timeout, controller_options=options)  # fmt: skip
     local = None
     if input_kind != "mavlink":
         try:
@@ -142,7 +165,10 @@ def mavlink_cmd(url, method, input_kind, rate, max_data_age, stick_frame, durati
             raise click.ClickException(str(exc)) from None
     bridge.warm_up()
     link = BridgeLink(url, bridge, rate=rate, local_input=local, echo=click.echo)
-    click.echo(f"vsrc mavlink: {method} on {url}, set-points at {rate:g} Hz (Ctrl-C stops)")
+    click.echo(
+        f"vsrc mavlink: {method} on {url}, set-points at {rate:g} Hz, each safe to hold for "
+        f"{link_timeout:g} s (Ctrl-C stops)"
+    )
     if url.startswith(("udpin:", "udp:", "tcpin:")):
         try:  # a port we cannot listen on is a setup error, not a link to wait for
             link.connect()
@@ -244,6 +270,14 @@ def _stick_file(path: Path):
     help="Or a CSV t,x,y [s, forward, right]; nothing after the last row.",
 )
 @click.option(
+    "--link-timeout",
+    type=float,
+    default=0.5,
+    show_default=True,
+    callback=_link_timeout,
+    help="The vehicle flies the last set-point this long after they stop, then brakes [s].",
+)
+@click.option(
     "--duration",
     type=float,
     default=None,
@@ -253,13 +287,14 @@ def _stick_file(path: Path):
 @vehicle_option
 @param_options
 def mavlink_sim_cmd(
-    url, world, yaw_deg, frame, max_range, stick, stick_file, duration, vehicle, **param_values
-):
+    url, world, yaw_deg, frame, max_range, stick, stick_file, link_timeout, duration, vehicle,
+    **param_values,
+):  # fmt: skip
     """A simulated MAVLink vehicle for `vsrc mavlink`: the simulator's robot and LIDAR.
 
     Sends HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE; follows
-    SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero after 0.5 s without one)
-    with the --vehicle's dynamics. No law runs here: of the law's options only
+    SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero --link-timeout after the
+    last one) with the --vehicle's dynamics. No law runs here: of the law's options only
     --robot-radius is read (for contact).
     """
     params = params_from(param_values)
@@ -302,6 +337,7 @@ def mavlink_sim_cmd(
         yaw=math.radians(yaw_deg),
         max_range=max_range,
         frame=MAV_FRAME_BODY_FRD if frame == "body" else MAV_FRAME_LOCAL_NED,
+        setpoint_timeout=link_timeout,
         vehicle=plant,
     )
     sim = SimLink(url, vehicle, stick=script, echo=click.echo)

@@ -1,0 +1,58 @@
+"""The speed a vehicle may be sent if the next set-point may never come.
+
+An autopilot that stops hearing its companion keeps flying the last velocity
+set-point for a while (PX4's ``COM_OF_LOSS_T``, ArduPilot's guided-mode timeout), then
+brakes. A set-point is safe to send only if the vehicle can fly it for that long and
+still brake short of every known obstacle. :func:`hold_speed` gives the largest speed
+along a direction for which that holds: flying ``v`` for ``hold`` seconds and then
+braking at ``a_max`` covers ``v·hold + v²/(2·a_max)``, and a disc of ``radius`` swept
+that far along the direction must touch no obstacle point.
+
+Used by the MAVLink bridge (:class:`vsrc.adapters.mavlink.Bridge`, ``link_timeout``);
+docs/mavlink.md, "When the bridge dies".
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["hold_speed", "reach"]
+
+
+def reach(speed: float, hold: float, a_max: float) -> float:
+    """How far [m] a vehicle goes flying ``speed`` [m/s] for ``hold`` [s], then braking
+    at ``a_max`` [m/s²] to rest."""
+    return speed * hold + speed * speed / (2.0 * a_max)
+
+
+def hold_speed(position, direction, points, *, hold: float, a_max: float, radius: float) -> float:
+    """The largest speed [m/s] along ``direction`` that the vehicle at ``position`` may
+    fly for ``hold`` seconds and then brake from at ``a_max`` with its disc of ``radius``
+    [m] touching none of ``points`` (an ``(n, 2)`` array, world frame).
+
+    ``inf`` when no point lies in the disc's path; 0 when one is already inside the
+    disc, or ahead of its centre within it. ``direction`` need not be a unit vector
+    (a zero direction gives ``inf``: nothing moves).
+    """
+    e = np.asarray(direction, dtype=np.float64)
+    norm = math.hypot(float(e[0]), float(e[1]))
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if norm == 0.0 or len(pts) == 0:
+        return math.inf
+    e = e / norm
+    rel = pts - np.asarray(position, dtype=np.float64)
+    along = rel @ e
+    side = np.abs(rel[:, 0] * e[1] - rel[:, 1] * e[0])
+    ahead = (side < radius) & (along > -radius)
+    if not ahead.any():
+        return math.inf
+    # the centre may travel until the disc first touches the point
+    free = along[ahead] - np.sqrt(radius * radius - side[ahead] ** 2)
+    room = float(free.min())
+    if room <= 0.0:
+        return 0.0
+    # the positive root of v·hold + v²/(2·a_max) = room, in the form that does not
+    # cancel when hold is long
+    return 2.0 * room / (hold + math.sqrt(hold * hold + 2.0 * room / a_max))
