@@ -30,7 +30,6 @@ import numpy as np
 
 from vsrc.adapters.mavlink import (
     MAV_FRAME_BODY_FRD,
-    UINT16_MAX,
     Bridge,
     BridgeLink,
     mavlink,
@@ -51,7 +50,7 @@ def measure(rate: float, seconds: float, method: str = "C") -> dict:
     sent: dict[float, float] = {}  # expected vx -> send time
     latencies: list[float] = []
     arrivals: list[float] = []
-    bins = [UINT16_MAX] * 72
+    bins = [801] * 72  # max_distance + 1: no obstacle
     bins[18] = 300  # 90° right of the heading: east, beside the northward set-points
     start = clock()
     next_state = next_scan = next_stick = next_beat = start

@@ -14,11 +14,13 @@ pytest.importorskip("pymavlink")
 
 from vsrc import Params, command
 from vsrc.adapters.mavlink import (
+    LOG_COLUMNS,
     MAV_FRAME_BODY_FRD,
     MAV_FRAME_LOCAL_NED,
     UINT16_MAX,
     Bridge,
     BridgeLink,
+    FlightLog,
     LinkError,
     SimLink,
     SimVehicle,
@@ -35,7 +37,8 @@ def msg(kind, **fields):
 
 
 def empty_bins():
-    return [UINT16_MAX] * 72
+    """72 bins with no obstacle (above max_distance: MAVLink's max_distance + 1)."""
+    return [1001] * 72
 
 
 # --- geometry, by hand ---------------------------------------------------------------------
@@ -187,7 +190,7 @@ def test_bridge_stale_position_scan_and_stick():
     """Position older than max_data_age, scan older than it → zero; no stick 0.5 s → zero stick."""
     b = fed_bridge(method="C")
     assert b.tick(0.4).status == "ok"
-    b.handle(msg("LOCAL_POSITION_NED", x=1.0, y=2.0, vx=1.0, vy=0.5), 0.45)
+    b.handle(msg("LOCAL_POSITION_NED", x=1.45, y=2.225, vx=1.0, vy=0.5), 0.45)
     b.handle(msg("ATTITUDE", yaw=0.0), 0.45)
     sp = b.tick(0.51)  # scan 0.51 s old
     assert (sp.vx, sp.vy, sp.status) == (0.0, 0.0, "stale-data")
@@ -259,20 +262,19 @@ def test_state_from_another_system_or_a_second_autopilot_is_ignored():
     system id are ignored (issue: a second system's position at (50, 50) was used), and a
     second autopilot's HEARTBEAT does not retarget the set-points."""
 
-    def src(system, kind, **fields):
-        m = msg(kind, **fields)
-        m.get_srcSystem = lambda: system
-        m.get_srcComponent = lambda: 1
-        return m
-
     b = Bridge("R3")
-    b.handle(src(1, "HEARTBEAT", type=2, autopilot=12), 0.0)
-    b.handle(src(1, "LOCAL_POSITION_NED", x=1.0, y=2.0, vx=0.0, vy=0.0), 0.0)
-    b.handle(src(7, "LOCAL_POSITION_NED", x=50.0, y=50.0, vx=0.0, vy=0.0), 0.1)
+    b.handle(_beat(1), 0.0)
+    b.handle(_from(1, "LOCAL_POSITION_NED", x=1.0, y=2.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(_from(7, "LOCAL_POSITION_NED", x=50.0, y=50.0, vx=0.0, vy=0.0), 0.1)
     assert b.position == (1.0, 2.0) and "system 7" in b.dropped
-    b.handle(src(7, "ATTITUDE", yaw=1.0), 0.1)
-    b.handle(src(7, "HEARTBEAT", type=2, autopilot=12), 0.2)
-    assert b.vehicle == (1, 1) and "second autopilot (7, 1)" in b.dropped
+    b.handle(_from(7, "ATTITUDE", yaw=1.0), 0.1)
+    b.handle(_beat(7), 0.2)
+    assert b.vehicle == (1, 1) and "HEARTBEAT from system 7, not the vehicle's 1" in b.dropped
+    assert b.ignored == {"other system": 3}
+    second = _beat(1)
+    second.get_srcComponent = lambda: 2  # the same system, another autopilot component
+    b.handle(second, 0.3)
+    assert b.vehicle == (1, 1) and "second autopilot (1, 2)" in b.dropped
 
 
 @pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
@@ -368,6 +370,8 @@ def fly(
     received=None,
     plant=None,
     controller_options=None,
+    log=None,
+    echo=None,
 ):
     """Run mavlink-sim and the bridge in two threads for ``seconds``; ``cut(sim)`` at half time."""
     vehicle = SimVehicle(load_world(world), yaw=yaw, frame=frame, vehicle=plant)
@@ -383,8 +387,9 @@ def fly(
         f"udpout:127.0.0.1:{sim.port}",
         bridge,
         rate=rate,
-        echo=lambda s: None,
+        echo=echo or (lambda s: None),
         on_setpoint=setpoints.append,
+        log=log,
     )
     threads = [
         threading.Thread(target=sim.run, args=(seconds,)),
@@ -733,3 +738,232 @@ def test_kill_9_of_the_bridge_process_leaves_the_vehicle_short_of_the_wall(box_w
     vehicle = kill_bridge_process(box_world, after)
     assert not vehicle.contact and vehicle.min_clearance > -1e-3, vehicle.min_clearance
     assert math.hypot(*vehicle.velocity) < 0.05 and vehicle.position[0] > 1.5
+
+
+# --- one vehicle, unknown bins, position jumps ----------------------------------------------
+
+
+def _from(system, kind, **fields):
+    m = msg(kind, **fields)
+    m.get_srcSystem = lambda: system
+    m.get_srcComponent = lambda: 1
+    return m
+
+
+def _beat(system):
+    return _from(system, "HEARTBEAT", type=2, autopilot=12)
+
+
+def test_target_system_fixes_the_vehicle_and_counts_what_it_ignores():
+    b = Bridge("C", Params(margin=0.01), link_timeout=0.0, stick_frame="ned", target_system=7)
+    b.handle(_beat(1), 0.0)  # an autopilot, but not ours
+    assert b.vehicle is None and b.ignored == {"other system": 1}
+    b.handle(_from(1, "LOCAL_POSITION_NED", x=50.0, y=50.0, vx=0.0, vy=0.0), 0.0)
+    assert b.position is None and b.ignored["other system"] == 2
+    b.handle(_beat(7), 0.0)
+    assert b.vehicle == (7, 1) and "--target-system" in b.vehicle_source
+    b.handle(_from(7, "LOCAL_POSITION_NED", x=1.0, y=2.0, vx=0.0, vy=0.0), 0.0)
+    b.handle(_from(7, "OBSTACLE_DISTANCE", distances=empty_bins(), increment=5, increment_f=0.0,
+                   angle_offset=0.0, min_distance=10, max_distance=1000,
+                   frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    b.handle(_from(255, "MANUAL_CONTROL", target=1, x=1000, y=0), 0.0)  # for another vehicle
+    assert b.stick_time is None and b.ignored["other system"] == 3
+    b.handle(_from(255, "MANUAL_CONTROL", target=7, x=1000, y=0), 0.0)
+    sp = b.tick(0.01)
+    assert b.position == (1.0, 2.0) and sp.status == "ok" and sp.vx == pytest.approx(5.0)
+    for bad in (0, 256, True, 1.5):
+        with pytest.raises(ValueError, match="target_system must be"):
+            Bridge("C", target_system=bad)
+
+
+def test_without_target_system_the_first_autopilot_is_the_vehicle_and_is_said():
+    b = Bridge("C")
+    b.handle(_beat(3), 0.0)
+    assert b.vehicle == (3, 1) and b.vehicle_source == (
+        "system 3 component 1 (the first autopilot HEARTBEAT)"
+    )
+    b.handle(_from(4, "OBSTACLE_DISTANCE", distances=empty_bins(), increment=5, increment_f=0.0,
+                   angle_offset=0.0, min_distance=10, max_distance=1000,
+                   frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    assert b.ignored == {"other system": 1}
+
+
+def _scan_with_unknown(front_unknown=True):
+    """72 LOCAL_NED bins, nothing in range, bins 0 (north) ± 2 unknown."""
+    d = empty_bins()
+    if front_unknown:
+        for i in (70, 71, 0, 1, 2):
+            d[i] = UINT16_MAX
+    return msg("OBSTACLE_DISTANCE", distances=d, increment=5, increment_f=0.0, angle_offset=0.0,
+               min_distance=10, max_distance=1000, frame=MAV_FRAME_LOCAL_NED)  # fmt: skip
+
+
+@pytest.mark.parametrize("unknown_as_obstacle", [True, False])
+def test_unknown_bins_are_not_free_space_by_default(unknown_as_obstacle):
+    """MAVLink's UINT16_MAX ("unknown/not used") toward north: by default the vehicle does
+    not move north (it can move south and east); with unknown_as_obstacle off it can."""
+    out = {}
+    for name, stick in (("north", (1.0, 0.0)), ("south", (-1.0, 0.0)), ("east", (0.0, 1.0))):
+        b = Bridge("R3", Params(margin=0.01), stick_frame="ned", link_timeout=0.5,
+                   unknown_as_obstacle=unknown_as_obstacle)  # fmt: skip
+        b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+        b.handle(_scan_with_unknown(), 0.0)
+        b.handle(msg("MANUAL_CONTROL", x=int(stick[0] * 1000), y=int(stick[1] * 1000)), 0.0)
+        sp = b.tick(0.01)
+        assert sp.status == "ok"
+        out[name] = math.hypot(sp.vx, sp.vy)
+    assert out["south"] == pytest.approx(5.0) and out["east"] == pytest.approx(5.0)
+    if unknown_as_obstacle:
+        assert out["north"] < 0.05  # the unknown bins stand 21 cm away: nothing to hold
+    else:
+        assert out["north"] == pytest.approx(5.0)
+    pts = obstacle_points([UINT16_MAX, 1001, 50], increment=5, min_distance=10,
+                          max_distance=1000, unknown=30.0)  # fmt: skip
+    np.testing.assert_allclose(pts, [[0.3, 0.0], [0.5 * math.cos(math.radians(10)),
+                                                  0.5 * math.sin(math.radians(10))]])  # fmt: skip
+
+
+def test_a_position_jump_drops_the_held_scan_until_a_new_one():
+    """An estimator reset moves the vehicle's position 3 m: the walls held from before are
+    no longer where the scan put them, so the data is stale until the next scan."""
+    b = Bridge("R3", Params(margin=0.01), stick_frame="ned", link_timeout=0.0)
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=1.0, vy=0.0), 0.0)
+    b.handle(_scan_with_unknown(False), 0.0)
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=0), 0.0)
+    assert b.tick(0.01).status == "ok"
+    b.handle(msg("LOCAL_POSITION_NED", x=0.02, y=0.0, vx=1.0, vy=0.0), 0.02)  # as predicted
+    assert b.tick(0.03).status == "ok"
+    b.handle(msg("LOCAL_POSITION_NED", x=3.0, y=0.0, vx=1.0, vy=0.0), 0.04)  # a reset
+    sp = b.tick(0.05)
+    assert (sp.vx, sp.vy) == (0.0, 0.0)
+    assert sp.status == "stale-data: position jumped 2.96 m; waiting for a new OBSTACLE_DISTANCE"
+    b.handle(_scan_with_unknown(False), 0.06)
+    assert b.tick(0.07).status == "ok"
+    with pytest.raises(ValueError, match="max_jump must be"):
+        Bridge("R3", max_jump=0.0)
+
+
+def test_a_bad_obstacle_header_is_counted():
+    b = fed_bridge()
+    b.handle(msg("OBSTACLE_DISTANCE", distances=empty_bins(), increment=5, increment_f=0.0,
+                 angle_offset=0.0, min_distance=900, max_distance=100,
+                 frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    assert b.ignored == {"bad OBSTACLE_DISTANCE": 1} and "min_distance <= max_distance" in b.dropped
+
+
+# --- the flight log, the summary, the link's loss ---------------------------------------
+
+
+@pytest.mark.slow
+def test_the_flight_log_has_the_trial_logs_columns_and_vsrc_tune_reads_it(box_world, tmp_path):
+    import pandas as pd
+
+    from vsrc.tune import read_flight_log
+
+    lines: list[str] = []
+    path = tmp_path / "flight.parquet"
+    vehicle, bridge, sps, _ = fly(box_world, "R3", 3.5, params=SENSOR_MARGIN, log=path,
+                                  echo=lines.append)  # fmt: skip
+    table = pd.read_parquet(path)
+    assert tuple(table.columns) == LOG_COLUMNS
+    assert not (tmp_path / "flight.parquet.partial.csv").exists()
+    assert len(table) >= 0.8 * len(sps) and table["t"].is_monotonic_increasing
+    ok = table[table["status"] == "ok"]
+    assert len(ok) > 50 and ok["cmd_x"].max() > 2.0 and ok["risk"].notna().all()
+    assert (table["x"].iloc[-1] - vehicle.position[0]) < 0.05
+    assert table["closest"].iloc[-1] < 1.0 and (table["hold_limit"] > 0).all()
+    flight = read_flight_log(path)  # vsrc tune's reader takes it as it is
+    assert flight is not None
+    assert any(s.startswith("vehicle: system 1 component 1") for s in lines)
+
+
+def test_a_log_path_is_checked(tmp_path):
+    for bad, why in ((tmp_path / "x.csv", "must name a .parquet file"),
+                     (tmp_path / "no" / "x.parquet", "no directory")):  # fmt: skip
+        with pytest.raises(ValueError, match=why):
+            FlightLog(bad)
+
+
+def test_the_summary_line_counts_rate_statuses_ignored_and_the_closest_obstacle():
+    lines: list[str] = []
+    bridge = fed_bridge(method="C")
+    clock = iter(np.arange(0.0, 100.0, 0.02))
+    link = BridgeLink("udpout:127.0.0.1:9", bridge, echo=lines.append,
+                      clock=lambda: float(next(clock)), summary_every=1.0)  # fmt: skip
+    link.conn = SimpleNamespace(
+        mav=SimpleNamespace(set_position_target_local_ned_send=lambda *a: None)
+    )
+    bridge.ignored = {"other system": 4}
+    for _ in range(60):
+        now = link.clock()
+        link._send(bridge.tick(0.01))
+        link._report(now)
+    summary = [s for s in lines if s.startswith("summary:")]
+    assert summary, lines
+    assert "set-points/s; ok " in summary[0] and "ignored 4 (so far: other system 4)" in summary[0]
+    assert "closest obstacle 1.20 m" in summary[0]
+
+
+def test_a_tcp_peer_that_closes_is_reported_once_and_reconnected(capfd):
+    """pymavlink printed "EOF on TCP socket" on every read after the peer closed (523k
+    lines in 6 s) and never reconnected; now one line, then the link is reopened."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    port = server.getsockname()[1]
+    lines: list[str] = []
+
+    def serve():
+        for _ in range(2):  # accept, close at once (a crashed router), twice
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            conn.close()
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    link = BridgeLink(f"tcp:127.0.0.1:{port}", Bridge("R3"), echo=lines.append,
+                      reconnect_delay=0.2, summary_every=0)  # fmt: skip
+    try:
+        link.run(1.5)
+    finally:
+        server.close()
+        thread.join(timeout=5)
+    out = capfd.readouterr().out
+    assert "EOF on TCP socket" not in out
+    lost = [s for s in lines if "the peer closed the TCP connection" in s]
+    assert 1 <= len(lost) <= 2, lines  # once per outage
+    assert any("open again after" in s for s in lines), lines
+    assert len(lines) < 20, lines
+
+
+def test_the_new_options_are_checked_in_one_line(tmp_path):
+    from click.testing import CliRunner
+
+    from vsrc.adapters.mavlink import MAX_JUMP
+    from vsrc.cli import adapters as cli_adapters
+    from vsrc.cli import main
+
+    assert cli_adapters.MAX_JUMP_DEFAULT == MAX_JUMP
+    base = ["mavlink", "--connect", "udpout:127.0.0.1:9", "--duration", "0.2"]
+    cases = (
+        (["--target-system", "0"], "'--target-system'"),
+        (["--max-jump", "-1"], "'--max-jump'"),
+        (["--log", str(tmp_path / "x.csv")], "must name a .parquet file"),
+        (["--log", str(tmp_path / "no" / "x.parquet")], "no directory"),
+    )
+    for extra, hint in cases:
+        out = CliRunner().invoke(main, base + extra)
+        assert out.exit_code == 2 and hint in out.output and "Traceback" not in out.output, (
+            out.output
+        )
+    out = CliRunner().invoke(main, [*base, "--log", str(tmp_path / "f.parquet")])
+    assert out.exit_code == 0, out.output
+    assert (
+        "margin 0.01 m" in out.output and f"wrote {tmp_path / 'f.parquet'} (0 ticks)" in out.output
+    )
+    out = CliRunner().invoke(main, [*base, "--margin", "0"])
+    assert "margin 0 m" in out.output

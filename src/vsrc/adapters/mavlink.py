@@ -70,7 +70,9 @@ from vsrc.core.params import Params
 
 __all__ = [
     "HEARTBEAT_TIMEOUT",
+    "LOG_COLUMNS",
     "LINK_TIMEOUT",
+    "MAX_JUMP",
     "MAV_FRAME_BODY_FRD",
     "MAV_FRAME_GLOBAL",
     "MAV_FRAME_LOCAL_NED",
@@ -79,6 +81,7 @@ __all__ = [
     "UINT16_MAX",
     "Bridge",
     "BridgeLink",
+    "FlightLog",
     "LinkError",
     "Setpoint",
     "SimLink",
@@ -125,10 +128,16 @@ docs/mavlink.md, "When the bridge dies"."""
 HEARTBEAT_TIMEOUT = 3.0
 """No ``HEARTBEAT`` from the vehicle for this long [s] → the link is reported dead."""
 
+MAX_JUMP = 0.5
+"""A position this far [m] from where the last one and its velocity predict is a jump
+(an estimator reset, a new origin): the held scan, placed with the old position, is
+dropped until a new one arrives (``--max-jump``)."""
+
 MAX_LINK_TIMEOUT = 60.0
 """The longest ``link_timeout`` taken [s] (PX4's ``COM_OF_LOSS_T`` goes to 60 s)."""
 
 _NORTH_ALIGNED = (MAV_FRAME_GLOBAL, MAV_FRAME_LOCAL_NED)
+_VEHICLE_MESSAGES = ("LOCAL_POSITION_NED", "ATTITUDE", "OBSTACLE_DISTANCE")
 _NUMBER = re.compile(r"\d+(\.\d+)?")
 
 
@@ -184,16 +193,19 @@ def obstacle_points(
     frame: int = MAV_FRAME_GLOBAL,
     position=(0.0, 0.0),
     yaw: float = 0.0,
+    unknown: float | None = None,
 ) -> np.ndarray:
     """World-frame (NED x, y) obstacle points of one ``OBSTACLE_DISTANCE`` message.
 
     Parameters
     ----------
     distances : sequence of int
-        ``distances[i]`` [cm]; :data:`UINT16_MAX` = unknown and above ``max_distance``
-        = no obstacle (both skipped); a reading below ``min_distance`` (0: "practically
-        touching", MAVLink's definition) is an obstacle at the distance read: closer
-        than the sensor can measure is never free space.
+        ``distances[i]`` [cm], as MAVLink defines them: above ``max_distance`` (the
+        spec's ``max_distance + 1``) = no obstacle (skipped); :data:`UINT16_MAX` =
+        unknown or not used (skipped, or an obstacle at ``unknown`` cm when that is
+        given); a reading below ``min_distance`` (0: "practically touching") is an
+        obstacle at the distance read: closer than the sensor can measure is never
+        free space.
     increment : float
         Angular width of a bin [deg] (the message's uint8 field).
     increment_f : float
@@ -209,6 +221,9 @@ def obstacle_points(
         The vehicle's position [m, NED x, y].
     yaw : float
         The vehicle's heading [rad, clockwise from north]; used with ``BODY_FRD``.
+    unknown : float, optional
+        Where an unknown bin's obstacle lies [cm] (the bridge's
+        ``unknown_as_obstacle``); None: unknown bins are skipped.
 
     Returns
     -------
@@ -257,7 +272,11 @@ def obstacle_points(
     i = np.arange(d.shape[0])
     # MAVLink: UINT16_MAX unknown, above max_distance no obstacle; a reading below
     # min_distance (0: "practically touching") is an obstacle at least that close
-    valid = (d != UINT16_MAX) & (d <= hi)
+    unseen = d == UINT16_MAX
+    valid = ~unseen & (d <= hi)
+    if unknown is not None:
+        d = np.where(unseen, float(unknown), d)
+        valid |= unseen
     angle = base + np.radians(offset + i[valid] * step)
     r = d[valid] * 0.01
     return np.column_stack([position[0] + r * np.cos(angle), position[1] + r * np.sin(angle)])
@@ -322,6 +341,24 @@ class Bridge:
         (``robot_radius`` + ``margin``) short of every obstacle in the scan.
     heartbeat_timeout : float
         No vehicle HEARTBEAT for this long [s] → :meth:`link_alive` is False.
+    target_system : int, optional
+        The vehicle's MAVLink system id; None: the first autopilot ``HEARTBEAT``'s,
+        then fixed. State, heartbeats and obstacle data from any other system are
+        ignored and counted (:attr:`ignored`); ``MANUAL_CONTROL`` (which comes from a
+        ground station, another system) is taken when its ``target`` is the vehicle's
+        system (or 0).
+    unknown_as_obstacle : bool
+        An ``OBSTACLE_DISTANCE`` bin of :data:`UINT16_MAX` ("unknown/not used") is an
+        obstacle at the sensor's ``min_distance``, though never inside the robot's disc
+        (at least ``robot_radius + margin`` + 1 cm away), so the vehicle does not move
+        toward a direction it cannot see, but can move away from it (as PX4's
+        collision prevention with its default ``CP_GO_NO_DATA`` = 0). False: unknown
+        bins are free space (for a sensor whose unused bins lie where the vehicle never
+        flies).
+    max_jump : float
+        A position farther than this [m] from where the previous one and its velocity
+        predict (an estimator reset) drops the held scan: stale data until a new
+        ``OBSTACLE_DISTANCE`` arrives.
 
     Examples
     --------
@@ -331,7 +368,7 @@ class Bridge:
     'stale-data: no LOCAL_POSITION_NED'
     >>> b.handle(M(get_type=lambda: "LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
     >>> b.handle(M(get_type=lambda: "ATTITUDE", yaw=0.0), 0.0)
-    >>> b.handle(M(get_type=lambda: "OBSTACLE_DISTANCE", distances=[UINT16_MAX] * 72,
+    >>> b.handle(M(get_type=lambda: "OBSTACLE_DISTANCE", distances=[1001] * 72,
     ...            increment=5, increment_f=0.0, angle_offset=0.0, min_distance=10,
     ...            max_distance=1000, frame=MAV_FRAME_BODY_FRD), 0.0)
     >>> b.handle(M(get_type=lambda: "MANUAL_CONTROL", x=1000, y=0), 0.0)
@@ -358,6 +395,9 @@ class Bridge:
         stick_timeout: float = STICK_TIMEOUT,
         link_timeout: float = LINK_TIMEOUT,
         heartbeat_timeout: float = HEARTBEAT_TIMEOUT,
+        target_system: int | None = None,
+        unknown_as_obstacle: bool = True,
+        max_jump: float = MAX_JUMP,
         controller_options: dict | None = None,
     ):
         if stick_frame not in ("body", "ned"):
@@ -376,6 +416,21 @@ class Bridge:
         self.stick_timeout = stick_timeout
         self.link_timeout = float(link_timeout)
         self.heartbeat_timeout = heartbeat_timeout
+        if target_system is not None and not (
+            isinstance(target_system, int) and not isinstance(target_system, bool)
+            and 1 <= target_system <= 255
+        ):  # fmt: skip
+            raise ValueError(
+                f"target_system must be a MAVLink system id 1-255, got {target_system!r}"
+            )
+        self.target_system = target_system
+        self.unknown_as_obstacle = bool(unknown_as_obstacle)
+        if not (isinstance(max_jump, int | float) and math.isfinite(max_jump) and max_jump > 0):
+            raise ValueError(f"max_jump must be a finite number > 0 [m], got {max_jump!r}")
+        self.max_jump = float(max_jump)
+        self.ignored: dict[str, int] = {}  # why → how many messages
+        self.last_command = None  # the law's Command of the last tick that ran it
+        self._jump: str | None = None  # why the held scan was dropped, until a new one
         self.position: tuple[float, float] | None = None
         self.velocity = (0.0, 0.0)
         self.position_time: float | None = None
@@ -385,6 +440,7 @@ class Bridge:
         self.stick_time: float | None = None
         self.heartbeat_time: float | None = None
         self.vehicle: tuple[int, int] | None = None  # (system id, component id)
+        self.vehicle_source = ""  # how the vehicle was chosen (said once by the link)
         self.dropped: str | None = None  # why the last OBSTACLE_DISTANCE was not used
         self._scan: np.ndarray | None = None
         self._points = np.empty((0, 2))  # every current sector's points (the hold check)
@@ -403,52 +459,86 @@ class Bridge:
         """Take one message (a pymavlink message, or any object with ``get_type()``
         and the message's fields) received at bridge time ``now`` [s]."""
         kind = msg.get_type()
-        if kind in ("LOCAL_POSITION_NED", "ATTITUDE") and not self._from_vehicle(msg, kind):
+        if kind in _VEHICLE_MESSAGES and not self._from_vehicle(msg, kind):
             return
         if kind == "LOCAL_POSITION_NED":
             state = (float(msg.x), float(msg.y), float(msg.vx), float(msg.vy))
             if not all(math.isfinite(v) for v in state):
-                self.dropped = f"LOCAL_POSITION_NED with a non-finite value {state}"
+                self._ignore(
+                    "non-finite state", f"LOCAL_POSITION_NED with a non-finite value {state}"
+                )
                 return
+            self._check_jump(state, now)
             self.position = state[:2]
             self.velocity = state[2:]
             self.position_time = now
         elif kind == "ATTITUDE":
             yaw = float(msg.yaw)
             if not math.isfinite(yaw):
-                self.dropped = f"ATTITUDE with a non-finite yaw {yaw!r}"
+                self._ignore("non-finite state", f"ATTITUDE with a non-finite yaw {yaw!r}")
                 return
             self.yaw = yaw
             self.yaw_time = now
         elif kind == "OBSTACLE_DISTANCE":
             self._obstacles(msg, now)
         elif kind == "MANUAL_CONTROL":
+            target = getattr(msg, "target", 0)
+            system = self.vehicle[0] if self.vehicle is not None else self.target_system
+            if target not in (0, system) and system is not None:
+                self._ignore("other system", f"MANUAL_CONTROL for system {target}, not the "
+                             f"vehicle's {system}")  # fmt: skip
+                return
             self.set_stick(_axis(msg.x), _axis(msg.y), now)
         elif kind == "HEARTBEAT":
             if msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID:
                 return  # a ground station or another companion, not the vehicle
+            if not self._from_vehicle(msg, kind):
+                return
             if hasattr(msg, "get_srcSystem"):
                 source = (msg.get_srcSystem(), msg.get_srcComponent())
                 if self.vehicle is not None and source != self.vehicle:
-                    self.dropped = (
-                        f"HEARTBEAT of a second autopilot {source}; set-points stay with "
-                        f"{self.vehicle}"
-                    )
+                    self._ignore("second autopilot", f"HEARTBEAT of a second autopilot "
+                                 f"{source}; set-points stay with {self.vehicle}")  # fmt: skip
                     return
+                if self.vehicle is None:
+                    how = (
+                        "--target-system" if self.target_system else "the first autopilot HEARTBEAT"
+                    )
+                    self.vehicle_source = f"system {source[0]} component {source[1]} ({how})"
                 self.vehicle = source
             self.heartbeat_time = now
 
     def _from_vehicle(self, msg: Any, kind: str) -> bool:
-        """Whether a state message comes from the vehicle the set-points go to (the first
-        autopilot heard; any source before one is heard)."""
-        if self.vehicle is None or not hasattr(msg, "get_srcSystem"):
+        """Whether a message comes from the vehicle's system: ``target_system``, else the
+        first autopilot heard (any system before one is heard)."""
+        system = self.vehicle[0] if self.vehicle is not None else self.target_system
+        if system is None or not hasattr(msg, "get_srcSystem"):
             return True
-        if msg.get_srcSystem() == self.vehicle[0]:
+        if msg.get_srcSystem() == system:
             return True
-        self.dropped = (
-            f"{kind} from system {msg.get_srcSystem()}, not the vehicle's {self.vehicle[0]}"
-        )
+        self._ignore("other system", f"{kind} from system {msg.get_srcSystem()}, not the "
+                     f"vehicle's {system}")  # fmt: skip
         return False
+
+    def _ignore(self, why: str, detail: str) -> None:
+        """Count a message not used, and say why (:attr:`dropped`)."""
+        self.ignored[why] = self.ignored.get(why, 0) + 1
+        self.dropped = detail
+
+    def _check_jump(self, state: tuple, now: float) -> None:
+        """Drop the held scan if the position jumped (``max_jump``)."""
+        if self.position is None or self.position_time is None:
+            return
+        dt = now - self.position_time
+        px = self.position[0] + self.velocity[0] * dt
+        py = self.position[1] + self.velocity[1] * dt
+        jump = math.hypot(state[0] - px, state[1] - py)
+        if jump > self.max_jump and self._sectors:
+            self._sectors.clear()
+            self._spans.clear()
+            self._scan, self._points, self._scan_time = None, np.empty((0, 2)), None
+            self._jump = f"position jumped {jump:.2f} m; waiting for a new OBSTACLE_DISTANCE"
+            self.dropped = f"the held scan (the {self._jump})"
 
     def set_stick(self, forward: float, right: float, now: float) -> None:
         """Set the stick from a local input: ``forward``, ``right`` in [-1, 1]."""
@@ -471,9 +561,10 @@ class Bridge:
                 frame=msg.frame,
                 position=self.position,
                 yaw=self.yaw or 0.0,
+                unknown=self._unknown_cm(msg.min_distance),
             )
         except ValueError as exc:
-            self.dropped = str(exc)
+            self._ignore("bad OBSTACLE_DISTANCE", str(exc))
             return
         src = (
             (msg.get_srcSystem(), msg.get_srcComponent()) if hasattr(msg, "get_srcSystem") else None
@@ -487,7 +578,19 @@ class Bridge:
         # sector (a sensor, or one part of a > 72-bin sweep) that stops means stale data.
         self._scan = self._points = np.concatenate([p for p, _ in self._sectors.values()])
         self._scan_time = min(t for _, t in self._sectors.values())
+        self._jump = None
         self.dropped = None
+
+    def _unknown_cm(self, min_distance: float) -> float | None:
+        """Where an unknown bin's obstacle lies [cm] (``unknown_as_obstacle``)."""
+        if not self.unknown_as_obstacle:
+            return None
+        p = self.controller.params
+        outside = 100.0 * (p.robot_radius + p.margin) + 1.0
+        try:
+            return max(float(min_distance), outside)
+        except (TypeError, ValueError):
+            return outside  # the range check refuses the message
 
     def _supersede(self, key: tuple) -> None:
         """Drop the sectors of ``key``'s sensor (sender and frame) whose every bin
@@ -532,6 +635,7 @@ class Bridge:
         cmd = self.controller.step(
             stick, self.position, self.velocity, obstacles=scan, t=now, scan_time=self._scan_time
         )
+        self.last_command = cmd
         vx, vy = (float(v) for v in cmd.velocity)
         if not (abs(vx) <= FLOAT32_MAX and abs(vy) <= FLOAT32_MAX):
             # SET_POSITION_TARGET_LOCAL_NED carries float32: a command it cannot hold
@@ -543,6 +647,14 @@ class Bridge:
         if speed > limit:
             vx, vy = vx * limit / speed, vy * limit / speed
         return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok, limit)
+
+    def closest(self) -> float:
+        """The distance [m] from the vehicle to the nearest obstacle point of the scan
+        (``inf`` with none, or before a position)."""
+        if self.position is None or len(self._points) == 0:
+            return math.inf
+        rel = self._points - np.asarray(self.position)
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", rel, rel))))
 
     def _hold_limit(self, command: tuple[float, float], now: float) -> float:
         """The speed along ``command`` the vehicle may fly for the link timeout (and the
@@ -560,6 +672,8 @@ class Bridge:
     def _stale(self, now: float) -> str | None:
         if self.position_time is None:
             return "stale-data: no LOCAL_POSITION_NED"
+        if self._jump is not None:
+            return f"stale-data: {self._jump}"
         age = now - self.position_time
         if age > self.max_data_age:
             return f"stale-data: LOCAL_POSITION_NED {age:.2f} s old"
@@ -695,8 +809,10 @@ class SimVehicle:
         says so with ``angle_offset = −yaw`` (mod 360°), so any yaw is exact.
         """
         r = self.lidar.ranges(self.position)
-        d = np.where(np.isfinite(r), np.round(r * 100.0), UINT16_MAX)
-        d = np.clip(d, 0, UINT16_MAX).astype(int).tolist()
+        max_cm = int(round(self.max_range * 100))
+        # nothing within range is MAVLink's max_distance + 1 ("no obstacle")
+        d = np.where(np.isfinite(r), np.round(r * 100.0), max_cm + 1)
+        d = np.clip(d, 0, max_cm + 1).astype(int).tolist()
         offset = 0.0 if self.frame == MAV_FRAME_LOCAL_NED else (-math.degrees(self.yaw)) % 360.0
         return {
             "distances": d,
@@ -704,7 +820,7 @@ class SimVehicle:
             "increment_f": self.INCREMENT,
             "angle_offset": offset,
             "min_distance": self.MIN_DISTANCE,
-            "max_distance": int(round(self.max_range * 100)),
+            "max_distance": max_cm,
             "frame": self.frame,
         }
 
@@ -820,10 +936,13 @@ class BridgeLink:
     Every loop pass: read every waiting message into the bridge, read the local
     input if there is one, send a ``HEARTBEAT`` (``MAV_TYPE_ONBOARD_CONTROLLER``)
     each second and a ``SET_POSITION_TARGET_LOCAL_NED`` each ``1/rate`` s, report
-    status changes through ``echo``. A connection that fails is closed and reopened
-    every ``reconnect_delay`` s until it works; a vehicle silent for
+    status changes through ``echo``, and every ``summary_every`` s one summary line (the
+    set-point rate, the statuses, the messages ignored, the closest obstacle). A
+    connection that fails (a socket error, a TCP peer that closes, a serial device
+    unplugged) is reported once, closed and reopened with a backoff (0.1 s doubling to
+    ``reconnect_delay``) until it works, then said to be back; a vehicle silent for
     :data:`HEARTBEAT_TIMEOUT` is reported (set-points keep flowing: zero, since the data
-    is then stale).
+    is then stale). With ``log``, every set-point's tick is logged (:data:`LOG_COLUMNS`).
 
     Parameters
     ----------
@@ -842,9 +961,18 @@ class BridgeLink:
     source_system, source_component : int
         The bridge's own MAVLink ids (default 1 and ``MAV_COMP_ID_ONBOARD_COMPUTER``).
     reconnect_delay : float
-        Wait before reopening a connection that failed [s].
+        The longest wait between attempts to reopen a connection [s].
     on_setpoint : callable, optional
         Called with every :class:`Setpoint` sent (tests, logging).
+    log : path, optional
+        A Parquet file for the flight log: each tick from the first
+        ``LOCAL_POSITION_NED`` on, in :data:`LOG_COLUMNS` (the trial log's ``t, x, y,
+        vx, vy, stick_x, stick_y, cmd_x, cmd_y, scale_x, scale_y, risk, risk_x,
+        risk_y, status`` and the bridge's own). While the bridge runs the rows go to
+        ``FILE.partial.csv`` (flushed every second, readable after a crash); when it
+        stops they are written to ``FILE`` (atomically) and the partial file removed.
+    summary_every : float
+        Seconds between summary lines (0: none).
     """
 
     def __init__(
@@ -860,6 +988,8 @@ class BridgeLink:
         source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER,
         reconnect_delay: float = 1.0,
         on_setpoint: Callable[[Setpoint], None] | None = None,
+        log: str | os.PathLike | None = None,
+        summary_every: float = 5.0,
     ):
         if not (math.isfinite(rate) and 0 < rate <= 1000):
             raise ValueError(f"rate must be in (0, 1000] [Hz], got {rate!r}")
@@ -878,14 +1008,35 @@ class BridgeLink:
         self._dropped: str | None = None  # the last reason reported for an ignored message
         self._said_dead = False
         self._said_stick = False
+        self._said_vehicle = False
         self._boot = clock()
         self._reopened = self._boot
+        self._down: float | None = None  # when the link was lost (None: up)
+        self._attempts = 0
+        self.summary_every = float(summary_every)
+        self._next_summary = self._boot + self.summary_every
+        self._window: dict[str, int] = {}  # statuses since the last summary
+        self._window_start = self._boot
+        self._ignored_said = 0
+        self._closest = math.inf
+        self.log = None if log is None else FlightLog(log)
 
     def connect(self) -> None:
         """Open the connection (raises :class:`LinkError`)."""
         self.conn = open_link(
             self.url, source_system=self.source[0], source_component=self.source[1]
         )
+        if hasattr(self.conn, "handle_eof"):  # pymavlink's TCP link prints "EOF on TCP
+            # socket" on every read after the peer closes, and never reconnects when
+            # autoreconnect is off: make the loss an error the loop handles once
+            def closed(what: str) -> Callable[[], None]:
+                def fail() -> None:
+                    raise ConnectionError(what)
+
+                return fail
+
+            self.conn.handle_eof = closed("the peer closed the TCP connection")
+            self.conn.handle_disconnect = closed("the TCP connection was reset")
 
     @property
     def port(self) -> int | None:
@@ -908,11 +1059,11 @@ class BridgeLink:
                 if self.conn is None:
                     try:
                         self.connect()
-                        self.echo(f"link: {self.url} open")
                     except LinkError as exc:
-                        self.echo(f"link: {exc}; retrying in {self.reconnect_delay:g} s")
-                        self._sleep(self.reconnect_delay, end, stop)
+                        self._lost(str(exc), now)
+                        self._sleep(self._backoff(), end, stop)
                         continue
+                    self._back(now)
                 try:
                     self._receive()
                     now = self.clock()
@@ -934,9 +1085,9 @@ class BridgeLink:
                         next_tick += self.period
                         if next_tick < now:  # fell behind: do not burst to catch up
                             next_tick = now + self.period
-                except OSError as exc:
-                    self.echo(f"link: {self.url} failed ({exc}); reconnecting")
+                except OSError as exc:  # a socket error, ConnectionError, SerialException
                     self.close()
+                    self._lost(f"{self.url} failed ({exc})", now)
                     continue
                 self._report(now)
                 if self.conn is None:
@@ -946,6 +1097,28 @@ class BridgeLink:
                     self.conn.select(min(wait, 0.05))  # wake early when a message arrives
         finally:
             self.close()
+            if self.log is not None:
+                self.log.close()
+
+    def _lost(self, why: str, now: float) -> None:
+        """A failed open or a lost link: said once per outage."""
+        self._attempts += 1
+        if self._down is None:
+            self._down = now
+            self.echo(f"link: {why}; reconnecting (quietly, every ≤ {self.reconnect_delay:g} s)")
+
+    def _back(self, now: float) -> None:
+        if self._down is None and self._attempts == 0:
+            self.echo(f"link: {self.url} open")
+        else:
+            self.echo(
+                f"link: {self.url} open again after {now - (self._down or now):.1f} s "
+                f"({self._attempts} attempts)"
+            )
+        self._down, self._attempts = None, 0
+
+    def _backoff(self) -> float:
+        return min(self.reconnect_delay, 0.1 * 2 ** min(self._attempts - 1, 20))
 
     def _sleep(self, seconds: float, end: float | None, stop: Any) -> None:
         if end is not None:
@@ -987,6 +1160,16 @@ class BridgeLink:
         self.sent += 1
         if self.on_setpoint is not None:
             self.on_setpoint(sp)
+        b = self.bridge
+        if b.vehicle_source and not self._said_vehicle:
+            self._said_vehicle = True
+            self.echo(f"vehicle: {b.vehicle_source}")
+        kind = sp.status.split(":")[0]
+        self._window[kind] = self._window.get(kind, 0) + 1
+        closest = b.closest()
+        self._closest = min(self._closest, closest)
+        if self.log is not None and b.position is not None:
+            self.log.write(sp, b, sp.t - self._boot, closest)
         key = _NUMBER.sub("#", sp.status)  # "… 0.62 s old" and "… 0.64 s old" are one status
         if key != self._status:
             self.echo(f"status: {sp.status}")
@@ -1004,8 +1187,28 @@ class BridgeLink:
             else:
                 self.echo("stick: MANUAL_CONTROL received")
 
+    def _summary(self, now: float) -> None:
+        """One line every ``summary_every`` s: rate, statuses, ignored, closest obstacle."""
+        if self.summary_every <= 0 or now < self._next_summary:
+            return
+        span = max(now - self._window_start, 1e-9)
+        n = sum(self._window.values())
+        statuses = ", ".join(f"{k} {v}" for k, v in sorted(self._window.items())) or "none"
+        ignored = sum(self.bridge.ignored.values())
+        why = ", ".join(f"{k} {v}" for k, v in sorted(self.bridge.ignored.items()))
+        closest = "none seen" if math.isinf(self._closest) else f"{self._closest:.2f} m"
+        self.echo(
+            f"summary: {n / span:.1f} set-points/s; {statuses}; ignored "
+            f"{ignored - self._ignored_said}{f' (so far: {why})' if why else ''}; closest "
+            f"obstacle {closest}"
+        )
+        self._ignored_said = ignored
+        self._window, self._window_start, self._closest = {}, now, math.inf
+        self._next_summary = now + self.summary_every
+
     def _report(self, now: float) -> None:
         """Say when the vehicle falls silent or comes back; reopen a silent outgoing link."""
+        self._summary(now)
         b = self.bridge
         if b.link_alive(now):
             if self._said_dead:
@@ -1026,6 +1229,86 @@ class BridgeLink:
         if not _listens(self.url):  # an outgoing connection: reopen it, every heartbeat_timeout
             self.echo(f"link: reopening {self.url}")
             self.close()
+
+
+LOG_COLUMNS = (
+    "t", "x", "y", "vx", "vy", "stick_x", "stick_y", "cmd_x", "cmd_y",
+    "scale_x", "scale_y", "risk", "risk_x", "risk_y", "status",
+    "law_x", "law_y", "hold_limit", "stick_ok", "position_age", "scan_age", "closest",
+)  # fmt: skip
+"""The bridge's flight log (``vsrc mavlink --log``): ``t`` [s] on the bridge's clock
+from its start; ``x, y, vx, vy`` the vehicle's last reported state [m, m/s, NED],
+``position_age`` [s] how old it was; ``stick_x, stick_y`` the stick used (NED);
+``cmd_x, cmd_y`` the set-point sent [m/s]; ``scale_*``, ``risk*`` the law's
+diagnostics (NaN on a tick the law did not run: stale data); ``status``;
+``law_x, law_y`` the law's command before the link-timeout cut, ``hold_limit`` [m/s]
+the cut; ``stick_ok``; ``scan_age`` [s] the oldest sector's age (NaN: none);
+``closest`` [m] the nearest obstacle point (inf: none). The first nine columns are
+the trial log's, so ``vsrc tune`` reads the file."""
+
+
+class FlightLog:
+    """The bridge's flight log (:data:`LOG_COLUMNS`): rows appended to
+    ``PATH.partial.csv`` as the bridge runs (flushed every second), converted to
+    ``PATH`` (Parquet, written atomically) by :meth:`close`."""
+
+    def __init__(self, path: str | os.PathLike):
+        from pathlib import Path
+
+        self.path = Path(path)
+        if self.path.suffix != ".parquet":
+            raise ValueError(f"--log must name a .parquet file, got {str(path)!r}")
+        if not self.path.parent.is_dir():
+            raise ValueError(f"--log {str(path)!r}: no directory {str(self.path.parent)!r}")
+        self.partial = self.path.with_name(self.path.name + ".partial.csv")
+        try:
+            self._file = open(self.partial, "w", encoding="utf-8", newline="")  # noqa: SIM115
+        except OSError as exc:
+            raise ValueError(f"--log {str(path)!r}: cannot write ({exc.strerror})") from None
+        self._file.write(",".join(LOG_COLUMNS) + "\n")
+        self._flushed = time.monotonic()
+        self.rows = 0
+
+    def write(self, sp: Setpoint, bridge: Bridge, t: float, closest: float) -> None:
+        cmd = bridge.last_command
+        stale = cmd is None or not sp.status.startswith(("ok", "override"))
+        nan = math.nan
+        law = (nan, nan) if stale else tuple(float(v) for v in cmd.velocity)
+        diag = (nan,) * 5 if stale else (cmd.scale_x, cmd.scale_y, cmd.risk, cmd.risk_x,
+                                          cmd.risk_y)  # fmt: skip
+        (x, y), (vx, vy) = bridge.position, bridge.velocity
+        scan_age = nan if bridge._scan_time is None else sp.t - bridge._scan_time
+        status = '"' + sp.status.replace('"', "'") + '"'
+        values = (
+            t, x, y, vx, vy, sp.stick[0], sp.stick[1], sp.vx, sp.vy, *diag, status, *law,
+            sp.hold_limit, int(sp.stick_ok), sp.t - bridge.position_time, scan_age, closest,
+        )  # fmt: skip
+        self._file.write(",".join(v if isinstance(v, str) else repr(float(v)) for v in values))
+        self._file.write("\n")
+        self.rows += 1
+        now = time.monotonic()
+        if now - self._flushed >= 1.0:
+            self._file.flush()
+            self._flushed = now
+
+    def close(self) -> None:
+        """Write ``PATH`` from the partial file (atomically) and remove the partial."""
+        import io
+
+        import pandas as pd
+
+        from vsrc.files import write_atomic
+
+        if self._file.closed:
+            return
+        self._file.close()
+        table = pd.read_csv(self.partial, dtype={"status": str})
+        table["stick_ok"] = table["stick_ok"].astype(bool)
+        table["status"] = table["status"].fillna("").astype("category")
+        buffer = io.BytesIO()
+        table.to_parquet(buffer, index=False)
+        write_atomic(self.path, buffer.getvalue())
+        self.partial.unlink()
 
 
 class SimLink:

@@ -8,6 +8,7 @@ a command whose extra is missing says in one line which one to install.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import click
 
 from vsrc.cli.options import (
     VECTOR2,
+    config_from,
     filter_options,
     filter_options_from,
     param_options,
@@ -27,6 +29,12 @@ from vsrc.core.params import Params
 
 __all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd"]
 
+
+MAX_JUMP_DEFAULT = 0.5
+"""``vsrc mavlink --max-jump`` [m] (vsrc.adapters.mavlink.MAX_JUMP)."""
+
+BRIDGE_MARGIN = 0.01
+"""``vsrc mavlink``'s default ``--margin`` [m]: the sensor's centimetre resolution."""
 
 MAX_SIM_RANGE = 655.0
 """[m] the longest range OBSTACLE_DISTANCE's uint16 centimetres hold (65534 cm, less a
@@ -129,6 +137,37 @@ def _url(ctx, param, value: str) -> str:
     "still brake short of the obstacles seen.",
 )
 @click.option(
+    "--target-system",
+    type=click.IntRange(1, 255),
+    default=None,
+    help="The vehicle's MAVLink system id. [default: the first autopilot HEARTBEAT's, then fixed]",
+)
+@click.option(
+    "--unknown-as-obstacle/--no-unknown-as-obstacle",
+    default=True,
+    show_default=True,
+    help="OBSTACLE_DISTANCE bins of UINT16_MAX (unknown) block motion toward them, as "
+    "PX4's CP_GO_NO_DATA=0 does; off: they are free space.",
+)
+@click.option(
+    "--max-jump",
+    type=float,
+    default=MAX_JUMP_DEFAULT,
+    show_default=True,
+    callback=_positive,
+    help="A position this far [m] from where the last one predicts (an estimator reset) "
+    "drops the held scan until a new one.",
+)
+@click.option(
+    "--log",
+    "log_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    metavar="FILE.parquet",
+    help="Log every tick (inputs, set-point, status, the vehicle's state) to this file; "
+    "vsrc tune reads it.",
+)
+@click.option(
     "--duration",
     type=float,
     default=None,
@@ -138,8 +177,8 @@ def _url(ctx, param, value: str) -> str:
 @filter_options
 @param_options
 def mavlink_cmd(
-    url, method, input_kind, rate, max_data_age, stick_frame, link_timeout, duration,
-    **param_values,
+    url, method, input_kind, rate, max_data_age, stick_frame, link_timeout, target_system,
+    unknown_as_obstacle, max_jump, log_path, duration, **param_values,
 ):  # fmt: skip
     """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
 
@@ -148,7 +187,12 @@ def mavlink_cmd(
     and SET_POSITION_TARGET_LOCAL_NED (velocity only, type mask 3527) at --rate.
     World frame = local NED x, y. See docs/mavlink.md.
     """
+    margin_given = param_values.get("margin") is not None
     params = params_from(param_values)
+    if not margin_given and "margin" not in config_from().law:
+        # OBSTACLE_DISTANCE holds whole centimetres: at margin 0, 24 of 120 runs over
+        # mavlink-sim touched the wall (to -2.7 mm); at 0.01 m none (docs/mavlink.md)
+        params = dataclasses.replace(params, margin=BRIDGE_MARGIN)
     options = filter_options_from(param_values)
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
@@ -156,7 +200,9 @@ def mavlink_cmd(
     from vsrc.adapters.mavlink import Bridge, BridgeLink, LinkError, local_stick
 
     bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
-                    link_timeout=link_timeout, controller_options=options)  # fmt: skip
+                    link_timeout=link_timeout, target_system=target_system,
+                    unknown_as_obstacle=unknown_as_obstacle, max_jump=max_jump,
+                    controller_options=options)  # fmt: skip
     local = None
     if input_kind != "mavlink":
         try:
@@ -164,10 +210,14 @@ def mavlink_cmd(
         except (ImportError, ValueError) as exc:
             raise click.ClickException(str(exc)) from None
     bridge.warm_up()
-    link = BridgeLink(url, bridge, rate=rate, local_input=local, echo=click.echo)
+    try:
+        link = BridgeLink(url, bridge, rate=rate, local_input=local, echo=click.echo,
+                          log=log_path)  # fmt: skip
+    except ValueError as exc:
+        raise click.BadParameter(str(exc).removeprefix("--log "), param_hint="'--log'") from None
     click.echo(
         f"vsrc mavlink: {method} on {url}, set-points at {rate:g} Hz, each safe to hold for "
-        f"{link_timeout:g} s (Ctrl-C stops)"
+        f"{link_timeout:g} s, margin {params.margin:g} m (Ctrl-C stops)"
     )
     if url.startswith(("udpin:", "udp:", "tcpin:")):
         try:  # a port we cannot listen on is a setup error, not a link to wait for
@@ -179,6 +229,8 @@ def mavlink_cmd(
         link.run(duration)
     except KeyboardInterrupt:
         click.echo("stopped")
+    if log_path is not None:
+        click.echo(f"wrote {log_path} ({link.log.rows} ticks)")
 
 
 # --- vsrc mavlink-sim --------------------------------------------------------------------
