@@ -967,3 +967,28 @@ def test_the_new_options_are_checked_in_one_line(tmp_path):
     )
     out = CliRunner().invoke(main, [*base, "--margin", "0"])
     assert "margin 0 m" in out.output
+
+
+def test_a_serial_device_that_goes_away_is_reported_once():
+    """A pseudo-terminal as the serial link, closed under the bridge (a USB cable
+    pulled): one line, then quiet attempts to reopen it."""
+    import os
+
+    pytest.importorskip("serial")
+    master, slave = os.openpty()
+    lines: list[str] = []
+    link = BridgeLink(f"{os.ttyname(slave)},57600", Bridge("R3"), echo=lines.append,
+                      reconnect_delay=0.2, summary_every=0)  # fmt: skip
+
+    def pull():
+        threading.Event().wait(0.5)
+        os.close(master)
+        os.close(slave)
+
+    thread = threading.Thread(target=pull)
+    thread.start()
+    link.run(1.5)
+    thread.join(timeout=5)
+    failed = [s for s in lines if "failed" in s or "cannot open" in s]
+    assert len(failed) == 1 and "reconnecting" in failed[0], lines
+    assert len(lines) < 10, lines
