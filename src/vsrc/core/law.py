@@ -427,7 +427,14 @@ def evaluate(
 
     Same arguments and rules as :func:`command`; returns a :class:`Command`.
     """
-    return Command.from_kernel(_run(method, stick, position, velocity, obstacles, params))
+    try:
+        return Command.from_kernel(_run(method, stick, position, velocity, obstacles, params))
+    except ValueError:
+        if not _is_3d(stick, position, velocity, obstacles):
+            raise
+    from vsrc.core.law3d import evaluate3
+
+    return evaluate3(method, stick, position, velocity, obstacles, params)
 
 
 def command(
@@ -487,4 +494,21 @@ def command(
     >>> command("R2", (1, 0), (0, 0), (0, 0), []).tolist()  # no points: as H
     [5.0, 0.0]
     """
-    return _run(method, stick, position, velocity, obstacles, params)[K.VX : K.VY + 1]
+    try:
+        return _run(method, stick, position, velocity, obstacles, params)[K.VX : K.VY + 1]
+    except ValueError:
+        if not _is_3d(stick, position, velocity, obstacles):
+            raise
+    from vsrc.core.law3d import command3
+
+    return command3(method, stick, position, velocity, obstacles, params)
+
+
+def _is_3d(stick, position, velocity, obstacles) -> bool:
+    """Whether a call the 2D law refused is a 3D one (docs/method.md §15)."""
+    try:
+        from vsrc.core.law3d import is_3d
+
+        return is_3d(stick, position, velocity, obstacles)
+    except (TypeError, ValueError):
+        return False
