@@ -183,3 +183,70 @@ def test_the_env_takes_the_filters_vehicle_options():
     env.step(np.array([1.0, 0.0], dtype=np.float32))
     with pytest.raises(ValueError, match="region_speed must be one of"):
         TeleopEnv(controller_options={"region_speed": "fast"})
+
+
+def _one_target_world():
+    """A 4 m x 3 m box whose only target holds the start: one step with any stick ends it."""
+    from vsrc.sim.world import Target, World
+
+    box = [[0, 0], [4, 0], [4, 3], [0, 3], [0, 0]]
+    return World(name="one-target", description="", start=[2.0, 1.5], walls=[box],
+                 exit=[[4, 0], [4, 3]], targets=[Target([2.0, 1.5], 0.5)])  # fmt: skip
+
+
+@pytest.mark.parametrize("end", ["terminated", "truncated"])
+def test_a_step_after_the_end_of_an_episode_raises_reset_needed(end):
+    """Terminated or truncated, the next step is the same ResetNeededError (gymnasium's
+    ResetNeeded, and a RuntimeError) saying to call reset(); after reset() the env steps again."""
+    from vsrc.envs.teleop import ResetNeededError
+
+    if end == "terminated":
+        env = TeleopEnv(world=_one_target_world(), method="H")
+    else:
+        env = TeleopEnv(world="hallway-1", method="H", max_steps=3)
+    stick = np.array([0.0, 0.1], np.float32)
+    with pytest.raises(ResetNeededError, match=r"call reset\(\) before step\(\)"):
+        env.step(stick)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, terminated, truncated, _ = env.step(stick)
+        if terminated or truncated:
+            break
+    assert (terminated, truncated) == (end == "terminated", end == "truncated")
+    for _ in range(2):  # and it stays refused
+        with pytest.raises(ResetNeededError, match=rf"episode has ended \({end} .*call reset\(\)"):
+            env.step(stick)
+    assert issubclass(ResetNeededError, RuntimeError)
+    assert issubclass(ResetNeededError, gym.error.ResetNeeded)
+    env.reset(seed=0)
+    env.step(stick)
+
+
+def test_unknown_reset_options_are_an_error_naming_them():
+    env = TeleopEnv(world="hallway-1")
+    env.reset(seed=0, options=None)
+    env.reset(seed=0, options={})
+    message = r"unknown reset option\(s\) 'start', 'x' \(known options: none\)"
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=0, options={"x": 1, "start": (1.0, 2.0)})
+    with pytest.raises(ValueError, match="reset options must be a dict or None"):
+        env.reset(options=[("x", 1)])
+
+
+@pytest.mark.parametrize("bad", [True, False, 0, -1, 2.5, 1e40, 10**40, "100", None, 1_000_001])
+def test_max_steps_must_be_an_int_from_1_to_max_steps(bad):
+    """A bool, a float, a huge or a non-positive number is one ValueError naming the bound."""
+    from vsrc.envs.teleop import MAX_STEPS
+
+    assert MAX_STEPS == 1_000_000
+    with pytest.raises(ValueError, match=r"max_steps must be an integer from 1 to 1,000,000 "):
+        TeleopEnv(world="hallway-1", max_steps=bad)
+
+
+def test_max_steps_takes_numpy_integers_and_the_bound():
+    from vsrc.envs.teleop import MAX_STEPS
+
+    env = TeleopEnv(world="hallway-1", max_steps=np.int64(7))
+    assert env.max_steps == 7 and type(env.max_steps) is int
+    env = TeleopEnv(world="hallway-1", max_steps=MAX_STEPS)
+    assert np.isfinite(env.observation_space.high).all()

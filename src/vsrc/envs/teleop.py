@@ -44,7 +44,10 @@ the default, its centre within ``R − 1 mm + 1e-9 m`` of a wall, touching; with
 walls, closer than ``R − 1 mm``).
 
 *Termination*: the last target is reached. *Truncation*: ``max_steps`` steps
-(default 3000 = 30 s).
+(default 3000 = 30 s; an ``int`` from 1 to :data:`MAX_STEPS`). A step after either,
+or before the first ``reset()``, raises :class:`ResetNeededError`: call ``reset()``.
+``reset()`` takes no ``options`` (:data:`RESET_OPTIONS` is empty): an unknown option
+is a ``ValueError`` naming it.
 
 *info*: ``contact`` (bool), ``clearance`` [m] (distance to the nearest wall minus
 the robot radius), ``target`` (index of the current target), ``status`` (the
@@ -57,6 +60,7 @@ give the same trajectory.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 
 import numpy as np
@@ -76,7 +80,15 @@ from vsrc.sim.world import World, load_world
 gym = require("gymnasium", "gym", "vsrc/Teleop-v0")
 spaces = require("gymnasium.spaces", "gym", "vsrc/Teleop-v0")
 
-__all__ = ["CONTACT_PENALTY", "STOP_SPEED", "TARGET_BONUS", "TeleopEnv"]
+__all__ = [
+    "CONTACT_PENALTY",
+    "MAX_STEPS",
+    "RESET_OPTIONS",
+    "STOP_SPEED",
+    "TARGET_BONUS",
+    "ResetNeededError",
+    "TeleopEnv",
+]
 
 STOP_SPEED = 0.1
 """Speed [m/s] below which a robot inside the current target has reached it."""
@@ -86,6 +98,18 @@ TARGET_BONUS = 10.0
 
 CONTACT_PENALTY = 1.0
 """Reward subtracted for each step that ends in contact with a wall."""
+
+MAX_STEPS = 1_000_000
+"""Largest ``max_steps``: 10⁶ steps of 10 ms, 10,000 s (2.8 h) of flight in one episode;
+the trial's log keeps a row per step (about 200 MB at this length)."""
+
+RESET_OPTIONS: tuple[str, ...] = ()
+"""The ``options`` keys :meth:`TeleopEnv.reset` knows: none."""
+
+
+class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` before the first ``reset()``, or after the episode ended (terminated or
+    truncated): call ``reset()``. Gymnasium's ``ResetNeeded``, and a ``RuntimeError``."""
 
 
 class TeleopEnv(gym.Env):
@@ -102,7 +126,8 @@ class TeleopEnv(gym.Env):
     params : Params, optional
         Law and robot parameters.
     max_steps : int
-        Truncation after this many 10 ms steps.
+        Truncation after this many 10 ms steps, from 1 to :data:`MAX_STEPS` (a ``bool``
+        is not a number of steps).
     render_mode : {None, "rgb_array", "human"}
     size : (int, int)
         Frame size [px] for rendering.
@@ -141,8 +166,16 @@ class TeleopEnv(gym.Env):
             raise ValueError(
                 f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"
             )
-        if not (isinstance(max_steps, int) and max_steps >= 1):
-            raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+        if (
+            isinstance(max_steps, bool)
+            or not isinstance(max_steps, numbers.Integral)
+            or not 1 <= max_steps <= MAX_STEPS
+        ):
+            raise ValueError(
+                f"max_steps must be an integer from 1 to {MAX_STEPS:,} (10 ms steps), "
+                f"got {max_steps!r}"
+            )
+        max_steps = int(max_steps)
         self.world = world if isinstance(world, World) else load_world(world)
         self.method = method
         self.params = Params() if params is None else params
@@ -180,6 +213,7 @@ class TeleopEnv(gym.Env):
         self._centers = np.array([t.center for t in self.world.targets], dtype=np.float64)
         self._radii = [t.radius for t in self.world.targets]
         self.flight: Flight | None = None
+        self._ended: str | None = None  # "terminated" or "truncated" once the episode ends
         self._renderer = None
         self._surface = None
         self._window = None
@@ -188,6 +222,20 @@ class TeleopEnv(gym.Env):
     # --- gymnasium API ---------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode at the world's start, at rest; ``seed`` seeds the LIDAR's noise.
+
+        ``options`` must be None or a dict of :data:`RESET_OPTIONS` keys (there are none):
+        an unknown key is a ``ValueError`` naming it.
+        """
+        if options is not None:
+            if not isinstance(options, dict):
+                raise ValueError(f"reset options must be a dict or None, got {options!r}")
+            unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+            if unknown:
+                raise ValueError(
+                    f"unknown reset option(s) {', '.join(map(repr, unknown))} "
+                    f"(known options: {', '.join(RESET_OPTIONS) or 'none'})"
+                )
         super().reset(seed=seed)
         self._controller.reset()
         sensor_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
@@ -196,6 +244,7 @@ class TeleopEnv(gym.Env):
             sensor=self.sensor, rng=sensor_rng, walls=self.walls, vehicle=self.vehicle,
         )  # fmt: skip
         self.steps = 0
+        self._ended = None
         self._last_stick = (0.0, 0.0)
         self._distance = self._target_distance()
         obs, info = self._observation(), self._info()
@@ -204,8 +253,15 @@ class TeleopEnv(gym.Env):
         return obs, info
 
     def step(self, action):
+        """One 10 ms tick with the stick ``action``; :class:`ResetNeededError` before the
+        first ``reset()`` or after the episode ended (terminated or truncated)."""
         if self.flight is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeededError("call reset() before step()")
+        if self._ended is not None:
+            raise ResetNeededError(
+                f"the episode has ended ({self._ended} after {self.steps} steps): "
+                "call reset() before step()"
+            )
         f = self.flight
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
         stick = self._last_stick = (float(a[0]), float(a[1]))
@@ -223,6 +279,8 @@ class TeleopEnv(gym.Env):
             reward -= CONTACT_PENALTY
         terminated = bool(f.completed)
         truncated = bool(not terminated and self.steps >= self.max_steps)
+        if terminated or truncated:
+            self._ended = "terminated" if terminated else "truncated"
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
