@@ -312,3 +312,326 @@ def test_the_filters_vehicle_options_shape_the_twists(tmp_path):
     assert abs(speeds[0] - 0.02) < 1e-9
     assert speeds[1] - speeds[0] <= 2.0 * 0.12 + 1e-9 and speeds[2] - speeds[1] <= 2.0 * 0.08 + 1e-9
     assert max(math.hypot(*e) for e in expected) > speeds[-1]  # the shaper held them back
+
+
+# --- issue 26: an attack on `vsrc bag` ------------------------------------------------------
+
+
+def refused_scan_bag(path, bad, good_first=False):
+    """Odometry every 0.1 s moving at 2 m/s toward a return 1 m ahead; LaserScans at 0, 0.1,
+    … 0.7 s with the valid window ``bad`` = (range_min, range_max) (the first one good if
+    ``good_first``); a full-forward Joy at 0.05, 0.25 and 0.75 s."""
+    msgs = []
+    for k in range(8):
+        t = k * NS // 10
+        msgs.append(("/odom", "nav_msgs/msg/Odometry", t, odom(0, 0.0, 0.0, 0.0, 2.0, 0.0)))
+        sc = laser(0, [1.0] * 9)
+        if not (good_first and k == 0):
+            sc.range_min, sc.range_max = bad
+        msgs.append(("/scan", "sensor_msgs/msg/LaserScan", t, sc))
+    for t in (0.05, 0.25, 0.75):
+        msgs.append(("/joy", "sensor_msgs/msg/Joy", int(t * NS), joy(0, 0.0, 1.0)))
+    write_bag(path, msgs, "mcap")
+
+
+@pytest.mark.parametrize(
+    "bad", [(math.nan, 5.0), (0.1, math.nan), (6.0, 5.0), (0.1, math.inf), (-1.0, 5.0)]
+)
+def test_a_scan_whose_valid_window_is_not_numbers_is_refused_not_free_space(tmp_path, bad):
+    """NaN range_min or range_max, range_min > range_max (…): every such scan is refused and
+    counted; with no usable scan the law's data is stale, so each twist is zero with a
+    status saying why, never the 5 m/s of "no returns"."""
+    refused_scan_bag(tmp_path / "in", bad)
+    summary = filter_bag(tmp_path / "in", tmp_path / "out")
+    twists = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    assert [(tw.linear.x, tw.linear.y) for _, tw, _ in twists] == [(0.0, 0.0)] * 3
+    for _, st, _ in read_topic(tmp_path / "out", "/vsrc/status"):
+        assert st.status[0].level == 3
+        assert st.status[0].message.startswith("stale-data: the latest scan was refused (range_")
+    assert summary.n_refused_scans == 8 and summary.statuses == {"stale-data": 3}
+    (warning,) = summary.warnings
+    assert "8 of 8 LaserScan messages on /scan refused as unusable (the first at 0.000 s" in warning
+
+
+def test_a_refused_scan_leaves_the_last_usable_one_until_it_is_stale(tmp_path):
+    """A good scan at 0 s, then refused ones: the Joy at 0.25 s is filtered with the good
+    scan's returns (slowed, ok); the one at 0.75 s, 0.75 s after it, is stale (zero)."""
+    refused_scan_bag(tmp_path / "in", (math.nan, math.nan), good_first=True)
+    summary = filter_bag(tmp_path / "in", tmp_path / "out")
+    twists = [tw for _, tw, _ in read_topic(tmp_path / "out", "/cmd_vel_safe")]
+    points = hand_points([1.0] * 9, (0.0, 0.0, 0.0), scan_pose=(0.0, 0.0, 0.0))
+    ex = expected_twist((0.0, 1.0), (0.0, 0.0, 0.0), (2.0, 0.0), points)
+    np.testing.assert_allclose((twists[1].linear.x, twists[1].linear.y), ex, atol=1e-9)
+    assert 0 < math.hypot(*ex) < 4.0  # slowed by the returns, not the 5 m/s of free space
+    assert (twists[2].linear.x, twists[2].linear.y) == (0.0, 0.0)
+    st = [s.status[0].message for _, s, _ in read_topic(tmp_path / "out", "/vsrc/status")]
+    assert st[1] == "ok"
+    assert st[2] == (
+        "stale-data: the latest scan was refused (range_min must be a finite number >= 0 "
+        "[m], got nan)"
+    )
+    assert summary.n_refused_scans == 7
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
+                                    str(tmp_path / "out2")])  # fmt: skip
+    assert res.exit_code == 0
+    assert "7 of 8 LaserScan messages on /scan refused" in res.output
+    assert "status: ok 2, stale-data 1" in res.output
+
+
+def _enospc(*args, **kwargs):
+    import errno
+
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+@pytest.mark.parametrize("where", ["write", "close"])
+def test_a_full_disk_is_one_line_and_leaves_no_output(tmp_path, monkeypatch, storage, where):
+    """The disk fills while messages are written, or inside the writer's close() after
+    2 MiB of output: one line naming --out and the error, exit 1, and nothing left beside
+    the input (the bag is written in a temporary directory renamed at the end)."""
+    import sqlite3
+
+    import rosbags.rosbag2 as rb
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+
+    msgs, _ = scenario()
+    write_bag(tmp_path / "in", msgs, storage)
+    if where == "write":
+        calls = []
+        original = rb.Writer.write
+
+        def write(self, *args):
+            calls.append(1)
+            return _enospc() if len(calls) > 5 else original(self, *args)
+
+        monkeypatch.setattr(rb.Writer, "write", write)
+    elif storage == "mcap":
+
+        def close(self, *args):
+            self.bio.write(b"\0" * 2**21)  # what had been written when the disk filled
+            _enospc()
+
+        monkeypatch.setattr(McapWriter, "close", close)
+    else:
+
+        def close(self, *args):
+            raise sqlite3.OperationalError("database or disk is full")
+
+        monkeypatch.setattr(Sqlite3Writer, "close", close)
+    out = tmp_path / "runs" / "out"
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out", str(out)])
+    assert res.exit_code == 1 and not isinstance(res.exception, OSError | sqlite3.Error)
+    reason = "database or disk is full" if (storage, where) == ("sqlite3", "close") else (
+        "[Errno 28] No space left on device")  # fmt: skip
+    assert res.output == f"Error: {out}: cannot write the output bag: {reason} (nothing written)\n"
+    assert not out.exists() and list((tmp_path / "runs").iterdir()) == []
+
+
+def damaged_copies(bag, tmp_path, rng):
+    """Copies of the bag directory ``bag``, each with one file (the storage file, or
+    metadata.yaml) cut at an offset or with one byte changed, at offsets drawn by ``rng``."""
+    import shutil
+
+    out = []
+    for f, n_cut, n_flip in (
+        (next(p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")), 12, 20),
+        (bag / "metadata.yaml", 3, 5),
+    ):
+        data = f.read_bytes()
+        for kind, n in (("cut", n_cut), ("flip", n_flip)):
+            for offset in sorted(rng.sample(range(len(data)), n)):
+                damaged = bytearray(data)
+                if kind == "cut":
+                    del damaged[offset:]
+                else:
+                    damaged[offset] ^= rng.randrange(1, 256)
+                case = tmp_path / f"{f.name}-{kind}-{offset}"
+                shutil.copytree(bag, case)
+                (case / f.name).write_bytes(bytes(damaged))
+                out.append((case, kind))
+    return out
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_damaged_bag_is_one_line_naming_it_never_a_traceback(tmp_path, monkeypatch, storage):
+    """A filtered bag cut at 15 offsets or with one byte changed at 25 (seeded) in its
+    storage file or metadata.yaml, given to `bag filter` and `bag plot`: each run either
+    works (a changed byte that leaves a valid bag) or is one line naming the bag, exit 1;
+    never a traceback; a cut bag never passes; no temporary output is left."""
+    import random
+
+    import matplotlib.pyplot as plt
+
+    import vsrc.adapters.bag as bag_module
+
+    # the plot's data is checked in full; drawing it is tested apart (fast here)
+    monkeypatch.setattr(bag_module, "plot_filtered", lambda *a, **k: plt.figure(figsize=(1, 1)))
+    msgs, _ = scenario()
+    write_bag(tmp_path / "in", msgs, storage)
+    filter_bag(tmp_path / "in", tmp_path / "filtered")
+    runner = CliRunner()
+    outcomes = {"filter": [], "plot": []}
+    cases = damaged_copies(tmp_path / "filtered", tmp_path / "cases", random.Random(26))
+    for i, (case, kind) in enumerate(cases):
+        for name, args in (
+            ("filter", ["--out", str(tmp_path / f"out{i}"), "--cmd-vel", "/c", "--status-topic",
+                        "/s"]),
+            ("plot", ["--out", str(tmp_path / f"plot{i}.png")]),
+        ):  # fmt: skip
+            res = runner.invoke(main, ["bag", name, str(case), *args])
+            assert res.exception is None or isinstance(res.exception, SystemExit), (
+                case, name, repr(res.exception))  # fmt: skip
+            assert res.exit_code in (0, 1) and "Traceback" not in res.output, res.output
+            if res.exit_code == 1:
+                assert res.output.startswith(f"Error: {case}: "), res.output
+                assert res.output.count("\n") == 1, res.output
+            assert not (kind == "cut" and res.exit_code == 0), (case, name, res.output)
+            outcomes[name].append(res.exit_code)
+        plt.close("all")
+    for codes in outcomes.values():
+        assert codes.count(1) >= 15 + 5  # every cut; some changed bytes are caught too
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_bag_times_at_or_after_2_31_s_are_refused_in_one_line(tmp_path):
+    """rosbag2 bag times are int64 ns, but the status's header.stamp has an int32 sec: a
+    Joy at or after 2^31 s (2038) is refused in one line; one just before works, stamped
+    to the ns; a bag time past int64 (MCAP's uint64) is refused too."""
+    MAX_STAMP_NS = 2**31 * NS  # vsrc.adapters.bag.MAX_STAMP_NS
+    for name, t0 in (("before", MAX_STAMP_NS - 2 * NS), ("after", MAX_STAMP_NS)):
+        msgs = [
+            ("/odom", "nav_msgs/msg/Odometry", t0, odom(0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+            ("/scan", "sensor_msgs/msg/LaserScan", t0, laser(0, RANGES)),
+            ("/joy", "sensor_msgs/msg/Joy", t0 + NS // 10 + 7, joy(0, 0.0, 1.0)),
+        ]
+        write_bag(tmp_path / name, msgs, "mcap")
+    summary = filter_bag(tmp_path / "before", tmp_path / "out")
+    assert summary.statuses == {"ok": 1}
+    ((t, st, _),) = read_topic(tmp_path / "out", "/vsrc/status")
+    stamp = st.header.stamp
+    assert t == stamp.sec * NS + stamp.nanosec == MAX_STAMP_NS - 2 * NS + NS // 10 + 7
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "after"), "--out",
+                                    str(tmp_path / "out2")])  # fmt: skip
+    assert res.exit_code == 1 and res.output == (
+        f"Error: {tmp_path / 'after'}: a Joy message on /joy is at bag time 2147483648.100 s, "
+        "at or after 2^31 s (2038-01-19): the status's header.stamp "
+        "(builtin_interfaces/msg/Time, int32 sec) cannot hold it\n"
+    )
+    assert not (tmp_path / "out2").exists()
+    msgs = [("/odom", "nav_msgs/msg/Odometry", 0, odom(0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+            ("/joy", "sensor_msgs/msg/Joy", 1, joy(0, 0.0, 1.0)),
+            ("/chatter", "std_msgs/msg/String", 2**63 + 5, string(0, "late"))]  # fmt: skip
+    write_bag(tmp_path / "huge", msgs, "mcap")
+    with pytest.raises(BagError, match=r"/chatter has bag time 9223372036854775813 ns, outside"):
+        filter_bag(tmp_path / "huge", tmp_path / "out3")
+
+
+def test_outputs_must_not_mix_with_the_inputs(tmp_path):
+    """--cmd-vel equal to --status-topic, an output topic equal to an input topic (even a
+    --scan the bag lacks), an --out inside the input directory: usage errors (exit 2) in
+    one line, before anything is written; the library raises the same BagError."""
+    msgs, _ = scenario()
+    write_bag(tmp_path / "in", msgs, "sqlite3")
+    src, out = str(tmp_path / "in"), str(tmp_path / "out")
+    runner = CliRunner()
+    other = ": choose an output topic the inputs do not use"
+    for args, message in (
+        (["--cmd-vel", "/both", "--status-topic", "/both"],
+         "--cmd-vel and --status-topic are both /both: the Twist and the status need two topics"),
+        (["--cmd-vel", "/odom"], "--cmd-vel /odom is also the input topic --odom" + other),
+        (["--status-topic", "/joy"], "--status-topic /joy is also the input topic --joy" + other),
+        (["--scan", "/lidar", "--cmd-vel", "/lidar"],
+         "--cmd-vel /lidar is also the input topic --scan" + other),
+    ):  # fmt: skip
+        res = runner.invoke(main, ["bag", "filter", src, "--out", out, *args])
+        assert res.exit_code == 2 and res.output.endswith(f"\nError: {message}\n"), res.output
+    inside = tmp_path / "in" / "filtered"
+    res = runner.invoke(main, ["bag", "filter", src, "--out", str(inside)])
+    assert res.exit_code == 2 and res.output.endswith(
+        f"Error: {inside}: inside the input bag {src}; choose an --out outside the input "
+        "directory\n"
+    )
+    res = runner.invoke(main, ["bag", "filter", f"{src}/in.db3", "--out", str(inside)])
+    assert res.exit_code == 2 and "inside the input bag" in res.output  # IN its storage file
+    assert sorted(p.name for p in (tmp_path / "in").iterdir()) == ["in.db3", "metadata.yaml"]
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(BagError, match="are both /x"):
+        filter_bag(src, out, cmd_vel="/x", status_topic="/x")
+    with pytest.raises(BagError, match="inside the input bag"):
+        filter_bag(src, tmp_path / "in" / "a" / "b")
+
+
+def status_bag(path, values, storage="mcap"):
+    """A bag with one Odometry and one vsrc DiagnosticStatus holding ``values``."""
+    KV = T["diagnostic_msgs/msg/KeyValue"]
+    status = T["diagnostic_msgs/msg/DiagnosticStatus"](
+        level=0, name="vsrc", message="ok", hardware_id="",
+        values=[KV(key=k, value=v) for k, v in values.items()],
+    )  # fmt: skip
+    diag = T["diagnostic_msgs/msg/DiagnosticArray"](header=header(0), status=[status])
+    write_bag(path, [("/odom", "nav_msgs/msg/Odometry", 0, odom(0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+                     ("/vsrc/status", "diagnostic_msgs/msg/DiagnosticArray", 1, diag)],
+              storage)  # fmt: skip
+
+
+FULL_STATUS = {"method": "R3", "stick_x": "1.0", "stick_y": "0.0", "operator_speed": "5.0",
+               "cmd_x": "1.0", "cmd_y": "0.0", "scale_x": "0.2", "scale_y": "1.0",
+               "risk": "0.8"}  # fmt: skip
+
+
+def test_bag_plot_errors_are_one_line(tmp_path):
+    """The tracebacks `bag plot` gave, each now one line (exit 1; 2 for a usage error):
+    a status value that is not a number, a status without the values, a filtered bag
+    with no status, an unwritable --out, a bad suffix; and the "run `vsrc bag filter`
+    first" hint only when the status topic is missing. (A damaged message or sqlite
+    file: test_a_damaged_bag_is_one_line_naming_it_never_a_traceback.)"""
+    runner = CliRunner()
+
+    def plot(bag, out="p.png", *args):
+        res = runner.invoke(main, ["bag", "plot", str(bag), "--out", str(tmp_path / out), *args])
+        assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
+        return res
+
+    status_bag(tmp_path / "text", {**FULL_STATUS, "cmd_x": "fast"})
+    res = plot(tmp_path / "text")
+    assert res.exit_code == 1 and res.output == (
+        f"Error: {tmp_path / 'text'}: the vsrc status on /vsrc/status at 1 ns has cmd_x = "
+        "'fast', not a number\n"
+    )
+    status_bag(tmp_path / "few", {"method": "R3", "cmd_x": "1"})
+    res = plot(tmp_path / "few")
+    assert res.exit_code == 1 and res.output.endswith(
+        "has no stick_x, stick_y, operator_speed, cmd_y, scale_x, scale_y, risk (not written "
+        "by `vsrc bag filter`?)\n"
+    )
+    with Writer(tmp_path / "none", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=TS)
+        w.add_connection("/vsrc/status", "diagnostic_msgs/msg/DiagnosticArray", typestore=TS)
+    res = plot(tmp_path / "none")
+    assert res.exit_code == 1 and res.output == (
+        f"Error: {tmp_path / 'none'}: no vsrc status on /vsrc/status: nothing to plot (the bag "
+        "has no Joy message `vsrc bag filter` filtered)\n"
+    )
+    status_bag(tmp_path / "good", FULL_STATUS)
+    (tmp_path / "file").write_text("")
+    res = plot(tmp_path / "good", "file/p.png")
+    assert res.exit_code == 1 and res.output.count("\n") == 1
+    assert res.output.startswith(f"Error: cannot write {tmp_path}/file/p.png: ")
+    res = plot(tmp_path / "good", "p.xyz")
+    assert res.exit_code == 2 and "cannot tell the image format" in res.output
+    res = plot(tmp_path / "good", "p.png", "--odom", "/nope")
+    assert res.exit_code == 1 and "vsrc bag filter" not in res.output
+    res = plot(tmp_path / "good", "p.png", "--status-topic", "/nope")
+    assert res.exit_code == 1 and res.output.endswith("; run `vsrc bag filter` first\n")
+
+
+def test_plot_draws_non_finite_values_as_gaps(tmp_path):
+    """inf and NaN in a status (`vsrc bag plot` on a bag from elsewhere) are not drawn and
+    do not set the axes' limits (an inf limit was a traceback)."""
+    status_bag(tmp_path / "inf", {**FULL_STATUS, "cmd_x": "inf", "operator_speed": "nan"})
+    res = CliRunner().invoke(main, ["bag", "plot", str(tmp_path / "inf"), "--out",
+                                    str(tmp_path / "p.png")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "p.png").stat().st_size > 10_000

@@ -20,7 +20,12 @@ Frames and rules (REP-103/REP-105)
   sits at ``scan_pose = (x, y, yaw)`` in the body frame (default: at the body origin);
   a range outside ``[range_min, range_max]``, NaN or ±inf is no return. A scan is
   placed in odom with the latest Odometry at or before its own bag time (the pose it
-  was taken from); a scan before the first Odometry is dropped.
+  was taken from); a scan before the first Odometry is dropped. A scan that cannot
+  say where its returns are (:func:`scan_problem`: ``range_min``/``range_max`` NaN,
+  infinite or negative, ``range_min >= range_max``, a non-finite angle, no beams) is
+  **refused**, never read as free space: it is counted and warned about, and the law
+  keeps the last usable scan, which goes stale after ``max_data_age`` (zero twist,
+  ``"stale-data: the latest scan was refused (…)"``).
 * Pairing: each Joy message uses the latest Odometry and LaserScan whose bag time is
   at or before its own (messages are put in bag-time order first, so a bag written
   out of order is handled). Ages are bag-time differences.
@@ -36,12 +41,24 @@ Frames and rules (REP-103/REP-105)
   ``values``: ``method``, ``stick_x``, ``stick_y`` (body), ``operator_speed`` (|V| that
   method H would command [m/s]), ``cmd_x``, ``cmd_y`` (odom [m/s]), ``scale_x``,
   ``scale_y``, ``risk``.
+* Times: bag times are int64 nanoseconds; a Joy message at or after 2³¹ s (2038-01-19)
+  is refused, since the status's ``header.stamp`` (``builtin_interfaces/msg/Time``,
+  ``int32 sec``) cannot hold it (:data:`MAX_STAMP_NS`).
+* Writing: the output bag is written in a temporary directory beside ``dst`` and
+  renamed to ``dst`` at the end; on any error (a full disk, a damaged input, Ctrl-C)
+  it is removed, so ``dst`` is either complete or absent. A damaged input, a full disk
+  and every other bad input are a :class:`BagError` of one line naming the file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import shutil
 import sys
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,12 +70,16 @@ from vsrc.core.controller import RateController
 from vsrc.core.params import Params
 
 __all__ = [
+    "MAX_STAMP_NS",
     "BagError",
     "FilterSummary",
+    "check_outputs",
     "filter_bag",
+    "new_bag",
     "plot_filtered",
     "read_filtered",
     "scan_points",
+    "scan_problem",
     "yaw_of",
 ]
 
@@ -68,6 +89,15 @@ SCAN = "sensor_msgs/msg/LaserScan"
 TWIST = "geometry_msgs/msg/Twist"
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
 LEVEL_OK, LEVEL_ERROR, LEVEL_STALE = 0, 2, 3
+NS = 1_000_000_000
+"""Nanoseconds per second: bag times are int64 ns."""
+
+MAX_STAMP_NS = 2**31 * NS
+"""The first bag time [ns] a ``builtin_interfaces/msg/Time`` (``int32 sec``) cannot hold:
+2³¹ s, 2038-01-19T03:14:08Z."""
+
+MAX_BAG_TIME_NS = 2**63
+"""rosbag2 bag times are int64 nanoseconds: in ``[0, 2⁶³)``."""
 
 
 class BagError(ValueError):
@@ -143,6 +173,50 @@ def scan_points(
     return np.column_stack([px + bx * c - by * s, py + bx * s + by * c])
 
 
+def scan_problem(n_beams, angle_min, angle_increment, range_min, range_max) -> str | None:
+    """Why a LaserScan cannot be used, or None if it can.
+
+    A scan whose valid window ``[range_min, range_max]`` or beam angles are not numbers
+    would read as "no returns" everywhere: free space where the sensor said nothing.
+    Such a scan is refused instead (the filter's scan data then goes stale).
+
+    Parameters
+    ----------
+    n_beams : int
+        ``len(ranges)``.
+    angle_min, angle_increment : float
+        [rad]: finite; ``angle_increment`` non-zero when there is more than one beam.
+    range_min, range_max : float
+        [m]: finite, ``0 <= range_min < range_max``.
+
+    Examples
+    --------
+    >>> scan_problem(360, -3.14, 0.0175, 0.12, 12.0) is None
+    True
+    >>> scan_problem(360, -3.14, 0.0175, float("nan"), 12.0)
+    'range_min must be a finite number >= 0 [m], got nan'
+    >>> scan_problem(360, -3.14, 0.0175, 6.0, 5.0)
+    'range_min 6 [m] must be below range_max 5 [m]'
+    >>> scan_problem(0, 0.0, 0.0, 0.1, 5.0)
+    'it has no beams (empty ranges)'
+    """
+    lo, hi = float(range_min), float(range_max)
+    if not (math.isfinite(lo) and lo >= 0):
+        return f"range_min must be a finite number >= 0 [m], got {lo!r}"
+    if not math.isfinite(hi):
+        return f"range_max must be a finite number [m], got {hi!r}"
+    if not lo < hi:
+        return f"range_min {lo:g} [m] must be below range_max {hi:g} [m]"
+    if n_beams == 0:
+        return "it has no beams (empty ranges)"
+    a0, da = float(angle_min), float(angle_increment)
+    if not (math.isfinite(a0) and math.isfinite(da)):
+        return f"angle_min and angle_increment must be finite [rad], got {a0!r}, {da!r}"
+    if da == 0 and n_beams > 1:
+        return f"angle_increment is 0 with {n_beams} beams (all at one angle)"
+    return None
+
+
 # --- filtering ---------------------------------------------------------------------------
 
 
@@ -154,6 +228,8 @@ class FilterSummary:
     ----------
     n_joy, n_copied : int
         Joy messages filtered (one Twist and one status each); other messages copied.
+    n_refused_scans : int
+        LaserScan messages refused as unusable (:func:`scan_problem`).
     statuses : dict of str to int
         How many Joy messages got each status.
     warnings : list of str
@@ -161,17 +237,20 @@ class FilterSummary:
 
     n_joy: int = 0
     n_copied: int = 0
+    n_refused_scans: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
 
-def _connection(reader, topic: str, msgtype: str, option: str, required: bool = True):
+def _connection(
+    reader, topic: str, msgtype: str, option: str, required: bool = True, hint: str = ""
+):
     conns = [c for c in reader.connections if c.topic == topic]
     if not conns:
         if not required:
             return None
         names = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-        raise BagError(f"{reader.path}: no topic {topic} ({option}); the bag has: {names}")
+        raise BagError(f"{reader.path}: no topic {topic} ({option}); the bag has: {names}{hint}")
     for c in conns:
         if c.msgtype != msgtype:
             raise BagError(f"{reader.path}: topic {topic} ({option}) is {c.msgtype}, not {msgtype}")
@@ -186,9 +265,46 @@ def _open_reader(path: Path):
     try:
         reader = rb.Reader(path)
         reader.open()
-    except Exception as exc:
-        raise BagError(f"{path}: not a readable rosbag2 bag: {exc}") from None
+    except Exception as exc:  # the parsers' many errors on a damaged file
+        raise BagError(f"{path}: not a readable rosbag2 bag: {_one_line(exc)}") from None
     return reader
+
+
+def _one_line(exc: BaseException, limit: int = 300) -> str:
+    """An exception as one line of at most ``limit`` characters, its type if it has no text."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def check_outputs(
+    src, dst, *, joy="/joy", odom="/odom", scan="/scan", cmd_vel="/cmd_vel_safe",
+    status_topic="/vsrc/status",
+) -> None:  # fmt: skip
+    """Refuse outputs that would mix with the inputs (:class:`BagError`, one line).
+
+    The two output topics must differ from each other and from every input topic
+    (``--joy``, ``--odom``, ``--scan``, whether the bag has it or not), and the output
+    bag must not be inside the input bag's directory (``src`` itself, or the rosbag2
+    directory holding a bare ``.mcap``/``.db3`` file ``src``: one with a metadata.yaml).
+    """
+    if cmd_vel == status_topic:
+        raise BagError(
+            f"--cmd-vel and --status-topic are both {cmd_vel}: the Twist and the status "
+            "need two topics"
+        )
+    for out_topic, out_option in ((cmd_vel, "--cmd-vel"), (status_topic, "--status-topic")):
+        for in_topic, in_option in ((joy, "--joy"), (odom, "--odom"), (scan, "--scan")):
+            if out_topic == in_topic:
+                raise BagError(
+                    f"{out_option} {out_topic} is also the input topic {in_option}: "
+                    "choose an output topic the inputs do not use"
+                )
+    src, out = Path(src).resolve(), Path(dst).resolve()
+    bag_dir = src if src.is_dir() else src.parent
+    if (src.is_dir() or (bag_dir / "metadata.yaml").is_file()) and bag_dir in out.parents:
+        raise BagError(  # (out == src is "already exists")
+            f"{dst}: inside the input bag {bag_dir}; choose an --out outside the input directory"
+        )
 
 
 def filter_bag(
@@ -239,9 +355,11 @@ def filter_bag(
     Raises
     ------
     BagError
-        Bad path, missing topic, wrong message type, bad option (one line).
+        Bad path, missing topic, wrong message type, bad option, an output that would
+        mix with the inputs (:func:`check_outputs`), a damaged input, a Joy message at
+        or after 2³¹ s, a full disk or any other write error (one line); ``dst`` is then
+        not created.
     """
-    rb = _rosbags()
     ts = typestore()
     params = Params() if params is None else params
     if not (math.isfinite(max_data_age) and max_data_age >= 0):
@@ -250,7 +368,11 @@ def filter_bag(
         raise BagError(f"--scan-pose must be three finite numbers, got {scan_pose!r}")
     if min(joy_axes) < 0:
         raise BagError(f"--joy-axes must be axis numbers >= 0, got {joy_axes!r}")
+    if storage not in (None, "sqlite3", "mcap"):
+        raise BagError(f"--storage must be sqlite3 or mcap, got {storage!r}")
     src, dst = Path(src), Path(dst)
+    check_outputs(src, dst, joy=joy, odom=odom, scan=scan, cmd_vel=cmd_vel,
+                  status_topic=status_topic)  # fmt: skip
     if dst.exists():
         raise BagError(f"{dst}: already exists; choose a new --out")
     summary = FilterSummary()
@@ -276,23 +398,12 @@ def filter_bag(
             raise BagError(f"--method/law options: {exc}") from None
         if storage is None:
             storage = "mcap" if _is_mcap(reader) else "sqlite3"
-        plugin = {"sqlite3": rb.StoragePlugin.SQLITE3, "mcap": rb.StoragePlugin.MCAP}.get(storage)
-        if plugin is None:
-            raise BagError(f"--storage must be sqlite3 or mcap, got {storage!r}")
-        # Every message in bag-time order (stable for ties: the order the reader gives).
-        messages = sorted(
-            ((t, i, c, raw) for i, (c, t, raw) in enumerate(reader.messages())),
-            key=lambda m: (m[0], m[1]),
-        )
-        special = {c.id for c in joy_c} | {c.id for c in odom_c}
+        joy_ids = {c.id for c in joy_c}
+        special = joy_ids | {c.id for c in odom_c}
         if scan_c is not None:
             special |= {c.id for c in scan_c}
-        try:
-            writer = rb.Writer(dst, version=9, storage_plugin=plugin)
-            writer.open()
-        except Exception as exc:
-            raise BagError(f"{dst}: cannot create the output bag: {exc}") from None
-        try:
+        messages = _sorted_messages(reader, src, joy_ids)
+        with new_bag(dst, storage) as writer:
             out_conns = {c.id: _copy_connection(writer, c, ts, src) for c in reader.connections}
             twist_c = writer.add_connection(cmd_vel, TWIST, typestore=ts)
             diag_c = writer.add_connection(status_topic, DIAG, typestore=ts)
@@ -304,8 +415,11 @@ def filter_bag(
                     continue
                 try:
                     msg = ts.deserialize_cdr(raw, c.msgtype)
-                except Exception as exc:
-                    raise BagError(f"{src}: a {c.msgtype} on {c.topic} at {t} ns: {exc}") from None
+                except Exception as exc:  # a damaged message: the parser's many errors
+                    raise BagError(
+                        f"{src}: a {c.msgtype} on {c.topic} at {t} ns cannot be read "
+                        f"(damaged?): {_one_line(exc)}"
+                    ) from None
                 if c.msgtype == ODOM:
                     state.odometry(msg, t)
                 elif c.msgtype == SCAN:
@@ -317,16 +431,118 @@ def filter_bag(
                     summary.n_joy += 1
                     key = status.split(":")[0]
                     summary.statuses[key] = summary.statuses.get(key, 0) + 1
-        except BaseException:
-            writer.close()
-            import shutil
-
-            shutil.rmtree(dst, ignore_errors=True)
-            raise
-        writer.close()
     finally:
         reader.close()
+    if state.refused:
+        first_t, why = state.first_refused
+        summary.n_refused_scans = state.refused
+        summary.warnings.append(
+            f"{src}: {state.refused} of {state.scans} LaserScan messages on {scan} refused as "
+            f"unusable (the first at {(first_t - messages[0][0]) / NS:.3f} s: {why}); the "
+            "filter kept the last usable scan, and its twist is zero once that is older than "
+            "--max-data-age"
+        )
     return summary
+
+
+def _sorted_messages(reader, src: Path, joy_ids: set[int]) -> list[tuple[int, int, Any, bytes]]:
+    """Every message as ``(t, index, connection, raw)`` in bag-time order (stable for ties:
+    the reader's order); :class:`BagError` for a bag that cannot be read to the end or
+    whose times the output cannot hold."""
+    try:
+        messages = sorted(
+            ((t, i, c, raw) for i, (c, t, raw) in enumerate(reader.messages())),
+            key=lambda m: (m[0], m[1]),
+        )
+    except Exception as exc:  # a damaged bag: sqlite3, mcap and the parsers' many errors
+        raise BagError(f"{src}: cannot read the bag (damaged?): {_one_line(exc)}") from None
+    if messages and not (messages[0][0] >= 0 and messages[-1][0] < MAX_BAG_TIME_NS):
+        t, _, c, _ = messages[0] if messages[0][0] < 0 else messages[-1]
+        raise BagError(
+            f"{src}: a message on {c.topic} has bag time {t} ns, outside rosbag2's "
+            "[0, 2^63) ns (damaged?)"
+        )
+    late = next((m for m in reversed(messages) if m[2].id in joy_ids), None)
+    if late is not None and late[0] >= MAX_STAMP_NS:
+        raise BagError(
+            f"{src}: a Joy message on {late[2].topic} is at bag time {late[0] / NS:.3f} s, at "
+            "or after 2^31 s (2038-01-19): the status's header.stamp "
+            "(builtin_interfaces/msg/Time, int32 sec) cannot hold it"
+        )
+    return messages
+
+
+class _Output:
+    """The rosbags Writer of :func:`new_bag`: its errors (a full disk, …) become one
+    :class:`BagError` naming the output."""
+
+    def __init__(self, writer, dst: Path):
+        self._writer = writer
+        self._dst = dst
+
+    def add_connection(self, *args, **kwargs):
+        return self._call(self._writer.add_connection, *args, **kwargs)
+
+    def write(self, connection, t: int, data) -> None:
+        self._call(self._writer.write, connection, t, data)
+
+    def _call(self, method, *args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except Exception as exc:  # OSError (ENOSPC), sqlite3's "disk is full", struct.error
+            raise _write_error(self._dst, exc) from None
+
+
+def _write_error(dst: Path, exc: BaseException) -> BagError:
+    return BagError(f"{dst}: cannot write the output bag: {_one_line(exc)} (nothing written)")
+
+
+@contextlib.contextmanager
+def new_bag(dst: Path, storage: str = "mcap") -> Iterator[_Output]:
+    """A writer (``add_connection``, ``write``) for the new bag ``dst``, written atomically.
+
+    The bag is written as ``NAME`` inside a temporary directory ``.NAME.*.tmp`` beside
+    ``dst`` (so its files keep their names) and renamed to ``dst`` when the block ends
+    without error. On any error, the writer's own included (a full disk, even inside
+    its ``close()``), or an interrupt, the temporary directory is removed and ``dst``
+    never appears. Errors are one-line :class:`BagError`.
+    """
+    rb = _rosbags()
+    plugin = {"sqlite3": rb.StoragePlugin.SQLITE3, "mcap": rb.StoragePlugin.MCAP}[storage]
+    dst = Path(dst)
+    if dst.exists():
+        raise BagError(f"{dst}: already exists; choose a new --out")
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp"))
+    except OSError as exc:
+        raise BagError(f"{dst}: cannot create the output bag: {_one_line(exc)}") from None
+    writer = None
+    try:
+        try:
+            writer = rb.Writer(tmp / dst.name, version=9, storage_plugin=plugin)
+            writer.open()
+        except Exception as exc:
+            raise BagError(f"{dst}: cannot create the output bag: {_one_line(exc)}") from None
+        yield _Output(writer, dst)
+        try:
+            writer.close()
+        except Exception as exc:
+            raise _write_error(dst, exc) from None
+        if dst.exists():  # made by someone else while we wrote: not ours to replace
+            raise BagError(f"{dst}: appeared while the bag was written; nothing replaced")
+        try:
+            os.rename(tmp / dst.name, dst)
+        except OSError as exc:
+            raise _write_error(dst, exc) from None
+    except BaseException:
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                writer.abort()  # no-op once closed; closes the files after a failed close
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    with contextlib.suppress(OSError):
+        tmp.rmdir()
 
 
 def _copy_connection(writer, c, ts, src):
@@ -343,19 +559,23 @@ def _copy_connection(writer, c, ts, src):
     msgdef = c.msgdef.data if c.msgdef is not None else None
     if msgdef and c.digest:
         return writer.add_connection(c.topic, c.msgtype, msgdef=msgdef, rihs01=c.digest, **common)
-    if c.msgtype in ts.types:
-        return writer.add_connection(c.topic, c.msgtype, typestore=ts, **common)
-    try:
-        from rosbags.typesys import Stores, get_types_from_msg
-        from rosbags.typesys import get_typestore as _get
+    try:  # (before the writer, so that a bad definition is the input's error, not a write's)
+        if c.msgtype in ts.types:
+            store = ts
+        else:
+            from rosbags.typesys import Stores, get_types_from_msg
+            from rosbags.typesys import get_typestore as _get
 
-        store = _get(Stores.EMPTY)
-        store.register(get_types_from_msg(msgdef or "", c.msgtype))
-        return writer.add_connection(c.topic, c.msgtype, typestore=store, **common)
-    except Exception as exc:
+            store = _get(Stores.EMPTY)
+            store.register(get_types_from_msg(msgdef or "", c.msgtype))
+        msgdef, _ = store.generate_msgdef(c.msgtype, ros_version=2)
+        digest = store.hash_rihs01(c.msgtype)
+    except Exception as exc:  # the message-definition parser's errors
         raise BagError(
-            f"{src}: cannot copy topic {c.topic} ({c.msgtype}): no usable type definition ({exc})"
+            f"{src}: cannot copy topic {c.topic} ({c.msgtype}): no usable type definition "
+            f"({_one_line(exc)})"
         ) from None
+    return writer.add_connection(c.topic, c.msgtype, msgdef=msgdef, rihs01=digest, **common)
 
 
 def _is_mcap(reader) -> bool:
@@ -385,6 +605,10 @@ class _State:
         self.pose_time: int | None = None
         self.new_scan: np.ndarray | None = None
         self.scan_time: int | None = None
+        self.scans = 0  # LaserScan messages seen
+        self.refused = 0  # … of which refused (scan_problem)
+        self.first_refused: tuple[int, str] = (0, "")
+        self.latest_refused: str | None = None  # why the latest scan was refused, if it was
 
     def odometry(self, msg, t: int) -> None:
         p = msg.pose.pose
@@ -395,8 +619,18 @@ class _State:
         self.pose_time = t
 
     def scan(self, msg, t: int) -> None:
+        self.scans += 1
+        why = scan_problem(len(msg.ranges), msg.angle_min, msg.angle_increment,
+                           msg.range_min, msg.range_max)  # fmt: skip
+        if why is not None:  # refused: the last usable scan ages, and goes stale
+            self.refused += 1
+            if self.refused == 1:
+                self.first_refused = (t, why)
+            self.latest_refused = why
+            return
         if self.pose is None:
             return  # cannot be placed in odom yet
+        self.latest_refused = None
         self.new_scan = scan_points(
             msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
             self.scan_pose, self.pose,
@@ -409,7 +643,7 @@ class _State:
         short = max(i, j) >= len(axes)
         bx = 0.0 if short else float(axes[i])
         by = 0.0 if short else float(axes[j])
-        now = t * 1e-9
+        now = t / NS
         values = {"method": self.method, "stick_x": bx, "stick_y": by}
         p = math.hypot(min(max(bx, -1), 1), min(max(by, -1), 1))
         values["operator_speed"] = self.params.S_c * min(1.0, p / self.params.P_c) * p
@@ -421,17 +655,19 @@ class _State:
             )
         elif self.pose_time is None:
             status, cmd = "stale-data: no odometry yet", None
-        elif now - self.pose_time * 1e-9 > self.max_data_age:
-            status, cmd = f"stale-data: odometry {now - self.pose_time * 1e-9:.3f} s old", None
+        elif (t - self.pose_time) / NS > self.max_data_age:
+            status, cmd = f"stale-data: odometry {(t - self.pose_time) / NS:.3f} s old", None
         else:
             yaw = self.pose[2]
             stick = rotate((bx, by), yaw)
             scan, self.new_scan = self.new_scan, None
             cmd = self.controller.step(
                 stick, self.pose[:2], self.velocity, obstacles=scan, t=now,
-                scan_time=None if self.scan_time is None else self.scan_time * 1e-9,
+                scan_time=None if self.scan_time is None else self.scan_time / NS,
             )  # fmt: skip
             status = status_text(cmd.status)
+            if status == "stale-data" and self.latest_refused is not None:
+                status = f"stale-data: the latest scan was refused ({self.latest_refused})"
         if cmd is None:
             vx = vy = 0.0
             values.update(scale_x=0.0, scale_y=0.0, risk=1.0)
@@ -456,7 +692,7 @@ class _State:
             level=level, name="vsrc", message=str(status), hardware_id="",
             values=[kv(key=k, value=_text(v)) for k, v in values.items()],
         )  # fmt: skip
-        stamp = T["builtin_interfaces/msg/Time"](sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+        stamp = T["builtin_interfaces/msg/Time"](sec=t // NS, nanosec=t % NS)
         header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom")
         diag = T[DIAG](header=header, status=[st])
         return twist, diag, str(status)
@@ -467,6 +703,11 @@ def _text(v) -> str:
 
 
 # --- reading back and plotting -----------------------------------------------------------
+
+
+STATUS_NUMBERS = ("stick_x", "stick_y", "operator_speed", "cmd_x", "cmd_y", "scale_x",
+                  "scale_y", "risk")  # fmt: skip
+"""The numeric values of every ``vsrc`` status :func:`filter_bag` writes."""
 
 
 def read_filtered(
@@ -480,33 +721,46 @@ def read_filtered(
         ``t`` [s from the bag's first message], ``x``, ``y`` [m, odom].
     status : DataFrame
         ``t`` [s], ``status``, ``level``, and the status values (module docstring),
-        with ``speed`` = |(cmd_x, cmd_y)| [m/s].
+        with ``speed`` = |(cmd_x, cmd_y)| [m/s]; empty if the bag has no ``vsrc`` status.
+
+    Raises
+    ------
+    BagError
+        No such bag, a missing topic or one of the wrong type, a damaged bag or
+        message, a ``vsrc`` status without :data:`STATUS_NUMBERS` (one line).
     """
     import pandas as pd
 
     ts = typestore()
-    reader = _open_reader(Path(path))
+    path = Path(path)
+    reader = _open_reader(path)
+    hint = "; run `vsrc bag filter` first"
     try:
         odom_c = _connection(reader, odom, ODOM, "--odom")
-        diag_c = _connection(reader, status_topic, DIAG, "--status-topic")
+        diag_c = _connection(reader, status_topic, DIAG, "--status-topic", hint=hint)
         ids = {c.id for c in odom_c} | {c.id for c in diag_c}
-        t0 = reader.start_time
         rows, poses = [], []
-        for c, t, raw in reader.messages(connections=[*odom_c, *diag_c]):
-            if c.id not in ids:
-                continue
-            msg = ts.deserialize_cdr(raw, c.msgtype)
-            if c.msgtype == ODOM:
-                p = msg.pose.pose.position
-                poses.append(((t - t0) * 1e-9, p.x, p.y))
-            else:
-                for s in msg.status:
-                    if s.name != "vsrc":
-                        continue
-                    row = {"t": (t - t0) * 1e-9, "status": s.message, "level": int(s.level)}
-                    for kv in s.values:
-                        row[kv.key] = kv.value if kv.key == "method" else float(kv.value)
-                    rows.append(row)
+        try:
+            t0 = reader.start_time
+            for c, t, raw in reader.messages(connections=[*odom_c, *diag_c]):
+                if c.id not in ids:
+                    continue
+                try:
+                    msg = ts.deserialize_cdr(raw, c.msgtype)
+                except Exception as exc:  # a damaged message: the parser's many errors
+                    raise BagError(
+                        f"{path}: a {c.msgtype} on {c.topic} at {t} ns cannot be read "
+                        f"(damaged?): {_one_line(exc)}"
+                    ) from None
+                if c.msgtype == ODOM:
+                    p = msg.pose.pose.position
+                    poses.append(((t - t0) / NS, float(p.x), float(p.y)))
+                else:
+                    rows.extend(_status_rows(msg, (t - t0) / NS, path, c.topic, t))
+        except BagError:
+            raise
+        except Exception as exc:  # a damaged bag: sqlite3, mcap and the parsers' errors
+            raise BagError(f"{path}: cannot read the bag (damaged?): {_one_line(exc)}") from None
     finally:
         reader.close()
     path_df = pd.DataFrame(poses, columns=["t", "x", "y"]).sort_values("t", kind="stable")
@@ -514,6 +768,34 @@ def read_filtered(
     if rows:
         status_df["speed"] = np.hypot(status_df["cmd_x"], status_df["cmd_y"])
     return path_df.reset_index(drop=True), status_df.reset_index(drop=True)
+
+
+def _status_rows(msg, t: float, path: Path, topic: str, stamp: int) -> list[dict]:
+    """The ``vsrc`` statuses of one DiagnosticArray as rows; BagError if one lacks a value."""
+    rows = []
+    for s in msg.status:
+        if s.name != "vsrc":
+            continue
+        row: dict[str, Any] = {"t": t, "status": s.message, "level": int(s.level)}
+        for kv in s.values:
+            if kv.key == "method":
+                row[kv.key] = kv.value
+                continue
+            try:
+                row[kv.key] = float(kv.value)
+            except ValueError:
+                raise BagError(
+                    f"{path}: the vsrc status on {topic} at {stamp} ns has {kv.key} = "
+                    f"{kv.value!r}, not a number"
+                ) from None
+        missing = [k for k in ("method", *STATUS_NUMBERS) if k not in row]
+        if missing:
+            raise BagError(
+                f"{path}: the vsrc status on {topic} at {stamp} ns has no "
+                f"{', '.join(missing)} (not written by `vsrc bag filter`?)"
+            )
+        rows.append(row)
+    return rows
 
 
 def plot_filtered(path_df, status_df, *, title: str = ""):
@@ -549,7 +831,8 @@ def plot_filtered(path_df, status_df, *, title: str = ""):
         if bad.any():
             ax_scale.plot(t[bad], np.zeros(int(bad.sum())), "|", color="tab:red", ms=10,
                           label="status not ok (zero command)")  # fmt: skip
-        top = float(np.nanmax([status_df["operator_speed"].max(), status_df["speed"].max(), 0.1]))
+        speeds = np.concatenate([status_df["operator_speed"], status_df["speed"], [0.1]])
+        top = float(np.max(speeds[np.isfinite(speeds)]))  # a non-finite value is not drawn
         ax_speed.set_ylim(-0.05 * top, 1.3 * top)  # room for the legend above the curves
         ax_speed.legend(loc="upper right", fontsize=9, ncols=2)
         ax_scale.legend(loc="upper right", fontsize=9, ncols=3)

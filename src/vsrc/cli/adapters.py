@@ -469,8 +469,13 @@ def bag_filter(
     params = params_from(param_values)
     options = filter_options_from(param_values)
     _require("rosbags.rosbag2", "ros", "vsrc bag")
-    from vsrc.adapters.bag import BagError, filter_bag
+    from vsrc.adapters.bag import BagError, check_outputs, filter_bag
 
+    try:  # outputs that would mix with the inputs: a usage error, before reading the bag
+        check_outputs(src, dst, joy=joy, odom=odom, scan=scan, cmd_vel=cmd_vel,
+                      status_topic=status_topic)  # fmt: skip
+    except BagError as exc:
+        raise click.UsageError(str(exc)) from None
     try:
         summary = filter_bag(
             src,
@@ -520,10 +525,13 @@ def bag_plot(src, out, odom, status_topic, dpi):
     try:
         path_df, status_df = read_filtered(src, odom=odom, status_topic=status_topic)
     except BagError as exc:
+        raise click.ClickException(str(exc)) from None
+    if not len(status_df):
         raise click.ClickException(
-            f"{exc}" + (" (run `vsrc bag filter` first)" if status_topic in str(exc) else "")
-        ) from None
-    method = status_df["method"].iloc[0] if len(status_df) else "?"
+            f"{src}: no vsrc status on {status_topic}: nothing to plot (the bag has no Joy "
+            "message `vsrc bag filter` filtered)"
+        )
+    method = status_df["method"].iloc[0]
     fig = plot_filtered(path_df, status_df, title=f"{src.name}: {method}")
     save_figure(fig, out, dpi)
     click.echo(str(out))
