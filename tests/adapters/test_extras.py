@@ -21,7 +21,8 @@ def run(code: str) -> subprocess.CompletedProcess:
 
 
 def test_core_and_sim_import_without_the_extras():
-    res = run(BLOCK + "import vsrc, vsrc.core, vsrc.sim, vsrc.cli, vsrc.adapters\nprint('ok')")
+    res = run(BLOCK + "import vsrc, vsrc.core, vsrc.sim, vsrc.cli, vsrc.adapters\n"
+              "import vsrc.adapters.bag, vsrc.adapters.bag_example\nprint('ok')")  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "ok"
 
@@ -40,6 +41,7 @@ def test_missing_extra_is_one_line_naming_the_extra():
         (["mavlink", "--connect", "udpin:127.0.0.1:0", "--duration", "0.1"], "mavlink"),
         (["mavlink-sim", "--listen", "udpin:127.0.0.1:0", "--duration", "0.1"], "mavlink"),
         (["bag", "filter", "in", "--out", "out"], "ros"),
+        (["bag", "example", "--out", "out"], "ros"),
     ):
         res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                              timeout=120)  # fmt: skip

@@ -2,7 +2,8 @@
 
 * :mod:`vsrc.adapters.mavlink` — a safety filter between a pilot's stick and a MAVLink
   autopilot, and a simulated MAVLink vehicle (``pip install 'vsrc[mavlink]'``).
-* :mod:`vsrc.adapters.bag` — safety-filter a recorded ROS 2 bag (``pip install 'vsrc[ros]'``).
+* :mod:`vsrc.adapters.bag` — safety-filter a recorded ROS 2 bag (``pip install 'vsrc[ros]'``);
+  :mod:`vsrc.adapters.bag_example` writes a small one to try it on.
 * :mod:`vsrc.envs` — the Gymnasium environment ``vsrc/Teleop-v0`` (``pip install 'vsrc[gym]'``).
 
 Nothing here is imported by ``import vsrc``; the pure parts (geometry, the bridge's

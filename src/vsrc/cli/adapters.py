@@ -535,3 +535,37 @@ def bag_plot(src, out, odom, status_topic, dpi):
     fig = plot_filtered(path_df, status_df, title=f"{src.name}: {method}")
     save_figure(fig, out, dpi)
     click.echo(str(out))
+
+
+@bag.command("example")
+@click.option(
+    "--out",
+    "dst",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The bag to write (a new directory).",
+)
+def bag_example(dst):
+    """Write a small ROS 2 bag of a robot driven into a wall, to try `vsrc bag filter` on.
+
+    /joy (sensor_msgs/Joy, 20 Hz), /odom (nav_msgs/Odometry, 50 Hz) and /scan
+    (sensor_msgs/LaserScan, 10 Hz) for 4 s: the operator holds the stick forward and
+    the robot, unfiltered, drives into the wall 6 m ahead (made with the simulator;
+    MCAP). See docs/bag.md.
+    """
+    _require("rosbags.rosbag2", "ros", "vsrc bag")
+    from vsrc.adapters.bag import BagError
+    from vsrc.adapters.bag_example import WALL_X, write_example
+
+    try:
+        made = write_example(dst)
+    except BagError as exc:
+        raise click.ClickException(str(exc)) from None
+    counts = ", ".join(f"{topic} {n}" for topic, n in made.messages.items())
+    click.echo(
+        f"{dst}: {made.duration:g} s of a robot driven at a wall {WALL_X:g} m ahead "
+        f"({counts} messages; MCAP, {made.size / 1024:.0f} KiB)"
+    )
+    click.echo(
+        f"try: vsrc bag filter {dst} --out {dst}-r3 && vsrc bag plot {dst}-r3 --out {dst}-r3.png"
+    )
