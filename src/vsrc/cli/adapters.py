@@ -521,8 +521,13 @@ def bag_filter(
     params = params_from(param_values)
     options = filter_options_from(param_values)
     _require("rosbags.rosbag2", "ros", "vsrc bag")
-    from vsrc.adapters.bag import BagError, filter_bag
+    from vsrc.adapters.bag import BagError, check_outputs, filter_bag
 
+    try:  # outputs that would mix with the inputs: a usage error, before reading the bag
+        check_outputs(src, dst, joy=joy, odom=odom, scan=scan, cmd_vel=cmd_vel,
+                      status_topic=status_topic)  # fmt: skip
+    except BagError as exc:
+        raise click.UsageError(str(exc)) from None
     try:
         summary = filter_bag(
             src,
@@ -572,10 +577,47 @@ def bag_plot(src, out, odom, status_topic, dpi):
     try:
         path_df, status_df = read_filtered(src, odom=odom, status_topic=status_topic)
     except BagError as exc:
+        raise click.ClickException(str(exc)) from None
+    if not len(status_df):
         raise click.ClickException(
-            f"{exc}" + (" (run `vsrc bag filter` first)" if status_topic in str(exc) else "")
-        ) from None
-    method = status_df["method"].iloc[0] if len(status_df) else "?"
+            f"{src}: no vsrc status on {status_topic}: nothing to plot (the bag has no Joy "
+            "message `vsrc bag filter` filtered)"
+        )
+    method = status_df["method"].iloc[0]
     fig = plot_filtered(path_df, status_df, title=f"{src.name}: {method}")
     save_figure(fig, out, dpi)
     click.echo(str(out))
+
+
+@bag.command("example")
+@click.option(
+    "--out",
+    "dst",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="The bag to write (a new directory).",
+)
+def bag_example(dst):
+    """Write a small ROS 2 bag of a robot driven into a wall, to try `vsrc bag filter` on.
+
+    /joy (sensor_msgs/Joy, 20 Hz), /odom (nav_msgs/Odometry, 50 Hz) and /scan
+    (sensor_msgs/LaserScan, 10 Hz) for 4 s: the operator holds the stick forward and
+    the robot, unfiltered, drives into the wall 6 m ahead (made with the simulator;
+    MCAP). See docs/bag.md.
+    """
+    _require("rosbags.rosbag2", "ros", "vsrc bag")
+    from vsrc.adapters.bag import BagError
+    from vsrc.adapters.bag_example import WALL_X, write_example
+
+    try:
+        made = write_example(dst)
+    except BagError as exc:
+        raise click.ClickException(str(exc)) from None
+    counts = ", ".join(f"{topic} {n}" for topic, n in made.messages.items())
+    click.echo(
+        f"{dst}: {made.duration:g} s of a robot driven at a wall {WALL_X:g} m ahead "
+        f"({counts} messages; MCAP, {made.size / 1024:.0f} KiB)"
+    )
+    click.echo(
+        f"try: vsrc bag filter {dst} --out {dst}-r3 && vsrc bag plot {dst}-r3 --out {dst}-r3.png"
+    )
