@@ -100,6 +100,8 @@ def hand_points(ranges, robot, scan_pose=SCAN_POSE, angle_min=-1.0, inc=0.25):
     sx, sy, syaw = scan_pose
     out = []
     for k, r in enumerate(np.array(ranges, np.float32).astype(float)):
+        if r == -math.inf:  # REP-117: too close to measure: an obstacle at range_min
+            r = 0.1
         if not (math.isfinite(r) and 0.1 <= r <= 5.0):
             continue
         a = np.float32(angle_min) + k * np.float32(inc)
@@ -635,3 +637,26 @@ def test_plot_draws_non_finite_values_as_gaps(tmp_path):
                                     str(tmp_path / "p.png")])  # fmt: skip
     assert res.exit_code == 0, res.output
     assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+def test_minus_inf_is_an_obstacle_at_range_min_and_an_all_nan_scan_is_refused(tmp_path):
+    """REP-117: -inf is an object too close to measure (never free space), NaN an
+    invalid measurement; a scan of nothing but NaN says nothing, and is refused."""
+    from vsrc.adapters.bag import scan_points
+
+    pts = scan_points([float("-inf"), float("inf"), float("nan")], 0.0, 0.5, 0.2, 5.0,
+                      (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # fmt: skip
+    np.testing.assert_allclose(pts, [[0.2, 0.0]])
+    msgs = []
+    for k in range(4):
+        t = k * NS // 10
+        msgs.append(("/odom", "nav_msgs/msg/Odometry", t, odom(0, 0.0, 0.0, 0.0, 2.0, 0.0)))
+        msgs.append(("/scan", "sensor_msgs/msg/LaserScan", t, laser(0, [float("nan")] * 9)))
+    msgs.append(("/joy", "sensor_msgs/msg/Joy", int(0.35 * NS), joy(0, 0.0, 1.0)))
+    write_bag(tmp_path / "in", msgs, "mcap")
+    summary = filter_bag(tmp_path / "in", tmp_path / "out")
+    (twist,) = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    assert (twist[1].linear.x, twist[1].linear.y) == (0.0, 0.0)
+    assert summary.n_refused_scans == 4 and summary.statuses == {"stale-data": 1}
+    (st,) = read_topic(tmp_path / "out", "/vsrc/status")
+    assert "every range is NaN" in st[1].status[0].message

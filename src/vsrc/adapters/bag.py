@@ -18,7 +18,9 @@ Frames and rules (REP-103/REP-105)
   ``axes[j]`` (default ``(1, 0)``: a gamepad's left stick), rotated by ψ into odom.
 * Scan: beam k at ``angle_min + k·angle_increment`` in the scanner frame; the scanner
   sits at ``scan_pose = (x, y, yaw)`` in the body frame (default: at the body origin);
-  a range outside ``[range_min, range_max]``, NaN or ±inf is no return. A scan is
+  a range outside ``[range_min, range_max]``, NaN or +inf is no return, and -inf
+  (REP-117: too close to measure) an obstacle at ``range_min``; a scan whose every
+  range is NaN is refused like the scans below (no measurement is not free space). A scan is
   placed in odom with the latest Odometry at or before its own bag time (the pose it
   was taken from); a scan before the first Odometry is dropped. A scan that cannot
   say where its returns are (:func:`scan_problem`: ``range_min``/``range_max`` NaN,
@@ -140,7 +142,8 @@ def scan_points(
     Parameters
     ----------
     ranges : sequence of float
-        [m]; outside ``[range_min, range_max]``, NaN and ±inf are no return.
+        [m]; outside ``[range_min, range_max]``, NaN and +inf are no return; -inf
+        (REP-117: "too close to measure") is an obstacle at ``range_min``.
     angle_min, angle_increment : float
         [rad], scanner frame, counter-clockwise from the scanner's x axis.
     range_min, range_max : float
@@ -160,6 +163,9 @@ def scan_points(
     array([[2. , 1.5]])
     """
     r = np.asarray(ranges, dtype=np.float64)
+    # REP-117: -inf is "an object too close to measure": an obstacle, at the nearest
+    # range the sensor can say, never free space
+    r = np.where(r == -np.inf, float(range_min), r)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(r) & (r >= range_min) & (r <= range_max)
     k = np.flatnonzero(ok)
@@ -622,6 +628,8 @@ class _State:
         self.scans += 1
         why = scan_problem(len(msg.ranges), msg.angle_min, msg.angle_increment,
                            msg.range_min, msg.range_max)  # fmt: skip
+        if why is None and len(msg.ranges) and np.isnan(np.asarray(msg.ranges, float)).all():
+            why = "every range is NaN (REP-117: no valid measurement), not free space"
         if why is not None:  # refused: the last usable scan ages, and goes stale
             self.refused += 1
             if self.refused == 1:
