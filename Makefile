@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 HEADLESS := SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy MPLBACKEND=Agg
 OUT    ?= out
 
-.PHONY: install check test lint format study study-rl calibrate overshoot baselines vehicles sensitivity demo bench clean
+.PHONY: install check test lint format study study-rl calibrate lockbox overshoot baselines vehicles sensitivity demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -56,6 +56,11 @@ study-rl: $(STAMP)
 # src/vsrc/pilots/populations/paper.json to make the fit the default.
 calibrate: $(STAMP)
 	$(HEADLESS) $(BIN)/vsrc study calibrate --out $(OUT)/calibration --budget 150 --seeds 2
+
+# The lockbox: the shipped population at 20 seeds chosen by a rule written down before
+# their first use, opened once per population release (docs/calibration.md).
+lockbox: $(STAMP)
+	$(HEADLESS) $(BIN)/python experiments/lockbox.py --jobs 2
 
 # Does the rate limiter cut the exit overshoot, and for which operators? (docs/overshoot.md)
 overshoot: $(STAMP)

@@ -125,7 +125,8 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
     for row in doc["paper_comparison"]:
         assert html.escape(row["claim"]) in page
     head = doc["paper_headline"]
-    assert head["n_findings"] == len(doc["paper_comparison"])
+    assert head["n_findings"] == sum(row["counted"] for row in doc["paper_comparison"])
+    assert head["n_findings"] == len(doc["paper_comparison"]) - 1  # contact_zero_R apart
     first = f"Against the paper: {head['counts']['yes']} of {head['n_findings']} findings"
     assert first in page
     assert page.index(first) < page.index("Against the paper</h2>")
@@ -170,11 +171,13 @@ def test_the_synthetic_study_agrees_with_the_paper_where_it_was_built_to(analyse
         "time_R3_C_H",
         "contact_zero_R",
         "overshoot_R1_gt_R3",
-        "overshoot_C_H_zero",
     ):
         assert rows[key]["agrees"] == "yes", rows[key]
         assert rows[key]["explanation"] == ""
     assert "R1 − C = +" in rows["time_R1_slowest"]["study"]
+    # built with no overshoot under C and H: the paper's "three" (1–5 of 15) is not 0
+    c_h = rows["overshoot_C_H_zero"]
+    assert c_h["agrees"] == "no" and 'the paper\'s "three" reads as' in c_h["explanation"]
 
 
 def _doc(means, tukey, *, anova_sig=True, metric="t_trial", **extra):
@@ -189,6 +192,10 @@ def _doc(means, tukey, *, anova_sig=True, metric="t_trial", **extra):
                    "significant": p < 0.05} for a, b, p in tukey],
     }  # fmt: skip
     return {"methods": list(means), "metrics": {metric: m}, **extra}
+
+
+def by_key(rows):
+    return {r.key: r.agrees for r in rows}
 
 
 def _row(doc, key):
@@ -264,7 +271,7 @@ def test_an_overshoot_anova_on_all_zeros_is_untestable_but_zero_contact_stays_ye
     assert why == "Every subject's value is 0 with R3, C and H: there is nothing to test."
     assert rows["overshoot_R1_gt_R3"].agrees == "untestable"
     assert rows["overshoot_R3_gt_C_H"].agrees == "untestable"
-    assert rows["overshoot_C_H_zero"].agrees == "yes"  # at most half above zero: all zero is it
+    assert rows["overshoot_C_H_zero"].agrees == "no"  # none overshoots: not the paper's three
     contact = _doc(zeros, [], metric="t_collision")
     assert _row(contact, "contact_zero_R").agrees == "yes"  # all zeros IS the finding
 
@@ -285,27 +292,65 @@ def test_the_headline_counts_the_verdicts():
              ("R2", "R3", 0.3)]  # fmt: skip
     rows = compare_with_paper(_doc(means, tukey))
     head = paper_headline(rows)
-    assert head["n_findings"] == len(rows) == sum(head["counts"].values())
+    assert head["n_findings"] == len(rows) - 1 == sum(head["counts"].values())
+    assert head["by_construction"] == {"contact_zero_R": by_key(rows)["contact_zero_R"]}
     assert set(head["counts"]) == set(AGREES)
-    by = {r.key: r.agrees for r in rows}
+    by = {r.key: r.agrees for r in rows if r.counted}
     assert by["time_anova"] == by["time_R1_slowest"] == "yes"
     assert by["time_R2_gt_R3"] == "no"
     assert head["counts"]["yes"] == sum(v == "yes" for v in by.values())
-    assert head["text"].startswith(f"{head['counts']['yes']} of {len(rows)} findings")
+    assert head["text"].startswith(f"{head['counts']['yes']} of {len(rows) - 1} findings")
+    assert "By construction, not counted: collision time: zero for R1, R2, R3" in head["text"]
     assert "Not reproduced: trial time: R2 > R3" in head["text"]
     assert "Untestable: " in head["text"] and "NASA-TLX: no effect of the method" in head["text"]
     assert "time_R2_gt_R3" in head["no"] and "tlx_no_effect" in head["untestable"]
 
 
-def test_ranking_rules_count_ties_as_partly():
-    counts = {"favorite": {"C": [2, 1], "R3": [2, 1]}, "quick": {"C": [3, 0], "R3": [1, 2]}}
+def test_ranking_rules_count_ties_as_partly_and_counts_as_the_paper_gives_them():
+    counts = {"quick": {"C": [2, 1], "R3": [2, 1]}, "favorite": {"C": [9, 6], "R3": [6, 9]}}
     doc = {"methods": ["C", "R3"], "metrics": {}, "rankings": {
         "methods": ["C", "R3"], "n_ranks": 2, "counts": counts,
-        "n_subjects": {"favorite": 3, "quick": 3}}}  # fmt: skip
-    fav = _row(doc, "rank_favorite_R3")
-    assert fav.agrees == "partly" and "a tie" in fav.explanation
+        "n_subjects": {"favorite": 15, "quick": 3}}}  # fmt: skip
+    quick = _row(doc, "rank_quick_C_R3")  # no count in the paper: the leaders, ties partly
+    assert quick.agrees == "yes"
+    fav = _row(doc, "rank_favorite_R3")  # "9 of 15": 7–11; 6 is a plurality of none
+    assert fav.agrees == "no" and "reads as 7–11" in fav.explanation
+    counts["favorite"]["R3"] = [7, 8]
+    assert _row(doc, "rank_favorite_R3").agrees == "yes"
     last = _row(doc, "rank_quick_R1_last")
     assert last.agrees == "untestable"  # R1 was not in this study
+
+
+def test_the_papers_words_are_read_the_same_everywhere():
+    from vsrc.analysis.paper import reading
+
+    assert [reading(w, 15) for w in ("nearly all", "about half", "three")] == [
+        (13, 15), (5, 10), (1, 5)]  # fmt: skip
+    assert reading(14, 15) == (12, 15) and reading(9, 15) == (7, 11) and reading(7, 15) == (5, 9)
+    assert reading("nearly all", 6) == (6, 6) and reading("about half", 6) == (2, 4)
+
+
+def test_an_anova_must_come_from_the_method_the_paper_names():
+    means = {"C": 25.0, "H": 25.0, "R1": 30.0, "R2": 60.0, "R3": 32.0}  # R2, not R1, slowest
+    row = _row(_doc(means, []), "time_anova")
+    assert row.agrees == "no" and "not from R1: the highest mean is R2's" in row.explanation
+    means["R1"] = 70.0
+    assert _row(_doc(means, []), "time_anova").agrees == "yes"
+
+
+def test_overshoot_counts_are_scored_as_counts():
+    means = {"C": 0.0, "H": 0.1, "R1": 0.5, "R2": 0.4, "R3": 0.2}
+    doc = _doc(means, [], metric="d_overshoot")
+    m = doc["metrics"]["d_overshoot"]
+    m["n"] = dict.fromkeys(means, 15)
+    m["n_positive"] = {"C": 2, "H": 4, "R1": 14, "R2": 13, "R3": 7}
+    assert _row(doc, "overshoot_R2_gt_R3").agrees == "yes"  # no test needed
+    assert _row(doc, "overshoot_R1_nearly_all").agrees == "yes"
+    assert _row(doc, "overshoot_C_H_zero").agrees == "yes"
+    m["n_positive"].update(R2=12, H=7)
+    assert _row(doc, "overshoot_R2_gt_R3").agrees == "partly"
+    row = _row(doc, "overshoot_C_H_zero")
+    assert row.agrees == "partly" and "With H, 7 of 15" in row.explanation
 
 
 def test_doctests_of_the_paper_module_run():

@@ -397,7 +397,18 @@ def _headline(comparisons: Sequence[Comparison]) -> str:
                 + _e("; ".join(claims[k] for k in keys))
                 + "."
             )
-    lines.append('<span class="note">Each finding is in “Against the paper” below.</span>')
+    apart = head.get("by_construction") or {}
+    if apart:
+        lines.append(
+            '<span class="note">By construction of the law, not counted: '
+            + _e("; ".join(f"{claims[k]} ({v})" for k, v in apart.items()))
+            + ".</span>"
+        )
+    lines.append(
+        '<span class="note">Each finding is in “Against the paper” below, scored as the '
+        "paper states it (counts where it gives counts, the named method's direction, "
+        "significance only where it reports a test).</span>"
+    )
     return '<p class="headline">' + "<br>".join(lines) + "</p>"
 
 

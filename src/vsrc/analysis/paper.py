@@ -29,13 +29,15 @@ The verdicts
     t-test has nothing to test; no subject overshot, so an overshoot rANOVA has no
     variance), a method it concerns is not in the study, the test could not be
     computed, or ``tlx.csv``/``rankings.csv`` is absent. (This replaces the former
-    ``n/a``, which meant the same.) The ``zero`` and ``mostly_zero`` rules are the
-    exception: all zeros there *is* the finding, so they stay *yes*.
+    ``n/a``, which meant the same.) The ``zero`` and ``count`` rules are the
+    exception: all zeros there *is* a count, read as any other.
 
 The rules
 ---------
-``anova``
-    The method has a significant effect: the study's rANOVA has ``p_GG < α``;
+``anova`` (``("max" | "min", method)``)
+    The method has a significant effect, and from the method the paper names: the
+    study's rANOVA has ``p_GG < α`` and ``method`` has the highest (``max``) or lowest
+    (``min``) mean of the levels; a significant effect from another method is *no*.
     *untestable* when every subject's value is 0 for every level, or the rANOVA
     could not be computed. The paper's F stands beside the study's
     (:attr:`Comparison.paper_F`, :attr:`Comparison.study_F`).
@@ -50,9 +52,10 @@ The rules
     find similar).
 ``zero`` (methods)
     Per method: *yes* when every subject's mean is exactly 0.
-``mostly_zero`` (methods)
-    Per method: *yes* when at most half of the subjects have a mean above 0 (the
-    paper: "only three operators overshot … when using Methods C and H").
+``count`` (``(method, reading), …``)
+    Per method: the number of subjects whose mean is above 0 (who overshot, for the
+    overshoot findings) against the paper's words, read by :data:`READINGS`:
+    *yes* when it is within the reading's range.
 ``greater_mean`` (pairs)
     Per pair: *yes* when ``mean(hi) > mean(lo)`` (no test; the paper ran none);
     *untestable* when both are 0 for every subject.
@@ -65,7 +68,23 @@ The rules
 ``rank_most`` (question, rank, methods)
     The ``len(methods)`` methods given that rank (``-1``: the last rank) by the most
     subjects are ``methods``: *yes* for all, *partly* for some, *no* for none;
-    *untestable* without the question's rankings.
+    *untestable* without the question's rankings. Used where the paper gives no
+    count ("C and R3 the top two").
+``rank_count`` (question, rank, method, k)
+    The paper's "k of 15 gave ``method`` that rank": *yes* when the study's count is
+    within the reading ``k ± 2`` of 15 (:data:`READINGS`), scaled to its subjects.
+
+**How the paper's words are read** (:data:`READINGS`, the same everywhere): "nearly
+all" is at least 13 of 15; "about half" is 5 to 10 of 15; a count "k of 15" is k ± 2
+of 15 (so "three" is 1 to 5, "9 of 15" 7 to 11, "14 of 15" 12 to 15); for a study of
+n subjects the bounds are scaled by n/15 (the lower rounded up, the upper down).
+Significance is required only where the paper reports a test; the overshoot counts
+it gives as counts are scored as counts.
+
+**Findings that hold by construction** (:attr:`Finding.counted` False): "no
+collision under R1–R3" is a property of the laws on the simulator's point mass
+(docs/method.md §6), not of the operators: it is scored and shown, but set apart and
+not counted in the headline.
 
 A finding made of parts (pairs, methods) agrees *yes* when every part does,
 *partly* when some but not all do, *no* when none does and some part is *no*, and
@@ -92,7 +111,16 @@ from typing import Any
 
 from vsrc.analysis.stats import ALPHA, METRIC_UNITS
 
-__all__ = ["PAPER_FINDINGS", "Comparison", "Finding", "compare_with_paper", "paper_headline"]
+__all__ = [
+    "PAPER_FINDINGS",
+    "READINGS",
+    "SCORING",
+    "Comparison",
+    "Finding",
+    "compare_with_paper",
+    "paper_headline",
+    "reading",
+]
 
 AGREES = ("yes", "no", "partly", "untestable")
 """The possible verdicts of a comparison (the former ``n/a`` is ``untestable``)."""
@@ -122,6 +150,9 @@ class Finding:
         The rule's arguments: pairs, methods, or ``(question, rank, methods)``.
     paper_F : float or None
         The paper's F statistic, for an ``anova`` finding.
+    counted : bool
+        False for a finding that holds by construction of the law (set apart from
+        the headline's count).
     """
 
     key: str
@@ -132,12 +163,41 @@ class Finding:
     rule: str
     args: tuple = ()
     paper_F: float | None = None
+    counted: bool = True
+
+
+READINGS: dict[str, tuple[int, int]] = {
+    "nearly all": (13, 15),
+    "about half": (5, 10),
+    "three": (1, 5),
+}
+"""The paper's words as ranges of subjects out of 15 (module notes); a count "k of 15"
+not named here is read as ``(k − 2, k + 2)``, within 0–15."""
+
+SCORING = "as-stated-2026-12-25"
+"""The version of the scoring (``paper_headline``'s ``scoring``): each finding as the
+paper states it (counts, direction, significance only where reported); before it,
+the findings were scored by tests and pluralities (docs/calibration.md)."""
+
+
+def reading(words: str | int, n: int) -> tuple[int, int]:
+    """The range of subjects of ``n`` that the paper's ``words`` (a key of
+    :data:`READINGS` or a count of 15) allows.
+
+    >>> reading("nearly all", 15), reading("about half", 15), reading(9, 15)
+    ((13, 15), (5, 10), (7, 11))
+    >>> reading("three", 30)
+    (2, 10)
+    """
+    lo, hi = READINGS[words] if isinstance(words, str) else (max(0, words - 2), min(15, words + 2))
+    return math.ceil(lo * n / 15 - 1e-9), math.floor(hi * n / 15 + 1e-9)
 
 
 PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
-        "time_anova", "t_trial", "trial time: the method has an effect",
-        "F(4,56) = 99.82, p < 0.0001", "paper §III-F", "anova", paper_F=99.82,
+        "time_anova", "t_trial", "trial time: the method has an effect, from R1",
+        "F(4,56) = 99.82, p < 0.0001; R1 the slowest", "paper §III-F", "anova",
+        ("max", "R1"), paper_F=99.82,
     ),
     Finding(
         "time_R1_slowest", "t_trial", "trial time: R1 ≫ C, H, R2, R3",
@@ -155,8 +215,9 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "similar", (("C", "H", "R3"),),
     ),
     Finding(
-        "distance_anova", "d_total", "total distance: the method has an effect",
-        "F(4,56) = 8.52, p < 0.0001", "paper §III-F", "anova", paper_F=8.52,
+        "distance_anova", "d_total", "total distance: the method has an effect, from R2",
+        "F(4,56) = 8.52, p < 0.0001; R2 the longest", "paper §III-F", "anova",
+        ("max", "R2"), paper_F=8.52,
     ),
     Finding(
         "distance_R2_longest", "d_total", "total distance: R2 > H, R1, R3",
@@ -172,7 +233,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "contact_zero_R", "t_collision", "collision time: zero for R1, R2, R3",
         "no collisions with R1, R2, R3 (guaranteed collision-free)",
         "paper §III-F; docs/method.md §11",
-        "zero", ("R1", "R2", "R3"),
+        "zero", ("R1", "R2", "R3"), counted=False,
     ),
     Finding(
         "contact_C_H", "t_collision", "collision time: C ≈ H",
@@ -180,8 +241,10 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "ttest_ns",
     ),
     Finding(
-        "overshoot_anova", "d_overshoot", "overshoot (R1, R2, R3): the method has an effect",
-        "F(2,28) = 26.183, p < 0.0001", "paper §III-F", "anova", paper_F=26.183,
+        "overshoot_anova", "d_overshoot",
+        "overshoot (R1, R2, R3): the method has an effect, from R3",
+        "F(2,28) = 26.183, p < 0.0001; R3 the least", "paper §III-F", "anova",
+        ("min", "R3"), paper_F=26.183,
     ),
     Finding(
         "overshoot_R1_gt_R3", "d_overshoot", "overshoot: R1 > R3",
@@ -189,10 +252,15 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "greater", (("R1", "R3"),),
     ),
     Finding(
-        "overshoot_R2_gt_R3", "d_overshoot", "overshoot: R2 > R3",
-        "R2 overshoots more than R3 (nearly all subjects vs about half)",
+        "overshoot_R2_gt_R3", "d_overshoot", "overshoot: R2 nearly all, R3 about half",
+        "nearly all subjects overshot with R2, about half with R3 (counts, not tested)",
         "docs/method.md §11; paper §IV",
-        "greater", (("R2", "R3"),),
+        "count", (("R2", "nearly all"), ("R3", "about half")),
+    ),
+    Finding(
+        "overshoot_R1_nearly_all", "d_overshoot", "overshoot: R1 nearly all",
+        "nearly all subjects overshot with R1", "paper §III-F, §IV",
+        "count", (("R1", "nearly all"),),
     ),
     Finding(
         "overshoot_R3_gt_C_H", "d_overshoot", "overshoot: R3 > C, H (means)",
@@ -200,9 +268,9 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "docs/method.md §11; paper §III-F, §IV", "greater_mean", (("R3", "C"), ("R3", "H")),
     ),
     Finding(
-        "overshoot_C_H_zero", "d_overshoot", "overshoot: C ≈ H ≈ 0",
+        "overshoot_C_H_zero", "d_overshoot", "overshoot: three with C and with H",
         "only three of 15 subjects overshot with C and H", "paper §III-F; docs/method.md §11",
-        "mostly_zero", ("C", "H"),
+        "count", (("C", "three"), ("H", "three")),
     ),
     Finding(
         "tlx_no_effect", "tlx", "NASA-TLX: no effect of the method",
@@ -211,12 +279,12 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
         "rank_favorite_R3", "rankings", "favourite method: R3",
         "9 of 15 chose R3 as their favourite", "paper §III-F",
-        "rank_most", ("favorite", 1, ("R3",)),
+        "rank_count", ("favorite", 1, "R3", 9),
     ),
     Finding(
         "rank_complex_R3", "rankings", "for a more complicated task: R3",
         "7 of 15 would choose R3 for a more complicated task", "paper §III-F",
-        "rank_most", ("complex", 1, ("R3",)),
+        "rank_count", ("complex", 1, "R3", 7),
     ),
     Finding(
         "rank_quick_C_R3", "rankings", "to be quick: C and R3 the top two",
@@ -226,7 +294,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
     Finding(
         "rank_quick_R1_last", "rankings", "to be quick: R1 last",
         "14 of 15 ranked R1 last to finish a task quickly", "paper §III-F",
-        "rank_most", ("quick", -1, ("R1",)),
+        "rank_count", ("quick", -1, "R1", 14),
     ),
 )  # fmt: skip
 """The paper's findings, in the order of its results section."""
@@ -251,6 +319,8 @@ class Comparison:
         gives none, as for TLX) and the study's (None when not computed).
     study_p : float or None
         The study's ``p_GG`` of that rANOVA.
+    counted : bool
+        False for a finding that holds by construction (not in the headline's count).
     """
 
     key: str
@@ -264,6 +334,7 @@ class Comparison:
     paper_F: float | None = None
     study_F: float | None = None
     study_p: float | None = None
+    counted: bool = True
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -394,13 +465,29 @@ def _rule_anova(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
             UNTESTABLE,
             "The rANOVA could not be computed, so the finding cannot be checked.",
         )
-    if anova["p_gg"] < ALPHA:
+    if anova["p_gg"] >= ALPHA:
+        return (
+            text,
+            "no",
+            f"The method had no significant effect here "
+            f"({_p(anova['p_gg']).replace('p', 'p_GG', 1)} ≥ {ALPHA}), whereas the paper "
+            f"reports {f.paper}.",
+        )
+    kind, named = f.args
+    means = {x: v for x, v in (m.get("means") or {}).items() if x in levels and v is not None}
+    if named not in means:
+        return text, UNTESTABLE, _unchecked(m, named)
+    pick = max if kind == "max" else min
+    extreme = pick(means, key=lambda x: means[x])
+    word = "highest" if kind == "max" else "lowest"
+    text = f"{text}; {word} mean {extreme} ({_num(means[extreme], unit)})"
+    if means[named] == means[extreme]:
         return text, "yes", ""
     return (
         text,
         "no",
-        f"The method had no significant effect here ({_p(anova['p_gg']).replace('p', 'p_GG', 1)}"
-        f" ≥ {ALPHA}), whereas the paper reports {f.paper}.",
+        f"The effect is significant but not from {named}: the {word} mean is {extreme}'s "
+        f"({_num(means[extreme], unit)}), {named}'s is {_num(means[named], unit)}.",
     )
 
 
@@ -465,7 +552,7 @@ def _rule_similar(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     return "; ".join(texts), _combine(verdicts), " ".join(why)
 
 
-def _rule_zero(f: Finding, m: dict, unit: str, *, mostly: bool) -> tuple[str, str, str]:
+def _rule_zero(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     texts, verdicts, why = [], [], []
     for method in f.args:
         n = (m.get("n") or {}).get(method)
@@ -477,13 +564,33 @@ def _rule_zero(f: Finding, m: dict, unit: str, *, mostly: bool) -> tuple[str, st
         positive = m["n_positive"][method]
         mean = m["means"][method]
         texts.append(f"{method}: {positive} of {n} subjects above 0, mean {_num(mean, unit)}")
-        ok = positive <= n / 2 if mostly else positive == 0
-        verdicts.append("yes" if ok else "no")
-        if not ok:
-            limit = "at most half" if mostly else "none"
+        verdicts.append("yes" if positive == 0 else "no")
+        if positive:
             why.append(
                 f"With {method}, {positive} of {n} subjects have a mean above zero "
-                f"(paper: {limit}); mean {_num(mean, unit)}."
+                f"(paper: none); mean {_num(mean, unit)}."
+            )
+    return "; ".join(texts), _combine(verdicts), " ".join(why)
+
+
+def _rule_count(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
+    texts, verdicts, why = [], [], []
+    for method, words in f.args:
+        n = (m.get("n") or {}).get(method)
+        if not n:
+            texts.append(f"{method}: n/a")
+            verdicts.append(UNTESTABLE)
+            why.append(_unchecked(m, method))
+            continue
+        k = m["n_positive"][method]
+        lo, hi = reading(words, n)
+        texts.append(f'{method}: {k} of {n} subjects above 0 ("{words}": {lo}–{hi})')
+        ok = lo <= k <= hi
+        verdicts.append("yes" if ok else "no")
+        if not ok:
+            why.append(
+                f'With {method}, {k} of {n} subjects are above 0; the paper\'s "{words}" '
+                f"reads as {lo}–{hi}."
             )
     return "; ".join(texts), _combine(verdicts), " ".join(why)
 
@@ -577,6 +684,29 @@ def _rule_rank(f: Finding, stats: dict) -> tuple[str, str, str]:
     )
 
 
+def _rule_rank_count(f: Finding, stats: dict) -> tuple[str, str, str]:
+    question, rank, method, k = f.args
+    rankings = stats.get("rankings")
+    if not rankings or question not in (rankings.get("counts") or {}):
+        why = "The study has no rankings.csv." if not rankings else f"No '{question}' rankings."
+        return f"no '{question}' rankings", UNTESTABLE, why
+    if method not in rankings["methods"]:
+        return f"{method} not ranked", UNTESTABLE, _unchecked({}, method)
+    index = rankings["n_ranks"] - 1 if rank == -1 else rank - 1
+    count = rankings["counts"][question][method][index]
+    n = (rankings.get("n_subjects") or {}).get(question) or 0
+    lo, hi = reading(k, n)
+    which = "last" if rank == -1 else f"rank {rank}"
+    text = f"{method} {which}: {count} of {n} (the paper's {k} of 15: {lo}–{hi})"
+    if lo <= count <= hi:
+        return text, "yes", ""
+    return (
+        text,
+        "no",
+        f"{count} of {n} gave {method} {which}; the paper's {k} of 15 reads as {lo}–{hi}.",
+    )
+
+
 def compare_with_paper(stats: Any) -> list[Comparison]:
     """Set every one of :data:`PAPER_FINDINGS` against a study.
 
@@ -603,8 +733,12 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
             study, agrees, why = _rule_greater(f, m, unit)
         elif f.rule == "similar":
             study, agrees, why = _rule_similar(f, m, unit)
-        elif f.rule in ("zero", "mostly_zero"):
-            study, agrees, why = _rule_zero(f, m, unit, mostly=f.rule == "mostly_zero")
+        elif f.rule == "zero":
+            study, agrees, why = _rule_zero(f, m, unit)
+        elif f.rule == "count":
+            study, agrees, why = _rule_count(f, m, unit)
+        elif f.rule == "rank_count":
+            study, agrees, why = _rule_rank_count(f, stats)
         elif f.rule == "greater_mean":
             study, agrees, why = _rule_greater_mean(f, m, unit)
         elif f.rule == "ttest_ns":
@@ -633,6 +767,7 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
                 paper_F=f.paper_F,
                 study_F=_finite((anova or {}).get("F")),
                 study_p=_finite((anova or {}).get("p_gg")),
+                counted=f.counted,
             )
         )
     return rows
@@ -645,6 +780,9 @@ def _finite(x: Any) -> float | None:
 def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
     """The comparison with the paper in one sentence and its counts.
 
+    Findings that hold by construction (``counted`` False) are set apart: not in the
+    count, named in a sentence of their own.
+
     Parameters
     ----------
     comparisons : sequence of Comparison
@@ -654,29 +792,44 @@ def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
     -------
     dict
         ``text``: "N of M findings of the paper reproduced (yes). Partly: …. Not
-        reproduced: …. Untestable: …." (the claims separated by semicolons; a
-        sentence left out when it has none); ``n_findings``
-        (M); ``counts``: the number of each verdict of :data:`AGREES`; ``yes``,
-        ``partly``, ``no``, ``untestable``: the keys of the findings with that
-        verdict.
+        reproduced: …. Untestable: …. By construction, not counted: …." (the claims
+        separated by semicolons; a sentence left out when it has none);
+        ``n_findings`` (M, the counted ones); ``counts``: the number of each verdict
+        of :data:`AGREES` among them; ``yes``, ``partly``, ``no``, ``untestable``:
+        their keys; ``by_construction``: the keys set apart, with their verdicts;
+        ``scoring``: :data:`SCORING`.
 
     Examples
     --------
     >>> rows = [Comparison("a", "t_trial", "A", "", "", "", "yes"),
-    ...         Comparison("b", "t_trial", "B", "", "", "", "untestable")]
-    >>> paper_headline(rows)["text"]
-    '1 of 2 findings of the paper reproduced (yes). Untestable: B.'
+    ...         Comparison("b", "t_trial", "B", "", "", "", "untestable"),
+    ...         Comparison("c", "t_collision", "C", "", "", "", "yes", counted=False)]
+    >>> for sentence in paper_headline(rows)["text"].split(". "):
+    ...     print(sentence)
+    1 of 2 findings of the paper reproduced (yes)
+    Untestable: B
+    By construction, not counted: C (yes).
     """
-    by = {v: [c for c in comparisons if c.agrees == v] for v in AGREES}
-    n = len(comparisons)
+    counted = [c for c in comparisons if c.counted]
+    apart = [c for c in comparisons if not c.counted]
+    by = {v: [c for c in counted if c.agrees == v] for v in AGREES}
+    n = len(counted)
     parts = [f"{len(by['yes'])} of {n} findings of the paper reproduced (yes)."]
     for verdict, label in (("partly", "Partly"), ("no", "Not reproduced"),
                            (UNTESTABLE, "Untestable")):  # fmt: skip
         if by[verdict]:
             parts.append(f"{label}: " + "; ".join(c.claim for c in by[verdict]) + ".")
+    if apart:
+        parts.append(
+            "By construction, not counted: "
+            + "; ".join(f"{c.claim} ({c.agrees})" for c in apart)
+            + "."
+        )
     return {
         "text": " ".join(parts),
         "n_findings": n,
         "counts": {v: len(by[v]) for v in AGREES},
         **{v: [c.key for c in by[v]] for v in AGREES},
+        "by_construction": {c.key: c.agrees for c in apart},
+        "scoring": SCORING,
     }

@@ -685,6 +685,29 @@ def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
 # --- held-out validation ------------------------------------------------------------------
 
 
+def seed_stats(
+    population: Population,
+    seed_list: Sequence[int],
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    config: Any = None,
+) -> list:
+    """The statistics (:class:`~vsrc.analysis.stats.StudyStats`) of the paper's design
+    flown by ``population`` at each seed, with its simulated questionnaires."""
+    from vsrc.analysis.stats import study_stats
+    from vsrc.study.simquest import questionnaire_model, simulated_answers
+
+    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
+                             config=config, with_experiences=True)  # fmt: skip
+    model = questionnaire_model(population.questionnaire)
+    out = []
+    for seed, (trials, experiences) in zip(seed_list, frames, strict=True):
+        tlx, rankings = simulated_answers(experiences, seed, model)
+        out.append(study_stats(trials, tlx=tlx, rankings=rankings))
+    return out
+
+
 def validate(
     population: Population,
     *,
@@ -704,19 +727,13 @@ def validate(
     factor of 3 of the paper's.
     """
     from vsrc.analysis.paper import compare_with_paper
-    from vsrc.analysis.stats import study_stats
-    from vsrc.study.simquest import questionnaire_model, simulated_answers
 
     seed_list = [VALIDATION_SEED0 + i for i in range(seeds)]
-    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
-                             config=config, with_experiences=True)  # fmt: skip
-    model = questionnaire_model(population.questionnaire)
     verdicts: dict[str, list[str]] = {}
     claims: dict[str, tuple[str, str]] = {}
     f_values: dict[str, list[float]] = {m: [] for m in _PAPER_F}
-    for seed, (trials, experiences) in zip(seed_list, frames, strict=True):
-        tlx, rankings = simulated_answers(experiences, seed, model)
-        stats = study_stats(trials, tlx=tlx, rankings=rankings)
+    for stats in seed_stats(population, seed_list, jobs=jobs, scheduler=scheduler,
+                            config=config):  # fmt: skip
         for c in compare_with_paper(stats):
             verdicts.setdefault(c.key, []).append(c.agrees)
             claims[c.key] = (c.claim, c.paper)
