@@ -56,11 +56,62 @@ ATTACK_METHODS = (*LAWS, *BASELINE_METHODS)
 STUDY_METHODS = ("R3", "R3-RL", *BASELINE_METHODS)
 HALLWAYS = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")
 COMPARISON_WORLDS = ("pillars", "doorway", "corridor", "field")
-CONDITIONS = ("map", "lidar", "delay")
+CONDITIONS = ("map", "lidar", "delay", "delay-margin")
 DELAY_TICKS = 10
-"""The state delay of the ``delay`` condition [ticks of 0.01 s]."""
+"""The state delay of the ``delay`` conditions [ticks of 0.01 s]."""
+LATENCY = 0.1
+"""The latency compensation every method is given in the ``delay`` conditions [s]: the
+state delay itself (docs/baselines.md, "Fairness")."""
+MARGIN = 0.1
+"""The margin beyond the robot's radius every method is given in ``delay-margin`` [m]."""
 STUDY_SUBJECTS = 15
 STUDY_MAX_TIME = 60.0
+STUDY_SEEDS = (0, 1, 2)
+"""The comparison study's seeds (a study per seed; the figures are seed 0's)."""
+
+
+def condition_params(method: str, condition: str):
+    """``(Params, baseline_params or None)`` of ``method`` under ``condition``.
+
+    ``map`` and ``lidar``: the defaults. ``delay``: every method's own latency
+    compensation given :data:`LATENCY` (the laws' ``latency``, PX4-CP's ``CP_DELAY``, the
+    CBFs' ``tau``; AP-AVOID, NAV2-CM and SERVO have none). ``delay-margin``: the same,
+    and every method's margin beyond the robot's radius set to :data:`MARGIN` (the laws'
+    ``margin``; PX4-CP's ``CP_DIST`` and AP-AVOID's ``AVOID_MARGIN`` from the centre, R +
+    0.1 = 0.3, their defaults; the CBFs' ``delta``; SERVO and NAV2-CM's approach footprint
+    the robot's radius + 0.1; C and H read no map)."""
+    import dataclasses
+
+    from vsrc.baselines import PARAMS
+    from vsrc.core.params import Params
+
+    if condition in ("map", "lidar"):
+        return Params(), None
+    delayed = condition in ("delay", "delay-margin")
+    if not delayed:
+        raise ValueError(f"condition must be one of {', '.join(CONDITIONS)}, got {condition!r}")
+    margin = MARGIN if condition == "delay-margin" else None
+    law = Params(latency=LATENCY, margin=0.0 if margin is None else margin)
+    if method not in PARAMS:
+        return law, None
+    bp = PARAMS[method]()
+    change: dict = {}
+    radius = law.robot_radius
+    if method == "PX4-CP":
+        change["CP_DELAY"] = LATENCY
+        if margin is not None:
+            change["CP_DIST"] = radius + margin
+    elif method == "AP-AVOID" and margin is not None:
+        change["AVOID_MARGIN"] = radius + margin
+    elif method in ("CBF", "CBF-ECBF"):
+        change["tau"] = LATENCY
+        if margin is not None:
+            change["delta"] = margin
+    elif method == "SERVO" and margin is not None:
+        change["robot_radius"] = radius + margin
+    elif method == "NAV2-CM" and margin is not None:
+        change["FootprintApproach_radius"] = radius + margin
+    return law, dataclasses.replace(bp, **change) if change else None
 
 
 def world_path(name: str) -> str:
@@ -104,7 +155,6 @@ class DelayedController:
 def attack_cell(world: str, method: str, condition: str, seed: int) -> list[dict]:
     """Fly every adversarial sequence once in ``world`` under ``method`` and ``condition``."""
     from vsrc.core.controller import RateController
-    from vsrc.core.params import Params
     from vsrc.engine.trial import run_trial
     from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
     from vsrc.sim.lidar import parse_sensor_spec
@@ -113,11 +163,12 @@ def attack_cell(world: str, method: str, condition: str, seed: int) -> list[dict
 
     w = load_world(world)
     sensor = parse_sensor_spec("lidar") if condition == "lidar" else None
-    params = Params(latency=0.1) if condition == "delay" else Params()
+    params, bp = condition_params(method, condition)
     controller = None
     if sensor is None:
-        controller = RateController(method, params, sample_walls(w))
-        if condition == "delay":
+        kw = {} if bp is None else {"baseline_params": bp}
+        controller = RateController(method, params, sample_walls(w), **kw)
+        if condition.startswith("delay"):
             controller = DelayedController(controller)
     rows = []
     for name, pilot in adversarial_pilots(seed=seed):
@@ -183,17 +234,48 @@ def attack_tables(attack: pd.DataFrame) -> dict[str, pd.DataFrame]:
     }
 
 
-def run_study(out: Path, jobs: int, subjects: int = STUDY_SUBJECTS) -> dict:
-    """The comparison study (simulated, resumed if present) and its ``stats.json``."""
+def study_dir(out: Path, seed: int) -> Path:
+    """Where the study of ``seed`` lives (seed 0: ``out/study``, as before 0.3)."""
+    return out / "study" if seed == 0 else out / f"study-seed{seed}"
+
+
+def run_study(out: Path, jobs: int, subjects: int = STUDY_SUBJECTS, seed: int = 0) -> dict:
+    """The comparison study of one seed (simulated, resumed if present), its ``stats.json``."""
     from vsrc.analysis.report import analyze
     from vsrc.study.simulate import StudyConfig, simulate_study
 
     config = StudyConfig(
-        subjects=subjects, seed=0, methods=STUDY_METHODS,
+        subjects=subjects, seed=seed, methods=STUDY_METHODS,
         worlds=tuple(world_path(w) for w in COMPARISON_WORLDS), max_time=STUDY_MAX_TIME,
     )  # fmt: skip
-    simulate_study(out / "study", config, jobs=jobs, progress=False)
-    return analyze(out / "study", dpi=80)
+    simulate_study(study_dir(out, seed), config, jobs=jobs, progress=False)
+    return analyze(study_dir(out, seed), dpi=80)
+
+
+def _study_value(st: dict, m: str, key: str):
+    """One study's value of ``key`` for method ``m`` (None when it has none)."""
+    if key == "completed":
+        n = st["trials_per_method"][m]
+        return n["completed"] / n["n"] if n["n"] else None
+    return (st["metrics"].get(key) or {}).get("means", {}).get(m)
+
+
+def seed_spread(all_stats: list[dict]) -> pd.DataFrame:
+    """Per method, across the seeds' studies: the mean and the range (min–max) of the
+    time of completed trials, the share completed, study contact, intent deviation and
+    time blocked."""
+    rows = []
+    for m in all_stats[0]["methods"]:
+        r: dict = {"method": m}
+        for key in ("t_trial", "completed", "intent_fidelity", "time_blocked", "t_collision"):
+            vals = [_study_value(st, m, key) for st in all_stats]
+            vals = [float(v) for v in vals if v is not None and np.isfinite(v)]
+            r[key] = float(np.mean(vals)) if vals else np.nan
+            r[key + "_lo"] = float(np.min(vals)) if vals else np.nan
+            r[key + "_hi"] = float(np.max(vals)) if vals else np.nan
+            r[key + "_n"] = len(vals)
+        rows.append(r)
+    return pd.DataFrame(rows).set_index("method")
 
 
 def headline(
@@ -238,8 +320,46 @@ def _f(x, fmt="{:.2f}") -> str:
     return "—" if x is None or (isinstance(x, float) and not np.isfinite(x)) else fmt.format(x)
 
 
+def _range(r, key, fmt="{:.2f}", k=1.0) -> str:
+    """``mean (lo–hi)`` of a :func:`seed_spread` row."""
+    mean, lo, hi = r[key], r[key + "_lo"], r[key + "_hi"]
+    if not np.isfinite(mean):
+        return "—"
+    if r[key + "_n"] <= 1 or lo == hi:
+        return fmt.format(k * mean)
+    return f"{fmt.format(k * mean)} ({fmt.format(k * lo)}–{fmt.format(k * hi)})"
+
+
+def spread_markdown(spread: pd.DataFrame, seeds) -> list[str]:
+    """The headline's study columns over the seeds: mean (min–max)."""
+    lines = [
+        f"## Across the seeds ({len(seeds)} studies: seeds {', '.join(map(str, seeds))})",
+        "",
+        "Mean over the seeds' studies (min–max across them) of each study's value (itself "
+        "a mean over its subjects).",
+        "",
+        "| method | time [s] | completed | study contact [s/trial] | intent deviation "
+        "| time blocked [s] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for m, r in spread.iterrows():
+        lines.append(
+            f"| {m} | {_range(r, 't_trial')} | {_range(r, 'completed', '{:.0f} %', 100.0)} | "
+            f"{_range(r, 't_collision', '{:.3f}')} | {_range(r, 'intent_fidelity')} | "
+            f"{_range(r, 'time_blocked')} |"
+        )
+    lines.append("")
+    return lines
+
+
 def markdown(
-    attack: pd.DataFrame, stats: dict | None, seconds: float, *, subjects: int = STUDY_SUBJECTS
+    attack: pd.DataFrame,
+    stats: dict | None,
+    seconds: float,
+    *,
+    subjects: int = STUDY_SUBJECTS,
+    spread: pd.DataFrame | None = None,
+    seeds=STUDY_SEEDS,
 ) -> str:
     """``baselines.md``: the headline, the attack tables, the study tables."""
     tables = attack_tables(attack)
@@ -263,13 +383,13 @@ def markdown(
             "mean |V − V_H|/|V_H| over deflected ticks (0 = the command is the stick's "
             "intent), time blocked = s per trial with |stick| > 0.3 and speed < 0.05 m/s "
             "(means over subjects of every trial). Attack: trials with contact of "
-            f"{n_pilots} adversarial sequences × {n_worlds} worlds × 3 conditions (ghost "
-            "walls), all three and per condition (of a third as many each), and their total "
-            "contact time.",
+            f"{n_pilots} adversarial sequences × {n_worlds} worlds × {len(CONDITIONS)} "
+            "conditions (ghost walls), all and per condition (of a quarter as many each), "
+            "and their total contact time. Study columns: seed 0's study.",
             "",
             "| method | time [s] | completed | contacts under attack | map · LIDAR · delay "
-            "| contact time under attack [s] | study contact [s/trial] | intent deviation "
-            "| time blocked [s] |",
+            "· delay+margin | contact time under attack [s] | study contact [s/trial] "
+            "| intent deviation | time blocked [s] |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for m, r in head.iterrows():
@@ -281,6 +401,8 @@ def markdown(
                 f"{_f(r.time_blocked)} |"
             )
         lines.append("")
+    if spread is not None:
+        lines += spread_markdown(spread, seeds)
     lines += [
         "## Safety under attack",
         "",
@@ -288,7 +410,9 @@ def markdown(
         "worlds per method and condition; ghost walls (contact: centre closer than "
         "R − 1 mm to a wall; a negative clearance is how deep into the wall). "
         "Conditions: map = perfect map; lidar = simulated 360-beam LIDAR at 20 Hz; delay = "
-        "perfect map, the controller sees the state 0.1 s late, Params(latency=0.1).",
+        "perfect map, the controller sees the state 0.1 s late, every method's latency "
+        "compensation given 0.1 s; delay-margin = the same with every method's margin "
+        "0.1 m beyond the radius (experiments/baselines.py condition_params).",
         "",
         "| method | " + " | ".join(f"{c}: contact trials" for c in CONDITIONS) + " | "
         + " | ".join(f"{c}: contact time [s]" for c in CONDITIONS) + " | "
@@ -554,7 +678,8 @@ def attack_figure(attack: pd.DataFrame, dpi: int = 80) -> bytes:
     conditions = [c for c in CONDITIONS if c in set(attack["condition"])]
     total = int(attack.groupby(["method", "world", "condition"]).size().max())
     labels = {"map": "perfect map", "lidar": "LIDAR (20 Hz)",
-              "delay": "perfect map, state 0.1 s late"}  # fmt: skip
+              "delay": "state 0.1 s late,\nlatency compensation 0.1 s",
+              "delay-margin": "state 0.1 s late,\nlatency 0.1 s and margin 0.1 m"}  # fmt: skip
     fig, axes = plt.subplots(1, len(conditions), figsize=(4.3 * len(conditions) + 1.0, 5.2),
                              squeeze=False, layout="constrained", sharey=True)  # fmt: skip
     im = None
@@ -599,12 +724,21 @@ def main(argv=None) -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--subjects", type=int, default=STUDY_SUBJECTS)
     parser.add_argument("--dpi", type=int, default=80)
+    parser.add_argument(
+        "--seeds",
+        default=",".join(map(str, STUDY_SEEDS)),
+        help="the comparison study's seeds (the first gives the figures)",
+    )
     args = parser.parse_args(argv)
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
+    parser_seeds = tuple(int(x) for x in args.seeds.split(","))
     start = time.perf_counter()
     attack = run_attack(out, args.jobs)
-    stats = run_study(out, args.jobs, args.subjects)
+    all_stats = [run_study(out, args.jobs, args.subjects, seed) for seed in parser_seeds]
+    stats = all_stats[0]
+    spread = seed_spread(all_stats)
+    spread.to_csv(out / "seeds.csv", float_format="%.6g")
     figures = {
         "trajectories-doorway": trajectories_figure(out / "study", "doorway", dpi=args.dpi),
         "trajectories-pillars": trajectories_figure(out / "study", "pillars", dpi=args.dpi),
@@ -613,7 +747,8 @@ def main(argv=None) -> None:
     }
     for name, png in figures.items():
         (out / f"{name}.png").write_bytes(png)
-    text = markdown(attack, stats, time.perf_counter() - start, subjects=args.subjects)
+    text = markdown(attack, stats, time.perf_counter() - start, subjects=args.subjects,
+                    spread=spread, seeds=parser_seeds)  # fmt: skip
     (out / "baselines.md").write_text(text, encoding="utf-8")
     print(f"The tables are in {out / 'baselines.md'}; figures {', '.join(figures)}.png")
 

@@ -198,8 +198,9 @@ def _closest_on_segment(a, b, pt):
     return (lx * dot + a[0], ly * dot + a[1])
 
 
-def ap_boundary(position, points, p):
-    """Sectors, boundary points [cm] and obstacles [cm] (None = invalid)."""
+def ap_boundary(position, points, p, filtered=None):
+    """Sectors, boundary points [cm] and obstacles [cm] (None = invalid); the boundary
+    from ``filtered`` distances when given (``update_boundary`` reads the filtered ones)."""
     dist, valid = [math.inf] * 8, [False] * 8
     for qx, qy in _finite_points(points):
         dx, dy = qx - position[0], qy - position[1]
@@ -210,6 +211,10 @@ def ap_boundary(position, points, p):
         s = (2 * q + c) % 8  # floor((bearing + 22.5°) / 45°)
         dist[s] = min(dist[s], r)
         valid[s] = True
+
+    raw = dist
+    if filtered is not None:
+        dist = filtered
 
     def edge(s, d):
         a = (s * 45.0 + 22.5) * (math.pi / 180.0)
@@ -236,7 +241,7 @@ def ap_boundary(position, points, p):
             obstacles.append(_closest_on_segment(bnd[(s + 1) % 8], bnd[s], (0.0, 0.0)))
         else:
             obstacles.append(None)
-    return dist, valid, bnd, obstacles
+    return raw, valid, bnd, obstacles
 
 
 def ap_segment_to_segment_closest_point(s1, e1, s2, e2):
@@ -278,25 +283,111 @@ def ap_segment_plane_intersect(start, end, normal, point):
     return not (sI < 0.0 or sI > 1.0)
 
 
+AP_STATE_LEN = 33  # ardupilot.STATE_LEN: [0:4] limit_accel, [4:12] filtered distances,
+# [12:20] ms since each face's update, [20:28] face seen, [28:33] Loiter (vx, vy, brake,
+# ms since the stick was last deflected, deflected once)
+
+
+def ap_filter_faces(dist, valid, state, p):
+    """``AP_Proximity_Boundary_3D::set_filtered_distance`` per face with a distance."""
+    dt_ms = p.dt * 1000.0
+    for s in range(8):
+        if state[20 + s]:
+            state[12 + s] += dt_ms
+    for s in range(8):
+        if not valid[s]:
+            continue
+        if state[20 + s] and state[12 + s] < 1000.0:  # PROXIMITY_FILT_RESET_TIME
+            dt = state[12 + s] * 0.001
+            if _is_zero(p.PRX_FILT):  # calc_lowpass_alpha_dt
+                alpha = 1.0
+            elif _is_zero(dt):
+                alpha = 0.0
+            else:
+                alpha = dt / (dt + 1.0 / (2.0 * math.pi * p.PRX_FILT))
+            state[4 + s] += (dist[s] - state[4 + s]) * alpha
+        else:
+            state[4 + s] = dist[s]
+        state[20 + s] = 1.0
+        state[12 + s] = 0.0
+
+
+def ap_loiter_desired(stick, state, p):
+    """``AC_Loiter::calc_desired_velocity`` before ``adjust_velocity`` [cm/s]."""
+    dt = p.dt
+    pa = p.loiter_pilot_accel * 100.0
+    acc = (pa * stick[0], pa * stick[1])
+    gnd = max(p.LOIT_SPEED * 100.0, 20.0)
+    since = state[31] + dt * 1000.0 if state[32] else math.inf
+    state[31] = since
+    v = [state[28] + acc[0] * dt, state[29] + acc[1] * dt]
+    speed = math.sqrt(v[0] * v[0] + v[1] * v[1])
+    if not _is_zero(speed):
+        n = (v[0] / speed, v[1] / speed)
+        drag = pa * speed / gnd
+        brake = 0.0
+        if _is_zero(acc[0]) and _is_zero(acc[1]):
+            if since > p.LOIT_BRK_DELAY * 1000.0:
+                brake = ap_sqrt_controller(speed, p.PSC_VELXY_P * 0.5, p.LOIT_BRK_JERK * 100.0, dt)
+                brake = min(max(brake, 0.0), p.LOIT_BRK_ACCEL * 100.0)
+        else:
+            state[32], state[31] = 1.0, 0.0
+        step = p.LOIT_BRK_JERK * 100.0 * dt
+        state[30] += min(max(brake - state[30], -step), step)
+        speed = max(speed - (drag + state[30]) * dt, 0.0)
+        v = [n[0] * speed, n[1] * speed]
+    m = math.sqrt(v[0] * v[0] + v[1] * v[1])
+    if m > gnd:
+        v = [v[0] * gnd / m, v[1] * gnd / m]
+    return v
+
+
+def _ap_quadrants(vectors):
+    """``find_max_quadrant_velocity`` over vectors, then the sum of the quadrants."""
+    quads = [[0.0, 0.0] for _ in range(4)]
+    for bx, by in vectors:
+        if _is_zero(bx) and _is_zero(by):
+            continue
+        if _is_pos(bx) and _is_pos(by):
+            quads[0] = [max(quads[0][0], bx), max(quads[0][1], by)]
+        if _is_neg(bx) and _is_pos(by):
+            quads[1] = [min(quads[1][0], bx), max(quads[1][1], by)]
+        if _is_neg(bx) and _is_neg(by):
+            quads[2] = [min(quads[2][0], bx), min(quads[2][1], by)]
+        if _is_pos(bx) and _is_neg(by):
+            quads[3] = [max(quads[3][0], bx), min(quads[3][1], by)]
+    return [sum(q[0] for q in quads), sum(q[1] for q in quads)]
+
+
 def ap_step(stick, position, velocity, points, p, state=None):
     """``adjust_velocity`` with the proximity path only (slide or stop), then
-    ``limit_accel``. ``state`` is a list ``[has_limited, ms since the last limit,
-    prev_x, prev_y]`` (cm/s), updated in place; None: a fresh ``AC_Avoid``."""
+    ``limit_accel``, fed by guided (``S_c·stick``) or Loiter. ``state`` is a list of
+    :data:`AP_STATE_LEN` floats, updated in place; None: a fresh filter."""
     if state is None:
-        state = [0.0, 0.0, 0.0, 0.0]
+        state = [0.0] * AP_STATE_LEN
     sx, sy = _clip_stick(stick)
-    _, _, bnd, obstacles = ap_boundary(position, points, p)
+    dist, valid, _, _ = ap_boundary(position, points, p)
+    ap_filter_faces(dist, valid, state, p)
+    filt = [state[4 + s] if valid[s] else dist[s] for s in range(8)]
+    _, _, bnd, obstacles = ap_boundary(position, points, p, filtered=filt)
     kP, dt = p.PSC_POSXY_P, p.dt
-    accel = min(p.accel * 100.0, p.AC_AVOID_ACCEL_CMSS_MAX * 100.0)
+    if p.input_mode == "guided":
+        v = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
+        accel_in = p.accel
+    else:
+        v = ap_loiter_desired((sx, sy), state, p)
+        accel_in = p.LOIT_ACC_MAX
+    original = list(v)
+    accel = min(accel_in * 100.0, p.AC_AVOID_ACCEL_CMSS_MAX * 100.0)
     margin = max(p.AVOID_MARGIN * 100.0, 0.0)
-    v = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
     desired_zero = _is_zero(v[0]) and _is_zero(v[1])
     stop_pt = (0.0, 0.0)
     if not desired_zero:
         speed = math.sqrt(v[0] ** 2 + v[1] ** 2)
         f = (2.0 + margin + ap_stopping_distance(kP, accel, speed)) / speed
         stop_pt = (v[0] * f, v[1] * f)
-    quads = [[0.0, 0.0] for _ in range(4)]
+    backs = []
+    returned = False
     for i, o in enumerate(obstacles):
         if o is None:
             continue
@@ -305,16 +396,7 @@ def ap_step(stick, position, velocity, points, p, state=None):
             continue
         if _is_neg(d - margin) and margin - d > max(0.0, p.AVOID_BACKUP_DZ) * 100.0:
             back = ap_max_speed(kP, 0.4 * accel, abs(margin - d), dt)
-            bx, by = -o[0] / d * back, -o[1] / d * back
-            if not (_is_zero(bx) and _is_zero(by)):
-                if _is_pos(bx) and _is_pos(by):
-                    quads[0] = [max(quads[0][0], bx), max(quads[0][1], by)]
-                if _is_neg(bx) and _is_pos(by):
-                    quads[1] = [min(quads[1][0], bx), max(quads[1][1], by)]
-                if _is_neg(bx) and _is_neg(by):
-                    quads[2] = [min(quads[2][0], bx), min(quads[2][1], by)]
-                if _is_pos(bx) and _is_neg(by):
-                    quads[3] = [max(quads[3][0], bx), min(quads[3][1], by)]
+            backs.append((-o[0] / d * back, -o[1] / d * back))
         if desired_zero:
             continue
         if p.AVOID_BEHAVE == 0:
@@ -325,11 +407,15 @@ def ap_step(stick, position, velocity, points, p, state=None):
         other = end if cp == start else start
         if ap_segment_plane_intersect((0.0, 0.0), stop_pt, cp, other):
             ld = math.sqrt(cp[0] ** 2 + cp[1] ** 2)
-            if _is_zero(ld):
+            if _is_zero(ld):  # adjust_velocity_proximity returns: nothing changed
+                returned = True
                 break
             within = ld <= margin  # inside the margin: stop
             v = [0.0, 0.0] if within else _ap_limit_velocity_3d(v, cp, margin, kP, accel, dt)
-    bk = [sum(q[0] for q in quads), sum(q[1] for q in quads)]
+    if returned:
+        v, backs = list(original), []
+    bk = _ap_quadrants(backs)  # adjust_velocity_proximity's sum
+    bk = _ap_quadrants([bk])  # adjust_velocity's find_max_quadrant_velocity_3D of it
     mb = p.AVOID_BACKUP_SPD * 100.0
     if not (_is_zero(bk[0]) and _is_zero(bk[1])) and _is_pos(mb):
         n = math.sqrt(bk[0] ** 2 + bk[1] ** 2)
@@ -338,8 +424,9 @@ def ap_step(stick, position, velocity, points, p, state=None):
         for a in range(2):
             if not _is_zero(bk[a]):
                 v[a] = max(v[a], bk[a]) if _is_pos(bk[a]) else min(v[a], bk[a])
-    original = [p.S_c * sx * 100.0, p.S_c * sy * 100.0]
     v = ap_limit_accel(original, v, p.AVOID_ACCEL_MAX, dt, state)
+    if p.input_mode == "loiter":
+        state[28], state[29] = v
     return np.array([v[0] * 0.01, v[1] * 0.01])
 
 
@@ -399,13 +486,14 @@ def nav2_step(stick, position, velocity, points, p):
     sx, sy = _clip_stick(stick)
     vh = (p.S_c * sx, p.S_c * sy)
     speed = math.sqrt(vh[0] ** 2 + vh[1] ** 2)
-    c, s = (vh[0] / speed, vh[1] / speed) if speed > 0.0 else (1.0, 0.0)
+    aligned = p.polygon_frame == "velocity"  # else the base frame: the world axes
+    c, s = (vh[0] / speed, vh[1] / speed) if aligned and speed > 0.0 else (1.0, 0.0)
     base = []
     for qx, qy in _finite_points(points):
         dx, dy = qx - position[0], qy - position[1]
         if math.isfinite(dx) and math.isfinite(dy):
-            base.append((dx * c + dy * s, -dx * s + dy * c))
-    vel = (speed, 0.0)
+            base.append((dx * c + dy * s, -dx * s + dy * c) if aligned else (dx, dy))
+    vel = (speed, 0.0) if aligned else vh
     req = vel
     stopped = False
     for name in p.polygons:
@@ -456,23 +544,50 @@ def nav2_collision_time(base, vel, p):
 
 
 # ---------------------------------------------------------------------------- SERVO
-def servo_step(stick, position, velocity, points, p):
-    sx, sy = _clip_stick(stick)
-    vh = np.array([p.S_c * sx, p.S_c * sy])
+SERVO_STATE_LEN = 11  # servo.STATE_LEN: scale, ticks since the check, checked, u_prev,
+# v_prev (x, y each), clearance, limiting direction (x, y), limiting distance
+
+
+def servo_scale(position, points, p):
+    """``CollisionMonitor::checkCollisions``: the scale from the nearest point."""
     q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     r = np.hypot(q[:, 0] - position[0], q[:, 1] - position[1])
     r = r[np.isfinite(r)]
     if not p.check_collisions or r.size == 0:
-        return vh
+        return 1.0
     d = r.min() - p.robot_radius
     thr = p.scene_collision_proximity_threshold
     if d <= 0.0:
-        scale = 0.0
-    elif d < thr:
-        scale = math.exp((-math.log(0.001) / thr) * (d - thr))
+        return 0.0
+    if d < thr:
+        return math.exp((-math.log(0.001) / thr) * (d - thr))
+    return 1.0
+
+
+def servo_step(stick, position, velocity, points, p, state=None):
+    """One Servo loop tick: the scale checked every ``check_period_ticks`` (the first
+    tick of a fresh ``state`` checks), ``u = scale·V_H``, then the Butterworth filter in
+    velocities ``v = (u + u_prev − v_prev)/(1 + C)``; a scale of 0 halts and resets it.
+    ``state`` a list of :data:`SERVO_STATE_LEN` floats (updated; None: fresh)."""
+    if state is None:
+        state = [0.0] * SERVO_STATE_LEN
+    sx, sy = _clip_stick(stick)
+    vh = (p.S_c * sx, p.S_c * sy)
+    if not state[2] or state[1] + 1 >= p.check_period_ticks:
+        state[0], state[1], state[2] = servo_scale(position, points, p), 0.0, 1.0
     else:
-        scale = 1.0
-    return scale * vh
+        state[1] += 1.0
+    scale = state[0]
+    if scale == 0.0:
+        state[3:7] = [0.0] * 4
+        return np.zeros(2)
+    u = (scale * vh[0], scale * vh[1])
+    if not p.use_smoothing:
+        return np.array(u)
+    c = p.butterworth_filter_coeff
+    v = [(u[a] + state[3 + a] - state[5 + a]) / (1.0 + c) for a in range(2)]
+    state[3], state[4], state[5], state[6] = u[0], u[1], v[0], v[1]
+    return np.array(v)
 
 
 # ------------------------------------------------------------------------------ CBF
@@ -566,3 +681,51 @@ def cbf_step(stick, position, velocity, points, p):
         return np.zeros(2)
     G, h = cbf_constraints(position, velocity, points, p)
     return qp_exact(vh, G, h)
+
+
+# ------------------------------------------------------------------------- CBF-ECBF
+def ecbf_step(stick, position, velocity, points, p):
+    """Xu & Sreenath's braking barrier per sector's nearest point, ``ḣ + γh ≥ 0`` on the
+    acceleration, the QP solved by exact enumeration (``qp_exact``); ``V_H`` when no
+    condition binds, else ``v + a*·dt`` (see vsrc.baselines.ecbf)."""
+    sx, sy = _clip_stick(stick)
+    vh = np.array([p.S_c * sx, p.S_c * sy])
+    v = np.asarray(velocity, dtype=float)
+    pp = np.asarray(position, dtype=float) + p.tau * v
+    S = p.n_sectors
+    bc, bs = boundary_vectors([j * 360.0 / S for j in range(1, S // 4)])
+    best = [(math.inf, 0.0, 0.0)] * S
+    for qx, qy in _finite_points(points):
+        dx, dy = qx - pp[0], qy - pp[1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if not (r < p.sensor_max_distance) or r == 0.0:
+            continue
+        q, c = quadrant_bin(dx, dy, bc, bs)
+        k = q * (S // 4) + c
+        if (r, qx, qy) < best[k]:
+            best[k] = (r, qx, qy)
+    a_des = (vh - v) / p.dt
+    n = math.hypot(*a_des)
+    if n > p.a_max:
+        a_des = a_des * (p.a_max / n)
+    a_b = p.alpha_brake * p.a_max
+    G, h = [], []
+    for d, qx, qy in best:
+        if d == math.inf:
+            continue
+        nrm = ((pp[0] - qx) / d, (pp[1] - qy) / d)
+        dd = nrm[0] * v[0] + nrm[1] * v[1]
+        s = math.sqrt(2.0 * a_b * max(d - p.robot_radius - p.delta, 1e-6))
+        G.append((-nrm[0], -nrm[1]))
+        h.append(p.gamma * (s + dd) + a_b * dd / s + (v @ v - dd * dd) / d)
+    G, h = np.array(G).reshape(-1, 2), np.array(h)
+    if G.shape[0] == 0 or np.all(G @ a_des <= h + 1e-12 * (np.abs(G).max(axis=1) + np.abs(h))):
+        return vh
+    a = qp_exact(a_des, G, h)
+    if a is None:  # infeasible: brake along -v
+        sp = math.hypot(*v)
+        a = -v / sp * min(p.a_max, sp / p.dt) if sp > 0 else np.zeros(2)
+    n = math.hypot(*a)
+    if n > p.a_max:
+        a = a * (p.a_max / n)
+    return v + a * p.dt

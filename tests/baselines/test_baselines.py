@@ -15,11 +15,13 @@ from vsrc.baselines import (
     PARAMS,
     APParams,
     CBFParams,
+    ECBFParams,
     Nav2Params,
     PX4Params,
     ServoParams,
     ardupilot,
     cbf,
+    ecbf,
     nav2,
     px4,
     servo,
@@ -53,10 +55,15 @@ def ring(radius, n=720, center=(0.0, 0.0)):
 
 
 # ------------------------------------------------------------------ every filter
+# SERVO's Butterworth smoothing sends 40 % of a command on its first tick from rest
+# (tested below); the tests of one tick take it without.
+UNSMOOTHED = {"SERVO": ServoParams(use_smoothing=False)}
+
+
 @pytest.mark.parametrize("name", sorted(BASELINES))
 def test_no_points_passes_the_operator_command_unchanged(name):
     for stick in [(1, 0), (0.3, -0.7), (-1, 1)]:
-        cmd, diag = step(name, stick, (0, 0), (1, 1), [])
+        cmd, diag = step(name, stick, (0, 0), (1, 1), [], UNSMOOTHED.get(name))
         np.testing.assert_allclose(cmd, 5 * np.array(stick, float), atol=TOL)
         assert diag.scale == pytest.approx(1.0)
 
@@ -365,7 +372,7 @@ def test_ap_limit_accel_zero_disables_it_and_step_is_one_tick_from_rest():
     off = ardupilot.Filter(NO_RAMP)
     for cmd in _ap_ticks(off, [(1.0, 0.0)] * 3, [(1.0, 0.0)]):
         np.testing.assert_allclose(cmd, [POST_V, 0.0], atol=TOL)
-    assert off.state.tolist() == [1.0, 0.0, 0.0, 0.0]  # only _last_limit_time moves
+    assert off.state[:4].tolist() == [1.0, 0.0, 0.0, 0.0]  # only _last_limit_time moves
     cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], SHIPPED)  # fresh: 1st tick
     np.testing.assert_allclose(cmd, [4.97, 0.0], atol=1e-9)
     sized, _ = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)])  # the default: 35 m/s²
@@ -381,7 +388,7 @@ def test_ap_limit_accel_unchanged_velocity_is_left_alone():
     filt = ardupilot.Filter(SHIPPED)
     cmds = _ap_ticks(filt, [(1.0, 0.0), (0.3, -0.2)], np.zeros((0, 2)))
     np.testing.assert_array_equal(cmds, [[5.0, 0.0], [1.5, -1.0]])
-    assert filt.state.tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert filt.state.tolist() == [0.0] * ardupilot.STATE_LEN
 
 
 def test_ap_limit_accel_memory_and_its_200_ms_reset():
@@ -430,13 +437,33 @@ def test_nav2_approach_wall_at_three_metres():
 
 
 def test_nav2_stop_polygon_and_backing_away():
+    """Points 0.25 m ahead are in the stop box: 0. Upstream's polygons sit in the base
+    frame (here the world axes) and a stop ignores the direction: pushing away from
+    them is stopped too. With the velocity-aligned variant the polygons face −x when
+    pushing away, and only the ±0.4 m slowdown square holds the points: 1.5 m/s."""
     pts = [(0.25, y / 100) for y in range(-10, 11)]
     cmd, diag = nav2.step((1, 0), (0, 0), (0, 0), pts)
     assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stop"
-    # pushing away: the polygons face −x; only the ±0.4 m slowdown square holds the points
     cmd, diag = nav2.step((-1, 0), (0, 0), (0, 0), pts)
+    assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stop"
+    aligned = Nav2Params(polygon_frame="velocity")
+    cmd, diag = nav2.step((-1, 0), (0, 0), (0, 0), pts, aligned)
     np.testing.assert_allclose(cmd, [-1.5, 0.0], atol=TOL)
     assert diag.reason == "slowdown"
+
+
+def test_nav2_base_frame_polygons_do_not_turn_with_the_stick():
+    """A wall 0.25 m to the side (y = 0.25) crosses the stop box [0, 0.3]×[−0.3, 0.3]
+    fixed in the base frame: every command stops, toward, along or away from it. The
+    velocity-aligned variant sees the wall only when pushing toward it."""
+    wall = wall_y(0.25)
+    for stick in [(0, 1), (1, 0), (0, -1), (-1, 0)]:
+        cmd, diag = nav2.step(stick, (0, 0), (0, 0), wall)
+        assert cmd.tolist() == [0.0, 0.0] and diag.reason == "stop", stick
+    aligned = Nav2Params(polygon_frame="velocity")
+    assert nav2.step((0, 1), (0, 0), (0, 0), wall, aligned)[1].reason == "stop"
+    cmd, diag = nav2.step((0, -1), (0, 0), (0, 0), wall, aligned)  # away: slowdown square
+    np.testing.assert_allclose(cmd, [0.0, -1.5], atol=TOL)
 
 
 def test_nav2_min_points():
@@ -453,42 +480,152 @@ def test_nav2_side_walls_slide_at_full_speed_or_slow_in_a_doorway():
     assert diag.reason == "slowdown"
 
 
-def test_nav2_polygons_follow_the_command_direction():
-    """The same wall, rotated with the stick, gives the same speed."""
+def test_nav2_velocity_variant_polygons_follow_the_command_direction():
+    """polygon_frame="velocity": the same wall, rotated with the stick, gives the same
+    speed (the polygons follow V_H); in the base frame the circular approach gives it
+    too (nothing lies in the stop and slowdown polygons at 1 m)."""
     a = rad(30)
     c, s = math.cos(a), math.sin(a)
     rotated = [(x * c - y * s, x * s + y * c) for x, y in wall_x(1.0)]
-    cmd, _ = nav2.step((c, s), (0, 0), (0, 0), rotated)
-    np.testing.assert_allclose(cmd, [0.25 * c, 0.25 * s], atol=1e-9)
+    for p in (Nav2Params(polygon_frame="velocity"), Nav2Params()):
+        cmd, _ = nav2.step((c, s), (0, 0), (0, 0), rotated, p)
+        np.testing.assert_allclose(cmd, [0.25 * c, 0.25 * s], atol=1e-9)
+
+
+def _ring(dist, n=360):
+    """upstream's publishScan: 360 returns, 1° apart from 0, all at ``dist``."""
+    return [(dist * math.cos(math.pi / 180 * k), dist * math.sin(math.pi / 180 * k))
+            for k in range(n)]  # fmt: skip
+
+
+# Ported from navigation2 nav2_collision_monitor/test/collision_monitor_node_test.cpp at
+# a3a97043 (1.5.0): testProcessStopSlowdownLimit (without its Limit polygon, not
+# transcribed) and testProcessApproach; MIN_POINTS 2, SLOWDOWN_RATIO 0.7,
+# TIME_BEFORE_COLLISION 1.0, SIMULATION_TIME_STEP 0.01, identity transforms, the command
+# (0.5, 0.2) (their angular 0.1 has no counterpart: this robot has no yaw).
+UPSTREAM = dict(PolygonStop_points=((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)),
+                PolygonStop_min_points=2,
+                PolygonSlow_points=((2.0, 2.0), (2.0, -2.0), (-2.0, -2.0), (-2.0, 2.0)),
+                PolygonSlow_min_points=2, PolygonSlow_slowdown_ratio=0.7,
+                FootprintApproach_radius=1.0, FootprintApproach_min_points=2,
+                FootprintApproach_time_before_collision=1.0,
+                FootprintApproach_simulation_time_step=0.01, S_c=1.0)  # fmt: skip
+
+
+def test_nav2_ported_testProcessStopSlowdownLimit():
+    p = Nav2Params(polygons=("PolygonSlow", "PolygonStop"), **UPSTREAM)
+    for dist, want, action in [(4.5, (0.5, 0.2), "free"), (1.5, (0.35, 0.14), "slowdown"),
+                               (0.5, (0.0, 0.0), "stop"), (4.5, (0.5, 0.2), "free")]:  # fmt: skip
+        cmd, diag = nav2.step((0.5, 0.2), (0, 0), (0, 0), _ring(dist), p)
+        np.testing.assert_allclose(cmd, want, atol=1e-6)
+        assert diag.reason == action
+
+
+def test_nav2_ported_testProcessApproach():
+    """The obstacle 0.2 m ahead of the footprint (ring at 1.2 m, footprint radius 1 m):
+    ratio (0.2/|v|)/TIME_BEFORE_COLLISION within one simulation step, |v| = 0.5385."""
+    p = Nav2Params(polygons=("FootprintApproach",), **UPSTREAM)
+    cmd, _ = nav2.step((0.5, 0.2), (0, 0), (0, 0), _ring(3.0), p)
+    np.testing.assert_allclose(cmd, [0.5, 0.2], atol=1e-6)
+    cmd, diag = nav2.step((0.5, 0.2), (0, 0), (0, 0), _ring(1.2), p)
+    ratio = (0.2 / 0.538516481) / 1.0
+    assert cmd[0] == pytest.approx(0.5 * ratio, abs=0.5 * 0.01 / 1.0)
+    assert cmd[1] == pytest.approx(0.2 * ratio, abs=0.2 * 0.01 / 1.0)
+    assert diag.reason == "approach"
+    cmd, _ = nav2.step((0.5, 0.2), (0, 0), (0, 0), _ring(0.5), p)  # inside the footprint
+    assert cmd.tolist() == [0.0, 0.0]
 
 
 # ------------------------------------------------------------------------- SERVO
+P36 = ServoParams(scene_collision_proximity_threshold=0.36, use_smoothing=False)  # one tick
+
+
 def test_servo_scale_formula():
     k = -math.log(0.001) / 0.36
     for d in [0.01, 0.1, 0.18, 0.3]:
-        cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2 + d, 0.0)])
+        cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2 + d, 0.0)], P36)
         np.testing.assert_allclose(cmd, [5 * math.exp(k * (d - 0.36)), 0.0], atol=TOL)
-    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.56, 0.0)])  # at the threshold
+    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.56, 0.0)], P36)  # at the threshold
     np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)
-    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)])  # contact: halt
+    cmd, diag = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)], P36)  # contact: halt
     assert cmd.tolist() == [0.0, 0.0] and diag.reason == "halt"
 
 
 def test_servo_scales_the_whole_command_even_away_and_along():
-    cmd_away, _ = servo.step((-1, 0), (0, 0), (0, 0), [(0.38, 0.0)])
-    cmd_along, _ = servo.step((0, 1), (0, 0), (0, 0), [(0.38, 0.0)])
+    cmd_away, _ = servo.step((-1, 0), (0, 0), (0, 0), [(0.38, 0.0)], P36)
+    cmd_along, _ = servo.step((0, 1), (0, 0), (0, 0), [(0.38, 0.0)], P36)
     s = 5 / math.sqrt(1000)
     np.testing.assert_allclose(cmd_away, [-s, 0.0], atol=TOL)
     np.testing.assert_allclose(cmd_along, [0.0, s], atol=TOL)
 
 
 def test_servo_shipped_threshold_and_switch():
-    cmd, _ = servo.step(
-        (1, 0), (0, 0), (0, 0), [(0.25, 0.0)], ServoParams(scene_collision_proximity_threshold=0.02)
-    )
+    shipped = ServoParams(scene_collision_proximity_threshold=0.02, use_smoothing=False)
+    cmd, _ = servo.step((1, 0), (0, 0), (0, 0), [(0.25, 0.0)], shipped)
     np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)  # 5 cm clearance > 2 cm
-    cmd, _ = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)], ServoParams(check_collisions=False))
+    off = ServoParams(check_collisions=False, use_smoothing=False)
+    cmd, _ = servo.step((1, 0), (0, 0), (0, 0), [(0.2, 0.0)], off)
     np.testing.assert_allclose(cmd, [5.0, 0.0], atol=TOL)
+
+
+def test_servo_threshold_is_the_braking_distance_at_the_largest_commanded_speed():
+    """The stick is per axis in [-1, 1]: a diagonal commands S_c·√2 = 7.07 m/s, whose
+    braking distance at 35 m/s² is 50/70 = 0.714 m; the default is that, rounded up."""
+    p = ServoParams()
+    braking = (p.S_c * math.sqrt(2)) ** 2 / (2 * 35.0)
+    assert braking == pytest.approx(0.7142857142857143)
+    assert braking <= p.scene_collision_proximity_threshold < braking + 0.01
+
+
+def test_servo_butterworth_smoothing_in_velocities():
+    """Butterworth on the positions with current = the last command (Servo's trajectory
+    output) is, in velocities, v_k = (u_k + u_{k-1} − v_{k-1})/(1 + C): from rest at
+    5 m/s, 2.0, then (5 + 5 − 2)/2.5 = 3.2, then (10 − 3.2)/2.5 = 2.72, …, to
+    2·5/(2 + 1.5) = 2.857 m/s (the filter's gain 2/(2 + C))."""
+    filt = servo.Filter()
+    empty = np.zeros((0, 2))
+    v = [filt.run(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, empty)[0] for _ in range(60)]
+    np.testing.assert_allclose(v[:3], [2.0, 3.2, 2.72], atol=1e-12)
+    assert v[-1] == pytest.approx(10 / 3.5, abs=1e-9)
+
+
+def test_servo_checks_at_ten_hertz_and_halt_resets_the_smoothing():
+    """collision_check_rate 10 Hz at 100 Hz: the scale of tick 0 holds for ticks 1–9
+    whatever the position; tick 10 checks again. A halt (scale 0) sends 0 and resets
+    the smoothing: the next free tick is 40 % of the command again."""
+    p = ServoParams(scene_collision_proximity_threshold=0.36)
+    filt = servo.Filter(p)
+    wall = np.array([(0.56, 0.0)])  # clearance 0.36 from the origin: scale 1
+    scales = []
+    for k in range(11):
+        x = 0.01 * k  # closer every tick
+        filt.run(1.0, 0.0, x, 0.0, 0.0, 0.0, wall)
+        scales.append(filt.diagnostics().extra["collision_velocity_scale"])
+    assert scales[:10] == [1.0] * 10
+    k36 = -math.log(0.001) / 0.36
+    assert scales[10] == pytest.approx(math.exp(k36 * (0.36 - 0.1 - 0.36)))
+    halt = servo.Filter(p)
+    assert halt.run(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.array([(0.1, 0.0)]))[:2] == (0.0, 0.0)
+    halt.reset()
+    assert halt.run(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros((0, 2)))[0] == pytest.approx(2.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    ticks=st.lists(st.tuples(S.sticks, S.vectors, st.integers(0, 2)), min_size=1, max_size=40),
+    points=S.obstacle_lists,
+    smooth=st.booleans(),
+)
+def test_servo_kernel_agrees_with_reference_over_ticks(ticks, points, smooth):
+    """The 10 Hz check and the smoothing's memory: one Filter and the reference."""
+    p = ServoParams(use_smoothing=smooth)
+    filt, state = servo.Filter(p), [0.0] * ref.SERVO_STATE_LEN
+    sets = [points, [], points[: len(points) // 2]]
+    for stick, position, which in ticks:
+        args = prepare(stick, position, (0.0, 0.0), sets[which])
+        cmd = filt.run(*args)[:2]
+        want = ref.servo_step(stick, position, (0.0, 0.0), sets[which], p, state)
+        np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
 
 
 # --------------------------------------------------------------------------- CBF
@@ -551,14 +688,61 @@ def test_cbf_command_meets_every_point_constraint(stick, velocity, points):
     assert np.all(n @ cmd <= b + cbf.SOLVER_TOL)
 
 
+# ---------------------------------------------------------------------- CBF-ECBF
+def test_ecbf_post_ahead_at_rest():
+    """A post 0.5 m ahead, at rest, no latency term: d − D_s = 0.295 m, s =
+    sqrt(2·17.5·0.295) = 3.2133 m/s, ḋ = 0, so ḣ + γh ≥ 0 is a_x ≤ γ·s = 32.133 m/s²
+    < a_max: the command is 0 + 32.133·0.01 = 0.32133 m/s."""
+    p = ECBFParams(tau=0.0)
+    cmd, diag = ecbf.step((1, 0), (0, 0), (0, 0), [(0.5, 0.0)], p)
+    s = math.sqrt(35 * 0.295)
+    np.testing.assert_allclose(cmd, [10 * s * 0.01, 0.0], atol=1e-12)
+    assert diag.reason == "barrier"
+
+
+def test_ecbf_approach_brakes_and_backing_away_is_free():
+    """At 3 m/s toward a post 0.5 m ahead: a_x ≤ γ(s − 3) − a_b·3/s = −14.21 m/s²: it
+    brakes. Backing away from it the condition does not bind: V_H is sent."""
+    p = ECBFParams(tau=0.0)
+    s = math.sqrt(35 * 0.295)
+    cmd, diag = ecbf.step((1, 0), (0, 0), (3, 0), [(0.5, 0.0)], p)
+    np.testing.assert_allclose(cmd, [3 + (10 * (s - 3) - 17.5 * 3 / s) * 0.01, 0], atol=1e-12)
+    cmd, diag = ecbf.step((-1, 0), (0, 0), (0, 0), [(0.5, 0.0)], p)
+    assert cmd.tolist() == [-5.0, 0.0] and diag.reason == "free"
+
+
+def test_ecbf_latency_moves_the_barrier_to_the_predicted_position():
+    """tau: the barrier at p + τ·v; at 3 m/s, τ = 0.1 puts the post 0.3 m closer."""
+    near = ecbf.step((1, 0), (0, 0), (3, 0), [(0.5, 0.0)], ECBFParams(tau=0.1))[0]
+    moved = ecbf.step((1, 0), (0.3, 0), (3, 0), [(0.5, 0.0)], ECBFParams(tau=0.0))[0]
+    np.testing.assert_allclose(near, moved, atol=1e-12)
+
+
+def test_ecbf_flight_never_touches_the_wall():
+    """Full stick at a wall from rest, straight and at 45°, the simulator's dynamics."""
+    from vsrc.sim.dynamics import step_robot
+
+    pts = np.array(wall_x(2.0, -10, 10))
+    for stick in [(1, 0), (1, 1), (1, -0.2)]:
+        p, v = (0.0, 0.0), (0.0, 0.0)
+        for _ in range(300):
+            u, _ = ecbf.step(stick, p, v, pts)
+            p, v = step_robot(p, v, tuple(u), 35.0)
+            assert 2.0 - p[0] > 0.2, (stick, p)
+
+
 # -------------------------------------------------- compiled kernels vs references
 REFS = {
     "PX4-CP": (px4.step, ref.px4_step, PX4Params(), TOL),
     "AP-AVOID": (ardupilot.step, ref.ap_step, APParams(), TOL),
     "AP-AVOID-stop": (ardupilot.step, ref.ap_step, APParams(AVOID_BEHAVE=1), TOL),
     "NAV2-CM": (nav2.step, ref.nav2_step, Nav2Params(), TOL),
+    "NAV2-CM-velocity": (nav2.step, ref.nav2_step, Nav2Params(polygon_frame="velocity"), TOL),
     "SERVO": (servo.step, ref.servo_step, ServoParams(), TOL),
+    "SERVO-unsmoothed": (servo.step, ref.servo_step, ServoParams(use_smoothing=False), TOL),
+    "AP-AVOID-loiter": (ardupilot.step, ref.ap_step, APParams(input_mode="loiter"), TOL),
     "CBF": (cbf.step, ref.cbf_step, CBFParams(), cbf.SOLVER_TOL),
+    "CBF-ECBF": (ecbf.step, ref.ecbf_step, ECBFParams(), cbf.SOLVER_TOL),
 }
 
 
@@ -586,6 +770,7 @@ def test_px4_kernel_agrees_with_reference_with_data_age(stick, position, velocit
     np.testing.assert_allclose(cmd, want, atol=TOL, rtol=0)
 
 
+@pytest.mark.parametrize("mode", ["guided", "loiter"])
 @pytest.mark.parametrize("behave", [0, 1])
 @settings(max_examples=60, deadline=None)
 @given(
@@ -593,12 +778,16 @@ def test_px4_kernel_agrees_with_reference_with_data_age(stick, position, velocit
     position=S.vectors,
     points=S.obstacle_lists,
     accel_max=st.sampled_from([3.0, 0.0, 35.0, 0.5]),
+    filt_hz=st.sampled_from([0.25, 0.0, 5.0]),
 )
-def test_ap_kernel_agrees_with_reference_over_ticks(behave, ticks, position, points, accel_max):
-    """limit_accel's state: one Filter and the reference's state list over a
-    sequence of ticks (stick, and which of three point sets: points, none, half)."""
-    p = APParams(AVOID_BEHAVE=behave, AVOID_ACCEL_MAX=accel_max)
-    filt, state = ardupilot.Filter(p), [0.0, 0.0, 0.0, 0.0]
+def test_ap_kernel_agrees_with_reference_over_ticks(
+    mode, behave, ticks, position, points, accel_max, filt_hz
+):
+    """Every memory (limit_accel, the faces' PRX_FILT filters, Loiter's velocity and
+    braking): one Filter and the reference's state list over a sequence of ticks
+    (stick, and which of three point sets: points, none, half)."""
+    p = APParams(AVOID_BEHAVE=behave, AVOID_ACCEL_MAX=accel_max, PRX_FILT=filt_hz, input_mode=mode)
+    filt, state = ardupilot.Filter(p), [0.0] * ref.AP_STATE_LEN
     sets = [points, [], points[: len(points) // 2]]
     for stick, which in ticks:
         args = prepare(stick, position, (0.0, 0.0), sets[which])

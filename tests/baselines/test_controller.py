@@ -17,14 +17,22 @@ from vsrc.core.status import Status
 
 WALL_1M = np.array([(1.0, y / 100) for y in range(-300, 301)])  # 1 m ahead, ±3 m
 
-# The tests that compare successive steps with one-tick filters take AP-AVOID without
-# its one stateful step, limit_accel (AVOID_ACCEL_MAX 0 disables it); the state it
-# carries across steps is tested in tests/baselines/test_tick.py.
-_STATELESS = {"AP-AVOID": baselines.APParams(AVOID_ACCEL_MAX=0.0)}
+# The tests that compare successive steps with one-tick filters take the stateful
+# filters without their memory: AP-AVOID without limit_accel (AVOID_ACCEL_MAX 0) and
+# the proximity filter (PRX_FILT 0), SERVO checking every tick without smoothing (at
+# the 0.36 m threshold of these hand-worked cases); the state they carry across steps
+# is tested in tests/baselines/test_tick.py and test_baselines.py.
+_STATELESS = {
+    "AP-AVOID": baselines.APParams(AVOID_ACCEL_MAX=0.0, PRX_FILT=0.0),
+    "SERVO": baselines.ServoParams(
+        scene_collision_proximity_threshold=0.36, use_smoothing=False, collision_check_rate=100.0
+    ),
+}
 
 
 def _bp(name):
-    """The baseline parameters these tests use: the defaults, AP-AVOID stateless."""
+    """The baseline parameters these tests use: the defaults, AP-AVOID and SERVO
+    stateless."""
     return _STATELESS.get(name)
 
 
@@ -55,6 +63,13 @@ HAND_WORKED = {
         np.array([(0.5, y / 100) for y in range(-300, 301)]),
         (math.sqrt(35 * 0.295), 0.0),
     ),
+    "CBF-ECBF": (  # the post 0.5 m ahead at rest, τ = 0.01 s at rest changes nothing
+        (1.0, 0.0),
+        (0.0, 0.0),
+        (0.0, 0.0),
+        np.array([(0.5, 0.0)]),
+        (10 * math.sqrt(35 * 0.295) * 0.01, 0.0),
+    ),
 }
 
 
@@ -67,7 +82,11 @@ def test_the_baselines_are_controller_methods():
         assert type(ctl) is BaselineController and isinstance(ctl, Controller)
         assert type(make_controller(name)) is BaselineController
         assert not isinstance(ctl, RateController)  # no class is swapped
-        assert ctl.method == name and ctl.params == Params() and ctl.compiled_loop
+        assert ctl.method == name and ctl.params == Params()
+        if name == "CBF-ECBF":  # run through its Python step, on every point
+            assert not ctl.compiled_loop
+            continue
+        assert ctl.compiled_loop
         assert isinstance(ctl.baseline_params, PARAMS[name])
         loop = ctl.loop_filter()
         assert loop.law.code == -1  # no law: the loop runs the filter

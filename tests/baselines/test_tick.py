@@ -11,7 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vsrc.baselines import FILTERS, PARAMS, CBFParams, Nav2Params, PX4Params, ServoParams
+from vsrc.baselines import (
+    FILTERS,
+    PARAMS,
+    APParams,
+    CBFParams,
+    Nav2Params,
+    PX4Params,
+    ServoParams,
+)
 from vsrc.baselines import _tick as T
 from vsrc.baselines._gather import MapTree
 from vsrc.sim.sensors import sample_walls
@@ -22,7 +30,8 @@ HALLWAY = sample_walls(load_world("hallway-3"))
 VARIANTS = {  # non-default parameters that change what is gathered
     "PX4-CP": PX4Params(INTERNAL_MAP_INCREMENT_DEG=5.0, sensor_min_distance=0.25,
                         sensor_max_distance=4.0, fov_start_deg=30.0, fov_width_deg=200.0),
-    "NAV2-CM": Nav2Params(polygons=("FootprintApproach", "PolygonStop")),
+    "AP-AVOID": APParams(input_mode="loiter", PRX_FILT=1.0, AVOID_BEHAVE=1),
+    "NAV2-CM": Nav2Params(polygons=("FootprintApproach", "PolygonStop"), polygon_frame="velocity"),
     "SERVO": ServoParams(check_collisions=False),
     "CBF": CBFParams(n_sectors=8, alpha_brake=0.3),
 }  # fmt: skip
@@ -64,14 +73,14 @@ def test_tick_is_the_filter_on_the_whole_map_and_scan(name, params):
         if name == "PX4-CP":  # the points' age: 0, a LIDAR's, or stale
             age = float(rng.choice([0.0, rng.uniform(0, 0.3), 0.5, 0.7]))
             kw = {"data_age": age}
-        before = filt.state.copy() if name == "AP-AVOID" else None  # limit_accel's
+        before = filt.state.copy() if hasattr(filt, "state") else None  # limit_accel's
         cx, cy, scale, n = T.tick(fa, scratch.args, scan, age, *args)
         want = filt.run(*args, np.concatenate([HALLWAY, scan]), **kw)
         assert (cx, cy) == want[:2]
         assert scale == pytest.approx(want[2], rel=1e-15, abs=1e-15)
         assert n <= scratch.args.buf.shape[0]
         if before is not None:  # the tick and the filter carry the same state
-            assert scratch.args.apstate.tolist() == filt.state.tolist()
+            assert scratch.args.state[: filt.state.shape[0]].tolist() == filt.state.tolist()
             after = filt.state.copy()
             filt.state[:] = before
         again = filt.run(*args, scratch.points(n), **kw)  # the points it read suffice
@@ -108,7 +117,10 @@ def test_a_point_beyond_the_reach_changes_nothing(name):
             copies = 6  # enough to trigger any of its polygons
         far = np.repeat([(reach + 1e-9) * u], copies, axis=0)
         near = rng.uniform(-1, 1, (20, 2))
+        reset = getattr(filt, "reset", lambda: None)  # a stateful filter: from rest each
+        reset()
         without = filt.run(*stick, 0.0, 0.0, *vel, near)
+        reset()
         with_far = filt.run(*stick, 0.0, 0.0, *vel, np.concatenate([near, far]))
         assert with_far[:2] == without[:2]
 
@@ -165,9 +177,9 @@ def test_controller_carries_limit_accel_state_and_reset_forgets_it():
         diag = ctl.diagnostics()
         assert diag.extra["accel_limited"] == filt.diagnostics().extra["accel_limited"]
         assert diag.scale == filt.diagnostics().scale
-    assert ctl._scratch.args.apstate.tolist() == filt.state.tolist()
+    assert ctl._scratch.args.state[: filt.state.shape[0]].tolist() == filt.state.tolist()
     ctl.reset()
-    assert ctl._scratch.args.apstate.tolist() == [0.0] * 4
+    assert not ctl._scratch.args.state.any()
     first = ctl.step((1.0, 0.0), (0.0, 0.0), (0.0, 0.0), t=0.0)
     fresh, _ = baselines.step("AP-AVOID", (1.0, 0.0), (0.0, 0.0), (0.0, 0.0), post)
     assert first.velocity.tolist() == fresh.tolist()  # a fresh tick

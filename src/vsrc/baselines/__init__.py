@@ -1,4 +1,5 @@
-"""Five baseline safety filters that people fly today, transcribed from their sources.
+"""Baseline safety filters: five that people fly today, transcribed from their sources,
+and two control-barrier-function filters (vsrc's own and the published exponential one).
 
 Each is a function of one control tick with the same signature (a fresh filter:
 ArduPilot's acceleration limit, the one part with memory, starts from rest)::
@@ -20,7 +21,8 @@ PX4-CP     PX4 Collision Prevention                       :mod:`.px4`
 AP-AVOID   ArduPilot AC_Avoid, proximity path             :mod:`.ardupilot`
 NAV2-CM    Nav2 Collision Monitor                         :mod:`.nav2`
 SERVO      MoveIt Servo collision velocity scaling        :mod:`.servo`
-CBF        braking-distance CBF QP (closed form or DAQP)  :mod:`.cbf`
+CBF        vsrc's velocity-level CBF QP (closed form)     :mod:`.cbf`
+CBF-ECBF   exponential CBF at acceleration level          :mod:`.ecbf`
 =========  =============================================  =========================
 
 They never raise on finite input; non-finite obstacle points are skipped (not
@@ -38,8 +40,8 @@ Examples
 --------
 >>> from vsrc.baselines import BASELINES, step
 >>> sorted(BASELINES)
-['AP-AVOID', 'CBF', 'NAV2-CM', 'PX4-CP', 'SERVO']
->>> cmd, diag = step("SERVO", (1, 0), (0, 0), (0, 0), [])
+['AP-AVOID', 'CBF', 'CBF-ECBF', 'NAV2-CM', 'PX4-CP', 'SERVO']
+>>> cmd, diag = step("CBF", (1, 0), (0, 0), (0, 0), [])
 >>> cmd.tolist(), diag.scale
 ([5.0, 0.0], 1.0)
 """
@@ -49,11 +51,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from vsrc.baselines import ardupilot, cbf, nav2, px4, servo
+from vsrc.baselines import ardupilot, cbf, ecbf, nav2, px4, servo
 from vsrc.baselines._common import Diagnostics
 from vsrc.baselines.ardupilot import APParams
 from vsrc.baselines.cbf import CBFParams
 from vsrc.baselines.controller import BaselineController
+from vsrc.baselines.ecbf import ECBFParams
 from vsrc.baselines.nav2 import Nav2Params
 from vsrc.baselines.px4 import PX4Params
 from vsrc.baselines.servo import ServoParams
@@ -66,6 +69,7 @@ __all__ = [
     "BaselineController",
     "CBFParams",
     "Diagnostics",
+    "ECBFParams",
     "Nav2Params",
     "PX4Params",
     "ServoParams",
@@ -78,6 +82,7 @@ BASELINES: dict[str, Callable[..., tuple[Any, Diagnostics]]] = {
     "NAV2-CM": nav2.step,
     "SERVO": servo.step,
     "CBF": cbf.step,
+    "CBF-ECBF": ecbf.step,
 }
 """Filter name -> its ``step(stick, position, velocity, points, params=None)``."""
 
@@ -87,6 +92,7 @@ FILTERS = {
     "NAV2-CM": nav2.Filter,
     "SERVO": servo.Filter,
     "CBF": cbf.Filter,
+    "CBF-ECBF": ecbf.Filter,
 }
 """Filter name -> its class: ``FILTERS[name](params)`` holds one instance's state;
 ``.run(sx, sy, px, py, vx, vy, points)`` on checked inputs (stick clipped, floats, a
@@ -99,6 +105,7 @@ PARAMS = {
     "NAV2-CM": Nav2Params,
     "SERVO": ServoParams,
     "CBF": CBFParams,
+    "CBF-ECBF": ECBFParams,
 }
 """Filter name -> its parameter class (``PARAMS[name]()`` gives the defaults)."""
 

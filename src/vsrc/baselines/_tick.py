@@ -65,6 +65,9 @@ _EMPTYB = np.zeros(0, dtype=np.bool_)
 _EMPTY2 = np.zeros((0, 2))
 _EMPTYI = np.zeros(0, dtype=np.int64)
 _MARGIN = 1e-6  # [m] added to a reach: more points read, never fewer
+STATE_MAX = max(ardupilot.STATE_LEN, servo.STATE_LEN)
+"""Length of :attr:`ScratchArgs.state`: the memory of AP-AVOID or SERVO (the first
+``STATE_LEN`` floats of the filter's own ``state``)."""
 
 
 class FilterArgs(NamedTuple):
@@ -103,7 +106,7 @@ class FilterArgs(NamedTuple):
 
 class ScratchArgs(NamedTuple):
     """The buffers one filter's :func:`tick` writes (:class:`Scratch`); each field is
-    described where :class:`Scratch` makes it. Only ``apstate`` lives across ticks."""
+    described where :class:`Scratch` makes it. Only ``state`` lives across ticks."""
 
     buf: np.ndarray
     bmin: np.ndarray
@@ -121,7 +124,7 @@ class ScratchArgs(NamedTuple):
     live: np.ndarray
     owork: np.ndarray
     awork: np.ndarray
-    apstate: np.ndarray
+    state: np.ndarray
 
 
 def filter_arguments(method: str | None, params, tree: MapTree | None) -> FilterArgs:
@@ -153,7 +156,10 @@ def filter_arguments(method: str | None, params, tree: MapTree | None) -> Filter
         fp = [p.S_c, p.AVOID_MARGIN, float(p.AVOID_BEHAVE), p.AVOID_BACKUP_SPD,
               p.AVOID_BACKUP_DZ, p.PSC_POSXY_P, p.accel, p.AC_AVOID_ACCEL_CMSS_MAX, p.dt,
               p.PROXIMITY_BOUNDARY_DIST_MIN, p.PROXIMITY_BOUNDARY_DIST_DEFAULT,
-              p.sensor_min_distance, p.sensor_max_distance, p.AVOID_ACCEL_MAX]  # fmt: skip
+              p.sensor_min_distance, p.sensor_max_distance, p.AVOID_ACCEL_MAX, p.PRX_FILT,
+              float(ardupilot.INPUT_MODES.index(p.input_mode)), p.LOIT_ACC_MAX,
+              p.loiter_pilot_accel, p.LOIT_SPEED, p.LOIT_BRK_ACCEL, p.LOIT_BRK_JERK,
+              p.LOIT_BRK_DELAY, p.PSC_VELXY_P]  # fmt: skip
         ip = [2, ardupilot.NS]
     elif code == NAV2:
         pa, pb, order = nav2._constants(p)
@@ -163,11 +169,13 @@ def filter_arguments(method: str | None, params, tree: MapTree | None) -> Filter
               p.FootprintApproach_time_before_collision,
               p.FootprintApproach_simulation_time_step]  # fmt: skip
         ip = [p.PolygonStop_min_points, p.PolygonSlow_min_points,
-              p.FootprintApproach_min_points, *map(int, use)]  # fmt: skip
+              p.FootprintApproach_min_points, *map(int, use),
+              int(p.polygon_frame == "velocity")]  # fmt: skip
     elif code == SERVO:
         gcos = gsin = _EMPTY1
-        fp = [p.S_c, p.robot_radius, p.scene_collision_proximity_threshold]
-        ip = [0, 1, int(p.check_collisions)]
+        fp = [p.S_c, p.robot_radius, p.scene_collision_proximity_threshold,
+              float(p.check_period_ticks), p.butterworth_filter_coeff]  # fmt: skip
+        ip = [0, 1, int(p.check_collisions), int(p.use_smoothing)]
     else:
         if p.solver != "exact":
             raise ValueError(f"CBF: only the exact solver runs compiled, got {p.solver!r}")
@@ -204,10 +212,11 @@ class Scratch:
     ``args`` is the :class:`ScratchArgs` :func:`tick` takes, sized for ``n_map``
     map points and scans of up to ``n_scan`` points (Nav2 reads them all).
 
-    The last buffer, ``apstate``, is the one that lives across ticks: AP-AVOID's
-    ``limit_accel`` memory (``ardupilot.STATE_LEN`` floats, zeros = fresh; a new
-    ``Scratch`` is a fresh filter, and ``BaselineController.reset`` zeroes it). The
-    others are rewritten every tick."""
+    The last buffer, ``state``, is the one that lives across ticks: the memory of
+    AP-AVOID (``limit_accel``, the faces' ``PRX_FILT`` filters, Loiter's velocity:
+    ``ardupilot.STATE_LEN`` floats) or SERVO (the last collision check and the
+    smoothing: ``servo.STATE_LEN``), zeros = fresh; a new ``Scratch`` is a fresh filter,
+    and ``BaselineController.reset`` zeroes it. The others are rewritten every tick."""
 
     __slots__ = ("args",)
 
@@ -232,7 +241,7 @@ class Scratch:
             np.ones(nb, dtype=np.bool_),  # live: the bins searched this tick
             np.zeros((nb, 3)),  # owork: AP's obstacles
             np.empty((nb + 4, 2)),  # awork: AP's boundary, then its quadrants
-            np.zeros(ardupilot.STATE_LEN),  # apstate: AP's limit_accel state (kept)
+            np.zeros(STATE_MAX),  # state: a stateful filter's memory (kept)
         )
 
     def points(self, n: int) -> np.ndarray:
@@ -352,16 +361,16 @@ def tick(fa, sa, held, data_age, sx, sy, px, py, vx, vy):
     :class:`ScratchArgs` (``Scratch.args``), the held scan ``held`` (M, 2) [m,
     finite], the age of the points ``data_age`` [s] (read by PX4-CP only: 0 for the
     static map), the stick (clipped by the caller), position [m] and velocity [m/s].
-    AP-AVOID reads and updates ``sa.apstate``. ``n`` is the number of points the
+    AP-AVOID and SERVO read and update ``sa.state``. ``n`` is the number of points the
     kernel read (``sa.buf[:n]``).
     """
     code, fp, ip, gcos, gsin, fov, poly_a, poly_b, order, tree = fa
     tpts, tstart, tend, tbox, tc0, tc1, n_roots = tree
     (buf, bmin, barg, sarg, bx, by, kout, iwork, gwork, hwork, dwork, ework, vwork, live,
-     owork, awork, apstate) = sa  # fmt: skip
+     owork, awork, state) = sa  # fmt: skip
     return _tick(code, fp, ip, gcos, gsin, fov, poly_a, poly_b, order, tpts, tstart, tend,
                  tbox, tc0, tc1, n_roots, buf, bmin, barg, sarg, bx, by, kout, iwork, gwork,
-                 hwork, dwork, ework, vwork, live, owork, awork, apstate, held, data_age, sx,
+                 hwork, dwork, ework, vwork, live, owork, awork, state, held, data_age, sx,
                  sy, px, py, vx, vy)  # fmt: skip
 
 
@@ -370,7 +379,7 @@ def _tick(
     code, fp, ip, gcos, gsin, fov, poly_a, poly_b, order,
     tpts, tstart, tend, tbox, tc0, tc1, n_roots,
     buf, bmin, barg, sarg, bx, by, kout, iwork, gwork, hwork, dwork, ework, vwork, live,
-    owork, awork, apstate, held, data_age, sx, sy, px, py, vx, vy,
+    owork, awork, state, held, data_age, sx, sy, px, py, vx, vy,
 ):  # fmt: skip
     """:func:`tick` with its bundles unpacked, compiled apart (compiled inside a function
     whose arguments are tuples, array-heavy kernels run markedly slower)."""
@@ -403,7 +412,7 @@ def _tick(
             n += 1
         nav2.kernel(kout, bx, by, vhx, vhy, px, py, buf[:n], poly_a, ip[0], poly_b, ip[1],
                     fp[1], fp[2], ip[2], fp[3], fp[4], ip[3] != 0, ip[4] != 0, ip[5] != 0,
-                    order)  # fmt: skip
+                    order, ip[6] != 0)  # fmt: skip
         cx = kout[0]
         cy = kout[1]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
@@ -442,19 +451,18 @@ def _tick(
         ns = ardupilot.NS
         ardupilot.kernel(kout, owork, dwork, vwork, awork[:ns], awork[ns : ns + 4],
                          vhx, vhy, px, py, q, fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7],
-                         fp[8], fp[9], fp[10], fp[11], fp[12], fp[13], apstate)  # fmt: skip
+                         fp[8], fp[9], fp[10], fp[11], fp[12], fp[13], state, fp[14],
+                         int(fp[15]), fp[16], fp[17], fp[18], fp[19], fp[20], fp[21], fp[22],
+                         sx, sy)  # fmt: skip
         cx = kout[ardupilot._VX]
         cy = kout[ardupilot._VY]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
     if code == SERVO:
-        scale = 1.0
-        if ip[2]:
-            scale, _, _ = servo.kernel(px, py, q, fp[1], fp[2])
-        cx = scale * vhx
-        cy = scale * vhy
+        cx, cy = servo.tick(state, vhx, vhy, px, py, q, fp[1], fp[2], ip[2] != 0, fp[3],
+                            ip[3] != 0, fp[4])  # fmt: skip
         if vhx or vhy:
             return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
-        return cx, cy, scale, n
+        return cx, cy, state[0], n
     # CBF
     S = nb
     U = math.hypot(vhx, vhy)

@@ -131,9 +131,18 @@ _VX, _VY, _BACKING, _BX, _BY, _LIM, _LIMD, _NVALID, _ACCLIM = range(9)
 _N_OUT = 9
 
 AC_AVOID_ACCEL_TIMEOUT_MS = 200.0  # AC_Avoid.h
-STATE_LEN = 4
-"""Length of the kernel's ``state`` (``limit_accel``'s memory; zeros = fresh)."""
-_S_HAS, _S_SINCE, _S_PVX, _S_PVY = range(STATE_LEN)
+PROXIMITY_FILT_RESET_TIME = 1000.0  # [ms] AP_Proximity_Boundary_3D.h
+GRAVITY_MSS = 9.80665  # [m/s²] AP_Math/definitions.h
+INPUT_MODES = ("guided", "loiter")
+"""The values of :attr:`APParams.input_mode`."""
+STATE_LEN = 33
+"""Length of the kernel's ``state`` (every memory of AC_Avoid, AP_Proximity's filter and
+AC_Loiter the kernel models; zeros = fresh, see the module docstring)."""
+_S_HAS, _S_SINCE, _S_PVX, _S_PVY = range(4)  # limit_accel
+_S_FILT = 4  # 8 filtered sector distances [m]
+_S_AGE = 12  # 8 ms since each face's last update
+_S_SEEN = 20  # 8 flags: the face has had a distance (its filter is initialised)
+_S_LVX, _S_LVY, _S_BRAKE, _S_BSINCE, _S_BHAS = 28, 29, 30, 31, 32  # AC_Loiter
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,6 +180,31 @@ class APParams:
         Boundary distances [m] (0.6 and 100).
     sensor_min_distance, sensor_max_distance : float
         Sensor range [m] (0 and 8).
+    PRX_FILT : float
+        Cutoff [Hz] of the first-order low-pass filter on each face's distance
+        (``AP_Proximity`` ``PRX_FILT``, shipped 0.25; 0 passes the raw distance).
+        The boundary is built from the filtered distances (``update_boundary``).
+    input_mode : {"guided", "loiter"}
+        What feeds ``adjust_velocity`` (module docstring): ``"guided"`` a fresh
+        desired velocity ``S_c·stick`` every tick (the default, as before 0.3);
+        ``"loiter"`` Copter's Loiter, whose desired velocity is its own state (last
+        tick's avoided velocity) moved by the stick's acceleration, drag and braking
+        (``AC_Loiter::calc_desired_velocity``).
+    LOIT_ACC_MAX : float
+        Loiter's correction acceleration [m/s²] (shipped 5.0), the ``accel`` Loiter
+        passes to ``adjust_velocity`` (then capped by ``AC_AVOID_ACCEL_CMSS_MAX``).
+    loiter_pilot_accel : float
+        Loiter's ``pilot_acceleration_max`` [m/s²] at full stick: ``g·tan(angle max)``
+        upstream (3.57 for a copter with the shipped ``ANGLE_MAX`` 30°, ``LOIT_ANG_MAX``
+        0); 35 here, this robot's acceleration.
+    LOIT_SPEED : float
+        Loiter's speed limit ``gnd_speed_limit`` [m/s] (shipped 12.5); 5 here, ``S_c``
+        (the full-stick steady speed is ``LOIT_SPEED``).
+    LOIT_BRK_ACCEL, LOIT_BRK_JERK, LOIT_BRK_DELAY : float
+        Loiter's braking with the stick centred: acceleration [m/s²] (2.5), jerk
+        [m/s³] (5.0) and start delay [s] (1.0), as shipped.
+    PSC_VELXY_P : float
+        Velocity-loop P gain [1/s] (2.0, Copter's shipped): Loiter's brake gain is half.
     """
 
     AVOID_MARGIN: float = 0.3
@@ -187,16 +221,31 @@ class APParams:
     PROXIMITY_BOUNDARY_DIST_DEFAULT: float = 100.0
     sensor_min_distance: float = 0.0
     sensor_max_distance: float = 8.0
+    PRX_FILT: float = 0.25
+    input_mode: str = "guided"
+    LOIT_ACC_MAX: float = 5.0
+    loiter_pilot_accel: float = 35.0
+    LOIT_SPEED: float = 5.0
+    LOIT_BRK_ACCEL: float = 2.5
+    LOIT_BRK_JERK: float = 5.0
+    LOIT_BRK_DELAY: float = 1.0
+    PSC_VELXY_P: float = 2.0
 
     def __post_init__(self) -> None:
         if self.AVOID_BEHAVE not in (0, 1) or isinstance(self.AVOID_BEHAVE, bool):
             raise ValueError(
                 f"APParams.AVOID_BEHAVE must be 0 (slide) or 1 (stop), got {self.AVOID_BEHAVE!r}"
             )
-        behave = int(self.AVOID_BEHAVE)
+        if not (isinstance(self.input_mode, str) and self.input_mode in INPUT_MODES):
+            raise ValueError(
+                f"APParams.input_mode must be 'guided' or 'loiter', got {self.input_mode!r}"
+            )
+        behave, mode = int(self.AVOID_BEHAVE), self.input_mode
         object.__setattr__(self, "AVOID_BEHAVE", 0.0)
+        object.__setattr__(self, "input_mode", 0.0)
         check_fields(self, _RULES)
         object.__setattr__(self, "AVOID_BEHAVE", behave)
+        object.__setattr__(self, "input_mode", mode)
         if self.sensor_max_distance <= self.sensor_min_distance:
             raise ValueError("APParams.sensor_max_distance must exceed sensor_min_distance")
 
@@ -216,6 +265,15 @@ _RULES = {
     "PROXIMITY_BOUNDARY_DIST_DEFAULT": (lambda v: v > 0, "> 0", "m"),
     "sensor_min_distance": (lambda v: v >= 0, ">= 0", "m"),
     "sensor_max_distance": (lambda v: v > 0, "> 0", "m"),
+    "PRX_FILT": (lambda v: 0 <= v <= 20, "in [0, 20]", "Hz"),
+    "input_mode": (lambda v: True, "", ""),
+    "LOIT_ACC_MAX": (lambda v: v > 0, "> 0", "m/s²"),
+    "loiter_pilot_accel": (lambda v: v > 0, "> 0", "m/s²"),
+    "LOIT_SPEED": (lambda v: v >= 0.2, ">= 0.2 (LOITER_SPEED_MIN)", "m/s"),
+    "LOIT_BRK_ACCEL": (lambda v: v >= 0, ">= 0", "m/s²"),
+    "LOIT_BRK_JERK": (lambda v: v >= 0, ">= 0", "m/s³"),
+    "LOIT_BRK_DELAY": (lambda v: v >= 0, ">= 0", "s"),
+    "PSC_VELXY_P": (lambda v: v >= 0, ">= 0", "1/s"),
 }
 
 
@@ -500,6 +558,78 @@ def _set_edge(bnd, s, d):
 
 
 @njit(cache=True, error_model="numpy")
+def filter_faces(dist, valid, state, filt_hz, dt_ms):
+    """``set_filtered_distance`` on every face with a distance this tick, into ``state``.
+
+    Each face's first-order low-pass (``LowPassFilter::apply(sample, dt)``: ``out +=
+    (sample − out)·alpha``, ``alpha = calc_lowpass_alpha_dt(dt, PRX_FILT)`` = ``dt/(dt +
+    1/(2π·f))``, 1 for ``f`` = 0) runs with ``dt`` the time since that face's last update;
+    a face not updated for ``PROXIMITY_FILT_RESET_TIME`` (1 s), or never, is reset to the
+    new distance. Faces without a distance this tick keep their filter and age."""
+    for s in range(NS):
+        if state[_S_SEEN + s] != 0.0:
+            state[_S_AGE + s] += dt_ms
+    for s in range(NS):
+        if not valid[s]:
+            continue
+        age = state[_S_AGE + s]
+        if state[_S_SEEN + s] != 0.0 and age < PROXIMITY_FILT_RESET_TIME:
+            dt = age * 0.001
+            if _is_zero(filt_hz):
+                alpha = 1.0
+            elif _is_zero(dt):
+                alpha = 0.0
+            else:
+                alpha = dt / (dt + 1.0 / (2.0 * math.pi * filt_hz))
+            state[_S_FILT + s] += (dist[s] - state[_S_FILT + s]) * alpha
+        else:  # reset: the last distance was long ago (or never)
+            state[_S_FILT + s] = dist[s]
+        state[_S_SEEN + s] = 1.0
+        state[_S_AGE + s] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def loiter_desired(sx, sy, state, pilot_accel, speed_max, brk_accel, brk_jerk, brk_delay,
+                   vel_p, dt):  # fmt: skip
+    """``AC_Loiter::calc_desired_velocity`` up to ``adjust_velocity`` [cm/s]: the last
+    tick's desired velocity (``state``) moved by the pilot's acceleration, then drag and
+    braking, limited to the speed limit. Updates the braking state."""
+    dt_ms = dt * 1000.0
+    pa = pilot_accel * 100.0
+    ax = pa * sx  # desired_accel (= predicted_accel: no attitude lag)
+    ay = pa * sy
+    gnd = max(speed_max * 100.0, 20.0)  # LOITER_SPEED_MIN
+    since = state[_S_BSINCE] + dt_ms if state[_S_BHAS] != 0.0 else math.inf
+    state[_S_BSINCE] = since
+    vx = state[_S_LVX] + ax * dt
+    vy = state[_S_LVY] + ay * dt
+    speed = math.sqrt(vx * vx + vy * vy)
+    if not _is_zero(speed):
+        nx = vx / speed
+        ny = vy / speed
+        drag = pa * speed / gnd
+        brake = 0.0
+        if _is_zero(ax) and _is_zero(ay):  # sticks centred
+            if since > brk_delay * 1000.0:
+                jerk = brk_jerk * 100.0
+                brake = min(max(sqrt_controller(speed, vel_p * 0.5, jerk, dt), 0.0),
+                            brk_accel * 100.0)  # fmt: skip
+        else:
+            state[_S_BHAS] = 1.0
+            state[_S_BSINCE] = 0.0
+        step = brk_jerk * 100.0 * dt
+        state[_S_BRAKE] += min(max(brake - state[_S_BRAKE], -step), step)
+        speed = max(speed - (drag + state[_S_BRAKE]) * dt, 0.0)
+        vx = nx * speed
+        vy = ny * speed
+    n = math.sqrt(vx * vx + vy * vy)
+    if n > gnd:
+        vx = vx * gnd / n
+        vy = vy * gnd / n
+    return vx, vy
+
+
+@njit(cache=True, error_model="numpy")
 def kernel(
     out,
     obs,
@@ -526,12 +656,26 @@ def kernel(
     max_d,
     accel_max_m,
     state,
+    filt_hz,
+    mode,
+    loit_acc_m,
+    pilot_accel,
+    loit_speed,
+    brk_accel,
+    brk_jerk,
+    brk_delay,
+    vel_p,
+    sx,
+    sy,
 ):
     """One tick of ``adjust_velocity`` (proximity only, then ``limit_accel``); cm
     inside, m/s out. ``state`` (:data:`STATE_LEN`, zeros = fresh) is read and
-    updated: ``limit_accel``'s memory across ticks."""
+    updated: ``limit_accel``'s memory, the faces' filters and Loiter's velocity.
+    ``mode`` 0 feeds ``V_H`` (guided), 1 Loiter's desired velocity from the stick
+    ``(sx, sy)``."""
     fill_sectors(dist, valid, px, py, pts, min_d, max_d)
-    build_boundary(bnd, dist, valid, dmin, ddef)
+    filter_faces(dist, valid, state, filt_hz, dt * 1000.0)
+    build_boundary(bnd, state[_S_FILT : _S_FILT + NS], valid, dmin, ddef)
     nvalid = 0
     for s in range(NS):  # convert_obstacle_num_to_face + get_obstacle
         ok = valid[s] or valid[(s + 1) % NS] or valid[(s + 2) % NS]
@@ -542,9 +686,15 @@ def kernel(
             ox, oy = _closest_on_segment(bnd[st, 0], bnd[st, 1], bnd[s, 0], bnd[s, 1], 0.0, 0.0)
             obs[s, 0] = ox
             obs[s, 1] = oy
-    accel = min(accel_m * 100.0, accel_cap_m * 100.0)  # accel_cmss_limited
-    dvx = vhx_m * 100.0
-    dvy = vhy_m * 100.0
+    if mode == 0:
+        dvx = vhx_m * 100.0
+        dvy = vhy_m * 100.0
+        accel_in = accel_m
+    else:
+        dvx, dvy = loiter_desired(sx, sy, state, pilot_accel, loit_speed, brk_accel, brk_jerk,
+                                  brk_delay, vel_p, dt)  # fmt: skip
+        accel_in = loit_acc_m
+    accel = min(accel_in * 100.0, accel_cap_m * 100.0)  # accel_cmss_limited
     margin = max(margin_m * 100.0, 0.0)
     quads[:, :] = 0.0
     svx, svy = dvx, dvy
@@ -557,6 +707,7 @@ def kernel(
         spx, spy = svx * f, svy * f
     lim = -1
     limd = math.inf
+    returned = False
     for i in range(NS):
         if obs[i, 2] == 0.0:
             continue
@@ -587,7 +738,10 @@ def kernel(
             if hit:
                 ld = math.sqrt(cx * cx + cy * cy)
                 if _is_zero(ld):
-                    break  # the source returns without changing the velocity
+                    # adjust_velocity_proximity returns: the velocity and the
+                    # back-away velocity are left as they came in (no change, no backing)
+                    returned = True
+                    break
                 if ld <= margin:
                     svx, svy = 0.0, 0.0
                 else:
@@ -595,7 +749,18 @@ def kernel(
         if (svx != bx0 or svy != by0) and d < limd:
             lim = i
             limd = d
-    # adjust_velocity: merge the back-away velocity
+    if returned:
+        svx, svy = dvx, dvy
+        quads[:, :] = 0.0
+        lim = -1
+        limd = math.inf
+    # adjust_velocity: the proximity back-away vector (the sum of its quadrants) is
+    # split into quadrants once more (find_max_quadrant_velocity_3D) and summed again: a
+    # sum with a component within FLT_EPSILON of zero falls in no quadrant and is dropped
+    bkx = quads[0, 0] + quads[1, 0] + quads[2, 0] + quads[3, 0]
+    bky = quads[0, 1] + quads[1, 1] + quads[2, 1] + quads[3, 1]
+    quads[:, :] = 0.0
+    _quadrant(bkx, bky, quads)
     bkx = quads[0, 0] + quads[1, 0] + quads[2, 0] + quads[3, 0]
     bky = quads[0, 1] + quads[1, 1] + quads[2, 1] + quads[3, 1]
     backing = 0.0
@@ -612,6 +777,9 @@ def kernel(
         if not _is_zero(bky):
             vy = max(vy, bky) if _is_positive(bky) else min(vy, bky)
     vx, vy, pulled = limit_accel(dvx, dvy, vx, vy, accel_max_m, dt, state)
+    if mode != 0:  # Loiter keeps the avoided velocity as its desired velocity
+        state[_S_LVX] = vx
+        state[_S_LVY] = vy
     out[_ACCLIM] = 1.0 if pulled else 0.0
     out[_VX] = vx * 0.01
     out[_VY] = vy * 0.01
@@ -658,7 +826,7 @@ class Filter:
         self._vh = (0.0, 0.0)
 
     def reset(self) -> None:
-        """Forget ``limit_accel``'s memory (a fresh ``AC_Avoid``)."""
+        """Forget every memory (a fresh ``AC_Avoid``, proximity filter and Loiter)."""
         self.state[:] = 0.0
 
     def run(self, sx, sy, px, py, vx, vy, q) -> tuple[float, float, float]:
@@ -694,6 +862,17 @@ class Filter:
             p.sensor_max_distance,
             p.AVOID_ACCEL_MAX,
             self.state,
+            p.PRX_FILT,
+            INPUT_MODES.index(p.input_mode),
+            p.LOIT_ACC_MAX,
+            p.loiter_pilot_accel,
+            p.LOIT_SPEED,
+            p.LOIT_BRK_ACCEL,
+            p.LOIT_BRK_JERK,
+            p.LOIT_BRK_DELAY,
+            p.PSC_VELXY_P,
+            sx,
+            sy,
         )
         cx, cy = float(out[_VX]), float(out[_VY])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)
@@ -726,6 +905,11 @@ class Filter:
                 "obstacles_m": obs[:, :2].copy() * 0.01,
                 "obstacle_valid": obs[:, 2].astype(bool),
                 "sector_distances": self.dist.copy(),
+                "filtered_distances": self.state[_S_FILT : _S_FILT + NS].copy(),
+                "loiter_velocity": (
+                    float(self.state[_S_LVX]) * 0.01,
+                    float(self.state[_S_LVY]) * 0.01,
+                ),
                 "accel_limited": bool(out[_ACCLIM]),
                 "prev_avoid_velocity": (
                     float(self.state[_S_PVX]) * 0.01,

@@ -1,4 +1,17 @@
-r"""A control-barrier-function safety filter for teleoperation ("CBF"), one tick.
+r"""vsrc's velocity-level, first-order CBF safety filter for teleoperation ("CBF"), one tick.
+
+What it is
+----------
+A safety filter of vsrc's own, derived for vsrc's plant (a velocity command the robot
+tracks at ``a_max``): the barrier is the clearance ``h = d`` and the condition
+``ḣ ≥ −α(h)`` with ``α(h) = sqrt(2·a_b·h)`` is imposed on the *velocity command*, so the
+filter is the projection of ``V_H`` onto a polygon of velocities (a first-order CBF: the
+input is the velocity). It borrows its pieces from the literature — the safety-filter
+QP of Ames et al. (2019) and the braking-distance idea of Xu & Sreenath (2018) — but it
+is **not** their construction: Xu & Sreenath's barrier ``h = sqrt(2·a_max·(‖Δp‖ − D_s))
++ Δpᵀ Δv/‖Δp‖`` is imposed on the acceleration of a double integrator. That published
+exponential CBF is :mod:`vsrc.baselines.ecbf` (``CBF-ECBF``). The method name ``CBF``
+(kept since 0.2) is this velocity-level filter.
 
 Sources
 -------
@@ -6,9 +19,9 @@ A. D. Ames, S. Coogan, M. Egerstedt, G. Notomista, K. Sreenath, P. Tabuada,
 "Control barrier functions: theory and applications", ECC 2019 (the safety-filter
 QP ``min |u − u_des|²`` s.t. ``ḣ ≥ −α(h)``, α an extended class-K function); B. Xu
 and K. Sreenath, "Safe teleoperation of dynamic UAVs through control barrier
-functions", ICRA 2018 (the braking-distance barrier for an acceleration-limited
-vehicle, ``h = sqrt(2·a_max·(‖Δp‖ − D_s)) + Δpᵀ Δv / ‖Δp‖``). No code is shipped
-with either paper; this is a transcription of the formulas, not of a program.
+functions", ICRA 2018 (the braking distance of an acceleration-limited vehicle, used
+here as the class-K function ``α``). No code is shipped with either paper; the
+derivation below is vsrc's.
 
 The barrier, for this robot
 ---------------------------
@@ -119,7 +132,7 @@ primal tolerance; :func:`qp2` agrees with the exact enumeration to 1e-9 relative
 
 @dataclass(frozen=True, slots=True)
 class CBFParams:
-    """Parameters of the braking-distance CBF filter.
+    """Parameters of vsrc's velocity-level CBF filter.
 
     Parameters
     ----------
@@ -130,7 +143,9 @@ class CBFParams:
     alpha_brake : float
         Fraction of ``a_max`` the barrier budgets for braking, in (0, 1) (0.5).
     tau : float
-        Tracking lag: one control tick [s] (0.01).
+        Tracking lag and latency compensation: the distance ``τ·v_n⁺`` flown before the
+        command acts [s] (0.01, one control tick; the delay condition of ``make
+        baselines`` gives it the study's ``latency``, 0.1 s).
     delta : float
         Discretisation margin [m], ``>= a_max·dt²`` (0.005).
     n_sectors : int

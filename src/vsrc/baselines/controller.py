@@ -47,7 +47,7 @@ class BaselineController(Controller):
 
     Parameters
     ----------
-    method : {"PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF"}
+    method : {"PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF", "CBF-ECBF"}
         The filter.
     params : Params or the filter's parameter class, optional
         A :class:`~vsrc.core.params.Params` (default ``Params()``) is kept as
@@ -90,7 +90,8 @@ class BaselineController(Controller):
     *Compiled loop.* A step runs one compiled call, ``vsrc.baselines._tick.tick``;
     the engine's compiled trial loop runs the same call from :meth:`loop_filter`, so
     the simulator's two paths fly a baseline the same to the bit. Not for
-    ``CBFParams(solver="daqp")`` (a Python call per solve): :attr:`compiled_loop` is
+    ``CBFParams(solver="daqp")`` (a Python call per solve) nor ``CBF-ECBF`` (run on
+    every point, through the filter's own compiled kernel): :attr:`compiled_loop` is
     then False, :meth:`loop_filter` raises ``RuntimeError`` and the simulator flies
     it through :meth:`step_into`.
 
@@ -159,7 +160,9 @@ class BaselineController(Controller):
         self._out = np.empty(K.N_OUT)
         self._ran = False
         self._last: tuple = ()  # the last run's stick, state and points read
-        self.compiled_loop = not (method == "CBF" and self.baseline_params.solver != "exact")
+        self.compiled_loop = method != "CBF-ECBF" and not (
+            method == "CBF" and self.baseline_params.solver != "exact"
+        )
         self._fa: FilterArgs | None = None
         if self.compiled_loop:
             from vsrc.baselines._gather import MapTree
@@ -180,7 +183,7 @@ class BaselineController(Controller):
         self._hold_rows(0)
         if self._fa is not None:
             self._scratch.args.barg[:] = -1  # no search seeds from an earlier flight
-            self._scratch.args.apstate[:] = 0.0  # AP-AVOID's limit_accel, fresh
+            self._scratch.args.state[:] = 0.0  # a stateful filter's memory, fresh
 
     @property
     def n_map_points(self) -> int:
@@ -204,10 +207,11 @@ class BaselineController(Controller):
     def _check_compiled(self) -> FilterArgs:
         """The filter's arguments; ``RuntimeError`` without a compiled loop."""
         if self._fa is None:
+            what = getattr(self.baseline_params, "solver", None)
+            what = f" with solver {what!r}" if what is not None else ""
             raise RuntimeError(
-                f"{self.method} with solver {self.baseline_params.solver!r} has no compiled "
-                "loop (compiled_loop is False); step it with step_into (the simulator's "
-                "Python path)"
+                f"{self.method}{what} has no compiled loop (compiled_loop is False); step it "
+                "with step_into (the simulator's Python path)"
             )
         return self._fa
 
@@ -221,7 +225,7 @@ class BaselineController(Controller):
             *state, n, age = self._last
             if self._fa.code == _PX4_CODE:
                 self._filter.run(*state, self._scratch.points(n), data_age=age)
-            else:  # AP-AVOID's filter holds the state the tick started from
+            else:  # a stateful filter holds the state the tick started from
                 self._filter.run(*state, self._scratch.points(n))
             self._last = ()  # run once; the filter keeps the result
         return self._filter.diagnostics()
@@ -285,8 +289,8 @@ class BaselineController(Controller):
                 # points get it too: one timestamp, as PX4's fused map), else 0.
                 age = self._clock() - self._scan_time if self._scan_time is not None else 0.0
                 sa = self._scratch_for(self._view.shape[0] - self._n_map)
-                if self._fa.code == _AP_CODE:  # diagnostics() reruns from this state
-                    self._filter.state[:] = sa.apstate
+                if self._fa.code in _STATEFUL:  # diagnostics() reruns from this state
+                    self._filter.state[:] = sa.state[: self._filter.state.shape[0]]
                 cx, cy, scale, n = self._entry(
                     *self._flat, *sa, self._view[self._n_map :], age, sx, sy, px, py, vx, vy,
                 )  # fmt: skip
@@ -320,7 +324,7 @@ class BaselineController(Controller):
 
 _NAV2_CODE = 2  # vsrc.baselines._tick.CODES["NAV2-CM"] (reads every point of a region)
 _PX4_CODE = 0  # CODES["PX4-CP"] (reads the points' age)
-_AP_CODE = 1  # CODES["AP-AVOID"] (keeps limit_accel's state in Scratch.args.apstate)
+_STATEFUL = (1, 3)  # CODES["AP-AVOID"], CODES["SERVO"]: memory in Scratch.args.state
 
 
 _TICK_ENTRIES: dict = {}

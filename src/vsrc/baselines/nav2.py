@@ -27,10 +27,20 @@ The velocity is scaled, never turned.
 
 Mapping to this robot
 ---------------------
-The monitor works in the robot's base frame with x forward; Nav2's robots face
-where they drive. This robot is a disk that does not turn, so the base frame here
-has x along the commanded velocity ``V_H`` (world frame when ``V_H`` is zero) —
-the polygons look where the operator pushes. The example's polygons are kept as
+The monitor works in the robot's base frame (``base_frame_id``, x forward): the
+polygons are fixed in it, the points are transformed into it
+(``transformPoints``), and the approach footprint is moved along the input
+velocity expressed in it (``projectState``). A stop or slowdown polygon reacts to
+the points inside it whatever the direction of the command, so moving away from a
+point in the stop polygon is stopped too. This robot is a disk that does not turn
+(no yaw): its base frame is the world frame translated to its centre (x right, y
+up), fixed in orientation as the base frame of a holonomic robot that never
+rotates is. That is the default, ``polygon_frame="base"``, as upstream. The
+variant of vsrc 0.2, ``polygon_frame="velocity"``, lays the polygons along the
+commanded velocity ``V_H`` (world frame when ``V_H`` is zero) — the polygons look
+where the operator pushes, as a robot that turned to face its command would see
+them; it is not upstream's and favours the monitor (a push away from a point in
+the stop polygon is free there). The example's polygons are kept as
 shipped, being sized for a robot of about this size (its ``stopped`` footprint is
 0.25 m half-width; ours has radius 0.2): ``PolygonStop`` the box
 ``[[0.3, 0.3], [0.3, −0.3], [0.0, −0.3], [0.0, 0.3]]`` (``min_points`` 4),
@@ -64,6 +74,8 @@ from vsrc.baselines._common import Diagnostics, prepare, speed_scale
 __all__ = ["Filter", "Nav2Params", "step"]
 
 _ACTIONS = ("free", "stop", "slowdown", "approach")
+FRAMES = ("base", "velocity")
+"""The values of :attr:`Nav2Params.polygon_frame`."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +102,10 @@ class Nav2Params:
         ``PolygonStop``).
     S_c : float
         Stick gain [m/s per unit stick] (5).
+    polygon_frame : {"base", "velocity"}
+        The frame the polygons are fixed in: ``"base"`` the robot's base frame, here
+        the world axes at the robot's centre (upstream; the default), or
+        ``"velocity"`` x along ``V_H`` (vsrc 0.2's variant; module docstring).
     """
 
     PolygonStop_points: tuple = ((0.3, 0.3), (0.3, -0.3), (0.0, -0.3), (0.0, 0.3))
@@ -103,8 +119,13 @@ class Nav2Params:
     FootprintApproach_simulation_time_step: float = 0.1
     polygons: tuple = ("PolygonStop", "PolygonSlow", "FootprintApproach")
     S_c: float = 5.0
+    polygon_frame: str = "base"
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.polygon_frame, str) and self.polygon_frame in FRAMES):
+            raise ValueError(
+                f"Nav2Params.polygon_frame must be 'base' or 'velocity', got {self.polygon_frame!r}"
+            )
         for name in ("PolygonStop_points", "PolygonSlow_points"):
             pts = np.asarray(getattr(self, name), dtype=np.float64)
             if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3 or not np.isfinite(pts).all():
@@ -197,10 +218,13 @@ def kernel(
     use_slow,
     use_app,
     order,
+    aligned,
 ):
-    """Points to the base frame, then the polygons in ``order``; writes ``out``."""
+    """Points to the base frame, then the polygons in ``order``; writes ``out``.
+    ``aligned``: the frame has x along ``V_H`` (``polygon_frame="velocity"``); else
+    the world axes (``"base"``)."""
     speed = math.sqrt(vhx * vhx + vhy * vhy)
-    if speed > 0.0:
+    if aligned and speed > 0.0:
         c, s = vhx / speed, vhy / speed
     else:
         c, s = 1.0, 0.0
@@ -210,10 +234,17 @@ def kernel(
         dy = pts[k, 1] - py
         if not (math.isfinite(dx) and math.isfinite(dy)):
             continue
-        bx[n] = dx * c + dy * s
-        by[n] = -dx * s + dy * c
+        if aligned:
+            bx[n] = dx * c + dy * s
+            by[n] = -dx * s + dy * c
+        else:
+            bx[n] = dx
+            by[n] = dy
         n += 1
-    vel_x, vel_y = speed, 0.0  # cmd_vel_in in the base frame
+    if aligned:
+        vel_x, vel_y = speed, 0.0  # cmd_vel_in in the base frame
+    else:
+        vel_x, vel_y = vhx, vhy
     req_x, req_y = vel_x, vel_y
     action = 0
     ctime = -1.0
@@ -243,17 +274,32 @@ def kernel(
             if cnt >= app_min:
                 t_hit = 0.0
             else:
-                # Only points with y² < r² can ever be inside: the footprint moves along
-                # x (vel_y = 0, so pose_y stays 0.0 and qy = y exactly), and a sum of
-                # non-negative floats is >= each term. Keep those (exact pruning).
                 cx = np.empty(n)
                 cy = np.empty(n)
                 m = 0
-                for k in range(n):
-                    if by[k] * by[k] < r2:
-                        cx[m] = bx[k]
-                        cy[m] = by[k]
-                        m += 1
+                if aligned:
+                    # Only points with y² < r² can ever be inside: the footprint moves
+                    # along x (vel_y = 0, so pose_y stays 0.0 and qy = y exactly), and a
+                    # sum of non-negative floats is >= each term (exact pruning).
+                    for k in range(n):
+                        if by[k] * by[k] < r2:
+                            cx[m] = bx[k]
+                            cy[m] = by[k]
+                            m += 1
+                else:
+                    # The poses lie on the line along (vel_x, vel_y) through 0 (to
+                    # rounding): a point farther from it than r (plus a relative 1e-9)
+                    # is never inside (conservative pruning: the count is unchanged).
+                    reach = r * (1.0 + 1e-9) + 1e-12
+                    for k in range(n):
+                        if speed > 0.0:
+                            off = abs(bx[k] * vel_y - by[k] * vel_x) / speed
+                        else:
+                            off = math.sqrt(bx[k] * bx[k] + by[k] * by[k])
+                        if off < reach:
+                            cx[m] = bx[k]
+                            cy[m] = by[k]
+                            m += 1
                 pose_x, pose_y = 0.0, 0.0
                 time = 0.0
                 while time <= tbc:
@@ -352,6 +398,7 @@ class Filter:
             use_slow,
             use_app,
             self.order,
+            p.polygon_frame == "velocity",
         )
         cx, cy = float(out[0]), float(out[1])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)

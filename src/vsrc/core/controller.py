@@ -69,9 +69,11 @@ CONTROLLER_METHODS: tuple[str, ...] = (*METHODS, *LIMITED_METHODS)
 too: the paper's five and R1-RL, R2-RL, R3-RL. (The baseline filters are
 :data:`BASELINE_METHODS`; :data:`ALL_METHODS` is both.)"""
 
-BASELINE_METHODS: tuple[str, ...] = ("PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF")
-"""The five baseline safety filters of :mod:`vsrc.core.baselines`, run behind the
-controller's API (:class:`vsrc.baselines.BaselineController`; ``docs/baselines.md``)."""
+BASELINE_METHODS: tuple[str, ...] = ("PX4-CP", "AP-AVOID", "NAV2-CM", "SERVO", "CBF", "CBF-ECBF")
+"""The baseline safety filters of :mod:`vsrc.baselines`, run behind the controller's API
+(:class:`vsrc.baselines.BaselineController`; ``docs/baselines.md``): the five
+transcribed from their sources, vsrc's own velocity-level CBF (``CBF``), and the
+published exponential CBF at acceleration level (``CBF-ECBF``, since 0.3)."""
 
 ALL_METHODS: tuple[str, ...] = (*CONTROLLER_METHODS, *BASELINE_METHODS)
 """Every method name ``RateController(method, ...)`` accepts: the laws, then the
