@@ -188,10 +188,13 @@ def attack_cell(world: str, method: str, condition: str, seed: int) -> list[dict
 def run_attack(
     out: Path, jobs: int, worlds=None, methods=ATTACK_METHODS, conditions=CONDITIONS
 ) -> pd.DataFrame:
-    """Every attack cell, in ``jobs`` processes; cached in ``out/attack.csv``."""
+    """Every attack cell, in ``jobs`` processes; cached in ``out/attack.csv`` (only the
+    cells it lacks are flown; delete rows to fly them again)."""
     worlds = [*HALLWAYS, *COMPARISON_WORLDS] if worlds is None else list(worlds)
     cache = out / "attack.csv"
     want = {(short(world_path(w)), m, c) for w in worlds for m in methods for c in conditions}
+    done = pd.DataFrame()
+    have: set = set()
     if cache.is_file():
         done = pd.read_csv(cache)
         have = set(map(tuple, done[["world", "method", "condition"]].to_numpy().tolist()))
@@ -199,8 +202,8 @@ def run_attack(
             keys = done[["world", "method", "condition"]].apply(tuple, axis=1)
             return done[keys.isin(want)].reset_index(drop=True)
     cells = [(world_path(w), m, c, i) for i, w in enumerate(worlds) for m in methods
-             for c in conditions]  # fmt: skip
-    rows: list[dict] = []
+             for c in conditions if (short(world_path(w)), m, c) not in have]  # fmt: skip
+    rows: list[dict] = done.to_dict("records") if len(done) else []
     if jobs <= 1:
         for cell in cells:
             rows += attack_cell(*cell)
@@ -211,7 +214,8 @@ def run_attack(
     frame = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(cache, index=False, float_format="%.6g")
-    return frame
+    keys = frame[["world", "method", "condition"]].apply(tuple, axis=1)
+    return frame[keys.isin(want)].reset_index(drop=True)
 
 
 def attack_tables(attack: pd.DataFrame) -> dict[str, pd.DataFrame]:

@@ -10,8 +10,9 @@ one at a time, the others at their defaults. Each setting is measured twice:
   the random ones seeded by the world's index as there, so the defaults' rows are
   the ``make baselines`` numbers) in :data:`ATTACK_WORLDS`, ghost walls, conditions
   ``map`` (perfect map) and ``delay`` (the controller sees the state 0.1 s late:
-  :class:`baselines.DelayedController`, ``Params(latency=0.1)``, which the filters do
-  not read); each trial lasts the sequence plus 1 s. Reported: trials with contact
+  :class:`baselines.DelayedController`, every method's latency compensation given 0.1 s
+  as ``make baselines`` does, :func:`baselines.condition_params`; a swept parameter keeps
+  its swept value); each trial lasts the sequence plus 1 s. Reported: trials with contact
   (of how many), total contact time, smallest clearance (negative: how deep into
   the wall).
 * **Progress** — the synthetic pilot (``SyntheticPilot()``, default parameters)
@@ -44,16 +45,23 @@ from baselines import (  # noqa: E402 - the sibling experiment, importable from 
     COMPARISON_WORLDS,
     HALLWAYS,
     DelayedController,
+    condition_params,
     short,
     world_path,
 )
 
 SWEEPS: dict[str, dict[str, tuple[float, ...]]] = {
     "PX4-CP": {"CP_DIST": (0.25, 0.3, 0.4, 0.5), "CP_DELAY": (0.0, 0.2, 0.4)},
-    "AP-AVOID": {"AVOID_MARGIN": (0.25, 0.3, 0.5), "AVOID_ACCEL_MAX": (3.0, 10.0, 35.0)},
+    "AP-AVOID": {
+        "AVOID_MARGIN": (0.25, 0.3, 0.5),
+        "AVOID_ACCEL_MAX": (3.0, 10.0, 35.0),
+        "PRX_FILT": (0.0, 0.25, 2.0),
+        "AC_AVOID_ACCEL_CMSS_MAX": (1.0, 5.0, 35.0),
+    },
     "NAV2-CM": {"FootprintApproach_time_before_collision": (1.0, 2.0, 3.0)},
-    "SERVO": {"scene_collision_proximity_threshold": (0.02, 0.2, 0.36, 0.6)},
+    "SERVO": {"scene_collision_proximity_threshold": (0.02, 0.36, 0.72, 1.0)},
     "CBF": {"alpha_brake": (0.3, 0.5, 0.8), "delta": (0.005, 0.02, 0.05)},
+    "CBF-ECBF": {"gamma": (3.0, 10.0, 30.0)},
 }
 """Filter -> parameter -> the values flown (each one with the others at their defaults)."""
 ATTACK_WORLDS = ("hallway-1", "doorway")
@@ -107,7 +115,6 @@ def run_setting(
     """One setting of one filter: its attack and progress measures (a row of the CSV)."""
     from vsrc.analysis.comparison import comparison_metrics
     from vsrc.core.controller import RateController
-    from vsrc.core.params import Params
     from vsrc.engine.trial import run_trial
     from vsrc.pilots import SyntheticPilot
     from vsrc.pilots.adversarial import adversarial_pilots, pilot_seconds
@@ -115,15 +122,20 @@ def run_setting(
     from vsrc.sim.world import load_world
 
     bp = baseline_params(name, parameter, value)
+
+    def bp_value(p):  # the swept value wins over the condition's own setting
+        return getattr(p, parameter)
+
     contacts = {c: 0 for c in conditions}
     n_attack, contact_time, min_clear = 0, 0.0, np.inf
     for world in attack_worlds:
         w = load_world(world_path(world))
         pilots = adversarial_pilots(seed=_seed(world))[:n_pilots]
         for condition in conditions:
-            params = Params(latency=0.1) if condition == "delay" else Params()
-            controller = RateController(name, params, sample_walls(w), baseline_params=bp)
-            if condition == "delay":
+            params, cbp = condition_params(name, condition)  # as make baselines
+            bpc = bp if cbp is None else dataclasses.replace(cbp, **{parameter: bp_value(bp)})
+            controller = RateController(name, params, sample_walls(w), baseline_params=bpc)
+            if condition.startswith("delay"):
                 controller = DelayedController(controller)
             for _, pilot in pilots:
                 trial = run_trial(

@@ -717,7 +717,7 @@ def ecbf_step(stick, position, velocity, points, p):
         dd = nrm[0] * v[0] + nrm[1] * v[1]
         s = math.sqrt(2.0 * a_b * max(d - p.robot_radius - p.delta, 1e-6))
         G.append((-nrm[0], -nrm[1]))
-        h.append(p.gamma * (s + dd) + a_b * dd / s + (v @ v - dd * dd) / d)
+        h.append(p.gamma * (s + dd) + a_b * dd / s)  # the plane through q
     G, h = np.array(G).reshape(-1, 2), np.array(h)
     if G.shape[0] == 0 or np.all(G @ a_des <= h + 1e-12 * (np.abs(G).max(axis=1) + np.abs(h))):
         return vh

@@ -413,6 +413,56 @@ def test_ap_limit_accel_limits_the_vector_change():
     assert np.linalg.norm(b - a) == pytest.approx(0.03, abs=1e-12)
 
 
+def test_ap_prx_filt_low_pass_on_the_faces():
+    """PRX_FILT 0.25 Hz: a post that jumps from 3 m to 1 m ahead is seen in face 0 at
+    3 − 2·alpha after one tick, alpha = dt/(dt + 1/(2π·0.25)) = 0.015466; the boundary
+    (and so the command) follows the filtered distance. PRX_FILT 0 is the raw one."""
+    alpha = 0.01 / (0.01 + 1 / (2 * math.pi * 0.25))
+    filt = ardupilot.Filter(NO_RAMP)
+    _ap_ticks(filt, [(1.0, 0.0)], [(3.0, 0.0)])
+    assert filt.diagnostics().extra["filtered_distances"][0] == 3.0  # reset: the first
+    cmd = _ap_ticks(filt, [(1.0, 0.0)], [(1.0, 0.0)])[0]
+    seen = filt.diagnostics().extra["filtered_distances"][0]
+    assert seen == pytest.approx(3.0 - 2.0 * alpha, abs=1e-12)
+    d = seen * math.cos(rad(22.5)) - 0.3  # the octagon of the filtered distance
+    np.testing.assert_allclose(cmd, [math.sqrt(2 * 1.0 * (d - 0.5)), 0.0], atol=1e-9)
+    raw = ardupilot.Filter(APParams(AVOID_ACCEL_MAX=0.0, PRX_FILT=0.0))
+    _ap_ticks(raw, [(1.0, 0.0)], [(3.0, 0.0)])
+    np.testing.assert_allclose(_ap_ticks(raw, [(1.0, 0.0)], [(1.0, 0.0)])[0], [POST_V, 0],
+                               atol=1e-9)  # fmt: skip
+
+
+def test_ap_prx_filt_resets_a_face_silent_for_a_second():
+    """PROXIMITY_FILT_RESET_TIME 1000 ms: after 100 ticks without the face the filter
+    restarts from the new distance; after 99 it filters from the old one."""
+    for gap, fresh in ((101, True), (99, False)):
+        filt = ardupilot.Filter(NO_RAMP)
+        _ap_ticks(filt, [(1.0, 0.0)], [(3.0, 0.0)])
+        _ap_ticks(filt, [(1.0, 0.0)] * (gap - 1), [(0.0, 3.0)])  # face 0 silent
+        _ap_ticks(filt, [(1.0, 0.0)], [(1.0, 0.0)])
+        seen = filt.diagnostics().extra["filtered_distances"][0]
+        assert bool(seen == 1.0) is fresh, (gap, seen)
+
+
+def test_ap_loiter_first_tick_from_rest():
+    """Loiter from rest in free space, full stick: desired 0 + 35·0.01 = 0.35 m/s, less
+    the drag 35·0.35/5·0.01: 0.35·(1 − 0.07) = 0.3255 m/s; its state is that velocity."""
+    filt = ardupilot.Filter(APParams(input_mode="loiter"))
+    cmd = _ap_ticks(filt, [(1.0, 0.0)], np.zeros((0, 2)))[0]
+    np.testing.assert_allclose(cmd, [0.3255, 0.0], atol=1e-12)
+    assert filt.diagnostics().extra["loiter_velocity"] == pytest.approx((0.3255, 0.0))
+
+
+def test_ap_loiter_into_a_post_settles_at_the_slide_speed_from_below():
+    """Pushing into a post 1 m ahead (held still): guided sends the slide's 0.624 m/s
+    every tick; Loiter's velocity is its own state, cut by the same slide, so it rises
+    to 0.624 and stays there, never above."""
+    p = APParams(input_mode="loiter", AVOID_ACCEL_MAX=0.0)
+    cmds = np.array(_ap_ticks(ardupilot.Filter(p), [(1.0, 0.0)] * 100, [(1.0, 0.0)]))
+    assert np.all(cmds[:, 0] <= POST_V + 1e-9)
+    assert cmds[0, 0] < POST_V and cmds[-1, 0] == pytest.approx(POST_V, abs=1e-9)
+
+
 def test_ap_sqrt_controller_zones():
     assert ardupilot.sqrt_controller(50.0, 1.0, 100.0, 0.0) == 50.0  # linear
     assert ardupilot.sqrt_controller(300.0, 1.0, 100.0, 0.0) == pytest.approx(

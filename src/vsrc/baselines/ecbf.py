@@ -31,10 +31,17 @@ filters reduce a scan), with ``Δp = p̂ − q``, ``d = |Δp|``, ``n̂ = Δp/d``
 ``D_s = R + δ``, ``a_b = alpha_brake·a_max`` and ``s = sqrt(2·a_b·(d − D_s))``::
 
     h    = s + ḋ
-    ḣ    = a_b·ḋ/s + (|v|² − ḋ²)/d + n̂·a
-    ḣ + γh ≥ 0   ⇔   −n̂·a ≤ γ·h + a_b·ḋ/s + (|v|² − ḋ²)/d,
+    ḣ    = a_b·ḋ/s + n̂·a
+    ḣ + γh ≥ 0   ⇔   −n̂·a ≤ γ·h + a_b·ḋ/s,
 
-a half-plane in ``a``. ``p̂ = p + τ·v`` is the position ``τ`` later at the measured
+a half-plane in ``a``. ``ḣ`` is that of the obstacle *plane* through ``q`` normal to
+``n̂`` (for which ``d̈ = n̂·a``): the nearest point of a wall is the foot of its
+perpendicular, and a wall's distance has no curvature term. The published point
+obstacle's ``ḣ`` carries ``+ (|v|² − ḋ²)/d`` (a point moves out of the way of a robot
+passing it); on walls sampled as points that term lets the robot accelerate toward a
+wall it slides along (``|v|²/d`` = 119 m/s² at 5 m/s and 0.21 m) — flown so, the attack
+touched walls in 24 of 152 trials on the perfect map. Dropping it is conservative for a
+point too (the term is ``≥ 0``): the one change to the published construction. ``p̂ = p + τ·v`` is the position ``τ`` later at the measured
 velocity (``tau``: the latency compensation, 0.01 s, one tick, by default; the delay
 condition of ``make baselines`` gives it the study's latency). ``d − D_s`` is kept
 ``≥ 1e-6`` m (at and inside the margin the barrier's root has no slope to offer).
@@ -189,7 +196,7 @@ def kernel(out, G, h, qx, qy, act, bcos, bsin, vhx, vhy, px, py, vx, vy, pts, R,
         hb = s + dd
         G[m, 0] = -nx
         G[m, 1] = -ny
-        h[m] = gamma * hb + a_b * dd / s + (vv - dd * dd) / d
+        h[m] = gamma * hb + a_b * dd / s  # the plane through q (no curvature term)
         m += 1
     reason = 0
     if vhx == 0.0 and vhy == 0.0 and m == 0:

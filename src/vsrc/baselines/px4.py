@@ -14,7 +14,7 @@ not used here). The upstream file at
 PX4/PX4-Autopilot ``970e500d`` has since replaced it by an acceleration-setpoint
 version, ``_constrainAccelerationSetpoint``, that a velocity-command robot cannot use.
 The braking curve is ``math::trajectory::computeMaxSpeedFromDistance`` of
-``src/lib/motion_planning/TrajMath.hpp``; the defaults ``CP_DELAY``, ``CP_GUIDE_ANG``,
+``src/lib/mathlib/math/TrajMath.hpp``; the defaults ``CP_DELAY``, ``CP_GUIDE_ANG``,
 ``CP_GO_NO_DATA`` and ``CP_DIST`` are those of ``collisionprevention_params.c``
 (upstream ``25ed6b67``); ``MPC_XY_P``, ``MPC_JERK_MAX``, ``MPC_ACC_HOR`` those of
 ``mc_pos_control_params.c``.
@@ -227,7 +227,8 @@ _RULES = {
 
 @njit(cache=True, error_model="numpy")
 def compute_max_speed_from_distance(jerk, accel, braking_distance, final_speed):
-    """``math::trajectory::computeMaxSpeedFromDistance`` (TrajMath.hpp) [m/s]."""
+    """``math::trajectory::computeMaxSpeedFromDistance`` [m/s]
+    (``src/lib/mathlib/math/TrajMath.hpp``)."""
     b = 4.0 * accel * accel / jerk
     c = -2.0 * accel * braking_distance - final_speed * final_speed
     max_speed = 0.5 * (-b + math.sqrt(b * b - 4.0 * c))
