@@ -444,7 +444,7 @@ def markdown(
     worlds = list(dict.fromkeys(attack["world"]))
     lines += [
         "",
-        "Trials with contact per world (all three conditions):",
+        "Trials with contact per world (all conditions):",
         "",
         "| method | " + " | ".join(worlds) + " |",
         "|---|" + "---:|" * len(worlds),
