@@ -31,6 +31,9 @@ CLUMSY = dataclasses.replace(PilotParams(), motor_noise=0.6, drift=0.8)
 """A pilot that hits the walls (the default pilot never does, even under C)."""
 WALLS = ("solid", "ghost")
 
+# CBF-ECBF runs through its Python step (compiled_loop False): no compiled twin to compare
+COMPILED_BASELINES = tuple(m for m in BASELINE_METHODS if m != "CBF-ECBF")
+
 
 def both(world, method, pilot_params=None, sensor=None, seed=3, max_time=60.0, walls="solid"):
     trials = [
@@ -111,14 +114,14 @@ BASELINE_WORLDS = [*world_names(), *(BASELINE_DIR / f"{w}.toml" for w in BASELIN
 
 
 @pytest.mark.parametrize("world", BASELINE_WORLDS, ids=lambda w: getattr(w, "stem", w))
-@pytest.mark.parametrize("method", BASELINE_METHODS)
+@pytest.mark.parametrize("method", COMPILED_BASELINES)
 def test_every_baseline_and_world_with_the_map(world, method):
     python, compiled = both(load_world(world), method, max_time=30.0)
     assert len(python.log) > 100
     assert_same(python, compiled)
 
 
-@pytest.mark.parametrize("method", BASELINE_METHODS)
+@pytest.mark.parametrize("method", COMPILED_BASELINES)
 def test_every_baseline_with_the_lidar(method):
     world = load_world(BASELINE_DIR / "doorway.toml")
     python, compiled = both(world, method, sensor=LidarParams(), max_time=30.0)

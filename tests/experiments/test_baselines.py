@@ -59,8 +59,8 @@ def test_attack_tables_and_markdown(tiny_attack):
     assert head.loc["R3", "attack_contacts"] == 0 and head.loc["R3", "attack_trials"] == 19
     assert np.isnan(head.loc["CBF", "attack_contacts"]) and head.loc["CBF", "completed"] == 0.5
     text = baselines.markdown(frame, stats, 1.0)
-    assert "| R3 | 10.00 | 100 % | 0 / 19 | 0 · — · — |" in text
-    assert "| CBF | 12.00 | 50 % | — | — · — · — | — |" in text
+    assert "| R3 | 10.00 | 100 % | 0 / 19 | 0 · — · — · — |" in text
+    assert "| CBF | 12.00 | 50 % | — | — · — · — · — | — |" in text
 
 
 def test_delayed_controller_sees_the_state_ten_ticks_late():
@@ -83,3 +83,23 @@ def test_delayed_controller_sees_the_state_ten_ticks_late():
     ctl.reset()
     assert not seen and not ctl._states
     assert np.isfinite(baselines.DELAY_TICKS)
+
+
+def test_condition_params_give_every_method_the_same_latency_and_margin():
+    """delay: each method's own latency compensation at 0.1 s (the laws' latency,
+    PX4-CP's CP_DELAY, the CBFs' tau); delay-margin: and a 0.1 m margin beyond the
+    radius (the laws' margin, the CBFs' delta, SERVO's and NAV2-CM's radius + 0.1)."""
+    law, bp = baselines.condition_params("R3", "delay")
+    assert (law.latency, law.margin, bp) == (0.1, 0.0, None)
+    assert baselines.condition_params("R3", "map")[0].latency == 0.0
+    assert baselines.condition_params("PX4-CP", "delay")[1].CP_DELAY == 0.1
+    assert baselines.condition_params("CBF", "delay")[1].tau == 0.1
+    _, ecbf = baselines.condition_params("CBF-ECBF", "delay-margin")
+    assert (ecbf.tau, ecbf.delta) == (0.1, 0.1)
+    assert baselines.condition_params("R3", "delay-margin")[0].margin == 0.1
+    assert baselines.condition_params("SERVO", "delay-margin")[1].robot_radius == 0.2 + 0.1
+    nav2 = baselines.condition_params("NAV2-CM", "delay-margin")[1]
+    assert nav2.FootprintApproach_radius == 0.2 + 0.1
+    assert baselines.condition_params("AP-AVOID", "delay")[1] is None  # no compensation
+    with pytest.raises(ValueError, match="condition"):
+        baselines.condition_params("R3", "fog")

@@ -27,7 +27,7 @@ def test_every_sweep_value_is_valid_and_the_default_is_swept():
 def test_tiny_sweep_writes_csv_markdown_and_figure(tmp_path):
     sensitivity.main([
         "--out-dir", str(tmp_path), "--jobs", "1", "--filters", "SERVO",
-        "--parameter", "scene_collision_proximity_threshold", "--values", "0.36",
+        "--parameter", "scene_collision_proximity_threshold", "--values", "0.72",
         "--attack-worlds", "doorway", "--progress-worlds", "doorway", "--pilots", "2",
         "--seeds", "1", "--max-time", "5",
     ])  # fmt: skip
@@ -35,14 +35,14 @@ def test_tiny_sweep_writes_csv_markdown_and_figure(tmp_path):
     assert list(frame.columns) == list(sensitivity.COLUMNS)
     assert len(frame) == 1
     row = frame.iloc[0]
-    assert row["filter"] == "SERVO" and row["value"] == 0.36 and bool(row["default"])
+    assert row["filter"] == "SERVO" and row["value"] == 0.72 and bool(row["default"])
     assert row["attack_trials"] == 2 * len(sensitivity.ATTACK_CONDITIONS)
     assert row["attack_contacts"] == row["attack_contacts_map"] + row["attack_contacts_delay"]
     assert row["progress_trials"] == 1 and 0.0 <= row["completed"] <= 1.0
     assert row["completed_by_world"] == f"doorway {int(row['completed'])}/1"
     assert row["intent_deviation"] >= 0.0 and row["time_blocked"] >= 0.0
     text = (tmp_path / "sensitivity.md").read_text(encoding="utf-8")
-    assert "## SERVO" in text and "| scene_collision_proximity_threshold | **0.36** |" in text
+    assert "## SERVO" in text and "| scene_collision_proximity_threshold | **0.72** |" in text
     png = (tmp_path / "sensitivity.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     names = sorted(p.name for p in tmp_path.iterdir())  # atomic writes: no temporary left

@@ -39,11 +39,12 @@ a half-plane in ``a``. ``ḣ`` is that of the obstacle *plane* through ``q`` nor
 perpendicular, and a wall's distance has no curvature term. The published point
 obstacle's ``ḣ`` carries ``+ (|v|² − ḋ²)/d`` (a point moves out of the way of a robot
 passing it); on walls sampled as points that term lets the robot accelerate toward a
-wall it slides along (``|v|²/d`` = 119 m/s² at 5 m/s and 0.21 m) — flown so, the attack
+wall it slides along (``|v|²/d`` = 119 m/s² at 5 m/s and 0.21 m): flown so, the attack
 touched walls in 24 of 152 trials on the perfect map. Dropping it is conservative for a
-point too (the term is ``≥ 0``): the one change to the published construction. ``p̂ = p + τ·v`` is the position ``τ`` later at the measured
-velocity (``tau``: the latency compensation, 0.01 s, one tick, by default; the delay
-condition of ``make baselines`` gives it the study's latency). ``d − D_s`` is kept
+point too (the term is ``≥ 0``): the one change to the published construction.
+``p̂ = p + τ·v`` is the position ``τ`` later at the measured velocity (``tau``: the
+latency compensation, 0.01 s, one tick, by default; the delay condition of ``make
+baselines`` gives it the study's latency). ``d − D_s`` is kept
 ``≥ 1e-6`` m (at and inside the margin the barrier's root has no slope to offer).
 
 The QP ``min |a − a_des|²`` s.t. the half-planes is a Euclidean projection onto a
