@@ -632,7 +632,7 @@ def _paper_section(comparisons: Sequence[Comparison], kind: str) -> list[str]:
 
 def _population_section(doc: dict) -> list[str]:
     """Which synthetic population flew a simulated study, where it comes from, and (for
-    a calibrated one) at how many held-out seeds each finding held."""
+    a calibrated one) at how many development seeds each finding held."""
     population = doc.get("population")
     if not isinstance(population, dict):
         return []
@@ -661,8 +661,12 @@ def _population_section(doc: dict) -> list[str]:
             for k, v in validation["findings"].items()
         ]  # fmt: skip
         parts += [
-            f"<p>Held out from the fit: on {n} seeds never used to calibrate, the share of "
-            "simulated studies in which each finding of the paper holds (the rules above):</p>",
+            f"<p>The development set: on {n} seeds never used to fit the population (but "
+            "looked at while choosing the model, so these shares are optimistic), the share "
+            "of simulated studies in which each finding of the paper holds, scored as when the "
+            "population was fitted (by tests and pluralities, not yet as the paper states "
+            "each finding). The same seeds scored as above, and the lockbox (20 unseen "
+            "seeds, opened once per release), are in docs/calibration.md.</p>",
             _table(["finding", "holds (yes)", "untestable"], rows),
         ]
         f_rows = [

@@ -716,7 +716,7 @@ def validate(
     scheduler: str | None = None,
     config: Any = None,
 ) -> dict:
-    """Fly ``population`` on ``seeds`` held-out seeds (:data:`VALIDATION_SEED0` + i),
+    """Fly ``population`` on ``seeds`` development seeds (:data:`VALIDATION_SEED0` + i),
     answer its questionnaires (the population's model), and report, per finding of
     the paper, the share of seeds at which it holds.
 
@@ -765,7 +765,7 @@ def validation_markdown(report: Mapping[str, Any]) -> str:
     with each verdict; then each rANOVA's F (median and range) against the paper's."""
     n = len(report["seeds"])
     lines = [
-        f"On {n} held-out seeds ({report['seeds'][0]}–{report['seeds'][-1]}):",
+        f"On {n} development seeds ({report['seeds'][0]}–{report['seeds'][-1]}):",
         "",
         "| finding | paper | yes | partly | no | untestable |",
         "|---|---|---|---|---|---|",
@@ -787,7 +787,7 @@ def validation_markdown(report: Mapping[str, Any]) -> str:
 
 
 def validation_shares(report: Mapping[str, Any]) -> dict[str, float]:
-    """Per finding, the share of held-out seeds at which it holds (verdict ``yes``)."""
+    """Per finding, the share of development seeds at which it holds (verdict ``yes``)."""
     return {key: float(entry.get("yes", 0.0)) for key, entry in report["findings"].items()}
 
 
