@@ -407,3 +407,73 @@ def test_the_formula_path_equals_pingouin_where_both_work():
     b = _anova_by_formula(tuple(methods), y, a.ss_method, a.ss_error, [])
     for field in ("F", "df1", "df2", "p", "eps_gg", "p_gg"):
         assert getattr(b, field) == pytest.approx(getattr(a, field), rel=1e-9), field
+
+
+# --- effect sizes ---------------------------------------------------------------------------
+
+
+def test_partial_eta_squared_is_the_hand_worked_share_of_the_sums_of_squares(hand):
+    """η²p = SS_method / (SS_method + SS_error) = (456/9) / (456/9 + 10) = 76/91, which
+    is also F df1 / (F df1 + df2) = 15.2 · 2 / (15.2 · 2 + 6)."""
+    a = rm_anova(hand, "y", ["C", "H", "R1"])
+    assert a.partial_eta_squared == pytest.approx(76 / 91)
+    assert a.partial_eta_squared == pytest.approx(15.2 * 2 / (15.2 * 2 + 6))
+    assert a.as_dict()["partial_eta_squared"] == pytest.approx(76 / 91)
+
+
+@pytest.mark.filterwarnings("ignore")  # pingouin's own deprecations on pandas 3
+@pytest.mark.parametrize(("seed", "n", "k"), [(0, 15, 5), (1, 8, 3), (3, 6, 2)])
+def test_partial_eta_squared_matches_pingouin(seed, n, k):
+    import pingouin as pg
+
+    rng = np.random.default_rng(seed)
+    y = rng.normal(size=(n, k)) + rng.normal(size=(n, 1)) + np.linspace(0, 1, k)
+    methods = ["C", "H", "R1", "R2", "R3"][:k]
+    data = long(y, methods)
+    ref = pg.rm_anova(data, dv="y", within="method", subject="subject", effsize="np2")
+    assert rm_anova(data, "y", methods).partial_eta_squared == pytest.approx(
+        float(ref["np2"].iloc[0]), rel=1e-9
+    )
+
+
+def test_partial_eta_squared_is_nan_when_nothing_varies():
+    a = rm_anova(long(np.zeros((4, 3)), ["C", "H", "R1"]), "y", ["C", "H", "R1"])
+    assert math.isnan(a.partial_eta_squared)
+    assert a.as_dict()["partial_eta_squared"] != a.as_dict()["partial_eta_squared"]  # NaN
+
+
+def test_cohens_dz_of_each_tukey_pair_is_the_hand_worked_mean_over_sd(hand):
+    """d_z = mean(d) / sd(d) of the differences in the module docstring."""
+    pairs = {(p.a, p.b): p for p in tukey_rm(hand, "y", ["C", "H", "R1"])}
+    assert pairs[("C", "H")].d_z == pytest.approx(-3 / math.sqrt(2))
+    assert pairs[("C", "R1")].d_z == pytest.approx(-5 / math.sqrt(10 / 3))
+    assert pairs[("H", "R1")].d_z == pytest.approx(-2 / math.sqrt(14 / 3))
+    for p in pairs.values():  # the test's own statistic: q = √2 √n |d_z|
+        assert p.q == pytest.approx(math.sqrt(2) * 2 * abs(p.d_z))
+        assert p.as_dict()["d_z"] == p.d_z
+
+
+def test_cohens_dz_of_the_t_test_is_t_over_root_n(hand):
+    t = paired_ttest(hand, "y", "C", "H")
+    assert t.d_z == pytest.approx(-3 / math.sqrt(2))
+    assert t.d_z == pytest.approx(t.t / math.sqrt(t.n_subjects))
+    assert t.as_dict()["d_z"] == t.d_z
+
+
+def test_cohens_dz_is_nan_when_the_differences_are_all_equal():
+    data = long(np.arange(4)[:, None] + np.array([0.0, 1.0, 3.0]), ["C", "H", "R1"])
+    assert all(math.isnan(p.d_z) for p in tukey_rm(data, "y", ["C", "H", "R1"]))
+    assert math.isnan(paired_ttest(data, "y", "C", "H").d_z)
+
+
+def test_rate_limited_tests_carry_dz():
+    from vsrc.analysis.stats import rate_limited_tests
+
+    means = pd.DataFrame({"subject": [1, 1, 2, 2, 3, 3], "method": ["R1", "R1-RL"] * 3,
+                          "t_trial": [20.0, 21.0, 22.0, 22.5, 21.0, 22.5],
+                          "d_total": 25.0, "d_overshoot": 0.0})  # fmt: skip
+    r = rate_limited_tests(means, [("R1", "R1-RL")])["R1-RL"]
+    d = np.array([1.0, 0.5, 1.5])
+    assert r["t_trial"]["d_z"] == pytest.approx(d.mean() / d.std(ddof=1))  # 1 / 0.5 = 2
+    assert r["t_trial"]["d_z"] == pytest.approx(2.0)
+    assert r["d_overshoot"]["d_z"] is None

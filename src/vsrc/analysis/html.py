@@ -103,7 +103,7 @@ def _figure(png: bytes | None, alt: str, caption: str) -> str:
 
 def _anova_cells(a: dict | None) -> list[str]:
     if not a:
-        return ["–"] * 6
+        return ["–"] * 7
     F = (
         "–"
         if a.get("F") is None
@@ -117,6 +117,7 @@ def _anova_cells(a: dict | None) -> list[str]:
         _p(a.get("p")),
         _f(a.get("eps_gg")),
         f'<span class="sig">{_p(a.get("p_gg"))}</span>' if sig else _p(a.get("p_gg")),
+        _f(a.get("partial_eta_squared"), 2),
     ]
 
 
@@ -136,6 +137,7 @@ def _tukey_table(pairs: list[dict], unit: str) -> str:
                 _dfs(t.get("df")) if t.get("df") is not None else "–",
                 _p(t.get("p")),
                 ci,
+                _f(t.get("d_z"), 2),
                 f'<span class="sig">{sig}</span>' if sig == "yes" else sig,
             ]
         )
@@ -148,10 +150,58 @@ def _tukey_table(pairs: list[dict], unit: str) -> str:
             "df",
             "p",
             f"{100 * (1 - ALPHA):.0f}% CI [{unit}]",
+            "d<sub>z</sub>",
             "significant",
         ],
         rows,
     )
+
+
+def _friedman_cells(f: dict | None) -> list[str]:
+    """n, χ²(df), p and Kendall's W of one Friedman test (``–`` where not computed)."""
+    if not f or f.get("chi2") is None:
+        return [str((f or {}).get("n_subjects", "–")), "–", "–", "–"]
+    p = _p(f.get("p"))
+    return [
+        str(f["n_subjects"]),
+        f"χ²({_dfs(f.get('df'))}) = {f['chi2']:.2f}",
+        f'<span class="sig">{p}</span>' if f.get("significant") else p,
+        _f(f.get("kendall_w"), 2),
+    ]
+
+
+def _wilcoxon_table(pairs: list[dict], unit: str = "") -> str:
+    """One row per pair of methods: Wilcoxon's T, p, Holm's p and the rank-biserial r."""
+    rows = []
+    for w in pairs:
+        sig = "yes" if w.get("significant") else "no"
+        rows.append(
+            [
+                f"{_e(w['a'])} − {_e(w['b'])}",
+                f"{w.get('n_nonzero', '–')} of {w.get('n_subjects', '–')}",
+                _f(w.get("median_diff")),
+                _f(w.get("T")),
+                _p(w.get("p")),
+                _p(w.get("p_holm")),
+                _f(w.get("rank_biserial"), 2),
+                f'<span class="sig">{sig}</span>' if sig == "yes" else sig,
+            ]
+        )
+    median = f"median diff [{unit}]" if unit else "median diff"
+    header = ["pair a − b", "ranked", median, "T", "p", "p (Holm)", "r", "significant"]
+    return _table(header, rows)
+
+
+_RANK_TESTS_NOTE = (
+    "Rank tests for ordinal answers: Friedman's test over the methods (χ², tie-corrected) "
+    "with Kendall's W (0: no agreement among subjects on an order, 1: all order the "
+    "methods alike), then Wilcoxon's signed-rank test for each pair of methods on the "
+    "same subjects (zero differences dropped: “ranked” counts the others; T = min(R+, R−); "
+    "exact p with ties or zeros by every sign flip up to 13 subjects, else the normal "
+    "approximation), Holm-corrected over the pairs (significant: p (Holm) &lt; "
+    f"{ALPHA}), with the matched-pairs rank-biserial r = (R+ − R−) / (R+ + R−), positive "
+    "when a is higher."
+)
 
 
 def _notes_of(doc: dict) -> list[str]:
@@ -242,7 +292,8 @@ def _pair_rows(doc: dict, a: str, b: str) -> list[list[str]]:
         paired = (doc.get("rate_limited") or {}).get(b, {}).get(metric) or {}
         label = f"<b>{_e(a)} → {_e(b)}</b>" if not rows else ""
         cells = [_f(x), _f(y), change, _p(pair["p"]) if pair else "—",
-                 _p(paired["p"]) if paired.get("p") is not None else "—"]  # fmt: skip
+                 _p(paired["p"]) if paired.get("p") is not None else "—",
+                 _f(paired["d_z"], 2) if paired.get("d_z") is not None else "—"]  # fmt: skip
         rows.append([label, f"{metric} [{METRIC_UNITS[metric]}]", *cells])
     return rows
 
@@ -261,9 +312,12 @@ def _rate_limit_section(doc: dict, pairs: Sequence[tuple[str, str]], fig: _Figur
         f"hallway exit); here {limited}. Means over subjects; the change is X-RL relative "
         "to X; p from the Tukey comparison of all methods, and from a paired t-test of "
         "X-RL against X over subjects (the only test of d_overshoot here; — where every "
-        "paired difference is the same, e.g. no overshoot under either).</p>",
+        "paired difference is the same, e.g. no overshoot under either), with its "
+        "d<sub>z</sub> (mean of X-RL − X over its sd).</p>",
         _table(
-            ["pair", "metric", "X", "X-RL", "change", "Tukey p", "paired t p"], rows, num_from=2
+            ["pair", "metric", "X", "X-RL", "change", "Tukey p", "paired t p", "d<sub>z</sub>"],
+            rows,
+            num_from=2,
         ),  # fmt: skip
     ]
     if share:
@@ -549,8 +603,11 @@ def _anova_table(doc: dict) -> list[str]:
         "<h3>Repeated-measures ANOVA</h3>",
         '<p class="note">One-way, method within subjects, complete cases; ε_GG: '
         "Greenhouse–Geisser ε; p_GG: p with both degrees of freedom scaled by ε (bold: "
-        f"significant at α = {ALPHA}).</p>",
-        _table(["metric", "methods", "subjects", "F", "p", "ε_GG", "p_GG"], rows, num_from=2),
+        f"significant at α = {ALPHA}); η²p: partial eta squared, SS_method / (SS_method + "
+        "SS_error), the share of the within-subject variance the method explains.</p>",
+        _table(
+            ["metric", "methods", "subjects", "F", "p", "ε_GG", "p_GG", "η²p"], rows, num_from=2
+        ),
     ]
 
 
@@ -561,7 +618,10 @@ def _tukey_tables(doc: dict) -> list[str]:
         '<p class="note">As MATLAB\'s multcompare on a repeated-measures model: diff = '
         "mean(a) − mean(b) of the subject means, se = sd(d)/√n of the paired differences d, "
         "q = |diff|/se·√2, p from the studentized range with k methods and n − 1 degrees "
-        "of freedom.</p>",
+        "of freedom; d<sub>z</sub> = mean(d)/sd(d), Cohen's effect size of the paired "
+        "differences (within subjects, so not a between-subjects d or Hedges' g: it is the "
+        "standardised difference these tests use, and what a power analysis of a "
+        "replication needs).</p>",
     ]
     for name in METRICS:
         m = doc["metrics"][name]
@@ -576,7 +636,8 @@ def _ttest_paragraph(doc: dict) -> list[str]:
     t = doc["metrics"]["t_collision"].get("ttest_C_H") or {}
     if t.get("t") is not None:
         line = (
-            f"t({_dfs(t['df'])}) = {t['t']:.3f}, p = {_p(t['p'])}; mean C − H = "
+            f"t({_dfs(t['df'])}) = {t['t']:.3f}, p = {_p(t['p'])}, d<sub>z</sub> = "
+            f"{_f(t.get('d_z'), 2)}; mean C − H = "
             f"{_f(t.get('mean_diff'))} s over {t.get('n_subjects')} subjects "
             f"({'significant' if t.get('significant') else 'not significant'} at α = {ALPHA})."
         )
@@ -723,8 +784,30 @@ def _tlx_section(doc: dict, fig: _Figures) -> list[str]:
     if a.get("F") is not None:
         parts.append(
             f"<p>rANOVA on raw TLX: F({_dfs(a['df1'])}, {_dfs(a['df2'])}) = {a['F']:.2f}, "
-            f"p = {_p(a['p'])}, p_GG = {_p(a['p_gg'])}.</p>"
+            f"p = {_p(a['p'])}, p_GG = {_p(a['p_gg'])}, "
+            f"η²p = {_f(a.get('partial_eta_squared'), 2)}.</p>"
         )
+    return parts + _tlx_rank_tests(tlx)
+
+
+def _tlx_rank_tests(tlx: dict) -> list[str]:
+    """Friedman per scale, then the Wilcoxon pairs of raw TLX (the subscales' are in
+    stats.json)."""
+    friedman = tlx.get("friedman") or {}
+    if not friedman:
+        return []
+    label = {s: "raw TLX" if s == "raw" else s for s in tlx["scales"]}
+    rows = [[_e(label[s]), *_friedman_cells(friedman.get(s))] for s in tlx["scales"]]
+    parts = [
+        "<h3>Rank tests</h3>",
+        f'<p class="note">{_RANK_TESTS_NOTE} Ratings are ordinal (0–100 in steps of 5); '
+        "each subject's ratings of a method are averaged first. The pairs of each subscale "
+        "are in stats.json (tlx.wilcoxon).</p>",
+        _table(["scale", "subjects", "Friedman χ²", "p", "Kendall's W"], rows),
+    ]
+    pairs = (tlx.get("wilcoxon") or {}).get("raw") or []
+    if pairs:
+        parts += ["<h4>raw TLX: Wilcoxon signed-rank pairs</h4>", _wilcoxon_table(pairs)]
     return parts
 
 
@@ -743,12 +826,26 @@ def _rankings_section(doc: dict, fig: _Figures) -> list[str]:
         ),
     ]
     ranks = [f"rank {r}" for r in range(1, rk["n_ranks"] + 1)]
+    if rk.get("friedman"):
+        parts.append(
+            f'<p class="note">Under each question: {_RANK_TESTS_NOTE} On ranks (1 = first '
+            "choice) a negative difference a − b means a was preferred.</p>"
+        )
     for q in rk["questions"]:
         rows = [
             [_e(m), *map(str, rk["counts"][q][m]), _f(rk["mean_rank"][q][m])] for m in rk["methods"]
         ]
         parts.append(f"<h4>{_e(q)} (n = {rk['n_subjects'][q]})</h4>")
         parts.append(_table(["method", *ranks, "mean rank"], rows))
+        f = (rk.get("friedman") or {}).get(q)
+        if f:
+            n, chi2, p, w = _friedman_cells(f)
+            parts.append(
+                f"<p>Friedman: {chi2}, p = {p}, Kendall's W = {w} ({n} subjects).</p>"
+                if f.get("chi2") is not None
+                else f'<p class="note">Friedman: not computed ({_e(f.get("note") or "")}).</p>'
+            )
+            parts.append(_wilcoxon_table((rk.get("wilcoxon") or {}).get(q) or []))
     return parts
 
 

@@ -7,11 +7,15 @@ Pure computation on tidy pandas frames; nothing here reads files or draws
 1. :func:`subject_means` — each of the four metrics averaged over a subject's trials
    with one method (the paper's 8 trials per subject and method).
 2. :func:`rm_anova` — one-way repeated-measures ANOVA with the method as the within
-   factor (pingouin), with the Greenhouse–Geisser ε and corrected p.
+   factor (pingouin), with the Greenhouse–Geisser ε and corrected p, and the effect
+   size η²p (:attr:`Anova.partial_eta_squared`).
 3. :func:`tukey_rm` — Tukey's pairwise comparisons of the within factor the way
-   MATLAB's ``multcompare`` does them on a repeated-measures model.
-4. :func:`paired_ttest` — the paired t-test C vs H for ``t_collision``.
-5. :func:`tlx_summary`, :func:`ranking_summary` — the questionnaires.
+   MATLAB's ``multcompare`` does them on a repeated-measures model, each with Cohen's
+   d_z of the paired differences.
+4. :func:`paired_ttest` — the paired t-test C vs H for ``t_collision`` (with d_z).
+5. :func:`tlx_summary`, :func:`ranking_summary` — the questionnaires, with the rank
+   tests for ordinal answers (:mod:`vsrc.analysis.nonparametric`: Friedman with
+   Kendall's W, Wilcoxon signed-rank pairs with the rank-biserial r, Holm-corrected).
 6. :func:`study_stats` — all of it for one study; ``StudyStats.to_dict()`` is the
    ``stats.json`` document.
 7. :func:`rate_limited_tests` — each X-RL against its X (:func:`rate_limited_pairs`),
@@ -27,6 +31,19 @@ its contact time did happen, so the ``t_collision`` mean uses **every trial**
 (:data:`COMPLETED_ONLY`). The number of incomplete trials per method is reported
 (``n_trials`` vs ``n_completed``) and the rule is written into the output
 (:data:`INCOMPLETE_POLICY`).
+
+Effect sizes
+------------
+Every pairwise comparison here is within subjects (the paired differences ``d`` of
+the subject means), so its effect size is **Cohen's d_z** ``= mean(d) / sd(d)``, the
+standardised mean difference the test itself uses (``t = d_z √n``, Tukey's
+``q = √2 √n |d_z|``) and the one a power analysis of a repeated-measures replication
+needs (G*Power's "matched pairs"). It is not Hedges' g: g standardises by the
+methods' own spread, the effect size of a between-subjects comparison, which ignores
+the pairing these tests rest on. With equal spreads and a correlation ρ of the two
+methods over subjects, ``d_z = d / √(2 (1 − ρ))``: larger than a between-subjects d
+when ρ > 0.5, as when subjects' own speeds carry over from method to method, so d_z
+is not to be compared with one.
 
 Degenerate data
 ---------------
@@ -63,6 +80,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from vsrc.analysis import nonparametric
+from vsrc.analysis.nonparametric import Friedman, WilcoxonPair, friedman, wilcoxon_pairs
 from vsrc.study.questionnaires import RANKING_QUESTIONS, TLX_SCALES
 
 __all__ = [
@@ -123,8 +142,8 @@ METHOD_ORDER: tuple[str, ...] = ("C", "H", "R1", "R2", "R3")
 OVERSHOOT_METHODS: tuple[str, ...] = ("R1", "R2", "R3")
 """The methods the overshoot rANOVA compares (C and H are saturated at zero)."""
 
-ALPHA: float = 0.05
-"""Significance level of every test here (the paper's α)."""
+ALPHA: float = nonparametric.ALPHA
+"""Significance level of every test here (the paper's α, 0.05)."""
 
 COMPLETED_ONLY: dict[str, bool] = {
     "t_trial": True,
@@ -167,6 +186,12 @@ class Anova:
         Sums of squares of the method effect and of the residual (method × subject).
     note : str or None
         Why something is NaN or who was left out; None when all went normally.
+
+    Notes
+    -----
+    :attr:`partial_eta_squared` is the effect size, ``η²p = SS_method / (SS_method +
+    SS_error)``: the share of the within-subject variance (subjects' own levels taken
+    out) that the method explains.
     """
 
     methods: tuple[str, ...]
@@ -186,6 +211,15 @@ class Anova:
         """Whether the GG-corrected p is below :data:`ALPHA` (False when NaN)."""
         return bool(np.isfinite(self.p_gg) and self.p_gg < ALPHA)
 
+    @property
+    def partial_eta_squared(self) -> float:
+        """``η²p = SS_method / (SS_method + SS_error)`` in [0, 1]; NaN when both are 0
+        or unknown. Equal to ``F df1 / (F df1 + df2)``."""
+        total = self.ss_method + self.ss_error
+        if not (math.isfinite(total) and total > 0):
+            return math.nan
+        return self.ss_method / total
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "F": self.F,
@@ -199,6 +233,7 @@ class Anova:
             "n_subjects": self.n_subjects,
             "ss_method": self.ss_method,
             "ss_error": self.ss_error,
+            "partial_eta_squared": self.partial_eta_squared,
             "note": self.note,
         }
 
@@ -227,6 +262,10 @@ class TukeyPair:
         ``p < α``.
     note : str or None
         Why the comparison is NaN, if it is.
+    d_z : float
+        Cohen's ``d_z = mean(d) / sd(d)`` of the paired differences ``d = a − b``
+        (the effect size of the test itself: ``q = √2 √n |d_z|``); NaN when the
+        differences are all equal.
     """
 
     a: str
@@ -240,6 +279,7 @@ class TukeyPair:
     ci_high: float
     significant: bool
     note: str | None = None
+    d_z: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -253,6 +293,7 @@ class TukeyPair:
             "df": self.df,
             "ci_low": self.ci_low,
             "ci_high": self.ci_high,
+            "d_z": self.d_z,
             "note": self.note,
         }
 
@@ -270,6 +311,8 @@ class TTest:
     t, df, p : float
         Student's t (``mean_diff / (sd / √n)``), ``n − 1`` and the two-sided p-value.
     note : str or None
+    d_z : float
+        Cohen's ``d_z = mean_diff / sd`` of the paired differences (``t = d_z √n``).
     """
 
     a: str
@@ -280,6 +323,7 @@ class TTest:
     df: float
     p: float
     note: str | None = None
+    d_z: float = math.nan
 
     @property
     def significant(self) -> bool:
@@ -296,6 +340,7 @@ class TTest:
             "b": self.b,
             "n_subjects": self.n_subjects,
             "mean_diff": self.mean_diff,
+            "d_z": self.d_z,
             "note": self.note,
         }
 
@@ -375,6 +420,11 @@ class TlxSummary:
     tukey : tuple of TukeyPair
         Tukey's test on raw TLX.
     notes : tuple of str
+    friedman : dict of str to Friedman
+        Friedman's rank test with Kendall's W, per scale (the six and ``raw``).
+    wilcoxon : dict of str to tuple of WilcoxonPair
+        Wilcoxon's signed-rank test of every pair of methods, per scale, Holm-corrected
+        within the scale.
     """
 
     methods: tuple[str, ...]
@@ -386,6 +436,8 @@ class TlxSummary:
     anova: Anova | None = None
     tukey: tuple[TukeyPair, ...] = ()
     notes: tuple[str, ...] = ()
+    friedman: dict[str, Friedman] = field(default_factory=dict)
+    wilcoxon: dict[str, tuple[WilcoxonPair, ...]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -397,6 +449,8 @@ class TlxSummary:
             "anova": None if self.anova is None else self.anova.as_dict(),
             "tukey": [pair.as_dict() for pair in self.tukey],
             "notes": list(self.notes),
+            "friedman": {s: f.as_dict() for s, f in self.friedman.items()},
+            "wilcoxon": {s: [p.as_dict() for p in pairs] for s, pairs in self.wilcoxon.items()},
         }
 
 
@@ -417,6 +471,12 @@ class RankingSummary:
     n_subjects : dict of str to int
         Subjects who answered each question.
     notes : tuple of str
+    friedman : dict of str to Friedman
+        Per question, Friedman's test of the ranks with Kendall's W, over the subjects
+        who ranked every method.
+    wilcoxon : dict of str to tuple of WilcoxonPair
+        Per question, Wilcoxon's signed-rank test of every pair of methods (``a − b``
+        of ranks: negative when ``a`` is preferred), Holm-corrected within the question.
     """
 
     questions: tuple[str, ...]
@@ -426,6 +486,8 @@ class RankingSummary:
     mean_rank: dict[str, dict[str, float]]
     n_subjects: dict[str, int]
     notes: tuple[str, ...] = ()
+    friedman: dict[str, Friedman] = field(default_factory=dict)
+    wilcoxon: dict[str, tuple[WilcoxonPair, ...]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -436,6 +498,8 @@ class RankingSummary:
             "mean_rank": self.mean_rank,
             "n_subjects": self.n_subjects,
             "notes": list(self.notes),
+            "friedman": {q: f.as_dict() for q, f in self.friedman.items()},
+            "wilcoxon": {q: [p.as_dict() for p in pairs] for q, pairs in self.wilcoxon.items()},
         }
 
 
@@ -846,7 +910,7 @@ def tukey_rm(
             d = (table[a] - table[b]).to_numpy(dtype=float)
             pair_notes = list(notes)
             diff = float(d.mean()) if n else math.nan
-            se = q = p = lo = hi = math.nan
+            se = q = p = lo = hi = d_z = math.nan
             if n < 2:
                 pair_notes.append(f"needs at least 2 subjects with every method, got {n}")
             else:
@@ -861,6 +925,7 @@ def tukey_rm(
                     p = float(np.clip(stats.studentized_range.sf(q, k, df), 0.0, 1.0))
                     half = crit / math.sqrt(2.0) * se
                     lo, hi = diff - half, diff + half
+                    d_z = diff / float(d.std(ddof=1))
             pairs.append(
                 TukeyPair(
                     a=a,
@@ -874,6 +939,7 @@ def tukey_rm(
                     ci_high=hi,
                     significant=bool(np.isfinite(p) and p < alpha),
                     note=_join(pair_notes),
+                    d_z=d_z,
                 )
             )
     return tuple(pairs)
@@ -920,8 +986,17 @@ def paired_ttest(
         notes.append(f"the differences {a} − {b} are {what} for every subject; t undefined")
         return TTest(a, b, n, mean_diff, math.nan, float(n - 1), math.nan, note=_join(notes))
     res = stats.ttest_rel(table[a].to_numpy(float), table[b].to_numpy(float))
+    d_z = mean_diff / float(d.std(ddof=1))
     return TTest(
-        a, b, n, mean_diff, float(res.statistic), float(n - 1), float(res.pvalue), _join(notes)
+        a,
+        b,
+        n,
+        mean_diff,
+        float(res.statistic),
+        float(n - 1),
+        float(res.pvalue),
+        _join(notes),
+        d_z=d_z,
     )
 
 
@@ -1038,6 +1113,7 @@ def tlx_summary(tlx: pd.DataFrame, methods: Sequence[str] | None = None) -> TlxS
         n[m] = len(rows)
         means[m] = {s: float(rows[s].mean()) if len(rows) else math.nan for s in scales}
         sds[m] = {s: float(rows[s].std(ddof=1)) if len(rows) >= 2 else math.nan for s in scales}
+    ranked = {s: _rank_tests(per_subject, s, order) for s in scales}
     return TlxSummary(
         methods=order,
         scales=scales,
@@ -1048,7 +1124,18 @@ def tlx_summary(tlx: pd.DataFrame, methods: Sequence[str] | None = None) -> TlxS
         anova=rm_anova(per_subject, "raw", order),
         tukey=tukey_rm(per_subject, "raw", order),
         notes=tuple(notes),
+        friedman={s: f for s, (f, _) in ranked.items()},
+        wilcoxon={s: pairs for s, (_, pairs) in ranked.items()},
     )
+
+
+def _rank_tests(
+    data: pd.DataFrame, dv: str, levels: Sequence[str]
+) -> tuple[Friedman, tuple[WilcoxonPair, ...]]:
+    """Friedman's test of ``dv`` over ``levels`` and the Wilcoxon pairs that follow it up,
+    on the same complete cases (:mod:`vsrc.analysis.nonparametric`)."""
+    table, notes = _wide(data, dv, levels, "subject", "method")
+    return friedman(table, notes), wilcoxon_pairs(table, notes)
 
 
 def ranking_summary(rankings: pd.DataFrame, methods: Sequence[str] | None = None) -> RankingSummary:
@@ -1098,6 +1185,7 @@ def ranking_summary(rankings: pd.DataFrame, methods: Sequence[str] | None = None
             r = rows.loc[rows["method"] == m, "rank"].to_numpy()
             counts[question][m] = [int((r == k).sum()) for k in range(1, n_ranks + 1)]
             mean_rank[question][m] = float(r.mean()) if r.size else math.nan
+    ranked = {q: _rank_tests(frame[frame["question"] == q], "rank", order) for q in questions}
     return RankingSummary(
         questions=questions,
         methods=order,
@@ -1106,6 +1194,8 @@ def ranking_summary(rankings: pd.DataFrame, methods: Sequence[str] | None = None
         mean_rank=mean_rank,
         n_subjects=n_subjects,
         notes=tuple(notes),
+        friedman={q: f for q, (f, _) in ranked.items()},
+        wilcoxon={q: pairs for q, (_, pairs) in ranked.items()},
     )
 
 
@@ -1198,9 +1288,10 @@ def rate_limited_tests(
     Returns
     -------
     dict
-        ``{"X-RL": {metric: {"n", "mean_x", "mean_rl", "t", "p"}}}`` over the
-        subjects with both methods; ``t`` and ``p`` are None when every paired
-        difference is the same (e.g. no overshoot under either).
+        ``{"X-RL": {metric: {"n", "mean_x", "mean_rl", "t", "p", "d_z"}}}`` over the
+        subjects with both methods (``d_z``: Cohen's d_z of ``X-RL − X``, the mean
+        paired difference over its sd); ``t``, ``p`` and ``d_z`` are None when every
+        paired difference is the same (e.g. no overshoot under either).
 
     Examples
     --------
@@ -1225,16 +1316,18 @@ def rate_limited_tests(
             b = y.loc[both, metric].to_numpy(dtype=float)
             ok = np.isfinite(a) & np.isfinite(b)
             a, b = a[ok], b[ok]
-            t = p = None
+            t = p = d_z = None
             if len(a) > 1 and np.ptp(b - a) > 0:
                 res = sps.ttest_rel(b, a)
                 t, p = float(res.statistic), float(res.pvalue)
+                d_z = float((b - a).mean() / (b - a).std(ddof=1))
             tests[metric] = {
                 "n": int(len(a)),
                 "mean_x": float(a.mean()) if len(a) else None,
                 "mean_rl": float(b.mean()) if len(b) else None,
                 "t": t,
                 "p": p,
+                "d_z": d_z,
             }
         out[limited] = tests
     return out
