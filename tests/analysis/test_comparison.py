@@ -129,7 +129,7 @@ def test_analyze_writes_the_comparison_metrics(tiny_study, tmp_path):
         assert set(entry["means"]) == {"R3", "SERVO"} and entry["n"]["SERVO"] == 3
         assert "anova" in entry and len(entry["tukey"]) == 1
     world = next(iter(stats["comparison_by_world"]))
-    assert world.endswith("doorway.toml")
+    assert world == "doorway"  # the world's name, not its path (trials.csv says the same)
     assert set(stats["comparison_by_world"][world]) == {"R3", "SERVO"}
     assert doc["metrics"]["min_clearance"]["means"]["R3"] >= -0.001
 

@@ -37,25 +37,17 @@ def analysed(study):
 def test_analyze_writes_every_file_atomically(analysed):
     study, out, doc = analysed
     names = sorted(p.name for p in out.iterdir())
-    assert names == [
-        "exit_profile.png",
-        "metrics.png",
-        "rankings.png",
-        "report.html",
-        "stats.json",
-        "subject_means.csv",
-        "tlx.png",
-        "trajectories.png",
-    ]  # no temporary files left behind
-    for name in ("metrics", "trajectories", "exit_profile", "tlx", "rankings"):
+    figures = ("metrics", "trajectories", "exit_profile", "tlx", "rankings")
+    assert names == sorted(
+        [f"{f}.{x}" for f in figures for x in ("png", "svg", "pdf")]
+        + ["report.html", "stats.json", "subject_means.csv"]
+    )  # no temporary files left behind
+    for name in figures:
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert doc["figures"] == [
-        "metrics.png",
-        "trajectories.png",
-        "exit_profile.png",
-        "tlx.png",
-        "rankings.png",
-    ]
+        assert (out / f"{name}.pdf").read_bytes()[:5] == b"%PDF-"
+        assert b"<svg" in (out / f"{name}.svg").read_bytes()[:1000]
+    assert doc["figures"] == [f"{name}.png" for name in figures]
+    assert doc["figure_files"] == {f: [f"{f}.png", f"{f}.svg", f"{f}.pdf"] for f in figures}
 
 
 def test_the_returned_dict_is_stats_json_and_has_its_shape(analysed):
@@ -109,7 +101,8 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
 
     assert all(base64.b64decode(i)[:4] == b"\x89PNG" for i in images)
     for text in (
-        "Study report: study-a",
+        "<h1>Variable-scaling rate control: a simulated replication of Zhang and Khurshid's "
+        "user study</h1>".replace("'", "&#x27;"),
         "6 simulated subjects",
         "239 completed",
         "Repeated-measures ANOVA",
@@ -141,7 +134,9 @@ def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
     out = tmp_path / "elsewhere"
     doc = analyze(study, out)
     assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.pdf",
         "metrics.png",
+        "metrics.svg",
         "report.html",
         "stats.json",
         "subject_means.csv",
@@ -404,7 +399,8 @@ def test_the_names_report_exported_before_the_split_are_still_there():
     from vsrc.analysis import exitprofile, html, reading, report, stats
 
     homes = {"analyze": report, "render_html": html, "exit_profiles": exitprofile,
-             "rate_limited_pairs": stats, "rate_limited_tests": stats}  # fmt: skip
+             "rate_limited_pairs": stats, "rate_limited_tests": stats,
+             "study_title": report}  # fmt: skip
     for name in report.__all__:
         assert getattr(report, name) is getattr(homes.get(name, reading), name), name
     import vsrc.analysis

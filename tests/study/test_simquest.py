@@ -320,13 +320,15 @@ def test_a_simulated_study_with_questionnaires_is_analysed_like_a_real_one(simul
     assert len(tlx) == 3 * 3 and len(ranks) == 3 * 3 * 3
     again = add_questionnaires(simulated, seed=1)
     assert again[0].equals(tlx) and again[1].equals(ranks)  # the same seed, the same files
-    result = CliRunner().invoke(main, ["study", "analyze", str(simulated)],
+    # three methods in one world: not the paper's experiment, so compared only when asked
+    result = CliRunner().invoke(main, ["study", "analyze", str(simulated), "--paper-comparison"],
                                 catch_exceptions=False)  # fmt: skip
     assert result.exit_code == 0, result.output
     doc = json.loads((simulated / "report" / "stats.json").read_text())
     assert doc["tlx"]["methods"] == ["C", "R1", "R3"]
     assert doc["tlx"]["anova"]["F"] is not None
     assert doc["rankings"]["n_subjects"] == {"favorite": 3, "complex": 3, "quick": 3}
+    assert doc["paper_protocol"]["matches"] is False and doc["paper_protocol"]["compared"]
     rows = {r["key"]: r for r in doc["paper_comparison"]}
     assert rows["tlx_no_effect"]["agrees"] in ("yes", "no")  # testable now
     assert rows["rank_favorite_R3"]["agrees"] != "untestable"

@@ -12,7 +12,8 @@
 - :func:`exit_figure` — close-ups of the hallway exit: every trial's path there.
 - :func:`exit_profile_figure` — the risk scale and the speed against distance
   past the hallway exit (:mod:`vsrc.analysis.exitprofile`), per method.
-- :func:`report_figures` — every figure of the report, as PNG data.
+- :func:`report_figure_files` — every figure of the report, as PNG, SVG and PDF
+  (:func:`figure_bytes`); :func:`report_figures` the PNGs alone.
 
 matplotlib is imported only when a function here is called. Figures are built with
 the object-oriented API (``matplotlib.figure.Figure``), never through pyplot, so no
@@ -45,13 +46,16 @@ if TYPE_CHECKING:
     from vsrc.sim.world import World
 
 __all__ = [
+    "FIGURE_FORMATS",
     "METHOD_COLORS",
     "draw_metric",
     "exit_figure",
     "exit_profile_figure",
+    "figure_bytes",
     "method_color",
     "metrics_figure",
     "rankings_figure",
+    "report_figure_files",
     "report_figures",
     "significance_brackets",
     "stars",
@@ -294,21 +298,30 @@ def trajectories_figure(
     worlds: Mapping[str, World | None],
     methods: Sequence[str],
     *,
-    panel_width: float = 2.9,
+    panel_width: float = 4.4,
+    margin: float = 1.0,
 ) -> Figure:
     """Every trial's path over its world: rows = worlds, columns = methods.
+
+    Each row shows the part of its world that was flown: the box around the start,
+    the targets, the exit, the route and every path drawn in it, ``margin`` [m] wider
+    on each side and no wider than the walls (an open room's far corners are left out,
+    so that the hallway fills the panel).
 
     Parameters
     ----------
     paths : mapping of (world, method) to sequence of array_like, shape (N, 2)
         Each trial's positions [m].
     worlds : mapping of str to World or None
-        The rows, in order: each world's name and its World (None: drawn without
-        walls, e.g. when its file cannot be loaded).
+        The rows, in order: each world's name (shown) and its World (None: drawn
+        without walls, e.g. when its file cannot be loaded).
     methods : sequence of str
         The columns, in order.
     panel_width : float
-        Width of one panel [inch].
+        Width of one panel [inch]: 4.4 in, so that a 1 m hallway is a few millimetres
+        wide in the PDF at its own size.
+    margin : float
+        Space around the flown part of a world [m].
 
     Returns
     -------
@@ -329,12 +342,18 @@ def trajectories_figure(
 
     names = list(worlds)
     nr, nc = max(len(names), 1), max(len(methods), 1)
-    aspects = []  # height / width of each row's world
+    boxes: dict[str, tuple[float, float, float, float]] = {}
+    aspects = []  # height / width of each row's view
     for name in names or [None]:
         w = worlds.get(name) if name is not None else None
-        pts = [xy for xy in paths.values() for xy in xy] if w is None else list(w.walls)
-        pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in pts]
-        ext = np.ptp(np.vstack(pts), axis=0) if pts else np.ones(2)
+        if w is not None and name is not None:
+            flown = [xy for (world, _), trials in paths.items() if world == name for xy in trials]
+            boxes[name] = _view_box(w, flown, margin)
+            x0, x1, y0, y1 = boxes[name]
+            ext = np.array([x1 - x0, y1 - y0])
+        else:
+            pts = [np.asarray(p, dtype=float).reshape(-1, 2) for xy in paths.values() for p in xy]
+            ext = np.ptp(np.vstack(pts), axis=0) if pts else np.ones(2)
         aspects.append(float(np.clip(ext[1] / ext[0], 0.2, 3.0)) if ext[0] > 0 else 1.0)
     height = sum(panel_width * a + 0.45 for a in aspects) + 0.8
     fig = Figure(figsize=(panel_width * nc + 0.7, height), layout="constrained")
@@ -351,19 +370,23 @@ def trajectories_figure(
             trials = [xy for xy in trials if xy.ndim == 2 and xy.shape[1] == 2 and len(xy)]
             color = method_color(method, methods)
             lines = LineCollection(
-                trials, colors=color, linewidths=0.6, alpha=0.35, zorder=2.5, gid="paths"
+                trials, colors=color, linewidths=0.8, alpha=0.35, zorder=2.5, gid="paths"
             )
             lines.set_in_layout(False)
             ax.add_collection(lines, autolim=world is None)
             if world is None:
                 ax.autoscale_view()
-            ax.set_title(f"{len(trials)} trials", loc="right", fontsize=7, color="0.3")
+            else:
+                x0, x1, y0, y1 = boxes[name]
+                ax.set_xlim(x0, x1)
+                ax.set_ylim(y0, y1)
+            ax.set_title(f"{len(trials)} trials", loc="right", fontsize=9, color="0.3")
             ax.set_aspect("equal")
-            ax.tick_params(labelsize=7)
-            ax.set_xlabel("x [m]" if r == nr - 1 else "", fontsize=8)
-            ax.set_ylabel(f"{name}\ny [m]" if c == 0 else "", fontsize=8)
+            ax.tick_params(labelsize=9)
+            ax.set_xlabel("x [m]" if r == nr - 1 else "", fontsize=10)
+            ax.set_ylabel(f"{name}\ny [m]" if c == 0 else "", fontsize=10)
             if r == 0:
-                ax.set_title(method, loc="center", color=color, fontweight="bold")
+                ax.set_title(method, loc="center", color=color, fontweight="bold", fontsize=14)
     handles = [
         Line2D([], [], color=WALL_COLOR, lw=1.6, label="walls"),
         Line2D([], [], color=EXIT_COLOR, lw=1.4, ls="--", label="exit"),
@@ -371,8 +394,26 @@ def trajectories_figure(
         Line2D([], [], ls="", marker="o", mfc=START_COLOR, mec="darkgreen", label="start"),
         Line2D([], [], color="0.3", lw=0.8, label="trial paths (one line each)"),
     ]
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
+               fontsize=11)  # fmt: skip
     return fig
+
+
+def _view_box(
+    world: World, paths: Sequence[np.ndarray], margin: float
+) -> tuple[float, float, float, float]:
+    """``(x0, x1, y0, y1)`` [m]: the box of the start, targets, exit, route and
+    ``paths``, ``margin`` wider each way, within the box of the walls."""
+    pts = [np.asarray(world.start, dtype=float).reshape(1, 2), np.asarray(world.exit, float)]
+    pts += [np.asarray(t.center, dtype=float).reshape(1, 2) for t in world.targets]
+    if world.route is not None:
+        pts.append(np.asarray(world.route, dtype=float))
+    pts += [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths if len(p)]
+    lo, hi = np.vstack(pts).min(axis=0) - margin, np.vstack(pts).max(axis=0) + margin
+    walls = np.vstack([np.asarray(w, dtype=float) for w in world.walls])
+    lo, hi = np.maximum(lo, walls.min(axis=0)), np.minimum(hi, walls.max(axis=0))
+    pad = 0.02 * float(np.max(hi - lo))  # the outer wall's line stays in view
+    return (float(lo[0] - pad), float(hi[0] + pad), float(lo[1] - pad), float(hi[1] + pad))
 
 
 def tlx_figure(tlx: TlxSummary, *, width: float = 10.0) -> Figure:
@@ -702,12 +743,105 @@ def exit_profile_figure(
 
 # --- the report's figures ----------------------------------------------------------------
 
+FIGURE_FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
+"""The formats :func:`report_figure_files` writes each figure in: PNG for the page and
+for slides, SVG and PDF (vector) for a paper."""
 
-def _png(make: Callable[[], Figure], dpi: int) -> bytes:
-    fig = make()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+_VECTOR_RC = {
+    "svg.hashsalt": "vsrc",  # the same ids on every run: the same file for the same study
+    "svg.fonttype": "path",  # text as outlines: looks the same without the fonts
+    "pdf.fonttype": 42,  # TrueType, not Type 3: what IEEE PDF eXpress and arXiv accept
+}
+_NO_DATE = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
+
+
+def figure_bytes(
+    fig: Figure, formats: Sequence[str] = FIGURE_FORMATS, *, dpi: int = 150
+) -> dict[str, bytes]:
+    """One figure saved in each of ``formats``, the same bytes for the same figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    formats : sequence of {"png", "svg", "pdf"}
+    dpi : int
+        Resolution of the PNG (and of anything rasterised in the vector files).
+
+    Returns
+    -------
+    dict of str to bytes
+        By format. No creation date is written, SVG ids are salted with a constant
+        and PDF fonts are embedded as TrueType (Type 42).
+    """
+    mpl = _matplotlib()
+    unknown = [f for f in formats if f not in _NO_DATE]
+    if unknown:
+        raise ValueError(f"formats: unknown {unknown}; known: {', '.join(_NO_DATE)}")
+    out = {}
+    with mpl.rc_context(_VECTOR_RC):
+        for fmt in formats:
+            buf = io.BytesIO()
+            fig.savefig(buf, format=fmt, dpi=dpi, metadata=_NO_DATE[fmt])
+            out[fmt] = buf.getvalue()
+    return out
+
+
+def report_figure_files(
+    stats: StudyStats,
+    paths: Mapping[tuple[str, str], Sequence[np.ndarray]],
+    worlds: Mapping[str, World | None],
+    profiles: Mapping[str, ExitProfile],
+    *,
+    target_spans: Sequence[tuple[float, float]] = (),
+    dpi: int = 150,
+    formats: Sequence[str] = FIGURE_FORMATS,
+) -> dict[str, dict[str, bytes]]:
+    """Every figure of a study's report in each of ``formats``, in the report's order.
+
+    Parameters
+    ----------
+    stats : StudyStats
+    paths : mapping of (world, method) to sequence of ndarray, shape (N, 2)
+        Each trial's positions [m] (:attr:`vsrc.analysis.reading.TrialLogs.paths`).
+    worlds : mapping of str to World or None
+        From :func:`vsrc.analysis.reading.load_worlds`, keyed by the name the figures
+        show; worlds with a path are drawn.
+    profiles : mapping of str to ExitProfile
+        By method (:func:`vsrc.analysis.exitprofile.exit_profiles`).
+    target_spans : sequence of (float, float)
+        Where the last targets lie past the exit [m] (:func:`exit_profile_figure`).
+    dpi : int
+        Resolution of the PNG figures.
+    formats : sequence of str
+        Of :data:`FIGURE_FORMATS` (:func:`figure_bytes`).
+
+    Returns
+    -------
+    dict of str to dict of str to bytes
+        ``{name: {format: data}}``: ``metrics`` always; ``trajectories`` when there are
+        paths, ``exit`` when there are paths and an (X, X-RL) pair, ``exit_profile``
+        when there are profiles, ``tlx`` and ``rankings`` when the study has them.
+    """
+    from vsrc.analysis.stats import rate_limited_pairs
+
+    drawn = {w: world for w, world in worlds.items() if any(k[0] == w for k in paths)}
+    pairs = rate_limited_pairs(stats.methods)
+    makers: dict[str, Callable[[], Figure]] = {"metrics": lambda: metrics_figure(stats)}
+    if paths:
+        makers["trajectories"] = lambda: trajectories_figure(paths, drawn, stats.methods)
+    if paths and pairs:
+        shown = [m for pair in pairs for m in pair]
+        makers["exit"] = lambda: exit_figure(paths, drawn, shown, color_order=stats.methods)
+    if profiles:
+        makers["exit_profile"] = lambda: exit_profile_figure(
+            profiles, stats.methods, target_spans=target_spans
+        )
+    tlx, rankings = stats.tlx, stats.rankings
+    if tlx is not None:
+        makers["tlx"] = lambda: tlx_figure(tlx)
+    if rankings is not None:
+        makers["rankings"] = lambda: rankings_figure(rankings)
+    return {name: figure_bytes(make(), formats, dpi=dpi) for name, make in makers.items()}
 
 
 def report_figures(
@@ -721,45 +855,9 @@ def report_figures(
 ) -> dict[str, bytes]:
     """Every figure of a study's report, as PNG data, in the report's order.
 
-    Parameters
-    ----------
-    stats : StudyStats
-    paths : mapping of (world, method) to sequence of ndarray, shape (N, 2)
-        Each trial's positions [m] (:attr:`vsrc.analysis.reading.TrialLogs.paths`).
-    worlds : mapping of str to World or None
-        From :func:`vsrc.analysis.reading.load_worlds`; worlds with a path are drawn.
-    profiles : mapping of str to ExitProfile
-        By method (:func:`vsrc.analysis.exitprofile.exit_profiles`).
-    target_spans : sequence of (float, float)
-        Where the last targets lie past the exit [m] (:func:`exit_profile_figure`).
-    dpi : int
-        Resolution of the PNG figures.
-
-    Returns
-    -------
-    dict of str to bytes
-        ``metrics`` always; ``trajectories`` when there are paths, ``exit`` when there
-        are paths and an (X, X-RL) pair, ``exit_profile`` when there are profiles,
-        ``tlx`` and ``rankings`` when the study has them.
+    :func:`report_figure_files` with ``formats=("png",)``, by name: ``{name: png}``.
     """
-    from vsrc.analysis.stats import rate_limited_pairs
-
-    drawn = {w: world for w, world in worlds.items() if any(k[0] == w for k in paths)}
-    pairs = rate_limited_pairs(stats.methods)
-    pngs: dict[str, bytes] = {"metrics": _png(lambda: metrics_figure(stats), dpi)}
-    if paths:
-        pngs["trajectories"] = _png(lambda: trajectories_figure(paths, drawn, stats.methods), dpi)
-    if paths and pairs:
-        shown = [m for pair in pairs for m in pair]
-        pngs["exit"] = _png(
-            lambda: exit_figure(paths, drawn, shown, color_order=stats.methods), dpi
-        )
-    if profiles:
-        pngs["exit_profile"] = _png(
-            lambda: exit_profile_figure(profiles, stats.methods, target_spans=target_spans), dpi
-        )
-    if stats.tlx is not None:
-        pngs["tlx"] = _png(lambda: tlx_figure(stats.tlx), dpi)
-    if stats.rankings is not None:
-        pngs["rankings"] = _png(lambda: rankings_figure(stats.rankings), dpi)
-    return pngs
+    files = report_figure_files(
+        stats, paths, worlds, profiles, target_spans=target_spans, dpi=dpi, formats=("png",)
+    )
+    return {name: data["png"] for name, data in files.items()}

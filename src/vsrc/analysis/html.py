@@ -45,6 +45,8 @@ figcaption { font-size: .9rem; color: #444; margin-top: .3rem; }
 .headline { background: #f5f7fb; border: 1px solid #ccd6e6; padding: .5rem .8rem; }
 .sig { font-weight: 600; }
 .missing { background: #fbe3e1; border: 1px solid #e6b3ae; padding: .5rem .8rem; }
+pre { background: #f7f7f7; border: 1px solid #e3e3e3; padding: .5rem .7rem; font-size: .82rem;
+      overflow-x: auto; }
 """
 
 
@@ -220,21 +222,29 @@ def _notes_of(doc: dict) -> list[str]:
         notes += [f"{part}: {n}" for n in sub.get("notes") or []]
         if (sub.get("anova") or {}).get("note"):
             notes.append(f"{part} anova: {sub['anova']['note']}")
+        for key, f in (sub.get("friedman") or {}).items():
+            if (f or {}).get("note"):
+                notes.append(f"{part} {key} Friedman: {f['note']}")
     return list(dict.fromkeys(notes))
 
 
 class _Figures:
     """Figures of the page, numbered in the order they are placed (absent ones skipped)."""
 
-    def __init__(self, pngs: dict[str, bytes]) -> None:
+    def __init__(self, pngs: dict[str, bytes], files: dict[str, list[str]] | None = None) -> None:
         self.pngs = pngs
+        self.files = files or {}  # the files of each figure (stats.json's figure_files)
         self.count = 0
 
     def __call__(self, name: str, alt: str, caption: str) -> str:
         if not self.pngs.get(name):
             return ""
         self.count += 1
-        return _figure(self.pngs[name], alt, f"<b>Fig. {self.count}.</b> {caption}")
+        vector = [f for f in self.files.get(name, []) if not f.endswith(".png")]
+        also = f' <span class="note">Also {", ".join(vector)} beside this page.</span>'
+        return _figure(
+            self.pngs[name], alt, f"<b>Fig. {self.count}.</b> {caption}" + (also if vector else "")
+        )
 
 
 _EXIT_PROFILE_ALT = "risk scale, speed and stick past the hallway exit, per method"
@@ -375,12 +385,15 @@ def render_html(
     comparisons : sequence of Comparison
         From :func:`~vsrc.analysis.paper.compare_with_paper`; their headline
         (:func:`~vsrc.analysis.paper.paper_headline`) opens the page, after the lead.
+        Empty for a study not compared with the paper: the page opens with
+        ``doc["headline"]`` (what the study found) and says why it is not compared
+        (``doc["paper_protocol"]``).
     figures : dict of str to bytes
         PNG data by name (``metrics``, ``trajectories``, ``exit``, ``exit_profile``,
         ``tlx``, ``rankings``); missing names are left out. Figures are numbered in
         the order they appear.
     title : str
-        The study's name.
+        The report's title (``doc["title"]``).
     kind : str
         ``simulated`` for a simulated study (changes the wording only).
 
@@ -389,20 +402,21 @@ def render_html(
     str
         HTML with the figures as base64 data URIs, inline CSS and no scripts.
     """
-    fig = _Figures(figures)
+    fig = _Figures(figures, doc.get("figure_files"))
     pairs = rate_limited_pairs(doc["methods"])
     parts = [
         *_head(doc, title, kind),
-        _headline(comparisons),
+        _headline(comparisons) if comparisons else _study_headline(doc),
         *_trials_section(doc),
         *_performance_section(doc, fig),
-        *_paper_section(comparisons, kind),
+        *(_paper_section(comparisons, kind) if comparisons else _no_paper_section(doc)),
         *_population_section(doc),
         *_trajectories_section(fig),
         # the scale at the exit: each X against X-RL, or the profile alone
         *(_rate_limit_section(doc, pairs, fig) if pairs else _exit_profile_section(doc, fig)),
         *_tlx_section(doc, fig),
         *_rankings_section(doc, fig),
+        *_citation_section(doc),
         *_notes_section(doc),
         _footer(),
     ]
@@ -419,8 +433,8 @@ def _head(doc: dict, title: str, kind: str) -> list[str]:
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>Study report: {_e(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>Study report: {_e(title)}</h1>",
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{_e(title)}</h1>",
         _missing_notice(doc),
         f'<p class="lead">{"Simulated" if kind == "simulated" else "User"} study of '
         f"variable-scaling rate control: {doc['n_subjects']} {who}, {len(methods)} methods "
@@ -453,6 +467,59 @@ def _headline(comparisons: Sequence[Comparison]) -> str:
             )
     lines.append('<span class="note">Each finding is in “Against the paper” below.</span>')
     return '<p class="headline">' + "<br>".join(lines) + "</p>"
+
+
+def _study_headline(doc: dict) -> str:
+    """What the study found (:func:`~vsrc.analysis.findings.study_headline`), for a
+    study not compared with the paper, and why it is not."""
+    head = doc.get("headline") or {}
+    lines = ["<b>What this study found.</b>", *map(_e, head.get("lines") or [])]
+    why = (doc.get("paper_headline") or {}).get("text")
+    if why:
+        lines.append(f'<span class="note">{_e(why)}</span>')
+    return '<p class="headline">' + "<br>".join(lines) + "</p>"
+
+
+def _no_paper_section(doc: dict) -> list[str]:
+    """Why this study is not scored against the paper's findings."""
+    protocol = doc.get("paper_protocol") or {}
+    differences = protocol.get("differences") or []
+    if differences:
+        why = (
+            "This study is not the paper's experiment, so its results are not scored "
+            "against the paper's findings: " + _e("; ".join(differences)) + ". "
+            "(<code>vsrc study analyze --paper-comparison</code> scores them anyway.)"
+        )
+    else:
+        why = "The comparison with the paper's findings was turned off (--no-paper-comparison)."
+    return ["<h2>Against the paper</h2>", f'<p class="note">{why}</p>']
+
+
+def _citation_section(doc: dict) -> list[str]:
+    """How to cite the paper and vsrc (:func:`~vsrc.analysis.citation.citations`)."""
+    refs = doc.get("citations") or {}
+    if not refs:
+        return []
+    paper, vsrc = refs.get("paper") or {}, refs.get("vsrc") or {}
+    parts = [
+        "<h2>How to cite</h2>",
+        "<p>The method and the user study are the paper's; cite it, and vsrc for the "
+        "software that ran and analysed this study.</p>",
+    ]
+    if paper:
+        parts += [
+            f"<p><b>The paper.</b> {_e(paper.get('text', ''))} "
+            f'<span class="note">({_e(paper.get("missing", ""))}.)</span></p>',
+            f"<pre>{_e(paper.get('bibtex', ''))}</pre>",
+        ]
+    if vsrc:
+        parts += [
+            f"<p><b>vsrc.</b> {_e(vsrc.get('text', ''))} "
+            '<span class="note">(CITATION.cff at the root of vsrc\'s repository says the '
+            "same.)</span></p>",
+            f"<pre>{_e(vsrc.get('bibtex', ''))}</pre>",
+        ]
+    return parts
 
 
 def _missing_notice(doc: dict) -> str:

@@ -92,7 +92,19 @@ from typing import Any
 
 from vsrc.analysis.stats import ALPHA, METRIC_UNITS
 
-__all__ = ["PAPER_FINDINGS", "Comparison", "Finding", "compare_with_paper", "paper_headline"]
+__all__ = [
+    "PAPER_FINDINGS",
+    "PAPER_METHODS",
+    "PAPER_REPETITIONS",
+    "PAPER_WORLDS",
+    "Comparison",
+    "Finding",
+    "ProtocolMatch",
+    "compare_with_paper",
+    "no_comparison_headline",
+    "paper_headline",
+    "paper_protocol",
+]
 
 AGREES = ("yes", "no", "partly", "untestable")
 """The possible verdicts of a comparison (the former ``n/a`` is ``untestable``)."""
@@ -679,4 +691,147 @@ def paper_headline(comparisons: Sequence[Comparison]) -> dict[str, Any]:
         "n_findings": n,
         "counts": {v: len(by[v]) for v in AGREES},
         **{v: [c.key for c in by[v]] for v in AGREES},
+    }
+
+
+# --- is the study the paper's? ----------------------------------------------------------------
+
+PAPER_METHODS: tuple[str, ...] = ("C", "H", "R1", "R2", "R3")
+"""The paper's five methods; a study must fly all of them (others may join)."""
+PAPER_WORLDS: tuple[str, ...] = ("hallway-1", "hallway-2", "hallway-3", "hallway-4")
+"""The built-in worlds that are the paper's four environments (docs/method.md §7)."""
+PAPER_REPETITIONS: int = 2
+"""Flights of each world per method block in the paper."""
+_PAPER_VEHICLE = "point-mass:a_max=35.0"  # the paper's robot (vsrc.sim.plants.DEFAULT_VEHICLE)
+
+
+@dataclass(frozen=True)
+class ProtocolMatch:
+    """Whether a study repeats the paper's experiment, and where it does not.
+
+    Attributes
+    ----------
+    matches : bool
+        The paper's methods, worlds, repetitions, laws and robot
+        (:func:`paper_protocol`).
+    differences : tuple of str
+        One sentence per departure (empty when ``matches``).
+    """
+
+    matches: bool
+    differences: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"matches": self.matches, "differences": list(self.differences)}
+
+
+def _paper_world_hashes() -> dict[str, str]:
+    from vsrc.sim.world import load_world
+    from vsrc.study.storage import world_sha256
+
+    return {world_sha256(load_world(w)): w for w in PAPER_WORLDS}
+
+
+def paper_protocol(
+    protocol: Mapping[str, Any] | None,
+    methods: Sequence[str],
+    worlds: Mapping[str, Any],
+    repetitions: int | None = None,
+) -> ProtocolMatch:
+    """Whether a study is the paper's experiment, so that its findings can be scored
+    against the paper's (:func:`compare_with_paper`).
+
+    It is when it flies all of :data:`PAPER_METHODS` (other methods may join them:
+    the paper's five are still flown as the paper's), in the four worlds of
+    :data:`PAPER_WORLDS` and no others (by content: a copy of ``hallway-1.toml`` is
+    ``hallway-1``, an edited one is not), each :data:`PAPER_REPETITIONS` times per
+    block, and, as far as ``protocol.json`` records them, under the paper's laws
+    (Table I, ``vsrc.Params()``, no shaper, the critical region on the robot's speed)
+    on the paper's robot (the point mass) with the full map (no ``--sensor``). The
+    synthetic population, the number of subjects, the walls and the time limit do not
+    count: they change who flies and how much, not the experiment.
+
+    Parameters
+    ----------
+    protocol : mapping or None
+        ``protocol.json`` (its ``config``, ``world_hashes``); None: only the methods
+        and the worlds are checked.
+    methods : sequence of str
+        The study's methods.
+    worlds : mapping of str to World or str or None
+        Each world of the study by the name its trials give it: the loaded World, its
+        content hash (``sha256``, as ``protocol.json`` records it), or None when it
+        could not be read.
+    repetitions : int, optional
+        Flights of each world per block, when the protocol does not record it (e.g.
+        the highest ``repetition`` of ``trials.csv``).
+
+    Returns
+    -------
+    ProtocolMatch
+    """
+    from vsrc.study.storage import world_sha256
+
+    differences = []
+    missing = [m for m in PAPER_METHODS if m not in methods]
+    if missing:
+        differences.append(f"the paper's method(s) {', '.join(missing)} are not in the study")
+    paper = _paper_world_hashes()
+    found, other = set(), []
+    for name, world in worlds.items():
+        sha = world if isinstance(world, str) or world is None else world_sha256(world)
+        if sha in paper:
+            found.add(paper[sha])
+        else:
+            other.append(name)
+    if other:
+        differences.append(f"world(s) {', '.join(other)} are not the paper's hallways "
+                           f"({', '.join(PAPER_WORLDS)}, unchanged)")  # fmt: skip
+    absent = [w for w in PAPER_WORLDS if w not in found]
+    if absent:
+        differences.append(f"the paper's world(s) {', '.join(absent)} are not in the study")
+    config = (protocol or {}).get("config")
+    config = config if isinstance(config, dict) else {}
+    recorded = config.get("repetitions", repetitions)
+    if isinstance(recorded, int) and recorded != PAPER_REPETITIONS:
+        differences.append(f"each world is flown {recorded} time(s) per method block, not "
+                           f"{PAPER_REPETITIONS}")  # fmt: skip
+    differences += _conditions(config)
+    return ProtocolMatch(not differences, tuple(differences))
+
+
+def _conditions(config: Mapping[str, Any]) -> list[str]:
+    """How a recorded ``config`` departs from the paper's laws, robot and map."""
+    from dataclasses import asdict
+
+    from vsrc.core.params import Params
+
+    out = []
+    params = config.get("params")
+    if isinstance(params, dict):
+        table = asdict(Params())
+        changed = [f"{k} = {v!r}" for k, v in params.items() if k in table and v != table[k]]
+        if changed:
+            out.append(f"the laws' parameters are not Table I's ({', '.join(changed)})")
+    vehicle = config.get("vehicle")
+    if isinstance(vehicle, str) and vehicle != _PAPER_VEHICLE:
+        out.append(f"the vehicle is {vehicle}, not the paper's point mass ({_PAPER_VEHICLE})")
+    if config.get("sensor"):
+        out.append(f"the obstacles come from the sensor {config['sensor']}, not the full map")
+    if config.get("shaper"):
+        out.append("the laws' commands are shaped (a command shaper)")
+    if config.get("region_speed", "current") != "current":
+        out.append(f"the critical region is on the {config['region_speed']} speed")
+    return out
+
+
+def no_comparison_headline(reasons: Sequence[str]) -> dict[str, Any]:
+    """The ``paper_headline`` of a study not compared with the paper: the shape of
+    :func:`paper_headline` with no findings, and a text that says why."""
+    why = "; ".join(reasons) if reasons else "turned off"
+    return {
+        "text": f"Not compared with the paper: {why}.",
+        "n_findings": 0,
+        "counts": {v: 0 for v in AGREES},
+        **{v: [] for v in AGREES},
     }

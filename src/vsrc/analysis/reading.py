@@ -41,6 +41,8 @@ __all__ = [
     "logged_worlds",
     "study_params",
     "study_scale_rate",
+    "study_worlds",
+    "world_sources",
 ]
 
 _MAX_PATH_POINTS = 800
@@ -157,11 +159,14 @@ def load_study(study_dir: str | os.PathLike) -> Study:
     return Study(d, trials, tlx, rankings, _read_protocol(d / "protocol.json"))
 
 
-def _world_order(study: Study) -> list[str]:
+def study_worlds(study: Study) -> list[str]:
+    """The study's worlds as its trials name them, in the protocol's order (then sorted)."""
     if "world" not in study.trials.columns:
         return []
     present = sorted(dict.fromkeys(study.trials["world"].dropna().astype(str)))
-    return list(study_methods(present, study.declared_worlds or present))
+    label_of = {v["entry"]: label for label, v in world_sources(study).items()}
+    declared = [label_of.get(w, w) for w in study.declared_worlds or present]
+    return list(study_methods(present, declared))
 
 
 def logged_worlds(study: Study) -> list[str]:
@@ -170,11 +175,60 @@ def logged_worlds(study: Study) -> list[str]:
     if "log" not in trials.columns:
         return []
     logged = set(trials.loc[trials["log"].notna(), "world"].astype(str))
-    return [w for w in _world_order(study) if w in logged]
+    return [w for w in study_worlds(study) if w in logged]
 
 
-def load_worlds(names: Iterable[str], study_dir: str | os.PathLike) -> tuple[dict, list[str]]:
+def world_sources(study: Study) -> dict[str, dict]:
+    """Where each world of a simulated study was read from, by the name its trials
+    record: ``{label: {"entry": …, "source": …, "sha256": …}}`` from ``protocol.json``'s
+    ``world_hashes`` (the entry as given to ``--worlds``, a built-in name or a path;
+    the file it was read from; its content hash). Empty when the protocol has none."""
+    recorded = (study.protocol or {}).get("world_hashes")
+    if not isinstance(recorded, dict):
+        return {}
+    out = {}
+    for entry, record in recorded.items():
+        if not isinstance(record, dict):
+            continue
+        name = record.get("name")
+        label = name if isinstance(name, str) and name else entry
+        out[label] = {"entry": entry, "source": record.get("source"),
+                      "sha256": record.get("sha256")}  # fmt: skip
+    return out
+
+
+def _candidates(name: str, study_dir: Path, source: dict | None) -> list[str | Path]:
+    """The built-in name or the files to try for a world, in order: the recorded
+    entry and source (from the study directory, then as given), else ``name``."""
+    from vsrc.sim.world import world_names
+
+    tries: list[str | Path] = []
+    for given in [source.get("entry"), source.get("source")] if source else [name]:
+        if not isinstance(given, str) or not given:
+            continue
+        if given in world_names():
+            tries.append(given)
+        elif Path(given).is_absolute():
+            tries.append(Path(given))
+        else:
+            tries += [study_dir / given, Path(given)]
+    return list(dict.fromkeys(tries)) or [name]
+
+
+def load_worlds(
+    names: Iterable[str], study_dir: str | os.PathLike, sources: dict[str, dict] | None = None
+) -> tuple[dict, list[str]]:
     """Load each world by built-in name or by path (relative paths from the study).
+
+    Parameters
+    ----------
+    names : iterable of str
+        The worlds as the trials name them.
+    study_dir : str or path-like
+    sources : dict, optional
+        :func:`world_sources`: where a simulated study read each world (a world
+        recorded by its ``name`` is found through it); a world whose file no longer
+        has the recorded content is drawn as it is now, with a note.
 
     Returns
     -------
@@ -183,19 +237,24 @@ def load_worlds(names: Iterable[str], study_dir: str | os.PathLike) -> tuple[dic
     notes : list of str
         One per world that could not be loaded, with the reason.
     """
-    from vsrc.sim.world import WorldError, load_world, world_names
+    from vsrc.sim.world import WorldError, load_world
+    from vsrc.study.storage import world_sha256
 
     worlds, notes = {}, []
-    builtin = set(world_names())
     for name in names:
-        target: str | Path = name
-        if name not in builtin and not Path(name).is_absolute():
-            target = Path(study_dir) / name
-        try:
-            worlds[name] = load_world(target)
-        except (WorldError, OSError) as e:
-            worlds[name] = None
-            notes.append(f"world {name!r} not drawn: {e}")
+        source = (sources or {}).get(name)
+        worlds[name], problem = None, ""
+        for target in _candidates(name, Path(study_dir), source):
+            try:
+                worlds[name] = load_world(target)
+                break
+            except (WorldError, OSError) as e:
+                problem = problem or str(e)
+        if worlds[name] is None:
+            notes.append(f"world {name!r} not drawn: {problem}")
+        elif source and source.get("sha256") not in (None, world_sha256(worlds[name])):
+            notes.append(f"world {name!r}: {worlds[name].source} has changed since the "
+                         "study ran; drawn as it is now")  # fmt: skip
     return worlds, notes
 
 

@@ -477,6 +477,8 @@ class RankingSummary:
     wilcoxon : dict of str to tuple of WilcoxonPair
         Per question, Wilcoxon's signed-rank test of every pair of methods (``a − b``
         of ranks: negative when ``a`` is preferred), Holm-corrected within the question.
+    per_subject : pandas.DataFrame
+        The ranks used: ``subject, question, method, rank`` (whole numbers ≥ 1).
     """
 
     questions: tuple[str, ...]
@@ -488,6 +490,7 @@ class RankingSummary:
     notes: tuple[str, ...] = ()
     friedman: dict[str, Friedman] = field(default_factory=dict)
     wilcoxon: dict[str, tuple[WilcoxonPair, ...]] = field(default_factory=dict)
+    per_subject: pd.DataFrame = field(default_factory=pd.DataFrame, repr=False, compare=False)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -1196,6 +1199,7 @@ def ranking_summary(rankings: pd.DataFrame, methods: Sequence[str] | None = None
         notes=tuple(notes),
         friedman={q: f for q, (f, _) in ranked.items()},
         wilcoxon={q: pairs for q, (_, pairs) in ranked.items()},
+        per_subject=frame.reset_index(drop=True),
     )
 
 

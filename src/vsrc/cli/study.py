@@ -169,21 +169,39 @@ def simulate_cmd(
         )
 
 
+EXPORTS = ("wide",)
+"""``--export`` values (:data:`vsrc.analysis.export.EXPORTS`, not imported: pandas)."""
+
+
 @study.command("analyze")
 @click.argument("study_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Report directory [default: STUDY_DIR/report].")  # fmt: skip
-def analyze_cmd(study_dir, out) -> None:
-    """Statistics, figures and an HTML report of a study directory (docs/method.md §11)."""
+@click.option("--title", default=None,
+              help="The report's title [default: protocol.json's title, else one made from "
+              "the protocol].")  # fmt: skip
+@click.option("--paper-comparison/--no-paper-comparison", "paper_comparison", default=None,
+              help="Score the study against the paper's findings, or not [default: only when "
+              "it is the paper's experiment: its methods, worlds, repetitions, laws and "
+              "robot; else the headline says what the study found].")  # fmt: skip
+@click.option("--export", "export", type=click.Choice(EXPORTS), multiple=True,
+              help="Also write 'wide': one subject x method CSV per metric, TLX and "
+              "rankings, for SPSS/JASP, in REPORT/wide/ (with codebook.csv).")  # fmt: skip
+def analyze_cmd(study_dir, out, title, paper_comparison, export) -> None:
+    """Statistics, figures and an HTML report of a study directory (docs/report.md)."""
     from vsrc.analysis.report import analyze
     from vsrc.study.storage import StudyDirError
 
     out = out or study_dir / "report"
     try:
-        analyze(study_dir, out)
+        doc = analyze(study_dir, out, title=title, paper_comparison=paper_comparison, export=export)
     except (ValueError, FileNotFoundError, StudyDirError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
+    except OSError as exc:
+        raise click.ClickException(str(exc)) from None
     click.echo(f"Report: {out / 'report.html'} (statistics in {out / 'stats.json'})")
+    if doc.get("exports"):
+        click.echo(f"Wide tables for SPSS/JASP: {out / 'wide'} ({len(doc['exports'])} files)")
 
 
 @study.command("calibrate")

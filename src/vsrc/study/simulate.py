@@ -88,6 +88,7 @@ from vsrc.study.storage import (
     read_trials,
     result_files,
     study_lock,
+    world_labels,
     world_sha256,
     write_json,
     write_protocol,
@@ -331,8 +332,16 @@ class StudySummary:
         return self.simulated_time / self.wall_time if self.wall_time > 0 else float("nan")
 
 
-def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotParams]]:
-    """Every trial of the study, and each subject's pilot."""
+def plan_study(
+    config: StudyConfig, labels: dict[str, str] | None = None
+) -> tuple[list[TrialSpec], dict[int, PilotParams]]:
+    """Every trial of the study, and each subject's pilot.
+
+    ``labels`` maps an entry of ``config.worlds`` to the name its trials record
+    (:func:`~vsrc.study.storage.world_labels`); entries it lacks go by themselves. The
+    names change no trial: orders and seeds come from the worlds' places.
+    """
+    worlds = tuple((labels or {}).get(w, w) for w in config.worlds)
     population = draw_population(
         config.subjects,
         np.random.default_rng([config.seed, 0x9E0]),
@@ -343,7 +352,7 @@ def plan_study(config: StudyConfig) -> tuple[list[TrialSpec], dict[int, PilotPar
         spec
         for s in pilots
         for spec in subject_plan(
-            s, config.methods, config.worlds, seed=config.seed, repetitions=config.repetitions
+            s, config.methods, worlds, seed=config.seed, repetitions=config.repetitions
         )
     ]
     return specs, pilots
@@ -360,7 +369,8 @@ class StudyWorld:
     Attributes
     ----------
     name : str
-        As in ``StudyConfig.worlds``: a built-in name or a TOML path.
+        As in ``StudyConfig.worlds``: a built-in name or a TOML path (the study's
+        files call it by its label, :func:`~vsrc.study.storage.world_labels`).
     sha256 : str
         :func:`~vsrc.study.storage.world_sha256` of ``world``.
     world : World
@@ -384,6 +394,11 @@ class StudyWorld:
 def _protocol(
     config: StudyConfig, specs: list[TrialSpec], pilots: dict, worlds: dict[str, StudyWorld]
 ) -> dict:
+    """``protocol.json`` of a study; ``worlds`` by label (each StudyWorld's ``name`` is
+    its entry of ``config.worlds``, the key of ``world_hashes``)."""
+    hashes = {}
+    for label, w in worlds.items():
+        hashes[w.name] = w.as_dict() | ({} if label == w.name else {"name": label})
     orders: dict[str, list] = {}
     for spec in specs:
         orders.setdefault(str(spec.subject), [])
@@ -394,7 +409,7 @@ def _protocol(
         "kind": "simulated",
         "vsrc_version": __version__,
         "config": config.as_dict(),
-        "world_hashes": {name: w.as_dict() for name, w in worlds.items()},
+        "world_hashes": hashes,
         "design": "Williams (two Latin squares for an odd number of methods)",
         "method_orders": orders,
         "trials": [spec.as_dict() for spec in specs],
@@ -850,12 +865,16 @@ def simulate_study(
             check_scheduler(scheduler)  # a bad address is refused before anything is written
         except ExecutionError as exc:
             raise StudyDirError(str(exc)) from None  # (its cause is a plain connection error)
-    worlds = {name: StudyWorld.load(name) for name in config.worlds}
-    for world in worlds.values():  # the robot flown (cached for the default radius)
+    loaded = {entry: StudyWorld.load(entry) for entry in config.worlds}
+    for world in loaded.values():  # the robot flown (cached for the default radius)
         check_world(world.world, config.params.robot_radius)
-    specs, pilots = plan_study(config)
-    protocol = _protocol(config, specs, pilots, worlds)
     study = Path(study_dir)
+    labels = _recorded_labels(study, loaded) or world_labels(
+        {e: w.world for e, w in loaded.items()}
+    )
+    worlds = {labels[entry]: w for entry, w in loaded.items()}
+    specs, pilots = plan_study(config, labels)
+    protocol = _protocol(config, specs, pilots, worlds)
     _open_study(study)
     with study_lock(study):
         remove_stray_temporaries(study, recursive=False)
@@ -872,6 +891,25 @@ def simulate_study(
         ):
             _answer_questionnaires(study, config, rows, worlds)
         return summary
+
+
+def _recorded_labels(study: Path, worlds: dict[str, StudyWorld]) -> dict[str, str] | None:
+    """The labels an existing study's protocol gave its worlds, or None for a new study.
+
+    A study begun before worlds went by their names planned them by their entries
+    (``world_hashes`` without ``name``): it keeps them, so that it resumes with the
+    rows it has. A protocol of another design is refused later (:func:`_adopt_protocol`).
+    """
+    existing = read_protocol(study) if (study / "protocol.json").is_file() else None
+    recorded = (existing or {}).get("world_hashes")
+    if not isinstance(recorded, dict) or not (existing or {}).get("trials"):
+        return None
+    labels = {}
+    for entry in worlds:
+        record = recorded.get(entry)
+        name = record.get("name") if isinstance(record, dict) else None
+        labels[entry] = name if isinstance(name, str) and name else entry
+    return labels
 
 
 def _answer_questionnaires(

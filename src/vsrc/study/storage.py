@@ -22,13 +22,15 @@ leaves either the old file or the new one, never half of one.
     config          StudyConfig.as_dict(): subjects, seed, methods, worlds,
                     repetitions, max_time [s], params, sensor, scale_rate [1/s],
                     population
-    world_hashes    {WORLD: {"sha256": HEX, "source": FILE}} for every WORLD of
-                    config.worlds (a built-in name or a TOML path, as given):
-                    sha256 of the UTF-8 text of World.to_toml() of the loaded
-                    world (:func:`world_sha256`), so comments and layout do not
-                    count but every value does; source is the file it was read
+    world_hashes    {WORLD: {"sha256": HEX, "source": FILE[, "name": NAME]}} for
+                    every WORLD of config.worlds (a built-in name or a TOML path,
+                    as given): sha256 of the UTF-8 text of World.to_toml() of the
+                    loaded world (:func:`world_sha256`), so comments and layout do
+                    not count but every value does; source is the file it was read
                     from (informative only: a moved file with the same content
-                    is the same world)
+                    is the same world); name, when it is not WORLD itself, is what
+                    the study calls the world (:func:`world_labels`: its ``name``)
+                    in the plan, trials.csv's world column and the logs' names
     design          a sentence naming the counterbalancing
     method_orders   {SUBJECT: [METHOD, ...]}
     trials          every planned trial (TrialSpec.as_dict())
@@ -54,7 +56,7 @@ import io
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -77,6 +79,7 @@ __all__ = [
     "read_trials",
     "result_files",
     "study_lock",
+    "world_labels",
     "world_sha256",
     "write_json",
     "write_protocol",
@@ -103,9 +106,34 @@ class StudyDirError(ValueError):
 
 
 def log_name(subject: int, block: int, trial: int, method: str, world: str) -> str:
-    """The log's path relative to the study directory."""
+    """The log's path relative to the study directory (a slash in a world's name
+    becomes ``_``, so that the log stays in ``logs/``)."""
     safe_world = Path(world).stem if world.endswith(".toml") else world
+    safe_world = safe_world.replace("/", "_").replace("\\", "_")
     return f"logs/s{subject:02d}-b{block}-t{trial}-{method}-{safe_world}.parquet"
+
+
+def world_labels(worlds: Mapping[str, World]) -> dict[str, str]:
+    """The name each world of a study goes by in its files: ``{entry: label}``.
+
+    ``worlds`` maps each entry of the study's ``worlds`` (a built-in name or a TOML
+    path, as given) to the loaded World. A world goes by its ``name`` (a built-in
+    world's name is its entry), so that ``trials.csv``, the logs' names and the
+    report say ``my-corridor``, not ``studies/worlds/my-corridor.toml``. Worlds of
+    the study that share a name keep their entries, which tell them apart.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as W
+    >>> world_labels({"hallway-1": W(name="hallway-1"), "w/b.toml": W(name="bend"),
+    ...               "x.toml": W(name="twin"), "y.toml": W(name="twin")})
+    {'hallway-1': 'hallway-1', 'w/b.toml': 'bend', 'x.toml': 'x.toml', 'y.toml': 'y.toml'}
+    """
+    names = [w.name for w in worlds.values()]
+    return {
+        entry: world.name if names.count(world.name) == 1 else entry
+        for entry, world in worlds.items()
+    }
 
 
 def write_json(path: str | os.PathLike, data: dict, *, durable: bool = True) -> None:
