@@ -403,3 +403,37 @@ def test_command_runs_one_tick_of_a_fresh_baseline_with_its_diagnostics(name, tm
     assert "diagnostics" not in got["R3"]
     table = run(*args)
     assert table.exit_code == 0 and f"{name}: {ctl.diagnostics().reason}, scale" in table.stdout
+
+
+# --- vsrc study analyze: bad input is one line -------------------------------------------
+
+
+@pytest.fixture
+def tiny_study_dir(tmp_path):
+    from tests.analysis.synthetic import write_synthetic_study
+
+    return write_synthetic_study(tmp_path / "study", n_subjects=2, logs_for=0, tlx=False,
+                                 rankings=False)  # fmt: skip
+
+
+def test_analyze_refuses_an_unknown_export_in_one_line(tiny_study_dir):
+    result = run("study", "analyze", str(tiny_study_dir), "--export", "long")
+    assert result.exit_code == 2
+    assert "Error: Invalid value for '--export': 'long' is not 'wide'." in result.stderr
+    assert "Traceback" not in result.output and not (tiny_study_dir / "report").exists()
+
+
+def test_analyze_says_in_one_line_that_it_cannot_write_the_report(tiny_study_dir, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    result = run("study", "analyze", str(tiny_study_dir), "--out", str(blocker / "report"))
+    assert result.exit_code == 1
+    (line,) = result.stderr.strip().splitlines()
+    assert line == f"Error: {blocker / 'report'}: cannot write the report there: Not a directory"
+
+
+def test_analyze_export_values_are_the_library_s():
+    from vsrc.analysis.export import EXPORTS
+    from vsrc.cli.study import EXPORTS as CLI_EXPORTS
+
+    assert CLI_EXPORTS == EXPORTS

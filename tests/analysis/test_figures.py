@@ -141,6 +141,37 @@ def test_trajectories_figure_is_a_world_by_method_grid():
     assert "walls" in legend and "trial paths (one line each)" in legend
 
 
+def test_trajectory_panels_show_the_flown_part_of_each_world_large():
+    """Each row is cropped to the start, targets, exit, route and paths plus 1 m, inside
+    the walls: for hallway-1 (walls 0–25 × 0–10 m) that is about x 1–19, y 2–8 m."""
+    world = load_world("hallway-1")
+    path = world.route + np.array([0.0, -0.6])  # a path below the route: in view too
+    fig = fg.trajectories_figure({("hallway-1", "C"): [path]}, {"hallway-1": world}, ["C"])
+    (ax,) = fig.axes
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    points = np.vstack([world.route, path, world.exit, [t.center for t in world.targets]])
+    assert x0 < points[:, 0].min() - 0.9 and x1 > points[:, 0].max() + 0.9
+    assert y0 < points[:, 1].min() - 0.9 and y1 > points[:, 1].max() + 0.9
+    assert x0 >= -0.6 and x1 <= 20.0 and y1 <= 9.0  # the empty room right of x = 19 is out
+    assert fig.get_figwidth() >= 4.4  # a panel of 4.4 in: the hallway legible in the PDF
+
+
+def test_figure_bytes_are_png_svg_and_pdf_and_the_same_each_time():
+    stats = study_stats(trials_frame(n_subjects=4, seed=1))
+    fig = fg.metrics_figure(stats)
+    a, b = fg.figure_bytes(fig), fg.figure_bytes(fg.metrics_figure(stats))
+    assert list(a) == list(fg.FIGURE_FORMATS) == ["png", "svg", "pdf"]
+    assert a == b  # no dates, salted ids: the same study's report is the same to the byte
+    assert a["png"][:8] == b"\x89PNG\r\n\x1a\n" and a["pdf"][:5] == b"%PDF-"
+    import xml.etree.ElementTree as ET
+
+    assert ET.fromstring(a["svg"]).tag.endswith("svg")
+    assert b"/Type3" not in a["pdf"] and b"/CIDFontType2" in a["pdf"]  # TrueType, embedded
+    assert b"CreationDate" not in a["pdf"] and b"<dc:date>" not in a["svg"]
+    with pytest.raises(ValueError, match="unknown"):
+        fg.figure_bytes(fig, ["gif"])
+
+
 def test_trajectories_without_a_world_still_show_the_paths():
     paths = {("mystery", "C"): [np.array([[0.0, 0.0], [1.0, 2.0]])]}
     fig = fg.trajectories_figure(paths, {"mystery": None}, ["C"])

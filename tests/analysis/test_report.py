@@ -6,6 +6,7 @@ The study here is synthetic (no simulator): :func:`tests.analysis.synthetic.writ
 import html
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -406,3 +407,109 @@ def test_the_names_report_exported_before_the_split_are_still_there():
     import vsrc.analysis
 
     assert all(hasattr(vsrc.analysis, name) for name in vsrc.analysis.__all__)
+
+
+# --- a report for a paper: effect sizes, rank tests, title, headline, citation, export -------
+
+
+def test_the_page_shows_effect_sizes_rank_tests_and_how_to_cite(analysed):
+    _, out, doc = analysed
+    page = (out / "report.html").read_text(encoding="utf-8")
+    for text in ("<th>η²p</th>", "<th>d<sub>z</sub></th>", "Rank tests", "Kendall's W",
+                 "raw TLX: Wilcoxon signed-rank pairs", "p (Holm)", "How to cite",
+                 "@misc{zhang_khurshid_variable_scaling", "@software{vsrc_",
+                 "Also metrics.svg, metrics.pdf beside this page."):  # fmt: skip
+        assert text in page, text
+    eta = doc["metrics"]["t_trial"]["anova"]["partial_eta_squared"]
+    assert f'<td class="num">{eta:.2f}</td>' in page
+    for q in doc["rankings"]["questions"]:
+        f = doc["rankings"]["friedman"][q]
+        assert f"Friedman: χ²({f['df']:.0f}) = {f['chi2']:.2f}" in page
+    assert doc["citations"]["paper"]["title"].startswith("Variable-Scaling Rate Control")
+
+
+def test_the_paper_s_design_is_compared_and_its_headline_kept(analysed):
+    _, _, doc = analysed
+    assert doc["paper_protocol"] == {"matches": True, "differences": [], "compared": True}
+    assert doc["headline"]["about"] == "paper"
+    assert doc["headline"]["text"] == doc["paper_headline"]["text"]
+    assert doc["title"] == (
+        "Variable-scaling rate control: a simulated replication of Zhang and Khurshid's user study"
+    )
+
+
+def test_a_study_that_is_not_the_paper_s_says_what_it_found(tmp_path):
+    study = write_synthetic_study(tmp_path / "s", n_subjects=4, methods=("C", "H", "R3"),
+                                  logs_for=0)  # fmt: skip
+    doc = analyze(study)
+    assert doc["paper_comparison"] == [] and doc["paper_headline"]["n_findings"] == 0
+    assert doc["paper_protocol"]["matches"] is False and not doc["paper_protocol"]["compared"]
+    assert "R1, R2 are not in the study" in doc["paper_headline"]["text"]
+    assert doc["headline"]["about"] == "study"
+    assert doc["headline"]["lines"][0].startswith("Trial time: ")
+    assert doc["title"] == (
+        "Variable-scaling rate control: a simulated study of C, H, R3 in hallway-1, hallway-2, "
+        "hallway-3, hallway-4"
+    )
+    page = (study / "report" / "report.html").read_text(encoding="utf-8")
+    assert "What this study found." in page and "Against the paper: " not in page
+    assert "not scored against the paper" in page and "--paper-comparison" in page
+    forced = analyze(study, tmp_path / "forced", paper_comparison=True)
+    assert len(forced["paper_comparison"]) == len(PAPER_FINDINGS)
+    assert forced["headline"]["about"] == "paper" and not forced["paper_protocol"]["matches"]
+
+
+@pytest.fixture(scope="module")
+def bare(tmp_path_factory):
+    """The paper's design without logs (no trajectory figures: a quicker analysis)."""
+    return write_synthetic_study(tmp_path_factory.mktemp("bare") / "s", n_subjects=4, logs_for=0)
+
+
+def test_the_comparison_can_be_turned_off_and_the_title_given(bare, tmp_path):
+    doc = analyze(bare, tmp_path / "off", paper_comparison=False, title="  Pilot study 3  ")
+    assert doc["paper_comparison"] == [] and doc["paper_protocol"]["matches"] is True
+    assert doc["paper_headline"]["text"] == (
+        "Not compared with the paper: turned off (--no-paper-comparison)."
+    )
+    assert doc["title"] == "Pilot study 3"
+    page = (tmp_path / "off" / "report.html").read_text(encoding="utf-8")
+    assert "<title>Pilot study 3</title>" in page and "<h1>Pilot study 3</h1>" in page
+
+
+def test_the_protocol_s_title_is_the_default():
+    from vsrc.analysis.paper import ProtocolMatch
+    from vsrc.analysis.reading import Study
+    from vsrc.analysis.report import study_title
+
+    trials = pd.DataFrame({"world": ["hallway-1"]})
+    given = Study(Path("x"), trials, protocol={"kind": "real", "title": " Lab study, May "})
+    assert study_title(given, ["C"], ProtocolMatch(True)) == "Lab study, May"
+    named = Study(Path("x"), trials, protocol={"name": "pilot"})
+    assert study_title(named, ["C"], ProtocolMatch(True)) == "pilot"
+    real = Study(Path("x"), trials, protocol={"kind": "real"})
+    assert study_title(real, ["C"], ProtocolMatch(True)) == (
+        "Variable-scaling rate control: a replication of Zhang and Khurshid's user study"
+    )
+    many = Study(Path("x"), pd.DataFrame({"world": list("abcde")}))
+    assert study_title(many, ["C"], ProtocolMatch(False)).endswith("a user study of C in 5 worlds")
+
+
+def test_export_wide_writes_the_tables_and_a_bad_export_writes_nothing(bare, tmp_path):
+    study = bare
+    doc = analyze(study, tmp_path / "r", export=("wide",))
+    assert doc["exports"] == ["wide/t_trial.csv", "wide/d_total.csv", "wide/t_collision.csv",
+                              "wide/d_overshoot.csv", "wide/tlx.csv", "wide/rankings.csv",
+                              "wide/codebook.csv"]  # fmt: skip
+    wide = pd.read_csv(tmp_path / "r" / "wide" / "t_trial.csv", index_col="subject")
+    means = pd.read_csv(tmp_path / "r" / "subject_means.csv").set_index(["subject", "method"])
+    assert wide.loc[2, "t_trial_R2"] == pytest.approx(means.loc[(2, "R2"), "t_trial"], rel=1e-5)
+    with pytest.raises(ValueError, match="export: unknown 'long'; known: wide"):
+        analyze(study, tmp_path / "bad", export=("long",))
+    assert not (tmp_path / "bad").exists()
+
+
+def test_an_unwritable_report_directory_is_refused_before_the_work(study, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(OSError, match="cannot write the report there"):
+        analyze(study, blocker / "report")

@@ -2,6 +2,7 @@
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -417,3 +418,69 @@ def test_the_filters_vehicle_options_fly_the_laws_and_are_the_protocol(tmp_path)
     assert simulate_study(tmp_path / "p", CLUMSY_STUDY, jobs=1, progress=False).n_run == 0
     with pytest.raises(ValueError, match="region_speed must be one of current, max"):
         replace(SMALL, region_speed="fast")
+
+
+# --- worlds by their names --------------------------------------------------------------------
+
+
+def _user_world(tmp_path, name="corridor-a"):
+    """hallway-1's geometry in a file of the researcher's own, under another name."""
+    text = (Path(__file__).resolve().parents[2] / "src/vsrc/sim/worlds/hallway-1.toml").read_text()
+    path = tmp_path / "worlds" / "my corridor.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text.replace('name = "hallway-1"', f'name = "{name}"'))
+    return path
+
+
+def test_a_user_world_goes_by_its_name_and_its_path_stays_in_the_protocol(tmp_path):
+    path = _user_world(tmp_path)
+    config = replace(SMALL, worlds=(str(path),))
+    d = tmp_path / "study"
+    simulate_study(d, config, jobs=1, progress=False)
+    trials = read_trials(d)
+    assert set(trials["world"]) == {"corridor-a"}
+    assert all(log.endswith("-corridor-a.parquet") for log in trials["log"])
+    protocol = json.loads((d / "protocol.json").read_text())
+    assert protocol["config"]["worlds"] == [str(path)]  # what --worlds said: to resume, re-run
+    assert protocol["world_hashes"][str(path)]["name"] == "corridor-a"
+    assert {t["world"] for t in protocol["trials"]} == {"corridor-a"}
+    assert simulate_study(d, config, jobs=1, progress=False).n_run == 0  # resumes as it is
+
+    from vsrc.analysis.report import analyze
+
+    doc = analyze(d, tmp_path / "report")
+    assert list(doc["comparison_by_world"]) == ["corridor-a"]
+    assert not any("not drawn" in n for n in doc["notes"])
+    assert "trajectories" in doc["figure_files"]
+    assert not doc["paper_protocol"]["matches"]
+
+
+def test_a_built_in_world_records_no_extra_name(serial):
+    d, _ = serial
+    protocol = json.loads((d / "protocol.json").read_text())
+    assert protocol["world_hashes"]["hallway-1"].keys() == {"sha256", "source"}
+    assert set(read_trials(d)["world"]) == {"hallway-1"}
+
+
+def test_a_study_begun_with_world_paths_keeps_them_and_resumes(tmp_path, monkeypatch):
+    """A study planned before worlds went by their names (its trials.csv says the path)
+    resumes with its rows: the names are not forced on it."""
+    import vsrc.study.simulate as simulate
+
+    path = _user_world(tmp_path)
+    config = replace(SMALL, worlds=(str(path),))
+    d = tmp_path / "old"
+    with monkeypatch.context() as m:  # the old naming: every world by its entry
+        m.setattr(simulate, "world_labels", lambda worlds: {e: e for e in worlds})
+        simulate_study(d, config, jobs=1, progress=False)
+    trials = read_trials(d)
+    assert set(trials["world"]) == {str(path)}
+    (d / trials["log"].iloc[-1]).unlink()  # a trial to fly again on resume
+    summary = simulate_study(d, config, jobs=1, progress=False)
+    assert summary.n_run == 1 and set(read_trials(d)["world"]) == {str(path)}
+
+    from vsrc.analysis.report import _shown_by_name
+    from vsrc.sim.world import load_world
+
+    shown, paths = _shown_by_name({str(path): load_world(path)}, {(str(path), "C"): []})
+    assert list(shown) == ["corridor-a"] and list(paths) == [("corridor-a", "C")]

@@ -45,3 +45,9 @@ def test_bad_files_name_file_column_and_row(tmp_path, text, message):
 def test_missing_file(tmp_path):
     with pytest.raises(StudyDirError, match="no such file"):
         read_trials(tmp_path)
+
+
+def test_log_names_stay_in_logs_whatever_the_world_is_called():
+    assert log_name(1, 2, 3, "R3", "hallway-1") == "logs/s01-b2-t3-R3-hallway-1.parquet"
+    assert log_name(1, 2, 3, "R3", "worlds/bend.toml") == "logs/s01-b2-t3-R3-bend.parquet"
+    assert log_name(1, 2, 3, "R3", "a/b\\c") == "logs/s01-b2-t3-R3-a_b_c.parquet"
