@@ -2,14 +2,19 @@
 
 :func:`analyze` is the library side of ``vsrc study analyze DIR`` and only
 orchestrates. It reads the study directory (:mod:`vsrc.analysis.reading`), computes
-(:mod:`vsrc.analysis.consistency`: the trials against the plan; :mod:`vsrc.analysis.stats`;
-:mod:`vsrc.analysis.exitprofile`; :mod:`vsrc.analysis.paper`), draws
-(:mod:`vsrc.analysis.figures`, :mod:`vsrc.analysis.html`) and writes to the report directory
-(default ``DIR/report``)::
+(:mod:`vsrc.analysis.consistency`: the trials against the plan; :mod:`vsrc.analysis.stats`
+with :mod:`vsrc.analysis.nonparametric`; :mod:`vsrc.analysis.exitprofile`;
+:mod:`vsrc.analysis.paper`: is the study the paper's experiment, and its findings;
+:mod:`vsrc.analysis.findings`), draws (:mod:`vsrc.analysis.figures`,
+:mod:`vsrc.analysis.html`) and writes to the report directory (default ``DIR/report``;
+docs/report.md)::
 
-    stats.json          StudyStats.to_dict() plus the comparison with the paper (and its
-                        headline) and the planned trials that are missing
+    stats.json          StudyStats.to_dict() plus the title, the headline, the comparison
+                        with the paper (when the study is its experiment), the citations
+                        and the planned trials that are missing
     subject_means.csv   each subject's mean of each metric per method
+    NAME.svg, NAME.pdf  every figure below also as vector files, for a paper
+    wide/*.csv          with export=("wide",): subject × method tables (vsrc.analysis.export)
     metrics.png         the paper's Fig. 5
     trajectories.png    every trial's path, per world and method (when logs exist)
     exit.png            paths at the hallway exit under each X and X-RL (when both exist)
