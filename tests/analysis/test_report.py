@@ -6,6 +6,7 @@ The study here is synthetic (no simulator): :func:`tests.analysis.synthetic.writ
 import html
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -37,25 +38,17 @@ def analysed(study):
 def test_analyze_writes_every_file_atomically(analysed):
     study, out, doc = analysed
     names = sorted(p.name for p in out.iterdir())
-    assert names == [
-        "exit_profile.png",
-        "metrics.png",
-        "rankings.png",
-        "report.html",
-        "stats.json",
-        "subject_means.csv",
-        "tlx.png",
-        "trajectories.png",
-    ]  # no temporary files left behind
-    for name in ("metrics", "trajectories", "exit_profile", "tlx", "rankings"):
+    figures = ("metrics", "trajectories", "exit_profile", "tlx", "rankings")
+    assert names == sorted(
+        [f"{f}.{x}" for f in figures for x in ("png", "svg", "pdf")]
+        + ["report.html", "stats.json", "subject_means.csv"]
+    )  # no temporary files left behind
+    for name in figures:
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert doc["figures"] == [
-        "metrics.png",
-        "trajectories.png",
-        "exit_profile.png",
-        "tlx.png",
-        "rankings.png",
-    ]
+        assert (out / f"{name}.pdf").read_bytes()[:5] == b"%PDF-"
+        assert b"<svg" in (out / f"{name}.svg").read_bytes()[:1000]
+    assert doc["figures"] == [f"{name}.png" for name in figures]
+    assert doc["figure_files"] == {f: [f"{f}.png", f"{f}.svg", f"{f}.pdf"] for f in figures}
 
 
 def test_the_returned_dict_is_stats_json_and_has_its_shape(analysed):
@@ -109,7 +102,8 @@ def test_report_html_stands_alone_and_says_what_it_shows(analysed):
 
     assert all(base64.b64decode(i)[:4] == b"\x89PNG" for i in images)
     for text in (
-        "Study report: study-a",
+        "<h1>Variable-scaling rate control: a simulated replication of Zhang and Khurshid's "
+        "user study</h1>".replace("'", "&#x27;"),
         "6 simulated subjects",
         "239 completed",
         "Repeated-measures ANOVA",
@@ -142,7 +136,9 @@ def test_analyze_without_questionnaires_or_logs_writes_what_exists(tmp_path):
     out = tmp_path / "elsewhere"
     doc = analyze(study, out)
     assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.pdf",
         "metrics.png",
+        "metrics.svg",
         "report.html",
         "stats.json",
         "subject_means.csv",
@@ -449,9 +445,116 @@ def test_the_names_report_exported_before_the_split_are_still_there():
     from vsrc.analysis import exitprofile, html, reading, report, stats
 
     homes = {"analyze": report, "render_html": html, "exit_profiles": exitprofile,
-             "rate_limited_pairs": stats, "rate_limited_tests": stats}  # fmt: skip
+             "rate_limited_pairs": stats, "rate_limited_tests": stats,
+             "study_title": report}  # fmt: skip
     for name in report.__all__:
         assert getattr(report, name) is getattr(homes.get(name, reading), name), name
     import vsrc.analysis
 
     assert all(hasattr(vsrc.analysis, name) for name in vsrc.analysis.__all__)
+
+
+# --- a report for a paper: effect sizes, rank tests, title, headline, citation, export -------
+
+
+def test_the_page_shows_effect_sizes_rank_tests_and_how_to_cite(analysed):
+    _, out, doc = analysed
+    page = (out / "report.html").read_text(encoding="utf-8")
+    for text in ("<th>η²p</th>", "<th>d<sub>z</sub></th>", "Rank tests", "Kendall's W",
+                 "raw TLX: Wilcoxon signed-rank pairs", "p (Holm)", "How to cite",
+                 "@misc{zhang_khurshid_variable_scaling", "@software{vsrc_",
+                 "Also metrics.svg, metrics.pdf beside this page."):  # fmt: skip
+        assert text in page, text
+    eta = doc["metrics"]["t_trial"]["anova"]["partial_eta_squared"]
+    assert f'<td class="num">{eta:.2f}</td>' in page
+    for q in doc["rankings"]["questions"]:
+        f = doc["rankings"]["friedman"][q]
+        assert f"Friedman: χ²({f['df']:.0f}) = {f['chi2']:.2f}" in page
+    assert doc["citations"]["paper"]["title"].startswith("Variable-Scaling Rate Control")
+
+
+def test_the_paper_s_design_is_compared_and_its_headline_kept(analysed):
+    _, _, doc = analysed
+    assert doc["paper_protocol"] == {"matches": True, "differences": [], "compared": True}
+    assert doc["headline"]["about"] == "paper"
+    assert doc["headline"]["text"] == doc["paper_headline"]["text"]
+    assert doc["title"] == (
+        "Variable-scaling rate control: a simulated replication of Zhang and Khurshid's user study"
+    )
+
+
+def test_a_study_that_is_not_the_paper_s_says_what_it_found(tmp_path):
+    study = write_synthetic_study(tmp_path / "s", n_subjects=4, methods=("C", "H", "R3"),
+                                  logs_for=0)  # fmt: skip
+    doc = analyze(study)
+    assert doc["paper_comparison"] == [] and doc["paper_headline"]["n_findings"] == 0
+    assert doc["paper_protocol"]["matches"] is False and not doc["paper_protocol"]["compared"]
+    assert "R1, R2 are not in the study" in doc["paper_headline"]["text"]
+    assert doc["headline"]["about"] == "study"
+    assert doc["headline"]["lines"][0].startswith("Trial time: ")
+    assert doc["title"] == (
+        "Variable-scaling rate control: a simulated study of C, H, R3 in hallway-1, hallway-2, "
+        "hallway-3, hallway-4"
+    )
+    page = (study / "report" / "report.html").read_text(encoding="utf-8")
+    assert "What this study found." in page and "Against the paper: " not in page
+    assert "not scored against the paper" in page and "--paper-comparison" in page
+    forced = analyze(study, tmp_path / "forced", paper_comparison=True)
+    assert len(forced["paper_comparison"]) == len(PAPER_FINDINGS)
+    assert forced["headline"]["about"] == "paper" and not forced["paper_protocol"]["matches"]
+
+
+@pytest.fixture(scope="module")
+def bare(tmp_path_factory):
+    """The paper's design without logs (no trajectory figures: a quicker analysis)."""
+    return write_synthetic_study(tmp_path_factory.mktemp("bare") / "s", n_subjects=4, logs_for=0)
+
+
+def test_the_comparison_can_be_turned_off_and_the_title_given(bare, tmp_path):
+    doc = analyze(bare, tmp_path / "off", paper_comparison=False, title="  Pilot study 3  ")
+    assert doc["paper_comparison"] == [] and doc["paper_protocol"]["matches"] is True
+    assert doc["paper_headline"]["text"] == (
+        "Not compared with the paper: turned off (--no-paper-comparison)."
+    )
+    assert doc["title"] == "Pilot study 3"
+    page = (tmp_path / "off" / "report.html").read_text(encoding="utf-8")
+    assert "<title>Pilot study 3</title>" in page and "<h1>Pilot study 3</h1>" in page
+
+
+def test_the_protocol_s_title_is_the_default():
+    from vsrc.analysis.paper import ProtocolMatch
+    from vsrc.analysis.reading import Study
+    from vsrc.analysis.report import study_title
+
+    trials = pd.DataFrame({"world": ["hallway-1"]})
+    given = Study(Path("x"), trials, protocol={"kind": "real", "title": " Lab study, May "})
+    assert study_title(given, ["C"], ProtocolMatch(True)) == "Lab study, May"
+    named = Study(Path("x"), trials, protocol={"name": "pilot"})
+    assert study_title(named, ["C"], ProtocolMatch(True)) == "pilot"
+    real = Study(Path("x"), trials, protocol={"kind": "real"})
+    assert study_title(real, ["C"], ProtocolMatch(True)) == (
+        "Variable-scaling rate control: a replication of Zhang and Khurshid's user study"
+    )
+    many = Study(Path("x"), pd.DataFrame({"world": list("abcde")}))
+    assert study_title(many, ["C"], ProtocolMatch(False)).endswith("a user study of C in 5 worlds")
+
+
+def test_export_wide_writes_the_tables_and_a_bad_export_writes_nothing(bare, tmp_path):
+    study = bare
+    doc = analyze(study, tmp_path / "r", export=("wide",))
+    assert doc["exports"] == ["wide/t_trial.csv", "wide/d_total.csv", "wide/t_collision.csv",
+                              "wide/d_overshoot.csv", "wide/tlx.csv", "wide/rankings.csv",
+                              "wide/codebook.csv"]  # fmt: skip
+    wide = pd.read_csv(tmp_path / "r" / "wide" / "t_trial.csv", index_col="subject")
+    means = pd.read_csv(tmp_path / "r" / "subject_means.csv").set_index(["subject", "method"])
+    assert wide.loc[2, "t_trial_R2"] == pytest.approx(means.loc[(2, "R2"), "t_trial"], rel=1e-5)
+    with pytest.raises(ValueError, match="export: unknown 'long'; known: wide"):
+        analyze(study, tmp_path / "bad", export=("long",))
+    assert not (tmp_path / "bad").exists()
+
+
+def test_an_unwritable_report_directory_is_refused_before_the_work(study, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(OSError, match="cannot write the report there"):
+        analyze(study, blocker / "report")
