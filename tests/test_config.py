@@ -47,6 +47,9 @@ def test_file_values_and_command_line_precedence(tmp_path):
         ("[population]\ndelay = 9\n", "[population]"),
         ("[population]\nseed = 3\n", "[population].seed: unknown key"),
         ("params = 3\n", "must be a table"),
+        ("[params]\nS_c = " + "9" * 400 + "\n", "[params].S_c: out of range"),
+        ("[population]\ndelay = " + "9" * 400 + "\n", "[population].delay: out of range"),
+        ("[params]\nS_c = " + "[" * 2000 + "]" * 2000 + "\n", "nested too deeply"),
     ],
 )
 def test_bad_files_are_one_line_naming_file_and_key(tmp_path, text, message):

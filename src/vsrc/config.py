@@ -118,8 +118,9 @@ def load_config(path: str | os.PathLike) -> Config:
     Raises
     ------
     ConfigError
-        For a missing or unreadable file, invalid TOML (with line and column), an
-        unknown table or key, or a value that breaks its field's rule.
+        For a missing or unreadable file, one that is not a regular file or is over
+        1 MiB, invalid TOML (with line and column) or nested too deeply, an unknown
+        table or key, or a value that breaks its field's rule or is out of range.
     """
     path = Path(path)
     src = str(path)

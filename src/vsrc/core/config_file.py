@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import math
 import os
+import reprlib
+import stat
+import sys
 import tomllib
 from dataclasses import fields
 from pathlib import Path
@@ -46,6 +49,18 @@ CONTROLLER_KEYS = ("shaper_accel", "shaper_jerk", "region_speed", "scale_rate")
 
 _MAX_BYTES = 1 << 20  # a configuration file is a few lines; refuse anything over 1 MiB
 
+_SHOWN = reprlib.Repr()  # a value in a one-line message: bounded in length and in depth
+_SHOWN.maxlevel, _SHOWN.maxstring, _SHOWN.maxother, _SHOWN.maxlong = 3, 40, 40, 40
+_SHOWN.maxlist = _SHOWN.maxtuple = _SHOWN.maxdict = 4
+
+_FILE_KINDS = {
+    stat.S_IFDIR: "a directory",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFIFO: "a FIFO",
+    stat.S_IFSOCK: "a socket",
+}
+
 
 class ConfigError(ValueError):
     """A configuration file is missing, malformed, or breaks a field's rule."""
@@ -53,19 +68,47 @@ class ConfigError(ValueError):
 
 def number(value: Any, where: str, *, infinite: bool = False) -> float:
     """``value`` as a finite float (``inf`` too with ``infinite``), else a
-    :class:`ConfigError` naming ``where``."""
+    :class:`ConfigError` naming ``where``: an integer too large for a float (TOML's
+    integers have no bound) is out of range."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: must be a number, got {value!r}")
-    x = float(value)
+        raise ConfigError(f"{where}: must be a number, got {value_text(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ConfigError(
+            f"{where}: out of range: {value_text(value)} (a number must be within "
+            f"±{sys.float_info.max:.1e})"
+        ) from None
     if math.isnan(x) or (math.isinf(x) and not (infinite and x > 0)):
-        raise ConfigError(f"{where}: must be finite, got {value!r}")
+        raise ConfigError(f"{where}: must be finite, got {value_text(value)}")
     return x
+
+
+def value_text(value: Any) -> str:
+    """A value as it may appear in a one-line message: its ``repr`` cut short (a long
+    string, a deep or long array or table, an integer of many digits).
+
+    Examples
+    --------
+    >>> value_text(10**399)
+    'an integer of 400 digits'
+    >>> value_text([[[[1]]]]), value_text("fast")
+    ('[[[[...]]]]', "'fast'")
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**40:
+        try:
+            return f"an integer of {len(str(abs(value)))} digits"
+        except ValueError:  # over sys.get_int_max_str_digits()
+            return f"an integer of over {sys.get_int_max_str_digits()} digits"
+    return _SHOWN.repr(value)
 
 
 def key_text(key: str) -> str:
     """A TOML key as it may appear in a one-line message (quoted keys may hold any
     character, a newline included)."""
-    return key if key.isprintable() and key.strip() == key and 0 < len(key) <= 60 else repr(key)
+    if key.isprintable() and key.strip() == key and 0 < len(key) <= 60:
+        return key
+    return _SHOWN.repr(key)
 
 
 def table(data: dict, name: str, allowed: list[str] | tuple[str, ...], src: str) -> dict:
@@ -73,7 +116,7 @@ def table(data: dict, name: str, allowed: list[str] | tuple[str, ...], src: str)
     ``allowed``; the values as they are."""
     found = data.get(name, {})
     if not isinstance(found, dict):
-        raise ConfigError(f"{src}: {name}: must be a table [{name}], got {found!r}")
+        raise ConfigError(f"{src}: {name}: must be a table [{name}], got {value_text(found)}")
     unknown = [k for k in found if k not in allowed]
     if unknown:
         raise ConfigError(
@@ -86,24 +129,30 @@ def read_config(path: str | os.PathLike) -> tuple[dict, dict[str, float], dict[s
     """Read a configuration file: its raw tables, its ``[params]`` (numbers, checked
     together as :class:`~vsrc.Params`) and its ``[controller]`` (checked:
     :func:`controller_options` builds from it). ``ConfigError`` naming the file, the
-    table and the key for a missing or unreadable file, invalid TOML, a wrong
-    ``schema_version``, an unknown table or key, or a value that breaks its rule."""
+    table and the key for a missing or unreadable file, one that is not a regular file
+    (a directory, a device, a FIFO) or is over 1 MiB, invalid TOML, nesting too deep to
+    parse, a wrong ``schema_version``, an unknown table or key, or a value that breaks
+    its rule (a number out of a float's range included)."""
     path = Path(path)
     src = str(path)
+    text = _read_text(path, src)
     try:
-        if path.stat().st_size > _MAX_BYTES:
-            raise ConfigError(f"{src}: larger than {_MAX_BYTES} bytes; not a configuration file")
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{src}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{src}: cannot read: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{src}: invalid TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ConfigError(
+            f"{src}: nested too deeply (arrays or inline tables inside each other); "
+            "not a configuration file"
+        ) from None
+    except ValueError as exc:  # tomllib's int() of more digits than Python converts
+        limit = sys.get_int_max_str_digits()
+        why = f"an integer of over {limit} digits" if "digits" in str(exc) else exc
+        raise ConfigError(f"{src}: a value out of range: {why}") from None
     version = data.pop("schema_version", CONFIG_SCHEMA_VERSION)
     if type(version) is not int or version != CONFIG_SCHEMA_VERSION:
         raise ConfigError(
-            f"{src}: schema_version: unsupported {version!r}; this vsrc reads "
+            f"{src}: schema_version: unsupported {value_text(version)}; this vsrc reads "
             f"{CONFIG_SCHEMA_VERSION}"
         )
     unknown = [k for k in data if k not in TABLES]
@@ -125,6 +174,33 @@ def read_config(path: str | os.PathLike) -> tuple[dict, dict[str, float], dict[s
     return data, law, controller
 
 
+def _read_text(path: Path, src: str) -> str:
+    """The text of the configuration file ``path``: a regular file of at most
+    ``_MAX_BYTES``, UTF-8. Anything else (a directory, a device such as /dev/zero, a
+    FIFO, a socket) is refused before it is read; the file is opened without blocking
+    (a FIFO swapped in after the check cannot hang the open) and read at most
+    ``_MAX_BYTES + 1`` bytes, whatever its ``st_size`` says."""
+    try:
+        kind = _FILE_KINDS.get(stat.S_IFMT(os.stat(path).st_mode))
+        if kind is not None:
+            raise ConfigError(f"{src}: not a regular file ({kind}); not a configuration file")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            kind = _FILE_KINDS.get(stat.S_IFMT(os.fstat(f.fileno()).st_mode))
+            if kind is not None:
+                raise ConfigError(f"{src}: not a regular file ({kind}); not a configuration file")
+            raw = f.read(_MAX_BYTES + 1)
+        if len(raw) > _MAX_BYTES:
+            raise ConfigError(f"{src}: larger than {_MAX_BYTES} bytes; not a configuration file")
+        return raw.decode("utf-8")
+    except ConfigError:
+        raise
+    except FileNotFoundError:
+        raise ConfigError(f"{src}: no such file") from None
+    except (OSError, ValueError) as exc:  # ValueError: not UTF-8, a NUL in the path
+        raise ConfigError(f"{src}: cannot read: {exc}") from None
+
+
 def controller_options(controller: dict[str, Any], src: str = "") -> dict[str, Any]:
     """The :class:`~vsrc.RateController` keyword arguments of a ``[controller]`` table
     (only those it sets): ``shaper``, ``region_speed``, ``scale_rate``. ``ConfigError``
@@ -144,12 +220,13 @@ def controller_options(controller: dict[str, Any], src: str = "") -> dict[str, A
         speed = controller["region_speed"]
         if speed not in REGION_SPEEDS:
             raise ConfigError(
-                f"{where}.region_speed: must be one of {', '.join(REGION_SPEEDS)}, got {speed!r}"
+                f"{where}.region_speed: must be one of {', '.join(REGION_SPEEDS)}, "
+                f"got {value_text(speed)}"
             )
         out["region_speed"] = speed
     if "scale_rate" in controller:
         rate = controller["scale_rate"]
         if not rate > 0:
-            raise ConfigError(f"{where}.scale_rate: must be > 0 [1/s], got {rate!r}")
+            raise ConfigError(f"{where}.scale_rate: must be > 0 [1/s], got {value_text(rate)}")
         out["scale_rate"] = rate
     return out
