@@ -36,6 +36,7 @@ Nothing is asserted; the findings are recorded in ``docs/overshoot.md``.
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import time
 from pathlib import Path
@@ -46,6 +47,7 @@ import pandas as pd
 from vsrc.analysis.report import rate_limited_pairs, rate_limited_tests
 from vsrc.analysis.stats import subject_means
 from vsrc.core.controller import DEFAULT_SCALE_RATE
+from vsrc.study.executors import WORKER_TIMEOUT
 from vsrc.study.simulate import StudyConfig, simulate_study
 from vsrc.study.storage import read_trials
 
@@ -166,9 +168,14 @@ def main(argv=None) -> str:
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run the trials on this Dask distributed scheduler")  # fmt: skip
+    ap.add_argument("--worker-timeout", type=float, default=WORKER_TIMEOUT, metavar="S",
+                    help="with --scheduler: stop once it has had no worker for S seconds "
+                    f"(default {WORKER_TIMEOUT:g})")  # fmt: skip
     args = ap.parse_args(argv)
     if args.jobs is not None and args.scheduler is not None:
         ap.error("give --jobs (local processes) or --scheduler (a Dask cluster), not both")
+    if not (math.isfinite(args.worker_timeout) and args.worker_timeout > 0):
+        ap.error(f"--worker-timeout must be a finite number > 0, got {args.worker_timeout:g}")
     names = args.only.split(",") if args.only else list(POPULATIONS)
     unknown = [n for n in names if n not in POPULATIONS]
     if unknown:
@@ -178,7 +185,8 @@ def main(argv=None) -> str:
     def run(dirname: str, **config) -> tuple[pd.DataFrame, list[dict]]:
         study = args.out_dir / dirname
         simulate_study(study, StudyConfig(subjects=args.subjects, **config), jobs=args.jobs,
-                       scheduler=args.scheduler, progress=False)  # fmt: skip
+                       scheduler=args.scheduler, progress=False,
+                       worker_timeout=args.worker_timeout)  # fmt: skip
         print(f"{dirname}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
         return summarize(read_trials(study))
 

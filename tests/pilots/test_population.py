@@ -180,6 +180,34 @@ def test_a_bad_population_file_is_one_line_naming_it(tmp_path, text, message):
     assert str(path) in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_calibrated_population_without_its_questionnaire_is_refused(tmp_path):
+    """A calibration's population.json written before its stage 2 (the questionnaire
+    model) loaded, and its subjects answered with the model's defaults; it is refused
+    in one line. A population of one's own needs no questionnaire."""
+    import json
+
+    from vsrc.pilots.population import load_population
+
+    doc = load_population("paper").as_dict()
+    path = tmp_path / "population.json"
+    for questionnaire in ({}, None):
+        if questionnaire is None:
+            del doc["questionnaire"]
+        else:
+            doc["questionnaire"] = questionnaire
+        path.write_text(json.dumps(doc))
+        with pytest.raises(ValueError) as info:
+            load_population(path)
+        assert str(info.value) == (
+            f"{path}: a calibrated population without its questionnaire model (stage 2 of "
+            "vsrc study calibrate did not finish): run the calibration again to complete it"
+        )
+    doc["provenance"] = {"source": "my own"}
+    path.write_text(json.dumps(doc))
+    assert load_population(path).questionnaire == {}
+    assert load_population("careful").questionnaire == {}
+
+
 def test_an_unknown_population_name_lists_the_known_ones():
     from vsrc.pilots.population import resolve_population
 

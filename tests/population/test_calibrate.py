@@ -110,8 +110,9 @@ def test_calibrate_writes_its_results_and_resumes(tmp_path):
     out = tmp_path / "cal"
     doc = calibrate(out, budget=2, seeds=1, config=TINY, progress=False)
     assert doc["candidates_evaluated"] == 2
-    for name in ("calibration.json", "population.json", "calibration.png", "journal.log"):
+    for name in ("calibration.json", "calibration.png", "journal.log"):
         assert (out / name).exists(), name
+    assert not (out / "population.json").exists()  # stage 2's, with its questionnaire
     saved = json.loads((out / "calibration.json").read_text())
     assert set(saved["loss_per_target"]) == {t.key for t in TARGETS}
     assert saved["loss"] == pytest.approx(sum(saved["loss_per_target"].values()))
@@ -121,8 +122,9 @@ def test_calibrate_writes_its_results_and_resumes(tmp_path):
     assert again["candidates_evaluated"] == 3
     with pytest.raises(ValueError, match="other settings"):
         calibrate(out, budget=4, seeds=2, config=TINY, progress=False)
+    fit_questionnaires(out, seeds=1, budget=2, config=TINY)
     population = load_population(out / "population.json")  # loadable as --population
-    assert population.name == "paper"
+    assert population.name == "paper" and population.questionnaire
 
 
 @pytest.mark.slow
@@ -163,3 +165,38 @@ def test_validation_reports_the_share_of_seeds_per_finding():
     assert set(report["F"]) == {"t_trial", "d_total", "d_overshoot"}
     text = validation_markdown(report)
     assert "| rANOVA | paper F |" in text and "99.82" in text
+
+
+@pytest.mark.slow
+def test_a_kill_in_stage_two_leaves_no_population_without_its_questionnaire(
+    tmp_path, monkeypatch, capsys
+):
+    """Stage 1 wrote a loadable population.json with an empty questionnaire, which a
+    kill in stage 2 left behind; now population.json is stage 2's alone, and one of an
+    earlier best candidate is removed when stage 1 finds another."""
+    import vsrc.population.calibrate as cal
+
+    out = tmp_path / "cal"
+    calibrate(out, budget=1, seeds=1, config=TINY, progress=False)
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # as SIGINT would, in the middle of stage 2
+
+    with monkeypatch.context() as m:
+        m.setattr(cal, "calibrate_questionnaires", killed)
+        with pytest.raises(KeyboardInterrupt):
+            fit_questionnaires(out, seeds=1, budget=2, config=TINY)
+    assert not (out / "population.json").exists()
+    assert "questionnaire" not in json.loads((out / "calibration.json").read_text())
+
+    fit_questionnaires(out, seeds=1, budget=2, config=TINY)  # run again: complete
+    saved = json.loads((out / "population.json").read_text())
+    assert saved["questionnaire"] and "questionnaire_loss" in saved["provenance"]
+    assert load_population(out / "population.json").questionnaire == saved["questionnaire"]
+
+    capsys.readouterr()
+    saved["provenance"]["parameters"] = {"an": "earlier best"}
+    (out / "population.json").write_text(json.dumps(saved))
+    calibrate(out, budget=1, seeds=1, config=TINY, progress=False)  # nothing new to fly
+    assert not (out / "population.json").exists()
+    assert "removed" in capsys.readouterr().err

@@ -351,3 +351,34 @@ def max_time_type() -> FiniteFloatRange:
 
 
 """Largest ``--max-time`` [s]: an hour, 360 000 ticks; guards against a typo running for hours."""
+
+
+def worker_timeout_option(f):
+    """Add ``--worker-timeout S`` (``worker_timeout``, None when not given) beside a
+    command's ``--scheduler``; read it with :func:`worker_timeout_from`."""
+    from vsrc.study.executors import WORKER_TIMEOUT
+
+    return click.option(
+        "--worker-timeout",
+        type=FiniteFloatRange(min=0, min_open=True),
+        default=None,
+        metavar="S",
+        help="With --scheduler: stop, in one line, once the scheduler has had no worker "
+        "(none came, or the last one died) or has not answered for S seconds "
+        f"[default: {WORKER_TIMEOUT:g}].",
+    )(f)
+
+
+def worker_timeout_from(worker_timeout: float | None, scheduler: str | None) -> float:
+    """``--worker-timeout``'s seconds (its default when not given); a usage error when
+    it is given without ``--scheduler``, where there are no Dask workers to wait for."""
+    from vsrc.study.executors import WORKER_TIMEOUT
+
+    if worker_timeout is None:
+        return WORKER_TIMEOUT
+    if scheduler is None:
+        raise click.BadParameter(
+            "is how long to wait for a Dask cluster's workers: give it with --scheduler",
+            param_hint="'--worker-timeout'",
+        )
+    return worker_timeout

@@ -16,6 +16,8 @@ from vsrc.cli.options import (
     params_from,
     vehicle_option,
     walls_option,
+    worker_timeout_from,
+    worker_timeout_option,
 )
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
@@ -89,6 +91,7 @@ def study() -> None:
     "instead of local processes; results are the same. Needs vsrc[cluster] here and on "
     "the workers.",
 )
+@worker_timeout_option
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @walls_option
 @vehicle_option
@@ -107,6 +110,7 @@ def simulate_cmd(
     scale_rate,
     population,
     scheduler,
+    worker_timeout,
     no_progress,
     out,
     walls,
@@ -127,6 +131,7 @@ def simulate_cmd(
             "trials: give one of the two",
             param_hint="'--jobs' / '--scheduler'",
         )
+    worker_timeout = worker_timeout_from(worker_timeout, scheduler)
     try:
         population = config_from().population_spec(population)
         methods = _csv_list(methods)
@@ -146,9 +151,9 @@ def simulate_cmd(
             **({"methods": methods} if methods else {}),
             **({"worlds": worlds} if worlds else {"worlds": world_names()}),
         )
-        summary = simulate_study(
-            out, config, jobs=jobs, scheduler=scheduler, progress=not no_progress
-        )
+        summary = simulate_study(out, config, jobs=jobs, scheduler=scheduler,
+                                 progress=not no_progress,
+                                 worker_timeout=worker_timeout)  # fmt: skip
     except (ValueError, WorldError, StudyDirError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(
@@ -221,6 +226,7 @@ def analyze_cmd(study_dir, out) -> None:
     help="Run the subjects on an existing Dask distributed cluster "
     "(e.g. tcp://host:8786) instead of local processes.",
 )
+@worker_timeout_option
 @click.option(
     "--validate",
     "n_validate",
@@ -230,7 +236,9 @@ def analyze_cmd(study_dir, out) -> None:
     help="Held-out seeds to validate the fitted population on at the end (0: none).",
 )
 @click.option("--no-progress", is_flag=True, help="No progress lines.")
-def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) -> None:
+def calibrate_cmd(
+    out, budget, seeds, jobs, scheduler, worker_timeout, n_validate, no_progress
+) -> None:
     """Fit the synthetic population to the paper's results (docs/calibration.md)."""  # noqa: D401
     import json
     import os
@@ -244,6 +252,8 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
         validate,
         validation_markdown,
     )
+    from vsrc.population.directory import calibration_lock
+    from vsrc.study.executors import check_scheduler
 
     if scheduler is not None and jobs is not None:
         raise click.BadParameter(
@@ -251,17 +261,26 @@ def calibrate_cmd(out, budget, seeds, jobs, scheduler, n_validate, no_progress) 
             "subjects: give one of the two",
             param_hint="'--jobs' / '--scheduler'",
         )
+    cluster = {
+        "scheduler": scheduler,
+        "worker_timeout": worker_timeout_from(worker_timeout, scheduler),
+    }
     jobs = jobs or min(os.cpu_count() or 1, MAX_JOBS)
     try:
+        if scheduler is not None:
+            check_scheduler(scheduler)  # refused before the directory is made
         start = population_values(load_population("paper"))  # the shipped fit goes first
-        doc = calibrate(out, budget=budget, seeds=seeds, jobs=jobs, scheduler=scheduler,
-                        progress=not no_progress, start=start)  # fmt: skip
-        doc = fit_questionnaires(out, jobs=jobs, scheduler=scheduler)
-        if n_validate:
-            population = load_population(out / "population.json")
-            report = validate(population, seeds=n_validate, jobs=jobs, scheduler=scheduler)
-            write_atomic(out / "validation.json", (json.dumps(report, indent=1) + "\n").encode())
-            write_atomic(out / "validation.md", validation_markdown(report).encode())
+        with calibration_lock(out):  # the whole run: its three stages
+            doc = calibrate(out, budget=budget, seeds=seeds, jobs=jobs,
+                            progress=not no_progress, start=start, **cluster)  # fmt: skip
+            doc = fit_questionnaires(out, jobs=jobs, **cluster)
+            if n_validate:
+                population = load_population(out / "population.json")
+                report = validate(population, seeds=n_validate, jobs=jobs, **cluster)
+                write_atomic(
+                    out / "validation.json", (json.dumps(report, indent=1) + "\n").encode()
+                )
+                write_atomic(out / "validation.md", validation_markdown(report).encode())
     except (ValueError, RuntimeError, OSError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(

@@ -44,6 +44,7 @@ from scipy.special import ndtr, ndtri, stdtr, stdtrit
 from vsrc.pilots.params import FIELD_RANGES, PilotParams, params_from_options, parse_options
 
 __all__ = [
+    "CALIBRATED",
     "DEFAULT_POPULATION",
     "DISTRIBUTIONS",
     "POPULATIONS",
@@ -108,6 +109,10 @@ POPULATIONS: tuple[str, ...] = ("paper", "careful")
 ``paper``, fitted to the paper's results by ``vsrc study calibrate``
 (``docs/calibration.md``), and ``careful``, the documented median subject with the
 spreads of :data:`DISTRIBUTIONS` and none of the error-making traits."""
+
+CALIBRATED = "vsrc study calibrate"
+"""``provenance.source`` of a population fitted by ``vsrc study calibrate``: its file
+must hold the questionnaire model fitted with it (stage 2), or it is refused."""
 
 DEFAULT_POPULATION = "paper"
 """The population a simulated study draws its subjects from unless told otherwise."""
@@ -219,6 +224,15 @@ def population_from_dict(doc: dict, source: str) -> Population:
     ):
         raise ValueError(f"{source}: questionnaire must be an object of numbers")
     provenance = doc.get("provenance", {})
+    if (
+        isinstance(provenance, dict)
+        and provenance.get("source") == CALIBRATED
+        and not questionnaire
+    ):
+        raise ValueError(
+            f"{source}: a calibrated population without its questionnaire model (stage 2 of "
+            "vsrc study calibrate did not finish): run the calibration again to complete it"
+        )
     name = str(doc.get("name", Path(source).stem))
     return Population(
         name, center, spreads, None if tail is None else float(tail),

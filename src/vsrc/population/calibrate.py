@@ -47,11 +47,24 @@ from scipy.special import ndtri
 
 from vsrc import __version__
 from vsrc.files import write_atomic
-from vsrc.pilots.population import Population, Spread, load_population
-from vsrc.study.executors import ExecutionError, map_unordered
+from vsrc.pilots.population import CALIBRATED, Population, Spread, load_population
+from vsrc.population.directory import (
+    CalibrationLockError,
+    calibration_lock,
+    open_journal,
+    replayed,
+)
+from vsrc.study.executors import (
+    WORKER_TIMEOUT,
+    ExecutionError,
+    check_scheduler,
+    map_unordered,
+)
 
 __all__ = [
     "CALIBRATION_SEED0",
+    "POPULATION_DESCRIPTION",
+    "CalibrationLockError",
     "SPACE",
     "TARGETS",
     "VALIDATION_SEED0",
@@ -360,6 +373,7 @@ def simulate_trials(
     scheduler: str | None = None,
     config: Any = None,
     with_experiences: bool = False,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> list:
     """Simulate the paper's design with ``population`` at each seed: its trial rows
     (one DataFrame per seed; with ``with_experiences``, a pair: the rows and what each
@@ -367,7 +381,8 @@ def simulate_trials(
 
     The subjects of every seed run as separate tasks on ``jobs`` local processes or
     the Dask cluster at ``scheduler`` (as :func:`~vsrc.study.simulate.simulate_study`
-    does, and with the same trials). Nothing is written.
+    does, and with the same trials; ``worker_timeout`` [s] as there). Nothing is
+    written.
     """
     from vsrc.study.simulate import StudyConfig, StudyWorld, plan_study, subject_tasks
 
@@ -382,7 +397,12 @@ def simulate_trials(
     by_seed: dict[int, list[dict]] = {int(s): [] for s in seeds}
     try:
         for task, (rows, _version) in map_unordered(
-            _rows_task, tasks, jobs=jobs, scheduler=scheduler, describe=_describe
+            _rows_task,
+            tasks,
+            jobs=jobs,
+            scheduler=scheduler,
+            describe=_describe,
+            worker_timeout=worker_timeout,
         ):
             by_seed[task[3].seed] += rows
     except ExecutionError as exc:
@@ -451,6 +471,7 @@ def calibrate(
     sampler_seed: int = 0,
     start: Mapping[str, float] | None = None,
     config: Any = None,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> dict:
     """Fit the population to :data:`TARGETS`; resumable (run it again to go on).
 
@@ -463,8 +484,8 @@ def calibrate(
         Candidates to evaluate in all (a resumed run evaluates only the rest).
     seeds : int
         Calibration seeds per candidate (studies of 15 subjects each).
-    jobs, scheduler
-        Where the subjects run (see :func:`simulate_findings`).
+    jobs, scheduler, worker_timeout
+        Where the subjects run (see :func:`simulate_trials`).
     sampler_seed : int
         Seeds the TPE sampler.
     start : mapping, optional
@@ -476,7 +497,20 @@ def calibrate(
     Returns
     -------
     dict
-        The ``calibration.json`` document.
+        The ``calibration.json`` document (stage 1's: ``population.json`` is written
+        by stage 2, :func:`fit_questionnaires`, with its questionnaire).
+
+    Raises
+    ------
+    CalibrationLockError
+        Another process is calibrating into ``out``
+        (:func:`~vsrc.population.directory.calibration_lock`).
+    ValueError
+        A bad budget or seeds, other settings than the directory's, or a damaged or
+        lost journal, naming the file and the line
+        (:func:`~vsrc.population.directory.open_journal`).
+    RuntimeError
+        The Dask scheduler is out of reach, or a candidate's subjects failed.
     """
     import optuna
 
@@ -484,17 +518,53 @@ def calibrate(
         raise ValueError(f"budget must be an integer from 1 to 100000, got {budget!r}")
     if not isinstance(seeds, int) or isinstance(seeds, bool) or not 1 <= seeds <= 100:
         raise ValueError(f"seeds must be an integer from 1 to 100, got {seeds!r}")
+    if scheduler is not None:
+        check_scheduler(scheduler)  # a bad address is refused before anything is written
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
-
-    storage = JournalStorage(JournalFileBackend(str(out / "journal.log")))
     settings = {"seeds": seeds, "space": [p.name for p in SPACE], "version": __version__}
     if config is not None:
         settings["config"] = json.loads(json.dumps(config.as_dict()))
-    study = optuna.create_study(
+    with calibration_lock(out):
+        study = _open_study(out, settings, budget, sampler_seed)
+        seed_list = [CALIBRATION_SEED0 + i for i in range(seeds)]
+        done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+        if start is not None and done == 0:
+            study.enqueue_trial(dict(start))
+        t0 = time.perf_counter()
+        for n in range(done, budget):
+            trial = study.ask()
+            values = _suggest(trial)
+            per_seed = simulate_findings(candidate_population(values), seed_list, jobs=jobs,
+                                         scheduler=scheduler, config=config,
+                                         worker_timeout=worker_timeout)  # fmt: skip
+            terms = _mean_terms(per_seed)
+            loss = float(sum(terms.values()))
+            trial.set_user_attr("terms", terms)
+            trial.set_user_attr("achieved", [{k: _json_float(v) for k, v in a.items()}
+                                             for a in per_seed])  # fmt: skip
+            study.tell(trial, loss)
+            if progress:
+                best = study.best_value
+                rate = (time.perf_counter() - t0) / (n - done + 1)
+                print(f"candidate {n + 1}/{budget}: loss {loss:.2f} (best {best:.2f}); "
+                      f"{rate:.0f} s per candidate", file=sys.stderr, flush=True)  # fmt: skip
+        return _write_result(out, study, budget, seed_list)
+
+
+def _open_study(out: Path, settings: dict, budget: int, sampler_seed: int):
+    """The Optuna study of ``out``'s journal (new, or resumed when its settings are
+    ``settings``), its interrupted candidate marked failed so that it is asked again.
+    ``ValueError`` naming the file and the line for a damaged journal
+    (:mod:`vsrc.population.directory`)."""
+    import optuna
+    from optuna.storages import JournalStorage
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    backend = open_journal(out)
+    storage = replayed(backend, JournalStorage, backend)
+    study = replayed(
+        backend,
+        optuna.create_study,
         study_name="vsrc-population",
         storage=storage,
         direction="minimize",
@@ -502,7 +572,7 @@ def calibrate(
                                            n_startup_trials=min(12, budget)),
         load_if_exists=True,
     )  # fmt: skip
-    recorded = study.user_attrs.get("settings")
+    recorded = replayed(backend, lambda: study.user_attrs.get("settings"))
     if recorded is None:
         study.set_user_attr("settings", settings)
     elif recorded != settings:
@@ -512,28 +582,7 @@ def calibrate(
     for t in study.trials:  # an interrupted candidate is asked again
         if t.state == optuna.trial.TrialState.RUNNING:
             study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    seed_list = [CALIBRATION_SEED0 + i for i in range(seeds)]
-    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    if start is not None and done == 0:
-        study.enqueue_trial(dict(start))
-    t0 = time.perf_counter()
-    for n in range(done, budget):
-        trial = study.ask()
-        values = _suggest(trial)
-        per_seed = simulate_findings(candidate_population(values), seed_list, jobs=jobs,
-                                     scheduler=scheduler, config=config)  # fmt: skip
-        terms = _mean_terms(per_seed)
-        loss = float(sum(terms.values()))
-        trial.set_user_attr("terms", terms)
-        trial.set_user_attr("achieved", [{k: _json_float(v) for k, v in a.items()}
-                                         for a in per_seed])  # fmt: skip
-        study.tell(trial, loss)
-        if progress:
-            best = study.best_value
-            rate = (time.perf_counter() - t0) / (n - done + 1)
-            print(f"candidate {n + 1}/{budget}: loss {loss:.2f} (best {best:.2f}); "
-                  f"{rate:.0f} s per candidate", file=sys.stderr, flush=True)  # fmt: skip
-    return _write_result(out, study, budget, seed_list)
+    return study
 
 
 def fit_questionnaires(
@@ -544,6 +593,7 @@ def fit_questionnaires(
     budget: int = 300,
     seeds: int = 12,
     config: Any = None,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> dict:
     """Stage 2: fit the questionnaire model to the fitted population's experiences at
     ``seeds`` calibration seeds (1000, 1001, …; at least stage 1's), and write it into
@@ -553,25 +603,32 @@ def fit_questionnaires(
     More seeds than stage 1's: the ranking model is cheap to evaluate once the
     experiences are flown, and its counts (9 of 15 …) over two studies of 15 subjects
     fit their noise. On 2026-12-20 the favourite-R3 finding held at 60 % of 20 unseen
-    seeds when fitted on 2 seeds, 75 % on 6 and 90 % on 12 (docs/calibration.md)."""
+    seeds when fitted on 2 seeds, 75 % on 6 and 90 % on 12 (docs/calibration.md).
+
+    ``population.json`` is written here only, whole, from ``calibration.json``'s
+    population and its questionnaire: each file is written atomically
+    (:func:`~vsrc.files.write_atomic`), so a run killed in this stage leaves stage 1's
+    result and no ``population.json`` (or the one of an earlier run, for the same
+    candidate), never a population without its questionnaire, which
+    :func:`~vsrc.pilots.population.load_population` would refuse."""
     out = Path(out)
-    doc = json.loads((out / "calibration.json").read_text())
-    population = candidate_population(doc["parameters"])
-    seed_list = [CALIBRATION_SEED0 + i for i in range(max(seeds, len(doc["seeds"])))]
-    frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
-                             config=config, with_experiences=True)  # fmt: skip
-    experiences = {seed: e for seed, (_t, e) in zip(seed_list, frames, strict=True)}
-    params, loss = calibrate_questionnaires(experiences, budget=budget)
-    doc["questionnaire"] = {"parameters": params, "loss": loss, "budget": budget,
-                            "seeds": seed_list}  # fmt: skip
-    doc["population"]["questionnaire"] = params
-    doc["population"]["provenance"]["questionnaire_loss"] = loss
-    write_atomic(out / "calibration.json", (json.dumps(doc, indent=1) + "\n").encode())
-    pop_doc = json.loads((out / "population.json").read_text())
-    pop_doc["questionnaire"] = params
-    pop_doc["provenance"]["questionnaire_loss"] = loss
-    write_atomic(out / "population.json", (json.dumps(pop_doc, indent=1) + "\n").encode())
-    return doc
+    with calibration_lock(out):
+        doc = json.loads((out / "calibration.json").read_text())
+        population = candidate_population(doc["parameters"])
+        seed_list = [CALIBRATION_SEED0 + i for i in range(max(seeds, len(doc["seeds"])))]
+        frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
+                                 config=config, with_experiences=True,
+                                 worker_timeout=worker_timeout)  # fmt: skip
+        experiences = {seed: e for seed, (_t, e) in zip(seed_list, frames, strict=True)}
+        params, loss = calibrate_questionnaires(experiences, budget=budget)
+        doc["questionnaire"] = {"parameters": params, "loss": loss, "budget": budget,
+                                "seeds": seed_list}  # fmt: skip
+        doc["population"]["questionnaire"] = params
+        doc["population"]["provenance"]["questionnaire_loss"] = loss
+        write_atomic(out / "calibration.json", (json.dumps(doc, indent=1) + "\n").encode())
+        pop_doc = {**doc["population"], "description": POPULATION_DESCRIPTION}
+        write_atomic(out / "population.json", (json.dumps(pop_doc, indent=1) + "\n").encode())
+        return doc
 
 
 def _json_float(x: float) -> float | None:
@@ -584,7 +641,7 @@ def _write_result(out: Path, study, budget: int, seed_list: list[int]) -> dict:
     terms = best.user_attrs["terms"]
     n_done = sum(t.value is not None for t in study.trials)
     provenance = {
-        "source": "vsrc study calibrate",
+        "source": CALIBRATED,
         "vsrc_version": __version__,
         "optimiser": "optuna TPE (multivariate)",
         "budget": budget,
@@ -610,13 +667,33 @@ def _write_result(out: Path, study, budget: int, seed_list: list[int]) -> dict:
         "population": population.as_dict(),
     }
     write_atomic(out / "calibration.json", (json.dumps(doc, indent=1) + "\n").encode())
-    pop_doc = population.as_dict()
-    pop_doc["description"] = (
-        "Fitted by vsrc study calibrate to the paper's results (docs/calibration.md)."
-    )
-    write_atomic(out / "population.json", (json.dumps(pop_doc, indent=1) + "\n").encode())
+    _drop_stale_population(out, dict(best.params))
     plot_calibration(doc, out / "calibration.png")
     return doc
+
+
+POPULATION_DESCRIPTION = (
+    "Fitted by vsrc study calibrate to the paper's results (docs/calibration.md)."
+)
+"""The ``description`` of the ``population.json`` a calibration writes."""
+
+
+def _drop_stale_population(out: Path, parameters: dict) -> None:
+    """Remove ``out/population.json`` when it is not the population of ``parameters``
+    (an earlier run's, whose best candidate this run has replaced), saying so: stage 2
+    writes the new one, and until then the directory holds none rather than one that
+    disagrees with ``calibration.json``."""
+    path = out / "population.json"
+    try:
+        found = json.loads(path.read_text()).get("provenance", {}).get("parameters")
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError, AttributeError):
+        found = None
+    if found != parameters:
+        path.unlink()
+        print(f"note: removed {path}, an earlier best candidate's; stage 2 writes the new "
+              "one", file=sys.stderr, flush=True)  # fmt: skip
 
 
 def plot_calibration(doc: Mapping[str, Any], path: str | os.PathLike) -> None:
@@ -692,6 +769,7 @@ def validate(
     jobs: int = 1,
     scheduler: str | None = None,
     config: Any = None,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> dict:
     """Fly ``population`` on ``seeds`` held-out seeds (:data:`VALIDATION_SEED0` + i),
     answer its questionnaires (the population's model), and report, per finding of
@@ -709,7 +787,8 @@ def validate(
 
     seed_list = [VALIDATION_SEED0 + i for i in range(seeds)]
     frames = simulate_trials(population, seed_list, jobs=jobs, scheduler=scheduler,
-                             config=config, with_experiences=True)  # fmt: skip
+                             config=config, with_experiences=True,
+                             worker_timeout=worker_timeout)  # fmt: skip
     model = questionnaire_model(population.questionnaire)
     verdicts: dict[str, list[str]] = {}
     claims: dict[str, tuple[str, str]] = {}

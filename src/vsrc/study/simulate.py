@@ -67,7 +67,13 @@ from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.plants import DEFAULT_VEHICLE, make_vehicle, vehicle_spec
 from vsrc.sim.sensors import sample_walls
 from vsrc.sim.world import World, check_world, load_world, world_names
-from vsrc.study.executors import ExecutionError, check_scheduler, map_unordered
+from vsrc.study.executors import (
+    WORKER_TIMEOUT,
+    ExecutionError,
+    check_scheduler,
+    check_worker_timeout,
+    map_unordered,
+)
 from vsrc.study.protocol import (
     MAX_JOBS,
     MAX_SEED,
@@ -806,6 +812,7 @@ def simulate_study(
     jobs: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> StudySummary:
     """Run (or resume) a simulated study into ``study_dir``.
 
@@ -827,6 +834,11 @@ def simulate_study(
         byte-identical to ``jobs=1``.
     progress : bool
         Show a progress bar on stderr.
+    worker_timeout : float
+        With ``scheduler``: seconds the run waits while the scheduler has no worker
+        (none came, or the last one died) or does not answer, before it stops with a
+        :class:`StudyDirError` [s] (:data:`~vsrc.study.executors.WORKER_TIMEOUT`,
+        60 s). The trials finished by then are saved: the same call resumes.
 
     Returns
     -------
@@ -835,16 +847,18 @@ def simulate_study(
     Raises
     ------
     ValueError
-        A bad ``config`` or ``jobs``, or a world that does not load
+        A bad ``config``, ``jobs`` or ``worker_timeout``, or a world that does not load
         (:class:`~vsrc.sim.world.WorldError`): before anything is written.
     StudyDirError
         The directory is locked by another run, holds another study or malformed
-        files, or a trial failed (one line naming it).
+        files, a trial failed (one line naming it), or the Dask cluster is out of
+        reach, lost, or without a worker for ``worker_timeout``.
     """
     config = StudyConfig() if config is None else config
     if not isinstance(config, StudyConfig):
         raise ValueError(f"config must be a StudyConfig, got {config!r:.60}")
     jobs = _check_jobs(jobs)
+    worker_timeout = check_worker_timeout(worker_timeout)
     if scheduler is not None:
         try:
             check_scheduler(scheduler)  # a bad address is refused before anything is written
@@ -864,7 +878,8 @@ def simulate_study(
         _adopt_protocol(study, protocol)
         (study / "logs").mkdir(exist_ok=True)
         rows = _saved_rows(study, specs)
-        summary = _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress)
+        summary = _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress,
+                       worker_timeout)  # fmt: skip
         if len(rows) == len(specs) and (
             summary.n_run
             or not (study / "tlx.csv").exists()
@@ -915,7 +930,9 @@ def _spec_of(row: dict) -> TrialSpec:
     return TrialSpec(**{f.name: row[f.name] for f in fields(TrialSpec)})
 
 
-def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) -> StudySummary:
+def _run(
+    study, config, specs, pilots, worlds, rows, jobs, scheduler, progress, worker_timeout
+) -> StudySummary:
     """Fly the trials not in ``rows``, keeping ``trials.csv`` up to date."""
     todo = [s for s in specs if s.key not in rows]
     t0 = time.perf_counter()
@@ -925,7 +942,8 @@ def _run(study, config, specs, pilots, worlds, rows, jobs, scheduler, progress) 
     bar = _progress(len(specs), len(specs) - len(todo), progress)
     last_index = time.perf_counter()
     try:
-        for flown in _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
+        for flown in _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler,
+                            worker_timeout):  # fmt: skip
             for row in flown:
                 simulated += row.pop("duration")
                 rows[(row["subject"], row["block"], row["trial"])] = row
@@ -965,7 +983,7 @@ def subject_tasks(specs, todo, pilots, config, worlds) -> list[SubjectTask]:
     return tasks
 
 
-def _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
+def _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler, worker_timeout):
     """Yield the rows of ``todo`` as each subject's session ends, saved the moment it does.
 
     The subjects run in this process, in ``jobs`` local processes (which save their
@@ -978,7 +996,12 @@ def _flown(todo, specs, pilots, config, study, worlds, jobs, scheduler):
     work = partial(_fly_and_save_task, study) if scheduler is None else _fly_task
     try:
         for _task, (out, version) in map_unordered(
-            work, tasks, jobs=jobs, scheduler=scheduler, describe=partial(_describe, study)
+            work,
+            tasks,
+            jobs=jobs,
+            scheduler=scheduler,
+            describe=partial(_describe, study),
+            worker_timeout=worker_timeout,
         ):
             if version != __version__:
                 raise StudyDirError(
