@@ -20,9 +20,12 @@ multivariate TPE sampler:
   per summary statistic and many more simulations per accepted sample than the
   budget allows; CMA-ES needs a restart strategy for a noisy objective;
 * the result is ``calibration.json`` (the fitted population, the loss per target,
-  the seeds, budget, vsrc version), ``population.json`` (the population file,
-  loadable by ``--population DIR/population.json``, the one shipped as ``paper``)
-  and ``calibration.png`` (targets against achieved values).
+  the seeds, budget, vsrc version), ``calibration.png`` (targets against achieved
+  values) and, from stage 2 (:func:`fit_questionnaires`, the questionnaire model),
+  ``population.json`` (the population file, loadable by ``--population
+  DIR/population.json``, the one shipped as ``paper``). One run at a time holds the
+  directory, and its journal is checked before it is replayed
+  (:mod:`vsrc.population.directory`).
 
 Held-out validation (:func:`validate`) flies the fitted population on seeds never
 used by the calibration (:data:`VALIDATION_SEED0` + i) and reports, per finding of
@@ -478,8 +481,8 @@ def calibrate(
     Parameters
     ----------
     out : path
-        Directory for ``journal.log`` (Optuna's storage), ``calibration.json``,
-        ``population.json`` and ``calibration.png``.
+        Directory for ``journal.log`` (Optuna's storage), ``calibration.json`` and
+        ``calibration.png`` (``population.json`` is stage 2's).
     budget : int
         Candidates to evaluate in all (a resumed run evaluates only the rest).
     seeds : int
