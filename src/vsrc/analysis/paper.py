@@ -657,21 +657,30 @@ def _rule_tlx(f: Finding, stats: dict) -> tuple[str, str, str]:
     return text, "no", f"The method had a significant effect on raw TLX ({_p(anova['p_gg'])})."
 
 
-def _rule_rank(f: Finding, stats: dict) -> tuple[str, str, str]:
-    question, rank, expected = f.args
+def _tally(stats: dict, question: str, rank: int, expected) -> tuple:
+    """How many subjects gave each method ``rank`` for ``question``: ``(tally, n,
+    which, order)``, or ``(None, untestable verdict)`` when it cannot be counted."""
     rankings = stats.get("rankings")
     if not rankings or question not in (rankings.get("counts") or {}):
         why = "The study has no rankings.csv." if not rankings else f"No '{question}' rankings."
-        return f"no '{question}' rankings", UNTESTABLE, why
+        return None, (f"no '{question}' rankings", UNTESTABLE, why)
     counts = rankings["counts"][question]
     index = rankings["n_ranks"] - 1 if rank == -1 else rank - 1
     order = list(rankings["methods"])
     absent = [m for m in expected if m not in order]
     if absent:
-        return f"{', '.join(absent)} not ranked", UNTESTABLE, _unchecked({}, *absent)
+        return None, (f"{', '.join(absent)} not ranked", UNTESTABLE, _unchecked({}, *absent))
     tally = {m: counts[m][index] for m in order}
-    which = "last" if rank == -1 else f"rank {rank}"
-    n = rankings.get("n_subjects", {}).get(question)
+    n = (rankings.get("n_subjects") or {}).get(question)
+    return tally, n, ("last" if rank == -1 else f"rank {rank}"), order
+
+
+def _rule_rank(f: Finding, stats: dict) -> tuple[str, str, str]:
+    question, rank, expected = f.args
+    found = _tally(stats, question, rank, expected)
+    if found[0] is None:
+        return found[1]
+    tally, n, which, order = found
     text = f"{which} given by: " + ", ".join(f"{m} {tally[m]}" for m in order) + f" (of {n})"
     ranked = sorted(order, key=lambda m: -tally[m])
     cut = tally[ranked[len(expected) - 1]]
@@ -692,17 +701,12 @@ def _rule_rank(f: Finding, stats: dict) -> tuple[str, str, str]:
 
 def _rule_rank_count(f: Finding, stats: dict) -> tuple[str, str, str]:
     question, rank, method, k = f.args
-    rankings = stats.get("rankings")
-    if not rankings or question not in (rankings.get("counts") or {}):
-        why = "The study has no rankings.csv." if not rankings else f"No '{question}' rankings."
-        return f"no '{question}' rankings", UNTESTABLE, why
-    if method not in rankings["methods"]:
-        return f"{method} not ranked", UNTESTABLE, _unchecked({}, method)
-    index = rankings["n_ranks"] - 1 if rank == -1 else rank - 1
-    count = rankings["counts"][question][method][index]
-    n = (rankings.get("n_subjects") or {}).get(question) or 0
+    found = _tally(stats, question, rank, (method,))
+    if found[0] is None:
+        return found[1]
+    tally, n, which, _ = found
+    count, n = tally[method], n or 0
     lo, hi = reading(k, n)
-    which = "last" if rank == -1 else f"rank {rank}"
     text = f"{method} {which}: {count} of {n} (the paper's {k} of 15: {lo}–{hi})"
     if lo <= count <= hi:
         return text, "yes", ""

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from vsrc.core._kernels import C_CODE, H_CODE, R1_CODE, R2_CODE, R3_CODE
+from vsrc.core._kernels import C_CODE, H_CODE, R1_CODE, R2_CODE, R3_CODE, _clip01
 
 __all__ = ["N_OUT3", "evaluate3"]
 
@@ -39,12 +39,16 @@ N_OUT3 = 22
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _clip01(v):
-    if v < 0.0:
-        return 0.0
-    if v > 1.0:
-        return 1.0
-    return v
+def _spine_t(qx, qy, qz, px, py, pz, sx, sy, sz, L2):
+    """Where on the spine ``p + t·s`` (t in [0, 1]) the point nearest ``q`` lies."""
+    t = 0.0
+    if L2 > 0.0:
+        t = ((qx - px) * sx + (qy - py) * sy + (qz - pz) * sz) / L2
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+    return t
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -150,13 +154,7 @@ def _directional3(out, code, S_c, S_h, R, d, Px, Py, Pz, px, py, pz, ex, ey, ez,
                   L2, Q, k, dos):  # fmt: skip
     """R2/R3: the frame, pass 2 and the command (module notes)."""
     qx, qy, qz = Q[k, 0], Q[k, 1], Q[k, 2]
-    t = 0.0
-    if L2 > 0.0:
-        t = ((qx - px) * sx + (qy - py) * sy + (qz - pz) * sz) / L2
-        if t < 0.0:
-            t = 0.0
-        elif t > 1.0:
-            t = 1.0
+    t = _spine_t(qx, qy, qz, px, py, pz, sx, sy, sz, L2)
     ax, ay, az = qx - (px + t * sx), qy - (py + t * sy), qz - (pz + t * sz)
     if math.sqrt(ax * ax + ay * ay + az * az) == 0.0:
         ax, ay, az = qx - px, qy - py, qz - pz
@@ -207,13 +205,7 @@ def _directional3(out, code, S_c, S_h, R, d, Px, Py, Pz, px, py, pz, ex, ey, ez,
             c_rx = 1.0 if in_x else c_rx
             c_ry = 1.0 if in_y else c_ry
             continue
-        t = 0.0
-        if L2 > 0.0:
-            t = ((qx - px) * sx + (qy - py) * sy + (qz - pz) * sz) / L2
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
+        t = _spine_t(qx, qy, qz, px, py, pz, sx, sy, sz, L2)
         cx, cy, cz = px + t * sx, py + t * sy, pz + t * sz
         dx, dy, dz = qx - cx, qy - cy, qz - cz
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
