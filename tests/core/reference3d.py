@@ -121,8 +121,9 @@ def reference_command3(method, stick, position, velocity, obstacles, params=None
             return 0.0
         return float(values[sel].max()) if sel.any() else 0.0
 
-    C_x, in_x, w_x = directional(x_hat, y_hat, z_hat)
-    C_y, in_y, w_y = directional(y_hat, x_hat, z_hat)
+    with np.errstate(invalid="ignore"):  # w is NaN for a point on the spine: inside, unused
+        C_x, in_x, w_x = directional(x_hat, y_hat, z_hat)
+        C_y, in_y, w_y = directional(y_hat, x_hat, z_hat)
     C_rx = side_max(C_x, in_x, w_x, P_x)
     C_ry = side_max(C_y, in_y, w_y, P_y)
     diag.update(risk_x=C_rx, risk_y=C_ry, x_axis=x_hat, y_axis=y_hat, z_axis=z_hat,

@@ -27,8 +27,24 @@ _NO_POINTS3 = np.zeros((0, 3))
 
 def _dims(value) -> int | None:
     """The length of a vector argument (None if it has no clear one)."""
+    if type(value) is tuple or type(value) is list:  # the common cases, kept cheap
+        return len(value)
     try:
         return int(np.shape(value)[0]) if np.ndim(value) == 1 else None
+    except (TypeError, ValueError, IndexError):
+        return None
+
+
+def _columns(obstacles) -> int | None:
+    """The number of columns of an obstacle array (None if none or empty)."""
+    if type(obstacles) is np.ndarray:
+        return obstacles.shape[1] if obstacles.ndim == 2 and obstacles.size else None
+    if obstacles is None:
+        return None
+    try:
+        return (
+            int(np.shape(obstacles)[1]) if np.ndim(obstacles) == 2 and np.size(obstacles) else None
+        )
     except (TypeError, ValueError, IndexError):
         return None
 
@@ -74,14 +90,15 @@ def is_3d(stick, position, velocity, obstacles) -> bool:
     """Whether any input is 3D (a 3-vector, or points with three columns)."""
     if any(_dims(v) == 3 for v in (stick, position, velocity)):
         return True
-    return obstacles is not None and np.ndim(obstacles) == 2 and np.shape(obstacles)[1] == 3
+    return _columns(obstacles) == 3
 
 
 def check_mix(stick, position, velocity, obstacles) -> None:
     """``ValueError`` naming which inputs are 3D and which 2D, when they mix."""
     named = {"stick": _dims(stick), "position": _dims(position), "velocity": _dims(velocity)}
-    if obstacles is not None and np.ndim(obstacles) == 2 and np.size(obstacles):
-        named["obstacles"] = int(np.shape(obstacles)[1])
+    columns = _columns(obstacles)
+    if columns is not None:
+        named["obstacles"] = columns
     three = [k for k, v in named.items() if v == 3]
     two = [k for k, v in named.items() if v == 2]
     if three and two:
@@ -95,7 +112,6 @@ def check_mix(stick, position, velocity, obstacles) -> None:
 
 def _run3(method, stick, position, velocity, obstacles, params) -> np.ndarray:
     code = method_code(method)
-    check_mix(stick, position, velocity, obstacles)
     P = as_vector3(stick, "stick")
     p = as_vector3(position, "position")
     V = as_vector3(velocity, "velocity")
