@@ -46,20 +46,7 @@ diagonal into a corner."""
 
 def fly(method, points, stick, seconds=2.5, params=None):
     """The least clearance [m] of a point mass flown at a constant stick."""
-    params = params or Params()
-    p = np.array([0.0, 0.0, 1.0])
-    v = np.zeros(3)
-    least = np.inf
-    for _ in range(int(seconds / DT)):
-        vd = command(method, stick, p, v, points, params)
-        dv = vd - v
-        n = np.linalg.norm(dv)
-        if n > params.a_max * DT:
-            dv *= params.a_max * DT / n
-        v = v + dv
-        p = p + v * DT
-        least = min(least, float(np.min(np.linalg.norm(points - p, axis=1))) - params.robot_radius)
-    return least
+    return fly_program(method, points, [(seconds, stick)], params)
 
 
 @pytest.mark.parametrize("scene", sorted(SCENES))

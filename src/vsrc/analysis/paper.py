@@ -29,7 +29,7 @@ The verdicts
     t-test has nothing to test; no subject overshot, so an overshoot rANOVA has no
     variance), a method it concerns is not in the study, the test could not be
     computed, or ``tlx.csv``/``rankings.csv`` is absent. (This replaces the former
-    ``n/a``, which meant the same.) The ``zero`` and ``count`` rules are the
+    ``n/a``, which meant the same.) The ``count`` rule is the
     exception: all zeros there *is* a count, read as any other.
 
 The rules
@@ -50,12 +50,11 @@ The rules
     Per pair of the group: *yes* when Tukey's test finds no significant difference;
     *untestable* when both methods are 0 for every subject (there is nothing to
     find similar).
-``zero`` (methods)
-    Per method: *yes* when every subject's mean is exactly 0.
 ``count`` (``(method, reading), …``)
     Per method: the number of subjects whose mean is above 0 (who overshot, for the
-    overshoot findings) against the paper's words, read by :data:`READINGS`:
-    *yes* when it is within the reading's range.
+    overshoot findings; who touched a wall, for collision time) against the paper's
+    words, read by :data:`READINGS` ("none" is 0): *yes* when it is within the
+    reading's range.
 ``greater_mean`` (pairs)
     Per pair: *yes* when ``mean(hi) > mean(lo)`` (no test; the paper ran none);
     *untestable* when both are 0 for every subject.
@@ -173,6 +172,7 @@ class Finding:
 
 
 READINGS: dict[str, tuple[int, int]] = {
+    "none": (0, 0),
     "nearly all": (13, 15),
     "about half": (5, 10),
     "three": (1, 5),
@@ -239,7 +239,7 @@ PAPER_FINDINGS: tuple[Finding, ...] = (
         "contact_zero_R", "t_collision", "collision time: zero for R1, R2, R3",
         "no collisions with R1, R2, R3 (guaranteed collision-free)",
         "paper §III-F; docs/method.md §11",
-        "zero", ("R1", "R2", "R3"), counted=False,
+        "count", (("R1", "none"), ("R2", "none"), ("R3", "none")), counted=False,
     ),
     Finding(
         "contact_C_H", "t_collision", "collision time: C ≈ H",
@@ -558,27 +558,6 @@ def _rule_similar(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     return "; ".join(texts), _combine(verdicts), " ".join(why)
 
 
-def _rule_zero(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
-    texts, verdicts, why = [], [], []
-    for method in f.args:
-        n = (m.get("n") or {}).get(method)
-        if not n:
-            texts.append(f"{method}: n/a")
-            verdicts.append(UNTESTABLE)
-            why.append(_unchecked(m, method))
-            continue
-        positive = m["n_positive"][method]
-        mean = m["means"][method]
-        texts.append(f"{method}: {positive} of {n} subjects above 0, mean {_num(mean, unit)}")
-        verdicts.append("yes" if positive == 0 else "no")
-        if positive:
-            why.append(
-                f"With {method}, {positive} of {n} subjects have a mean above zero "
-                f"(paper: none); mean {_num(mean, unit)}."
-            )
-    return "; ".join(texts), _combine(verdicts), " ".join(why)
-
-
 def _rule_count(f: Finding, m: dict, unit: str) -> tuple[str, str, str]:
     texts, verdicts, why = [], [], []
     for method, words in f.args:
@@ -743,8 +722,6 @@ def compare_with_paper(stats: Any) -> list[Comparison]:
             study, agrees, why = _rule_greater(f, m, unit)
         elif f.rule == "similar":
             study, agrees, why = _rule_similar(f, m, unit)
-        elif f.rule == "zero":
-            study, agrees, why = _rule_zero(f, m, unit)
         elif f.rule == "count":
             study, agrees, why = _rule_count(f, m, unit)
         elif f.rule == "rank_count":
