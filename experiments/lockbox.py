@@ -32,10 +32,14 @@ END = "<!-- make lockbox: end -->"
 
 def legacy_scorer(commit: str):
     """``compare_with_paper`` of ``vsrc.analysis.paper`` at ``commit``."""
-    code = subprocess.run(
+    shown = subprocess.run(
         ["git", "show", f"{commit}:src/vsrc/analysis/paper.py"],
-        cwd=ROOT, capture_output=True, text=True, check=True,
-    ).stdout  # fmt: skip
+        cwd=ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    if shown.returncode != 0:
+        raise SystemExit(f"--legacy-scoring {commit}: no src/vsrc/analysis/paper.py at that "
+                         f"commit ({shown.stderr.strip().splitlines()[-1]})")  # fmt: skip
+    code = shown.stdout
     module = types.ModuleType("vsrc_legacy_paper")
     module.__dict__["__name__"] = "vsrc_legacy_paper"
     sys.modules["vsrc_legacy_paper"] = module  # dataclasses look their module up
@@ -123,6 +127,8 @@ def main(argv=None) -> int:
     ap.add_argument("--legacy-scoring", metavar="COMMIT", help="also score as at COMMIT")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs must be at least 1, got {args.jobs}")
 
     from vsrc.analysis.paper import SCORING, compare_with_paper
     from vsrc.pilots.population import load_population

@@ -66,6 +66,7 @@ import numpy as np
 
 from vsrc.adapters import status_text
 from vsrc.core.controller import RateController
+from vsrc.core.hold import hold_speed
 from vsrc.core.params import Params
 
 __all__ = [
@@ -648,6 +649,11 @@ class Bridge:
             vx, vy = vx * limit / speed, vy * limit / speed
         return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok, limit)
 
+    @property
+    def scan_time(self) -> float | None:
+        """When the held scan's oldest sector arrived [s, bridge clock] (None: no scan)."""
+        return self._scan_time
+
     def closest(self) -> float:
         """The distance [m] from the vehicle to the nearest obstacle point of the scan
         (``inf`` with none, or before a position)."""
@@ -660,8 +666,6 @@ class Bridge:
         """The speed along ``command`` the vehicle may fly for the link timeout (and the
         law's latency, and the age of the position it was computed from) and still
         brake short of the scan's obstacles (:func:`vsrc.core.hold.hold_speed`)."""
-        from vsrc.core.hold import hold_speed
-
         p = self.controller.params
         return hold_speed(
             self.position, command, self._points,
@@ -1277,7 +1281,7 @@ class FlightLog:
         diag = (nan,) * 5 if stale else (cmd.scale_x, cmd.scale_y, cmd.risk, cmd.risk_x,
                                           cmd.risk_y)  # fmt: skip
         (x, y), (vx, vy) = bridge.position, bridge.velocity
-        scan_age = nan if bridge._scan_time is None else sp.t - bridge._scan_time
+        scan_age = nan if bridge.scan_time is None else sp.t - bridge.scan_time
         status = '"' + sp.status.replace('"', "'") + '"'
         values = (
             t, x, y, vx, vy, sp.stick[0], sp.stick[1], sp.vx, sp.vy, *diag, status, *law,
