@@ -934,7 +934,9 @@ def test_a_tcp_peer_that_closes_is_reported_once_and_reconnected(capfd):
         thread.join(timeout=5)
     out = capfd.readouterr().out
     assert "EOF on TCP socket" not in out
-    lost = [s for s in lines if "the peer closed the TCP connection" in s]
+    # the peer's close reads as EOF or, if the bridge wrote first, as a reset: either is a loss
+    lost = [s for s in lines if "the peer closed the TCP connection" in s
+            or "the TCP connection was reset" in s]  # fmt: skip
     assert 1 <= len(lost) <= 2, lines  # once per outage
     assert any("open again after" in s for s in lines), lines
     assert len(lines) < 20, lines
