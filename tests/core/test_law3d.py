@@ -65,12 +65,13 @@ def _rotation(a, b, c):
 
 
 @settings(max_examples=150, deadline=None)
-@given(P=st.tuples(*(st.floats(-0.7, 0.7),) * 3), V=st.tuples(*(st.floats(-4, 4),) * 3),
+@given(P=st.tuples(*(st.floats(-0.57, 0.57),) * 3), V=st.tuples(*(st.floats(-4, 4),) * 3),
        Q=st.lists(vec3, min_size=1, max_size=20), method=st.sampled_from(("R1", "R2", "R3")),
        angles=st.tuples(*(st.floats(0, 2 * math.pi),) * 3))  # fmt: skip
 def test_the_law_turns_with_the_world(P, V, Q, method, angles):
-    """The law is the same in every frame (a stick inside the unit ball, so that the
-    per-axis clip does not act): rotating every input rotates the command."""
+    """The law is the same in every frame (a stick inside the unit ball, |P| ≤ 0.57·√3 <
+    1, so that the per-axis clip does not act after a rotation): rotating every input
+    rotates the command."""
     rot = _rotation(*angles)
     Q = np.array(Q)
     base, _ = reference_command3(method, P, (0, 0, 0), V, Q)
