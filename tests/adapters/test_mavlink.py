@@ -12,6 +12,9 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from vsrc import Params, command
 from vsrc.adapters.mavlink import (
     LOG_COLUMNS,
@@ -24,6 +27,10 @@ from vsrc.adapters.mavlink import (
     LinkError,
     SimLink,
     SimVehicle,
+    _allowed,
+    _arcs,
+    _minus,
+    _onto,
     body_to_ned,
     check_url,
     obstacle_points,
@@ -246,7 +253,16 @@ def test_a_144_bin_sweep_in_two_messages_is_seen_whole_and_each_half_must_stay_f
     b.handle(msg("MANUAL_CONTROL", x=-1000, y=-300), 0.4)
     b.handle(half_sweep(0.0, 100), 0.4)  # only the front half is refreshed
     assert b.tick(0.45).status == "ok"
-    assert b.tick(0.55).status == "stale-data"  # the back half is 0.55 s old
+    # the back half is 0.55 s old: no heading is clear of it (each is within 90° of it)
+    assert b.tick(0.55).status.startswith("no-data: only a silent sector saw 179-359°")
+    strict = Bridge("R3", max_data_age=0.5, stick_frame="ned", silent_sectors="stop")
+    for t in (0.0, 0.4):
+        strict.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=-1.0), t)
+        strict.handle(msg("MANUAL_CONTROL", x=-1000, y=-300), t)
+        strict.handle(half_sweep(0.0, 100), t)
+        if t == 0.0:
+            strict.handle(half_sweep(180.0, 60), t)
+    assert strict.tick(0.45).status == "ok" and strict.tick(0.55).status == "stale-data"
 
 
 def test_bridge_ignores_ground_station_heartbeats():
@@ -292,12 +308,12 @@ def test_a_non_finite_attitude_or_position_is_dropped_and_never_raises(bad):
     assert (sp.vx, sp.vy) == (0.0, 0.0) and sp.status != "ok"
 
 
-def test_a_sensor_that_moves_its_offsets_is_not_locked_out_and_a_silent_one_is_stale():
+def test_a_sensor_that_moves_its_offsets_is_not_locked_out_and_a_silent_one_stops():
     """One OBSTACLE_DISTANCE at a new angle_offset used to lock the vehicle out for good
     (the odd sector went stale forever) and the sector table grew with every new offset:
     a sector whose directions newer sectors of the same sensor cover is dropped. Parts
     of a sweep that cover different directions are all kept, so one that falls silent
-    still makes the data stale."""
+    still stops the vehicle (half a sweep silent: no heading is clear of it)."""
 
     def sweep(offset, n=72, step=5.0):
         d = [300] * n
@@ -329,7 +345,7 @@ def test_a_sensor_that_moves_its_offsets_is_not_locked_out_and_a_silent_one_is_s
         halves.handle(sweep(0.0, n=72, step=2.5), t)
         if k < 3:  # the back half falls silent after 0.2 s
             halves.handle(sweep(180.0, n=72, step=2.5), t)
-    assert len(halves._sectors) == 2 and halves.tick(1.0).status.startswith("stale-data")
+    assert len(halves._sectors) == 2 and halves.tick(1.0).status.startswith("no-data")
 
 
 def test_check_url_and_port_in_use():
@@ -994,3 +1010,139 @@ def test_a_serial_device_that_goes_away_is_reported_once():
     failed = [s for s in lines if "failed" in s or "cannot open" in s]
     assert len(failed) == 1 and "reconnecting" in failed[0], lines
     assert len(lines) < 10, lines
+
+
+# --- a silent sector: no command toward what only it saw ----------------------------------
+
+
+def quarter(offset, cm=300):
+    """18 bins of 5° (a quarter) from ``offset`` [deg, from north], all at ``cm``."""
+    return msg("OBSTACLE_DISTANCE", distances=[cm] * 18, increment=5, increment_f=5.0,
+               angle_offset=offset, min_distance=10, max_distance=800,
+               frame=MAV_FRAME_LOCAL_NED)  # fmt: skip
+
+
+def test_arcs_by_hand():
+    assert _arcs([(350.0, 20.0), (10.0, 5.0), (100.0, 30.0)]) == [
+        (0.0, 15.0), (100.0, 130.0), (350.0, 360.0)]  # fmt: skip
+    assert _arcs([(-10.0, 400.0)]) == [(0.0, 360.0)]
+    assert _minus([(0.0, 360.0)], [(10.0, 20.0)]) == [(0.0, 10.0), (20.0, 360.0)]
+    assert _minus([(0.0, 90.0)], [(0.0, 360.0)]) == []
+    # a quarter unknown (NW, 270°-360°): the headings 90° or more from all of it, E to S
+    assert _allowed([(270.0, 360.0)]) == (90.0, 90.0)
+    # 10° either side of north: the clear headings wrap through nothing, 100°-260°
+    assert _allowed([(0.0, 10.0), (350.0, 360.0)]) == (100.0, 160.0)
+    # 10° either side of west: 10°-170°; of south: 280° through 0° to 80°
+    assert _allowed([(260.0, 280.0)]) == (10.0, 160.0)
+    assert _allowed([(170.0, 190.0)]) == (280.0, 160.0)
+    assert _allowed([(0.0, 180.0)]) is None and _allowed([(0.0, 1.0), (180.0, 181.0)]) is None
+
+
+def test_a_stick_onto_the_clear_headings_by_hand():
+    clear = (90.0, 90.0)  # east to south
+    assert _onto((0.0, 1.0), clear) == (0.0, 1.0)  # east: inside, unchanged
+    # north-east (45°): onto the east edge, its component along east
+    np.testing.assert_allclose(_onto((0.5, 0.5), clear), (0.0, 0.5), atol=1e-15)
+    np.testing.assert_allclose(_onto((-0.6, -0.2), clear), (-0.6, 0.0), atol=1e-15)  # SSW
+    assert _onto((0.6, -0.6), clear) == (0.0, 0.0)  # north-west: 135° from both edges
+    # a long push onto an edge between the axes is scaled back into the square, its
+    # direction kept: (1, 0.9) (42°) onto 20° is 1.2475 long, 1.172 north → scaled to 1
+    edge = math.radians(20.0)
+    x, y = _onto((1.0, 0.9), (0.0, 20.0))
+    assert max(abs(x), abs(y)) == pytest.approx(1.0) and math.atan2(y, x) == pytest.approx(edge)
+
+
+def test_a_silent_quarter_masks_its_headings_and_the_rest_still_flies():
+    """Four sensors of a quarter each; the north-west one falls silent. The law goes on
+    with the others (the silent one's points kept), and no set-point has a component
+    toward 270°-360° (half a bin either side: 267.5°-357.5°): a push into it slides
+    along the clear headings' edge, a push away flies as before."""
+    b = Bridge("R3", max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    for k in range(12):
+        t = 0.1 * k
+        b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), t)
+        for offset in (0.0, 90.0, 180.0, 270.0):
+            if offset != 270.0 or k < 3:
+                b.handle(quarter(offset), t)
+        b.handle(msg("MANUAL_CONTROL", x=0, y=1000), t)
+        assert b.tick(t + 0.01).status == "ok"  # east: clear of it, silent or not
+    assert b.unknown == [(267.5, 357.5)] and len(b._points) == 72
+    fresh = Bridge("R3", stick_frame="ned", link_timeout=0.0)  # every sector fresh
+    fresh.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), t)
+    for offset in (0.0, 90.0, 180.0, 270.0):
+        fresh.handle(quarter(offset), t)
+    for x, y in [(0, 1000), (-1000, 1000), (-300, 1000)]:  # E, SE, SSE: clear
+        for bridge in (b, fresh):
+            bridge.handle(msg("MANUAL_CONTROL", x=x, y=y), t)
+        sp, ref = b.tick(t + 0.02), fresh.tick(t + 0.02)
+        assert sp.status == "ok" and (sp.vx, sp.vy) == pytest.approx((ref.vx, ref.vy))
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=300), t)  # NNE: slides onto east
+    sp = b.tick(t + 0.03)
+    assert sp.status == "ok (stick masked: no fresh data toward 268-358°)"
+    assert sp.vy > 1.0 and math.degrees(math.atan2(sp.vy, sp.vx)) == pytest.approx(87.5)
+    b.handle(msg("MANUAL_CONTROL", x=700, y=-700), t)  # straight into it: nothing
+    sp = b.tick(t + 0.04)
+    assert (sp.vx, sp.vy) == (0.0, 0.0) and "stick masked" in sp.status
+    for offset in (270.0,):  # it speaks again: nothing masked
+        b.handle(quarter(offset), t + 0.05)
+    assert b.unknown == [] and b.tick(t + 0.06).status == "ok"
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    silent=st.lists(st.booleans(), min_size=4, max_size=4),
+    offsets=st.lists(st.floats(0.0, 360.0), min_size=4, max_size=4),
+    cm=st.lists(st.integers(80, 700), min_size=4, max_size=4),
+    stick=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)),
+    method=st.sampled_from(["C", "H", "R1", "R2", "R3"]),
+)
+def test_no_set_point_heads_toward_what_only_a_silent_sector_saw(
+    silent, offsets, cm, stick, method
+):
+    """Property: with any sectors silent, every set-point is zero or has no component
+    toward a heading only silent sectors covered (sampled every 0.25° of them)."""
+    b = Bridge(method, max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    for t in (0.0, 0.6):
+        b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), t)
+        b.handle(msg("MANUAL_CONTROL", x=int(1000 * stick[0]), y=int(1000 * stick[1])), t)
+        for i, offset in enumerate(offsets):
+            if t == 0.0 or not silent[i]:
+                b.handle(quarter(offset, cm[i]), t)
+    sp = b.tick(0.61)
+    for a, z in b.unknown:
+        h = np.radians(np.arange(a, z + 1e-9, 0.25))
+        toward = sp.vx * np.cos(h) + sp.vy * np.sin(h)
+        assert np.all(toward <= 1e-9 * (1.0 + math.hypot(sp.vx, sp.vy))), sp.status
+    if not any(silent):
+        assert b.unknown == [] and "masked" not in sp.status
+
+
+def test_a_hidden_obstacle_behind_a_silent_sector_is_never_approached():
+    """Closed loop (the set-points integrated at 100 Hz): a wall post 9 m to the
+    north-west, beyond the range (8 m) of the north-west sensor, which reports nothing
+    and then falls silent. The pilot pushes toward the post, and 100° either side of it,
+    for 4 s (at 5 m/s that would reach it). Once the sensor is silent (0.5 s) the
+    distance never falls, yet the vehicle moves: it slides along the clear headings."""
+    b = Bridge("R3", max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    p = np.zeros(2)
+    post = 9.0 * np.array([math.cos(math.radians(315.0)), math.sin(math.radians(315.0))])
+    nearest, path, masked = [], 0.0, None
+    for k in range(400):
+        t = 0.01 * k
+        b.handle(msg("LOCAL_POSITION_NED", x=p[0], y=p[1], vx=0.0, vy=0.0), t)
+        if k % 10 == 0:
+            for offset in (0.0, 90.0, 180.0, 270.0):  # nothing within 8 m; NW then silent
+                if offset != 270.0 or k == 0:
+                    b.handle(quarter(offset, 801), t)
+        turn = math.radians(315.0 + 100.0 * math.sin(k / 40.0))
+        b.handle(msg("MANUAL_CONTROL", x=int(1000 * math.cos(turn)),
+                     y=int(1000 * math.sin(turn))), t)  # fmt: skip
+        sp = b.tick(t)
+        if masked is None and b.unknown:
+            masked, path = k, 0.0
+        step = 0.01 * np.array([sp.vx, sp.vy])
+        p, path = p + step, path + float(np.linalg.norm(step))
+        nearest.append(float(np.linalg.norm(post - p)))
+    assert b.unknown == [(267.5, 357.5)] and masked == 51  # 0.5 s after its only message
+    after = nearest[masked - 1 :]
+    assert min(after) >= after[0] - 1e-9 and path > 1.0

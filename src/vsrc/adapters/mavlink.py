@@ -34,8 +34,12 @@ north-aligned). A point at distance d and angle θ is ``p + d·(cos a, sin a)`` 
 keyed by its sender (system, component), frame and ``angle_offset``; the scan the law
 sees is the union of every sector's latest message, and its age is that of the
 oldest sector. A sweep of more than 72 bins split over messages with different
-offsets, or several sensors, is thus seen whole, and any one of them falling silent
-stops the vehicle (``"stale-data"``). A sensor must therefore keep its set of offsets.
+offsets, or several sensors, is thus seen whole. A sector that falls silent (older than
+``max_data_age``) keeps its points, and no set-point may have a component toward a
+heading only silent sectors covered (``silent_sectors="mask"``, the default: the stick
+is projected onto the clear headings, and a law's command that still heads into them is
+zero, status ``"no-data: …"``); ``silent_sectors="stop"`` stops the vehicle
+(``"stale-data"``) until it speaks again. With every sector silent the data is stale.
 
 *Set-points.* ``SET_POSITION_TARGET_LOCAL_NED`` in ``MAV_FRAME_LOCAL_NED`` with
 type mask 3527 (use vx, vy, vz only), vz = 0.
@@ -360,6 +364,16 @@ class Bridge:
         A position farther than this [m] from where the previous one and its velocity
         predict (an estimator reset) drops the held scan: stale data until a new
         ``OBSTACLE_DISTANCE`` arrives.
+    silent_sectors : {"mask", "stop"}
+        What a sector older than ``max_data_age`` does while others are fresh.
+        ``"mask"``: the headings only silent sectors covered are :attr:`unknown`; the
+        stick is projected onto the headings at least 90° from all of them (one arc, of
+        180° less their width; none when they span half a circle or more: zero,
+        ``"no-data: …"``), and a law's command that still heads within 90° of them is
+        zero. An obstacle only a silent sensor could see is then never approached: the
+        distance to any point at those headings does not fall, and a point at another
+        heading is in a fresh sector's view. ``"stop"``: the scan is as old as its
+        oldest sector (zero set-points, ``"stale-data"``).
 
     Examples
     --------
@@ -399,8 +413,12 @@ class Bridge:
         target_system: int | None = None,
         unknown_as_obstacle: bool = True,
         max_jump: float = MAX_JUMP,
+        silent_sectors: str = "mask",
         controller_options: dict | None = None,
     ):
+        if silent_sectors not in ("mask", "stop"):
+            raise ValueError(f"silent_sectors must be 'mask' or 'stop', got {silent_sectors!r}")
+        self.silent_sectors = silent_sectors
         if stick_frame not in ("body", "ned"):
             raise ValueError(f"stick_frame must be 'body' or 'ned', got {stick_frame!r}")
         lt = link_timeout
@@ -448,6 +466,9 @@ class Bridge:
         self._scan_time: float | None = None
         self._sectors: dict[tuple, tuple[np.ndarray, float]] = {}
         self._spans: dict[tuple, tuple[float, float, int]] = {}  # offset, bin width, bins
+        self._headings: dict[tuple, tuple[float, float]] = {}  # NED start, width [deg]
+        self._silent: frozenset = frozenset()  # sectors older than max_data_age
+        self.unknown: list[tuple[float, float]] = []  # headings only silent sectors saw
 
     def warm_up(self) -> None:
         """Compile the law now (numba, seconds on a cold cache), not on the first tick."""
@@ -537,6 +558,8 @@ class Bridge:
         if jump > self.max_jump and self._sectors:
             self._sectors.clear()
             self._spans.clear()
+            self._headings.clear()
+            self._silent, self.unknown = frozenset(), []
             self._scan, self._points, self._scan_time = None, np.empty((0, 2)), None
             self._jump = f"position jumped {jump:.2f} m; waiting for a new OBSTACLE_DISTANCE"
             self.dropped = f"the held scan (the {self._jump})"
@@ -574,13 +597,32 @@ class Bridge:
         step = float(msg.increment_f) if msg.increment_f else float(msg.increment)
         self._sectors[key] = (points, now)
         self._spans[key] = (float(msg.angle_offset), step, len(msg.distances))
+        base = math.degrees(self.yaw or 0.0) if body else 0.0
+        n = len(msg.distances)
+        self._headings[key] = (base + float(msg.angle_offset) - step / 2.0, n * step)
         self._supersede(key)
-        # The scan is every sector's latest points; it is as old as its oldest sector, so a
-        # sector (a sensor, or one part of a > 72-bin sweep) that stops means stale data.
-        self._scan = self._points = np.concatenate([p for p, _ in self._sectors.values()])
-        self._scan_time = min(t for _, t in self._sectors.values())
         self._jump = None
         self.dropped = None
+        self._take_sectors(now)
+
+    def _take_sectors(self, now: float) -> None:
+        """Make the scan the law sees from every sector's latest points (a silent one's
+        too: where an obstacle was seen it stays). With ``silent_sectors="stop"`` the scan
+        is as old as its oldest sector, so a sector (a sensor, or one part of a > 72-bin
+        sweep) that stops means stale data; with ``"mask"`` it is as old as its oldest
+        fresh sector, and the headings only silent sectors covered are :attr:`unknown`."""
+        ages = {k: t for k, (_, t) in self._sectors.items()}
+        self._silent = frozenset(k for k, t in ages.items() if now - t > self.max_data_age)
+        fresh = [t for k, t in ages.items() if k not in self._silent]
+        self._scan = self._points = np.concatenate([p for p, _ in self._sectors.values()])
+        if self.silent_sectors == "stop" or not fresh:
+            self._scan_time = min(ages.values())
+            self.unknown = []
+            return
+        self._scan_time = min(fresh)
+        seen = [h for k, h in self._headings.items() if k not in self._silent]
+        lost = [h for k, h in self._headings.items() if k in self._silent]
+        self.unknown = _minus(_arcs(lost), _arcs(seen)) if lost else []
 
     def _unknown_cm(self, min_distance: float) -> float | None:
         """Where an unknown bin's obstacle lies [cm] (``unknown_as_obstacle``)."""
@@ -608,6 +650,7 @@ class Bridge:
             if all(_covered((offset + j * step) % 360.0, newer) for j in range(n)):
                 del self._sectors[old]
                 del self._spans[old]
+                del self._headings[old]
 
     # -- output
 
@@ -632,10 +675,23 @@ class Bridge:
         stale = self._stale(now)
         if stale is not None:
             return Setpoint(now, 0.0, 0.0, stale, stick, stick_ok)
+        if self.silent_sectors == "mask" and self._sectors:
+            silent = frozenset(k for k, (_, t) in self._sectors.items()
+                               if now - t > self.max_data_age)  # fmt: skip
+            if silent != self._silent:
+                self._take_sectors(now)  # a sector fell silent: the scan is handed again
+        allowed = _allowed(self.unknown) if self.unknown else None
+        where = ", ".join(f"{a:.0f}-{b:.0f}°" for a, b in self.unknown)
+        if self.unknown and allowed is None:
+            return Setpoint(now, 0.0, 0.0, f"no-data: only a silent sector saw {where}; no "
+                            "heading is clear of it", stick, stick_ok)  # fmt: skip
+        # no command toward what only a silent sector saw: the stick onto the clear headings
+        law_stick = _onto(stick, allowed) if allowed is not None else stick
         scan, self._scan = self._scan, None  # a new scan goes to the controller once
         cmd = self.controller.step(
-            stick, self.position, self.velocity, obstacles=scan, t=now, scan_time=self._scan_time
-        )
+            law_stick, self.position, self.velocity, obstacles=scan, t=now,
+            scan_time=self._scan_time,
+        )  # fmt: skip
         self.last_command = cmd
         vx, vy = (float(v) for v in cmd.velocity)
         if not (abs(vx) <= FLOAT32_MAX and abs(vy) <= FLOAT32_MAX):
@@ -643,11 +699,19 @@ class Bridge:
             # (an absurd S_c) goes out as zero, never as an exception in the link
             return Setpoint(now, 0.0, 0.0, "internal-error: set-point beyond float32", stick,
                             stick_ok)  # fmt: skip
+        status = status_text(cmd.status)
+        if allowed is not None:
+            if (vx or vy) and not _heading_within(vx, vy, allowed):
+                return Setpoint(now, 0.0, 0.0, f"no-data: the law's command heads toward "
+                                f"{where}, seen only by a silent sector", stick,
+                                stick_ok)  # fmt: skip
+            if law_stick != stick:
+                status += f" (stick masked: no fresh data toward {where})"
         limit = self._hold_limit((vx, vy), now)
         speed = math.hypot(vx, vy)
         if speed > limit:
             vx, vy = vx * limit / speed, vy * limit / speed
-        return Setpoint(now, vx, vy, status_text(cmd.status), stick, stick_ok, limit)
+        return Setpoint(now, vx, vy, status, stick, stick_ok, limit)
 
     @property
     def scan_time(self) -> float | None:
@@ -699,6 +763,80 @@ def _covered(angle: float, spans) -> bool:
         if width >= 360.0 or (angle - (offset - step / 2.0)) % 360.0 <= width + 1e-9:
             return True
     return False
+
+
+# --- directions without fresh data (a silent sector) ---------------------------------------
+# Arcs are (start, end) in degrees of NED heading (clockwise from north), 0 <= start <=
+# end <= 360, merged and sorted; a whole circle is [(0.0, 360.0)].
+
+
+def _arcs(spans) -> list[tuple[float, float]]:
+    """The union of arcs ``(start, width)`` [deg] (any start; a width >= 360 is all)."""
+    pieces: list[tuple[float, float]] = []
+    for start, width in spans:
+        if width >= 360.0:
+            return [(0.0, 360.0)]
+        a = start % 360.0
+        b = a + width
+        if b <= 360.0:
+            pieces.append((a, b))
+        else:
+            pieces += [(a, 360.0), (0.0, b - 360.0)]
+    pieces.sort()
+    merged: list[tuple[float, float]] = []
+    for a, b in pieces:
+        if merged and a <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+        else:
+            merged.append((a, b))
+    return merged
+
+
+def _minus(arcs, cut) -> list[tuple[float, float]]:
+    """``arcs`` without ``cut`` (both merged lists)."""
+    out = []
+    for a, b in arcs:
+        pieces = [(a, b)]
+        for c, d in cut:
+            pieces = [q for x, y in pieces for q in ((x, min(y, c)), (max(x, d), y)) if q[1] > q[0]]
+        out += pieces
+    return out
+
+
+def _allowed(unknown) -> tuple[float, float] | None:
+    """The headings a command may take with ``unknown`` (merged arcs, non-empty): those
+    at least 90° from every unknown direction, i.e. with no component toward any of
+    them. That set is one arc (each unknown arc forbids more than half the circle, and
+    two arcs each less than half a circle meet in one piece) ``(start, width)`` [deg],
+    or None when it is empty."""
+    forbidden = _arcs((a - 90.0, b - a + 180.0) for a, b in unknown)
+    free = _minus([(0.0, 360.0)], forbidden)
+    if not free:
+        return None
+    if len(free) == 2 and free[0][0] == 0.0 and free[1][1] == 360.0:  # wraps through 0°
+        return free[1][0], (360.0 - free[1][0]) + free[0][1]
+    a, b = free[0]
+    return a, b - a
+
+
+def _heading_within(vx: float, vy: float, arc: tuple[float, float], tol: float = 1e-9) -> bool:
+    """Whether the heading of (vx, vy) [NED] lies in ``arc`` ``(start, width)`` [deg]."""
+    heading = math.degrees(math.atan2(vy, vx))
+    return (heading - arc[0]) % 360.0 <= arc[1] + tol or (heading - arc[0]) % 360.0 >= 360 - tol
+
+
+def _onto(stick: tuple[float, float], arc: tuple[float, float]) -> tuple[float, float]:
+    """The stick projected onto the cone of headings ``arc`` (the nearest stick in it):
+    unchanged inside, else onto the nearer edge (zero beyond 90° of both), then scaled
+    (direction kept) so that each axis is within [-1, 1]."""
+    x, y = stick
+    if (x == 0.0 and y == 0.0) or _heading_within(x, y, arc):
+        return stick
+    edges = [(math.cos(math.radians(e)), math.sin(math.radians(e))) for e in (arc[0], sum(arc))]
+    along, ex, ey = max((x * ex + y * ey, ex, ey) for ex, ey in edges)
+    best = (along * ex, along * ey) if along > 0.0 else (0.0, 0.0)
+    top = max(abs(best[0]), abs(best[1]))
+    return (best[0] / top, best[1] / top) if top > 1.0 else best
 
 
 def _axis(value: int) -> float:

@@ -150,6 +150,15 @@ def _url(ctx, param, value: str) -> str:
     "PX4's CP_GO_NO_DATA=0 does; off: they are free space.",
 )
 @click.option(
+    "--silent-sectors",
+    type=click.Choice(["mask", "stop"]),
+    default="mask",
+    show_default=True,
+    help="When one OBSTACLE_DISTANCE sector (a sensor, a part of a sweep) falls silent: "
+    "mask = no command toward the headings only it saw (the rest flies), stop = zero "
+    "set-points until it speaks again.",
+)
+@click.option(
     "--max-jump",
     type=float,
     default=MAX_JUMP_DEFAULT,
@@ -178,7 +187,7 @@ def _url(ctx, param, value: str) -> str:
 @param_options
 def mavlink_cmd(
     url, method, input_kind, rate, max_data_age, stick_frame, link_timeout, target_system,
-    unknown_as_obstacle, max_jump, log_path, duration, **param_values,
+    unknown_as_obstacle, silent_sectors, max_jump, log_path, duration, **param_values,
 ):  # fmt: skip
     """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
 
@@ -202,7 +211,7 @@ def mavlink_cmd(
     bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
                     link_timeout=link_timeout, target_system=target_system,
                     unknown_as_obstacle=unknown_as_obstacle, max_jump=max_jump,
-                    controller_options=options)  # fmt: skip
+                    silent_sectors=silent_sectors, controller_options=options)  # fmt: skip
     local = None
     if input_kind != "mavlink":
         try:
