@@ -20,6 +20,7 @@ from vsrc.adapters.mavlink import (
     LOG_COLUMNS,
     MAV_FRAME_BODY_FRD,
     MAV_FRAME_LOCAL_NED,
+    MAX_SECTORS,
     UINT16_MAX,
     Bridge,
     BridgeLink,
@@ -1146,3 +1147,18 @@ def test_a_hidden_obstacle_behind_a_silent_sector_is_never_approached():
     assert b.unknown == [(267.5, 357.5)] and masked == 51  # 0.5 s after its only message
     after = nearest[masked - 1 :]
     assert min(after) >= after[0] - 1e-9 and path > 1.0
+
+
+def test_the_sector_table_is_bounded():
+    """A sensor sending one 0.5° bin at a new offset every message (no newer one ever
+    covers an older one): the table stops at MAX_SECTORS, the rest is ignored and
+    counted, and the offsets it could not hold are never taken for free space (they
+    were never seen: the law sees the held ones)."""
+    b = Bridge("R3", max_data_age=0.5, stick_frame="ned")
+    b.handle(msg("LOCAL_POSITION_NED", x=0.0, y=0.0, vx=0.0, vy=0.0), 0.0)
+    for i in range(MAX_SECTORS + 40):
+        b.handle(msg("OBSTACLE_DISTANCE", distances=[500], increment=1, increment_f=0.5,
+                     angle_offset=float(i), min_distance=10, max_distance=800,
+                     frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
+    assert len(b._sectors) == MAX_SECTORS and b.ignored == {"too many sectors": 40}
+    assert "256 sectors held" in b.dropped and len(b._points) == MAX_SECTORS

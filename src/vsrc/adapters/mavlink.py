@@ -78,6 +78,7 @@ __all__ = [
     "LOG_COLUMNS",
     "LINK_TIMEOUT",
     "MAX_JUMP",
+    "MAX_SECTORS",
     "MAV_FRAME_BODY_FRD",
     "MAV_FRAME_GLOBAL",
     "MAV_FRAME_LOCAL_NED",
@@ -137,6 +138,11 @@ MAX_JUMP = 0.5
 """A position this far [m] from where the last one and its velocity predict is a jump
 (an estimator reset, a new origin): the held scan, placed with the old position, is
 dropped until a new one arrives (``--max-jump``)."""
+
+MAX_SECTORS = 256
+"""The most ``OBSTACLE_DISTANCE`` sectors held (a 360° sweep in 1° parts is 360 / 72 = 5):
+a message that would add one more is ignored (counted, ``"too many sectors"``), so the
+table, and the time a message takes, stay bounded whatever offsets a sensor sends."""
 
 MAX_LINK_TIMEOUT = 60.0
 """The longest ``link_timeout`` taken [s] (PX4's ``COM_OF_LOSS_T`` goes to 60 s)."""
@@ -594,6 +600,10 @@ class Bridge:
             (msg.get_srcSystem(), msg.get_srcComponent()) if hasattr(msg, "get_srcSystem") else None
         )
         key = (src, int(msg.frame), round(float(msg.angle_offset), 2))
+        if key not in self._sectors and len(self._sectors) >= MAX_SECTORS:
+            self._ignore("too many sectors", f"OBSTACLE_DISTANCE at a new angle_offset "
+                         f"{msg.angle_offset!r} with {MAX_SECTORS} sectors held")  # fmt: skip
+            return
         step = float(msg.increment_f) if msg.increment_f else float(msg.increment)
         self._sectors[key] = (points, now)
         self._spans[key] = (float(msg.angle_offset), step, len(msg.distances))
