@@ -129,7 +129,7 @@ def test_construction_rejects_bad_maps_and_methods():
     with pytest.raises(ValueError, match="at row 1"):
         RateController("R3", obstacles=[(0, 0), (np.nan, 0)])
     with pytest.raises(ValueError, match=r"shape \(N, 2\)"):
-        RateController("R3", obstacles=np.zeros((3, 3)))
+        RateController("R3", obstacles=np.zeros((3, 4)))  # (N, 3) is a 3D map: 3D controller
     with pytest.raises(ValueError, match="method must be one of"):
         RateController("fast")
     with pytest.raises(ValueError, match="params must be a vsrc.Params"):

@@ -133,3 +133,66 @@ def test_evaluate_in_3d_gives_the_frame_in_space():
     assert c.velocity.shape == (3,) and c.riskiest_point.tolist() == [0.0, 0.0, 1.5]
     assert 0 < c.risk_x <= 1 and c.risk_y == 0.0
     assert c.velocity[0] == pytest.approx(5.0) and c.velocity[2] < 2.5
+
+
+# --- the pruned kernel (pass 1's tie band, pass 2's radius and boxes) ----------------------
+
+
+def _scan(rng, n, p, spread):
+    """``n`` points: half spread in a box around ``p``, half near it (members likely)."""
+    far = p + rng.uniform(-spread, spread, (n // 2, 3))
+    near = p + rng.normal(0.0, 0.5, (n - n // 2, 3))
+    return np.ascontiguousarray(np.concatenate([far, near]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.sampled_from([257, 1000, 3000]),
+       method=st.sampled_from(["R1", "R2", "R3"]), speed=st.sampled_from([0.0, 1.0, 5.0]),
+       latency=st.sampled_from([0.0, 0.5]))  # fmt: skip
+def test_the_pruned_kernel_equals_the_full_scan_on_large_scans(seed, n, method, speed, latency):
+    """Scans of hundreds to thousands of points, across several of the kernel's chunks:
+    the command to 1e-9 and the discrete choices (risk, riskiest point, directional
+    risks) exactly as the full scan makes them."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-3, 3, 3)
+    V = speed * rng.normal(size=3) / math.sqrt(3.0)
+    P = rng.uniform(-1.0, 1.0, 3)
+    Q = _scan(rng, n, p, 8.0)
+    params = Params(latency=latency)
+    got = evaluate(method, P, p, V, Q, params)
+    want, diag = reference_command3(method, P, p, V, Q, params)
+    np.testing.assert_allclose(got.velocity, want, atol=1e-9, rtol=0)
+    assert got.risk == diag["risk"]
+    if method != "R1" and diag["risk"] > 0:
+        assert (got.risk_x, got.risk_y) == (diag["risk_x"], diag["risk_y"])
+        assert np.array_equal(got.riskiest_point, diag["riskiest_point"])
+
+
+def test_ties_in_d_o_go_to_the_first_point_as_in_the_full_scan():
+    """Deep inside the capsule fl(|q - c| - R) is -R for a whole range of distances: a
+    later point nearer the spine ties an earlier one in d_o and must lose to it (pass
+    1's band keeps both; the least d2 alone would pick the later one)."""
+    p = np.zeros(3)
+    V = np.array([2.0, 0.0, 0.0])
+    Q = np.array([[1e-3, 0.0, 1e-18], [2e-3, 0.0, 1e-20], [0.5, 2.0, 1.0]] * 100)
+    assert math.sqrt(1e-36) - 0.2 == math.sqrt(1e-40) - 0.2 == -0.2  # a tie in d_o
+    c = evaluate("R3", (1.0, 0.5, 0.0), p, V, Q)
+    _, diag = reference_command3("R3", (1.0, 0.5, 0.0), p, V, Q)
+    assert np.array_equal(c.riskiest_point, Q[0]) and np.array_equal(diag["riskiest_point"], Q[0])
+
+
+def test_a_member_of_q_x_beyond_the_field_still_counts():
+    """SPEC §5.4's warning in 3D: a point of Q_x with d_ox < d can have d_o beyond d.
+    At rest (the region is the sphere, d = d_c = 0.3 m), q* 0.49 m behind the robot
+    (x̂ = −x) and a point q = (0.47, 0.15, 0.1): its line along x̂ meets the sphere
+    (|(0.15, 0.1)| = 0.18 <= R), d_o = |q| − R = 0.3034 m > d, yet d_ox = 0.47·(1 −
+    R/|q|) = 0.2833 m < d. Pushing +x, R3 counts it: V = 5·0.2833/0.3; without it 5."""
+    q = np.array([[-0.49, 0.0, 0.0], [0.47, 0.15, 0.1]])
+    r = math.sqrt(0.47**2 + 0.15**2 + 0.1**2)
+    assert r - 0.2 > 0.3 and 0.47 * (1 - 0.2 / r) < 0.3
+    got = command("R3", (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), q)
+    assert got[0] == pytest.approx(5.0 * 0.47 * (1 - 0.2 / r) / 0.3, rel=1e-12)
+    want, _ = reference_command3("R3", (1.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), q)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    alone = command("R3", (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), q[:1])
+    assert alone[0] == pytest.approx(5.0)

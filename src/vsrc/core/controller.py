@@ -405,9 +405,18 @@ class RateController(Controller):
 
     def __new__(cls, method=None, *args, **kwargs):
         # RateController(name, ...) accepts every method name: a baseline's is built by
-        # the factory (a BaselineController, not a subclass: nothing is swapped).
+        # the factory (a BaselineController, not a subclass: nothing is swapped); and
+        # every dimension: dims=3, or a static map of (N, 3) points, gives the 3D
+        # controller (vsrc.core.controller3d).
         if cls is RateController and isinstance(method, str) and method in BASELINE_METHODS:
+            if _wants_3d(args, kwargs):
+                raise ValueError(f"{method} is 2D: the baselines have no 3D form yet")
             return make_controller(method, *args, **kwargs)
+        if cls is RateController and _wants_3d(args, kwargs):
+            from vsrc.core.controller3d import RateController3D
+
+            kwargs.pop("dims", None)
+            return RateController3D(method, *args, **kwargs)
         return object.__new__(cls)
 
     def __init__(
@@ -422,7 +431,10 @@ class RateController(Controller):
         baseline_params=None,
         shaper: Shaper | None = None,
         region_speed: str = "current",
+        dims: int = 2,
     ):
+        if dims != 2:  # 3 is RateController3D's (__new__)
+            raise ValueError(f"dims must be 2 or 3, got {dims!r}")
         if baseline_params is not None:
             raise ValueError(
                 f"baseline_params is for the baseline methods ({', '.join(BASELINE_METHODS)}), "
@@ -674,7 +686,12 @@ class RateController(Controller):
             self._run(out, self._code, stick, position, velocity)
         except ValueError as exc:
             self._settle()
-            return self._fail_safe(out, Status.INVALID_INPUT, str(exc))
+            detail = str(exc)
+            if detail.endswith("got shape (3,)") or (
+                "(N, 2)" in detail and detail.endswith(", 3)")
+            ):
+                detail += " (this controller is 2D: RateController(..., dims=3) flies in 3D)"
+            return self._fail_safe(out, Status.INVALID_INPUT, detail)
         except Exception as exc:  # a safety filter must not crash the loop
             self._settle()
             return self._fail_safe(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
@@ -796,6 +813,23 @@ class RateController(Controller):
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+def _wants_3d(args: tuple, kwargs: dict) -> bool:
+    """Whether ``RateController(method, *args, **kwargs)`` is a 3D controller: ``dims=3``
+    (anything else but 2 is refused by ``__init__``), or a static map of three columns
+    with no ``dims`` given."""
+    dims = kwargs.get("dims")
+    if dims is not None:
+        return dims == 3 and type(dims) is int
+    obstacles = kwargs.get("obstacles", args[1] if len(args) > 1 else None)
+    if obstacles is None:
+        return False
+    try:
+        shape = np.shape(obstacles)
+    except (TypeError, ValueError):
+        return False
+    return len(shape) == 2 and shape[1] == 3 and shape[0] > 0
 
 
 def build_on_first_call(owner: object, name: str, make):
