@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vsrc import Params, RateController, Shaper, command
-from vsrc.core.status import Status
 from vsrc.core.controller3d import N_OUT3, OUT3, RateController3D, shape_step3
 from vsrc.core.shaper import shape_step
+from vsrc.core.status import Status
 
 coord = st.floats(-3, 3, allow_nan=False)
 vec3 = st.tuples(coord, coord, coord)

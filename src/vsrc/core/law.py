@@ -427,11 +427,12 @@ def evaluate(
 
     Same arguments and rules as :func:`command`; returns a :class:`Command`.
     """
-    try:
-        return Command.from_kernel(_run(method, stick, position, velocity, obstacles, params))
-    except ValueError:
-        if not _is_3d(stick, position, velocity, obstacles):
-            raise
+    if not _stick3(stick):
+        try:
+            return Command.from_kernel(_run(method, stick, position, velocity, obstacles, params))
+        except ValueError:
+            if not _is_3d(stick, position, velocity, obstacles):
+                raise
     from vsrc.core.law3d import evaluate3
 
     return evaluate3(method, stick, position, velocity, obstacles, params)
@@ -494,14 +495,22 @@ def command(
     >>> command("R2", (1, 0), (0, 0), (0, 0), []).tolist()  # no points: as H
     [5.0, 0.0]
     """
-    try:
-        return _run(method, stick, position, velocity, obstacles, params)[K.VX : K.VY + 1]
-    except ValueError:
-        if not _is_3d(stick, position, velocity, obstacles):
-            raise
+    if not _stick3(stick):
+        try:
+            return _run(method, stick, position, velocity, obstacles, params)[K.VX : K.VY + 1]
+        except ValueError:
+            if not _is_3d(stick, position, velocity, obstacles):
+                raise
     from vsrc.core.law3d import command3
 
     return command3(method, stick, position, velocity, obstacles, params)
+
+
+def _stick3(stick) -> bool:
+    """A stick that is plainly a 3-vector (a tuple or array of three): the 3D law at
+    once, without the 2D law's refusal first (other 3D calls get there after it)."""
+    t = type(stick)
+    return (t is tuple and len(stick) == 3) or (t is np.ndarray and stick.shape == (3,))
 
 
 def _is_3d(stick, position, velocity, obstacles) -> bool:
