@@ -14,7 +14,33 @@ import numpy as np
 
 from vsrc.sim.world import World
 
-__all__ = ["RouteFollower", "SessionDriver", "drive_session", "killable_session", "record_replay"]
+__all__ = [
+    "CONSENT_TEXT",
+    "RouteFollower",
+    "SessionDriver",
+    "drive_session",
+    "killable_session",
+    "record_replay",
+]
+
+CONSENT_TEXT = """# Consent to take part
+
+You are invited to take part in a study of how people fly a simulated robot with a
+joystick. The session takes about an hour.
+
+## What you will do
+
+- Fly a robot through four hallways with five control methods.
+- Answer a few questions after each method.
+
+## Your rights
+
+Taking part is voluntary. You may stop at any time without giving a reason, and your
+data will then be deleted. Your answers are stored under a subject number only.
+
+By choosing **I agree** you confirm that you have read this text and agree to take part.
+"""
+"""A consent text for the tests (two screens long at 1280x720 once wrapped: no)."""
 
 
 class RouteFollower:
@@ -90,20 +116,29 @@ class SessionDriver:
     """Drives a study session the way a subject would, for tests.
 
     The stick: a :class:`RouteFollower` per flight (through a ScriptedInput that
-    reads the session's ``flight``). The rest by posted pygame key events: Enter on
-    every message card once it has been up ``wait`` frames; on each TLX form the
-    ratings of :meth:`tlx_values`; on each ranking form "Method 2 first" (Down,
-    then Enter until complete, then Enter on Continue).
+    reads the session's ``flight``). The rest by posted pygame key and text events,
+    once a screen has been up ``wait`` frames: Enter on every message card; on the
+    consent screen End, then Y (or N with ``refuse``); on the demographics form the
+    answers of :meth:`demographic_keys`; on each TLX form the ratings of
+    :meth:`tlx_values`; on each comment form the text of :meth:`comment` and Enter;
+    on each ranking form "Method 2 first" (Down, then Enter until complete, then
+    Enter on Continue).
 
     Parameters
     ----------
     stop_after_first_trial : bool
         Block forever once ``trials.csv`` exists (a test then kills the process).
+    stop_after : str, optional
+        Block forever once this file of the study directory exists (``comments.csv``).
+    refuse : bool
+        Refuse consent.
     """
 
-    def __init__(self, *, wait: int = 10, stop_after_first_trial: bool = False) -> None:
+    def __init__(self, *, wait: int = 10, stop_after_first_trial: bool = False,
+                 stop_after: str | None = None, refuse: bool = False) -> None:  # fmt: skip
         self.wait = wait
-        self.stop_after_first_trial = stop_after_first_trial
+        self.stop_after = "trials.csv" if stop_after_first_trial else stop_after
+        self.refuse = refuse
         self.session = None
         self.screens: list = []  # every screen shown, in order (kept alive: ids stay unique)
         self._frames: dict[int, int] = {}
@@ -115,6 +150,46 @@ class SessionDriver:
         from vsrc.app.forms import TLX_SCALES
 
         return {s: 50 + 5 * ((i + block) % 5) for i, s in enumerate(TLX_SCALES)}
+
+    @staticmethod
+    def comment(block: int | None) -> str:
+        """The comment the driver types after block ``block`` (None: at the end); a q, a
+        comma and quotes in it (Q must type, the CSV must quote), block 2's empty."""
+        if block is None:
+            return "quite good, thanks — q"
+        return "" if block == 2 else f'block {block}: "smooth", quick'
+
+    @staticmethod
+    def demographic_answers(form) -> dict[str, tuple[str, str]]:
+        """What the driver answers: item i gets option i mod n, ``other`` when it has one
+        (typed: "self-described")."""
+        out = {}
+        for i, item in enumerate(form.items):
+            if item.other:
+                out[item.id] = (item.other, "self-described")
+            else:
+                out[item.id] = (item.options[i % len(item.options)], "")
+        return out
+
+    @classmethod
+    def demographic_keys(cls, form) -> list:
+        """The events that give :meth:`demographic_answers`: a number key on even items,
+        Down presses on odd ones, Down to ``other`` and text; Enter after each."""
+        import pygame
+
+        events = []
+        for i, item in enumerate(form.items):
+            label, typed = cls.demographic_answers(form)[item.id]
+            k = item.options.index(label)
+            if typed:
+                events += [_key(pygame.K_DOWN)] * (k + 1)
+                events.append(pygame.event.Event(pygame.TEXTINPUT, text=typed))
+            elif i % 2 == 0 and k < 9:
+                events.append(_key(pygame.K_1 + k))
+            else:
+                events += [_key(pygame.K_DOWN)] * (k + 1)
+            events.append(_key(pygame.K_RETURN))
+        return events
 
     def hook(self, session) -> None:
         self.session = session
@@ -134,9 +209,15 @@ class SessionDriver:
         import pygame
 
         from vsrc.app.fly import MessageScreen
-        from vsrc.app.forms import RankingForm, TlxForm
+        from vsrc.app.forms import (
+            CommentForm,
+            ConsentScreen,
+            DemographicsForm,
+            RankingForm,
+            TlxForm,
+        )
 
-        if self.stop_after_first_trial and (self.session.study / "trials.csv").exists():
+        if self.stop_after and (self.session.study / self.stop_after).exists():
             import time
 
             time.sleep(600)  # wait to be killed
@@ -161,10 +242,30 @@ class SessionDriver:
             post(pygame.K_RETURN)
         elif isinstance(screen, RankingForm):
             post(pygame.K_DOWN, *[pygame.K_RETURN] * len(screen.labels), pygame.K_RETURN)
+        elif isinstance(screen, ConsentScreen):
+            post(pygame.K_END, pygame.K_n if self.refuse else pygame.K_y)
+        elif isinstance(screen, DemographicsForm):
+            for event in self.demographic_keys(screen.form):
+                pygame.event.post(event)
+        elif isinstance(screen, CommentForm):
+            block = None if "last" in screen.title else int(screen.title.split()[-1][:-1])
+            pygame.event.post(pygame.event.Event(pygame.TEXTINPUT, text=self.comment(block)))
+            post(pygame.K_RETURN)
 
 
-def drive_session(study_dir, config, *, frame_dt: float = 0.05, **driver_options):
-    """Run a headless session with a :class:`SessionDriver`; its result, driver and display."""
+def _key(k):
+    import pygame
+
+    return pygame.event.Event(pygame.KEYDOWN, key=k, mod=0, unicode="")
+
+
+def drive_session(study_dir, config, *, frame_dt: float = 0.05, lsl=None, also=None,
+                  max_frames: int = 20000, **driver_options):  # fmt: skip
+    """Run a headless session with a :class:`SessionDriver`; its result, driver and display.
+
+    ``also(display, screen)`` runs after the driver on every frame (a test injects a
+    crash or a quit there); ``lsl`` goes to :func:`~vsrc.app.session.run_session`.
+    """
     from vsrc.app.inputs import ScriptedInput
     from vsrc.app.session import run_session
 
@@ -174,6 +275,8 @@ def drive_session(study_dir, config, *, frame_dt: float = 0.05, **driver_options
     def on_frame(display, screen):
         seen["display"] = display
         driver.on_frame(display, screen)
+        if also is not None:
+            also(display, screen)
 
     result = run_session(
         study_dir,
@@ -183,21 +286,41 @@ def drive_session(study_dir, config, *, frame_dt: float = 0.05, **driver_options
         headless=True,
         frame_dt=frame_dt,
         on_frame=on_frame,
-        max_frames=20000,
+        max_frames=max_frames,
         record_text=True,
         session_hook=driver.hook,
+        lsl=lsl,
     )
     return result, driver, seen["display"]
 
 
-def killable_session(study_dir) -> None:
-    """The short session of the resume test, blocking once its first trial is saved.
+def full_config(study_dir, subject: int = 1):
+    """The short session of the full-session tests: consent (its text written to
+    ``study_dir``'s sibling ``consent.md``), the default demographics, comments, two
+    methods on hallway-1 once each, a 1 s practice."""
+    from pathlib import Path
+
+    from vsrc.app.session import SessionConfig
+
+    consent = Path(study_dir).parent / "consent.md"
+    if not consent.exists():
+        consent.write_text(CONSENT_TEXT, encoding="utf-8")
+    return SessionConfig(subject=subject, methods=("R3", "C"), worlds=("hallway-1",),
+                         repetitions=1, practice_seconds=1.0, consent=consent)  # fmt: skip
+
+
+def killable_session(study_dir, full: bool = False) -> None:
+    """The short session of the resume test, blocking once its first trial is saved
+    (``full``: the :func:`full_config` session, blocking once the first comment is).
 
     Run it in a subprocess (``python -c "from tests.app import killable_session; ..."``)
     and kill that.
     """
     from vsrc.app.session import SessionConfig
 
+    if full:
+        drive_session(study_dir, full_config(study_dir), stop_after="comments.csv")
+        return
     config = SessionConfig(subject=1, methods=("R3", "C"), worlds=("hallway-1",),
                            repetitions=1, practice_seconds=1.0)  # fmt: skip
     drive_session(study_dir, config, stop_after_first_trial=True)

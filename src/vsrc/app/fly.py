@@ -180,10 +180,13 @@ class Display:
         screen.start(self, self.now())
         while True:
             now = self.now()
+            swallow_text = False  # the letter that ended a pause is not typed
             for event in pg.event.get():
+                typing = getattr(screen, "takes_text", False)  # then Q is a letter
+                quit_keys = (pg.K_ESCAPE,) if typing else (pg.K_ESCAPE, pg.K_q)
                 if event.type == pg.QUIT:
                     return "quit"
-                if event.type == pg.KEYDOWN and event.key in (pg.K_ESCAPE, pg.K_q):
+                if event.type == pg.KEYDOWN and event.key in quit_keys:
                     if self.paused or not self.confirm_quit:
                         return "quit"
                     self.paused = True
@@ -191,9 +194,13 @@ class Display:
                 if self.paused:
                     if event.type in (pg.KEYDOWN, pg.MOUSEBUTTONDOWN, pg.JOYBUTTONDOWN):
                         self.paused = False
+                        swallow_text = event.type == pg.KEYDOWN
                         getattr(screen, "resume", lambda now: None)(now)
                     else:
                         self.inputs.handle_event(event)  # keep hot-plug state current
+                    continue
+                if swallow_text and event.type == pg.TEXTINPUT:
+                    swallow_text = False
                     continue
                 if not screen.handle_event(event):
                     self.inputs.handle_event(event)
@@ -201,12 +208,14 @@ class Display:
                 screen.update(now)
             screen.draw(self.surface)
             if self.paused:
+                typing = getattr(screen, "takes_text", False)
                 draw_card(
                     self.surface,
                     self.text,
                     "Paused",
-                    ["Press Q or Esc again to quit: running the same command later goes on "
-                     "where this session stopped (a trial in progress is flown again)."],
+                    [f"Press {'Esc' if typing else 'Q or Esc'} again to quit: running the "
+                     "same command later goes on where this session stopped (a trial in "
+                     "progress is flown again)."],
                     footer="Any other key: go on",
                 )  # fmt: skip
             pg.display.flip()
@@ -321,6 +330,10 @@ class FlightScreen:
         The panel's hint line; a default naming the keys when omitted.
     finish_key : bool
         Enter ends the flight early (a practice flight).
+    on_tick : callable, optional
+        ``on_tick(t, position, velocity, target, state)`` after every tick: its loop
+        time [s], the state it started from, the target before it and the input it
+        read (the LSL streams, :class:`vsrc.app.lsl.FlightStreamer`).
 
     Attributes
     ----------
@@ -348,8 +361,10 @@ class FlightScreen:
         time_limit: float | None = None,
         hints: str | None = None,
         finish_key: bool = False,
+        on_tick: Callable[..., None] | None = None,
     ) -> None:
         self.flight = flight
+        self.on_tick = on_tick
         self.renderer = renderer
         self.hud = hud
         self.overlay = overlay
@@ -418,9 +433,13 @@ class FlightScreen:
             if self.done:
                 break
             self.state = self.display.inputs.read(self._t)
+            t = self._t
             self._t += DT
             flight.override = self._v_held or self.state.override
+            before = (flight.position, flight.velocity, flight.target)
             flight.tick(self.state.stick, self.state.button)
+            if self.on_tick is not None:
+                self.on_tick(t, *before, self.state)
             ran += 1
             self.ticks += 1
             if flight.completed:
@@ -622,6 +641,7 @@ def fly(
     walls: str = "solid",
     vehicle=None,
     controller_options=None,
+    lsl=None,
 ) -> FlyResult:
     """Fly one trial in a window (``vsrc fly``): the flight, then its metrics.
 
@@ -665,6 +685,9 @@ def fly(
         mass by default.
     controller_options : dict, optional
         The law's vehicle options (``shaper``, ``region_speed``; docs/vehicles.md).
+    lsl : LslStreams, optional
+        Send the flight's markers and 100 Hz state to Lab Streaming Layer
+        (:mod:`vsrc.app.lsl`).
 
     Returns
     -------
@@ -686,6 +709,13 @@ def fly(
         max_frames=frames,
     )
     paths: dict[str, Path] = {}
+    on_tick = None
+    fields = {"method": method, "world": world.name}
+    if lsl is not None:
+        from vsrc.app.lsl import FlightStreamer
+
+        lsl.sync(display.now())
+        on_tick = FlightStreamer(lsl, flight, **fields)
     try:
         renderer = Renderer(display.size, world, params, display.text)
         screen = FlightScreen(
@@ -695,9 +725,15 @@ def fly(
             overlay=overlay,
             title=f"{world.name}   method {method}",
             max_time=max_time,
+            on_tick=on_tick,
         )
+        if lsl is not None:
+            lsl.marker("trial_ready", display.now(), **fields)
         how = display.run(screen)
         outcome = screen.outcome if how == "done" else how
+        if lsl is not None:
+            t = flight.result().metrics.t_trial if flight.started else math.nan
+            lsl.marker("trial_end", display.now(), outcome=outcome, t_trial=t, **fields)
         if how == "done":
             trial = flight.result()
             title = "All targets reached" if flight.completed else "Time is up"

@@ -3,13 +3,18 @@
 The session follows the protocol of ``vsrc study simulate`` with a person at the
 stick:
 
-1. a welcome card (on a resume: where the session goes on);
-2. a practice flight (``practice_world``, method C, ``practice_seconds``; not logged);
-3. per method block, in the subject's Williams order (:func:`subject_order`), every
+1. the consent text, when the study gives one (:class:`~vsrc.app.forms.ConsentScreen`):
+   a refusal ends the session with **nothing written** — no file, no directory;
+2. a welcome card (on a resume: where the session goes on);
+3. the demographics form (:class:`~vsrc.app.forms.DemographicsForm`), one item a page;
+4. a practice flight (``practice_world``, method C, ``practice_seconds``; not logged);
+5. per method block, in the subject's Williams order (:func:`subject_order`), every
    world ``repetitions`` times in the order of :func:`subject_plan`: an instruction
    card ("Trial 3 of 8 with Method 2 — press the button to start"), then the flight;
-4. after each block, the NASA-TLX form (:class:`~vsrc.app.forms.TlxForm`);
-5. at the end, the three rankings (:class:`~vsrc.app.forms.RankingForm`).
+6. after each block, the NASA-TLX form (:class:`~vsrc.app.forms.TlxForm`), then a
+   free-text comment (:class:`~vsrc.app.forms.CommentForm`);
+7. at the end, the three rankings (:class:`~vsrc.app.forms.RankingForm`) and a last
+   comment.
 
 The subject sees methods only as "Method 1" … "Method k", by presentation order;
 no screen names a method, its scales or its risks (no HUD, no overlay).
@@ -17,21 +22,31 @@ no screen names a method, its scales or its risks (no HUD, no overlay).
 Everything goes into the study directory of :mod:`vsrc.study.storage`, each file
 written atomically the moment its trial or form ends::
 
-    DIR/protocol.json   kind "real"; the design; per subject its orders, practice, sessions
-    DIR/trials.csv      TRIAL_COLUMNS, every subject's rows (this subject's are added)
-    DIR/logs/*.parquet  one 100 Hz log per trial (log_name)
-    DIR/tlx.csv         subject, block, method, mental, physical, temporal,
-                        performance, effort, frustration
-    DIR/rankings.csv    subject, question, method, rank   (question: favorite,
-                        complex, quick; rank 1 = first choice)
+    DIR/protocol.json     kind "real"; the design; per subject its orders, consent,
+                          demographics form, practice, sessions
+    DIR/trials.csv        TRIAL_COLUMNS, every subject's rows (this subject's are added)
+    DIR/logs/*.parquet    one 100 Hz log per trial (log_name)
+    DIR/tlx.csv           subject, block, method, mental, physical, temporal,
+                          performance, effort, frustration
+    DIR/rankings.csv      subject, question, method, rank   (question: favorite,
+                          complex, quick; rank 1 = first choice)
+    DIR/demographics.csv  subject, item, answer, text  (one row per subject and item)
+    DIR/comments.csv      subject, block, method, text, time  (block and method empty
+                          for the comment at the end)
 
 A session that crashes or is quit loses at most the trial or form in progress:
 running it again with the same arguments goes on at the next unfinished step
-(:func:`remaining_steps` reads the files to find it).
+(:func:`remaining_steps` reads the files to find it); consent and demographics are
+asked once.
+
+With ``lsl`` (:class:`vsrc.app.lsl.LslStreams`) the session sends its events as Lab
+Streaming Layer markers and every flight's 100 Hz state as a second stream — from the
+moment consent is given, never before.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
@@ -45,8 +60,23 @@ from typing import Any
 import pandas as pd
 
 from vsrc import __version__
-from vsrc.app.forms import RANKING_QUESTIONS, TLX_SCALES, RankingForm, TlxForm
+from vsrc.app.forms import (
+    RANKING_QUESTIONS,
+    TLX_SCALES,
+    CommentForm,
+    ConsentScreen,
+    DemographicsForm,
+    RankingForm,
+    TlxForm,
+)
 from vsrc.app.inputs import Input
+from vsrc.app.intake import (
+    DEFAULT_DEMOGRAPHICS,
+    Consent,
+    Demographics,
+    load_consent,
+    load_demographics,
+)
 from vsrc.core.law import METHODS
 from vsrc.core.params import Params
 from vsrc.engine.output import log_parquet_bytes
@@ -55,6 +85,7 @@ from vsrc.files import write_atomic
 from vsrc.sim.world import load_world, world_names
 from vsrc.study.protocol import TrialSpec, check_design, subject_order, subject_plan
 from vsrc.study.storage import (
+    LOCK_NAME,
     StudyDirError,
     log_name,
     read_protocol,
@@ -65,12 +96,16 @@ from vsrc.study.storage import (
 )
 
 __all__ = [
+    "COMMENT_COLUMNS",
+    "DEMOGRAPHICS_COLUMNS",
     "RANKING_COLUMNS",
     "TLX_COLUMNS",
     "SessionConfig",
     "SessionResult",
     "Step",
     "StudySession",
+    "read_comments",
+    "read_demographics",
     "read_rankings",
     "read_tlx",
     "remaining_steps",
@@ -83,6 +118,19 @@ TLX_COLUMNS: tuple[str, ...] = ("subject", "block", "method", *TLX_SCALES)
 
 RANKING_COLUMNS: tuple[str, ...] = ("subject", "question", "method", "rank")
 """Columns of ``rankings.csv``: one row per subject, question and method."""
+
+DEMOGRAPHICS_COLUMNS: tuple[str, ...] = ("subject", "item", "answer", "text")
+"""Columns of ``demographics.csv``: one row per subject and form item, in the form's
+order. ``item`` is the item's ``id``, ``answer`` the label of the choice (as in the
+form file), ``text`` what the subject typed for the ``other`` choice ("" otherwise)."""
+
+COMMENT_COLUMNS: tuple[str, ...] = ("subject", "block", "method", "text", "time")
+"""Columns of ``comments.csv``: one row per subject and method block, and one with
+``block`` and ``method`` empty for the comment at the end; ``text`` as typed (may be
+empty), ``time`` when it was saved (ISO 8601, UTC)."""
+
+NO_CONSENT: dict[str, str] = {"how": "outside the app"}
+"""The consent record of a subject whose session shows no consent text."""
 
 
 @dataclass(frozen=True)
@@ -109,6 +157,20 @@ class SessionConfig:
         Time limit of a trial from its first command [s]; it then ends incomplete.
     params : Params
         Law and robot parameters (Table I).
+    consent : Consent or path, optional
+        The consent text shown first (:func:`~vsrc.app.intake.load_consent`); None: no
+        consent screen (consent is taken outside the app, and recorded so).
+    demographics : Demographics, path, "default" or None
+        The demographics form (:func:`~vsrc.app.intake.load_demographics`; "default":
+        the shipped one); None: none.
+    comments : bool
+        Ask for a free-text comment after each block and at the end.
+
+    Raises
+    ------
+    ValueError
+        A field that is wrong (:class:`~vsrc.app.intake.IntakeError` for the consent
+        and demographics files), the message naming it.
     """
 
     subject: int
@@ -120,10 +182,17 @@ class SessionConfig:
     practice_world: str = "hallway-1"
     max_time: float = 300.0
     params: Params = field(default_factory=Params)
+    consent: Consent | str | os.PathLike | None = None
+    demographics: Demographics | str | os.PathLike | None = DEFAULT_DEMOGRAPHICS
+    comments: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "methods", tuple(self.methods))
         object.__setattr__(self, "worlds", tuple(self.worlds))
+        if self.consent is not None and not isinstance(self.consent, Consent):
+            object.__setattr__(self, "consent", load_consent(self.consent))
+        if self.demographics is not None and not isinstance(self.demographics, Demographics):
+            object.__setattr__(self, "demographics", load_demographics(self.demographics))
         if self.subject < 1:
             raise ValueError(f"subject numbers start at 1, got {self.subject}")
         check_design(self.methods, self.worlds, self.repetitions)
@@ -157,15 +226,17 @@ class SessionConfig:
 
 @dataclass(frozen=True)
 class Step:
-    """One step of a session: the practice, a trial, a TLX form or a ranking.
+    """One step of a session: consent, demographics, the practice, a trial, a TLX form,
+    a comment or a ranking.
 
     Attributes
     ----------
-    kind : {"practice", "trial", "tlx", "ranking"}
+    kind : {"consent", "demographics", "practice", "trial", "tlx", "comment", "ranking"}
     spec : TrialSpec or None
         The trial (``kind == "trial"``).
     block : int or None
-        The method block (``"trial"``, ``"tlx"``).
+        The method block (``"trial"``, ``"tlx"``, ``"comment"``; None for the comment
+        at the end).
     question : str or None
         The ranking question (``"ranking"``).
     """
@@ -183,17 +254,24 @@ class Step:
             return f"NASA-TLX of block {self.block}"
         if self.kind == "ranking":
             return f"ranking '{self.question}'"
-        return "practice"
+        if self.kind == "comment":
+            return "final comment" if self.block is None else f"comment on block {self.block}"
+        return self.kind  # consent, demographics, practice
 
 
 def session_steps(config: SessionConfig) -> list[Step]:
-    """Every step of a session in order (practice first when ``practice_seconds > 0``)."""
-    steps = [Step("practice")] if config.practice_seconds > 0 else []
+    """Every step of a session in order: consent and demographics (when the config has
+    them), the practice (when ``practice_seconds > 0``), the blocks, the rankings."""
+    steps = [Step("consent")] if config.consent is not None else []
+    steps += [Step("demographics")] if config.demographics is not None else []
+    steps += [Step("practice")] if config.practice_seconds > 0 else []
     plan = config.plan()
     for block in range(1, len(config.methods) + 1):
         steps += [Step("trial", spec=s, block=block) for s in plan if s.block == block]
         steps.append(Step("tlx", block=block))
+        steps += [Step("comment", block=block)] if config.comments else []
     steps += [Step("ranking", question=q) for q in RANKING_QUESTIONS]
+    steps += [Step("comment")] if config.comments else []
     return steps
 
 
@@ -205,6 +283,53 @@ def read_tlx(study_dir: str | os.PathLike) -> pd.DataFrame:
 def read_rankings(study_dir: str | os.PathLike) -> pd.DataFrame:
     """``rankings.csv`` (columns :data:`RANKING_COLUMNS`), empty when there is none yet."""
     return _read_table(Path(study_dir) / "rankings.csv", RANKING_COLUMNS)
+
+
+def read_demographics(study_dir: str | os.PathLike) -> pd.DataFrame:
+    """``demographics.csv`` (:data:`DEMOGRAPHICS_COLUMNS`; text as text, ``subject`` int),
+    empty when there is none yet."""
+    return _read_text_table(Path(study_dir) / "demographics.csv", DEMOGRAPHICS_COLUMNS)
+
+
+def read_comments(study_dir: str | os.PathLike) -> pd.DataFrame:
+    """``comments.csv`` (:data:`COMMENT_COLUMNS`; ``block`` a nullable integer, NA for
+    the comment at the end; text as typed), empty when there is none yet."""
+    frame = _read_text_table(Path(study_dir) / "comments.csv", COMMENT_COLUMNS)
+    frame["block"] = _parse_ints(frame["block"], Path(study_dir) / "comments.csv", "block",
+                                 nullable=True)  # fmt: skip
+    return frame
+
+
+def _read_text_table(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
+    """A CSV of free text: every cell a string as written ("" stays ""), ``subject`` int."""
+    if not path.exists():
+        return pd.DataFrame({c: pd.Series(dtype="int64" if c == "subject" else object)
+                             for c in columns})  # fmt: skip
+    try:
+        frame = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise StudyDirError(f"{path}: cannot be read as CSV: {exc}") from None
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise StudyDirError(f"{path}: missing column(s): {', '.join(missing)}")
+    frame["subject"] = _parse_ints(frame["subject"], path, "subject")
+    return frame
+
+
+def _parse_ints(column: pd.Series, path: Path, name: str, *, nullable: bool = False):
+    values = []
+    for i, cell in enumerate(column):
+        text = str(cell).strip()
+        if nullable and text in ("", "<NA>", "nan"):
+            values.append(pd.NA)
+            continue
+        try:
+            values.append(int(text))
+        except ValueError:
+            raise StudyDirError(
+                f"{path}: column {name}, row {i + 2}: not an integer: {cell!r}"
+            ) from None
+    return pd.array(values, dtype="Int64" if nullable else "int64")
 
 
 def _read_table(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
@@ -245,13 +370,28 @@ def _done_trials(study: Path, subject: int) -> set[tuple[int, int, int]]:
 def remaining_steps(study_dir: str | os.PathLike, config: SessionConfig) -> list[Step]:
     """The steps of ``config``'s session not yet saved in ``study_dir``, in order.
 
-    A trial is done when ``trials.csv`` has its row and its log exists; a TLX block
-    when ``tlx.csv`` has its row; a ranking when ``rankings.csv`` ranks every method
-    for its question; the practice when ``protocol.json`` says so, or when a trial
-    of the subject is done.
+    Consent is done when the subject's record in ``protocol.json`` has it (accepted
+    in the app, or taken outside it); demographics when ``demographics.csv`` has the
+    subject's rows; a trial when ``trials.csv`` has its row and its log exists; a TLX
+    block when ``tlx.csv`` has its row; a comment when ``comments.csv`` has its row; a
+    ranking when ``rankings.csv`` ranks every method for its question; the practice
+    when ``protocol.json`` says so, or when a trial of the subject is done.
+
+    Reads only: a directory that does not exist has every step left.
     """
     study = Path(study_dir)
     s = config.subject
+    protocol = read_protocol(study) or {}
+    record = protocol.get("subjects", {}).get(str(s), {})
+    consent = record.get("consent") or {}
+    consent_done = bool(consent.get("accepted")) or consent.get("how") == NO_CONSENT["how"]
+    demo = read_demographics(study) if config.demographics is not None else None
+    demo_done = demo is not None and bool((demo["subject"] == s).any())
+    comments = read_comments(study) if config.comments else None
+    comment_done: set[int | None] = set()
+    if comments is not None:
+        mine = comments[comments["subject"] == s]
+        comment_done = {None if pd.isna(b) else int(b) for b in mine["block"]}
     trials = _done_trials(study, s)
     tlx = read_tlx(study)
     tlx_done = {int(b) for b in tlx.loc[tlx["subject"] == s, "block"]}
@@ -260,11 +400,16 @@ def remaining_steps(study_dir: str | os.PathLike, config: SessionConfig) -> list
     rank_done = {
         q for q in RANKING_QUESTIONS if (ranks["question"] == q).sum() >= len(config.methods)
     }
-    protocol = read_protocol(study) or {}
-    practice = protocol.get("subjects", {}).get(str(s), {}).get("practice", {})
+    practice = record.get("practice", {})
     practice_done = bool(practice.get("done")) or bool(trials)
     todo = []
     for step in session_steps(config):
+        if step.kind == "consent" and consent_done:
+            continue
+        if step.kind == "demographics" and demo_done:
+            continue
+        if step.kind == "comment" and step.block in comment_done:
+            continue
         if step.kind == "practice" and practice_done:
             continue
         if step.kind == "trial" and step.spec.key in trials:
@@ -287,8 +432,9 @@ class SessionResult:
 
     Attributes
     ----------
-    status : {"finished", "stopped"}
-        Every step is saved, or the session was quit (or hit ``max_frames``) first.
+    status : {"finished", "stopped", "refused"}
+        Every step is saved; the session was quit (or hit ``max_frames``) first; or
+        the subject did not consent (then nothing was written).
     done : list of str
         The steps finished and saved by this call (:meth:`Step.describe`).
     remaining : list of str
@@ -314,6 +460,8 @@ class StudySession:
     input_name : str
         The input used (``joystick``, ``keyboard``, ``replay:FILE``), recorded in
         ``protocol.json``.
+    lsl : LslStreams, optional
+        Where to send the markers and the flight state (:mod:`vsrc.app.lsl`).
 
     Attributes
     ----------
@@ -322,11 +470,18 @@ class StudySession:
     """
 
     def __init__(
-        self, study_dir: str | os.PathLike, config: SessionConfig, *, input_name: str = "joystick"
+        self,
+        study_dir: str | os.PathLike,
+        config: SessionConfig,
+        *,
+        input_name: str = "joystick",
+        lsl: Any = None,
     ) -> None:
         self.study = Path(study_dir)
         self.config = config
         self.input_name = input_name
+        self.lsl = lsl
+        self.display: Any = None
         self.plan = config.plan()
         self.labels = config.labels()
         self.flight: Flight | None = None
@@ -335,8 +490,28 @@ class StudySession:
 
     # --- files -------------------------------------------------------------------------------
 
-    def open(self) -> list[Step]:
-        """Check and record the session in ``protocol.json``; the steps left to do.
+    def check(self) -> list[Step]:
+        """The steps left to do, reading the directory only (nothing is written).
+
+        Raises
+        ------
+        StudyDirError
+            If the directory holds a simulated study, a real one of another design, or
+            a file that cannot be read.
+        """
+        remaining = remaining_steps(self.study, self.config)
+        self._protocol()
+        return remaining
+
+    def open(self, consent: dict | None = None) -> list[Step]:
+        """Record the session in ``protocol.json``; the steps left to do (consent aside).
+
+        Parameters
+        ----------
+        consent : dict, optional
+            The subject's consent as just given in the app (``accepted``, ``sha256``,
+            ``file``); without it, a subject with no consent record and no consent
+            text in the config gets :data:`NO_CONSENT`.
 
         Raises
         ------
@@ -347,13 +522,17 @@ class StudySession:
         remaining = remaining_steps(self.study, self.config)
         protocol = self._protocol()
         subject = protocol["subjects"][str(self.config.subject)]
+        if consent is not None:
+            subject["consent"] = {"how": "in the app", **consent}
+        elif self.config.consent is None and not subject.get("consent"):
+            subject["consent"] = {**NO_CONSENT, "noted": _now_iso()}
         subject["sessions"].append({
             "started": _now_iso(),
             "input": self.input_name,
             "from": remaining[0].describe() if remaining else "finished",
         })  # fmt: skip
         write_protocol(self.study, protocol)
-        return remaining
+        return [step for step in remaining if step.kind != "consent"]
 
     def _protocol(self) -> dict:
         path = self.study / "protocol.json"
@@ -459,24 +638,107 @@ class StudySession:
         frame = frame.sort_values(["subject", "_q", "rank"], kind="stable")
         _write_table(self.study / "rankings.csv", RANKING_COLUMNS, frame)
 
+    def save_demographics(self, answers: dict[str, tuple[str, str]]) -> None:
+        """Write the subject's demographics to ``demographics.csv`` (replacing older rows)
+        and the form they answered (source, sha256) to their record."""
+        form = self.config.demographics
+        s = self.config.subject
+        self._update_subject(demographics={"form": form.source, "sha256": form.sha256,
+                                           "saved": _now_iso()})  # fmt: skip
+        frame = read_demographics(self.study)
+        frame = frame[frame["subject"] != s]
+        rows = [{"subject": s, "item": item.id, "answer": answers[item.id][0],
+                 "text": answers[item.id][1]} for item in form.items]  # fmt: skip
+        frame = _append(frame, pd.DataFrame(rows, columns=list(DEMOGRAPHICS_COLUMNS)))
+        frame = frame.sort_values(["subject"], kind="stable")
+        _write_table(self.study / "demographics.csv", DEMOGRAPHICS_COLUMNS, frame)
+
+    def save_comment(self, block: int | None, text: str) -> None:
+        """Write one comment to ``comments.csv`` (replacing an older one): after method
+        block ``block``, or at the end (None)."""
+        s = self.config.subject
+        frame = read_comments(self.study)
+        same = (frame["subject"] == s) & (
+            frame["block"].isna() if block is None else frame["block"].eq(block).fillna(False)
+        )
+        frame = frame[~same.astype(bool)]
+        method = "" if block is None else self.labels[f"Method {block}"]
+        row = {"subject": s, "block": block, "method": method, "text": text, "time": _now_iso()}
+        new = pd.DataFrame([row], columns=list(COMMENT_COLUMNS))
+        new["block"] = pd.array([block], dtype="Int64")
+        frame = _append(frame, new) if len(frame) else new
+        frame = frame.assign(_end=frame["block"].isna())
+        frame = frame.sort_values(["subject", "_end", "block"], kind="stable")
+        _write_table(self.study / "comments.csv", COMMENT_COLUMNS, frame)
+
+    # --- markers -----------------------------------------------------------------------------
+
+    def mark(self, event: str, **fields: Any) -> None:
+        """Send an LSL marker now (nothing without ``lsl``)."""
+        if self.lsl is not None:
+            self.lsl.marker(event, self.display.now(), subject=self.config.subject, **fields)
+
+    def _streamer(self, flight: Flight, block: int, trial: int, **fields: Any):
+        if self.lsl is None:
+            return None
+        from vsrc.app.lsl import FlightStreamer
+
+        return FlightStreamer(self.lsl, flight, block=block, trial=trial,
+                              subject=self.config.subject, **fields)  # fmt: skip
+
     # --- screens -----------------------------------------------------------------------------
 
-    def run(self, display: Any) -> SessionResult:
-        """Show the remaining steps on ``display`` (a :class:`vsrc.app.fly.Display`)."""
+    def ask_consent(self, display: Any) -> str:
+        """Show the consent text; ``"accepted"``, ``"refused"`` or ``"stopped"`` (quit).
+
+        Writes nothing: the caller records an acceptance (:meth:`open`).
+        """
+        screen = ConsentScreen(self.config.consent)
+        if display.run(screen) != "done":
+            return "stopped"
+        if screen.result == "refused":
+            from vsrc.app.fly import MessageScreen
+
+            display.run(MessageScreen(
+                "Thank you", ["You have chosen not to take part. Nothing has been recorded.",
+                              "Please tell the researcher."],
+                footer="Press Enter to close",
+            ))  # fmt: skip
+        return screen.result
+
+    def run(self, display: Any, *, consent: dict | None = None) -> SessionResult:
+        """Show the remaining steps on ``display`` (a :class:`vsrc.app.fly.Display`).
+
+        ``consent``: the subject's consent as just given (:meth:`ask_consent`), recorded
+        by :meth:`open`; the consent step itself is never shown here.
+        """
         from vsrc.app.fly import FlightScreen, MessageScreen, warm_up
         from vsrc.app.render import Renderer
 
         c = self.config
-        remaining = self.open()
+        self.display = display
+        if self.lsl is not None:
+            self.lsl.sync(display.now())
+        remaining = self.open(consent)
         done: list[str] = []
         per_block = len(c.worlds) * c.repetitions
         total = len(self.plan)
+        self.mark("session_start", **{"from": remaining[0].describe() if remaining else
+                                      "finished"})  # fmt: skip
 
         def result(status: str, left: list[Step]) -> SessionResult:
+            self.mark("session_end", status=status)
             return SessionResult(status, done, [s.describe() for s in left], display.frames)
 
         def show(screen) -> bool:
             return display.run(screen) == "done"
+
+        def form(screen, name: str, **fields) -> bool:
+            self.mark("form_shown", form=name, **fields)
+            ok = show(screen)
+            if ok:
+                self.mark("form_done", form=name, **fields)
+            return ok
 
         if not remaining:
             show(MessageScreen(f"Subject {c.subject}", ["This session is already complete."],
@@ -485,7 +747,8 @@ class StudySession:
         for method in dict.fromkeys(("C", *c.methods)):
             warm_up(next(iter(self._worlds.values())), method, c.params)
         first = remaining[0]
-        if len(remaining) == len(session_steps(c)):
+        steps = [st for st in session_steps(c) if st.kind != "consent"]
+        if len(remaining) == len(steps):
             welcome = [
                 "Thank you for taking part. You will fly a simulated robot through hallways "
                 f"with {len(c.methods)} control methods, one after the other, and answer a few "
@@ -498,7 +761,12 @@ class StudySession:
             return result("stopped", remaining)
         for i, step in enumerate(remaining):
             left = remaining[i:]
-            if step.kind == "practice":
+            if step.kind == "demographics":
+                screen = DemographicsForm(c.demographics)
+                if not form(screen, "demographics"):
+                    return result("stopped", left)
+                self.save_demographics(screen.result)
+            elif step.kind == "practice":
                 if not show(MessageScreen("Practice", [
                     "Fly the green robot with the stick to get used to it. Fly into the "
                     "filled red target and press the button, then on to the next.",
@@ -516,8 +784,11 @@ class StudySession:
                     time_limit=c.practice_seconds,
                     finish_key=True,
                     hints="Enter: end the practice",
+                    on_tick=self._streamer(self.flight, 0, 0, practice=True),
                 )
+                self.mark("practice_start", world=world.name)
                 ok = show(screen)
+                self.mark("practice_end", outcome=screen.outcome if ok else "quit")
                 self.flight = None
                 if not ok:
                     return result("stopped", left)
@@ -541,6 +812,8 @@ class StudySession:
                     return result("stopped", left)
                 world = self._worlds[spec.world]
                 self.flight = Flight(world, spec.method, c.params)
+                fields = {"block": spec.block, "trial": spec.trial, "method": spec.method,
+                          "world": spec.world, "label": spec.label}  # fmt: skip
                 screen = FlightScreen(
                     self.flight,
                     Renderer(display.size, world, c.params, display.text),
@@ -548,33 +821,55 @@ class StudySession:
                     title=f"Trial {spec.trial} of {per_block}   {spec.label}",
                     max_time=c.max_time,
                     hints="",
+                    on_tick=self._streamer(self.flight, spec.block, spec.trial,
+                                           **{k: v for k, v in fields.items()
+                                              if k not in ("block", "trial")},
+                                           ),  # fmt: skip
                 )
+                self.mark("trial_ready", **fields)
                 ok = show(screen)
                 trial = self.flight.result(spec.seed)
+                self.mark("trial_end", outcome=screen.outcome if ok else "quit",
+                          t_trial=trial.metrics.t_trial, completed=trial.completed,
+                          **fields)  # fmt: skip
                 self.flight = None
                 if not ok:
                     return result("stopped", left)
                 self.save_trial(spec, trial)
             elif step.kind == "tlx":
-                form = TlxForm(f"Method {step.block}")
-                if not show(form):
+                screen = TlxForm(f"Method {step.block}")
+                if not form(screen, "tlx", block=step.block):
                     return result("stopped", left)
-                self.save_tlx(step.block, form.result)
+                self.save_tlx(step.block, screen.result)
+            elif step.kind == "comment":
+                if step.block is None:
+                    screen = CommentForm("Any last comments on the session?",
+                                         "Anything you would like to tell us about the "
+                                         "methods, the task or the session.")  # fmt: skip
+                else:
+                    screen = CommentForm(f"Any comments on Method {step.block}?",
+                                         "Anything you noticed while flying with Method "
+                                         f"{step.block} — or nothing at all.")  # fmt: skip
+                extra = {} if step.block is None else {"block": step.block}
+                if not form(screen, "comment", **extra):
+                    return result("stopped", left)
+                self.save_comment(step.block, screen.result)
             elif step.kind == "ranking":
                 if step.question == RANKING_QUESTIONS[0] and not show(MessageScreen(
                     "Almost done", ["Three last questions: order the methods you flew."],
                     footer="Press the button to go on",
                 )):  # fmt: skip
                     return result("stopped", left)
-                form = RankingForm(step.question, list(self.labels))
-                if not show(form):
+                screen = RankingForm(step.question, list(self.labels))
+                if not form(screen, "ranking", question=step.question):
                     return result("stopped", left)
-                self.save_ranking(step.question, {b + 1: r for b, r in form.result.items()})
+                self.save_ranking(step.question, {b + 1: r for b, r in screen.result.items()})
             done.append(step.describe())
         self._update_subject(finished=_now_iso())
+        out = result("finished", [])
         show(MessageScreen("Thank you!", ["The session is complete."],
                            footer="Press the button to close"))  # fmt: skip
-        return result("finished", [])
+        return out
 
 
 def _plain(step: Step) -> str:
@@ -582,8 +877,12 @@ def _plain(step: Step) -> str:
         return f"trial {step.spec.trial} with {step.spec.label}"
     if step.kind == "tlx":
         return f"questions about Method {step.block}"
+    if step.kind == "comment":
+        return "last comment" if step.block is None else f"comment on Method {step.block}"
     if step.kind == "ranking":
         return "last questions"
+    if step.kind == "demographics":
+        return "questions about you"
     return "practice"
 
 
@@ -601,8 +900,14 @@ def run_session(
     max_frames: int | None = None,
     record_text: bool = False,
     session_hook: Callable[[StudySession], None] | None = None,
+    lsl: Any = None,
 ) -> SessionResult:
     """Run (or resume) one subject's session in a window (``vsrc study run``).
+
+    The study directory is checked before the window opens. When the config has a
+    consent text the subject has not yet accepted, it comes first, before anything is
+    written: a refusal (or a quit) leaves the directory as it was — not even created
+    when it did not exist.
 
     Parameters
     ----------
@@ -629,16 +934,26 @@ def run_session(
     session_hook : callable, optional
         Called with the :class:`StudySession` before it starts (tests reach its
         ``flight`` through it).
+    lsl : LslStreams, optional
+        Send markers and the flight state to Lab Streaming Layer (:mod:`vsrc.app.lsl`);
+        the caller opens and closes the streams.
 
     Returns
     -------
     SessionResult
+
+    Raises
+    ------
+    StudyDirError
+        The directory holds another study, a file that cannot be read, or another run
+        holds it.
     """
     from vsrc.app.fly import DEFAULT_SIZE, FRAME_DT, Display
 
-    session = StudySession(study_dir, config, input_name=input_name)
+    session = StudySession(study_dir, config, input_name=input_name, lsl=lsl)
     if session_hook is not None:
         session_hook(session)
+    remaining = session.check()
     display = Display(
         inputs,
         size=size or DEFAULT_SIZE,
@@ -651,9 +966,23 @@ def run_session(
         confirm_quit=True,
         record_text=record_text,
     )
+    study = session.study
     try:
-        session.study.mkdir(parents=True, exist_ok=True)
-        with study_lock(session.study):  # one session (or simulated run) at a time
-            return session.run(display)
+        with contextlib.ExitStack() as stack:
+            locked = (study / LOCK_NAME).exists()
+            if locked:  # an existing study: held from the start (nothing is created)
+                stack.enter_context(study_lock(study))
+            consent = None
+            if remaining and remaining[0].kind == "consent":
+                answer = session.ask_consent(display)
+                if answer != "accepted":
+                    left = [st.describe() for st in remaining]
+                    return SessionResult(answer, [], left, display.frames)
+                consent = {"accepted": _now_iso(), "sha256": config.consent.sha256,
+                           "file": config.consent.path}  # fmt: skip
+            study.mkdir(parents=True, exist_ok=True)
+            if not locked:
+                stack.enter_context(study_lock(study))  # one session (or simulated run) at a time
+            return session.run(display, consent=consent)
     finally:
         display.close()

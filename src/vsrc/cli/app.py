@@ -107,6 +107,16 @@ def _check_headless(headless: bool, frames: int | None, why: str) -> None:
         raise click.UsageError(f"--headless needs --frames N ({why})")
 
 
+def _open_lsl(source_id: str, info: dict):
+    """The LSL outlets, announced on the console (ImportError without pylsl)."""
+    from vsrc.app.lsl import LslStreams
+
+    streams = LslStreams("vsrc", source_id=source_id, info=info)
+    click.echo(f"LSL: streams vsrc-markers (Markers) and vsrc-state (vsrc-state, 100 Hz), "
+               f"source ids {source_id}-markers, {source_id}-state")  # fmt: skip
+    return streams
+
+
 def _fmt(value: float, unit: str) -> str:
     return f"{value:.3f} {unit}" if math.isfinite(value) else "n/a"
 
@@ -145,9 +155,12 @@ def _fmt(value: float, unit: str) -> str:
 @vehicle_option
 @filter_options
 @param_options
+@click.option("--lsl", "lsl_on", is_flag=True,
+              help="Send markers and the 100 Hz state to Lab Streaming Layer (streams "
+              "vsrc-markers, vsrc-state; needs vsrc[lsl]).")  # fmt: skip
 def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
         hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec, vehicle,
-        **param_values):  # fmt: skip
+        lsl_on, **param_values):  # fmt: skip
     """Fly one trial in a window: an overhead view, physics at 100 Hz.
 
     Fly the green robot to the red targets in order; press the button (trigger,
@@ -176,6 +189,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
         from vsrc.app.fly import fly as fly_world
 
         inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button)
+        lsl = _open_lsl("vsrc", {"world": world.name}) if lsl_on else None
         result = fly_world(
             world,
             method,
@@ -193,6 +207,7 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
             params=params,
             vehicle=vehicle,
             controller_options=options,
+            lsl=lsl,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None
@@ -255,23 +270,60 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
     default=None,
     help="Stop after N frames, as if quit (the session can be resumed).",
 )
+@click.option("--consent", "consent_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, metavar="FILE",
+              help="The consent text (UTF-8 text or markdown) the subject reads and accepts "
+              "first; a refusal ends the session with nothing recorded.")  # fmt: skip
+@click.option("--no-consent", is_flag=True,
+              help="Show no consent text: consent was taken outside the app (e.g. on "
+              "paper); the subject's record says so. One of --consent/--no-consent is "
+              "required.")  # fmt: skip
+@click.option("--demographics", "demographics_file", default=None, metavar="FILE",
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="The demographics form (TOML, docs/app.md) [default: the shipped one: "
+              "age, gender, handedness, games, drones, joysticks].")  # fmt: skip
+@click.option("--no-demographics", is_flag=True, help="Ask no demographics.")
+@click.option("--lsl", "lsl_on", is_flag=True,
+              help="Send markers and every flight's 100 Hz state to Lab Streaming Layer "
+              "(streams vsrc-markers, vsrc-state; needs vsrc[lsl]).")  # fmt: skip
 @param_options
 def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, invert_x, invert_y,
         dead_zone, button, size, fps, practice_seconds, practice_world, max_time, headless,
-        frames, **param_values):  # fmt: skip
+        frames, consent_file, no_consent, demographics_file, no_demographics, lsl_on,
+        **param_values):  # fmt: skip
     """Run one subject's study session (docs/method.md §10), or resume it.
 
-    Practice, then every method block in the subject's Williams order (methods shown
-    only as "Method 1" ... "Method 5"), NASA-TLX after each block, three rankings at
-    the end. Every trial and form is saved into OUT the moment it ends; run the same
+    Consent (--consent FILE), demographics, practice, then every method block in the
+    subject's Williams order (methods shown only as "Method 1" ... "Method 5"),
+    NASA-TLX and a comment after each block, three rankings and a last comment at the
+    end. Every trial and form is saved into OUT the moment it ends; run the same
     command again after a crash or a quit to go on at the next unfinished step.
-    Q or Esc pauses; pressed again, quits.
+    Q or Esc pauses (Esc only while typing); pressed again, quits.
     """
+    from vsrc.app.intake import IntakeError
     from vsrc.sim.world import WorldError, world_names
     from vsrc.study.storage import StudyDirError
 
     params = params_from(param_values)
     _check_headless(headless, frames, "nobody can press the button in a headless session")
+    if (consent_file is None) == (not no_consent):
+        raise click.UsageError(
+            "give --consent FILE (the text the subject reads and accepts first) or "
+            "--no-consent (consent taken outside the app, e.g. on paper)"
+            if consent_file is None else "give --consent FILE or --no-consent, not both"
+        )  # fmt: skip
+    if demographics_file is not None and no_demographics:
+        raise click.UsageError("give --demographics FILE or --no-demographics, not both")
+    try:
+        from vsrc.app.intake import load_consent, load_demographics
+
+        consent = None if consent_file is None else load_consent(consent_file)
+    except IntakeError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--consent'") from None
+    try:
+        demographics = None if no_demographics else load_demographics(demographics_file)
+    except IntakeError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--demographics'") from None
     try:
         from vsrc.app.session import SessionConfig, run_session
 
@@ -285,8 +337,15 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
             practice_world=practice_world,
             max_time=max_time,
             params=params,
+            consent=consent,
+            demographics=demographics,
         )
         inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button)
+        if no_consent:
+            click.echo(f"Subject {subject}: no consent screen (--no-consent); the subject's "
+                       "record notes consent as taken outside the app.")  # fmt: skip
+        lsl = (_open_lsl(f"vsrc-s{subject:03d}", {"subject": subject, "study": str(out)})
+               if lsl_on else None)  # fmt: skip
         result = run_session(
             out,
             config,
@@ -296,6 +355,7 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
             size=size,
             fps=fps,
             max_frames=frames,
+            lsl=lsl,
         )
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None
@@ -304,7 +364,10 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
     except OSError as exc:
         raise click.ClickException(f"cannot write into {out}: {exc}") from None
     saved = f"{len(result.done)} step(s) saved now"
-    if result.status == "finished":
+    if result.status == "refused":
+        click.echo(f"Subject {subject} did not consent: the session ended and nothing was "
+                   f"recorded in {out}.")  # fmt: skip
+    elif result.status == "finished":
         click.echo(f"Subject {subject}: session complete ({saved}) in {out}")
     else:
         click.echo(

@@ -21,7 +21,7 @@ from vsrc.cli.options import (
 )
 from vsrc.core.controller import DEFAULT_SCALE_RATE
 from vsrc.sim.world import WorldError, world_names
-from vsrc.study.protocol import MAX_JOBS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
+from vsrc.study.protocol import MAX_JOBS, MAX_REPETITIONS, MAX_SEED, MAX_SUBJECTS, MAX_TIME
 
 __all__ = ["study"]
 
@@ -172,6 +172,41 @@ def simulate_cmd(
             f"wall time: {summary.speed:,.0f}× real time; the whole command {whole:,.1f} s: "
             f"{summary.simulated_time / whole:,.0f}× real time."
         )
+
+
+@study.command("plan")
+@click.option("--subjects", type=click.IntRange(1, MAX_SUBJECTS), default=15, show_default=True,
+              help=f"Number of subjects, 1…{MAX_SUBJECTS}.")  # fmt: skip
+@click.option("--methods", default=None, help="Comma-separated methods [default: C,H,R1,R2,R3].")
+@click.option("--worlds", default=None, help="Comma-separated worlds [default: hallway-1..4].")
+@click.option("--seed", type=click.IntRange(0, MAX_SEED - 1), default=0, show_default=True,
+              help="Seed of the world orders (as given to study run / simulate).")  # fmt: skip
+@click.option("--repetitions", type=click.IntRange(1, MAX_REPETITIONS), default=2,
+              show_default=True, help="Flights of each world per method block.")  # fmt: skip
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The sheet: FILE.pdf (a table to print) or FILE.csv (docs/app.md).")  # fmt: skip
+def plan_cmd(subjects, methods, worlds, seed, repetitions, out) -> None:
+    """Each subject's method order and world orders, as `study run` will give them."""
+    from vsrc.sim.world import load_world
+    from vsrc.study.plan import make_plan, write_plan
+    from vsrc.study.storage import world_labels
+
+    if out.suffix.lower() not in (".pdf", ".csv"):
+        raise click.BadParameter(f"{out}: give a .pdf or .csv file", param_hint="'--out'")
+    try:
+        worlds = _csv_list(worlds) or world_names()
+        labels = world_labels({w: load_world(w) for w in dict.fromkeys(worlds)})
+        plan = make_plan(subjects, _csv_list(methods) or ("C", "H", "R1", "R2", "R3"), worlds,
+                         seed=seed, repetitions=repetitions, labels=labels)  # fmt: skip
+        for warning in plan.warnings:
+            click.echo(f"Warning: {warning}.", err=True)
+        pages = write_plan(out, plan)
+    except (ValueError, WorldError, ImportError) as exc:
+        raise click.ClickException(str(exc)) from None
+    except OSError as exc:
+        raise click.ClickException(f"cannot write {out}: {exc.strerror or exc}") from None
+    where = f"{pages} page(s)" if out.suffix.lower() == ".pdf" else f"{len(plan.rows)} rows"
+    click.echo(f"Plan of {subjects} subjects, {plan.n_orders} method orders: {out} ({where})")
 
 
 EXPORTS = ("wide",)
