@@ -294,15 +294,15 @@ def drive_session(study_dir, config, *, frame_dt: float = 0.05, lsl=None, also=N
     return result, driver, seen["display"]
 
 
-def full_config(study_dir, subject: int = 1):
-    """The short session of the full-session tests: consent (its text written to
-    ``study_dir``'s sibling ``consent.md``), the default demographics, comments, two
-    methods on hallway-1 once each, a 1 s practice."""
+def full_config(study_dir, subject: int = 1, consent=None):
+    """The short session of the full-session tests: consent (:data:`CONSENT_TEXT`,
+    written to ``consent`` or to ``study_dir``'s sibling ``consent.md``), the default
+    demographics, comments, two methods on hallway-1 once each, a 1 s practice."""
     from pathlib import Path
 
     from vsrc.app.session import SessionConfig
 
-    consent = Path(study_dir).parent / "consent.md"
+    consent = Path(consent) if consent else Path(study_dir).parent / "consent.md"
     if not consent.exists():
         consent.write_text(CONSENT_TEXT, encoding="utf-8")
     return SessionConfig(subject=subject, methods=("R3", "C"), worlds=("hallway-1",),

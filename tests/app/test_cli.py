@@ -2,6 +2,7 @@
 
 import json
 import os
+import sys
 
 import pytest
 from click.testing import CliRunner
@@ -67,14 +68,16 @@ def test_study_run_stops_when_the_frames_run_out_and_says_how_to_go_on(tmp_path,
     out = CliRunner().invoke(run, [
         "--subject", "4", "--out", str(tmp_path), "--methods", "R3,C", "--worlds", "hallway-1",
         "--repetitions", "1", "--input", f"replay:{replay_csv}", "--practice-seconds", "1",
-        "--headless", "--frames", "20",
+        "--headless", "--frames", "20", "--no-consent", "--no-demographics",
     ])  # fmt: skip
     assert out.exit_code == 0, out.output
     assert "stopped before the practice" in out.output and "run the same command" in out.output
+    assert "no consent screen (--no-consent)" in out.output
     protocol = json.loads((tmp_path / "protocol.json").read_text())
     assert protocol["kind"] == "real" and protocol["subjects"]["4"]["sessions"][0]["input"] == (
         f"replay:{replay_csv}"
     )
+    assert protocol["subjects"]["4"]["consent"]["how"] == "outside the app"
 
 
 def test_study_run_errors(tmp_path):
@@ -82,8 +85,67 @@ def test_study_run_errors(tmp_path):
     out = runner.invoke(run, ["--subject", "1", "--out", str(tmp_path), "--headless"])
     assert out.exit_code == 2 and "--headless needs --frames" in out.output
     out = runner.invoke(run, ["--subject", "1", "--out", str(tmp_path), "--methods", "C,X",
-                              "--headless", "--frames", "1"])  # fmt: skip
+                              "--headless", "--frames", "1", "--no-consent"])  # fmt: skip
     assert out.exit_code == 1 and "unknown method(s) X" in out.output
+
+
+def _run_errors(tmp_path, *args):
+    base = ["--subject", "1", "--out", str(tmp_path / "study"), "--headless", "--frames", "1"]
+    out = CliRunner().invoke(run, [*base, *args])
+    lines = [line for line in out.output.splitlines() if line.startswith("Error")]
+    return out.exit_code, out.output, lines
+
+
+def test_study_run_needs_a_consent_decision(tmp_path):
+    """Neither --consent nor --no-consent (or both): a usage error, and nothing is made."""
+    code, output, errors = _run_errors(tmp_path)
+    assert code == 2 and errors == [
+        "Error: give --consent FILE (the text the subject reads and accepts first) or "
+        "--no-consent (consent taken outside the app, e.g. on paper)"
+    ]
+    consent = tmp_path / "consent.md"
+    consent.write_text("# Consent\n\nYes?\n")
+    code, output, errors = _run_errors(tmp_path, "--consent", str(consent), "--no-consent")
+    assert code == 2 and "not both" in output
+    code, output, errors = _run_errors(tmp_path, "--no-demographics", "--demographics", "x.toml",
+                                       "--no-consent")  # fmt: skip
+    assert code == 2 and "not both" in output
+    assert not (tmp_path / "study").exists()
+
+
+@pytest.mark.parametrize(
+    ("content", "option", "message"),
+    [
+        (None, "--consent", "no such consent file"),
+        (b"\xff\xfe\x00bad", "--consent", "not UTF-8 text (byte 0xff at offset 0)"),
+        (b"  \n\n", "--consent", "the consent file is empty"),
+        (None, "--demographics", "no such demographics form"),
+        (
+            b"[[item]]\nid = 'age'\nquestion = 'Age?'\nchoices = 'young'\n",
+            "--demographics",
+            "item 1 (age): choices: must be a non-empty list of strings",
+        ),
+        (b"titel = 'x'\n", "--demographics", "unknown key 'titel'"),
+    ],
+)
+def test_study_run_bad_form_files_are_one_line(tmp_path, content, option, message):
+    path = tmp_path / ("consent.md" if option == "--consent" else "form.toml")
+    if content is not None:
+        path.write_bytes(content)
+    extra = [] if option == "--consent" else ["--no-consent"]
+    code, output, errors = _run_errors(tmp_path, option, str(path), *extra)
+    assert code == 2 and len(errors) == 1 and message in errors[0] and option in errors[0]
+    assert "Traceback" not in output and not (tmp_path / "study").exists()
+
+
+def test_lsl_without_pylsl_is_one_line_naming_the_extra(tmp_path, monkeypatch):
+    """--lsl on a machine without pylsl: one line, before any window or file."""
+    monkeypatch.setitem(sys.modules, "pylsl", None)  # import pylsl raises ImportError
+    code, output, errors = _run_errors(tmp_path, "--no-consent", "--lsl")
+    assert code == 1 and errors == ["Error: the LSL streams need pylsl: pip install 'vsrc[lsl]'"]
+    assert not (tmp_path / "study").exists()
+    out = CliRunner().invoke(fly, ["--headless", "--frames", "2", "--input", "keyboard", "--lsl"])
+    assert out.exit_code == 1 and "pip install 'vsrc[lsl]'" in out.output
 
 
 @pytest.mark.parametrize(

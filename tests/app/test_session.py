@@ -16,12 +16,16 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 pygame = pytest.importorskip("pygame")
 
-from tests.app import SessionDriver, drive_session  # noqa: E402
+from tests.app import SessionDriver, drive_session, full_config  # noqa: E402
 from vsrc.app.session import (  # noqa: E402
+    COMMENT_COLUMNS,
+    DEMOGRAPHICS_COLUMNS,
     RANKING_COLUMNS,
     TLX_COLUMNS,
     SessionConfig,
     StudySession,
+    read_comments,
+    read_demographics,
     read_rankings,
     read_tlx,
     remaining_steps,
@@ -75,16 +79,63 @@ def check_study_files(study: Path, config: SessionConfig) -> None:
     assert protocol["subjects"][s]["practice"]["done"] is True
     assert protocol["subjects"][s]["finished"]
     assert remaining_steps(study, config) == []
+    consent = protocol["subjects"][s]["consent"]
+    if config.consent is None:
+        assert consent["how"] == "outside the app"
+    else:
+        assert consent["how"] == "in the app" and consent["sha256"] == config.consent.sha256
+        assert consent["accepted"] <= protocol["subjects"][s]["finished"]
+    assert list(pd.read_csv(study / "demographics.csv").columns) == list(DEMOGRAPHICS_COLUMNS)
+    demo = read_demographics(study)
+    demo = demo[demo["subject"] == config.subject]
+    expected = SessionDriver.demographic_answers(config.demographics)
+    assert list(demo["item"]) == [item.id for item in config.demographics.items]
+    assert {r.item: (r.answer, r.text) for r in demo.itertuples()} == expected
+    assert protocol["subjects"][s]["demographics"]["sha256"] == config.demographics.sha256
+    assert list(pd.read_csv(study / "comments.csv").columns) == list(COMMENT_COLUMNS)
+    comments = read_comments(study)
+    comments = comments[comments["subject"] == config.subject]
+    blocks = [None if pd.isna(b) else int(b) for b in comments["block"]]
+    assert blocks == [1, 2, None]  # one row each: no duplicates after a resume
+    assert list(comments["method"]) == [*order, ""]
+    assert list(comments["text"]) == [SessionDriver.comment(b) for b in blocks]
+    for name in ("trials.csv", "tlx.csv", "rankings.csv", "demographics.csv", "comments.csv"):
+        frame = pd.read_csv(study / name)
+        assert not frame.duplicated().any(), name
+    assert not list(study.glob("**/.*.tmp"))
 
 
 def test_steps_of_a_session():
     config = SessionConfig(subject=2, **SHORT)
     kinds = [s.describe() for s in session_steps(config)]
-    assert kinds == ["practice", "trial 1 of block 1", "NASA-TLX of block 1",
-                     "trial 1 of block 2", "NASA-TLX of block 2", "ranking 'favorite'",
-                     "ranking 'complex'", "ranking 'quick'"]  # fmt: skip
+    assert kinds == ["demographics", "practice", "trial 1 of block 1", "NASA-TLX of block 1",
+                     "comment on block 1", "trial 1 of block 2", "NASA-TLX of block 2",
+                     "comment on block 2", "ranking 'favorite'", "ranking 'complex'",
+                     "ranking 'quick'", "final comment"]  # fmt: skip
     full = SessionConfig(subject=1)
     assert len([s for s in session_steps(full) if s.kind == "trial"]) == 40  # 5 x 4 x 2
+    bare = SessionConfig(subject=2, **SHORT, demographics=None, comments=False)
+    assert [s.kind for s in session_steps(bare)] == [
+        "practice",
+        "trial",
+        "tlx",
+        "trial",
+        "tlx",
+        "ranking",
+        "ranking",
+        "ranking",
+    ]
+
+
+def test_consent_comes_first_and_is_asked_once(tmp_path):
+    config = full_config(tmp_path / "study")
+    assert [s.kind for s in session_steps(config)][:3] == ["consent", "demographics", "practice"]
+    assert remaining_steps(tmp_path / "study", config)[0].kind == "consent"
+    assert not (tmp_path / "study").exists()  # reading what is left creates nothing
+    session = StudySession(tmp_path / "study", config)
+    left = session.open({"accepted": "2026-01-01T00:00:00+00:00", "sha256": "ab", "file": "c"})
+    assert [s.kind for s in left][:2] == ["demographics", "practice"]  # consent aside
+    assert remaining_steps(tmp_path / "study", config)[0].kind == "demographics"
 
 
 def test_config_errors_name_the_field():
@@ -108,11 +159,12 @@ def test_a_full_short_session(tmp_path):
     assert leaks == []
     assert "Trial 1 of 1 with Method 2" in display.text.seen
     kinds = [type(s).__name__ for s in driver.screens]
-    assert kinds == ["MessageScreen", "MessageScreen", "FlightScreen",  # welcome, practice
-                     "MessageScreen", "FlightScreen", "TlxForm",  # block 1
-                     "MessageScreen", "FlightScreen", "TlxForm",  # block 2
+    assert kinds == ["MessageScreen", "DemographicsForm",  # welcome, about you
+                     "MessageScreen", "FlightScreen",  # practice
+                     "MessageScreen", "FlightScreen", "TlxForm", "CommentForm",  # block 1
+                     "MessageScreen", "FlightScreen", "TlxForm", "CommentForm",  # block 2
                      "MessageScreen", "RankingForm", "RankingForm", "RankingForm",
-                     "MessageScreen"]  # fmt: skip
+                     "CommentForm", "MessageScreen"]  # fmt: skip
 
 
 def test_subjects_share_one_directory(tmp_path):
@@ -156,7 +208,7 @@ def test_a_directory_of_another_design_is_refused(tmp_path):
 def test_resume_after_a_kill(tmp_path):
     """Killed after the first trial is saved: the rerun goes on at the TLX of block 1."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy",
-           "PYTHONPATH": str(ROOT)}  # fmt: skip
+           "PYTHONPATH": os.pathsep.join((str(ROOT / "src"), str(ROOT)))}  # fmt: skip
     code = "import sys; from tests.app import killable_session; killable_session(sys.argv[1])"
     proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
@@ -193,7 +245,7 @@ def test_resume_after_a_kill(tmp_path):
     assert (tmp_path / trials["log"].iloc[0]).read_bytes() == first_log
     check_study_files(tmp_path, config)
     sessions = json.loads((tmp_path / "protocol.json").read_text())["subjects"]["1"]["sessions"]
-    assert [s["from"] for s in sessions] == ["practice", "NASA-TLX of block 1"]
+    assert [s["from"] for s in sessions] == ["demographics", "NASA-TLX of block 1"]
 
 
 def test_quitting_mid_trial_loses_only_that_trial(tmp_path):
@@ -237,3 +289,133 @@ def test_a_session_refuses_a_study_directory_another_run_holds(tmp_path):
     with study_lock(tmp_path), pytest.raises(StudyDirError, match="another run holds"):
         run_session(tmp_path, config, ScriptedInput([]), headless=True, max_frames=5)
     assert not (tmp_path / "trials.csv").exists()
+
+
+# --- consent, demographics, comments -------------------------------------------------------------
+
+
+def _snapshot(root: Path) -> dict[str, bytes | None]:
+    """Every file and directory under ``root``: its bytes (None for a directory)."""
+    return {str(p.relative_to(root)): None if p.is_dir() else p.read_bytes()
+            for p in sorted(root.rglob("*"))}  # fmt: skip
+
+
+def test_a_refusal_records_nothing(tmp_path):
+    """N on the consent screen: the session ends, and no file or directory is made —
+    neither in a new study directory (not created) nor in one with another subject."""
+    study = tmp_path / "new" / "study"
+    config = full_config(study, consent=tmp_path / "consent.md")
+    result, driver, display = drive_session(study, config, refuse=True)
+    assert result.status == "refused" and result.done == []
+    assert result.remaining[0] == "consent"
+    assert not (tmp_path / "new").exists()
+    assert [type(s).__name__ for s in driver.screens] == ["ConsentScreen", "MessageScreen"]
+    assert "You have chosen not to take part. Nothing has been recorded." in display.text.seen
+
+    shared = tmp_path / "shared"
+    c1 = full_config(shared, subject=1)
+    drive_session(shared, c1)
+    before = _snapshot(shared)
+    result, _, _ = drive_session(shared, full_config(shared, subject=2), refuse=True)
+    assert result.status == "refused"
+    assert _snapshot(shared) == before  # not a byte changed, nothing added
+    check_study_files(shared, c1)
+
+
+def test_quitting_on_the_consent_screen_records_nothing(tmp_path):
+    study = tmp_path / "study"
+
+    def quit_twice(display, screen):
+        if display.frames == 3:
+            for _ in range(2):
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE, mod=0))
+
+    result, _, _ = drive_session(study, full_config(study), wait=50, also=quit_twice)
+    assert result.status == "stopped" and result.remaining[0] == "consent"
+    assert not study.exists()
+
+
+def test_a_crash_mid_session_resumes_without_asking_again(tmp_path):
+    """An exception on the block-2 comment (as a crash would): the rerun asks neither
+    consent nor demographics again, goes on at that comment, and writes no row twice."""
+    study = tmp_path / "study"
+    config = full_config(study)
+
+    class CrashError(RuntimeError):
+        pass
+
+    def crash(display, screen):
+        if type(screen).__name__ == "CommentForm" and read_tlx(study).shape[0] == 2:
+            raise CrashError("the power went")
+
+    with pytest.raises(CrashError):
+        drive_session(study, config, also=crash)
+    todo = [s.describe() for s in remaining_steps(study, config)]
+    assert todo[0] == "comment on block 2" and "consent" not in todo
+    assert "demographics" not in todo
+    first = {n: (study / n).read_bytes() for n in ("demographics.csv", "trials.csv")}
+    result, driver, display = drive_session(study, config)
+    assert result.status == "finished" and result.done == todo
+    kinds = [type(s).__name__ for s in driver.screens]
+    assert "ConsentScreen" not in kinds and "DemographicsForm" not in kinds
+    assert "Welcome back. The session goes on with the comment on Method 2." in display.text.seen
+    assert {n: (study / n).read_bytes() for n in first} == first
+    check_study_files(study, config)
+    sessions = json.loads((study / "protocol.json").read_text())["subjects"]["1"]["sessions"]
+    assert [s["from"] for s in sessions] == ["consent", "comment on block 2"]
+
+
+def test_typing_q_in_a_comment_does_not_quit(tmp_path):
+    """Q is a letter in a text box: Q pressed on every comment form pauses nothing, the
+    session goes on (Esc still pauses there)."""
+    study = tmp_path / "study"
+    config = SessionConfig(subject=1, **{**SHORT, "practice_seconds": 0}, demographics=None)
+    pressed = []
+
+    def q_in_comment(display, screen):
+        if type(screen).__name__ == "CommentForm" and id(screen) not in pressed:
+            pressed.append(id(screen))
+            for _ in range(2):
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_q, mod=0))
+
+    result, driver, _ = drive_session(study, config, also=q_in_comment)
+    assert result.status == "finished" and len(pressed) == 3
+    assert list(read_comments(study)["text"]) == [SessionDriver.comment(b) for b in (1, 2, None)]
+
+
+@pytest.mark.slow
+def test_a_full_session_resumes_after_a_kill(tmp_path):
+    """Consent, demographics, comments: SIGKILL once the first comment is saved; the
+    rerun (no consent, no demographics asked) completes the directory, no row twice."""
+    study = tmp_path / "study"
+    config = full_config(study)
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy",
+           "PYTHONPATH": os.pathsep.join((str(ROOT / "src"), str(ROOT)))}  # fmt: skip
+    code = ("import sys; from tests.app import killable_session; "
+            "killable_session(sys.argv[1], full=True)")  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", code, str(study)], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not (study / "comments.csv").exists():
+            if proc.poll() is not None:
+                pytest.fail(f"the session ended early: {proc.stderr.read().decode()[-2000:]}")
+            if time.monotonic() > deadline:
+                pytest.fail("no comment was saved within 60 s")
+            time.sleep(0.05)
+        time.sleep(0.2)  # blocked in its frame hook, mid-session
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    todo = [s.describe() for s in remaining_steps(study, config)]
+    assert todo[0] == "trial 1 of block 2"
+    assert {"consent", "demographics", "practice", "comment on block 1"}.isdisjoint(todo)
+    result, driver, display = drive_session(study, config)
+    assert result.status == "finished" and result.done == todo
+    kinds = [type(s).__name__ for s in driver.screens]
+    assert "ConsentScreen" not in kinds and "DemographicsForm" not in kinds
+    check_study_files(study, config)

@@ -649,9 +649,8 @@ class ConsentScreen:
                 self._decide(1)
             elif key in (pg.K_TAB, pg.K_LEFT, pg.K_RIGHT):
                 self.selected = 0 if self.selected is None else 1 - self.selected
-            elif key in (pg.K_RETURN, pg.K_KP_ENTER):
-                if self.selected is not None:
-                    self._decide(self.selected)
+            elif key in (pg.K_RETURN, pg.K_KP_ENTER) and self.selected is not None:
+                self._decide(self.selected)
             return True
         if event.type == pg.MOUSEWHEEL:
             self._scroll_by(-event.y * 3 * self._LINE)
@@ -962,5 +961,11 @@ class DemographicsForm:
         nudge = self._now - self._nudge < 1.5
         if nudge:
             hint = "Please answer this question first (or type your answer)."
-        text.blit(surface, hint, (card.centerx, by), size=19,
-                  color=COLORS["banner"] if nudge else COLORS["muted"], anchor="center")
+        text.blit(
+            surface,
+            hint,
+            (card.centerx, by),
+            size=19,
+            color=COLORS["banner"] if nudge else COLORS["muted"],
+            anchor="center",
+        )

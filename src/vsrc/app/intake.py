@@ -262,9 +262,7 @@ def parse_demographics(data: bytes | str, source: str = "<form>") -> Demographic
         raise IntakeError(f"{source}: not valid TOML: {exc}") from None
     unknown = [k for k in doc if k not in _TOP_KEYS]
     if unknown:
-        raise IntakeError(
-            f"{source}: unknown key {unknown[0]!r} (known: {', '.join(_TOP_KEYS)})"
-        )
+        raise IntakeError(f"{source}: unknown key {unknown[0]!r} (known: {', '.join(_TOP_KEYS)})")
     for key in ("title", "intro"):
         if key in doc and not isinstance(doc[key], str):
             raise IntakeError(f"{source}: {key}: must be a string, got {doc[key]!r}")
@@ -320,5 +318,7 @@ def _item(entry, n: int, source: str, seen: set[str]) -> ChoiceItem:
     if repeated is not None:
         raise IntakeError(f"{where}: choices: {repeated!r} appears twice")
     if len(options) > MAX_CHOICES:
-        raise IntakeError(f"{where}: choices: at most {MAX_CHOICES} per item (one page), got {len(options)}")
+        raise IntakeError(
+            f"{where}: choices: at most {MAX_CHOICES} per item (one page), got {len(options)}"
+        )
     return ChoiceItem(id=name, question=question.strip(), choices=tuple(choices), other=other)

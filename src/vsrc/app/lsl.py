@@ -75,8 +75,7 @@ values are the trial log's (``vsrc.engine.columns.LOG_TABLE``) for the same tick
 MARKER_EVENTS: dict[str, str] = {
     "session_start": "a session opens (subject, from: the first step left)",
     "session_end": "it ends (status: finished or stopped)",
-    "form_shown": "a form appears (form: demographics, tlx, comment, ranking; block or "
-    "question)",
+    "form_shown": "a form appears (form: demographics, tlx, comment, ranking; block or question)",
     "form_done": "it is answered and saved (same fields)",
     "practice_start": "the practice flight appears",
     "practice_end": "it ends",
@@ -194,9 +193,10 @@ class FlightStreamer:
     streams : LslStreams
     flight : vsrc.engine.trial.Flight
     block, trial : int
-        The channels of the same names (0 outside a study trial).
+        The channels of the same names (0 outside a study trial); in the markers too
+        when they are not 0.
     fields : dict
-        Added to every marker (subject, block, trial, method, world, …).
+        Added to every marker (subject, method, world, …).
     """
 
     def __init__(self, streams: LslStreams, flight: Any, *, block: int = 0, trial: int = 0,
@@ -205,7 +205,7 @@ class FlightStreamer:
         self.flight = flight
         self.block = float(block)
         self.trial = float(trial)
-        self.fields = fields
+        self.fields = {**({"block": block, "trial": trial} if block or trial else {}), **fields}
         self._started = False
         self._contact = False
         self._limit = flight.r_s + (SOLID_CONTACT if flight.walls == "solid" else 0.0)

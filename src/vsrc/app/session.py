@@ -821,10 +821,12 @@ class StudySession:
                     title=f"Trial {spec.trial} of {per_block}   {spec.label}",
                     max_time=c.max_time,
                     hints="",
-                    on_tick=self._streamer(self.flight, spec.block, spec.trial,
-                                           **{k: v for k, v in fields.items()
-                                              if k not in ("block", "trial")},
-                                           ),  # fmt: skip
+                    on_tick=self._streamer(
+                        self.flight,
+                        spec.block,
+                        spec.trial,
+                        **{k: v for k, v in fields.items() if k not in ("block", "trial")},
+                    ),  # fmt: skip
                 )
                 self.mark("trial_ready", **fields)
                 ok = show(screen)

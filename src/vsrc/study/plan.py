@@ -84,12 +84,14 @@ def balance_warnings(subjects: int, n_methods: int) -> list[str]:
 
     Examples
     --------
-    >>> balance_warnings(15, 5)
-    ['15 subjects fill the 10 orders unevenly: orders 1–5 twice, 6–10 once; 10 or 20 subjects would balance the positions and carry-over of the methods']
+    >>> print(*balance_warnings(15, 5))  # doctest: +NORMALIZE_WHITESPACE
+    15 subjects fill the 10 orders unevenly: orders 1–5 twice, 6–10 once; 10 or 20
+    subjects would balance the positions and carry-over of the methods
     >>> balance_warnings(20, 5), balance_warnings(7, 1)
     ([], [])
-    >>> balance_warnings(3, 4)
-    ['3 subjects fill the 4 orders unevenly: orders 1–3 once, order 4 never; 4 subjects would balance the positions and carry-over of the methods']
+    >>> print(*balance_warnings(3, 4))  # doctest: +NORMALIZE_WHITESPACE
+    3 subjects fill the 4 orders unevenly: orders 1–3 once, order 4 never; 4 subjects
+    would balance the positions and carry-over of the methods
     """
     rows = design_rows(n_methods)
     if n_methods < 2 or subjects % rows == 0:
@@ -101,9 +103,9 @@ def balance_warnings(subjects: int, n_methods: int) -> list[str]:
         "orders") else less  # fmt: skip
     balanced = [n for n in (q * rows, (q + 1) * rows) if n > 0]
     which = " or ".join(str(n) for n in balanced)
-    noun = "subject" if subjects == 1 else "subjects"
+    noun = "subject fills" if subjects == 1 else "subjects fill"
     return [
-        f"{subjects} {noun} fill the {rows} orders unevenly: {more} {_times(q + 1)}, "
+        f"{subjects} {noun} the {rows} orders unevenly: {more} {_times(q + 1)}, "
         f"{less} {_times(q)}; {which} subjects would balance the positions and carry-over "
         "of the methods"
     ]
