@@ -6,7 +6,10 @@
   :class:`KeyboardInput`, :class:`ReplayInput`, and :class:`ScriptedInput` for tests;
 * the pieces they are made of: :class:`Display` (window, clock, frame loop),
   :class:`FlightScreen` (100 Hz physics from the loop clock), :class:`Renderer`,
-  :class:`TlxForm`, :class:`RankingForm`.
+  :class:`ConsentScreen`, :class:`DemographicsForm`, :class:`TlxForm`,
+  :class:`CommentForm`, :class:`RankingForm`;
+* :mod:`vsrc.app.intake` (the consent text and demographics form files) and
+  :mod:`vsrc.app.lsl` (Lab Streaming Layer output; pylsl loads only when used).
 
 Importing :mod:`vsrc.app` does not import pygame: it loads when a window, font or
 device is made, and a missing pygame-ce raises ``ImportError`` with the fix,
@@ -15,7 +18,7 @@ session writes.
 """
 
 from vsrc.app.fly import Display, FlightScreen, FlyResult, MessageScreen, fly
-from vsrc.app.forms import RankingForm, TlxForm
+from vsrc.app.forms import CommentForm, ConsentScreen, DemographicsForm, RankingForm, TlxForm
 from vsrc.app.inputs import (
     Input,
     InputState,
@@ -32,6 +35,9 @@ from vsrc.app.render import Renderer
 from vsrc.app.session import SessionConfig, SessionResult, StudySession, run_session
 
 __all__ = [
+    "CommentForm",
+    "ConsentScreen",
+    "DemographicsForm",
     "Display",
     "FlightScreen",
     "FlyResult",

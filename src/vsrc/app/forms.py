@@ -1,7 +1,15 @@
-"""The questionnaires of a study session: NASA-TLX and the three rankings (docs/method.md §10).
+"""The screens a subject answers in a session (docs/app.md, docs/method.md §10).
 
-Both forms are screens for :class:`vsrc.app.fly.Display` and can be filled with
-the mouse, the keyboard or the joystick:
+* :class:`ConsentScreen` — the consent text, scrollable; Y / *I agree* (once the end
+  was shown), N / *I do not agree*;
+* :class:`DemographicsForm` — the demographics items, one single choice a page, an
+  optional typed ``other``;
+* :class:`TlxForm` — NASA-TLX (raw): six unlabelled 21-tick scales;
+* :class:`CommentForm` — a free-text comment (empty allowed);
+* :class:`RankingForm` — the methods in order, for one question.
+
+Each is a screen for :class:`vsrc.app.fly.Display` and can be answered with the
+keyboard, the mouse and (but for typing and consent) the joystick:
 
 =============  =======================================  ==============================
                NASA-TLX                                 ranking
@@ -14,9 +22,13 @@ confirm        Enter, Space, the button: next row;      Enter, Space, the button
 mouse          click or drag on a scale                 click a method, then "Continue"
 =============  =======================================  ==============================
 
-A scale starts unmarked (the first change puts it at 50); the form is done only when
-all six are marked. Values are whole multiples of 5 in [0, 100]. The ranking lists
-the methods only as "Method 1" … "Method k" (their presentation order).
+A TLX scale starts unmarked (the first change puts the mark on the middle tick); the
+form is done only when all six are marked. It shows no numbers — ticks and the NASA
+form's anchors only — but stores whole multiples of 5 in [0, 100] (tick *i* of 0…20
+is 5·*i*). The ranking lists the methods only as "Method 1" … "Method k" (their
+presentation order). The screens that take typed text (:class:`CommentForm`, and
+:class:`DemographicsForm` while ``other`` is chosen) set ``takes_text``: the display
+then lets Q through as a letter and pauses only on Esc.
 """
 
 from __future__ import annotations
@@ -36,8 +48,12 @@ __all__ = [
     "RANKING_QUESTIONS",
     "TLX_PROMPTS",
     "TLX_SCALES",
+    "CommentForm",
+    "ConsentScreen",
+    "DemographicsForm",
     "RankingForm",
     "TlxForm",
+    "wrap_text",
 ]
 
 STEP: int = 5
@@ -462,16 +478,21 @@ class _TextField:
         lines = wrap_text(text, self.value, size, inner.width - 6)
         rows = max(1, inner.height // line_h)
         shown = lines[-rows:]  # the end of a long text stays in view
+        if rows == 1:  # a one-line field: the line in the middle
+            inner.top = rect.centery - line_h // 2
+        glyphs = text.font(size).get_height()
+        pad = (line_h - glyphs) // 2  # each line centred in its row
         if not self.value and placeholder:
-            text.blit(surface, placeholder, inner.topleft, size=size, color=COLORS["muted"])
+            text.blit(surface, placeholder, (inner.left, inner.top + pad), size=size,
+                      color=COLORS["muted"])  # fmt: skip
         for j, line in enumerate(shown):
             if line:
-                text.blit(surface, line, (inner.left, inner.top + j * line_h), size=size)
+                text.blit(surface, line, (inner.left, inner.top + pad + j * line_h), size=size)
         if active and (now % 1.0) < 0.6:  # the caret, blinking
             last = shown[-1] if shown else ""
             x = inner.left + text.font(size).size(last)[0] + 2
-            y = inner.top + (len(shown) - 1) * line_h
-            pg.draw.line(surface, COLORS["text"], (x, y + 2), (x, y + line_h - 4), 2)
+            y = inner.top + pad + (len(shown) - 1) * line_h
+            pg.draw.line(surface, COLORS["text"], (x, y + 1), (x, y + glyphs - 1), 2)
 
 
 class CommentForm:

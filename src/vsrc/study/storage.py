@@ -9,6 +9,8 @@ The same layout serves simulated studies (``vsrc study simulate``) and real ones
     DIR/logs/*.json     a simulated trial's row, written just after its log
     DIR/tlx.csv         NASA-TLX per subject and method block (real or simulated)
     DIR/rankings.csv    the three rankings per subject (real or simulated)
+    DIR/demographics.csv  a real session's demographics: subject, item, answer, text
+    DIR/comments.csv    a real session's comments: subject, block, method, text, time
     DIR/.lock           the lock a running ``vsrc study simulate`` holds (study_lock)
 
 Every file is written atomically (a temporary file, then a rename), so a crash
