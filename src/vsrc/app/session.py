@@ -956,35 +956,33 @@ def run_session(
     if session_hook is not None:
         session_hook(session)
     remaining = session.check()
-    display = Display(
-        inputs,
-        size=size or DEFAULT_SIZE,
-        headless=headless,
-        frame_dt=frame_dt or FRAME_DT,
-        fps=fps,
-        title=f"vsrc study: subject {config.subject}",
-        on_frame=on_frame,
-        max_frames=max_frames,
-        confirm_quit=True,
-        record_text=record_text,
-    )
     study = session.study
-    try:
-        with contextlib.ExitStack() as stack:
-            locked = (study / LOCK_NAME).exists()
-            if locked:  # an existing study: held from the start (nothing is created)
-                stack.enter_context(study_lock(study))
-            consent = None
-            if remaining and remaining[0].kind == "consent":
-                answer = session.ask_consent(display)
-                if answer != "accepted":
-                    left = [st.describe() for st in remaining]
-                    return SessionResult(answer, [], left, display.frames)
-                consent = {"accepted": _now_iso(), "sha256": config.consent.sha256,
-                           "file": config.consent.path}  # fmt: skip
-            study.mkdir(parents=True, exist_ok=True)
-            if not locked:
-                stack.enter_context(study_lock(study))  # one session (or simulated run) at a time
-            return session.run(display, consent=consent)
-    finally:
-        display.close()
+    with contextlib.ExitStack() as stack:
+        locked = (study / LOCK_NAME).exists()
+        if locked:  # an existing study: held from the start (nothing is created)
+            stack.enter_context(study_lock(study))
+        display = Display(
+            inputs,
+            size=size or DEFAULT_SIZE,
+            headless=headless,
+            frame_dt=frame_dt or FRAME_DT,
+            fps=fps,
+            title=f"vsrc study: subject {config.subject}",
+            on_frame=on_frame,
+            max_frames=max_frames,
+            confirm_quit=True,
+            record_text=record_text,
+        )
+        stack.callback(display.close)
+        consent = None
+        if remaining and remaining[0].kind == "consent":
+            answer = session.ask_consent(display)
+            if answer != "accepted":
+                left = [st.describe() for st in remaining]
+                return SessionResult(answer, [], left, display.frames)
+            consent = {"accepted": _now_iso(), "sha256": config.consent.sha256,
+                       "file": config.consent.path}  # fmt: skip
+        study.mkdir(parents=True, exist_ok=True)
+        if not locked:
+            stack.enter_context(study_lock(study))  # one session (or simulated run) at a time
+        return session.run(display, consent=consent)
