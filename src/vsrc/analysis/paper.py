@@ -696,24 +696,29 @@ def _rule_rank_count(f: Finding, stats: dict) -> tuple[str, str, str]:
     )
 
 
-def compare_with_paper(stats: Any) -> list[Comparison]:
-    """Set every one of :data:`PAPER_FINDINGS` against a study.
+def compare_with_paper(
+    stats: Any, findings: Sequence[Finding] = PAPER_FINDINGS
+) -> list[Comparison]:
+    """Set every one of :data:`PAPER_FINDINGS` (or of ``findings``) against a study.
 
     Parameters
     ----------
     stats : dict or StudyStats
         The ``stats.json`` document (``StudyStats.to_dict()``), or the StudyStats.
+    findings : sequence of Finding
+        The findings to score (default: the paper's); a power analysis scores the one
+        it asks about, or a contrast of its own (:mod:`vsrc.analysis.power`).
 
     Returns
     -------
     list of Comparison
-        One per finding, in :data:`PAPER_FINDINGS` order; see the module docstring
-        for the rules.
+        One per finding, in the order of ``findings``; see the module docstring for
+        the rules.
     """
     if not isinstance(stats, Mapping):
         stats = stats.to_dict()
     rows = []
-    for f in PAPER_FINDINGS:
+    for f in findings:
         m = (stats.get("metrics") or {}).get(f.metric) or {}
         unit = METRIC_UNITS.get(f.metric, "")
         if f.rule == "anova":

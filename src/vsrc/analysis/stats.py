@@ -523,7 +523,7 @@ class StudyStats:
     subject_means : pandas.DataFrame
         The output of :func:`subject_means` (one row per subject and method).
     metrics : dict of str to MetricStats
-        One entry per metric of :data:`METRICS`.
+        One entry per metric of :data:`METRICS` (those asked for, :func:`study_stats`).
     tlx : TlxSummary or None
     rankings : RankingSummary or None
     notes : tuple of str
@@ -1212,6 +1212,7 @@ def study_stats(
     tlx: pd.DataFrame | None = None,
     rankings: pd.DataFrame | None = None,
     methods: Sequence[str] | None = None,
+    metrics: Sequence[str] = METRICS,
 ) -> StudyStats:
     """Analyse a study as the paper does (docs/method.md §11).
 
@@ -1224,6 +1225,10 @@ def study_stats(
     methods : sequence of str, optional
         The methods' order (e.g. from ``protocol.json``); default
         :data:`METHOD_ORDER` then others in order of appearance.
+    metrics : sequence of str
+        The metrics of :data:`METRICS` to test (default: all; each metric's tests use
+        only its own column). A power analysis asks for the one its finding needs
+        (:mod:`vsrc.analysis.power`): Tukey's test costs ~0.5 s a metric.
 
     Returns
     -------
@@ -1250,7 +1255,10 @@ def study_stats(
             f"{incomplete} of {len(trials)} trial(s) incomplete: not in the t_trial, d_total "
             "and d_overshoot means (see incomplete_trials)"
         )
-    metrics = {metric: _metric_stats(means, metric, order) for metric in METRICS}
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown:
+        raise ValueError(f"metrics: unknown {unknown}; known: {', '.join(METRICS)}")
+    tested = {metric: _metric_stats(means, metric, order) for metric in metrics}
     return StudyStats(
         n_subjects=n_subjects,
         methods=order,
@@ -1258,7 +1266,7 @@ def study_stats(
         n_completed=int(done.sum()),
         trials_per_method=per_method,
         subject_means=means,
-        metrics=metrics,
+        metrics=tested,
         tlx=None if tlx is None else tlx_summary(tlx, order),
         rankings=None if rankings is None else ranking_summary(rankings, order),
         notes=tuple(notes),

@@ -42,7 +42,11 @@ def _csv_list(value: str | None) -> tuple[str, ...] | None:
         "run": (
             "vsrc.cli.app:run",
             "Run one subject's study session (docs/method.md §10), or resume it.",
-        )
+        ),
+        "power": (
+            "vsrc.cli.power:power_cmd",
+            "Power of a finding at N subjects from the synthetic population (docs/power.md).",
+        ),
     },
 )
 def study() -> None:
