@@ -463,6 +463,7 @@ def _read_journal(out: Path, settings: dict, seeds: Sequence[int]) -> dict[int, 
     if lines and lines[-1] == b"":
         lines.pop()
     done: dict[int, dict] = {}
+    planned = set(seeds)
     for i, raw in enumerate(lines, start=1):
         try:
             entry = json.loads(raw)
@@ -482,7 +483,7 @@ def _read_journal(out: Path, settings: dict, seeds: Sequence[int]) -> dict[int, 
                 raise ValueError(problem)
             continue
         seed = entry.get("seed")
-        if seed not in seeds or not isinstance(entry.get("results"), dict):
+        if seed not in planned or not isinstance(entry.get("results"), dict):
             raise ValueError(f"{path}: line {i}: not a result of this analysis's seeds")
         if seed in done:
             raise ValueError(f"{path}: line {i}: seed {seed} is recorded twice")
