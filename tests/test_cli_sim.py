@@ -326,19 +326,38 @@ def test_simulate_without_required_options_names_the_first_missing_one():
 
 
 def test_worlds_lists_every_built_in_world_with_its_description():
+    from vsrc.sim.world3d import load_world3d, world3d_names
+
     result = run("worlds")
     assert result.exit_code == 0
     lines = result.stdout.splitlines()
-    assert [line.split()[0] for line in lines] == [
+    assert [line.split()[0] for line in lines[:4]] == [
         "hallway-1",
         "hallway-2",
         "hallway-3",
         "hallway-4",
     ]
-    assert list(world_names()) == [line.split()[0] for line in lines]
+    assert list(world_names()) == [line.split()[0] for line in lines[:4]]
+    assert list(world3d_names()) == [line.split()[0] for line in lines[4:]]  # then the 3D ones
     for line in lines:
         name, description = line.split(maxsplit=1)
-        assert description == load_world(name).description
+        world = load_world(name) if name in world_names() else load_world3d(name)
+        assert description == world.description
+    # the 2D lines as they were: padded to the longest 2D name
+    assert lines[0].startswith("hallway-1  Open room")
+
+
+def test_world_show_draws_a_3d_world_as_a_plan_and_an_elevation(tmp_path):
+    out = tmp_path / "shaft.png"
+    result = run("world", "show", "shaft", "--out", out, "--route", "--dpi", "40")
+    assert result.exit_code == 0, result.output
+    assert result.stdout.strip() == str(out) and out.read_bytes()[:8] == PNG
+    path = tmp_path / "w.toml"
+    path.write_text('schema_version = 2\nname = "w"\ndescription = ""\nstart = [0, 0]\n')
+    result = run("world", "show", path, "--out", tmp_path / "w.png")
+    assert result.exit_code == 2
+    assert f"{path}: exit: missing required key" in result.stderr
+    assert not (tmp_path / "w.png").exists()
 
 
 def test_world_show_writes_a_png_and_prints_its_path(tmp_path):

@@ -217,13 +217,17 @@ def print_summary(trial, paths: dict[str, Path]) -> None:
 
 @click.command("worlds")
 def worlds_cmd():
-    """List the built-in worlds, one a line: name and description."""
-    from vsrc.sim.world import load_world, world_names
+    """List the built-in worlds, one a line: name and description.
 
-    names = world_names()
-    width = max((len(n) for n in names), default=0)
-    for name in names:
-        click.echo(f"{name:<{width}}  {load_world(name).description}")
+    The 2D worlds (schema 1) first, then the 3D ones (schema 2).
+    """
+    from vsrc.sim.world import load_world, world_names
+    from vsrc.sim.world3d import load_world3d, world3d_names
+
+    for names, load in ((world_names(), load_world), (world3d_names(), load_world3d)):
+        width = max((len(n) for n in names), default=0)
+        for name in names:
+            click.echo(f"{name:<{width}}  {load(name, check=False).description}")
 
 
 @click.group("world")
@@ -248,12 +252,26 @@ def world_group():
     help="Resolution of raster images [dots per inch].",
 )
 def world_show_cmd(world_arg, out, route, dpi):
-    """Draw a world (walls, start, numbered targets, exit) to an image file; print its path."""
-    world = world_from(world_arg, hint="'NAME|PATH'", check=False)
-    try:
-        from vsrc.sim.graphics import world_figure
+    """Draw a world (walls, start, numbered targets, exit) to an image file; print its path.
 
-        fig = world_figure(world, show_route=route)
+    A 3D world (schema 2) is drawn as a plan above a cutaway elevation.
+    """
+    from vsrc.sim.world import WorldError
+    from vsrc.sim.world3d import World3D, load_any_world
+
+    try:
+        world = load_any_world(world_arg, check=False)
+    except WorldError as exc:
+        raise click.BadParameter(str(exc), param_hint="'NAME|PATH'") from None
+    try:
+        if isinstance(world, World3D):
+            from vsrc.sim.graphics3d import world3d_figure
+
+            fig = world3d_figure(world, show_route=route)
+        else:
+            from vsrc.sim.graphics import world_figure
+
+            fig = world_figure(world, show_route=route)
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None
     out = Path(f"{world.name}.png") if out is None else out
