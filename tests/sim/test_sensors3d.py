@@ -23,6 +23,7 @@ from vsrc.sim.world3d import Box, Target3D, Wall3D, World3D, load_world3d
 
 EXACT_CAMERA = DepthCameraParams(downsample=8, noise=0.0, dropout=0.0)
 EXACT_LIDAR = Lidar3DParams(azimuth_step=1.0, noise=0.0, dropout=0.0)
+ANY_DEPTH = DepthCameraParams(downsample=8, noise=0.0, dropout=0.0, min_range=0.0)
 EXIT = [[9, 1, 0], [9, -1, 0], [9, -1, 1]]
 
 
@@ -127,7 +128,7 @@ def test_every_return_lies_on_a_surface(boxes, yaw, pitch, ceiling):
     origin = (0.1, -0.2, 0.9)
     rng = np.random.default_rng(0)
     for scan in (
-        DepthCamera(world, EXACT_CAMERA).scan(origin, rng, yaw=yaw, pitch=pitch),
+        DepthCamera(world, ANY_DEPTH).scan(origin, rng, yaw=yaw, pitch=pitch),
         Lidar3D(world, Lidar3DParams(azimuth_step=4.0, noise=0.0, dropout=0.0)).scan(
             origin, rng, yaw=yaw
         ),
