@@ -250,6 +250,8 @@ def test_the_feed_captures_at_the_rate_and_delivers_after_the_latency():
             assert feed.age(t) <= 0.05 + 0.1 + 1e-9  # latency + one period at most
     assert delivered == [(0.05, 0.0), (0.15, 0.1), (0.25, 0.2), (0.35, 0.3)]
     assert feed.max_data_age == pytest.approx(0.35)  # latency + 3 periods
+    with pytest.raises(ValueError, match="t went back, from 0.39 to 0.2"):
+        feed.update(0.2, (0.0, 0.0, 0.0), rng)
 
 
 def test_a_failed_sensor_goes_stale_exactly_when_its_data_is_older_than_max_data_age():

@@ -276,7 +276,7 @@ def draw_elevation(
     zs += [z for z in (world.floor, world.ceiling) if z is not None]
     zlo = world.floor if world.floor is not None else min(zs) - 1.0
     zhi = world.ceiling if world.ceiling is not None else max(zs) + 1.0
-    items = []  # (depth, kind, h0, h1, z0, z1, cut)
+    items = []  # (depth, kind, h0, h1, z0, z1, cut): what the plane cuts, what lies beyond
     for wall in world.walls:
         for k, u0, u1, z0, z1 in wall.pieces():
             a, b = wall.points[k], wall.points[k + 1]
@@ -286,40 +286,41 @@ def draw_elevation(
             d = (seg[:, depth_axis] - value) * (1 if ahead else -1)
             if d.max() < 0:
                 continue
-            if d.min() < 0:  # cut: keep the part beyond the plane
+            z0c, z1c = max(z0, zlo - 1.0), min(z1, zhi + 1.0)
+            if d.max() == d.min() == 0:  # in the plane: all of it cut
+                items.append((0.0, "wall", *sorted(seg[:, h].tolist()), z0c, z1c, True))
+                continue
+            if d.min() <= 0:  # crosses the plane: cut there, the rest beyond it
                 f = -d[0] / (d[1] - d[0])
                 cross = seg[0] + f * (seg[1] - seg[0])
                 seg = np.array([cross, seg[1] if d[1] >= 0 else seg[0]])
-            z0c, z1c = max(z0, zlo - 1.0), min(z1, zhi + 1.0)
-            items.append(
-                (
-                    float(max(0.0, min(d.min(), d.max()))),
-                    "wall",
-                    float(seg[:, h].min()),
-                    float(seg[:, h].max()),
-                    z0c,
-                    z1c,
-                    bool(d.min() <= 0 <= d.max()),
-                )
-            )
+                items.append((0.0, "wall", float(cross[h]), float(cross[h]), z0c, z1c, True))
+            depth = float(max(0.0, d.min()))
+            items.append((depth, "wall", *sorted(seg[:, h].tolist()), z0c, z1c, False))
     for box in world.boxes:
         poly = _clip_polygon(box.corners(), depth_axis, value, keep_greater=ahead)
         if len(poly) == 0:
             continue
         d = (poly[:, depth_axis] - value) * (1 if ahead else -1)
         z0, z1 = box.center[2] - box.size[2] / 2, box.center[2] + box.size[2] / 2
+        z0, z1 = float(z0), float(z1)
         items.append(
             (
                 float(max(0.0, d.min())),
                 "box",
                 float(poly[:, h].min()),
                 float(poly[:, h].max()),
-                float(z0),
-                float(z1),
-                bool(d.min() <= 1e-9),
+                z0,
+                z1,
+                False,
             )
         )
-    items.sort(key=lambda it: -it[0])
+        on_plane = poly[np.abs(d) <= 1e-9]
+        if len(on_plane):  # the box's section: where the plane cuts its footprint
+            items.append(
+                (0.0, "box", float(on_plane[:, h].min()), float(on_plane[:, h].max()), z0, z1, True)
+            )
+    items.sort(key=lambda it: (-it[0], it[6]))  # far to near, the cuts on top
     for depth, kind, h0, h1, z0, z1, cut in items:
         shade = CUT_COLOR if cut else str(round(0.55 + 0.37 * min(1.0, depth / depth_span), 3))
         if h1 - h0 < 1e-9:  # seen edge-on
@@ -482,9 +483,9 @@ def world3d_figure(
     elev = fig.add_subplot(grid[1])
     draw_elevation(elev, world, section=section, show_route=show_route, robot_radius=robot_radius)
     where = (
-        f"cut at y = {section[1]:g} m, looking towards +y"
+        f"cut at y = {section[1]:.4g} m, looking towards +y"
         if section[0] == "x"
-        else f"cut at x = {section[1]:g} m, looking towards −x"
+        else f"cut at x = {section[1]:.4g} m, looking towards −x"
     )
     elev.set_title(f"elevation ({where})", fontsize=9)
     fig.legend(

@@ -470,6 +470,7 @@ class SensorFeed:
     latest: Scan3D | None = field(default=None, init=False)
     _next: float = field(default=0.0, init=False, repr=False)
     _queue: list[Scan3D] = field(default_factory=list, init=False, repr=False)
+    _last: float | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.sensor, DepthCamera | Lidar3D):
@@ -492,9 +493,13 @@ class SensorFeed:
         working: bool = True,
     ) -> Scan3D | None:
         """Advance to time ``t`` [s]: capture if one is due (and the sensor is
-        ``working``), deliver what is due; return the frame delivered now, or None."""
+        ``working``), deliver what is due; return the frame delivered now, or None.
+        ``t`` may not go back (``ValueError``)."""
         _check("sensor feed", "t", t, True, "a finite time [s]")
         t = float(t)
+        if self._last is not None and t < self._last:
+            raise ValueError(f"sensor feed: t went back, from {self._last!r} to {t!r} [s]")
+        self._last = t
         if t + _EPS >= self._next:
             if working:
                 if isinstance(self.sensor, DepthCamera):
