@@ -37,9 +37,10 @@ The pass-2 radius, and why pruning there is exact
 Let ``q`` be in ``Q_x`` and outside the capsule, ``b(q)`` its closest boundary point
 and ``w = q - b(q)``. The line through ``q`` along ``x̂`` meets the capsule, so ``q``'s
 projection on the plane orthogonal to ``x̂`` lies in the capsule's projection, and so
-does ``b(q)``'s: ``|w·ŷ|`` and ``|w·ẑ|`` are at most the capsule's extents along ``ŷ``
-and ``ẑ``, each at most ``L + 2R``. If ``C_x(q) > 0`` then ``|w·x̂| < d``, so ``d_o² <
-d² + 2(L + 2R)²`` and ``q`` is within ``R + sqrt(d² + 2(L + 2R)²)`` of the spine
+does ``b(q)``'s: the part of ``w`` orthogonal to ``x̂`` joins two points of that
+projection, a 2D capsule of length at most ``L`` and radius ``R``, so it is at most its
+diameter ``L + 2R`` long. If ``C_x(q) > 0`` then ``|w·x̂| < d``, so ``d_o² < d² + (L +
+2R)²`` and ``q`` is within ``R + sqrt(d² + (L + 2R)²)`` of the spine
 (likewise for ``Q_y``; points inside the capsule are within ``R``). The bound is needed:
 such a point can have ``d_o`` well beyond ``d`` (SPEC §5.4; a test pins one). Pass 2
 visits only the points whose ``d2`` is within that radius, grown by ``2^-40`` relative
@@ -251,7 +252,7 @@ def _directional3(out, code, S_c, S_h, R, d, Px, Py, Pz, px, py, pz, ex, ey, ez,
     L = math.sqrt(L2)
     E = _TIE
     M = 1e-9 * (1.0 + abs(px) + abs(py) + abs(pz) + L + R + d)
-    lim = (R + math.sqrt(d * d + 2.0 * (L + 2.0 * R) ** 2)) * (1.0 + E) + M
+    lim = (R + math.sqrt(d * d + (L + 2.0 * R) ** 2)) * (1.0 + E) + M
     lim2 = lim * lim * (1.0 + E)
     # A point of Q_x projects within R of the projected spine, so within its box grown
     # by R (and the margin, which covers the rounding of the projections): a cheap test
