@@ -1,0 +1,26 @@
+"""experiments/attack3d.py: the 3D guarantee attacked in the built-in 3D worlds — R1–R3
+flown through RateController(dims=3) on the perfect 3D map never reach a surface, and
+C, flown the same way, does (so the check can fail). The whole table is `python
+experiments/attack3d.py` (docs/method.md §15)."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+_PATH = Path(__file__).resolve().parents[2] / "experiments" / "attack3d.py"
+_spec = importlib.util.spec_from_file_location("attack3d_experiment", _PATH)
+attack3d = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(attack3d)
+
+
+@pytest.mark.parametrize("world", ["window", "low-beam"])
+def test_r1_r3_reach_no_surface_and_c_does(world):
+    from vsrc.sim.world3d import load_world3d
+
+    progs = attack3d.programs(load_world3d(world))
+    chosen = [p for name, p in progs if name.startswith(("at target", "random"))]
+    for method in ("R1", "R2", "R3"):
+        least = [attack3d.fly(world, method, p) for p in chosen]
+        assert min(least) >= -1e-3, (method, least)
+    assert min(attack3d.fly(world, "C", p) for p in chosen) < -1e-3
