@@ -82,15 +82,17 @@ def check_scan_time(scan_time, now: float | None) -> float:
     return stamp
 
 
-def map_points(obstacles) -> np.ndarray:
-    """The static map as (N, 2) finite points within ``MAX_COORDINATE``; ``ValueError``."""
+def map_points(obstacles, parse=as_points, columns: int = 2) -> np.ndarray:
+    """The static map as (N, ``columns``) finite points within ``MAX_COORDINATE``
+    (``parse(obstacles, name)`` reads the array: :func:`~vsrc.core.index.as_points` for
+    2D); ``ValueError``."""
     try:
-        points = as_points(obstacles, "obstacles (static map)")
+        points = parse(obstacles, "obstacles (static map)")
     except ValueError:
         raise
     except Exception as exc:  # e.g. OverflowError from a huge integer
         raise ValueError(
-            f"obstacles (static map) must be numbers of shape (N, 2) [m]: {exc}"
+            f"obstacles (static map) must be numbers of shape (N, {columns}) [m]: {exc}"
         ) from None
     bad = ~(np.isfinite(points).all(axis=1) & (np.abs(points) <= MAX_COORDINATE).all(axis=1))
     if bad.any():

@@ -403,6 +403,12 @@ class RateController(Controller):
     (<Status.INVALID_INPUT: 'invalid-input'>, 'position must be finite, got [nan, 0.0]')
     """
 
+    scale_rate: float | None
+    max_data_age: float | None
+    shaper: Shaper | None
+    region_speed: str
+    _code: int
+
     def __new__(cls, method=None, *args, **kwargs):
         # RateController(name, ...) accepts every method name: a baseline's is built by
         # the factory (a BaselineController, not a subclass: nothing is swapped); and
@@ -440,33 +446,8 @@ class RateController(Controller):
                 f"baseline_params is for the baseline methods ({', '.join(BASELINE_METHODS)}), "
                 f"not {method!r}"
             )
-        if isinstance(method, str) and method in LIMITED_METHODS:
-            self._code = method_code(LIMITED_METHODS[method])
-            scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
-        else:
-            try:
-                self._code = method_code(method)
-            except ValueError:
-                raise ValueError(
-                    f"method must be one of {', '.join(ALL_METHODS)}, got {method!r}"
-                ) from None
-        self.method = method
-        self.params = Params() if params is None else params
-        if not isinstance(self.params, Params):
-            raise ValueError(f"params must be a vsrc.Params, got {type(self.params).__name__}")
-        self.scale_rate = optional_number("scale_rate", scale_rate, "1/s")
-        self.max_data_age = optional_number("max_data_age", max_data_age, "s")
-        if dt is None or optional_number("dt", dt, "s") == 0.0:
-            raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
-        self.dt = float(dt)
-        if shaper is not None and not isinstance(shaper, Shaper):
-            raise ValueError(f"shaper must be a vsrc.Shaper or None, got {shaper!r}")
-        if region_speed not in REGION_SPEEDS:
-            raise ValueError(
-                f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {region_speed!r}"
-            )
-        self.shaper = shaper
-        self.region_speed = region_speed
+        configure_law(self, method, params, scale_rate, max_data_age, dt, shaper, region_speed,
+                      ", ".join(ALL_METHODS))  # fmt: skip
         self._shape = np.zeros(4)  # the shaped command and its acceleration
         if shaper is not None or region_speed != "current":
             self._step = self._step_vehicle  # type: ignore[method-assign]
@@ -813,6 +794,39 @@ class RateController(Controller):
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+def configure_law(ctl, method, params, scale_rate, max_data_age, dt, shaper, region_speed,
+                  names: str) -> None:  # fmt: skip
+    """Check a law controller's options and set them on ``ctl`` (its ``_code``,
+    ``method``, ``params``, ``scale_rate``, ``max_data_age``, ``dt``, ``shaper``,
+    ``region_speed``): the rules :class:`RateController` and the 3D controller share.
+    ``names`` lists the methods the controller takes, for the error."""
+    if isinstance(method, str) and method in LIMITED_METHODS:
+        ctl._code = method_code(LIMITED_METHODS[method])
+        scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
+    else:
+        try:
+            ctl._code = method_code(method)
+        except ValueError:
+            raise ValueError(f"method must be one of {names}, got {method!r}") from None
+    ctl.method = method
+    ctl.params = Params() if params is None else params
+    if not isinstance(ctl.params, Params):
+        raise ValueError(f"params must be a vsrc.Params, got {type(ctl.params).__name__}")
+    ctl.scale_rate = optional_number("scale_rate", scale_rate, "1/s")
+    ctl.max_data_age = optional_number("max_data_age", max_data_age, "s")
+    if dt is None or optional_number("dt", dt, "s") == 0.0:
+        raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
+    ctl.dt = float(dt)
+    if shaper is not None and not isinstance(shaper, Shaper):
+        raise ValueError(f"shaper must be a vsrc.Shaper or None, got {shaper!r}")
+    if region_speed not in REGION_SPEEDS:
+        raise ValueError(
+            f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {region_speed!r}"
+        )
+    ctl.shaper = shaper
+    ctl.region_speed = region_speed
 
 
 def _wants_3d(args: tuple, kwargs: dict) -> bool:

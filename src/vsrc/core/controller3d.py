@@ -19,11 +19,11 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vsrc.core import _kernels3 as K3
-from vsrc.core.checks import check_scan_time, check_time, optional_number
-from vsrc.core.law import Command, kernel_params, method_code
+from vsrc.core.checks import check_scan_time, check_time
+from vsrc.core.law import Command, kernel_params
 from vsrc.core.law3d import as_points3, as_vector3
 from vsrc.core.params import Params
-from vsrc.core.shaper import REGION_SPEEDS, Shaper
+from vsrc.core.shaper import Shaper
 from vsrc.core.status import Status
 
 __all__ = ["N_OUT3", "OUT3", "RateController3D", "shape_step3"]
@@ -115,6 +115,14 @@ class RateController3D:
 
     compiled_loop = False  # no compiled 3D trial loop (yet)
     dims = 3
+    method: str
+    params: Params
+    dt: float
+    scale_rate: float | None
+    max_data_age: float | None
+    shaper: Shaper | None
+    region_speed: str
+    _code: int
 
     def __init__(
         self,
@@ -128,36 +136,11 @@ class RateController3D:
         shaper: Shaper | None = None,
         region_speed: str = "current",
     ):
-        from vsrc.core.controller import DEFAULT_SCALE_RATE, LIMITED_METHODS
+        from vsrc.core.controller import configure_law
 
-        if isinstance(method, str) and method in LIMITED_METHODS:
-            self._code = method_code(LIMITED_METHODS[method])
-            scale_rate = DEFAULT_SCALE_RATE if scale_rate is None else scale_rate
-        else:
-            try:
-                self._code = method_code(method)
-            except ValueError:
-                raise ValueError(
-                    f"method must be one of C, H, R1, R2, R3, R1-RL, R2-RL, R3-RL in 3D "
-                    f"(the baselines are 2D), got {method!r}"
-                ) from None
-        self.method = method
-        self.params = Params() if params is None else params
-        if not isinstance(self.params, Params):
-            raise ValueError(f"params must be a vsrc.Params, got {type(self.params).__name__}")
-        self.scale_rate = optional_number("scale_rate", scale_rate, "1/s")
-        self.max_data_age = optional_number("max_data_age", max_data_age, "s")
-        if dt is None or optional_number("dt", dt, "s") == 0.0:
-            raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
-        self.dt = float(dt)
-        if shaper is not None and not isinstance(shaper, Shaper):
-            raise ValueError(f"shaper must be a vsrc.Shaper or None, got {shaper!r}")
-        if region_speed not in REGION_SPEEDS:
-            raise ValueError(
-                f"region_speed must be one of {', '.join(REGION_SPEEDS)}, got {region_speed!r}"
-            )
-        self.shaper = shaper
-        self.region_speed = region_speed
+        names = "C, H, R1, R2, R3, R1-RL, R2-RL, R3-RL in 3D (the baselines are 2D)"
+        configure_law(self, method, params, scale_rate, max_data_age, dt, shaper, region_speed,
+                      names)  # fmt: skip
         self._map = _map3(obstacles)
         self._kp = kernel_params(self.params)
         self._out = np.empty(N_OUT3)
@@ -343,21 +326,6 @@ def _points(obstacles, name: str) -> np.ndarray:
 
 def _map3(obstacles) -> np.ndarray:
     """The static map as finite (N, 3) points within ``MAX_COORDINATE``; ``ValueError``."""
-    from vsrc.core.checks import MAX_COORDINATE
+    from vsrc.core.checks import map_points
 
-    try:
-        points = np.array(_points(obstacles, "obstacles (static map)"), dtype=np.float64)
-    except ValueError:
-        raise
-    except Exception as exc:  # e.g. OverflowError from a huge integer
-        raise ValueError(
-            f"obstacles (static map) must be numbers of shape (N, 3) [m]: {exc}"
-        ) from None
-    bad = ~(np.isfinite(points).all(axis=1) & (np.abs(points) <= MAX_COORDINATE).all(axis=1))
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"obstacles (static map) must be finite and within ±{MAX_COORDINATE:g} m, "
-            f"got {points[row].tolist()} at row {row}"
-        )
-    return np.ascontiguousarray(points)
+    return np.ascontiguousarray(map_points(obstacles, _points, 3), dtype=np.float64)
