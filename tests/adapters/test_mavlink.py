@@ -3,6 +3,7 @@ against the simulated vehicle over loopback UDP (127.0.0.1, bounded runs)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 from types import SimpleNamespace
@@ -23,9 +24,11 @@ from vsrc.adapters.mavlink import (
     MAX_SECTORS,
     UINT16_MAX,
     Bridge,
+    Bridge3D,
     BridgeLink,
     FlightLog,
     LinkError,
+    Setpoint,
     SimLink,
     SimVehicle,
     _allowed,
@@ -1162,3 +1165,136 @@ def test_the_sector_table_is_bounded():
                      frame=MAV_FRAME_LOCAL_NED), 0.0)  # fmt: skip
     assert len(b._sectors) == MAX_SECTORS and b.ignored == {"too many sectors": 40}
     assert "256 sectors held" in b.dropped and len(b._points) == MAX_SECTORS
+
+
+# --- the bridge in 3D ------------------------------------------------------------------------
+
+
+def _o3(x, y, z, oid=1, lo=0.1, hi=10.0, frame=MAV_FRAME_BODY_FRD):
+    return msg("OBSTACLE_DISTANCE_3D", x=x, y=y, z=z, obstacle_id=oid, frame=frame,
+               min_distance=lo, max_distance=hi, sensor_type=0)  # fmt: skip
+
+
+def _state3(b, t, p=(0.0, 0.0, -1.0), v=(0.0, 0.0, 0.0), yaw=0.0):
+    b.handle(msg("LOCAL_POSITION_NED", x=p[0], y=p[1], z=p[2], vx=v[0], vy=v[1], vz=v[2]), t)
+    b.handle(msg("ATTITUDE", yaw=yaw), t)
+
+
+def test_3d_stick_axes_points_and_set_points_by_hand():
+    """Throttle 500 holds height, 1000 climbs (NED −z), INT16_MAX is unused (0); the yaw
+    axis is a yaw rate of ±150 °/s at ±1000; an OBSTACLE_DISTANCE_3D point in BODY_FRD is
+    rotated by yaw (1 m ahead at yaw 90° is 1 m east) and placed at the vehicle's height
+    plus its z; the law runs in 3D on it."""
+    b = Bridge3D("R3", max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    _state3(b, 0.0, yaw=math.pi / 2)
+    assert b.tick(0.0).status == "stale-data"  # no obstacle data yet
+    b.handle(_o3(1.0, 0.0, -0.5), 0.0)
+    ((point, _),) = b._points3.values()
+    assert point == pytest.approx([0.0, 1.0, -1.5])
+    for z, r, want_vz, want_yaw in [
+        (1000, 0, -5.0, 0.0),
+        (500, 1000, 0.0, math.radians(150)),
+        (0, -500, 5.0, -math.radians(75)),
+        (32767, 0, 0.0, 0.0),
+    ]:
+        b.handle(msg("MANUAL_CONTROL", x=0, y=0, z=z, r=r), 0.0)
+        sp = b.tick(0.01)
+        want = command("R3", (0.0, 0.0, want_vz / 5.0), (0.0, 0.0, -1.0), (0.0, 0.0, 0.0),
+                       [[0.0, 1.0, -1.5]])  # fmt: skip
+        assert (sp.vx, sp.vy, sp.vz) == pytest.approx(tuple(want), abs=1e-12)
+        assert sp.yaw_rate == pytest.approx(want_yaw) and sp.status == "ok"
+    assert b.type_mask == 1479
+
+
+def test_3d_points_are_checked_binned_and_age_out():
+    """Bad frames, ranges and values are ignored and counted; of one scan the nearest
+    point in a direction bin (5° × 5°) is kept, a newer scan replaces it; the bins bound
+    the table whatever is sent; points older than max_data_age are dropped, and with
+    none left the data is stale."""
+    b = Bridge3D("R3", max_data_age=0.5, stick_frame="ned")
+    _state3(b, 0.0)
+    b.handle(_o3(1.0, 0.0, 0.0, frame=MAV_FRAME_LOCAL_NED), 0.0)
+    b.handle(_o3(20.0, 0.0, 0.0), 0.0)  # beyond max_distance 10 m
+    b.handle(_o3(math.nan, 0.0, 0.0), 0.0)
+    assert b.ignored == {"bad OBSTACLE_DISTANCE_3D": 3} and not b._points3
+    for r in (3.0, 1.0, 2.0):  # one scan, one direction: the nearest
+        b.handle(SimpleNamespace(**vars(_o3(r, 0.01, 0.0)), time_boot_ms=7), 0.0)
+    assert len(b._points3) == 1 and next(iter(b._points3.values()))[0][0] == pytest.approx(1.0)
+    b.handle(SimpleNamespace(**vars(_o3(2.5, 0.01, 0.0)), time_boot_ms=8), 0.1)  # newer
+    assert next(iter(b._points3.values()))[0][0] == pytest.approx(2.5)
+    rng = np.random.default_rng(0)
+    for v in rng.normal(size=(20_000, 3)):  # every direction
+        b.handle(_o3(*(2.0 * v / np.linalg.norm(v))), 0.1)
+    assert 2_000 < len(b._points3) <= 72 * 36
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=0, z=500, r=0), 0.2)
+    assert b.tick(0.2).status == "ok"
+    _state3(b, 0.7)
+    b.handle(msg("MANUAL_CONTROL", x=1000, y=0, z=500, r=0), 0.7)
+    late = b.tick(0.7)  # every point older than 0.5 s: dropped, the data stale
+    assert late.status == "stale-data" and (late.vx, late.vy, late.vz) == (0.0, 0.0, 0.0)
+    assert not b._points3
+
+
+def test_a_vertical_jump_drops_the_held_points():
+    b = Bridge3D("R3", max_data_age=0.5, stick_frame="ned")
+    _state3(b, 0.0)
+    b.handle(_o3(0.0, 0.0, -1.0), 0.0)
+    _state3(b, 0.05, p=(0.0, 0.0, -3.0))  # 2 m up in 50 ms at rest: an estimator reset
+    sp = b.tick(0.06)
+    assert sp.status.startswith("stale-data: position jumped 2.00 m vertically")
+    assert not b._points3 and (sp.vx, sp.vy, sp.vz) == (0.0, 0.0, 0.0)
+
+
+def test_the_3d_link_sends_vz_and_the_yaw_rate():
+    sent = []
+    link = BridgeLink.__new__(BridgeLink)
+    link.bridge = Bridge3D("C", stick_frame="ned")
+    link.conn = SimpleNamespace(mav=SimpleNamespace(
+        set_position_target_local_ned_send=lambda *a: sent.append(a)))  # fmt: skip
+    link._boot, link.sent, link.on_setpoint = 0.0, 0, None
+    link.bridge.vehicle = None
+    with contextlib.suppress(AttributeError):  # the bookkeeping after the send: not here
+        link._send(Setpoint(0.5, 1.0, 2.0, "ok", (0.0, 0.0), True, 9.0, -3.0, 0.25))
+    assert sent[0][4] == 1479 and sent[0][8:11] == (1.0, 2.0, -3.0) and sent[0][15] == 0.25
+
+
+@pytest.mark.parametrize("method", ["R1", "R2", "R3", "C"])
+def test_a_3d_flight_under_a_ceiling_and_at_a_wall_keeps_off_them(method):
+    """Closed loop in NED (the point mass, 100 Hz, yaw 0.4 rad so the body rotation is
+    exercised): a ceiling 1.2 m above and a wall 2.5 m north, each sent as
+    OBSTACLE_DISTANCE_3D points (10 cm grid, those within 3 m, one obstacle_id each);
+    the pilot climbs and pushes north-up at full stick for 3 s. R1–R3 never bring the
+    sphere within R − 1 mm of them; C does (so the test can fail)."""
+    yaw = 0.4
+    g = np.arange(-3.0, 3.0001, 0.1)
+    a, c = np.meshgrid(g, g, indexing="ij")
+    ceiling = np.column_stack([a.ravel(), c.ravel(), np.full(a.size, -2.2)])  # NED z up 1.2
+    wall = np.column_stack([np.full(a.size, 2.5), a.ravel(), -1.0 + c.ravel()])
+    scene = np.concatenate([ceiling, wall])
+    b = Bridge3D(method, max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    p, v = np.array([0.0, 0.0, -1.0]), np.zeros(3)
+    least = math.inf
+    for k in range(300):
+        t = 0.01 * k
+        _state3(b, t, p=tuple(p), v=tuple(v), yaw=yaw)
+        if k % 5 == 0:
+            rel = scene - p
+            near = np.flatnonzero(np.linalg.norm(rel, axis=1) < 3.0)
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            for i in near:  # NED → body FRD: rotate by −yaw about z
+                n, e, d = rel[i]
+                b.handle(_o3(cy * n + sy * e, -sy * n + cy * e, d, oid=int(i)), t)
+        b.handle(msg("MANUAL_CONTROL", x=1000 if k > 100 else 0, y=0, z=1000, r=0), t)
+        sp = b.tick(t)
+        vd = np.array([sp.vx, sp.vy, sp.vz])
+        dv = vd - v
+        n_dv = np.linalg.norm(dv)
+        if n_dv > 35.0 * 0.01:
+            dv *= 35.0 * 0.01 / n_dv
+        v = v + dv
+        p = p + v * 0.01
+        least = min(least, float(np.min(np.linalg.norm(scene - p, axis=1))) - 0.2)
+    if method == "C":
+        assert least < -1e-3
+    else:
+        assert least >= -1e-3, least

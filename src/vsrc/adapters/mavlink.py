@@ -85,7 +85,12 @@ __all__ = [
     "STICK_TIMEOUT",
     "TYPE_MASK_VELOCITY",
     "UINT16_MAX",
+    "BIN3",
+    "MAX_POINTS3",
+    "MAX_YAW_RATE",
+    "TYPE_MASK_VELOCITY_YAW_RATE",
     "Bridge",
+    "Bridge3D",
     "BridgeLink",
     "FlightLog",
     "LinkError",
@@ -143,6 +148,21 @@ MAX_SECTORS = 256
 """The most ``OBSTACLE_DISTANCE`` sectors held (a 360° sweep in 1° parts is 360 / 72 = 5):
 a message that would add one more is ignored (counted, ``"too many sectors"``), so the
 table, and the time a message takes, stay bounded whatever offsets a sensor sends."""
+
+TYPE_MASK_VELOCITY_YAW_RATE = 1479
+"""``POSITION_TARGET_TYPEMASK`` that uses vx, vy, vz and the yaw rate (ignores position,
+acceleration and yaw): 1+2+4 + 64+128+256 + 1024 (:class:`Bridge3D`)."""
+
+MAX_YAW_RATE = math.radians(150.0)
+"""The yaw rate of a full yaw stick [rad/s] (:class:`Bridge3D`): PX4's
+``MPC_MAN_Y_MAX`` default, 150 °/s."""
+
+BIN3 = 5.0
+"""The direction bins of ``OBSTACLE_DISTANCE_3D`` points [deg of azimuth and of elevation,
+from the vehicle] (:class:`Bridge3D`): 72 × 36 = 2,592 per sender."""
+
+MAX_POINTS3 = 8192
+"""The most ``OBSTACLE_DISTANCE_3D`` directions held, over all senders (:class:`Bridge3D`)."""
 
 MAX_LINK_TIMEOUT = 60.0
 """The longest ``link_timeout`` taken [s] (PX4's ``COM_OF_LOSS_T`` goes to 60 s)."""
@@ -325,6 +345,8 @@ class Setpoint:
     stick: tuple[float, float]
     stick_ok: bool
     hold_limit: float = math.inf
+    vz: float = 0.0
+    yaw_rate: float = 0.0
 
 
 class Bridge:
@@ -450,6 +472,7 @@ class Bridge:
             )
         self.target_system = target_system
         self.unknown_as_obstacle = bool(unknown_as_obstacle)
+        self.type_mask = TYPE_MASK_VELOCITY  # what the set-points carry (vx, vy; vz = 0)
         if not (isinstance(max_jump, int | float) and math.isfinite(max_jump) and max_jump > 0):
             raise ValueError(f"max_jump must be a finite number > 0 [m], got {max_jump!r}")
         self.max_jump = float(max_jump)
@@ -473,6 +496,8 @@ class Bridge:
         self._sectors: dict[tuple, tuple[np.ndarray, float]] = {}
         self._spans: dict[tuple, tuple[float, float, int]] = {}  # offset, bin width, bins
         self._headings: dict[tuple, tuple[float, float]] = {}  # NED start, width [deg]
+        self._heights: dict[tuple, float] = {}  # the vehicle's NED z when each was taken
+        self.height = 0.0  # the vehicle's NED z [m] (Bridge3D; 0 in 2D)
         self._silent: frozenset = frozenset()  # sectors older than max_data_age
         self.unknown: list[tuple[float, float]] = []  # headings only silent sectors saw
 
@@ -565,10 +590,15 @@ class Bridge:
             self._sectors.clear()
             self._spans.clear()
             self._headings.clear()
+            self._heights.clear()
             self._silent, self.unknown = frozenset(), []
+            self._jumped()
             self._scan, self._points, self._scan_time = None, np.empty((0, 2)), None
             self._jump = f"position jumped {jump:.2f} m; waiting for a new OBSTACLE_DISTANCE"
             self.dropped = f"the held scan (the {self._jump})"
+
+    def _jumped(self) -> None:
+        """What else a position jump drops (Bridge3D: its 3D points)."""
 
     def set_stick(self, forward: float, right: float, now: float) -> None:
         """Set the stick from a local input: ``forward``, ``right`` in [-1, 1]."""
@@ -606,6 +636,7 @@ class Bridge:
             return
         step = float(msg.increment_f) if msg.increment_f else float(msg.increment)
         self._sectors[key] = (points, now)
+        self._heights[key] = self.height
         self._spans[key] = (float(msg.angle_offset), step, len(msg.distances))
         base = math.degrees(self.yaw or 0.0) if body else 0.0
         n = len(msg.distances)
@@ -661,6 +692,7 @@ class Bridge:
                 del self._sectors[old]
                 del self._spans[old]
                 del self._headings[old]
+                del self._heights[old]
 
     # -- output
 
@@ -762,6 +794,250 @@ class Bridge:
             if age > self.max_data_age:
                 return f"stale-data: ATTITUDE {age:.2f} s old"
         return None
+
+
+class Bridge3D(Bridge):
+    """The bridge in 3D (docs/mavlink.md, "In 3D"): the same fail-safes as
+    :class:`Bridge`, with the law in space (``RateController(..., dims=3)``) in the NED
+    frame itself (x north, y east, z down: the law is the same in any orthonormal
+    frame).
+
+    - ``LOCAL_POSITION_NED``'s z and vz are read; a jump is measured in 3D.
+    - The stick: ``MANUAL_CONTROL`` x (forward) and y (right) as in 2D, z the throttle
+      (PX4's convention: 0..1000, 500 = hold height; up is −z in NED), r the yaw rate
+      (±1000 = ``max_yaw_rate``). The yaw rate goes to the vehicle as it is: the law is
+      unchanged by yaw.
+    - Obstacles: ``OBSTACLE_DISTANCE`` as a horizontal ring at the vehicle's height
+      when it was taken (its sectors, silent-sector mask and all, as in 2D: the mask
+      acts on the horizontal part of the command); ``OBSTACLE_DISTANCE_3D`` as points
+      in ``MAV_FRAME_BODY_FRD`` (relative to the vehicle, rotated by its yaw; other
+      frames are ignored and counted): of each sender, one point per direction bin
+      (:data:`BIN3` degrees of azimuth and of elevation, from the vehicle) — of one scan
+      (``time_boot_ms``) the nearest, a newer scan's replacing it, as ArduPilot's
+      ``AP_Proximity_MAV`` keeps the nearest per face of its boundary (``obstacle_id``
+      is not used) — each for ``max_data_age``, at most :data:`MAX_POINTS3` bins; one
+      outside its ``min_distance`` to ``max_distance`` or not finite is ignored and
+      counted. With 3D points, the scan is
+      as old as the newest of them and the ring's oldest fresh sector.
+    - Set-points carry vx, vy, vz and the yaw rate (:data:`TYPE_MASK_VELOCITY_YAW_RATE`),
+      each cut by the link-timeout check in 3D (:func:`vsrc.core.hold.hold_speed`).
+    """
+
+    def __init__(self, method: str, params: Params | None = None, *,
+                 max_yaw_rate: float = MAX_YAW_RATE, **options):  # fmt: skip
+        if not (isinstance(max_yaw_rate, int | float) and math.isfinite(max_yaw_rate)
+                and 0 <= max_yaw_rate <= 2 * math.pi * 10):  # fmt: skip
+            raise ValueError(
+                f"max_yaw_rate must be a number in [0, {20 * math.pi:.1f}] [rad/s], "
+                f"got {max_yaw_rate!r}"
+            )
+        controller = {**(options.pop("controller_options", None) or {}), "dims": 3}
+        super().__init__(method, params, controller_options=controller, **options)
+        self.max_yaw_rate = float(max_yaw_rate)
+        self.type_mask = TYPE_MASK_VELOCITY_YAW_RATE
+        self.velocity_z = 0.0
+        self.stick_z = 0.0  # climb in [-1, 1] (up positive)
+        self.stick_yaw = 0.0  # yaw rate in [-1, 1]
+        self._points3: dict[tuple, tuple[np.ndarray, float]] = {}  # key → (point, time)
+        self._scan3: dict[tuple, int] = {}  # each direction's scan (time_boot_ms)
+        self._range3: dict[tuple, float] = {}  # and its distance [m]
+        self._last3: float | None = None  # the newest OBSTACLE_DISTANCE_3D's arrival
+        self._manual: Any = None  # the MANUAL_CONTROL being handled
+
+    def warm_up(self) -> None:
+        """Compile the 3D law now, not on the first tick."""
+        self.controller.step((0.5, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
+                             np.array([[1.0, 0.1, 0.0]]), t=0.0)  # fmt: skip
+        self.controller.reset()
+
+    def handle(self, msg: Any, now: float) -> None:
+        kind = msg.get_type()
+        if kind == "LOCAL_POSITION_NED":
+            if not self._from_vehicle(msg, kind):
+                return
+            z, vz = float(msg.z), float(msg.vz)
+            if not (math.isfinite(z) and math.isfinite(vz)):
+                self._ignore("non-finite state", f"LOCAL_POSITION_NED with a non-finite z "
+                             f"or vz ({z!r}, {vz!r})")  # fmt: skip
+                return
+            if self.position_time is not None:  # the jump in 3D: the vertical part first
+                dz = z - (self.height + self.velocity_z * (now - self.position_time))
+                if abs(dz) > self.max_jump and (self._sectors or self._points3):
+                    self.position_time = None  # the 2D check below then does not look
+                    self._drop_all(f"position jumped {abs(dz):.2f} m vertically")
+            super().handle(msg, now)
+            if self.position_time == now:  # taken (finite x, y)
+                self.height, self.velocity_z = z, vz
+            return
+        if kind == "OBSTACLE_DISTANCE_3D":
+            if self._from_vehicle(msg, kind):
+                self._obstacle3(msg, now)
+            return
+        self._manual = msg if kind == "MANUAL_CONTROL" else None
+        try:
+            super().handle(msg, now)
+        finally:
+            self._manual = None
+
+    def set_stick(self, forward: float, right: float, now: float) -> None:
+        """As :meth:`Bridge.set_stick`; from a ``MANUAL_CONTROL`` the bridge took, also
+        its throttle (z) and yaw (r) axes."""
+        super().set_stick(forward, right, now)
+        m = self._manual
+        if m is not None:
+            z = getattr(m, "z", INT16_MAX)
+            self.stick_z = 0.0 if z == INT16_MAX else min(max((z - 500) / 500.0, -1.0), 1.0)
+            self.stick_yaw = _axis(getattr(m, "r", INT16_MAX))
+
+    def set_stick3(self, forward: float, right: float, up: float, yaw: float, now: float):
+        """Set the stick from a local input: each in [-1, 1] (``up``: climb)."""
+        Bridge.set_stick(self, forward, right, now)
+        self.stick_z = min(max(up, -1.0), 1.0)
+        self.stick_yaw = min(max(yaw, -1.0), 1.0)
+
+    def _drop_all(self, why: str) -> None:
+        self._sectors.clear()
+        self._spans.clear()
+        self._headings.clear()
+        self._heights.clear()
+        self._silent, self.unknown = frozenset(), []
+        self._jumped()
+        self._scan, self._points, self._scan_time = None, np.empty((0, 3)), None
+        self._jump = f"{why}; waiting for a new OBSTACLE_DISTANCE"
+        self.dropped = f"the held scan (the {self._jump})"
+
+    def _jumped(self) -> None:
+        self._points3.clear()
+        self._scan3.clear()
+        self._range3.clear()
+        self._last3 = None
+
+    def _obstacle3(self, msg: Any, now: float) -> None:
+        if self.position is None or self.yaw is None:
+            self.dropped = "OBSTACLE_DISTANCE_3D before the first LOCAL_POSITION_NED/ATTITUDE"
+            return
+        if msg.frame != MAV_FRAME_BODY_FRD:
+            self._ignore("bad OBSTACLE_DISTANCE_3D", f"OBSTACLE_DISTANCE_3D in frame "
+                         f"{msg.frame}; only MAV_FRAME_BODY_FRD (12) is read")  # fmt: skip
+            return
+        x, y, z = float(msg.x), float(msg.y), float(msg.z)
+        lo, hi = float(msg.min_distance), float(msg.max_distance)
+        r = math.sqrt(x * x + y * y + z * z) if math.isfinite(x + y + z) else math.nan
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi and hi > 0
+                and lo <= r <= hi):  # fmt: skip
+            self._ignore("bad OBSTACLE_DISTANCE_3D", f"OBSTACLE_DISTANCE_3D at ({x!r}, "
+                         f"{y!r}, {z!r}) m, outside its range [{lo!r}, {hi!r}] m")  # fmt: skip
+            return
+        n, e = body_to_ned(x, y, self.yaw)
+        point = np.array([self.position[0] + n, self.position[1] + e, self.height + z])
+        src = (msg.get_srcSystem(), msg.get_srcComponent()) if hasattr(msg, "get_srcSystem") \
+            else None  # fmt: skip
+        # one point per direction bin (5° of azimuth by 5° of elevation, from the vehicle):
+        # of one scan (its time_boot_ms) the nearest, and a newer scan replaces it
+        az = math.degrees(math.atan2(e, n)) % 360.0
+        el = math.degrees(math.atan2(-z, math.hypot(n, e)))
+        i_az = int(az // BIN3) % int(360 // BIN3)
+        i_el = min(int((el + 90.0) // BIN3), int(180 // BIN3) - 1)
+        key: tuple = (src, i_az, i_el)
+        scan = int(getattr(msg, "time_boot_ms", 0))
+        held = self._points3.get(key)
+        if held is not None and self._scan3.get(key) == scan and r >= self._range3[key]:
+            return  # a farther point of the same scan in that direction
+        if key not in self._points3 and len(self._points3) >= MAX_POINTS3:
+            self._ignore("too many 3D points", f"OBSTACLE_DISTANCE_3D from {src} with "
+                         f"{MAX_POINTS3} directions held")  # fmt: skip
+            return
+        self._scan3[key] = scan
+        self._range3[key] = r
+        self._points3[key] = (point, now)
+        self._last3 = now
+        self._jump = None
+
+    def _take_sectors(self, now: float) -> None:
+        super()._take_sectors(now)
+        self._ring = self._ring3()
+
+    def _ring3(self) -> np.ndarray:
+        """Every sector's points at the height it was taken, as (M, 3)."""
+        if not self._sectors:
+            return np.empty((0, 3))
+        return np.concatenate([
+            np.column_stack([p, np.full(len(p), self._heights[k])])
+            for k, (p, _) in self._sectors.items()
+        ])  # fmt: skip
+
+    def stick_world3(self, now: float) -> tuple[tuple[float, float, float], bool]:
+        """The stick in NED (north, east, down) and whether it is fresh."""
+        (n, e), ok = self.stick_world(now)
+        return ((n, e, -self.stick_z if ok else 0.0), ok)
+
+    def tick(self, now: float) -> Setpoint:
+        """This tick's 3D set-point at bridge time ``now`` [s]; never raises."""
+        stick, stick_ok = self.stick_world3(now)
+        yaw_rate = self.stick_yaw * self.max_yaw_rate if stick_ok else 0.0
+        stale = self._stale(now)
+        if stale is None and not self._sectors and self._last3 is None:
+            stale = "stale-data"
+        if stale is not None:
+            return Setpoint(now, 0.0, 0.0, stale, stick[:2], stick_ok, vz=0.0, yaw_rate=0.0)
+        if self._sectors:
+            silent = frozenset(k for k, (_, t) in self._sectors.items()
+                               if now - t > self.max_data_age)  # fmt: skip
+            if silent != self._silent or not hasattr(self, "_ring"):
+                self._take_sectors(now)
+        for k in [k for k, (_, t) in self._points3.items() if now - t > self.max_data_age]:
+            del self._points3[k], self._scan3[k], self._range3[k]
+        parts = [self._ring if self._sectors else np.empty((0, 3))]
+        parts += [p[None] for p, _ in self._points3.values()]
+        scan = np.concatenate(parts)
+        times = [t for t in (self._scan_time if self._sectors else None, self._last3)
+                 if t is not None]  # fmt: skip
+        allowed = _allowed(self.unknown) if self.unknown else None
+        where = ", ".join(f"{a:.0f}-{b:.0f}°" for a, b in self.unknown)
+        if self.unknown and allowed is None:
+            return Setpoint(now, 0.0, 0.0, f"no-data: only a silent sector saw {where}; no "
+                            "heading is clear of it", stick[:2], stick_ok)  # fmt: skip
+        law_stick = stick
+        if allowed is not None:
+            h = _onto(stick[:2], allowed)
+            law_stick = (h[0], h[1], stick[2])
+        p3 = (self.position[0], self.position[1], self.height)
+        v3 = (self.velocity[0], self.velocity[1], self.velocity_z)
+        # the scan is as old as its oldest part (never None here: the check above)
+        cmd = self.controller.step(law_stick, p3, v3, obstacles=scan, t=now,
+                                   scan_time=min(times))  # fmt: skip
+        self.last_command = cmd
+        vx, vy, vz = (float(v) for v in cmd.velocity)
+        if not max(abs(vx), abs(vy), abs(vz)) <= FLOAT32_MAX:
+            return Setpoint(now, 0.0, 0.0, "internal-error: set-point beyond float32",
+                            stick[:2], stick_ok)  # fmt: skip
+        status = status_text(cmd.status)
+        if not status.startswith(("ok", "override")):
+            return Setpoint(now, 0.0, 0.0, status, stick[:2], stick_ok)
+        if allowed is not None:
+            if (vx or vy) and not _heading_within(vx, vy, allowed):
+                return Setpoint(now, 0.0, 0.0, f"no-data: the law's command heads toward "
+                                f"{where}, seen only by a silent sector", stick[:2],
+                                stick_ok)  # fmt: skip
+            if law_stick != stick:
+                status += f" (stick masked: no fresh data toward {where})"
+        p = self.controller.params
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        limit = hold_speed(p3, (vx, vy, vz), scan, hold=self.link_timeout + p.latency
+                           + (now - self.position_time), a_max=p.a_max,
+                           radius=p.robot_radius + p.margin)  # fmt: skip
+        if speed > limit:
+            vx, vy, vz = vx * limit / speed, vy * limit / speed, vz * limit / speed
+        self._points = scan
+        return Setpoint(now, vx, vy, status, stick[:2], stick_ok, limit, vz, yaw_rate)
+
+    def closest(self) -> float:
+        """The distance [m] from the vehicle to the nearest held obstacle point."""
+        pts = self._points
+        if self.position is None or len(pts) == 0 or pts.shape[1] != 3:
+            return math.inf
+        rel = pts - np.array([self.position[0], self.position[1], self.height])
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", rel, rel))))
 
 
 def _covered(angle: float, spans) -> bool:
@@ -1296,18 +1572,18 @@ class BridgeLink:
             sysid,
             compid,
             MAV_FRAME_LOCAL_NED,
-            TYPE_MASK_VELOCITY,
+            self.bridge.type_mask,
             0.0,
             0.0,
             0.0,
             sp.vx,
             sp.vy,
+            sp.vz,
             0.0,
             0.0,
             0.0,
             0.0,
-            0.0,
-            0.0,
+            sp.yaw_rate,
         )
         self.sent += 1
         if self.on_setpoint is not None:

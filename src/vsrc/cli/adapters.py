@@ -24,7 +24,7 @@ from vsrc.cli.options import (
     vehicle_option,
     world_from,
 )
-from vsrc.core.controller import ALL_METHODS
+from vsrc.core.controller import ALL_METHODS, BASELINE_METHODS
 from vsrc.core.params import Params
 
 __all__ = ["bag", "mavlink_cmd", "mavlink_sim_cmd"]
@@ -150,6 +150,21 @@ def _url(ctx, param, value: str) -> str:
     "PX4's CP_GO_NO_DATA=0 does; off: they are free space.",
 )
 @click.option(
+    "--dims",
+    type=click.Choice(["2", "3"]),
+    default="2",
+    show_default=True,
+    help="2: the law in the horizontal plane, vz = 0. 3: in space (z, vz, OBSTACLE_DISTANCE_3D; "
+    "set-points with vz and the yaw rate; docs/mavlink.md, 'In 3D').",
+)
+@click.option(
+    "--max-yaw-rate",
+    type=click.FloatRange(0.0, 3600.0),
+    default=150.0,
+    show_default=True,
+    help="With --dims 3: the yaw rate of a full MANUAL_CONTROL r axis [deg/s] (PX4 MPC_MAN_Y_MAX).",
+)
+@click.option(
     "--silent-sectors",
     type=click.Choice(["mask", "stop"]),
     default="mask",
@@ -187,7 +202,8 @@ def _url(ctx, param, value: str) -> str:
 @param_options
 def mavlink_cmd(
     url, method, input_kind, rate, max_data_age, stick_frame, link_timeout, target_system,
-    unknown_as_obstacle, silent_sectors, max_jump, log_path, duration, **param_values,
+    unknown_as_obstacle, dims, max_yaw_rate, silent_sectors, max_jump, log_path, duration,
+    **param_values,
 ):  # fmt: skip
     """Safety-filter a pilot's stick into velocity set-points for a MAVLink autopilot.
 
@@ -205,13 +221,22 @@ def mavlink_cmd(
     options = filter_options_from(param_values)
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
+    if dims == "3" and log_path is not None:
+        raise click.BadParameter("records 2D flights only; drop --log, or fly --dims 2",
+                                 param_hint="'--log'")  # fmt: skip
+    if dims == "3" and method in BASELINE_METHODS:
+        raise click.BadParameter(f"{method} is 2D: with --dims 3 fly C, H, R1, R2 or R3",
+                                 param_hint="'--method'")  # fmt: skip
     _require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
-    from vsrc.adapters.mavlink import Bridge, BridgeLink, LinkError, local_stick
+    from vsrc.adapters.mavlink import Bridge, Bridge3D, BridgeLink, LinkError, local_stick
 
-    bridge = Bridge(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
-                    link_timeout=link_timeout, target_system=target_system,
-                    unknown_as_obstacle=unknown_as_obstacle, max_jump=max_jump,
-                    silent_sectors=silent_sectors, controller_options=options)  # fmt: skip
+    kind = Bridge3D if dims == "3" else Bridge
+    extra = {"max_yaw_rate": math.radians(max_yaw_rate)} if dims == "3" else {}
+    bridge = kind(method, params, max_data_age=max_data_age, stick_frame=stick_frame,
+                  link_timeout=link_timeout, target_system=target_system,
+                  unknown_as_obstacle=unknown_as_obstacle, max_jump=max_jump,
+                  silent_sectors=silent_sectors, controller_options=options,
+                  **extra)  # fmt: skip
     local = None
     if input_kind != "mavlink":
         try:

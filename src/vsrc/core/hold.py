@@ -30,21 +30,26 @@ def reach(speed: float, hold: float, a_max: float) -> float:
 def hold_speed(position, direction, points, *, hold: float, a_max: float, radius: float) -> float:
     """The largest speed [m/s] along ``direction`` that the vehicle at ``position`` may
     fly for ``hold`` seconds and then brake from at ``a_max`` with its disc of ``radius``
-    [m] touching none of ``points`` (an ``(n, 2)`` array, world frame).
+    [m] touching none of ``points`` (an ``(n, 2)`` array, world frame; in 3D a
+    3-vector ``direction`` and ``(n, 3)`` points, and a sphere).
 
     ``inf`` when no point lies in the disc's path; 0 when one is already inside the
     disc, or ahead of its centre within it. ``direction`` need not be a unit vector
     (a zero direction gives ``inf``: nothing moves).
     """
     e = np.asarray(direction, dtype=np.float64)
-    norm = math.hypot(float(e[0]), float(e[1]))
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    k = e.shape[0]  # 2 or 3: a disc in the plane, a sphere in space
+    norm = math.hypot(*(float(c) for c in e))
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, k)
     if norm == 0.0 or len(pts) == 0:
         return math.inf
     e = e / norm
     rel = pts - np.asarray(position, dtype=np.float64)
     along = rel @ e
-    side = np.abs(rel[:, 0] * e[1] - rel[:, 1] * e[0])
+    if k == 2:
+        side = np.abs(rel[:, 0] * e[1] - rel[:, 1] * e[0])
+    else:  # the distance from the line: |rel × e|
+        side = np.linalg.norm(np.cross(rel, e), axis=1)
     ahead = (side < radius) & (along > -radius)
     if not ahead.any():
         return math.inf
