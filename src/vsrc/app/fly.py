@@ -182,7 +182,8 @@ class Display:
             now = self.now()
             swallow_text = False  # the letter that ended a pause is not typed
             for event in pg.event.get():
-                typing = getattr(screen, "takes_text", False)  # then Q is a letter
+                # Q is a letter while typing, and yaw left in a 3D flight: then only Esc
+                typing = getattr(screen, "takes_text", False) or getattr(screen, "keeps_q", False)
                 quit_keys = (pg.K_ESCAPE,) if typing else (pg.K_ESCAPE, pg.K_q)
                 if event.type == pg.QUIT:
                     return "quit"
@@ -208,7 +209,7 @@ class Display:
                 screen.update(now)
             screen.draw(self.surface)
             if self.paused:
-                typing = getattr(screen, "takes_text", False)
+                typing = getattr(screen, "takes_text", False) or getattr(screen, "keeps_q", False)
                 draw_card(
                     self.surface,
                     self.text,
@@ -419,6 +420,10 @@ class FlightScreen:
         self.done = True
         self.outcome = outcome
 
+    def _tick(self, state: InputState) -> None:
+        """One physics tick of the flight with this input reading."""
+        self.flight.tick(state.stick, state.button)
+
     def update(self, now: float) -> None:
         self._acc += max(0.0, now - self._last)
         self._last = now
@@ -437,7 +442,7 @@ class FlightScreen:
             self._t += DT
             flight.override = self._v_held or self.state.override
             before = (flight.position, flight.velocity, flight.target)
-            flight.tick(self.state.stick, self.state.button)
+            self._tick(self.state)
             if self.on_tick is not None:
                 self.on_tick(t, *before, self.state)
             ran += 1

@@ -32,9 +32,13 @@ import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
+
 __all__ = [
+    "AXES_3D",
     "DISCONNECTED",
     "NO_JOYSTICK",
     "OK",
@@ -45,6 +49,8 @@ __all__ = [
     "MemoryJoystick",
     "MemoryJoysticks",
     "PygameJoysticks",
+    "REPLAY3_COLUMNS",
+    "Replay3DInput",
     "ReplayInput",
     "ScriptedInput",
     "apply_dead_zone",
@@ -60,6 +66,10 @@ DISCONNECTED = "joystick disconnected"
 
 NO_JOYSTICK = "no joystick connected"
 """The status of a joystick input that has never seen a joystick."""
+
+AXES_3D: tuple[int, int, int, int] = (3, 4, 0, 1)
+"""The joystick axes of a 3D flight by default (mode 2): the right stick's x and y,
+the left stick's x (yaw) and y (climb), as SDL numbers a gamepad's (Xbox, PlayStation)."""
 
 
 def require_pygame() -> Any:
@@ -93,12 +103,30 @@ class InputState:
         :data:`OK`, or why the input is not usable (then ``stick`` is zero).
     override : bool
         The operator holds the override button (bypass the risk scaling).
+    climb, yaw : float
+        The left stick of a 3D flight (mode 2), each in [-1, 1]: climb up positive,
+        yaw positive to the left (counter-clockwise seen from above); 0 in 2D.
     """
 
     stick: tuple[float, float] = (0.0, 0.0)
     button: bool = False
     status: str = OK
     override: bool = False
+    climb: float = 0.0
+    yaw: float = 0.0
+
+    def sticks(self) -> Any:
+        """The mode-2 :class:`~vsrc.engine.flight3d.Sticks` of this reading: forward =
+        ``stick[1]``, right = ``stick[0]``, climb, yaw.
+
+        Examples
+        --------
+        >>> InputState((0.25, 1.0), climb=-0.5, yaw=1.0).sticks()
+        Sticks(forward=1.0, right=0.25, climb=-0.5, yaw=1.0)
+        """
+        from vsrc.engine.flight3d import Sticks
+
+        return Sticks(self.stick[1], self.stick[0], self.climb, self.yaw)
 
     @property
     def ok(self) -> bool:
@@ -251,11 +279,16 @@ class JoystickInput:
 
     Parameters
     ----------
-    axes : (int, int)
-        Joystick axes giving stick x and stick y.
+    axes : (int, int) or (int, int, int, int)
+        Joystick axes giving stick x and stick y; for a 3D flight (mode 2) four:
+        the right stick's x and y, then the left stick's x (yaw) and y (climb) —
+        :data:`AXES_3D` (``3,4,0,1``, a gamepad's layout under SDL) by default.
     invert : (bool, bool)
-        Negate the x or y axis. SDL reads a stick pushed forward as negative (so does
-        the Logitech Extreme 3D Pro), hence y is inverted by default: forward = +y.
+        Negate the x or y axis (in 3D: both sticks' x, or both sticks' y). SDL reads a
+        stick pushed forward as negative (so does the Logitech Extreme 3D Pro), hence
+        y is inverted by default: forward = +y, and in 3D the left stick pushed up
+        climbs. The left stick's x is read as yaw to the right (so ``yaw`` is its
+        negative: positive yaw turns left).
     dead_zone : float
         Per-axis dead zone in [0, 1) (see :func:`apply_dead_zone`).
     button : int
@@ -282,14 +315,14 @@ class JoystickInput:
         override_button: int = 1,
         bus: Any = None,
     ) -> None:
-        if len(axes) != 2 or min(axes) < 0:
-            raise ValueError(f"axes must be two axis numbers >= 0, got {axes!r}")
+        if len(axes) not in (2, 4) or min(axes) < 0:
+            raise ValueError(f"axes must be two (2D) or four (3D) axis numbers >= 0, got {axes!r}")
         if not 0.0 <= dead_zone < 1.0:
             raise ValueError(f"dead_zone must be in [0, 1), got {dead_zone!r}")
         if button < 0:
             raise ValueError(f"button must be a button number >= 0, got {button!r}")
         self._pg = require_pygame()
-        self.axes = (int(axes[0]), int(axes[1]))
+        self.axes = tuple(int(a) for a in axes)
         self.invert = (bool(invert[0]), bool(invert[1]))
         self.dead_zone = float(dead_zone)
         self.button = int(button)
@@ -353,12 +386,14 @@ class JoystickInput:
         except (self._pg.error, RuntimeError):  # vanished before its event arrived
             self._drop(device.get_instance_id())
             return self.read(now)
-        stick = tuple(
-            apply_dead_zone(-v if inv else v, self.dead_zone)
-            for v, inv in zip(raw, self.invert, strict=True)
-        )
+        inv = self.invert * (len(raw) // 2)
+        stick = [
+            apply_dead_zone(-v if i else v, self.dead_zone) for v, i in zip(raw, inv, strict=True)
+        ]
         button = down or self._latched
         self._latched = False
+        if len(stick) == 4:  # mode 2: the left stick's x to the right is a yaw to the right
+            return InputState((stick[0], stick[1]), button, OK, held, stick[3], -stick[2] + 0.0)
         return InputState((stick[0], stick[1]), button, OK, held)
 
     def reset(self) -> None:
@@ -376,26 +411,39 @@ class KeyboardInput:
     keys cancel). Holding Shift aims at ``fine`` instead of full deflection, for
     small, precise moves.
 
+    With ``dims=3`` (a 3D flight, mode 2) W/S and A/D (or the arrows) are the right
+    stick — forward/back and left/right in the robot's frame — R/F climb and descend,
+    Q/E yaw left and right (the left stick); each ramps the same way.
+
     Parameters
     ----------
     ramp_time : float
         Time from rest to full deflection and back [s].
     fine : float
         Deflection aimed at while Shift is held, in (0, 1].
+    dims : {2, 3}
+        The 2D keys, or the 3D ones as well.
     """
 
-    def __init__(self, *, ramp_time: float = 0.3, fine: float = 0.4) -> None:
+    def __init__(self, *, ramp_time: float = 0.3, fine: float = 0.4, dims: int = 2) -> None:
         if not ramp_time > 0:
             raise ValueError(f"ramp_time must be > 0 [s], got {ramp_time!r}")
         if not 0 < fine <= 1:
             raise ValueError(f"fine must be in (0, 1], got {fine!r}")
+        if dims not in (2, 3):
+            raise ValueError(f"dims must be 2 or 3, got {dims!r}")
         pg = self._pg = require_pygame()
         self.ramp_time = float(ramp_time)
         self.fine = float(fine)
+        self.dims = dims
+        # key -> (axis, sign); axes: 0 stick x (right), 1 stick y (forward), 2 climb, 3 yaw
         self._dirs = {
             pg.K_LEFT: (0, -1), pg.K_a: (0, -1), pg.K_RIGHT: (0, 1), pg.K_d: (0, 1),
             pg.K_UP: (1, 1), pg.K_w: (1, 1), pg.K_DOWN: (1, -1), pg.K_s: (1, -1),
         }  # fmt: skip
+        if dims == 3:
+            self._dirs.update({pg.K_r: (2, 1), pg.K_f: (2, -1), pg.K_q: (3, 1), pg.K_e: (3, -1)})
+        self._n = 4 if dims == 3 else 2
         self._shift = (pg.K_LSHIFT, pg.K_RSHIFT)
         self.reset()
 
@@ -403,7 +451,7 @@ class KeyboardInput:
         self._held: set[int] = set()
         self._space = False
         self._latched = False
-        self._value = [0.0, 0.0]
+        self._value = [0.0] * self._n
         self._last: float | None = None
 
     def handle_event(self, event: Any) -> None:
@@ -425,19 +473,22 @@ class KeyboardInput:
         dt = 0.0 if self._last is None else max(0.0, now - self._last)
         self._last = now
         reach = self.fine if any(k in self._held for k in self._shift) else 1.0
-        target = [0.0, 0.0]
+        target = [0.0] * self._n
         for key in self._held:
             if key in self._dirs:
                 axis, sign = self._dirs[key]
                 target[axis] += sign
         step = dt / self.ramp_time
-        for axis in (0, 1):
+        for axis in range(self._n):
             goal = max(-1.0, min(1.0, target[axis])) * reach
             v = self._value[axis]
             self._value[axis] = min(v + step, goal) if goal > v else max(v - step, goal)
         button = self._space or self._latched
         self._latched = False
-        return InputState((self._value[0], self._value[1]), button, OK)
+        v = self._value
+        if self._n == 4:
+            return InputState((v[0], v[1]), button, OK, False, v[2], v[3])
+        return InputState((v[0], v[1]), button, OK)
 
 
 # --- replay and script -----------------------------------------------------------------------
@@ -488,6 +539,108 @@ class ReplayInput:
         stick, button = self.pilot.act(None)
         self._k += 1
         return InputState((float(stick[0]), float(stick[1])), bool(button), OK)
+
+
+REPLAY3_COLUMNS: tuple[str, ...] = (
+    "stick_forward", "stick_right", "stick_climb", "stick_yaw", "button",
+)  # fmt: skip
+"""The columns of a 3D replay (a 3D trial's log has them,
+:data:`vsrc.engine.flight3d.LOG3_COLUMNS`)."""
+
+
+class Replay3DInput:
+    """Play back a recorded mode-2 sequence in a 3D flight: row ``k`` at the ``k``-th read.
+
+    The file is a CSV with the columns :data:`REPLAY3_COLUMNS` (each stick in
+    [-1, 1], the button 0/1 or true/false), or a 3D trial's ``log.parquet``, one row
+    per 10 ms tick. After the last row the sticks rest at zero (:attr:`ended`).
+
+    Parameters
+    ----------
+    rows : array_like, shape (K, 5)
+        ``forward, right, climb, yaw, button`` per tick.
+    """
+
+    def __init__(self, rows) -> None:
+        a = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+        self.rows = a
+        self.reset()
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> Replay3DInput:
+        """Read a 3D replay (CSV or ``.parquet``).
+
+        Raises
+        ------
+        ValueError
+            One line naming the file and, where it applies, the column and the row.
+        """
+        import pandas as pd
+
+        from vsrc.pilots.replay import MAX_REPLAY_BYTES
+
+        p = Path(path)
+        if p.is_dir():
+            raise ValueError(f"{p}: is a directory, not a replay file")
+        try:
+            size = p.stat().st_size
+        except FileNotFoundError:
+            raise ValueError(f"{p}: no such replay file") from None
+        except OSError as exc:
+            raise ValueError(f"{p}: cannot read: {exc.strerror or exc}") from None
+        if size > MAX_REPLAY_BYTES:
+            raise ValueError(f"{p}: too large for a replay: {size} bytes, the limit is "
+                             f"{MAX_REPLAY_BYTES}")  # fmt: skip
+        try:
+            if p.suffix == ".parquet":
+                frame = pd.read_parquet(p)
+            else:
+                frame = pd.read_csv(p, skipinitialspace=True, encoding="utf-8-sig")
+        except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+            raise ValueError(f"{p}: cannot be read as a replay: {exc}") from None
+        frame.columns = [str(c).strip() for c in frame.columns]
+        missing = [c for c in REPLAY3_COLUMNS if c not in frame.columns]
+        if missing:
+            raise ValueError(f"{p}: missing column(s) {', '.join(missing)}; a 3D replay needs "
+                             f"{', '.join(REPLAY3_COLUMNS)}")  # fmt: skip
+        out = np.empty((len(frame), 5))
+        for j, name in enumerate(REPLAY3_COLUMNS):
+            col = frame[name]
+            if name == "button":
+                text = col.astype(str).str.strip().str.lower()
+                values = text.map({"1": 1.0, "0": 0.0, "true": 1.0, "false": 0.0,
+                                   "1.0": 1.0, "0.0": 0.0})  # fmt: skip
+            else:
+                values = pd.to_numeric(col, errors="coerce")
+            bad = values.isna() | ~np.isfinite(values.astype(float))
+            if name != "button":
+                bad |= values.abs() > 1.0
+            if bad.any():
+                i = int(np.argmax(bad.to_numpy()))
+                rule = "0/1 or true/false" if name == "button" else "a number in [-1, 1]"
+                raise ValueError(f"{p}: row {i + 1}, column {name}: must be {rule}, got "
+                                 f"{col.iloc[i]!r}")  # fmt: skip
+            out[:, j] = values.astype(float).to_numpy()
+        return cls(out)
+
+    def reset(self) -> None:
+        self._k = 0
+
+    def handle_event(self, event: Any) -> None:
+        pass
+
+    @property
+    def ended(self) -> bool:
+        """Every row has been played."""
+        return self._k >= len(self.rows)
+
+    def read(self, now: float) -> InputState:
+        k = self._k
+        self._k += 1
+        if k >= len(self.rows):
+            return InputState((0.0, 0.0), False, OK)
+        f, r, c, y, b = (float(v) for v in self.rows[k])
+        return InputState((r, f), b > 0.5, OK, False, c, y)
 
 
 class ScriptedInput:
@@ -546,29 +699,43 @@ class ScriptedInput:
 def make_input(
     spec: str,
     *,
-    axes: tuple[int, int] = (0, 1),
+    axes: tuple[int, ...] | None = None,
     invert: tuple[bool, bool] = (False, True),
     dead_zone: float = 0.05,
     button: int = 0,
+    dims: int = 2,
 ) -> Input:
     """Build the input an ``--input`` spec names: ``joystick``, ``keyboard`` or ``replay:FILE``.
 
-    The keyword arguments configure a joystick (see :class:`JoystickInput`).
+    The keyword arguments configure a joystick (see :class:`JoystickInput`); ``axes``
+    defaults to ``(0, 1)`` in 2D and :data:`AXES_3D` in 3D. ``dims=3`` gives the mode-2
+    keyboard (:class:`KeyboardInput`), a four-axis joystick and a 3D replay
+    (:class:`Replay3DInput`).
 
     Raises
     ------
     ValueError
-        For an unknown spec, or a replay file that cannot be read (the message
-        names the file and the problem).
+        For an unknown spec, axes that do not fit ``dims``, or a replay file that cannot
+        be read (the message names the file and the problem).
     """
     kind, _, arg = spec.partition(":")
     kind = kind.strip().lower()
+    if dims not in (2, 3):
+        raise ValueError(f"dims must be 2 or 3, got {dims!r}")
     if kind == "joystick" and not arg:
-        return JoystickInput(axes=axes, invert=invert, dead_zone=dead_zone, button=button)
+        if axes is None:
+            axes = AXES_3D if dims == 3 else (0, 1)
+        want = 4 if dims == 3 else 2
+        if len(axes) != want:
+            raise ValueError(
+                "a 3D flight needs four joystick axes: RIGHT_X,RIGHT_Y,YAW,CLIMB (e.g. 3,4,0,1)"
+                if dims == 3 else "a 2D flight needs two joystick axes: X,Y (e.g. 0,1)"
+            )  # fmt: skip
+        return JoystickInput(axes=tuple(axes), invert=invert, dead_zone=dead_zone, button=button)
     if kind == "keyboard" and not arg:
-        return KeyboardInput()
+        return KeyboardInput(dims=dims)
     if kind == "replay":
         if not arg:
             raise ValueError("input 'replay' needs a file: replay:FILE.csv")
-        return ReplayInput.from_file(arg)
+        return Replay3DInput.from_file(arg) if dims == 3 else ReplayInput.from_file(arg)
     raise ValueError(f"unknown input {spec!r}; use joystick, keyboard or replay:FILE.csv")

@@ -47,11 +47,43 @@ def _size(ctx, param, value: str) -> tuple[int, int]:
     return w, h
 
 
-def _axes(ctx, param, value: str) -> tuple[int, int]:
-    axes = _pair(value, int, "X,Y axis numbers")
+def _axes(ctx, param, value: str | None) -> tuple[int, ...] | None:
+    if value is None:
+        return None
+    parts = [p.strip() for p in str(value).split(",")]
+    try:
+        axes = tuple(int(p) for p in parts)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not X,Y (2D) or RIGHT_X,RIGHT_Y,YAW,CLIMB (3D) "
+                                 "axis numbers") from None  # fmt: skip
+    if len(axes) not in (2, 4):
+        raise click.BadParameter(f"{value!r}: give two axes X,Y (2D) or four "
+                                 "RIGHT_X,RIGHT_Y,YAW,CLIMB (3D)")  # fmt: skip
     if min(axes) < 0:
         raise click.BadParameter(f"axis numbers must be >= 0, got {value}")
     return axes
+
+
+VIEW_CHOICES = ("fpv", "top", "split")
+
+
+def view_options(f):
+    """Add ``--view``, ``--fov`` and ``--render-scale`` (the 3D views, docs/app.md)."""
+    options = [
+        click.option("--view", type=click.Choice(VIEW_CHOICES), default=None,
+                     help="How a 3D world is shown: the robot's camera (fpv), the overhead "
+                     "plan (top) or both (split). A 2D world has the overhead view only. "
+                     "[default: fpv for a 3D world, top for a 2D one]"),
+        click.option("--fov", type=FiniteFloatRange(30, 150), default=90.0, show_default=True,
+                     help="The camera's horizontal field of view [degrees] (fpv, split)."),
+        click.option("--render-scale", type=FiniteFloatRange(0.1, 1), default=0.5,
+                     show_default=True,
+                     help="Render the camera view at this fraction of its size and scale it "
+                     "up (software OpenGL's cost grows with the pixels; 1: full size)."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        f = option(f)
+    return f
 
 
 def _csv_list(value: str | None, what: str) -> tuple[str, ...] | None:
@@ -69,10 +101,14 @@ def input_options(f):
         click.option("--input", "input_spec", default="joystick", show_default=True,
                      metavar="joystick|keyboard|replay:FILE.csv",
                      help="Who moves the stick: an SDL joystick (hot-plug), the keyboard "
-                     "(arrows/WASD, space = button), or a replay (columns stick_x, stick_y, "
-                     "button; one row per 10 ms tick; a trial's log.parquet works too)."),
-        click.option("--axes", default="0,1", show_default=True, callback=_axes,
-                     metavar="X,Y", help="Joystick axes for stick x and y."),
+                     "(arrows/WASD, space = button; in 3D also R/F climb, Q/E yaw), or a "
+                     "replay (columns stick_x, stick_y, button — in 3D stick_forward, "
+                     "stick_right, stick_climb, stick_yaw, button; one row per 10 ms tick; a "
+                     "trial's log.parquet works too)."),
+        click.option("--axes", default=None, callback=_axes, metavar="X,Y|RX,RY,YAW,CLIMB",
+                     help="Joystick axes: stick x and y (2D), or in 3D (mode 2) the right "
+                     "stick's x and y, the left stick's x (yaw) and y (climb). [default: 0,1; "
+                     "in 3D 3,4,0,1]"),
         click.option("--invert-x/--no-invert-x", default=False, show_default=True,
                      help="Negate the joystick's x axis."),
         click.option("--invert-y/--no-invert-y", default=True, show_default=True,
@@ -91,15 +127,57 @@ def input_options(f):
     return f
 
 
-def _make_input(spec: str, axes, invert_x, invert_y, dead_zone, button):
+def _make_input(spec: str, axes, invert_x, invert_y, dead_zone, button, dims: int = 2):
     from vsrc.app.inputs import make_input
 
+    if axes is not None and len(axes) != (4 if dims == 3 else 2):
+        raise click.BadParameter(
+            "a 3D world needs four axes RIGHT_X,RIGHT_Y,YAW,CLIMB (e.g. 3,4,0,1)" if dims == 3
+            else "a 2D world needs two axes X,Y (e.g. 0,1)", param_hint="'--axes'")  # fmt: skip
     try:
         return make_input(
-            spec, axes=axes, invert=(invert_x, invert_y), dead_zone=dead_zone, button=button
-        )
+            spec, axes=axes, invert=(invert_x, invert_y), dead_zone=dead_zone, button=button,
+            dims=dims,
+        )  # fmt: skip
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="'--input'") from None
+
+
+def _load_any(world_arg: str, robot_radius: float, hint: str = "'--world'"):
+    """A 2D or 3D world, checked for ``robot_radius``; a bad one is one click error line."""
+    from vsrc.sim.world import WorldError, check_world
+    from vsrc.sim.world3d import World3D, check_world3d, load_any_world
+
+    try:
+        world = load_any_world(world_arg)
+        if isinstance(world, World3D):
+            check_world3d(world, robot_radius)
+        else:
+            check_world(world, robot_radius)
+    except WorldError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+    return world
+
+
+def _not_in_3d(what: str) -> None:
+    raise click.UsageError(f"{what} is for 2D worlds only; a 3D flight flies the point mass "
+                           "on the perfect 3D map (docs/app.md, 'Flying in 3D')")  # fmt: skip
+
+
+def _view_of(world, view: str | None, hint: str = "'--view'") -> str:
+    """The view a world is flown in: a 3D world's (fpv by default), or ``top`` for a 2D one
+    (which has no other)."""
+    from vsrc.sim.world3d import World3D, world3d_names
+
+    if isinstance(world, World3D):
+        return view or "fpv"
+    if view in (None, "top"):
+        return "top"
+    lifted = f"{world.name}-3d"
+    also = f" (its 3D form is {lifted})" if lifted in world3d_names() else ""
+    raise click.BadParameter(
+        f"{view} needs a 3D world; {world.name} is a 2D world{also}: fly a 3D world or use "
+        "--view top", param_hint=hint)  # fmt: skip
 
 
 def _check_headless(headless: bool, frames: int | None, why: str) -> None:
@@ -125,8 +203,10 @@ def _fmt(value: float, unit: str) -> str:
 
 
 @click.command("fly", context_settings={"help_option_names": ["-h", "--help"]})
-@click.option("--world", "world_arg", default="hallway-1", show_default=True,
-              metavar="NAME|PATH", help="A built-in world or a world TOML file.")  # fmt: skip
+@click.argument("world_pos", metavar="[WORLD]", required=False, default=None)
+@click.option("--world", "world_arg", default=None, metavar="NAME|PATH",
+              help="A built-in world (2D or 3D) or a world TOML file; also the first "
+              "argument. [default: hallway-1]")  # fmt: skip
 @click.option("--method", default="R3", show_default=True,
               type=click.Choice(ALL_METHODS),
               help="The rate-control law.")  # fmt: skip
@@ -158,27 +238,42 @@ def _fmt(value: float, unit: str) -> str:
 @click.option("--lsl", "lsl_on", is_flag=True,
               help="Send markers and the 100 Hz state to Lab Streaming Layer (streams "
               "vsrc-markers, vsrc-state; needs vsrc[lsl]).")  # fmt: skip
-def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
-        hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec, vehicle,
-        lsl_on, **param_values):  # fmt: skip
-    """Fly one trial in a window: an overhead view, physics at 100 Hz.
+@view_options
+def fly(world_pos, world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button,
+        size, fps, hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec,
+        vehicle, lsl_on, view, fov, render_scale, **param_values):  # fmt: skip
+    """Fly one trial in a window, physics at 100 Hz: a 2D world from above, a 3D world
+    from the robot's camera (--view fpv), from above (top) or both (split).
 
     Fly the green robot to the red targets in order; press the button (trigger,
-    space) inside each. Keys: H HUD, O critical-region overlay, Q or Esc quit. At the
-    end the four metrics are shown and printed.
+    space) inside each. Keys: H HUD, O critical-region overlay, Q or Esc quit; in 3D
+    W A S D move, R/F climb and descend, Q/E yaw, and only Esc quits. At the end the
+    metrics are shown and printed.
     """
-    from vsrc.sim.world import WorldError, check_world, load_world
-
     params = params_from(param_values)
     options = filter_options_from(param_values)
     _check_headless(headless, frames, "nobody can press Q in a headless run")
     if screenshot is not None and screenshot.suffix.lower() != ".png":
         raise click.BadParameter("the screenshot must be a .png file", param_hint="'--screenshot'")
-    try:
-        world = load_world(world_arg)
-        check_world(world, params.robot_radius)
-    except WorldError as exc:
-        raise click.BadParameter(str(exc), param_hint="'--world'") from None
+    if world_pos is not None and world_arg is not None:
+        raise click.UsageError("give the world once: as the argument or as --world")
+    world = _load_any(world_pos or world_arg or "hallway-1", params.robot_radius)
+    view = _view_of(world, view)
+    from vsrc.sim.world3d import World3D
+
+    if isinstance(world, World3D):
+        from vsrc.sim.plants import DEFAULT_VEHICLE, make_vehicle, vehicle_spec
+
+        if sensor_spec not in (None, "map"):
+            _not_in_3d("--sensor")
+        if vehicle != vehicle_spec(make_vehicle(DEFAULT_VEHICLE)):
+            _not_in_3d("--vehicle")
+        if lsl_on:
+            _not_in_3d("--lsl")
+        _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
+               hud, overlay, headless, frames, screenshot, log_dir, max_time, view, fov,
+               render_scale, params, options)  # fmt: skip
+        return
     from vsrc.sim.lidar import parse_sensor_spec
 
     try:
@@ -222,6 +317,46 @@ def fly(world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, butt
         for name, value, unit in (("t_trial", m.t_trial, "s"), ("d_total", m.d_total, "m"),
                                   ("t_collision", m.t_collision, "s"),
                                   ("d_overshoot", m.d_overshoot, "m")):  # fmt: skip
+            click.echo(f"  {name:<12} {_fmt(value, unit)}")
+        click.echo(f"  {'completed':<12} {'yes' if trial.completed else 'no'}")
+    rate = result.frame_rate
+    if math.isfinite(rate):
+        click.echo(f"  {result.frames} frames drawn at {rate:.0f} frames/s")
+    for path in result.paths.values():
+        click.echo(f"wrote {path}")
+
+
+def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
+           hud, overlay, headless, frames, screenshot, log_dir, max_time, view, fov, render_scale,
+           params, options) -> None:  # fmt: skip
+    """``vsrc fly`` on a 3D world (:func:`vsrc.app.fly3d.fly3d`)."""
+    try:
+        from vsrc.app.fly3d import fly3d
+        from vsrc.app.fpv import FpvError
+
+        inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button, dims=3)
+        try:
+            result = fly3d(world, method, inputs, view=view, params=params, hud=hud,
+                           overlay=overlay, headless=headless, frames=frames,
+                           screenshot=screenshot, log_dir=log_dir, size=size, max_time=max_time,
+                           fps=fps, fov=fov, render_scale=render_scale,
+                           controller_options=options)  # fmt: skip
+        except FpvError as exc:
+            raise click.ClickException(f"{exc}; --view top needs no OpenGL") from None
+    except ImportError as exc:
+        raise click.ClickException(str(exc)) from None
+    except OSError as exc:
+        raise click.ClickException(f"cannot write: {exc}") from None
+    trial = result.trial
+    click.echo(f"{world.name}, method {method}, view {view}: {result.outcome}")
+    if trial is None:
+        click.echo("  the stick never moved: nothing to report")
+    else:
+        m = trial.metrics
+        for name, value, unit in (("t_trial", m.t_trial, "s"), ("d_total", m.d_total, "m"),
+                                  ("t_contact", m.t_contact, "s"),
+                                  ("d_overshoot", m.d_overshoot, "m"),
+                                  ("clearance", m.least_clearance, "m")):  # fmt: skip
             click.echo(f"  {name:<12} {_fmt(value, unit)}")
         click.echo(f"  {'completed':<12} {'yes' if trial.completed else 'no'}")
     rate = result.frame_rate
