@@ -133,6 +133,19 @@ NO_CONSENT: dict[str, str] = {"how": "outside the app"}
 """The consent record of a subject whose session shows no consent text."""
 
 
+def _dims_of(worlds) -> int:
+    """2 when every world is a 2D one, 3 when every world is 3D; else ValueError."""
+    from vsrc.sim.world3d import World3D, load_any_world
+
+    kinds = {w: isinstance(load_any_world(w, check=False), World3D) for w in worlds}
+    if len(set(kinds.values())) > 1:
+        two = [w for w, k in kinds.items() if not k]
+        three = [w for w, k in kinds.items() if k]
+        raise ValueError(f"worlds: mixes 2D worlds ({', '.join(two)}) and 3D worlds "
+                         f"({', '.join(three)}); a study flies one kind")  # fmt: skip
+    return 3 if all(kinds.values()) else 2
+
+
 @dataclass(frozen=True)
 class SessionConfig:
     """One subject's session and the study design it belongs to.
@@ -165,6 +178,16 @@ class SessionConfig:
         the shipped one); None: none.
     comments : bool
         Ask for a free-text comment after each block and at the end.
+    view : {"top", "fpv", "split"}, optional
+        How the flights are shown. 2D worlds: the overhead view only (``top``). 3D
+        worlds (every world of the study 3D, flown as
+        :class:`~vsrc.engine.flight3d.Flight3D`): the robot's camera (``fpv``, the
+        default), the plan (``top``) or both (``split``); a 3D study's practice world
+        is ``hallway-1-3d`` unless another 3D world is given.
+    fov : float
+        The camera's horizontal field of view [degrees] (3D).
+    render_scale : float
+        The camera view's rendering scale (:data:`vsrc.app.fpv.DEFAULT_SCALE`; 3D).
 
     Raises
     ------
@@ -185,6 +208,10 @@ class SessionConfig:
     consent: Consent | str | os.PathLike | None = None
     demographics: Demographics | str | os.PathLike | None = DEFAULT_DEMOGRAPHICS
     comments: bool = True
+    view: str | None = None
+    fov: float = 90.0
+    render_scale: float = 0.5
+    dims: int = field(init=False, default=2, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "methods", tuple(self.methods))
@@ -200,10 +227,31 @@ class SessionConfig:
             raise ValueError(f"practice_seconds must be >= 0 [s], got {self.practice_seconds}")
         if not (math.isfinite(self.max_time) and self.max_time > 0):
             raise ValueError(f"max_time must be > 0 [s], got {self.max_time}")
+        dims = _dims_of(self.worlds)
+        object.__setattr__(self, "dims", dims)
+        if self.view not in (None, "top", "fpv", "split"):
+            raise ValueError(f"view must be top, fpv or split, got {self.view!r}")
+        if dims == 2 and self.view not in (None, "top"):
+            raise ValueError(f"view {self.view} needs 3D worlds; the study's worlds are 2D "
+                             "(fly 3D worlds, e.g. hallway-1-3d, or use the view top)")  # fmt: skip
+        if dims == 3:
+            object.__setattr__(self, "view", self.view or "fpv")
+            if self.practice_world == "hallway-1":
+                object.__setattr__(self, "practice_world", "hallway-1-3d")
+            if self.practice_seconds > 0 and _dims_of((self.practice_world,)) != 3:
+                raise ValueError(f"practice_world: a 3D study needs a 3D practice world, got "
+                                 f"{self.practice_world!r} (a 2D world)")  # fmt: skip
+        else:
+            object.__setattr__(self, "view", "top")
+        if not (math.isfinite(self.fov) and 30 <= self.fov <= 150):
+            raise ValueError(f"fov must be 30 … 150 degrees, got {self.fov}")
+        if not (math.isfinite(self.render_scale) and 0 < self.render_scale <= 1):
+            raise ValueError(f"render_scale must be in (0, 1], got {self.render_scale}")
 
     def design(self) -> dict:
-        """What every subject of one study directory must share, as JSON values."""
-        return {
+        """What every subject of one study directory must share, as JSON values (a 3D
+        study adds ``dims`` 3 and its ``view``)."""
+        design = {
             "methods": list(self.methods),
             "worlds": list(self.worlds),
             "seed": self.seed,
@@ -211,6 +259,9 @@ class SessionConfig:
             "max_time": self.max_time,
             "params": asdict(self.params),
         }
+        if self.dims == 3:
+            design.update(dims=3, view=self.view)
+        return design
 
     def plan(self) -> list[TrialSpec]:
         """Every trial of this subject, in order (:func:`subject_plan`)."""
@@ -465,7 +516,7 @@ class StudySession:
 
     Attributes
     ----------
-    flight : Flight or None
+    flight : Flight, AppFlight3D or None
         The flight in progress (for tests and tools that drive the stick).
     """
 
@@ -477,6 +528,8 @@ class StudySession:
         input_name: str = "joystick",
         lsl: Any = None,
     ) -> None:
+        if lsl is not None and config.dims == 3:
+            raise ValueError("LSL streams carry 2D flights only; a 3D study runs without --lsl")
         self.study = Path(study_dir)
         self.config = config
         self.input_name = input_name
@@ -484,9 +537,15 @@ class StudySession:
         self.display: Any = None
         self.plan = config.plan()
         self.labels = config.labels()
-        self.flight: Flight | None = None
-        self._worlds = {w: load_world(w) for w in dict.fromkeys(config.worlds)}
-        self._practice_world = load_world(config.practice_world)
+        self.flight: Any = None
+        if config.dims == 3:
+            from vsrc.sim.world3d import load_world3d
+
+            self._worlds = {w: load_world3d(w) for w in dict.fromkeys(config.worlds)}
+            self._practice_world = load_world3d(config.practice_world)
+        else:
+            self._worlds = {w: load_world(w) for w in dict.fromkeys(config.worlds)}
+            self._practice_world = load_world(config.practice_world)
 
     # --- files -------------------------------------------------------------------------------
 
@@ -613,6 +672,45 @@ class StudySession:
         write_trials(self.study, rows)
         return rel
 
+    def save_trial3(self, spec: TrialSpec, trial: Any) -> str:
+        """Write a 3D trial (:class:`~vsrc.app.fly3d.Trial3D`): its log
+        (:data:`~vsrc.engine.flight3d.LOG3_COLUMNS`) and its ``trials.csv`` row, the
+        contact time as ``t_collision``. Returns the log's path relative to the study."""
+        rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
+        write_atomic(self.study / rel, log_parquet_bytes(trial.log))
+        rows = []
+        if (self.study / "trials.csv").exists():
+            rows = [
+                r
+                for r in read_trials(self.study).to_dict("records")
+                if (r["subject"], r["block"], r["trial"]) != spec.key
+            ]
+        rows.append({**spec.as_dict(), **trial.row(), "completed": trial.completed, "log": rel})
+        write_trials(self.study, rows)
+        return rel
+
+    def _flight_screen(self, display: Any, world, method: str, **kwargs) -> Any:
+        """A new flight of ``world`` under ``method`` (:attr:`flight`) and its screen: the
+        2D overhead view, or a 3D flight in the study's view."""
+        c = self.config
+        if c.dims == 3:
+            from vsrc.app.fly3d import AppFlight3D, Flight3DScreen, Renderer3D
+
+            self.flight = AppFlight3D(world, method, c.params)
+            renderer = Renderer3D(display.size, world, c.params, display.text, view=c.view,
+                                  fov=c.fov, render_scale=c.render_scale,
+                                  like=display.surface)  # fmt: skip
+            if not kwargs.get("hints"):
+                kwargs["hints"] = ("W A S D: move   R/F: climb/descend   Q/E: yaw   "
+                                   "Space: button")  # fmt: skip
+            return Flight3DScreen(self.flight, renderer, toggles=False, **kwargs)
+        from vsrc.app.fly import FlightScreen
+        from vsrc.app.render import Renderer
+
+        self.flight = Flight(world, method, c.params)
+        return FlightScreen(self.flight, Renderer(display.size, world, c.params, display.text),
+                            toggles=False, **kwargs)  # fmt: skip
+
     def save_tlx(self, block: int, values: dict[str, int]) -> None:
         """Write one block's NASA-TLX row to ``tlx.csv`` (replacing an older one)."""
         s = self.config.subject
@@ -712,8 +810,7 @@ class StudySession:
         ``consent``: the subject's consent as just given (:meth:`ask_consent`), recorded
         by :meth:`open`; the consent step itself is never shown here.
         """
-        from vsrc.app.fly import FlightScreen, MessageScreen, warm_up
-        from vsrc.app.render import Renderer
+        from vsrc.app.fly import MessageScreen, warm_up
 
         c = self.config
         self.display = display
@@ -744,8 +841,14 @@ class StudySession:
             show(MessageScreen(f"Subject {c.subject}", ["This session is already complete."],
                                footer="Press the button to close"))  # fmt: skip
             return result("finished", [])
+        if c.dims == 3:
+            from vsrc.app.fly3d import Trial3D, warm_up3
+
+            warm = warm_up3
+        else:
+            warm = warm_up
         for method in dict.fromkeys(("C", *c.methods)):
-            warm_up(next(iter(self._worlds.values())), method, c.params)
+            warm(next(iter(self._worlds.values())), method, c.params)
         first = remaining[0]
         steps = [st for st in session_steps(c) if st.kind != "consent"]
         if len(remaining) == len(steps):
@@ -775,20 +878,23 @@ class StudySession:
                 ], footer="Press the button to start")):  # fmt: skip
                     return result("stopped", left)
                 world = self._practice_world
-                self.flight = Flight(world, "C", c.params)
-                screen = FlightScreen(
-                    self.flight,
-                    Renderer(display.size, world, c.params, display.text),
-                    toggles=False,
+                hints = "Enter: end the practice"
+                if c.dims == 3:
+                    hints = f"W A S D: move   R/F: climb/descend   Q/E: yaw   {hints}"
+                screen = self._flight_screen(
+                    display,
+                    world,
+                    "C",
                     title="Practice",
                     time_limit=c.practice_seconds,
                     finish_key=True,
-                    hints="Enter: end the practice",
-                    on_tick=self._streamer(self.flight, 0, 0, practice=True),
+                    hints=hints,
                 )
+                screen.on_tick = self._streamer(self.flight, 0, 0, practice=True)
                 self.mark("practice_start", world=world.name)
                 ok = show(screen)
                 self.mark("practice_end", outcome=screen.outcome if ok else "quit")
+                _release(screen)
                 self.flight = None
                 if not ok:
                     return result("stopped", left)
@@ -811,33 +917,39 @@ class StudySession:
                 if not show(MessageScreen(title, lines, footer="Press the button to start")):
                     return result("stopped", left)
                 world = self._worlds[spec.world]
-                self.flight = Flight(world, spec.method, c.params)
                 fields = {"block": spec.block, "trial": spec.trial, "method": spec.method,
                           "world": spec.world, "label": spec.label}  # fmt: skip
-                screen = FlightScreen(
-                    self.flight,
-                    Renderer(display.size, world, c.params, display.text),
-                    toggles=False,
+                screen = self._flight_screen(
+                    display,
+                    world,
+                    spec.method,
                     title=f"Trial {spec.trial} of {per_block}   {spec.label}",
                     max_time=c.max_time,
                     hints="",
-                    on_tick=self._streamer(
-                        self.flight,
-                        spec.block,
-                        spec.trial,
-                        **{k: v for k, v in fields.items() if k not in ("block", "trial")},
-                    ),  # fmt: skip
                 )
+                screen.on_tick = self._streamer(
+                    self.flight,
+                    spec.block,
+                    spec.trial,
+                    **{k: v for k, v in fields.items() if k not in ("block", "trial")},
+                )  # fmt: skip
                 self.mark("trial_ready", **fields)
                 ok = show(screen)
-                trial = self.flight.result(spec.seed)
+                _release(screen)
+                if c.dims == 3:
+                    trial = Trial3D.of(self.flight)
+                else:
+                    trial = self.flight.result(spec.seed)
                 self.mark("trial_end", outcome=screen.outcome if ok else "quit",
                           t_trial=trial.metrics.t_trial, completed=trial.completed,
                           **fields)  # fmt: skip
                 self.flight = None
                 if not ok:
                     return result("stopped", left)
-                self.save_trial(spec, trial)
+                if c.dims == 3:
+                    self.save_trial3(spec, trial)
+                else:
+                    self.save_trial(spec, trial)
             elif step.kind == "tlx":
                 screen = TlxForm(f"Method {step.block}")
                 if not form(screen, "tlx", block=step.block):
@@ -872,6 +984,13 @@ class StudySession:
         show(MessageScreen("Thank you!", ["The session is complete."],
                            footer="Press the button to close"))  # fmt: skip
         return out
+
+
+def _release(screen: Any) -> None:
+    """Free a finished flight screen's OpenGL objects (a 3D camera view), if it has any."""
+    release = getattr(screen.renderer, "release", None)
+    if release is not None:
+        release()
 
 
 def _plain(step: Step) -> str:

@@ -386,7 +386,8 @@ def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, butto
 @click.option("--practice-seconds", type=FiniteFloatRange(0, 3600), default=60.0,
               show_default=True, help="Length of the practice flight [s]; 0: none.")  # fmt: skip
 @click.option("--practice-world", default="hallway-1", show_default=True, metavar="NAME|PATH",
-              help="World of the practice flight (flown under method C).")  # fmt: skip
+              help="World of the practice flight (flown under method C); a 3D study's "
+              "default is hallway-1-3d.")  # fmt: skip
 @click.option(
     "--max-time",
     type=max_time_type(),
@@ -421,11 +422,12 @@ def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, butto
 @click.option("--lsl", "lsl_on", is_flag=True,
               help="Send markers and every flight's 100 Hz state to Lab Streaming Layer "
               "(streams vsrc-markers, vsrc-state; needs vsrc[lsl]).")  # fmt: skip
+@view_options
 @param_options
 def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, invert_x, invert_y,
         dead_zone, button, size, fps, practice_seconds, practice_world, max_time, headless,
-        frames, consent_file, no_consent, demographics_file, no_demographics, lsl_on,
-        **param_values):  # fmt: skip
+        frames, consent_file, no_consent, demographics_file, no_demographics, lsl_on, view,
+        fov, render_scale, **param_values):  # fmt: skip
     """Run one subject's study session (docs/method.md §10), or resume it.
 
     Consent (--consent FILE), demographics, practice, then every method block in the
@@ -433,8 +435,11 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
     NASA-TLX and a comment after each block, three rankings and a last comment at the
     end. Every trial and form is saved into OUT the moment it ends; run the same
     command again after a crash or a quit to go on at the next unfinished step.
-    Q or Esc pauses (Esc only while typing); pressed again, quits.
+    Q or Esc pauses (Esc only while typing or in a 3D flight); pressed again, quits.
+    With 3D --worlds (e.g. hallway-1-3d,window) the flights are 3D, shown in --view
+    (fpv by default).
     """
+    from vsrc.app.fpv import FpvError
     from vsrc.app.intake import IntakeError
     from vsrc.sim.world import WorldError, world_names
     from vsrc.study.storage import StudyDirError
@@ -474,8 +479,12 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
             params=params,
             consent=consent,
             demographics=demographics,
+            view=view,
+            fov=fov,
+            render_scale=render_scale,
         )
-        inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button)
+        inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button,
+                             dims=config.dims)  # fmt: skip
         if no_consent:
             click.echo(f"Subject {subject}: no consent screen (--no-consent); the subject's "
                        "record notes consent as taken outside the app.")  # fmt: skip
@@ -498,6 +507,8 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
         raise click.ClickException(str(exc)) from None
     except OSError as exc:
         raise click.ClickException(f"cannot write into {out}: {exc}") from None
+    except FpvError as exc:  # no OpenGL context for the camera view
+        raise click.ClickException(f"{exc}; --view top needs no OpenGL") from None
     saved = f"{len(result.done)} step(s) saved now"
     if result.status == "refused":
         click.echo(f"Subject {subject} did not consent: the session ended and nothing was "
