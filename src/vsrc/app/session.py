@@ -936,10 +936,7 @@ class StudySession:
                 self.mark("trial_ready", **fields)
                 ok = show(screen)
                 _release(screen)
-                if c.dims == 3:
-                    trial = Trial3D.of(self.flight)
-                else:
-                    trial = self.flight.result(spec.seed)
+                trial = Trial3D.of(self.flight) if c.dims == 3 else self.flight.result(spec.seed)
                 self.mark("trial_end", outcome=screen.outcome if ok else "quit",
                           t_trial=trial.metrics.t_trial, completed=trial.completed,
                           **fields)  # fmt: skip
