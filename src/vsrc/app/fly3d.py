@@ -67,6 +67,9 @@ VIEWS: tuple[str, ...] = ("fpv", "top", "split")
 SPLIT_FRACTION: float = 0.6
 """The first-person view's share of the width in the ``split`` view."""
 
+SPLIT_PLAN_SCALE: float = 36.0
+"""The ``split`` view's plan scale [px/m]: it follows the robot, north up."""
+
 TOP_PANEL_WIDTH: int = 300
 """Width of the ``top`` view's side panel [px]."""
 
@@ -206,7 +209,8 @@ class Renderer3D:
             from vsrc.app.plan3d import Plan3D
 
             left = self.fpv_rect.right
-            self.plan = Plan3D(world, (left, 0, w - left, h), params, text, fov=fov)
+            self.plan = Plan3D(world, (left, 0, w - left, h), params, text, fov=fov,
+                               follow=SPLIT_PLAN_SCALE)  # fmt: skip
 
     def draw(self, surface: Any, flight, state: InputState | None, *, hud: bool = False,
              overlay: bool = False, title: str = "", hints: str = "",

@@ -151,7 +151,7 @@ void main() {
     float band_edge = clamp(1.0 - abs(d_o - band_d) * w, 0.0, 1.0);
     float half_risk = clamp(1.0 - abs(d_o - 0.5 * band_d) * w, 0.0, 1.0);
     float capsule = max(clamp(1.0 - abs(d_o) * w, 0.0, 1.0), 0.6 * step(d_o, 0.0));
-    col = mix(col, vec3(0.95, 0.14, 0.12), 0.62 * risk);
+    col = mix(col, vec3(0.95, 0.14, 0.12), 0.6 * risk * risk);
     col = mix(col, vec3(1.0, 0.62, 0.08), 0.85 * band_edge);
     col = mix(col, vec3(0.85, 0.05, 0.05), 0.9 * half_risk);
     col = mix(col, vec3(0.45, 0.0, 0.0), capsule);

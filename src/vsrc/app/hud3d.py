@@ -55,16 +55,23 @@ def _shadowed(text: Text, surface, s: str, pos, *, size=22, color=None, bold=Fal
     return text.blit(surface, s, (x, y), size=size, color=color, bold=bold, anchor=anchor)
 
 
+def _plate(pg, surface, rect) -> None:
+    """Darken ``rect`` (a multiply blend, no alpha surface): the HUD's numbers stay
+    readable over a light wall."""
+    surface.fill((105, 110, 108), pg.Rect(rect), special_flags=pg.BLEND_MULT)
+
+
 def _line(pg, surface, color, a, b, width=2) -> None:
     pg.draw.line(surface, HUD_COLORS["shadow"], (a[0] + 1, a[1] + 1), (b[0] + 1, b[1] + 1), width)
     pg.draw.line(surface, color, a, b, width)
 
 
-def _heading_tape(pg, surface, text: Text, rect, camera: Camera, heading: float) -> None:
+def _heading_tape(pg, surface, text: Text, rect, camera: Camera, heading: float,
+                  half_width: float) -> None:  # fmt: skip
     ink = HUD_COLORS["ink"]
     cx = rect.centerx
     y = rect.top + 34
-    half_width = min(rect.width * 0.36, 420)
+    half_width = max(half_width, 60.0)
     _line(pg, surface, ink, (cx - half_width, y), (cx + half_width, y), 1)
     f = camera.focal
     for mark in range(0, 360, 10):
@@ -82,8 +89,8 @@ def _heading_tape(pg, surface, text: Text, rect, camera: Camera, heading: float)
     box.midtop = (cx, y + 4)
     pg.draw.rect(surface, HUD_COLORS["box"], box, border_radius=4)
     pg.draw.rect(surface, ink, box, 1, border_radius=4)
-    text.blit(surface, f"{heading:03.0f}°", box.center, size=20, color=ink, bold=True,
-              anchor="center")  # fmt: skip
+    text.blit(surface, f"{round(heading) % 360:03d}°", box.center, size=20, color=ink,
+              bold=True, anchor="center")  # fmt: skip
 
 
 def _horizon(pg, surface, rect, camera: Camera, velocity) -> None:
@@ -197,8 +204,13 @@ def draw_fpv_hud(surface: Any, rect, text: Text, values: HudValues, camera: Came
     lines = values.lines()
     clip = surface.get_clip()
     surface.set_clip(rect)
+    x0, xr, y0 = rect.left + 18, rect.right - 18, rect.centery - 70
+    status = f"{lines['target']}   {lines['time']}"
+    block = max(text.font(20).size(status)[0],
+                text.font(22, bold=True).size(title)[0] if title else 0) + 16  # fmt: skip
     _horizon(pg, surface, rect, camera, velocity)
-    _heading_tape(pg, surface, text, rect, camera, values.heading)
+    tape = min(rect.width * 0.3, 360.0, rect.centerx - (x0 + block) - 24)
+    _heading_tape(pg, surface, text, rect, camera, values.heading, tape)
     _target_marker(pg, surface, text, rect, camera, world, values)
     if riskiest is not None:
         (q,), (ahead,) = camera.project(np.asarray(riskiest, dtype=float)[None])
@@ -206,7 +218,8 @@ def draw_fpv_hud(surface: Any, rect, text: Text, values: HudValues, camera: Came
             x, y = float(q[0]) + rect.left, float(q[1]) + rect.top
             for d in (1, -1):
                 _line(pg, surface, HUD_COLORS["risk"], (x - 8, y - 8 * d), (x + 8, y + 8 * d), 3)
-    x0, xr, y0 = rect.left + 18, rect.right - 18, rect.centery - 70
+    _plate(pg, surface, (x0 - 8, y0 - 6, 176, 64))
+    _plate(pg, surface, (xr - 168, y0 - 6, 176, 90))
     _shadowed(text, surface, lines["speed"], (x0, y0), size=24, bold=True)
     _shadowed(text, surface, lines["vs"], (x0, y0 + 30), size=22)
     _shadowed(text, surface, lines["altitude"], (xr, y0), size=24, bold=True, anchor="topright")
@@ -215,10 +228,11 @@ def draw_fpv_hud(surface: Any, rect, text: Text, values: HudValues, camera: Came
     _shadowed(text, surface, lines["clearance"], (xr, y0 + 56), size=22, anchor="topright",
               color=HUD_COLORS["warn"] if warn else None)  # fmt: skip
     top = rect.top + 10
+    _plate(pg, surface, (x0 - 8, top - 4, block, (26 if title else 0) + 52))
     if title:
         _shadowed(text, surface, title, (x0, top), size=22, bold=True)
         top += 26
-    _shadowed(text, surface, f"{lines['target']}   {lines['time']}", (x0, top), size=20)
+    _shadowed(text, surface, status, (x0, top), size=20)
     if values.time is None:
         _shadowed(text, surface, "move a stick to start", (x0, top + 24), size=20,
                   color=HUD_COLORS["warn"])  # fmt: skip
@@ -227,6 +241,7 @@ def draw_fpv_hud(surface: Any, rect, text: Text, values: HudValues, camera: Came
                   size=28, bold=True, color=HUD_COLORS["target"], anchor="midtop")  # fmt: skip
     if hud:
         y = rect.bottom - 118
+        _plate(pg, surface, (x0 - 8, y - 6, 296, 100))
         _shadowed(text, surface, lines["command"], (x0, y), size=20)
         _bar(pg, surface, text, x0, y + 24, lines["scale_x"], values.scale_x, (40, 150, 240))
         _bar(pg, surface, text, x0, y + 48, lines["scale_y"], values.scale_y, (40, 150, 240))

@@ -3,13 +3,17 @@
 The plan is the world seen from above, to scale: the floor light, walls black (their
 openings — windows, doors — a blue line with their heights beside them), boxes filled
 in a shade that darkens with their top's height (their heights written on them when
-there is room), the exit a dashed line (or a dashed rectangle when it is level, as the
-shaft's). Each frame adds the targets (the current one filled and ringed, with its
-height), the robot (a green disk of radius ``R`` to scale, with its heading and the
-first-person camera's field of view as a wedge) and, with the overlay, the critical
-region's footprint (the capsule's plan, red) inside the potential-field band (grey),
-and the riskiest point ``q*``. A gauge at the side shows the robot's height between
-floor and ceiling beside the current target's.
+there is room; the boxes at the robot's height outlined thick, frame by frame), the
+exit a dashed line (or a dashed rectangle when it is level, as the shaft's). Each
+frame adds the targets (the current one filled and ringed, with its height), the
+robot (a green disk of radius ``R`` to scale, with its heading and the first-person
+camera's field of view as a wedge) and, with the overlay, the critical region's
+footprint (the capsule's plan, red) inside the potential-field band (grey), and the
+riskiest point ``q*``. A gauge at the side shows the robot's height between floor and
+ceiling beside the current target's.
+
+The whole world fits the rectangle (the ``top`` view), or is drawn at a fixed scale
+and follows the robot, north up (``follow``, the ``split`` view's plan).
 
 Everything static is drawn once into a surface (:attr:`Plan3D.background`); a frame
 blits it and draws a few shapes, so it costs well under a millisecond of drawing.
@@ -39,7 +43,7 @@ PLAN_COLORS: dict[str, tuple[int, int, int]] = {
 }
 """The plan's own colours (RGB); the rest are :data:`vsrc.app.render.COLORS`."""
 
-_GAUGE_WIDTH = 56  # px
+_GAUGE_WIDTH = 72  # px
 
 
 class PlanView3D:
@@ -54,12 +58,14 @@ class PlanView3D:
         Free space around the world's extent [px].
     """
 
-    def __init__(self, world, rect: tuple[int, int, int, int], margin: float = 16) -> None:
+    def __init__(self, world, rect: tuple[int, int, int, int], margin: float = 16,
+                 scale: float | None = None) -> None:  # fmt: skip
         lo, hi = scene_bounds(world)
         span = np.maximum(hi[:2] - lo[:2], 1e-6)
         left, top, width, height = rect
-        self.scale = float(min((width - 2 * margin) / span[0], (height - 2 * margin) / span[1]))
-        """Pixels per metre [px/m]."""
+        fit = float(min((width - 2 * margin) / span[0], (height - 2 * margin) / span[1]))
+        self.scale = fit if scale is None else float(scale)
+        """Pixels per metre [px/m]: the world fits the rectangle, or ``scale``."""
         self._x0 = left + (width - span[0] * self.scale) / 2 - lo[0] * self.scale
         self._y0 = top + (height - span[1] * self.scale) / 2 + hi[1] * self.scale
 
@@ -90,7 +96,7 @@ class Plan3D:
     """
 
     def __init__(self, world, rect, params, text: Text, *, gauge: bool = True,
-                 fov: float = DEFAULT_FOV) -> None:  # fmt: skip
+                 fov: float = DEFAULT_FOV, follow: float | None = None) -> None:  # fmt: skip
         pg = self.pg = require_pygame()
         self.world = world
         self.params = params
@@ -104,31 +110,49 @@ class Plan3D:
             self.gauge_rect = pg.Rect(plan_rect.right, self.rect.top, _GAUGE_WIDTH,
                                       self.rect.height)  # fmt: skip
         self.plan_rect = plan_rect
-        self.view = PlanView3D(world, tuple(plan_rect))
         lo, hi = scene_bounds(world)
+        self.follow = follow
+        if follow is None:  # the whole world fits the rectangle
+            size = plan_rect.size
+            self.view = PlanView3D(world, (0, 0, *size))
+        else:  # the whole world at ``follow`` px/m, shown around the robot
+            margin = 40.0
+            scale = min(float(follow), 4096 / max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1.0))
+            size = (int((hi[0] - lo[0]) * scale + 2 * margin) + 1,
+                    int((hi[1] - lo[1]) * scale + 2 * margin) + 1)  # fmt: skip
+            self.view = PlanView3D(world, (0, 0, *size), margin=margin, scale=scale)
         self.z_range = (
             float(lo[2]) if world.floor is None else float(world.floor),
             float(hi[2]) if world.ceiling is None else float(world.ceiling),
         )
-        self.background = self._static_layer()
-        self._scratch = pg.Surface(self.rect.size)
+        self._boxes = [
+            (
+                _plan_corners(b),
+                float(b.center[2] - b.size[2] / 2),
+                float(b.center[2] + b.size[2] / 2),
+            )
+            for b in world.boxes
+        ]
+        self.background = self._static_layer(size)
+        self._scratch = pg.Surface(plan_rect.size)
         self._scratch.set_colorkey((255, 0, 255))
         self._scratch.set_alpha(105)
+        self._shift = plan_rect.topleft
+
+    def to_px(self, point) -> tuple[float, float]:
+        """The screen pixel of a world point's plan position in the last frame drawn."""
+        x, y = self.view.to_px(point)
+        return (x + self._shift[0], y + self._shift[1])
 
     # --- the static layer ----------------------------------------------------------------
 
-    def _static_layer(self) -> Any:
+    def _static_layer(self, size) -> Any:
         pg, view, world = self.pg, self.view, self.world
-        surface = pg.Surface(self.rect.size)
+        surface = pg.Surface(size)
         if pg.display.get_surface() is not None:
             surface = surface.convert()
         surface.fill(PLAN_COLORS["outside"])
-        off = (-self.rect.left, -self.rect.top)
-
-        def px(p):
-            x, y = view.to_px(p)
-            return (x + off[0], y + off[1])
-
+        px = view.to_px
         lo, hi = scene_bounds(world)
         a, b = px((lo[0], hi[1])), px((hi[0], lo[1]))
         pg.draw.rect(surface, PLAN_COLORS["floor"], pg.Rect(a, (b[0] - a[0], b[1] - a[1])))
@@ -164,10 +188,6 @@ class Plan3D:
                 mid = ((p0[0] + p1[0]) / 2, (p0[1] + p1[1]) / 2)
                 surface.blit(label, label.get_rect(midleft=(mid[0] + width + 4, mid[1])))
         self._exit(surface, px)
-        if self.gauge_rect is not None:
-            g = self.gauge_rect.move(off)
-            pg.draw.rect(surface, COLORS["panel"], g)
-            pg.draw.line(surface, COLORS["panel_edge"], g.topleft, g.bottomleft, 1)
         return surface
 
     def _exit(self, surface: Any, px) -> None:
@@ -188,16 +208,29 @@ class Plan3D:
         ``region``: draw the critical region's footprint and band (the overlay);
         ``riskiest``: mark ``q*`` [m] (3D; its plan position).
         """
-        pg, view = self.pg, self.view
-        surface.blit(self.background, self.rect.topleft)
+        pg = self.pg
+        p = np.asarray(flight.position, dtype=float)
+        if self.follow is None:
+            self._shift = self.plan_rect.topleft
+        else:
+            x, y = self.view.to_px(p)
+            self._shift = (round(self.plan_rect.centerx - x), round(self.plan_rect.centery - y))
         clip = surface.get_clip()
         surface.set_clip(self.plan_rect)
+        if self.follow is not None:
+            surface.fill(PLAN_COLORS["outside"], self.plan_rect)
+        surface.blit(self.background, self._shift)
+        to_px = self.to_px
+        z, reach = float(p[2]), self.params.robot_radius + 0.05
+        for pts, lo_z, hi_z in self._boxes:  # what is at the robot's height: outlined
+            if lo_z - reach <= z <= hi_z + reach:
+                pg.draw.polygon(surface, COLORS["text"], [to_px(q) for q in pts], 3)
         if region is not None:
             self._region(surface, region)
-        p = np.asarray(flight.position, dtype=float)
+        scale = self.view.scale
         for i, t in enumerate(self.world.targets):
-            c = view.to_px(t.center)
-            r = max(3.0, view.length(t.radius))
+            c = to_px(t.center)
+            r = max(3.0, scale * float(t.radius))
             if i < flight.target:
                 pg.draw.circle(surface, COLORS["target_done"], c, r, 2)
                 continue
@@ -211,11 +244,11 @@ class Plan3D:
             self.text.blit(surface, label, (c[0], c[1] - (r * 2.1 if current else r) - 2),
                            size=18, color=COLORS["text"], bold=current,
                            anchor="midbottom")  # fmt: skip
-        c = view.to_px(p)
-        r = max(3.0, view.length(self.params.robot_radius))
+        c = to_px(p)
+        r = max(3.0, scale * self.params.robot_radius)
         yaw = float(flight.yaw)
         half = math.radians(self.fov) / 2
-        reach = max(40.0, view.length(1.5))
+        reach = max(40.0, scale * 1.5)
         for side in (-half, half):
             end = (c[0] + reach * math.cos(yaw + side), c[1] - reach * math.sin(yaw + side))
             pg.draw.line(surface, PLAN_COLORS["fov"], c, end, 1)
@@ -224,19 +257,24 @@ class Plan3D:
         nose = (c[0] + (r + 8) * math.cos(yaw), c[1] - (r + 8) * math.sin(yaw))
         pg.draw.line(surface, COLORS["robot_edge"], c, nose, 3)
         if riskiest is not None:
-            q = view.to_px(riskiest)
+            q = to_px(riskiest)
             pg.draw.line(surface, COLORS["banner"], (q[0] - 5, q[1] - 5), (q[0] + 5, q[1] + 5), 2)
             pg.draw.line(surface, COLORS["banner"], (q[0] - 5, q[1] + 5), (q[0] + 5, q[1] - 5), 2)
+        if self.follow is not None:
+            self.text.blit(surface, "north up, following the robot",
+                           (self.plan_rect.left + 10, self.plan_rect.bottom - 8), size=16,
+                           color=COLORS["muted"], anchor="bottomleft")  # fmt: skip
         surface.set_clip(clip)
         if self.gauge_rect is not None:
             self._gauge(surface, flight)
 
     def _region(self, surface: Any, region: Region3) -> None:
-        pg, view = self.pg, self.view
-        a, b = view.to_px(region.start), view.to_px(region.end)
-        r_cr = view.length(region.radius)
-        r_band = view.length(region.radius + region.field_width)
-        off = self.rect.topleft
+        pg = self.pg
+        a, b = self.to_px(region.start), self.to_px(region.end)
+        scale = self.view.scale
+        r_cr = scale * region.radius
+        r_band = scale * (region.radius + region.field_width)
+        off = self.plan_rect.topleft
         la, lb = (a[0] - off[0], a[1] - off[1]), (b[0] - off[0], b[1] - off[1])
         scratch = self._scratch
         scratch.fill((255, 0, 255))
@@ -249,9 +287,11 @@ class Plan3D:
     def _gauge(self, surface: Any, flight) -> None:
         pg, text = self.pg, self.text
         g = self.gauge_rect
+        pg.draw.rect(surface, COLORS["panel"], g)
+        pg.draw.line(surface, COLORS["panel_edge"], g.topleft, g.bottomleft, 1)
         z0, z1 = self.z_range
         top, bottom = g.top + 40, g.bottom - 40
-        x = g.centerx + 6
+        x = g.left + 18
 
         def y_of(z: float) -> float:
             f = 0.0 if z1 <= z0 else (z - z0) / (z1 - z0)
@@ -265,13 +305,12 @@ class Plan3D:
         text.blit(surface, "z [m]", (g.centerx, g.top + 6), size=16, color=COLORS["muted"],
                   anchor="midtop")  # fmt: skip
         if flight.target < len(self.world.targets):
-            tz = float(self.world.targets[flight.target].center[2])
-            ty = y_of(tz)
-            pg.draw.line(surface, COLORS["target"], (x - 12, ty), (x + 12, ty), 3)
+            ty = y_of(float(self.world.targets[flight.target].center[2]))
+            pg.draw.line(surface, COLORS["target"], (x - 10, ty), (x + 10, ty), 3)
         z = float(flight.position[2])
         y = y_of(z)
-        pg.draw.polygon(surface, COLORS["robot"], [(x - 4, y), (x - 20, y - 8), (x - 20, y + 8)])
-        text.blit(surface, f"{z:.2f}", (x + 8, y), size=16, color=COLORS["text"],
+        pg.draw.polygon(surface, COLORS["robot"], [(x + 3, y), (x + 17, y - 7), (x + 17, y + 7)])
+        text.blit(surface, f"{z:.2f}", (x + 19, y), size=16, color=COLORS["text"],
                   anchor="midleft")  # fmt: skip
 
 

@@ -47,7 +47,7 @@ tinted by the risk; targets and the exit are drawn as they are."""
 
 SURFACE_COLORS: dict[str, tuple[float, float, float]] = {
     "wall": (0.86, 0.84, 0.79),
-    "box": (0.80, 0.55, 0.28),
+    "box": (0.42, 0.56, 0.74),
     "floor": (0.58, 0.60, 0.62),
     "ceiling": (0.80, 0.84, 0.90),
     "exit": (0.20, 0.80, 0.45),
@@ -427,7 +427,7 @@ class HudValues:
             "scale_x": f"scale x {self.scale_x:.2f}",
             "scale_y": f"scale y {self.scale_y:.2f}",
             "risk": f"risk {self.risk:.2f}",
-            "heading": f"HDG {self.heading:03.0f}°",
+            "heading": f"HDG {round(self.heading) % 360:03d}°",
             "altitude": "ALT —" if self.altitude is None else f"ALT {self.altitude:.2f} m",
             "ceiling": "CLG —" if self.to_ceiling is None else f"CLG {self.to_ceiling:.2f} m",
             "clearance": f"CLR {self.clearance:.2f} m",
