@@ -4,11 +4,14 @@
 (straight at each waypoint, slowing into each target and pressing the button there):
 it completes hallway-1 under every method, so it can stand in for a person at the
 stick, through :func:`follower_input`, in tests of the flight loop and the session.
+:class:`RouteFollower3D` does the same in a 3D world with mode-2 sticks (it turns to
+face the next waypoint first, as a pilot flying first-person does).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -17,10 +20,12 @@ from vsrc.sim.world import World
 __all__ = [
     "CONSENT_TEXT",
     "RouteFollower",
+    "RouteFollower3D",
     "SessionDriver",
     "drive_session",
     "killable_session",
     "record_replay",
+    "record_replay3",
 ]
 
 CONSENT_TEXT = """# Consent to take part
@@ -112,6 +117,87 @@ def record_replay(path, world="hallway-1", method="C", max_time=120.0) -> int:
     return len(frame)
 
 
+class RouteFollower3D:
+    """A mode-2 pilot for a :class:`~vsrc.engine.flight3d.Flight3D`: it flies the world's
+    route, turning to face each waypoint, and presses the button at each target's centre.
+
+    :meth:`act` reads the flight (position, heading) and returns ``(Sticks, button)``;
+    :meth:`state` the same as an :class:`~vsrc.app.inputs.InputState`.
+    """
+
+    def __init__(self, world, gain: float = 0.5, top: float = 0.6) -> None:
+        self.route = [np.asarray(p, dtype=float) for p in world.route[1:]]
+        self.centres = [np.asarray(t.center, dtype=float) for t in world.targets]
+        self.gain, self.top = gain, top
+        self.i = 0
+        self.pressed = False
+
+    def act(self, flight):
+        from vsrc.engine.flight3d import Sticks
+
+        if self.i >= len(self.route):
+            return Sticks(0.0, 0.0), False
+        p, wp = flight.position, self.route[self.i]
+        d = wp - p
+        dist = float(np.linalg.norm(d))
+        heading = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 0.05 else flight.yaw
+        err = (heading - flight.yaw + math.pi) % (2 * math.pi) - math.pi
+        c, s = math.cos(flight.yaw), math.sin(flight.yaw)
+        fwd, right = d[0] * c + d[1] * s, d[0] * s - d[1] * c
+        lim = self.top if dist > 1.0 else max(0.08, self.top * dist)
+        if dist > 0.6:
+            lim *= max(0.0, math.cos(err)) ** 4
+
+        def clip(v: float) -> float:
+            return float(min(max(v, -lim), lim))
+
+        sticks = Sticks(clip(self.gain * fwd), clip(self.gain * right),
+                        clip(self.gain * d[2]), float(min(max(1.5 * err, -1.0), 1.0)))  # fmt: skip
+        if not flight.started and sticks == (0.0, 0.0, 0.0, 0.0):
+            sticks = Sticks(0.01, 0.0)
+        is_target = any(np.allclose(wp, q) for q in self.centres)
+        button = False
+        if self.pressed:
+            self.pressed = False
+            self.i += 1
+        elif is_target and dist < 0.08:
+            button = self.pressed = True
+        elif not is_target and dist < 0.35:
+            self.i += 1
+        return sticks, button
+
+    def state(self, flight):
+        from vsrc.app.inputs import InputState
+
+        sticks, button = self.act(flight)
+        return InputState((sticks.right, sticks.forward), button, "ok", False, sticks.climb,
+                          sticks.yaw)  # fmt: skip
+
+
+def record_replay3(path, world="window", method="R3", max_ticks=6000) -> int:
+    """Fly a 3D ``world`` with a :class:`RouteFollower3D` and save its sticks as a 3D
+    replay CSV; returns the number of rows. Replayed under ``method``, it flies the same
+    trial."""
+    import pandas as pd
+
+    from vsrc.engine.flight3d import Flight3D
+    from vsrc.sim.world3d import load_world3d
+
+    w = load_world3d(world)
+    flight = Flight3D(w, method)
+    pilot = RouteFollower3D(w)
+    rows = []
+    while not flight.completed and len(rows) < max_ticks:
+        sticks, button = pilot.act(flight)
+        flight.tick(sticks, button)
+        rows.append((*sticks, int(button)))
+    assert flight.completed, f"the 3D route follower did not finish {world} under {method}"
+    frame = pd.DataFrame(rows, columns=["stick_forward", "stick_right", "stick_climb",
+                                        "stick_yaw", "button"])  # fmt: skip
+    frame.to_csv(path, index=False, float_format="%.17g")
+    return len(frame)
+
+
 class SessionDriver:
     """Drives a study session the way a subject would, for tests.
 
@@ -142,7 +228,7 @@ class SessionDriver:
         self.session = None
         self.screens: list = []  # every screen shown, in order (kept alive: ids stay unique)
         self._frames: dict[int, int] = {}
-        self._followers: dict[int, RouteFollower] = {}
+        self._followers: dict[int, Any] = {}
 
     @staticmethod
     def tlx_values(block: int) -> dict[str, int]:
@@ -198,6 +284,12 @@ class SessionDriver:
         flight = None if self.session is None else self.session.flight
         if flight is None or flight.completed:
             return (0.0, 0.0), False
+        if hasattr(flight, "yaw"):  # a 3D flight: mode-2 sticks
+            follower3 = self._followers.get(id(flight))
+            if follower3 is None:
+                follower3 = self._followers[id(flight)] = RouteFollower3D(flight.world)
+                self._flight_refs = getattr(self, "_flight_refs", []) + [flight]
+            return follower3.state(flight)
         follower = self._followers.get(id(flight))
         if follower is None:
             follower = self._followers[id(flight)] = RouteFollower()

@@ -261,6 +261,8 @@ class FpvRenderer:
             self.surface = self._surface(pg, self.size, like)
         ctx = self.ctx = gl_context()
         swizzle = _swizzle(self._image.get_masks())
+        rgba = dict(zip("rgba", (*FOG_COLOR, 1.0), strict=True))
+        self._clear = tuple(rgba[c] for c in swizzle)  # the background, in the surface's order
         surface_fs = _SURFACE_FRAGMENT.replace("SWIZZLE", swizzle)
         risk_fs = surface_fs.replace("#version 330\n", "#version 330\n#define RISK\n", 1)
         self.programs = {
@@ -321,7 +323,7 @@ class FpvRenderer:
         gl_cam = Camera(cam.position, cam.yaw, self.render_size, fov=self.fov)
         mvp = (gl_cam.projection(flip_y=True) @ gl_cam.view()).T.astype("f4").tobytes()
         self.fbo.use()
-        self.fbo.clear(*FOG_COLOR, 1.0)
+        self.fbo.clear(*self._clear)
         ctx.enable(mgl.DEPTH_TEST | mgl.CULL_FACE)
         ctx.front_face = "cw"  # y is flipped, so counter-clockwise triangles appear clockwise
         name = "plain" if region is None else "risk"
