@@ -182,3 +182,129 @@ def test_fly_on_a_vehicle_with_the_filters_options(tmp_path, replay_csv):
     assert abs(speed.iloc[0] - 0.03) < 1e-9
     assert (speed.diff().abs().dropna() <= 0.03 + 1e-9).all()
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["vehicle"].startswith("lag:")
+
+
+# --- 3D worlds -------------------------------------------------------------------------------
+
+
+def _gl() -> bool:
+    from vsrc.app import fpv
+
+    try:
+        fpv.gl_context()
+    except (ImportError, fpv.FpvError):
+        return False
+    return True
+
+
+@pytest.mark.parametrize(
+    "view",
+    ["top", *(pytest.param(v, marks=pytest.mark.skipif(not _gl(), reason="needs OpenGL"))
+              for v in ("fpv", "split"))],
+)  # fmt: skip
+def test_fly_a_3d_world_headless_writes_the_screenshot(tmp_path, view):
+    """vsrc fly WORLD --view V --headless --frames N --screenshot FILE.png, for every view:
+    the keyboard at rest, so the stick never moves; the PNG is the window's size."""
+    shot = tmp_path / f"{view}.png"
+    out = CliRunner().invoke(fly, ["window", "--view", view, "--input", "keyboard",
+                                   "--headless", "--frames", "6", "--hud", "--overlay",
+                                   "--screenshot", str(shot)])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    assert f"window, method R3, view {view}: frames" in out.output
+    assert "never moved" in out.output and f"wrote {shot}" in out.output
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert pygame.image.load(str(shot)).get_size() == (1280, 720)
+
+
+def test_fly_a_3d_replay_with_its_log(tmp_path):
+    from tests.app import record_replay3
+
+    replay = tmp_path / "w.csv"
+    record_replay3(replay, "window", "R3")
+    out = CliRunner().invoke(fly, ["--world", "window", "--view", "top", "--input",
+                                   f"replay:{replay}", "--headless", "--frames", "2000",
+                                   "--log", str(tmp_path / "run")])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    assert "window, method R3, view top: completed" in out.output
+    for name in ("t_trial", "d_total", "t_contact", "d_overshoot", "clearance"):
+        assert name in out.output
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["completed"] and metrics["t_contact"] == 0.0 and metrics["dims"] == 3
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["window", "--view", "side"], "'side' is not one of 'fpv', 'top', 'split'"),
+        (["hallway-1", "--view", "fpv"], "fpv needs a 3D world; hallway-1 is a 2D world (its "
+                                         "3D form is hallway-1-3d)"),
+        (["hallway-1", "--view", "split"], "split needs a 3D world"),
+        (["window", "--world", "window"], "give the world once"),
+        (["window", "--axes", "0,1"], "a 3D world needs four axes"),
+        (["hallway-1", "--axes", "3,4,0,1"], "a 2D world needs two axes"),
+        (["window", "--axes", "0,1,2"], "give two axes X,Y (2D) or four"),
+        (["window", "--sensor", "lidar"], "--sensor is for 2D worlds only"),
+        (["window", "--vehicle", "lag"], "--vehicle is for 2D worlds only"),
+        (["window", "--lsl"], "--lsl is for 2D worlds only"),
+        (["window", "--render-scale", "0"], "--render-scale"),
+        (["window", "--fov", "200"], "--fov"),
+        (["nowhere-3d"], "no built-in world 'nowhere-3d'"),
+    ],
+)  # fmt: skip
+def test_fly_3d_bad_options_are_one_line(args, message):
+    out = CliRunner().invoke(fly, [*args, "--input", "keyboard", "--headless", "--frames", "2"])
+    assert out.exit_code == 2, out.output
+    errors = [line for line in out.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and message in errors[0], out.output
+    assert "Traceback" not in out.output
+
+
+def test_fly_3d_without_moderngl_names_the_extra(monkeypatch):
+    """Without moderngl the camera views are one line naming the extra; top still flies."""
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *args, **kwargs):
+        if name == "moderngl":
+            raise ImportError("No module named 'moderngl'")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    args = ["window", "--input", "keyboard", "--headless", "--frames", "2"]
+    out = CliRunner().invoke(fly, args)
+    assert out.exit_code == 1 and "pip install 'vsrc[fpv]'" in out.output
+    assert CliRunner().invoke(fly, [*args, "--view", "top"]).exit_code == 0
+
+
+def test_study_run_in_3d_writes_3d_trials(tmp_path):
+    """vsrc study run --worlds window --view top: a 3D session (the keyboard at rest, so
+    the frames run out in the first trial); the protocol records dims 3 and the view."""
+    out = CliRunner().invoke(run, ["--subject", "1", "--out", str(tmp_path / "s"),
+                                   "--no-consent", "--no-demographics", "--methods", "C,R3",
+                                   "--worlds", "window", "--repetitions", "1", "--view", "top",
+                                   "--practice-seconds", "0", "--input", "keyboard",
+                                   "--headless", "--frames", "30"])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    assert "stopped before the trial 1 of block 1" in out.output
+    config = json.loads((tmp_path / "s" / "protocol.json").read_text())["config"]
+    assert config["dims"] == 3 and config["view"] == "top" and config["worlds"] == ["window"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--worlds", "hallway-1,window"], "mixes 2D worlds (hallway-1) and 3D worlds (window)"),
+        (["--worlds", "hallway-1", "--view", "fpv"], "view fpv needs 3D worlds"),
+        (["--worlds", "window", "--practice-world", "hallway-2"], "needs a 3D practice world"),
+        (["--worlds", "window", "--lsl"], "LSL streams carry 2D flights only"),
+        (["--worlds", "window", "--axes", "0,1"], "a 3D world needs four axes"),
+    ],
+)  # fmt: skip
+def test_study_run_3d_errors_are_one_line(tmp_path, args, message):
+    out = CliRunner().invoke(run, ["--subject", "1", "--out", str(tmp_path / "s"),
+                                   "--no-consent", "--input", "keyboard", "--headless",
+                                   "--frames", "5", *args])  # fmt: skip
+    assert out.exit_code in (1, 2), out.output
+    errors = [line for line in out.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and message in errors[0], out.output

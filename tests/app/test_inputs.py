@@ -191,3 +191,135 @@ def test_make_input_specs(tmp_path):
         make_input("replay:")
     with pytest.raises(ValueError, match="no such replay file"):
         make_input(f"replay:{tmp_path / 'missing.csv'}")
+
+
+# --- 3D: mode 2 ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("keys", "sticks"),
+    [
+        ((pygame.K_w,), (1.0, 0.0, 0.0, 0.0)),
+        ((pygame.K_s,), (-1.0, 0.0, 0.0, 0.0)),
+        ((pygame.K_a,), (0.0, -1.0, 0.0, 0.0)),
+        ((pygame.K_d,), (0.0, 1.0, 0.0, 0.0)),
+        ((pygame.K_UP, pygame.K_RIGHT), (1.0, 1.0, 0.0, 0.0)),
+        ((pygame.K_r,), (0.0, 0.0, 1.0, 0.0)),
+        ((pygame.K_f,), (0.0, 0.0, -1.0, 0.0)),
+        ((pygame.K_q,), (0.0, 0.0, 0.0, 1.0)),  # yaw left: counter-clockwise, positive
+        ((pygame.K_e,), (0.0, 0.0, 0.0, -1.0)),
+        ((pygame.K_q, pygame.K_e, pygame.K_r, pygame.K_w), (1.0, 0.0, 1.0, 0.0)),
+    ],
+)
+def test_the_3d_keyboard_gives_the_mode_2_sticks(keys, sticks):
+    """WASD (or the arrows) are the right stick, R/F climb and descend, Q/E yaw left and
+    right; each ramps to full in 0.3 s; opposite keys cancel."""
+    inp = KeyboardInput(dims=3)
+    inp.read(0.0)
+    for k in keys:
+        inp.handle_event(key(pygame.KEYDOWN, k))
+    half = [inp.read(k * DT) for k in range(1, 16)][-1]  # 0.15 s: half way
+    assert tuple(half.sticks()) == pytest.approx(tuple(0.5 * s for s in sticks))
+    full = [inp.read(0.15 + k * DT) for k in range(1, 31)][-1]
+    assert tuple(full.sticks()) == sticks
+    for k in keys:
+        inp.handle_event(key(pygame.KEYUP, k))
+    rest = [inp.read(0.45 + k * DT) for k in range(1, 41)][-1]
+    assert tuple(rest.sticks()) == pytest.approx((0.0, 0.0, 0.0, 0.0), abs=1e-12)
+
+
+def test_the_2d_keyboard_ignores_the_3d_keys():
+    """In 2D, R, F, Q and E move nothing (Q is the quit key there)."""
+    inp = KeyboardInput()
+    inp.read(0.0)
+    for k in (pygame.K_r, pygame.K_f, pygame.K_q, pygame.K_e):
+        inp.handle_event(key(pygame.KEYDOWN, k))
+    state = [inp.read(k * DT) for k in range(1, 40)][-1]
+    assert state.stick == (0.0, 0.0) and (state.climb, state.yaw) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="dims"):
+        KeyboardInput(dims=4)
+
+
+def test_a_four_axis_joystick_is_mode_2():
+    """Axes 3, 4, 0, 1 (a gamepad under SDL): the right stick's x is right, its y pushed
+    forward (negative under SDL) is forward; the left stick pushed up (negative) climbs,
+    pushed right yaws right (a negative yaw). --invert-x flips both x axes."""
+    js = MemoryJoystick(axes=[0.5, -1.0, 0.0, 0.25, -0.5, 0.0])
+    inp = JoystickInput(axes=(3, 4, 0, 1), dead_zone=0.0, bus=MemoryJoysticks(js))
+    s = inp.read(0.0)
+    assert tuple(s.sticks()) == (0.5, 0.25, 1.0, -0.5)
+    flipped = JoystickInput(axes=(3, 4, 0, 1), invert=(True, True), dead_zone=0.0,
+                            bus=MemoryJoysticks(js))  # fmt: skip
+    assert tuple(flipped.read(0.0).sticks()) == (0.5, -0.25, 1.0, 0.5)
+    with pytest.raises(ValueError, match="two .2D. or four .3D."):
+        JoystickInput(axes=(0, 1, 2), bus=MemoryJoysticks(js))
+
+
+def test_make_input_in_3d():
+    from vsrc.app.inputs import AXES_3D
+
+    keyboard = make_input("keyboard", dims=3)
+    assert isinstance(keyboard, KeyboardInput) and keyboard.dims == 3
+    joystick = make_input("joystick", dims=3)
+    assert joystick.axes == AXES_3D == (3, 4, 0, 1)
+    assert make_input("joystick").axes == (0, 1)
+    with pytest.raises(ValueError, match="four joystick axes"):
+        make_input("joystick", axes=(0, 1), dims=3)
+    with pytest.raises(ValueError, match="two joystick axes"):
+        make_input("joystick", axes=(3, 4, 0, 1))
+
+
+def test_a_3d_replay_plays_one_row_per_read(tmp_path):
+    from vsrc.app.inputs import Replay3DInput
+
+    path = tmp_path / "r3.csv"
+    path.write_text("stick_forward,stick_right,stick_climb,stick_yaw,button\n"
+                    "1,0.5,-0.25,0,0\n0,0,0,1,true\n")  # fmt: skip
+    inp = make_input(f"replay:{path}", dims=3)
+    assert isinstance(inp, Replay3DInput)
+    states = [inp.read(k * DT) for k in range(3)]
+    assert [tuple(s.sticks()) for s in states] == [(1.0, 0.5, -0.25, 0.0), (0.0, 0.0, 0.0, 1.0),
+                                                   (0.0, 0.0, 0.0, 0.0)]  # fmt: skip
+    assert [s.button for s in states] == [False, True, False] and inp.ended
+    inp.reset()
+    assert tuple(inp.read(0.0).sticks()) == (1.0, 0.5, -0.25, 0.0)
+
+
+def test_a_3d_replay_reads_a_3d_trials_log(tmp_path):
+    from vsrc.app.inputs import Replay3DInput
+    from vsrc.engine.flight3d import Flight3D, Sticks
+    from vsrc.engine.output import log_parquet_bytes
+    from vsrc.sim.world3d import load_world3d
+
+    f = Flight3D(load_world3d("window"), "R3")
+    for k in range(30):
+        f.tick(Sticks(0.5, 0.1 * (k % 3), 0.2, -0.3), k == 20)
+    path = tmp_path / "log.parquet"
+    path.write_bytes(log_parquet_bytes(f.log()))
+    rows = Replay3DInput.from_file(path).rows
+    assert rows.shape == (30, 5)
+    assert rows[1].tolist() == [0.5, 0.1, 0.2, -0.3, 0.0] and rows[20, 4] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("stick_forward,stick_right,button\n0,0,0\n", "missing column.s. stick_climb, stick_yaw"),
+        ("stick_forward,stick_right,stick_climb,stick_yaw,button\n0,0,2,0,0\n",
+         r"row 1, column stick_climb: must be a number in \[-1, 1\], got 2"),
+        ("stick_forward,stick_right,stick_climb,stick_yaw,button\n0,0,0,0,0\n0,x,0,0,0\n",
+         "row 2, column stick_right: must be a number"),
+        ("stick_forward,stick_right,stick_climb,stick_yaw,button\n0,0,0,0,maybe\n",
+         "row 1, column button: must be 0/1 or true/false"),
+    ],
+)  # fmt: skip
+def test_a_bad_3d_replay_is_one_line_naming_the_file_row_and_column(tmp_path, text, message):
+    from vsrc.app.inputs import Replay3DInput
+
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as info:
+        Replay3DInput.from_file(path)
+    assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
+    with pytest.raises(ValueError, match="no such replay file"):
+        Replay3DInput.from_file(tmp_path / "none.csv")

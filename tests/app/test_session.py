@@ -419,3 +419,74 @@ def test_a_full_session_resumes_after_a_kill(tmp_path):
     kinds = [type(s).__name__ for s in driver.screens]
     assert "ConsentScreen" not in kinds and "DemographicsForm" not in kinds
     check_study_files(study, config)
+
+
+# --- 3D sessions -----------------------------------------------------------------------------
+
+
+def _gl() -> bool:
+    from vsrc.app import fpv
+
+    try:
+        fpv.gl_context()
+    except (ImportError, fpv.FpvError):
+        return False
+    return True
+
+
+SHORT_3D = {"methods": ("R3", "C"), "worlds": ("window",), "repetitions": 1,
+            "practice_seconds": 1.0, "demographics": None, "comments": False}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "view", ["top", pytest.param("fpv", marks=pytest.mark.skipif(not _gl(), reason="OpenGL"))]
+)
+def test_a_3d_session_flies_flight3d_and_writes_3d_trials(tmp_path, view):
+    """3D worlds: every flight a Flight3D in the study's view (the practice on
+    hallway-1-3d); trials.csv has a row per trial (the contact time as t_collision), each
+    log the 3D columns; no method's name is shown, no law's number (no HUD in a session)."""
+    from vsrc.app.fly3d import Flight3DScreen
+    from vsrc.engine.flight3d import LOG3_COLUMNS
+
+    config = SessionConfig(subject=1, view=view, **SHORT_3D)
+    assert (config.dims, config.view, config.practice_world) == (3, view, "hallway-1-3d")
+    result, driver, display = drive_session(tmp_path, config)
+    assert result.status == "finished", result
+    kinds = [type(s).__name__ for s in driver.screens]
+    assert kinds.count("Flight3DScreen") == 3 and "FlightScreen" not in kinds
+    assert all(s.renderer.view == view for s in driver.screens if isinstance(s, Flight3DScreen))
+    trials = read_trials(tmp_path)
+    assert list(pd.read_csv(tmp_path / "trials.csv").columns) == list(TRIAL_COLUMNS)
+    assert trials["completed"].all() and (trials["world"] == "window").all()
+    assert sorted(trials["method"]) == ["C", "R3"]
+    for row in trials.itertuples():
+        log = pd.read_parquet(tmp_path / row.log)
+        assert tuple(log.columns) == LOG3_COLUMNS and int(log["target"].iloc[-1]) == 2
+        assert row.t_trial == pytest.approx(len(log) * 0.01)
+        assert row.t_collision == pytest.approx((log["clearance"] < -1e-3).sum() * 0.01, abs=0.011)
+    protocol = json.loads((tmp_path / "protocol.json").read_text())
+    assert protocol["config"]["dims"] == 3 and protocol["config"]["view"] == view
+    assert protocol["subjects"]["1"]["practice"]["world"] == "hallway-1-3d"
+    assert sorted(t for t in display.text.seen if METHOD_WORD.search(t)) == []
+    assert not [t for t in display.text.seen if t.startswith(("scale", "risk", "CMD"))]
+
+
+def test_a_2d_sessions_design_is_unchanged():
+    """A 2D study's design has no dims or view (its protocol.json as before)."""
+    config = SessionConfig(subject=1, **SHORT)
+    assert (config.dims, config.view) == (2, "top")
+    assert set(config.design()) == {"methods", "worlds", "seed", "repetitions", "max_time",
+                                    "params"}  # fmt: skip
+
+
+def test_3d_config_errors_name_the_field():
+    with pytest.raises(ValueError, match=r"worlds: mixes 2D worlds \(hallway-1\)"):
+        SessionConfig(subject=1, worlds=("hallway-1", "window"))
+    with pytest.raises(ValueError, match="view fpv needs 3D worlds"):
+        SessionConfig(subject=1, worlds=("hallway-1",), view="fpv")
+    with pytest.raises(ValueError, match="view must be top, fpv or split"):
+        SessionConfig(subject=1, worlds=("window",), view="side")
+    with pytest.raises(ValueError, match="practice_world: a 3D study needs a 3D practice"):
+        SessionConfig(subject=1, worlds=("window",), practice_world="hallway-2")
+    with pytest.raises(ValueError, match="render_scale"):
+        SessionConfig(subject=1, worlds=("window",), render_scale=0)

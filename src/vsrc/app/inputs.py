@@ -618,8 +618,10 @@ class Replay3DInput:
             if bad.any():
                 i = int(np.argmax(bad.to_numpy()))
                 rule = "0/1 or true/false" if name == "button" else "a number in [-1, 1]"
+                cell = col.iloc[i]
+                shown = repr(cell) if isinstance(cell, str) else f"{cell}"
                 raise ValueError(f"{p}: row {i + 1}, column {name}: must be {rule}, got "
-                                 f"{col.iloc[i]!r}")  # fmt: skip
+                                 f"{shown}")  # fmt: skip
             out[:, j] = values.astype(float).to_numpy()
         return cls(out)
 

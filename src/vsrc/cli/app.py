@@ -483,6 +483,9 @@ def run(subject, out, methods, worlds, seed, repetitions, input_spec, axes, inve
             fov=fov,
             render_scale=render_scale,
         )
+        if lsl_on and config.dims == 3:
+            raise click.UsageError("--lsl: LSL streams carry 2D flights only; a 3D study runs "
+                                   "without --lsl")  # fmt: skip
         inputs = _make_input(input_spec, axes, invert_x, invert_y, dead_zone, button,
                              dims=config.dims)  # fmt: skip
         if no_consent:
