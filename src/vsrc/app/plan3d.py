@@ -36,8 +36,8 @@ PLAN_COLORS: dict[str, tuple[int, int, int]] = {
     "floor": (250, 250, 248),
     "outside": (226, 229, 234),
     "opening": (60, 140, 230),
-    "box_low": (236, 196, 150),
-    "box_high": (150, 88, 40),
+    "box_low": (200, 214, 234),
+    "box_high": (70, 100, 150),
     "fov": (46, 170, 72),
     "gauge": (205, 208, 214),
 }
