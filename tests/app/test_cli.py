@@ -249,6 +249,7 @@ def test_fly_a_3d_replay_with_its_log(tmp_path):
         (["window", "--render-scale", "0"], "--render-scale"),
         (["window", "--fov", "200"], "--fov"),
         (["nowhere-3d"], "no built-in world 'nowhere-3d'"),
+        (["window", "--method", "PX4-CP"], "PX4-CP is 2D: the baselines have no 3D form yet"),
     ],
 )  # fmt: skip
 def test_fly_3d_bad_options_are_one_line(args, message):
@@ -299,6 +300,7 @@ def test_study_run_in_3d_writes_3d_trials(tmp_path):
         (["--worlds", "window", "--practice-world", "hallway-2"], "needs a 3D practice world"),
         (["--worlds", "window", "--lsl"], "LSL streams carry 2D flights only"),
         (["--worlds", "window", "--axes", "0,1"], "a 3D world needs four axes"),
+        (["--worlds", "window", "--methods", "C,CBF"], "methods: CBF is 2D"),
     ],
 )  # fmt: skip
 def test_study_run_3d_errors_are_one_line(tmp_path, args, message):

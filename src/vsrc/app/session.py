@@ -235,6 +235,13 @@ class SessionConfig:
             raise ValueError(f"view {self.view} needs 3D worlds; the study's worlds are 2D "
                              "(fly 3D worlds, e.g. hallway-1-3d, or use the view top)")  # fmt: skip
         if dims == 3:
+            from vsrc.core.controller import RateController
+
+            for method in dict.fromkeys(("C", *self.methods)):
+                try:
+                    RateController(method, self.params, dims=3)
+                except ValueError as exc:
+                    raise ValueError(f"methods: {exc}") from None
             object.__setattr__(self, "view", self.view or "fpv")
             if self.practice_world == "hallway-1":
                 object.__setattr__(self, "practice_world", "hallway-1-3d")

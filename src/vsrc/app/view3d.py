@@ -82,7 +82,7 @@ class Camera:
     --------
     >>> cam = Camera((0.0, 0.0, 1.0), 0.0, (1280, 720))
     >>> cam.project([[2.0, 0.0, 1.0], [2.0, 2.0, 1.0]])[0].round(1).tolist()  # ahead; 45° left
-    [[640.0, 360.0], [0.0, 360.0]]
+    [[640.0, 360.0], [-0.0, 360.0]]
     """
 
     position: Any
@@ -338,7 +338,7 @@ def region3(position, velocity, params: Params | None = None) -> Region3:
     --------
     >>> r = region3((0, 0, 1), (0, 3, 4))
     >>> r.end.round(4).tolist(), round(r.field_width, 6)
-    [[0.0, 0.2143, 1.2857], 5.3]
+    ([0.0, 0.2143, 1.2857], 5.3)
     """
     p = Params() if params is None else params
     pos = np.asarray(position, dtype=np.float64).reshape(3)

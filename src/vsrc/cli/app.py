@@ -242,13 +242,13 @@ def _fmt(value: float, unit: str) -> str:
 def fly(world_pos, world_arg, method, input_spec, axes, invert_x, invert_y, dead_zone, button,
         size, fps, hud, overlay, headless, frames, screenshot, log_dir, max_time, sensor_spec,
         vehicle, lsl_on, view, fov, render_scale, **param_values):  # fmt: skip
-    """Fly one trial in a window, physics at 100 Hz: a 2D world from above, a 3D world
-    from the robot's camera (--view fpv), from above (top) or both (split).
+    """Fly one trial in a window: an overhead view, physics at 100 Hz.
 
-    Fly the green robot to the red targets in order; press the button (trigger,
-    space) inside each. Keys: H HUD, O critical-region overlay, Q or Esc quit; in 3D
-    W A S D move, R/F climb and descend, Q/E yaw, and only Esc quits. At the end the
-    metrics are shown and printed.
+    A 3D world is flown in 3D: from the robot's camera (--view fpv, the default), from
+    above (top) or both (split). Fly the green robot to the red targets in order;
+    press the button (trigger, space) inside each. Keys: H HUD, O critical-region
+    overlay, Q or Esc quit; in 3D W A S D move, R/F climb and descend, Q/E yaw, and
+    only Esc quits. At the end the metrics are shown and printed.
     """
     params = params_from(param_values)
     options = filter_options_from(param_values)
@@ -330,6 +330,12 @@ def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, butto
            hud, overlay, headless, frames, screenshot, log_dir, max_time, view, fov, render_scale,
            params, options) -> None:  # fmt: skip
     """``vsrc fly`` on a 3D world (:func:`vsrc.app.fly3d.fly3d`)."""
+    from vsrc.core.controller import RateController
+
+    try:
+        RateController(method, params, dims=3, **(options or {}))
+    except ValueError as exc:  # a baseline without a 3D form
+        raise click.BadParameter(str(exc), param_hint="'--method'") from None
     try:
         from vsrc.app.fly3d import fly3d
         from vsrc.app.fpv import FpvError
