@@ -59,10 +59,13 @@ def test_the_pixel_ahead_shows_a_wall_one_metre_ahead_or_open_space(gl, scale):
         assert r.render_size == (round(320 * scale), round(180 * scale))
         wall = r.render((5.0, 0.0, 1.5), 0.0)
         assert wall.get_size() == (320, 180)
-        seen = centre(wall, up=10)
-        away = centre(r.render((5.0, 0.0, 1.5), math.pi), up=10)
+        seen, seen_centre = centre(wall, up=10), centre(wall)
+        away_image = r.render((5.0, 0.0, 1.5), math.pi)
+        away, away_centre = centre(away_image, up=10), centre(away_image)
         assert max(abs(a - b) for a, b in zip(away, FOG, strict=True)) <= 3
         assert max(abs(a - b) for a, b in zip(seen, FOG, strict=True)) > 20
+        # the centre pixel itself: the wall 1 m ahead, or the floor far off in the fog
+        assert max(abs(a - b) for a, b in zip(seen_centre, away_centre, strict=True)) > 20
         # the bottom row looks at the floor, in front of the wall or not
         w, h = wall.get_size()
         assert tuple(r.surface.get_at((w // 2, h - 1)))[:3] != FOG
