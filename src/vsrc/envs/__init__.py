@@ -1,4 +1,5 @@
-"""Gymnasium environments: ``vsrc/Teleop-v0`` (:class:`vsrc.envs.teleop.TeleopEnv`).
+"""Gymnasium environments: ``vsrc/Teleop-v0`` (:class:`vsrc.envs.teleop.TeleopEnv`) and
+``vsrc/Teleop3D-v0`` (:class:`vsrc.envs.teleop3d.Teleop3DEnv`).
 
 ``import vsrc`` calls :func:`install`, which costs nothing and imports nothing: if
 gymnasium is already imported it registers the environment at once; otherwise it
@@ -19,18 +20,24 @@ import importlib.abc
 import importlib.util
 import sys
 
-__all__ = ["ENV_ID", "install", "register"]
+__all__ = ["ENV_ID", "ENV_ID_3D", "install", "register"]
 
 ENV_ID = "vsrc/Teleop-v0"
 """The environment's Gymnasium id."""
 
+ENV_ID_3D = "vsrc/Teleop3D-v0"
+"""The 3D environment's Gymnasium id (:mod:`vsrc.envs.teleop3d`)."""
+
 
 def register() -> None:
-    """Register :data:`ENV_ID` with gymnasium (imports gymnasium; idempotent)."""
+    """Register :data:`ENV_ID` and :data:`ENV_ID_3D` with gymnasium (imports gymnasium;
+    idempotent)."""
     import gymnasium
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="vsrc.envs.teleop:TeleopEnv")
+    if ENV_ID_3D not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID_3D, entry_point="vsrc.envs.teleop3d:Teleop3DEnv")
 
 
 class _Loader(importlib.abc.Loader):
