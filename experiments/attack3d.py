@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
-import math
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -49,36 +48,30 @@ def programs(world, seed: int = 0) -> list[tuple[str, list]]:
     return out
 
 
-def fly(world_name: str, method: str, program: list) -> float:
-    """The least clearance [m] (distance to a surface less R) over one program."""
-    from vsrc import Params, RateController
-    from vsrc.sim.world3d import distance3, load_world3d, obstacle_points3
+def fly(world_name: str, method: str, program: list, vehicle: str = "point-mass") -> float:
+    """The least clearance [m] (distance to a surface less R) over one program, flown by
+    :class:`vsrc.engine.flight3d.Flight3D` (the stick given in the world frame, each
+    axis in [-1, 1]: ``tick_world``) on ``vehicle`` with its recommended options
+    (docs/vehicles.md; the paper's for the point mass)."""
+    from vsrc.engine.flight3d import Flight3D
+    from vsrc.sim.vehicle_options import recommended
+    from vsrc.sim.world3d import load_world3d
 
     world = load_world3d(world_name)
-    params = Params()
-    ctl = RateController(method, params, dims=3)
-    p = np.array(world.start, dtype=float)
-    v = np.zeros(3)
-    least = math.inf
-    k = 0
+    options = recommended(vehicle)
+    flight = Flight3D(world, method, options.params(), vehicle=vehicle,
+                      controller_options=options.controller_options())  # fmt: skip
+    least = flight.clearance
     for seconds, stick in program:
         for _ in range(int(round(seconds / DT))):
-            scan = obstacle_points3(world, p, v, params=params)
-            cmd = ctl.step(stick, p, v, scan, t=k * DT)
-            k += 1
-            dv = cmd.velocity - v
-            n = float(np.linalg.norm(dv))
-            if n > params.a_max * DT:
-                dv *= params.a_max * DT / n
-            v = v + dv
-            p = p + v * DT
-            least = min(least, float(distance3(world, p[None])[0]) - params.robot_radius)
+            flight.tick_world(stick)
+            least = min(least, flight.clearance)
     return least
 
 
 def _job(args):
-    world, method, name, program = args
-    return world, method, name, fly(world, method, program)
+    world, method, name, program, vehicle = args
+    return world, method, name, fly(world, method, program, vehicle)
 
 
 def main() -> None:
@@ -88,12 +81,13 @@ def main() -> None:
     ap.add_argument("--worlds", default=",".join(world3d_names()))
     ap.add_argument("--methods", default="R1,R2,R3,C")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--vehicle", default="point-mass", choices=["point-mass", "lag"])
     ap.add_argument("--out", default="out/attack3d.csv")
     a = ap.parse_args()
     worlds = [w for w in a.worlds.split(",") if w]
     methods = [m for m in a.methods.split(",") if m]
-    jobs = [(w, m, name, prog) for w in worlds for name, prog in programs(load_world3d(w))
-            for m in methods]  # fmt: skip
+    jobs = [(w, m, name, prog, a.vehicle) for w in worlds
+            for name, prog in programs(load_world3d(w)) for m in methods]  # fmt: skip
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max(1, a.jobs)) as pool:
         rows = list(pool.map(_job, jobs, chunksize=4))
@@ -106,7 +100,7 @@ def main() -> None:
         w.writerow(["world", "method", "program", "least_clearance_m"])
         w.writerows(rows)
     os.replace(tmp, out)
-    print(f"{len(rows)} trials in {seconds:.0f} s ({a.jobs} jobs); wrote {out}")
+    print(f"{len(rows)} trials on {a.vehicle} in {seconds:.0f} s ({a.jobs} jobs); wrote {out}")
     print("| world | " + " | ".join(methods) + " |")
     print("|---|" + "---|" * len(methods))
     for world in worlds:

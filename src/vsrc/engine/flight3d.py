@@ -18,7 +18,8 @@ the next, the last one ends it. What is 3D:
   (:class:`~vsrc.sim.sensors3d.Lidar3D`, :class:`~vsrc.sim.sensors3d.DepthCamera`)
   at its rate, its scan handed to the controller with its time (the stale-data stop).
 - **Vehicle.** The paper's point mass in space, ``|ΔV| ≤ a_max·dt`` (``a_max`` 35
-  m/s², as :class:`~vsrc.sim.plants.PointMassParams`). The surfaces do not stop it
+  m/s², as :class:`~vsrc.sim.plants.PointMassParams`), or the ``lag`` vehicle in 3D
+  (:class:`~vsrc.sim.lag3d.Lag3D`). The surfaces do not stop it
   (ghost walls): a contact is a tick whose centre is closer than ``R − 1 mm`` to a
   surface (:func:`~vsrc.sim.world3d.distance3`), and its time is measured.
 - **Log and metrics.** :meth:`Flight3D.log` (:data:`LOG3_COLUMNS`) and
@@ -117,11 +118,15 @@ class Flight3D:
         A full yaw stick's rate [rad/s].
     controller_options : dict, optional
         More keywords for the controller (``scale_rate``, ``shaper``, …).
+    vehicle : {"point-mass", "lag"} or a vehicle, optional
+        The paper's point mass (default), or :class:`~vsrc.sim.lag3d.Lag3D` (``"lag"``:
+        its default parameters) — any object with ``reset(position, velocity)`` and
+        ``step(command, dt) -> (position, velocity)``.
     """
 
     def __init__(self, world, method: str, params: Params | None = None, *, sensor=None,
                  rng: np.random.Generator | None = None, max_yaw_rate: float = MAX_YAW_RATE3,
-                 controller_options: dict | None = None):  # fmt: skip
+                 controller_options: dict | None = None, vehicle=None):  # fmt: skip
         from vsrc.sim.world3d import distance3
 
         self.world = world
@@ -137,6 +142,20 @@ class Flight3D:
         self._distance = distance3
         self.position = np.array(world.start, dtype=np.float64)
         self.velocity = np.zeros(3)
+        if vehicle == "lag":
+            from vsrc.sim.lag3d import Lag3D
+
+            vehicle = Lag3D()
+        elif vehicle == "point-mass":
+            vehicle = None
+        elif vehicle is not None and not (hasattr(vehicle, "reset") and hasattr(vehicle, "step")):
+            raise ValueError(
+                f"vehicle must be 'point-mass', 'lag' or an object with reset() and step(), "
+                f"got {vehicle!r}"
+            )
+        self.vehicle = vehicle
+        if vehicle is not None:
+            vehicle.reset(self.position.copy(), np.zeros(3))
         self.yaw = 0.0
         self.k = 0
         self.k0: int | None = None
@@ -154,17 +173,28 @@ class Flight3D:
 
     def tick(self, sticks: Sticks, button: bool = False) -> None:
         """Advance one tick (``DT``) with these sticks and button."""
-        from vsrc.sim.world3d import obstacle_points3
-
         if self.completed:
             raise RuntimeError("the trial has ended; start a new Flight3D")
         sticks = Sticks(*sticks)
+        self.yaw = (self.yaw + min(max(float(sticks.yaw), -1.0), 1.0) * self.max_yaw_rate * DT
+                    + math.pi) % (2.0 * math.pi) - math.pi  # fmt: skip
+        self._tick(world_stick(sticks, self.yaw), sticks, button)
+
+    def tick_world(self, stick, button: bool = False) -> None:
+        """Advance one tick with the law's stick given in the world frame (3 numbers,
+        each clipped to [-1, 1] by the law; no heading, no disc): for attack programs
+        and scripted pilots. The log's stick columns hold it as (x, y, z, 0)."""
+        if self.completed:
+            raise RuntimeError("the trial has ended; start a new Flight3D")
+        s = tuple(float(c) for c in stick)
+        self._tick(s, Sticks(*s, 0.0), button)
+
+    def _tick(self, stick, sticks: Sticks, button: bool) -> None:
+        from vsrc.sim.world3d import obstacle_points3
+
         k = self.k
         self.k += 1
         t = k * DT
-        self.yaw = (self.yaw + min(max(float(sticks.yaw), -1.0), 1.0) * self.max_yaw_rate * DT
-                    + math.pi) % (2.0 * math.pi) - math.pi  # fmt: skip
-        stick = world_stick(sticks, self.yaw)
         if not self.started:
             if stick == (0.0, 0.0, 0.0):
                 self._was_down = bool(button)
@@ -195,12 +225,17 @@ class Flight3D:
                     self.completed = True
                     return
         self._was_down = bool(button)
-        dv = self.command - v
-        n = float(np.linalg.norm(dv))
-        if n > VEHICLE_ACCEL * DT:
-            dv *= VEHICLE_ACCEL * DT / n
-        self.velocity = v + dv
-        self.position = p + self.velocity * DT
+        if self.vehicle is not None:
+            position, velocity = self.vehicle.step(self.command, DT)
+            self.position = np.array(position, dtype=np.float64)
+            self.velocity = np.array(velocity, dtype=np.float64)
+        else:
+            dv = self.command - v
+            n = float(np.linalg.norm(dv))
+            if n > VEHICLE_ACCEL * DT:
+                dv *= VEHICLE_ACCEL * DT / n
+            self.velocity = v + dv
+            self.position = p + self.velocity * DT
         self.clearance = (float(self._distance(self.world, self.position[None])[0])
                           - self.params.robot_radius)  # fmt: skip
 
