@@ -9,7 +9,7 @@ Two parts; the tables go to ``OUT/baselines.md``, the figures to ``OUT/*.png``:
    input, a reckless pursuit of the route; 19 sequences, the random ones seeded by the
    world's index as in ``tests/sim/test_safety.py``) in every world (the paper's four
    hallways and the four comparison worlds), for every method of :data:`ATTACK_METHODS`,
-   under three conditions (:data:`CONDITIONS`):
+   under four conditions (:data:`CONDITIONS`):
 
    * ``map`` — the perfect map (the walls sampled at 1 cm);
    * ``lidar`` — the simulated LIDAR (``lidar``: 360 beams, 8 m, 1 cm noise, 2 %
@@ -17,9 +17,11 @@ Two parts; the tables go to ``OUT/baselines.md``, the figures to ``OUT/*.png``:
    * ``delay`` — the perfect map, but the controller sees the robot's position and
      velocity as they were 0.1 s (10 ticks) earlier (a real 0.1 s delay of the state
      data; the map is static, so only the state's age matters), and every method is
-     given ``Params(latency=0.1)``: the laws lengthen their critical region by
-     ``|V|·0.1`` s to compensate; the baselines do not read ``latency``
-     (their sources have no such parameter here).
+     given its own latency compensation at the same 0.1 s (:func:`condition_params`:
+     the laws' ``latency``, PX4-CP's ``CP_DELAY``, the CBFs' ``tau``; AP-AVOID, NAV2-CM
+     and SERVO have none);
+   * ``delay-margin`` — the same, and every method's margin beyond the robot's radius
+     0.1 m (:data:`MARGIN`).
 
    **Ghost walls** (``walls="ghost"``): a filter that lets the robot reach a wall is
    seen passing into it (contact: the centre closer than ``R − 1 mm`` to a wall;
@@ -27,11 +29,13 @@ Two parts; the tables go to ``OUT/baselines.md``, the figures to ``OUT/*.png``:
    hide how far it would have gone. Each trial lasts the sequence plus 1 s.
    Reported: trials with contact, total contact time [s], smallest clearance [m].
 
-2. **The comparison study.** ``vsrc study simulate --subjects 15 --seed 0 --methods
-   R3,R3-RL,PX4-CP,AP-AVOID,NAV2-CM,SERVO,CBF --worlds <the four comparison worlds>
-   --max-time 60`` (solid walls, perfect map, the paper's population; a 60 s time
-   limit, not 300 s, because some filters stall for good and would spend the run
-   waiting) and ``vsrc study analyze``; the study directory is kept and resumed.
+2. **The comparison study.** ``vsrc study simulate --subjects 15 --seed S --methods
+   R3,R3-RL,PX4-CP,AP-AVOID,NAV2-CM,SERVO,CBF,CBF-ECBF --worlds <the four comparison
+   worlds> --max-time 60`` for each seed of :data:`STUDY_SEEDS` (solid walls, perfect
+   map, the paper's population; a 60 s time limit, not 300 s, because some filters
+   stall for good and would spend the run waiting) and ``vsrc study analyze``; the
+   study directories are kept and resumed, and the attack table (``attack.csv``) is
+   read back: only the cells it lacks are flown.
 
 Nothing is asserted; the findings are recorded in ``docs/baselines.md``.
 """
@@ -211,9 +215,11 @@ def run_attack(
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             for part in pool.map(attack_cell, *zip(*cells, strict=True)):
                 rows += part
+    from vsrc.files import write_atomic
+
     frame = pd.DataFrame(rows)
     out.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(cache, index=False, float_format="%.6g")
+    write_atomic(cache, frame.to_csv(index=False, float_format="%.6g"))
     keys = frame[["world", "method", "condition"]].apply(tuple, axis=1)
     return frame[keys.isin(want)].reset_index(drop=True)
 
@@ -734,6 +740,10 @@ def main(argv=None) -> None:
         help="the comparison study's seeds (the first gives the figures)",
     )
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    from vsrc.files import write_atomic
+
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
     parser_seeds = tuple(int(x) for x in args.seeds.split(","))
@@ -742,7 +752,7 @@ def main(argv=None) -> None:
     all_stats = [run_study(out, args.jobs, args.subjects, seed) for seed in parser_seeds]
     stats = all_stats[0]
     spread = seed_spread(all_stats)
-    spread.to_csv(out / "seeds.csv", float_format="%.6g")
+    write_atomic(out / "seeds.csv", spread.to_csv(float_format="%.6g"))
     figures = {
         "trajectories-doorway": trajectories_figure(out / "study", "doorway", dpi=args.dpi),
         "trajectories-pillars": trajectories_figure(out / "study", "pillars", dpi=args.dpi),
@@ -750,10 +760,10 @@ def main(argv=None) -> None:
         "attack": attack_figure(attack, dpi=args.dpi),
     }
     for name, png in figures.items():
-        (out / f"{name}.png").write_bytes(png)
+        write_atomic(out / f"{name}.png", png)
     text = markdown(attack, stats, time.perf_counter() - start, subjects=args.subjects,
                     spread=spread, seeds=parser_seeds)  # fmt: skip
-    (out / "baselines.md").write_text(text, encoding="utf-8")
+    write_atomic(out / "baselines.md", text)
     print(f"The tables are in {out / 'baselines.md'}; figures {', '.join(figures)}.png")
 
 

@@ -21,8 +21,14 @@ one at a time, the others at their defaults. Each setting is measured twice:
   time of the completed trials, and the means over the trials of the study's
   intent deviation and time blocked (:func:`vsrc.analysis.comparison.comparison_metrics`).
 
-Output: ``OUT/sensitivity.csv`` (one row per setting), ``OUT/sensitivity.md`` (one
-table per filter) and ``OUT/sensitivity.png``. Nothing is asserted; the findings
+Then the **variants** (:data:`VARIANTS`, unless ``--no-variants``): AP-AVOID's and
+SERVO's named changes from the defaults (a filter, an input mode, a cap, the smoothing,
+the check rate), measured the same way but with progress in :data:`VARIANT_WORLDS`
+(hallway-1 and the comparison study's four worlds): what explains their completion.
+
+Output: ``OUT/sensitivity.csv`` (one row per setting), ``OUT/variants.csv`` (one row
+per variant), ``OUT/sensitivity.md`` (one table per filter, then the variants) and
+``OUT/sensitivity.png``. Nothing is asserted; the findings
 are recorded in ``docs/baselines.md`` ("Parameter sensitivity").
 """
 
@@ -64,6 +70,31 @@ SWEEPS: dict[str, dict[str, tuple[float, ...]]] = {
     "CBF-ECBF": {"gamma": (3.0, 10.0, 30.0)},
 }
 """Filter -> parameter -> the values flown (each one with the others at their defaults)."""
+VARIANTS: dict[str, tuple[tuple[str, dict], ...]] = {
+    "AP-AVOID": (
+        ("default: guided input, PRX_FILT 0.25 Hz, the 1 m/s² cap", {}),
+        ("PRX_FILT 0 (the raw faces, vsrc 0.2)", {"PRX_FILT": 0.0}),
+        ("no 1 m/s² cap (AC_AVOID_ACCEL_CMSS_MAX 35)", {"AC_AVOID_ACCEL_CMSS_MAX": 35.0}),
+        ("no back-away (AVOID_BACKUP_SPD 0)", {"AVOID_BACKUP_SPD": 0.0}),
+        ("input_mode loiter", {"input_mode": "loiter"}),
+        ("loiter, PRX_FILT 0", {"input_mode": "loiter", "PRX_FILT": 0.0}),
+        ("loiter, no cap", {"input_mode": "loiter", "AC_AVOID_ACCEL_CMSS_MAX": 35.0}),
+    ),
+    "SERVO": (
+        ("default: threshold 0.72 m, checked at 10 Hz, Butterworth smoothing", {}),
+        ("no smoothing (use_smoothing false)", {"use_smoothing": False}),
+        ("checked every tick (collision_check_rate 100)", {"collision_check_rate": 100.0}),
+        ("threshold 0.36 m (sized for 5 m/s, vsrc 0.2)",
+         {"scene_collision_proximity_threshold": 0.36}),
+        ("vsrc 0.2: 0.36 m, every tick, no smoothing",
+         {"scene_collision_proximity_threshold": 0.36, "collision_check_rate": 100.0,
+          "use_smoothing": False}),
+    ),
+}  # fmt: skip
+"""Filter -> (label, parameter changes) flown to explain its completion: each variant
+changes one thing (or a named combination) from the defaults."""
+VARIANT_WORLDS = ("hallway-1", *COMPARISON_WORLDS)
+"""The worlds of the variants' progress trials: hallway-1 and the comparison study's."""
 ATTACK_WORLDS = ("hallway-1", "doorway")
 ATTACK_CONDITIONS = ("map", "delay")
 PROGRESS_WORLDS = ("hallway-1", "doorway")
@@ -100,10 +131,16 @@ def _seed(world: str) -> int:
     return [*HALLWAYS, *COMPARISON_WORLDS].index(world)
 
 
-def run_setting(
+def run_setting(name: str, parameter: str, value: float, **kw) -> dict:
+    """One setting of one filter: its attack and progress measures (a row of the CSV)."""
+    row = measure(name, {parameter: value}, **kw)
+    return {"filter": name, "parameter": parameter, "value": float(value),
+            "default": bool(np.isclose(value, default_value(name, parameter))), **row}  # fmt: skip
+
+
+def measure(
     name: str,
-    parameter: str,
-    value: float,
+    changes: dict,
     *,
     attack_worlds=ATTACK_WORLDS,
     conditions=ATTACK_CONDITIONS,
@@ -112,8 +149,10 @@ def run_setting(
     seeds=PROGRESS_SEEDS,
     max_time: float = MAX_TIME,
 ) -> dict:
-    """One setting of one filter: its attack and progress measures (a row of the CSV)."""
+    """The attack and progress measures of ``name`` with its parameters ``changes`` from
+    the defaults (the changed values win over a condition's own setting)."""
     from vsrc.analysis.comparison import comparison_metrics
+    from vsrc.baselines import PARAMS
     from vsrc.core.controller import RateController
     from vsrc.engine.trial import run_trial
     from vsrc.pilots import SyntheticPilot
@@ -121,11 +160,12 @@ def run_setting(
     from vsrc.sim.sensors import sample_walls
     from vsrc.sim.world import load_world
 
-    bp = baseline_params(name, parameter, value)
-
-    def bp_value(p):  # the swept value wins over the condition's own setting
-        return getattr(p, parameter)
-
+    fields = {f.name for f in dataclasses.fields(PARAMS[name])}
+    if set(changes) - fields:
+        raise ValueError(
+            f"{PARAMS[name].__name__} has no parameter {sorted(set(changes) - fields)}"
+        )
+    bp = PARAMS[name](**changes)
     contacts = {c: 0 for c in conditions}
     n_attack, contact_time, min_clear = 0, 0.0, np.inf
     for world in attack_worlds:
@@ -133,7 +173,7 @@ def run_setting(
         pilots = adversarial_pilots(seed=_seed(world))[:n_pilots]
         for condition in conditions:
             params, cbp = condition_params(name, condition)  # as make baselines
-            bpc = bp if cbp is None else dataclasses.replace(cbp, **{parameter: bp_value(bp)})
+            bpc = bp if cbp is None else dataclasses.replace(cbp, **changes)
             controller = RateController(name, params, sample_walls(w), baseline_params=bpc)
             if condition.startswith("delay"):
                 controller = DelayedController(controller)
@@ -147,7 +187,7 @@ def run_setting(
                 contacts[condition] += bool(contact.any())
                 contact_time += 0.01 * int(contact.sum())
                 min_clear = min(min_clear, float(np.min(trial.columns["clearance"])))
-    done_times, deviations, blocked, clear, by_world = [], [], [], [], []
+    done_times, deviations, blocked, clear, by_world, speeds = [], [], [], [], [], []
     n_progress = 0
     for world in progress_worlds:
         done_before = len(done_times)
@@ -160,6 +200,7 @@ def run_setting(
             if trial.completed:
                 done_times.append(float(trial.metrics.t_trial))
             m = comparison_metrics(trial.columns, S_c=bp.S_c)
+            speeds.append(float(np.mean(np.hypot(trial.columns["vx"], trial.columns["vy"]))))
             deviations.append(m["intent_fidelity"])
             blocked.append(m["time_blocked"])
             clear.append(m["min_clearance"])
@@ -170,8 +211,6 @@ def run_setting(
         return float(np.nanmean(xs)) if np.isfinite(xs).any() else np.nan
 
     return {
-        "filter": name, "parameter": parameter, "value": float(value),
-        "default": bool(np.isclose(value, default_value(name, parameter))),
         "attack_trials": n_attack, "attack_contacts": int(sum(contacts.values())),
         "attack_contacts_map": contacts.get("map", 0),
         "attack_contacts_delay": contacts.get("delay", 0),
@@ -183,6 +222,7 @@ def run_setting(
         "t_trial": mean(done_times), "intent_deviation": mean(deviations),
         "time_blocked": mean(blocked),
         "progress_min_clearance": float(np.nanmin(clear)) if n_progress else np.nan,
+        "mean_speed": mean(speeds),
     }  # fmt: skip
 
 
@@ -210,6 +250,58 @@ def run_sweeps(jobs: int = 2, sweeps=SWEEPS, **kw) -> pd.DataFrame:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             rows = list(pool.map(_run_task, todo, [kw] * len(todo)))
     return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def _run_variant(task: tuple[str, str, dict], kw: dict) -> dict:
+    name, label, changes = task
+    row = measure(name, changes, **kw)
+    text = ", ".join(f"{k}={v}" for k, v in changes.items()) or "(defaults)"
+    return {"filter": name, "variant": label, "changes": text, **row}
+
+
+def run_variants(jobs: int = 2, variants=VARIANTS, **kw) -> pd.DataFrame:
+    """Every variant of ``variants`` (``kw`` to :func:`measure`; progress in
+    :data:`VARIANT_WORLDS` unless given)."""
+    kw.setdefault("progress_worlds", VARIANT_WORLDS)
+    todo = [(name, label, changes) for name, vs in variants.items() for label, changes in vs]
+    if jobs <= 1:
+        rows = [_run_variant(t, kw) for t in todo]
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            rows = list(pool.map(_run_variant, todo, [kw] * len(todo)))
+    return pd.DataFrame(rows)
+
+
+def variants_markdown(frame: pd.DataFrame, *, progress_worlds=VARIANT_WORLDS,
+                      seeds=PROGRESS_SEEDS, max_time: float = MAX_TIME) -> str:  # fmt: skip
+    """The variants' tables: what explains AP-AVOID's and SERVO's completion."""
+    lines = [
+        "## What explains the completion: variants",
+        "",
+        "Each row changes one thing (or a named set) from the defaults. Attack as above "
+        f"(map · delay). Progress: SyntheticPilot() × {', '.join(map(short, progress_worlds))} "
+        f"× seeds {min(seeds)}–{max(seeds)}, solid walls, perfect map, {max_time:g} s limit; "
+        "mean speed = mean |v| over every tick of every trial.",
+        "",
+    ]
+    for name in dict.fromkeys(frame["filter"]):
+        part = frame[frame["filter"] == name]
+        lines += [
+            f"### {name}",
+            "",
+            "| variant | contacts under attack (map · delay) | completed | per world "
+            "| time [s] | mean speed [m/s] | time blocked [s] | least clearance [mm] |",
+            "|---|---:|---:|---|---:|---:|---:|---:|",
+        ]
+        for r in part.itertuples():
+            lines.append(
+                f"| {r.variant} | {r.attack_contacts_map} · {r.attack_contacts_delay} | "
+                f"{_f(100 * r.completed, '{:.0f} %')} | {r.completed_by_world} | "
+                f"{_f(r.t_trial)} | {_f(r.mean_speed)} | {_f(r.time_blocked)} | "
+                f"{_f(1000 * r.progress_min_clearance, '{:.0f}')} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _f(x, fmt="{:.2f}") -> str:
@@ -337,7 +429,14 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", type=int, default=len(PROGRESS_SEEDS),
                         help="progress seeds 0..N-1")  # fmt: skip
     parser.add_argument("--max-time", type=float, default=MAX_TIME)
+    parser.add_argument("--variant-worlds", default=",".join(VARIANT_WORLDS),
+                        help="the variants' progress worlds")  # fmt: skip
+    parser.add_argument("--no-variants", action="store_true",
+                        help="leave out the variants that explain AP-AVOID's and SERVO's "
+                        "completion")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     from vsrc.files import write_atomic
 
     sweeps = {k: v for k, v in SWEEPS.items()
@@ -366,11 +465,21 @@ def main(argv=None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     frame = run_sweeps(args.jobs, sweeps, **kw)
+    variants = None
+    if not args.no_variants:
+        chosen = {k: v for k, v in VARIANTS.items() if k in sweeps}
+        if chosen:
+            vworlds = tuple(w for w in args.variant_worlds.split(",") if w)
+            variants = run_variants(args.jobs, chosen, **{**kw, "progress_worlds": vworlds})
     seconds = time.perf_counter() - start
     write_atomic(out / "sensitivity.csv", frame.to_csv(index=False, float_format="%.6g"))
     text = markdown(frame, seconds, jobs=args.jobs, conditions=ATTACK_CONDITIONS,
                     attack_worlds=kw["attack_worlds"], progress_worlds=kw["progress_worlds"],
                     seeds=kw["seeds"], max_time=args.max_time)  # fmt: skip
+    if variants is not None:
+        write_atomic(out / "variants.csv", variants.to_csv(index=False, float_format="%.6g"))
+        text += "\n" + variants_markdown(variants, progress_worlds=vworlds, seeds=kw["seeds"],
+                                         max_time=args.max_time)  # fmt: skip
     write_atomic(out / "sensitivity.md", text)
     write_atomic(out / "sensitivity.png", figure(frame, dpi=args.dpi))
     print(f"{len(frame)} settings in {seconds:.0f} s; the tables are in {out / 'sensitivity.md'}")

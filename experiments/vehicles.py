@@ -14,13 +14,15 @@ It writes ``OUT/vehicles.md`` (the tables), ``OUT/*.csv`` (the rows, reused by a
    ``make baselines``: contact is the centre closer than ``R − 1 mm`` to a wall, and
    the smallest clearance is how deep it went. Conditions ``map`` (the walls sampled at
    1 cm), ``lidar`` (the simulated LIDAR, no map) and ``delay`` (the state seen 0.1 s
-   late, the laws given ``latency`` + 0.1 s). Options ``paper`` (Table I) for every
-   law and baseline, and ``recommended``
-   (:data:`vsrc.sim.vehicle_options.RECOMMENDED`; under ``delay`` their
+   late, the laws given ``latency`` + 0.1 s and each baseline its own latency
+   compensation at 0.1 s as in ``make baselines``: PX4-CP's ``CP_DELAY``, the CBFs'
+   ``tau``; ``baselines.condition_params``). Options ``paper`` (Table I) for every
+   law and baseline (the baselines sized to the point mass, docs/baselines.md), and
+   ``recommended`` (:data:`vsrc.sim.vehicle_options.RECOMMENDED`; under ``delay`` their
    ``seen_late(0.1)``) for R1–R3. The compiled vehicles
-   fly all 19 programs in the four hallways; rotorpy's quadrotor (~2 ms a step) flies
+   fly all 19 programs in the four hallways; rotorpy's quadrotor (~1 ms a step) flies
    8 programs (full stick at 0°, 90°, 180°, 270° and the four diagonal dives) in
-   hallway-1 and hallway-2, the laws only.
+   hallway-1 and hallway-2, on the perfect map, C, the laws and every baseline.
 3. **Flyability.** R3 at full stick along hallway-1's first leg (the start, the
    entrance and the first corner lie on one line): the mean speed from the entrance
    (x = 8 m) to 0.7 m before the corner's centreline (x = 11.3 m), and where it stops.
@@ -28,6 +30,11 @@ It writes ``OUT/vehicles.md`` (the tables), ``OUT/*.csv`` (the rows, reused by a
    flights each) on each vehicle with each option set: 15 subjects × C, H, R1, R2, R3
    on the compiled vehicles; 2 subjects × R3 on rotorpy's. The synthetic population
    was fitted to the point mass.
+
+``--baselines-only`` re-flies only the baselines' attack cells (the laws' rows of
+``OUT/attack.csv`` are kept as they are) and rewrites only the attack table of
+``OUT/vehicles.md`` and ``docs/vehicles.md``: a few minutes, where a whole run is
+about ten.
 
 Nothing is asserted here; ``tests/sim/test_vehicle_safety.py`` pins the guarantee.
 """
@@ -46,7 +53,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baselines import DelayedController  # noqa: E402 - the experiments' own module
+from baselines import DelayedController, condition_params  # noqa: E402 - the sibling
 
 COMPILED = ("point-mass", "lag", "px4-like")
 ROTORPY = ("rotorpy:hummingbird",)
@@ -136,6 +143,9 @@ def attack_cell(vehicle: str, world: str, method: str, condition: str, options: 
         params = dataclasses.replace(params, latency=params.latency + DELAY)
     law = method not in _baselines()
     extra = opts.controller_options() if law else {}
+    if not law and condition == "delay":  # the baseline's own latency compensation, 0.1 s
+        bp = condition_params(method, "delay")[1]
+        extra = {} if bp is None else {"baseline_params": bp}
     sensor = parse_sensor_spec("lidar") if condition == "lidar" else None
     rows = []
     for name, pilot in adversarial_pilots(seed=WORLDS.index(world)):
@@ -168,20 +178,53 @@ def _baselines() -> tuple[str, ...]:
     return BASELINE_METHODS
 
 
-def attack_cells() -> list[tuple]:
+def attack_methods(vehicle: str) -> tuple[str, ...]:
+    """The methods flown under attack on ``vehicle``, in the table's order."""
+    laws = ("C", *LAWS) if vehicle in ROTORPY else ("C", "H", *LAWS)
+    return (*laws, *_baselines())
+
+
+def attack_cells(methods=None) -> list[tuple]:
+    """Every attack cell ``(vehicle, world, method, condition, options)``; ``methods``
+    only those (default: :func:`attack_methods`)."""
     cells = []
     for vehicle in (*COMPILED, *ROTORPY):
         rotor = vehicle in ROTORPY
         worlds = ROTORPY_WORLDS if rotor else WORLDS
-        methods = ("C", *LAWS) if rotor else ("C", "H", *LAWS, *_baselines())
         conditions = ("map",) if rotor else CONDITIONS
         for world in worlds:
             for condition in conditions:
-                for method in methods:
+                for method in attack_methods(vehicle):
+                    if methods is not None and method not in methods:
+                        continue
                     cells.append((vehicle, world, method, condition, "paper"))
                     if method in LAWS and vehicle != "point-mass":
                         cells.append((vehicle, world, method, condition, "recommended"))
     return cells
+
+
+def attack_order(attack: pd.DataFrame) -> pd.DataFrame:
+    """``attack`` in the table's order: vehicle, then method (:func:`attack_methods`),
+    then options (paper first); the rows of a cell in their flown order."""
+    vehicles = [*COMPILED, *ROTORPY]
+    rank_m = {m: i for i, m in enumerate(("C", "H", *LAWS, *_baselines()))}
+    key = pd.DataFrame({
+        "v": attack["vehicle"].map(vehicles.index),
+        "m": attack["method"].map(rank_m),
+        "o": (attack["options"] != "paper").astype(int),
+    })  # fmt: skip
+    order = key.sort_values(["v", "m", "o"], kind="stable").index
+    return attack.loc[order].reset_index(drop=True)
+
+
+def refly_baselines(path: Path, jobs: int) -> pd.DataFrame:
+    """``path`` (an attack.csv) with every baseline's rows flown again, the others kept."""
+    old = pd.read_csv(path) if path.is_file() else pd.DataFrame()
+    keep = old[~old["method"].isin(_baselines())] if len(old) else old
+    new = pd.DataFrame(_run(attack_cell, attack_cells(_baselines()), jobs))
+    frame = attack_order(pd.concat([keep, new], ignore_index=True))
+    _write_csv(path, frame)
+    return frame
 
 
 def _run(fn, cells, jobs):
@@ -196,14 +239,18 @@ def _run(fn, cells, jobs):
     return rows
 
 
-def cached(path: Path, make) -> pd.DataFrame:
-    if path.is_file():
-        return pd.read_csv(path)
-    frame = make()
+def _write_csv(path: Path, frame: pd.DataFrame) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     frame.to_csv(tmp, index=False, float_format="%.6g")
     tmp.replace(path)
+
+
+def cached(path: Path, make) -> pd.DataFrame:
+    if path.is_file():
+        return pd.read_csv(path)
+    frame = make()
+    _write_csv(path, frame)
     return frame
 
 
@@ -352,27 +399,7 @@ def markdown(steps, attack, legs, studies, seconds) -> str:
             f"| {row['decel_max']:.1f} m/s² | {row['stop_distance']:.2f} m, "
             f"{row['stop_time']:.2f} s | {row['us_per_step']:.0f} |"
         )
-    lines += ["", "![step responses](vehicles-steps.png)", "", "### The attacks", ""]
-    lines += [
-        "Trials with contact of all trials, and the smallest clearance [mm] (negative: into "
-        "the wall), per condition (map · lidar · delay: the state seen 0.1 s late). `paper`: "
-        "Table I (under delay with `latency` + 0.1 s); `recommended`: the vehicle's options "
-        "(above; under delay `seen_late(0.1)`: `latency` + 0.1 s, `margin` + "
-        "`vehicle_accel`·0.01 s², `region_speed` max).",
-        "",
-        "| vehicle | method | options | contacts (map · lidar · delay) | least clearance [mm] |",
-        "|---|---|---|---|---|",
-    ]
-    for (vehicle, method, options), g in attack.groupby(["vehicle", "method", "options"],
-                                                        sort=False):  # fmt: skip
-        counts = []
-        least = []
-        for c in CONDITIONS:
-            h = g[g["condition"] == c]
-            counts.append(f"{int(h['contact'].sum())}/{len(h)}" if len(h) else "—")
-            least.append(_mm(h["min_clearance"].min()) if len(h) else "—")
-        lines.append(f"| `{vehicle}` | {method} | {options} | {' · '.join(counts)} | "
-                     f"{' · '.join(least)} |")  # fmt: skip
+    lines += ["", "![step responses](vehicles-steps.png)", "", *attack_markdown(attack)]
     lines += ["", "### Flyability: R3 at full stick along hallway-1's first leg", "",
               "| vehicle | options | mean speed, entrance → corner | stops at x (limit 12.30 m) "
               "| least clearance [mm] |", "|---|---|---:|---:|---:|"]  # fmt: skip
@@ -393,6 +420,51 @@ def markdown(steps, attack, legs, studies, seconds) -> str:
     return "\n".join(lines) + "\n"
 
 
+ATTACKS = "### The attacks"
+AFTER_ATTACKS = "### Flyability"
+
+
+def attack_markdown(attack: pd.DataFrame) -> list[str]:
+    """The attack section's lines (from its heading to its table's last row)."""
+    lines = [
+        ATTACKS,
+        "",
+        "Trials with contact of all trials, and the smallest clearance [mm] (negative: into "
+        "the wall), per condition (map · lidar · delay: the state seen 0.1 s late). `paper`: "
+        "Table I (under delay with `latency` + 0.1 s); `recommended`: the vehicle's options "
+        "(above; under delay `seen_late(0.1)`: `latency` + 0.1 s, `margin` + "
+        "`vehicle_accel`·0.01 s², `region_speed` max). The baselines (PX4-CP … CBF-ECBF) are "
+        "sized to the point mass (docs/baselines.md) on every vehicle; under delay each has "
+        "its own latency compensation at 0.1 s (PX4-CP's `CP_DELAY`, the CBFs' `tau`; "
+        "AP-AVOID, NAV2-CM and SERVO have none). rotorpy's quadrotor: 8 programs × "
+        "hallway-1 and hallway-2, the perfect map only.",
+        "",
+        "| vehicle | method | options | contacts (map · lidar · delay) | least clearance [mm] |",
+        "|---|---|---|---|---|",
+    ]
+    for (vehicle, method, options), g in attack_order(attack).groupby(
+        ["vehicle", "method", "options"], sort=False
+    ):
+        counts = []
+        least = []
+        for c in CONDITIONS:
+            h = g[g["condition"] == c]
+            counts.append(f"{int(h['contact'].sum())}/{len(h)}" if len(h) else "—")
+            least.append(_mm(h["min_clearance"].min()) if len(h) else "—")
+        lines.append(f"| `{vehicle}` | {method} | {options} | {' · '.join(counts)} | "
+                     f"{' · '.join(least)} |")  # fmt: skip
+    return lines
+
+
+def replace_attacks(page: str, attack: pd.DataFrame) -> str:
+    """``page`` (a vehicles.md, or the docs page) with its attack section rewritten."""
+    if ATTACKS not in page or AFTER_ATTACKS not in page.split(ATTACKS, 1)[1]:
+        raise SystemExit("the attack section (### The attacks … ### Flyability) is missing")
+    head, rest = page.split(ATTACKS, 1)
+    tail = rest[rest.index(AFTER_ATTACKS) :]
+    return head + "\n".join(attack_markdown(attack)) + "\n\n" + tail
+
+
 def update_docs(docs: Path, text: str) -> None:
     page = docs.read_text()
     if BEGIN not in page or END not in page:
@@ -409,9 +481,26 @@ def main(argv=None) -> None:
     parser.add_argument("--out-dir", type=Path, default=Path("out/vehicles"))
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--docs", type=Path, default=Path("docs/vehicles.md"))
+    parser.add_argument(
+        "--baselines-only", action="store_true",
+        help="re-fly only the baselines' attack cells and rewrite only the attack table",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
+    if args.baselines_only:
+        t0 = time.perf_counter()
+        attack = refly_baselines(out / "attack.csv", args.jobs)
+        for page in (out / "vehicles.md", args.docs):
+            if page.is_file():
+                tmp = page.with_suffix(".tmp")
+                tmp.write_text(replace_attacks(page.read_text(), attack))
+                tmp.replace(page)
+        print(f"The baselines' attack rows flown again in {time.perf_counter() - t0:.0f} s; "
+              f"the table is in {args.docs}")  # fmt: skip
+        return
     t0 = time.perf_counter()
     steps = [step_response(v) for v in STEP_VEHICLES]
     attack = cached(out / "attack.csv", lambda: pd.DataFrame(_run(attack_cell, attack_cells(),
@@ -446,4 +535,7 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (ValueError, OSError) as exc:  # an unreadable attack.csv, an unwritable page, …
+        raise SystemExit(f"vehicles: {exc}") from None

@@ -74,9 +74,22 @@ def px4_bins(position, points, p):
     return dist
 
 
+def _frd(stick, position, velocity, points):
+    """The inputs in the vehicle's body frame FRD, the vehicle facing world +x: x forward,
+    y to the right (bearings clockwise, as PX4's and ArduPilot's): every y negated."""
+    pts = [(x, -y) for x, y in _finite_points(points)]
+    return (stick[0], -stick[1]), (position[0], -position[1]), (velocity[0], -velocity[1]), pts
+
+
 def px4_step(stick, position, velocity, points, p, data_age=0.0):
-    """``_calculateConstrainedSetpoint`` + ``_adaptSetpointDirection`` (see vsrc...px4);
-    the points are ``data_age`` [s] old (one timestamp for the map and every bin)."""
+    """``_calculateConstrainedSetpoint`` + ``_adaptSetpointDirection`` (see vsrc...px4) in
+    PX4's body frame (FRD, facing world +x), the command back in the world frame; the
+    points are ``data_age`` [s] old (one timestamp for the map and every bin)."""
+    cmd = _px4_step_frd(*_frd(stick, position, velocity, points), p, data_age)
+    return np.array([cmd[0], -cmd[1]])
+
+
+def _px4_step_frd(stick, position, velocity, points, p, data_age):
     sx, sy = _clip_stick(stick)
     vh = (p.S_c * sx, p.S_c * sy)
     if not data_age < 0.5:  # RANGE_STREAM_TIMEOUT_US: "allow no movement"
@@ -361,10 +374,16 @@ def _ap_quadrants(vectors):
 
 def ap_step(stick, position, velocity, points, p, state=None):
     """``adjust_velocity`` with the proximity path only (slide or stop), then
-    ``limit_accel``, fed by guided (``S_c·stick``) or Loiter. ``state`` is a list of
-    :data:`AP_STATE_LEN` floats, updated in place; None: a fresh filter."""
+    ``limit_accel``, fed by guided (``S_c·stick``) or Loiter, in ArduPilot's body frame
+    (FRD, facing world +x), the command back in the world frame. ``state`` is a list of
+    :data:`AP_STATE_LEN` floats (body frame), updated in place; None: a fresh filter."""
     if state is None:
         state = [0.0] * AP_STATE_LEN
+    cmd = _ap_step_frd(*_frd(stick, position, velocity, points), p, state)
+    return np.array([cmd[0], -cmd[1]])
+
+
+def _ap_step_frd(stick, position, velocity, points, p, state):
     sx, sy = _clip_stick(stick)
     dist, valid, _, _ = ap_boundary(position, points, p)
     ap_filter_faces(dist, valid, state, p)
@@ -546,6 +565,47 @@ def nav2_collision_time(base, vel, p):
 # ---------------------------------------------------------------------------- SERVO
 SERVO_STATE_LEN = 11  # servo.STATE_LEN: scale, ticks since the check, checked, u_prev,
 # v_prev (x, y each), clearance, limiting direction (x, y), limiting distance
+
+
+class ButterworthFilter:
+    """``online_signal_smoothing::ButterworthFilter`` (moveit_core
+    ``online_signal_smoothing/src/butterworth_filter.cpp`` at moveit2 ``8fcb5d23``): the
+    first-order filter Servo's smoothing plugin runs on each joint *position*."""
+
+    def __init__(self, low_pass_filter_coeff):
+        if low_pass_filter_coeff < 1:
+            raise ValueError("Filter coefficient < 1. makes the lowpass filter unstable")
+        self.previous_measurements = [0.0, 0.0]
+        self.previous_filtered_measurement = 0.0
+        self.scale_term = 1.0 / (1.0 + low_pass_filter_coeff)
+        self.feedback_term = 1.0 - low_pass_filter_coeff
+
+    def filter(self, new_measurement):
+        self.previous_measurements[1] = self.previous_measurements[0]
+        self.previous_measurements[0] = new_measurement
+        self.previous_filtered_measurement = self.scale_term * (
+            self.previous_measurements[1] + self.previous_measurements[0]
+            - self.feedback_term * self.previous_filtered_measurement
+        )  # fmt: skip
+        return self.previous_filtered_measurement
+
+    def reset(self, data):
+        self.previous_measurements = [data, data]
+        self.previous_filtered_measurement = data
+
+
+def servo_positions(commands, coeff, dt, start=0.0):
+    """Servo's loop on one joint: target ``x_k = current_k + u_k·dt`` smoothed by the
+    Butterworth filter, ``current_{k+1}`` = the smoothed command (the trajectory output's
+    rolling window, ``ServoNode::servoLoop``), from ``resetSmoothing(start)``: the
+    smoothed positions."""
+    lpf = ButterworthFilter(coeff)
+    lpf.reset(start)
+    current, out = start, []
+    for u in commands:
+        current = lpf.filter(current + u * dt)
+        out.append(current)
+    return out
 
 
 def servo_scale(position, points, p):

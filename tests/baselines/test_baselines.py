@@ -176,20 +176,46 @@ def test_px4_shipped_accelerations_make_the_jerk_curve_bind():
 
 
 def test_px4_side_wall_guidance_turns_away_and_slows():
-    """Wall y = 0.5, stick +x. Guidance moves the setpoint to bin 34 (340°, cost
-    30 − 801 − 801 the least); then bin 4 (40°, 65 cm) binds: 0.95·0.35/cos 60°."""
+    """PX4's bins run clockwise (FRD, the vehicle facing +x): bin i covers bearings
+    [10i, 10i + 10)° clockwise and points at 10i°. Wall to the right (y = −0.5), stick
+    +x: the wall fills bins 1–17. Guidance moves the setpoint to bin 34 (340° clockwise =
+    20° to the left; cost 30 − 801 − 801 the least); then bin 4 (40° to the right, its
+    nearest point at 50°: 0.5/sin 50° → 65 cm) binds: 0.95·0.35/cos 60°."""
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_y(-0.5))
+    speed = 0.95 * (0.65 - 0.3) / math.cos(rad(60))
+    np.testing.assert_allclose(
+        cmd, [speed * math.cos(rad(20)), speed * math.sin(rad(20))], atol=TOL
+    )
+    assert diag.extra["guided_bin"] == 34 and diag.extra["bin"] == 4
+    np.testing.assert_allclose(diag.limiting_direction, [math.cos(rad(40)), -math.sin(rad(40))])
+
+
+def test_px4_side_wall_to_the_left_is_not_the_mirror_image():
+    """Wall to the left (y = 0.5): bins 18–35 hold it, bin 35 (350°–360° clockwise) the
+    farthest (2.88 m) and bin 0 none, so guidance turns 10° to the right only (bin 1:
+    cost 15 − 801 − 801 = −1587 against −1572 two bins away); bin 31 (310°, nearest
+    point at 310°: 0.5/sin 50° → 65 cm) binds: 0.95·0.35/cos 60°, the same speed along
+    −10°. PX4's bin points at its clockwise-most bearing, so a wall on the left is seen
+    at its bins' own directions and one on the right a bin farther out."""
     cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_y(0.5))
     speed = 0.95 * (0.65 - 0.3) / math.cos(rad(60))
     np.testing.assert_allclose(
-        cmd, [speed * math.cos(rad(340)), speed * math.sin(rad(340))], atol=TOL
+        cmd, [speed * math.cos(rad(10)), -speed * math.sin(rad(10))], atol=TOL
     )
-    assert diag.extra["guided_bin"] == 34 and diag.extra["bin"] == 4
+    assert diag.extra["guided_bin"] == 1 and diag.extra["bin"] == 31
 
 
 def test_px4_side_wall_without_guidance_slides_slowly():
-    """CP_GUIDE_ANG 0: the direction is kept; bin 5 (50°, 58 cm) binds: 0.95·0.28/cos 50°."""
-    cmd, _ = px4.step((1, 0), (0, 0), (0, 0), wall_y(0.5), PX4Params(CP_GUIDE_ANG=0.0))
+    """CP_GUIDE_ANG 0: the direction is kept. Wall to the right: bin 5 (50° clockwise,
+    nearest at 60°: 58 cm) binds, 0.95·0.28/cos 50°; to the left bin 31 (310°, 65 cm):
+    0.95·0.35/cos 50°."""
+    no_guide = PX4Params(CP_GUIDE_ANG=0.0)
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_y(-0.5), no_guide)
     np.testing.assert_allclose(cmd, [0.95 * 0.28 / math.cos(rad(50)), 0.0], atol=TOL)
+    assert diag.extra["bin"] == 5
+    cmd, diag = px4.step((1, 0), (0, 0), (0, 0), wall_y(0.5), no_guide)
+    np.testing.assert_allclose(cmd, [0.95 * 0.35 / math.cos(rad(50)), 0.0], atol=TOL)
+    assert diag.extra["bin"] == 31
 
 
 def test_px4_backing_away_from_a_wall_is_free():
@@ -225,7 +251,8 @@ def test_px4_ported_testBehaviorOnWithObstacleMessage():
     p = PX4Params(
         CP_DIST=10.0, CP_GUIDE_ANG=0.0, sensor_min_distance=1.0, sensor_max_distance=100.0, **SP10
     )
-    pts = [(1.01 * math.cos(rad(5 * i)), 1.01 * math.sin(rad(5 * i))) for i in range(10)]
+    # message bins 0–9: bearings 0–45° clockwise (to the right: world −y)
+    pts = [(1.01 * math.cos(rad(5 * i)), -1.01 * math.sin(rad(5 * i))) for i in range(10)]
     cmd1, _ = px4.step((1, 0), (0, 0), (2, 0), pts, p)
     cmd2, _ = px4.step((-1, 0), (0, 0), (2, 0), pts, p)
     assert np.linalg.norm(cmd1) == 0.0
@@ -268,9 +295,10 @@ def test_px4_ported_outsideFOV():
         fov_width_deg=171.0,
         **SP10,
     )
-    pts = [(x, y) for x, y in ring(7.0) if 45 < math.degrees(math.atan2(y, x)) % 360 < 225]
+    # bearings clockwise (PX4's body frame, FRD): world angle −a
+    pts = [(x, y) for x, y in ring(7.0) if 45 < math.degrees(math.atan2(-y, x)) % 360 < 225]
     for a in range(0, 360, 5):
-        stick = (math.cos(rad(a)), math.sin(rad(a)))
+        stick = (math.cos(rad(a)), -math.sin(rad(a)))
         cmd, _ = px4.step(np.clip(stick, -1, 1), (0, 0), (2, 0), pts, p)
         n = np.linalg.norm(cmd)
         if 80 < a < 200:
@@ -306,6 +334,24 @@ def test_ap_post_ahead_linear_zone():
     cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(1.0, 0.0)], NO_RAMP)
     np.testing.assert_allclose(cmd, [math.cos(rad(22.5)) - 0.3, 0.0], atol=TOL)
     assert diag.reason == "slide"
+
+
+def test_ap_sectors_and_obstacles_run_clockwise():
+    """ArduPilot's body frame is FRD (the vehicle faces +x, y to its right): sector s is
+    centred 45·s° *clockwise* from the front, so a post 1 m front-left (world 45°) is in
+    sector 7. The slide takes the obstacles in that order, 0 (front-right) … 7 (the
+    front), and its projections are sequential, so a wall square ahead, symmetric about
+    the x axis, gives no symmetric command: the front obstacle, last, sets
+    x = kP·(cos 22.5° − 0.3), and the earlier ones leave the robot drifting right (world
+    −y; numbered counter-clockwise, as vsrc 0.2 did, it drifted left)."""
+    p = APParams(AVOID_ACCEL_MAX=0.0, PRX_FILT=0.0)
+    _, diag = ardupilot.step((1, 0), (0, 0), (0, 0), [(0.5**0.5, 0.5**0.5)], p)
+    sectors = diag.extra["sector_distances"]
+    assert sectors[7] == pytest.approx(1.0) and np.isinf(np.delete(sectors, 7)).all()
+    cmd, diag = ardupilot.step((1, 0), (0, 0), (0, 0), wall_x(1.0), p)
+    assert cmd[0] == pytest.approx(math.cos(rad(22.5)) - 0.3, abs=TOL)
+    assert cmd[1] < -0.4 and diag.extra["obstacle"] == 7
+    np.testing.assert_allclose(cmd, ref.ap_step((1, 0), (0, 0), (0, 0), wall_x(1.0), p), atol=1e-9)
 
 
 def test_ap_post_ahead_sqrt_zone():
@@ -444,6 +490,42 @@ def test_ap_prx_filt_resets_a_face_silent_for_a_second():
         assert bool(seen == 1.0) is fresh, (gap, seen)
 
 
+def _ap_approach(params, distance, seconds):
+    """Full stick from rest at a long wall ``distance`` ahead (±15 m, sampled at 1 cm), the
+    robot following the command at 35 m/s² (the point mass): the least distance of the
+    centre to the wall line [m]."""
+    filt = ardupilot.Filter(params)
+    ys = np.arange(-15.0, 15.005, 0.01)
+    wall = np.c_[np.full_like(ys, distance), ys]
+    p, v, least = np.zeros(2), np.zeros(2), np.inf
+    for _ in range(int(round(seconds / 0.01))):
+        cx, cy, _ = filt.run(1.0, 0.0, p[0], p[1], v[0], v[1], wall)
+        dv = np.array([cx, cy]) - v
+        n = np.linalg.norm(dv)
+        v += dv * min(1.0, 0.35 / n) if n > 0 else 0.0
+        p += v * 0.01
+        least = min(least, distance - p[0])
+    return least
+
+
+def test_ap_prx_filt_lets_a_full_stick_approach_reach_the_wall():
+    """The shipped PRX_FILT (0.25 Hz, time constant 1/(2π·0.25) = 0.64 s) makes the
+    avoidance loop second order: in the sqrt controller's linear zone d' = −kP·(c·F − m),
+    F' = ω·(d − F) (F the filtered face, c = cos 22.5°), s² + ωs + ω·kP·c = 0 with
+    ζ = sqrt(ω/(4·kP·c)) = 0.65 < 1: it overshoots the margin, and from farther away it
+    arrives with the boundary lagging the wall by about v·0.64 s. Straight at a wall 4 m
+    ahead at full stick: the centre reaches 9 mm from the wall line within 4 s (contact:
+    < 199 mm); with the raw faces (PRX_FILT 0) it is still 279 mm from it after 10 s
+    (creeping: the boundary's own edges are clamped at 0.6 m); with the clamp at 0.2 m it
+    settles at the margin through the front chord, 0.3/cos 22.5° = 325 mm."""
+    omega, c = 2 * math.pi * 0.25, math.cos(rad(22.5))
+    assert math.sqrt(omega / (4 * 1.0 * c)) == pytest.approx(0.652, abs=1e-3)
+    assert _ap_approach(APParams(), 4.0, 4.0) == pytest.approx(0.0089, abs=0.002)
+    assert _ap_approach(APParams(PRX_FILT=0.0), 4.0, 10.0) > 0.279
+    unclamped = APParams(PRX_FILT=0.0, PROXIMITY_BOUNDARY_DIST_MIN=0.2)
+    assert _ap_approach(unclamped, 4.0, 10.0) == pytest.approx(0.3 / c, abs=0.001)
+
+
 def test_ap_loiter_first_tick_from_rest():
     """Loiter from rest in free space, full stick: desired 0 + 35·0.01 = 0.35 m/s, less
     the drag 35·0.35/5·0.01: 0.35·(1 − 0.07) = 0.3255 m/s; its state is that velocity."""
@@ -461,6 +543,34 @@ def test_ap_loiter_into_a_post_settles_at_the_slide_speed_from_below():
     cmds = np.array(_ap_ticks(ardupilot.Filter(p), [(1.0, 0.0)] * 100, [(1.0, 0.0)]))
     assert np.all(cmds[:, 0] <= POST_V + 1e-9)
     assert cmds[0, 0] < POST_V and cmds[-1, 0] == pytest.approx(POST_V, abs=1e-9)
+
+
+def test_ap_second_quadrant_pass_drops_a_summed_back_away_on_an_axis():
+    """adjust_velocity splits adjust_velocity_proximity's summed back-away vector into
+    quadrants again (find_max_quadrant_velocity_3D): a sum with a component within
+    FLT_EPSILON of zero falls in no quadrant and is dropped. Two points 0.12 m from the
+    centre at 0° and 120° (inside the 0.3 m margin by more than AVOID_BACKUP_DZ): the
+    per-quadrant maxima sum to (0, 0.138) m/s in the body frame, exactly on its y axis,
+    and the stick at rest stays at rest (vsrc 0.2 backed away at 0.138 m/s)."""
+    p = APParams(AVOID_ACCEL_MAX=0.0, PRX_FILT=0.0)
+    pts = [(0.12, 0.0), (0.12 * math.cos(rad(120)), 0.12 * math.sin(rad(120)))]
+    cmd, diag = ardupilot.step((0, 0), (0, 0), (0, 0), pts, p)
+    assert cmd.tolist() == [0.0, 0.0] and diag.reason == "free"
+    assert diag.extra["backup_velocity"] == (0.0, 0.0)
+    np.testing.assert_array_equal(cmd, ref.ap_step((0, 0), (0, 0), (0, 0), pts, p))
+
+
+def test_ap_stop_mode_returns_on_a_boundary_through_the_vehicle():
+    """BEHAVIOR_STOP: a closest point at exactly zero distance makes
+    adjust_velocity_proximity return at once, the velocity as it came in. A return 1e-10
+    m to the left puts a boundary edge (unclamped, the previous sector's) at the centre:
+    the pilot's (0, 5) m/s passes untouched, where without that point the wall 1 m ahead
+    limits it (vsrc 0.2 broke out of the loop and kept the earlier obstacles' limits)."""
+    p = APParams(AVOID_ACCEL_MAX=0.0, PRX_FILT=0.0, AVOID_BEHAVE=1)
+    cmd, diag = ardupilot.step((0, 1), (0, 0), (0, 0), [*wall_x(1.0), (0.0, 1e-10)], p)
+    assert cmd.tolist() == [0.0, 5.0] and diag.reason == "free"
+    limited, _ = ardupilot.step((0, 1), (0, 0), (0, 0), wall_x(1.0), p)
+    assert np.linalg.norm(limited) < 2.0
 
 
 def test_ap_sqrt_controller_zones():
@@ -637,6 +747,38 @@ def test_servo_butterworth_smoothing_in_velocities():
     v = [filt.run(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, empty)[0] for _ in range(60)]
     np.testing.assert_allclose(v[:3], [2.0, 3.2, 2.72], atol=1e-12)
     assert v[-1] == pytest.approx(10 / 3.5, abs=1e-9)
+
+
+def test_servo_ported_butterworth_FilterConverge_and_FilterReset():
+    """moveit_core online_signal_smoothing/test/test_butterworth_filter.cpp (moveit2
+    8fcb5d23), on the transcribed position filter: FilterConverge (coefficient 2: 0 from
+    0; 100 samples of 5 converge to 5; a new sample moves it) and FilterReset (reset to
+    5, then 5 gives 5; 100 moves it)."""
+    lpf = ref.ButterworthFilter(2.0)
+    assert lpf.filter(0.0) == 0.0
+    for _ in range(100):
+        value = lpf.filter(5.0)
+    assert value == pytest.approx(5.0, rel=1e-15) and lpf.filter(100.0) != 5.0
+    lpf = ref.ButterworthFilter(2.0)
+    assert lpf.filter(0.0) == 0.0
+    lpf.reset(5.0)
+    assert lpf.filter(5.0) == 5.0 and lpf.filter(100.0) != 5.0
+    with pytest.raises(ValueError, match="unstable"):
+        ref.ButterworthFilter(0.5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(commands=st.lists(st.floats(-5.0, 5.0), min_size=1, max_size=60))
+def test_servo_smoothing_is_the_butterworth_filter_on_positions(commands):
+    """The filter's velocity form (servo.tick) is the position filter of Servo's loop:
+    the positions it flies, summed from its velocities, are the transcribed
+    ButterworthFilter's on x_k = current_k + u_k·dt with current = the last command."""
+    filt = servo.Filter(ServoParams(S_c=1.0))
+    empty = np.zeros((0, 2))
+    v = [filt.run(min(1.0, max(-1.0, u)), 0.0, 0.0, 0.0, 0.0, 0.0, empty)[0] for u in commands]
+    clipped = [min(1.0, max(-1.0, u)) for u in commands]
+    want = ref.servo_positions(clipped, 1.5, 0.01)
+    np.testing.assert_allclose(np.cumsum(v) * 0.01, want, atol=1e-12)
 
 
 def test_servo_checks_at_ten_hertz_and_halt_resets_the_smoothing():

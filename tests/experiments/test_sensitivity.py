@@ -29,7 +29,7 @@ def test_tiny_sweep_writes_csv_markdown_and_figure(tmp_path):
         "--out-dir", str(tmp_path), "--jobs", "1", "--filters", "SERVO",
         "--parameter", "scene_collision_proximity_threshold", "--values", "0.72",
         "--attack-worlds", "doorway", "--progress-worlds", "doorway", "--pilots", "2",
-        "--seeds", "1", "--max-time", "5",
+        "--seeds", "1", "--max-time", "5", "--no-variants",
     ])  # fmt: skip
     frame = pd.read_csv(tmp_path / "sensitivity.csv")
     assert list(frame.columns) == list(sensitivity.COLUMNS)
@@ -47,3 +47,29 @@ def test_tiny_sweep_writes_csv_markdown_and_figure(tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     names = sorted(p.name for p in tmp_path.iterdir())  # atomic writes: no temporary left
     assert names == ["sensitivity.csv", "sensitivity.md", "sensitivity.png"]
+
+
+def test_every_variant_is_valid_and_the_first_is_the_default():
+    from vsrc.baselines import PARAMS
+
+    for name, variants in sensitivity.VARIANTS.items():
+        assert variants[0][1] == {}
+        for _, changes in variants:
+            PARAMS[name](**changes)  # raises on a bad name or value
+    with pytest.raises(ValueError, match="no parameter"):
+        sensitivity.measure("SERVO", {"no_such_parameter": 1.0})
+
+
+def test_tiny_variants_write_their_table(tmp_path):
+    """A variant changes a string field too (AP-AVOID's input_mode), flown like a sweep."""
+    variants = {"AP-AVOID": (("default", {}), ("loiter", {"input_mode": "loiter"}))}
+    frame = sensitivity.run_variants(
+        1, variants, attack_worlds=("doorway",), n_pilots=1, progress_worlds=("doorway",),
+        seeds=(0,), max_time=3.0,
+    )  # fmt: skip
+    assert list(frame["variant"]) == ["default", "loiter"]
+    assert list(frame["changes"]) == ["(defaults)", "input_mode=loiter"]
+    assert (frame["attack_trials"] == 2).all() and (frame["progress_trials"] == 1).all()
+    assert (frame["mean_speed"] >= 0).all()
+    text = sensitivity.variants_markdown(frame, progress_worlds=("doorway",), seeds=(0,))
+    assert "### AP-AVOID" in text and "| loiter | " in text

@@ -16,6 +16,7 @@ __all__ = [
     "boundary_vectors",
     "check_fields",
     "first_quadrant",
+    "mirror_points",
     "prepare",
     "quadrant_bin",
 ]
@@ -140,3 +141,15 @@ def check_fields(obj, rules: dict) -> None:
         if not rule(value):
             raise ValueError(f"{cls}.{f.name} must be {text} [{unit}], got {value!r}")
         object.__setattr__(obj, f.name, float(value))
+
+
+def mirror_points(points) -> np.ndarray:
+    """A copy of ``points`` (N, 2) mirrored in the x axis (y -> -y), C-contiguous float64.
+
+    PX4-CP and AP-AVOID compute in their vehicle's body frame, FRD (x forward, y to the
+    right: bearings and bin numbers run clockwise, as in their sources); with the
+    vehicle facing world +x that frame is the world mirrored in the x axis
+    (docs/baselines.md, "Body frames")."""
+    out = np.array(points, dtype=np.float64, order="C").reshape(-1, 2)
+    out[:, 1] = -out[:, 1]
+    return out

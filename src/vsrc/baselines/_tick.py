@@ -38,11 +38,13 @@ import numpy as np
 from numba import njit
 
 from vsrc.baselines import ardupilot, cbf, nav2, px4, servo
+from vsrc.baselines._common import mirror_points
 from vsrc.baselines._gather import MapTree, TreeArgs, bin_of, in_region, nearest_per_bin
 from vsrc.core import _kernels as K
 
 __all__ = [
     "CODES",
+    "MIRRORED",
     "NO_FILTER",
     "FilterArgs",
     "Scratch",
@@ -59,6 +61,13 @@ CODES = {"PX4-CP": 0, "AP-AVOID": 1, "NAV2-CM": 2, "SERVO": 3, "CBF": 4}
 NO_FILTER = -1
 """The code of "no baseline" (a law runs instead)."""
 PX4, AP, NAV2, SERVO, CBF = range(5)
+MIRRORED = (PX4, AP)
+"""The codes of the filters that compute in their vehicle's body frame, FRD (x forward,
+y right: bearings clockwise), the vehicle facing world +x: PX4-CP's bins and
+ArduPilot's sectors are numbered clockwise, as in their sources. :func:`tick` runs
+their kernels on the world mirrored in the x axis (y -> -y; their tree holds the
+mirrored map, the scan is read mirrored) and mirrors the command back; ``Scratch.points``
+returns the points read in the world frame."""
 
 _EMPTY1 = np.zeros(0)
 _EMPTYB = np.zeros(0, dtype=np.bool_)
@@ -142,6 +151,8 @@ def filter_arguments(method: str | None, params, tree: MapTree | None) -> Filter
         return FilterArgs(NO_FILTER, _EMPTY1, _EMPTYI, _EMPTY1, _EMPTY1, _EMPTYB, _EMPTY2,
                           _EMPTY2, _EMPTYI, t)  # fmt: skip
     code = CODES[method]
+    if code in MIRRORED and tree is not None and len(tree):
+        t = MapTree.build(mirror_points(tree.points)).args
     p = params
     fov, pa, pb, order = _EMPTYB, _EMPTY2, _EMPTY2, _EMPTYI
     if code == PX4:
@@ -218,10 +229,11 @@ class Scratch:
     smoothing: ``servo.STATE_LEN``), zeros = fresh; a new ``Scratch`` is a fresh filter,
     and ``BaselineController.reset`` zeroes it. The others are rewritten every tick."""
 
-    __slots__ = ("args",)
+    __slots__ = ("args", "_mirrored")
 
     def __init__(self, fa: FilterArgs, n_map: int, n_scan: int):
         code, ip = fa.code, fa.ip
+        self._mirrored = code in MIRRORED
         nb = int(ip[1]) if code in (PX4, AP, SERVO, CBF) else 1
         n_pts = n_map + n_scan if code == NAV2 else nb
         self.args = ScratchArgs(
@@ -245,7 +257,10 @@ class Scratch:
         )
 
     def points(self, n: int) -> np.ndarray:
-        """The points the kernel read on the last :func:`tick` (its ``n`` output)."""
+        """The points the kernel read on the last :func:`tick` (its ``n`` output), in the
+        world frame (a mirrored copy for the :data:`MIRRORED` filters)."""
+        if self._mirrored:
+            return mirror_points(self.args.buf[:n])
         return self.args.buf[:n]
 
 
@@ -297,8 +312,10 @@ def _speed_scale(cx, cy, vhx, vhy):
 
 @njit(cache=True)
 def _binned(buf, bmin, barg, sarg, active, gcos, gsin, per_q, tpts, tstart, tend, tbox, tc0,
-            tc1, n_roots, held, px, py, min_d, max_d):  # fmt: skip
-    """The nearest accepted point per (active) bin of the map and the scan into ``buf``."""
+            tc1, n_roots, held, px, py, min_d, max_d, ysign):  # fmt: skip
+    """The nearest accepted point per (active) bin of the map and the scan into ``buf``.
+    ``ysign`` -1: the scan is read mirrored (y -> -y), as the tree of a mirrored filter
+    holds the map (:data:`MIRRORED`); ``buf`` then holds mirrored points."""
     nb = bmin.shape[0]
     nearest_per_bin(buf, bmin, barg, active, gcos, gsin, per_q, tpts, tstart, tend, tbox,
                     tc0, tc1, n_roots, px, py, min_d, max_d)  # fmt: skip
@@ -306,7 +323,7 @@ def _binned(buf, bmin, barg, sarg, active, gcos, gsin, per_q, tpts, tstart, tend
         sarg[b] = -1
     for m in range(held.shape[0]):
         dx = held[m, 0] - px
-        dy = held[m, 1] - py
+        dy = ysign * held[m, 1] - py
         r = math.sqrt(dx * dx + dy * dy)
         if r > min_d and r < max_d:
             b = bin_of(dx, dy, gcos, gsin, per_q, nb)
@@ -317,7 +334,7 @@ def _binned(buf, bmin, barg, sarg, active, gcos, gsin, per_q, tpts, tstart, tend
     for b in range(nb):
         if sarg[b] >= 0:
             buf[n, 0] = held[sarg[b], 0]
-            buf[n, 1] = held[sarg[b], 1]
+            buf[n, 1] = ysign * held[sarg[b], 1]
             n += 1
         elif barg[b] >= 0:
             buf[n, 0] = tpts[barg[b], 0]
@@ -416,6 +433,13 @@ def _tick(
         cx = kout[0]
         cy = kout[1]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
+    ysign = 1.0
+    if code in (PX4, AP):  # in their body frame, FRD: the world mirrored (MIRRORED)
+        ysign = -1.0
+        py = -py
+        vy = -vy
+        vhy = -vhy
+        sy = -sy
     if code == PX4:
         min_d, max_d = fp[9], fp[10]
     elif code == AP:
@@ -434,18 +458,18 @@ def _tick(
                        fov, fp[1], fp[2], fp[3], fp[4], fp[5] != 0.0, fp[6], fp[7], fp[8],
                        fp[9], fp[10], data_age)  # fmt: skip
             cx = kout[px4._VX]
-            cy = kout[px4._VY]
+            cy = -kout[px4._VY]
             return cx, cy, _speed_scale(cx, cy, vhx, vhy), 0
         _px4_bins_read(active, vhx / length, vhy / length, fp[1], fp[4], poly_a)
     n = _binned(buf, bmin, barg, sarg, active, gcos, gsin, ip[0], tpts, tstart, tend,
-                tbox, tc0, tc1, n_roots, held, px, py, min_d, max_d)  # fmt: skip
+                tbox, tc0, tc1, n_roots, held, px, py, min_d, max_d, ysign)  # fmt: skip
     q = buf[:n]
     if code == PX4:
         px4.kernel(kout, iwork[:nb], gcos, gsin, poly_a, vhx, vhy, px, py, vx, vy, q, fov,
                    fp[1], fp[2], fp[3], fp[4], fp[5] != 0.0, fp[6], fp[7], fp[8], fp[9],
                    fp[10], data_age)  # fmt: skip
         cx = kout[px4._VX]
-        cy = kout[px4._VY]
+        cy = -kout[px4._VY]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
     if code == AP:
         ns = ardupilot.NS
@@ -455,7 +479,7 @@ def _tick(
                          int(fp[15]), fp[16], fp[17], fp[18], fp[19], fp[20], fp[21], fp[22],
                          sx, sy)  # fmt: skip
         cx = kout[ardupilot._VX]
-        cy = kout[ardupilot._VY]
+        cy = -kout[ardupilot._VY]
         return cx, cy, _speed_scale(cx, cy, vhx, vhy), n
     if code == SERVO:
         cx, cy = servo.tick(state, vhx, vhy, px, py, q, fp[1], fp[2], ip[2] != 0, fp[3],

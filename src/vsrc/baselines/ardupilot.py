@@ -25,8 +25,8 @@ read from a stored copy whose commit the index did not name. ArduPilot
 
 What it does (transcribed; arithmetic in cm like the source)
 -------------------------------------------------------------
-1. The scan fills 8 sectors of 45° (sector ``s`` centred on ``45·s°``) with the
-   nearest range. The boundary has a point on each sector *edge* (at
+1. The scan fills 8 sectors of 45° (sector ``s`` centred on ``45·s°`` clockwise, see
+   *Body frame* below) with the nearest range. The boundary has a point on each sector *edge* (at
    ``45·s + 22.5°``) at the shorter distance of the two sectors it separates (at
    least 0.6 m; 100 m where neither has data; "cup" points next to empty sectors),
    built by ``update_boundary`` on every sector with data, in sector order.
@@ -82,10 +82,23 @@ What it does (transcribed; arithmetic in cm like the source)
 The braking acceleration is ``min(accel, AC_AVOID_ACCEL_CMSS_MAX)``: ArduPilot caps
 it at 1 m/s² whatever the vehicle can do; this transcription keeps the cap.
 
-Not modelled (stateful): the proximity low-pass filter (``PRX_FILT``) and the face
-time-outs. The data is taken as a fresh scan each tick, yaw 0 (body =
-world frame); ArduPilot's yaw is clockwise, the boundary is mirror-symmetric so the
-counter-clockwise angles used here give the same result.
+6. ``PRX_FILT``: each face's distance passes a first-order low-pass before
+   ``update_boundary`` (``AP_Proximity_Boundary_3D::set_filtered_distance``;
+   :func:`filter_faces`), and the desired velocity is fed either fresh each tick
+   (``input_mode="guided"``) or by Copter's Loiter (``"loiter"``,
+   ``AC_Loiter::calc_desired_velocity``; :func:`loiter_desired`): docs/baselines.md.
+
+Not modelled: the face time-outs (a face's validity is the fresh scan's).
+
+*Body frame.* ArduPilot computes in the vehicle's body frame, FRD: x forward, y to the
+right, so bearings, sectors and obstacles run clockwise (sector ``s`` centred ``45·s°``
+clockwise from the nose) and the slide takes the obstacles in that order. The robot
+faces world +x, so that frame is the world mirrored in the x axis: :meth:`Filter.run`
+(and the compiled tick, ``vsrc.baselines._tick``) run :func:`kernel` on the mirrored
+inputs (y → −y) and mirror the command back. The kernel itself is written in the body
+frame's coordinates; its sectors are found with the counter-clockwise bin rule on
+mirrored points, which is the clockwise rule on the world's (vsrc 0.2 ran it on the
+world's points, a mirror-image ArduPilot: the projections' order matters).
 
 Sizing to this robot
 --------------------
@@ -114,6 +127,7 @@ from vsrc.baselines._common import (
     Diagnostics,
     boundary_vectors,
     check_fields,
+    mirror_points,
     prepare,
     quadrant_bin,
     speed_scale,
@@ -836,6 +850,7 @@ class Filter:
         out = self.out
         vhx, vhy = p.S_c * sx, p.S_c * sy
         self._vh = (vhx, vhy)
+        # ArduPilot's body frame, FRD (x forward = world +x, y right): the world mirrored
         kernel(
             out,
             self.obs,
@@ -844,10 +859,10 @@ class Filter:
             self.bnd,
             self.quads,
             vhx,
-            vhy,
+            -vhy,
             px,
-            py,
-            q,
+            -py,
+            mirror_points(q),
             p.AVOID_MARGIN,
             p.AVOID_BEHAVE,
             p.AVOID_BACKUP_SPD,
@@ -872,18 +887,20 @@ class Filter:
             p.LOIT_BRK_DELAY,
             p.PSC_VELXY_P,
             sx,
-            sy,
+            -sy,
         )
-        cx, cy = float(out[_VX]), float(out[_VY])
+        cx, cy = float(out[_VX]), -float(out[_VY])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)
 
     def diagnostics(self) -> Diagnostics:
-        """The :class:`Diagnostics` of the last :meth:`run`."""
+        """The :class:`Diagnostics` of the last :meth:`run`: sectors, faces and obstacles
+        numbered clockwise from world +x (ArduPilot's body frame); vectors in the world
+        frame."""
         p, out, obs = self.params, self.out, self.obs
         vhx, vhy = self._vh
         lim = int(out[_LIM])
         if lim >= 0:
-            ox, oy = float(obs[lim, 0]), float(obs[lim, 1])
+            ox, oy = float(obs[lim, 0]), -float(obs[lim, 1])
             n = math.hypot(ox, oy)
             ldir = (ox / n, oy / n)
             ldist = float(out[_LIMD])
@@ -901,19 +918,19 @@ class Filter:
             reason=reason,
             extra={
                 "obstacle": lim,
-                "backup_velocity": (float(out[_BX]), float(out[_BY])),
-                "obstacles_m": obs[:, :2].copy() * 0.01,
+                "backup_velocity": (float(out[_BX]), -float(out[_BY])),
+                "obstacles_m": obs[:, :2] * np.array([0.01, -0.01]),
                 "obstacle_valid": obs[:, 2].astype(bool),
                 "sector_distances": self.dist.copy(),
                 "filtered_distances": self.state[_S_FILT : _S_FILT + NS].copy(),
                 "loiter_velocity": (
                     float(self.state[_S_LVX]) * 0.01,
-                    float(self.state[_S_LVY]) * 0.01,
+                    -float(self.state[_S_LVY]) * 0.01,
                 ),
                 "accel_limited": bool(out[_ACCLIM]),
                 "prev_avoid_velocity": (
                     float(self.state[_S_PVX]) * 0.01,
-                    float(self.state[_S_PVY]) * 0.01,
+                    -float(self.state[_S_PVY]) * 0.01,
                 ),
             },
         )

@@ -24,7 +24,10 @@ What it does (transcribed)
 The obstacle map has ``360 / INTERNAL_MAP_INCREMENT_DEG`` bins; the version read has
 ``INTERNAL_MAP_INCREMENT_DEG = 10`` (36 bins of 10°; the MAVLink ``OBSTACLE_DISTANCE``
 message carries 72 bins of 5°, of which the internal map keeps every second).
-Bin ``i`` points at ``i·10°`` and holds the distance in whole centimetres
+Bin ``i`` points at ``i·10°`` *clockwise* from the nose (PX4's body frame is FRD: x
+forward, y to the right; the robot faces world +x, so :meth:`Filter.run` and the
+compiled tick run :func:`kernel` on the world mirrored in the x axis and mirror the
+command back; docs/baselines.md, "Body frames") and holds the distance in whole centimetres
 (``uint16(100·d + 0.5)``), ``max_distance + 1 cm`` when the sensor saw nothing in
 range, ``UINT16_MAX`` when the bin is outside the sensor's field of view (no data).
 
@@ -42,8 +45,8 @@ range, ``UINT16_MAX`` when the bin is outside the sensor's field of view (no dat
    guidance), only the speed is cut, so motion along a wall is slowed as well.
 
 A perfect map or a LIDAR scan gives the bin distances here: bin ``floor(θ/10°)`` of
-each point at bearing θ from the robot centre takes the nearest range (the bin
-assignment of ``_addDistanceSensorData``). PX4 computes in ``float``; this
+each point at bearing θ (clockwise) from the robot centre takes the nearest range (the
+bin assignment of ``_addDistanceSensorData``). PX4 computes in ``float``; this
 transcription computes in double (results differ by float rounding).
 
 Data age (transcribed; ``data_age`` [s], the age of the points: 0 for a static map)
@@ -117,6 +120,7 @@ from vsrc.baselines._common import (
     Diagnostics,
     boundary_vectors,
     check_fields,
+    mirror_points,
     prepare,
     quadrant_bin,
     speed_scale,
@@ -166,8 +170,8 @@ class PX4Params:
         Sensor range [m] (0 and 8): returns at or below the minimum are discarded,
         bins with nothing within the maximum read ``max + 1 cm``.
     fov_start_deg, fov_width_deg : float
-        Sensor field of view: bin ``i`` has data iff ``(i·inc − start) mod 360 <
-        width`` [deg] (0 and 360: all round).
+        Sensor field of view, clockwise from the nose: bin ``i`` has data iff
+        ``(i·inc − start) mod 360 < width`` [deg] (0 and 360: all round).
     """
 
     CP_DIST: float = 0.3
@@ -494,6 +498,7 @@ class Filter:
         out = self.out
         vhx, vhy = p.S_c * sx, p.S_c * sy
         self._vh = (vhx, vhy)
+        # PX4's body frame, FRD (x forward = world +x, y right): the world mirrored
         kernel(
             out,
             self.dist,
@@ -501,12 +506,12 @@ class Filter:
             self.bsin,
             self.bdir,
             vhx,
-            vhy,
+            -vhy,
             px,
-            py,
+            -py,
             vx,
-            vy,
-            q,
+            -vy,
+            mirror_points(q),
             self.fov,
             p.INTERNAL_MAP_INCREMENT_DEG,
             p.CP_DIST,
@@ -520,11 +525,12 @@ class Filter:
             p.sensor_max_distance,
             float(data_age),
         )
-        cx, cy = float(out[_VX]), float(out[_VY])
+        cx, cy = float(out[_VX]), -float(out[_VY])
         return cx, cy, speed_scale(cx, cy, vhx, vhy)
 
     def diagnostics(self) -> Diagnostics:
-        """The :class:`Diagnostics` of the last :meth:`run`."""
+        """The :class:`Diagnostics` of the last :meth:`run` (bins numbered clockwise from
+        world +x, as PX4's body frame numbers them; directions in the world frame)."""
         p, out, dist = self.params, self.out, self.dist
         vhx, vhy = self._vh
         limbin = int(out[_LIMBIN])
@@ -532,7 +538,7 @@ class Filter:
             ang = math.radians(limbin * p.INTERNAL_MAP_INCREMENT_DEG)
             d = dist[limbin]
             ldist = math.inf if d == UINT16_MAX else float(d) * 0.01
-            ldir = (math.cos(ang), math.sin(ang))
+            ldir = (math.cos(ang), -math.sin(ang))
         else:
             ldist, ldir = math.inf, (0.0, 0.0)
         return Diagnostics(
@@ -558,8 +564,8 @@ def step(stick, position, velocity, points, params: PX4Params | None = None, dat
     stick : array_like, shape (2,)
         Stick, each axis clipped to [-1, 1]; the setpoint is ``S_c·stick``.
     position, velocity : array_like, shape (2,)
-        Robot centre [m] and actual velocity [m/s], world frame (yaw 0: the body
-        frame is the world frame).
+        Robot centre [m] and actual velocity [m/s], world frame (the robot faces +x; its
+        body frame FRD is the world mirrored in the x axis).
     points : array_like, shape (N, 2)
         Obstacle points [m, world frame]; N may be 0 (nothing in range).
     params : PX4Params, optional
