@@ -581,6 +581,17 @@ def test_ap_sqrt_controller_zones():
     assert ardupilot.sqrt_controller(1.0, 1.0, 100.0, 0.5) == 1.0  # |error|/dt cap: 2, no cut
 
 
+def test_ap_ported_sqrt_controller_InvSqrtControllerIsActuallyInverse():
+    """ArduPilot libraries/AP_Math/tests/test_sqrt_controller.cpp, the forward half (the
+    inverse, inv_sqrt_controller, is not used by AC_Avoid): (error, p, second-order
+    limit, dt) -> output, as float there."""
+    cases = [(5, 0.1, 1, 0.2, 0.5), (-5, 0.1, 1, 0.2, -0.5), (5, 0.2, 1, 0.2, 1.0),
+             (0, 0.1, 1, 0.2, 0.0), (0, 0, 0, 0, 0.0)]  # fmt: skip
+    for error, p, limit, dt, want in cases:
+        got = ardupilot.sqrt_controller(float(error), float(p), float(limit), float(dt))
+        assert got == pytest.approx(want, rel=1e-6, abs=1e-12), (error, p, limit, dt)
+
+
 # ----------------------------------------------------------------------- NAV2-CM
 def test_nav2_approach_wall_at_one_metre():
     """The footprint moves 0.5 m per 0.1 s step and first overlaps at the 2nd step,

@@ -6,11 +6,13 @@ PX4-Autopilot ``src/lib/collision_prevention/CollisionPrevention.cpp``,
 ``CollisionPrevention::_calculateConstrainedSetpoint(Vector2f &setpoint, const
 Vector2f &curr_pos, const Vector2f &curr_vel)`` and ``_adaptSetpointDirection``, the
 version that limits the *velocity* setpoint of Position mode (the one PX4 releases
-shipped before the acceleration-based rewrite; which release tags carry it was not
-checked). Read at commit ``2f96440c7ec8d63b1e38c36b0d51158524975488`` of the
-Holybro/PX4-Autopilot fork (its function matches a second stored copy of the
-velocity version line for line; the fork adds a ``constrainAccelerationSetpoint``,
-not used here). The upstream file at
+shipped before the acceleration-based rewrite of pull request #23507, merged in
+November 2024: the PX4 user guide for v1.13 and v1.15 describes this version and the
+guide for v1.16 the rewrite, so v1.13–v1.15, v1.14 among them, ship it; that this
+commit's function is the v1.14.0 tag's line for line was not checked). Read at
+commit ``2f96440c7ec8d63b1e38c36b0d51158524975488`` of the Holybro/PX4-Autopilot fork
+(its function matches a second stored copy of the velocity version line for line; the
+fork adds a ``constrainAccelerationSetpoint``, not used here). The upstream file at
 PX4/PX4-Autopilot ``970e500d`` has since replaced it by an acceleration-setpoint
 version, ``_constrainAccelerationSetpoint``, that a velocity-command robot cannot use.
 The braking curve is ``math::trajectory::computeMaxSpeedFromDistance`` of
