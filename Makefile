@@ -68,7 +68,7 @@ overshoot: $(STAMP)
 	@echo "The tables are in $(OUT)/overshoot/overshoot.md"
 
 # The baseline safety filters against the laws: safety under attack and a comparison study
-# (docs/baselines.md); ~10 min on 2 cores, resumable.
+# (docs/baselines.md); ~16 min on 2 cores (377 s of CPU), resumable.
 baselines: $(STAMP)
 	$(HEADLESS) $(BIN)/python experiments/baselines.py --out-dir $(OUT)/baselines --jobs 2
 	@echo "The tables are in $(OUT)/baselines/baselines.md"
@@ -81,7 +81,7 @@ vehicles: $(STAMP)
 	@echo "The tables are in $(OUT)/vehicles/vehicles.md and docs/vehicles.md"
 
 # The baseline filters' safety parameters varied one at a time: contacts under attack
-# and the synthetic pilot's progress (docs/baselines.md, "Parameter sensitivity"); ~1 min.
+# and the synthetic pilot's progress (docs/baselines.md, "Parameter sensitivity"); 2–4 min.
 sensitivity: $(STAMP)
 	$(HEADLESS) $(BIN)/python experiments/sensitivity.py --out-dir $(OUT)/sensitivity --jobs 2
 	@echo "The tables are in $(OUT)/sensitivity/sensitivity.md"
