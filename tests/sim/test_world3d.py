@@ -446,7 +446,8 @@ def test_the_closest_point_to_a_segment_is_exact(spec, a, b):
     if d >= 0:
         assert d <= min(max(s, 0.0) for s in samples) + 1e-9
         seg = b - a
-        t = 0.0 if not seg.any() else float(np.clip((q - a) @ seg / (seg @ seg), 0, 1))
+        # a segment whose squared length underflows (5e-324 long) is a point
+        t = 0.0 if not (seg @ seg) > 0 else float(np.clip((q - a) @ seg / (seg @ seg), 0, 1))
         assert np.linalg.norm(q - (a + t * seg)) == pytest.approx(d, abs=1e-7)
 
 
