@@ -2,9 +2,9 @@
 
 The traits of docs/pilot.md §6 (risk acceptance, windup at the stop, the slow adaptive
 process, practice, lapses, trial-to-trial variation, the lapse guard near a target, the
-response judged in steady motion, the slow process as a mapping over the stick) are all
-neutral at 0, where the model is the careful one of before; each test turns one on and
-shows its effect.
+response judged in steady motion, the slow process as a mapping over the stick, the
+surprise push) are all neutral at 0, where the model is the careful one of before; each
+test turns one on and shows its effect.
 """
 
 from __future__ import annotations
@@ -13,12 +13,17 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vsrc.engine.trial import run_trial
-from vsrc.pilots import SyntheticPilot
+from vsrc.pilots import SyntheticPilot, draw_population
 from vsrc.pilots import _kernel as K
+from vsrc.pilots.base import Observation
 from vsrc.pilots.params import PilotParams
+from vsrc.sim.world import Target, World
 
 
 def _fly(params: PilotParams, method: str, seeds, world="hallway-1", pilot=None, **kw):
@@ -32,10 +37,11 @@ def test_every_new_trait_is_neutral_at_its_default():
     p = PilotParams()
     assert (p.risk_acceptance, p.windup, p.slow_gain, p.practice, p.lapse_rate,
             p.trial_jitter, p.lapse_guard, p.judge_accel,
-            p.slow_locality) == (0, 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+            p.slow_locality, p.surprise_gain) == (0, 0, 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
     a = _fly(p, "R3", [3])[0]
     b = _fly(replace(p, slow_memory=7.0, practice_exponent=2.0, lapse_duration=1.0,
-                     lapse_guard=3.0), "R3", [3])[0]  # fmt: skip
+                     lapse_guard=3.0, surprise_memory=0.3, surprise_threshold=1.0),
+             "R3", [3])[0]  # fmt: skip
     assert np.array_equal(a.columns["x"], b.columns["x"])
 
 
@@ -281,3 +287,214 @@ def test_a_student_t_population_has_heavier_tails():
     iqr = lambda z: np.subtract(*np.percentile(z, [75, 25]))  # noqa: E731
     assert iqr(z_t) == pytest.approx(iqr(z_n), rel=0.1)  # the same middle, longer tails
     assert np.mean(np.abs(z_t) > 2.5) > 0.01
+
+
+# --- the surprise push ---------------------------------------------------------------------
+
+# A careful pilot without noise, so that the cases below are deterministic.
+_QUIET = PilotParams(motor_noise=0.0, tremor=0.0, drift=0.0, position_noise=0.0, speed_weber=0.0)
+
+
+def _open_world() -> World:
+    """A 35 m × 10 m room with one target 25 m straight ahead of the start."""
+    return World(name="open", description="", start=[0.0, 0.0],
+                 walls=[[[-5, -5], [30, -5], [30, 5], [-5, 5], [-5, -5]]],
+                 exit=[[29, -5], [29, 5]], targets=[Target([25.0, 0.0])],
+                 route=[[0.0, 0.0], [25.0, 0.0]])  # fmt: skip
+
+
+def _scripted_slowdown(params: PilotParams, low: float = 0.1, drop=(2.0, 2.5)):
+    """Fly the pilot by hand against a point mass whose stick-to-speed scale drops to
+    ``low`` during ``drop`` [s] and then recovers: no law, no method, only a plant that
+    slows unexpectedly. Per tick: time, stick deflection, speed, LOST."""
+    world = _open_world()
+    pilot = SyntheticPilot(params)
+    pilot.reset(world, np.random.default_rng(0))
+    p, v, out = np.zeros(2), np.zeros(2), []
+    for k in range(400):
+        t = k * K.DT
+        (sx, sy), _ = pilot.act(Observation(t, (p[0], p[1]), (v[0], v[1]), 0, world))
+        scale = low if drop[0] <= t < drop[1] else 1.0
+        dv = 5.0 * scale * np.array([sx, sy]) - v
+        n = float(np.hypot(*dv))
+        if n > 35.0 * K.DT:  # the robot's acceleration limit, 35 m/s²
+            dv *= 35.0 * K.DT / n
+        v = v + dv
+        p = p + v * K.DT
+        out.append((t, math.hypot(sx, sy), float(np.hypot(*v)), pilot.state.f[K.LOST]))
+    return np.array(out)
+
+
+def test_the_surprise_push_holds_the_stick_high_after_an_unexpected_slow_down():
+    """The plant's scale drops to a tenth for half a second while the pilot cruises at
+    3.5 m/s, then recovers. Without the surprise push the pilot's gain adapts a little
+    and the robot surges to 4.9 m/s; with it, the pilot, seeing the robot far short of
+    where it believed it was, pushes harder: the stick sits at its stop, the robot
+    runs at the 5 m/s the stick allows for longer and covers more ground past the
+    recovery. Before the drop the two fly alike to the bit."""
+    off = _scripted_slowdown(_QUIET)
+    on = _scripted_slowdown(replace(_QUIET, surprise_gain=3.0, surprise_memory=1.0))
+    before = off[:, 0] < 2.0
+    assert np.array_equal(off[before], on[before])
+    assert np.all(off[:, 3] == 0.0)  # off: nothing is counted
+    # the shortfall is seen a delay (0.25 s) after the drop began, and it fades after
+    t_seen = on[np.argmax(on[:, 3] > 0.0), 0]
+    assert 2.2 <= t_seen <= 2.3
+    peak = int(np.argmax(on[:, 3]))
+    assert on[peak, 3] > 0.5 and on[-1, 3] < 0.6 * on[peak, 3]
+    after = (on[:, 0] >= 2.6) & (on[:, 0] < 3.6)
+    assert on[after, 1].mean() > off[after, 1].mean() + 0.05  # the stick held higher
+    assert np.sum(on[after, 2] > 4.95) > np.sum(off[after, 2] > 4.95) + 30  # longer surge
+    assert on[after, 2].sum() > off[after, 2].sum() + 25.0  # > 0.25 m further in 1 s
+
+
+def test_no_surprise_without_an_unexpected_slow_down():
+    """Flown without the drop, the same pilot with the surprise push counts nothing
+    and flies as the pilot without it: the plant does what the model expects."""
+    calm = replace(_QUIET, surprise_gain=3.0)
+    on = _scripted_slowdown(calm, low=1.0)
+    off = _scripted_slowdown(_QUIET, low=1.0)
+    assert np.all(on[:, 3] == 0.0)
+    assert np.array_equal(on[:, :3], off[:, :3])
+
+
+def _surprise_state(lost=0.0, memory=1.0, threshold=4.0, weber=0.08):
+    f = np.zeros(K.N_F)
+    f[K.LOST] = lost
+    c = np.zeros(K.N_C)
+    c[K.C_WEBER] = weber
+    c[K.C_SURPRISE_GAIN] = 3.0
+    c[K.C_SURPRISE_LEAK] = K.DT / memory
+    c[K.C_SURPRISE_Z] = threshold
+    return f, c
+
+
+def test_the_shortfall_is_counted_beyond_the_detection_criterion_hand_worked():
+    """The model expected 2 m/s along x; it believed the robot at x = 1.0 m a delay
+    (0.25 s) ago and now sees it was at 0.6 m: 0.4 m short. The criterion is 4 sd of
+    its own noise over the delay, 4 · (0.01 + (0.02 + 0.08 · 2) · 0.25) = 0.22 m, so
+    0.18 m is counted. A robot ahead of the belief, a belief not yet formed (NaN) or an
+    expectation of rest (below 0.1 m/s) count nothing; what was counted fades by
+    dt/surprise_memory a tick and is replaced only by a larger shortfall."""
+    f, c = _surprise_state()
+    K._surprise(f, c, 1.0, 0.0, 0.6, 0.0, 2.0, 0.0, 0.25, 0.01)
+    assert f[K.LOST] == pytest.approx(0.4 - 0.22, abs=1e-12)
+    f, c = _surprise_state(lost=0.18, memory=2.0)
+    cases = [
+        (1.0, 0.0, 1.5, 0.0, 2.0, 0.0),  # ahead of the belief
+        (math.nan, math.nan, 0.6, 0.0, 2.0, 0.0),  # no belief (a lapse)
+        (1.0, 0.0, 0.0, 0.0, 0.05, 0.0),  # expecting to be at rest
+        (1.0, 0.0, 0.8, 0.0, 2.0, 0.0),  # short, but within the criterion
+    ]
+    for args in cases:
+        before = f[K.LOST]
+        K._surprise(f, c, *args, 0.25, 0.01)
+        assert f[K.LOST] == pytest.approx(before * (1.0 - K.DT / 2.0), rel=1e-12)
+    f, c = _surprise_state(lost=0.1)
+    K._surprise(f, c, 1.0, 0.0, 0.3, 0.0, 0.0, 2.0, 0.25, 0.01)  # along y: nothing short
+    assert f[K.LOST] == pytest.approx(0.1 * (1.0 - K.DT), rel=1e-12)
+    K._surprise(f, c, 0.0, 1.0, 0.0, 0.3, 0.0, 2.0, 0.25, 0.01)  # 0.7 m short along y
+    assert f[K.LOST] == pytest.approx(0.7 - 0.22, abs=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    belief=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    seen=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    expected=st.tuples(st.floats(-6, 6), st.floats(-6, 6)),
+    lost=st.floats(0, 3),
+    threshold=st.floats(0, 20),
+    memory=st.floats(0.05, 60),
+)
+def test_the_compiled_surprise_equals_its_python_source(belief, seen, expected, lost,
+                                                         threshold, memory):  # fmt: skip
+    """The kernel's ``_surprise`` and the Python function it is compiled from agree, and
+    LOST never goes below 0 nor below its faded self."""
+    outs = []
+    for fn in (K._surprise, K._surprise.py_func):
+        f, c = _surprise_state(lost=lost, memory=memory, threshold=threshold)
+        fn(f, c, *belief, *seen, *expected, 0.3, 0.01)
+        outs.append(f[K.LOST])
+    assert outs[0] == pytest.approx(outs[1], rel=1e-12, abs=1e-15)
+    assert outs[0] >= lost * (1.0 - K.DT / memory) - 1e-15 >= -1e-15
+
+
+class _Proxy:
+    """What a subject can see of an observation, and nothing else."""
+
+    __slots__ = ("_o",)
+
+    def __init__(self, obs):
+        object.__setattr__(self, "_o", obs)
+
+    def __getattr__(self, name):
+        if name not in ("t", "position", "velocity", "target", "world"):
+            raise AttributeError(f"the pilot read obs.{name}")
+        return getattr(object.__getattribute__(self, "_o"), name)
+
+
+@pytest.mark.parametrize("method", ["H", "R2"])
+def test_the_surprise_push_is_blind_to_the_method(method):
+    """Under R2 (the law's brake at the hallway's mouth) and H the pilot with the
+    surprise push counts shortfalls; replaying the observations it saw to a fresh
+    pilot with the same generator, outside any trial (so with no method anywhere),
+    gives the same sticks: the same seen motion gives the same push."""
+    params = replace(PilotParams(), surprise_gain=3.0, surprise_memory=1.5)
+    seen, done, lost = [], [], []
+
+    class Recording(SyntheticPilot):
+        def reset(self, world, rng):
+            self.rng_state = rng.bit_generator.state
+            super().reset(world, rng)
+
+        def act(self, obs):
+            seen.append(Observation(obs.t, obs.position, obs.velocity, obs.target, obs.world))
+            done.append(super().act(_Proxy(obs)))
+            lost.append(self.state.f[K.LOST])
+            return done[-1]
+
+    pilot = Recording(params)
+    run_trial("hallway-1", method, pilot, seed=4, max_time=60, engine="python")
+    assert max(lost) > 0.01  # the mechanism was at work
+    rng = np.random.default_rng()
+    rng.bit_generator.state = pilot.rng_state
+    fresh = SyntheticPilot(params)
+    fresh.reset(seen[0].world, rng)
+    assert [fresh.act(_Proxy(o)) for o in seen] == done
+
+
+@pytest.mark.parametrize("method", ["C", "H", "R1", "R2", "R3"])
+def test_the_compiled_loop_flies_the_surprise_push_as_the_python_stepper(method):
+    """The engine's compiled loop and the Python ``Flight`` stepper (docs/pilot.md,
+    "Speed") give the same log, to the bit, with the surprise push on, for drawn
+    subjects of a population that has it."""
+    subjects = draw_population(2, np.random.default_rng(3))
+    for k, subject in enumerate(subjects):
+        params = replace(subject, surprise_gain=4.0 + k, surprise_memory=1.5,
+                         surprise_threshold=3.0)  # fmt: skip
+        logs = [run_trial(f"hallway-{2 + k}", method, SyntheticPilot(params), seed=8,
+                          max_time=60, engine=engine)
+                for engine in ("python", "compiled")]  # fmt: skip
+        pd.testing.assert_frame_equal(logs[0].log, logs[1].log, check_exact=True)
+        assert logs[0].metrics == logs[1].metrics
+
+
+def test_the_surprise_push_makes_r2_overshoot_past_the_exit():
+    """Under R2 the robot reaches the hallway's exit fast and the law brakes it at the
+    mouth (docs/method.md §5.6); the pilot believed it further on. With the surprise
+    push it pushes harder as the scale recovers, and the robot runs past the last
+    target; without it, hardly ever. (Median subject of the shipped ``paper``
+    population, 8 trials.)"""
+    from vsrc.pilots.population import load_population
+
+    center = load_population("paper").center
+    over = {}
+    for gain in (0.0, 6.0):
+        params = replace(center, surprise_gain=gain, surprise_memory=2.0)
+        pilot = SyntheticPilot(params)
+        trials = [run_trial(f"hallway-{1 + s % 4}", "R2", pilot, seed=s, max_time=90)
+                  for s in range(8)]  # fmt: skip
+        over[gain] = [t.metrics.d_overshoot for t in trials]
+    assert sum(o > 0 for o in over[0.0]) <= 1
+    assert sum(o > 0 for o in over[6.0]) >= 5  # 6 of 8 on the build machine
+    assert np.mean(over[6.0]) > np.mean(over[0.0]) + 0.02

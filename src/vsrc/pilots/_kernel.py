@@ -9,9 +9,10 @@ and draw the same normals from the same generator. The model itself is described
 
 State layout (indices below): ``f`` float state, ``i`` integer state, ``c`` the
 per-pilot constants, ``ring`` the delay line of observations (one row per tick: the
-seen ``px, py, vx, vy, target``, the internal model's ``mvx, mvy, mpx, mpy`` and the
-feed-forward deflection ``u`` of the command then), ``frac`` the press fraction per
-target, ``z`` the block of standard normals, and the route's legs: ``lseg`` (one row
+seen ``px, py, vx, vy, target``, the internal model's ``mvx, mvy, mpx, mpy``, the
+feed-forward deflection ``u`` of the command then, and the believed position ``ex, ey``
+of that tick, NaN until known or with the surprise push off), ``frac`` the press
+fraction per target, ``z`` the block of standard normals, and the route's legs: ``lseg`` (one row
 per segment of every leg: ``ax, ay, ux, uy, length, s0``), ``lmeta`` (per leg: first
 segment, segment count, first profile sample), ``lend`` (per leg: its length [m]),
 ``lprof`` (per 5 cm sample: planned speed [m/s], clearance ahead [m]); ``walls`` (per wall segment
@@ -37,9 +38,9 @@ __all__ = ["PilotState", "act", "needs_normals", "slow_at"]
 # float state
 (NPX, NPY, NVX, NVY, DRX, DRY, GAIN, HX, HY, FX, FY, MVX, MVY, MPX, MPY, RELEASE_T, CHECK_T,
  NEXT_PRESS_T, STUCK_T, ESCAPE_T, ESCAPE_X, ESCAPE_Y, SLOW, LAPSE_END, SX_OUT,
- SY_OUT, DIST, ULAST) = range(28)  # fmt: skip
+ SY_OUT, DIST, ULAST, LOST) = range(29)  # fmt: skip
 SLOW_NODES = 11  # nodes of the deflection-specific slow process, at u = 0, 0.1, …, 1
-W0 = 28  # f[W0 + k]: the deflection-specific slow process's weight at node k
+W0 = 29  # f[W0 + k]: the deflection-specific slow process's weight at node k
 N_F = W0 + SLOW_NODES
 # integer state
 J, SEG, K, ZI, ZLEN, CHECK_J, BUTTON, SATURATED = range(8)
@@ -49,8 +50,8 @@ N_I = 8
  C_LOOK, C_PRESS_SPEED, C_PRESS_DURATION, C_INV_S, C_SCALE, C_GAIN_DT, C_LEAK, C_ALPHA,
  C_KAPPA, C_MOTOR, C_TREMOR, C_DRIFT_RHO, C_DRIFT_C, C_DV_MAX, C_STYLE, C_WINDUP, C_SLOW_DT,
  C_SLOW_LEAK, C_LAPSE_Z, C_LAPSE_TIME, C_ZNEED, C_LAPSE_GUARD, C_JUDGE_ACCEL,
- C_SLOW_LOCAL) = range(34)  # fmt: skip
-N_C = 34
+ C_SLOW_LOCAL, C_SURPRISE_GAIN, C_SURPRISE_LEAK, C_SURPRISE_Z) = range(37)  # fmt: skip
+N_C = 37
 
 DT = 0.01  # the simulator's tick [s] (vsrc.sim.dynamics.DT; a test ties the two)
 DS = 0.05  # sampling of the speed profile along a leg [m]
@@ -75,6 +76,11 @@ _GAIN_MIN, _GAIN_MAX = 0.2, 10.0  # range of the push-harder gain [1]
 _SLOW_MIN, _SLOW_MAX = -0.5, 1.0  # range of the slow process's share of the gain [1]
 _LOCAL_MAX = _GAIN_MAX - 1.0  # upper bound of a deflection-specific weight [1]
 _NODE_STEP = 1.0 / (SLOW_NODES - 1)  # spacing of the nodes in deflection [stick units]
+# The surprise push (docs/pilot.md §6): the robot seen short of where the pilot believed
+# it was, beyond a criterion in standard deviations of its own noise (the trait
+# surprise_threshold), is a detected unexpected slow-down (Miller & Elkind 1967).
+_SURPRISE_MIN_SPEED2 = 0.1**2  # (expected speed below which nothing is judged)² [m²/s²]
+_BOOST_MAX = _GAIN_MAX - 1.0  # largest surprise boost of the push [1]
 _CHECK_AFTER = 0.15  # time after the delay at which the pilot judges a press [s]
 _RETRY_SHRINK = 0.6  # factor on the press radius after a press that did not count [1]
 NOISE_BLOCK = 8 * 1024  # standard normals drawn from the generator at a time
@@ -152,6 +158,7 @@ def _start_escape(f, walls, t, ex, ey):
     f[ESCAPE_T] = t + _ESCAPE_TIME
     f[STUCK_T] = 0.0
     f[GAIN] = 1.0
+    f[LOST] = 0.0
 
 
 @njit(cache=True)
@@ -231,6 +238,29 @@ def _guide(s_i, ex, ey, cx, cy, dist, seg0, nseg, prof0, end, lseg, lprof, c):
     return 0.0, 0.0, homing, i
 
 
+@njit(cache=True)
+def _surprise(f, c, ex_old, ey_old, px_seen, py_seen, mvx_old, mvy_old, delay, pos_noise):
+    """Update the distance the robot has been seen to lose against the pilot's own
+    prediction, ``LOST`` [m].
+
+    ``(ex_old, ey_old)`` is where the pilot believed the robot was a delay ago (its
+    estimate then), ``(px_seen, py_seen)`` where it now sees it was at that moment;
+    the shortfall along the internal model's velocity of that moment, beyond the
+    detection criterion (``surprise_threshold`` standard deviations of its own position and
+    speed noise over the delay), is a detected unexpected slow-down. ``LOST`` holds
+    the largest recent one, fading over ``surprise_memory``."""
+    lost = f[LOST] * (1.0 - c[C_SURPRISE_LEAK])
+    expected2 = mvx_old * mvx_old + mvy_old * mvy_old
+    if expected2 > _SURPRISE_MIN_SPEED2 and math.isfinite(ex_old):
+        expected = math.sqrt(expected2)
+        short = ((ex_old - px_seen) * mvx_old + (ey_old - py_seen) * mvy_old) / expected
+        noise = pos_noise + (_SPEED_NOISE_FLOOR + c[C_WEBER] * expected) * delay
+        excess = short - c[C_SURPRISE_Z] * noise
+        if excess > lost:
+            lost = excess
+    f[LOST] = lost
+
+
 def needs_normals(state: PilotState) -> bool:
     """Whether the next :func:`act` starts a new block of normals (``state.z``)."""
     return bool(state.i[ZI] + state.c[C_ZNEED] > state.i[ZLEN])
@@ -268,6 +298,8 @@ def act(t, px, py, vx, vy, target, state, rng):
             ring[r, 7] = 0.0
             ring[r, 8] = 0.0
             ring[r, 9] = 0.0
+            ring[r, 10] = math.nan
+            ring[r, 11] = math.nan
     mvx = f[MVX]
     mvy = f[MVY]
     mpx = f[MPX]
@@ -283,6 +315,8 @@ def act(t, px, py, vx, vy, target, state, rng):
     ring[w, 7] = mpx
     ring[w, 8] = mpy
     ring[w, 9] = f[ULAST]
+    ring[w, 10] = math.nan  # the believed position, once it is known (not in a lapse)
+    ring[w, 11] = math.nan
     rd = (k + 1) % m
     dpx = ring[rd, 0]
     dpy = ring[rd, 1]
@@ -325,6 +359,11 @@ def act(t, px, py, vx, vy, target, state, rng):
     pos_noise = c[C_POS_NOISE]
     ex = dpx + pos_noise * npx + mpx - mpx_old + (svx - mvx_old) * delay
     ey = dpy + pos_noise * npy + mpy - mpy_old + (svy - mvy_old) * delay
+    if c[C_SURPRISE_GAIN] > 0.0:  # where it believed the robot was a delay ago, and now sees it
+        _surprise(f, c, ring[rd, 10], ring[rd, 11], dpx + pos_noise * npx, dpy + pos_noise * npy,
+                  mvx_old, mvy_old, delay, pos_noise)  # fmt: skip
+        ring[w, 10] = ex
+        ring[w, 11] = ey
     seen_speed = math.sqrt(svx * svx + svy * svy)
     # Stopped, as far as it can tell: seen so, and its commands since have not changed it.
     wvx = svx + mvx - mvx_old
@@ -447,6 +486,9 @@ def act(t, px, py, vx, vy, target, state, rng):
         f[SLOW] = slow
     f[GAIN] = gain
     g = gain * inv_s
+    if c[C_SURPRISE_GAIN] > 0.0:  # the surprise push: a sudden slow-down makes it push harder
+        boost = c[C_SURPRISE_GAIN] * f[LOST]
+        g *= 1.0 + (_BOOST_MAX if boost > _BOOST_MAX else boost)
     ix = g * vdx
     iy = g * vdy
     big = -ix if ix < 0.0 else ix

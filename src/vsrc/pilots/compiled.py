@@ -51,7 +51,7 @@ def empty_state() -> PilotState:
     """A :class:`PilotState` of empty arrays: the state slot of a pilot that has none."""
     f1, i1 = np.zeros(0), np.zeros(0, dtype=np.int64)
     return PilotState(
-        f=f1, i=i1, c=f1, ring=np.zeros((0, 10)), frac=f1, z=f1, lseg=np.zeros((0, 6)),
+        f=f1, i=i1, c=f1, ring=np.zeros((0, 12)), frac=f1, z=f1, lseg=np.zeros((0, 6)),
         lmeta=np.zeros((0, 3), dtype=np.int64), lend=f1, lprof=np.zeros((0, 2)),
         walls=np.zeros((0, 5)), centers=np.zeros((0, 2)), radii=f1,
     )  # fmt: skip

@@ -128,6 +128,19 @@ class PilotParams:
         remapping), and it also learns from steady moves slower than 1 m/s. A
         static stick-to-speed nonlinearity is learned over a block; a scale that
         follows the walls is learned only as its mean at each deflection.
+    surprise_gain : float
+        How much harder the pilot pushes per metre the robot was seen short of where
+        it believed it was [1/m], ``0 ≤ surprise_gain ≤ 100`` (0: off, the model
+        without it, to the bit). The push is ``1 + surprise_gain·L`` times harder
+        (at most 10), ``L`` the largest recent shortfall beyond the detection
+        criterion: what a person does when the robot slows unexpectedly, and why it
+        surges when the scale comes back.
+    surprise_memory : float
+        Time over which that shortfall fades [s], ``0 < surprise_memory ≤ 60``.
+    surprise_threshold : float
+        The detection criterion [sd], ``0 ≤ surprise_threshold ≤ 20``: a shortfall
+        counts beyond this many standard deviations of the pilot's own position and
+        speed noise over its delay (operators detect a change at 2–6 sd).
 
     Raises
     ------
@@ -166,6 +179,9 @@ class PilotParams:
     lapse_guard: float = 0.0
     judge_accel: float = 0.0
     slow_locality: float = 0.0
+    surprise_gain: float = 0.0
+    surprise_memory: float = 1.0
+    surprise_threshold: float = 4.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -218,6 +234,9 @@ FIELD_RANGES: dict[str, tuple[float, bool, float]] = {
     "lapse_guard": (0.0, False, 10.0),
     "judge_accel": (0.0, False, 100.0),
     "slow_locality": (0.0, False, 100.0),
+    "surprise_gain": (0.0, False, 100.0),
+    "surprise_memory": (0.0, True, 60.0),
+    "surprise_threshold": (0.0, False, 20.0),
 }
 FIELD_UNITS: dict[str, str] = {
     "delay": "[s]", "lag": "[s]", "motor_noise": "[1]", "tremor": "[stick units]", "drift": "[1]",
@@ -229,7 +248,8 @@ FIELD_UNITS: dict[str, str] = {
     "risk_acceptance": "[m]", "windup": "[1]", "slow_gain": "[1/s]", "slow_memory": "[s]",
     "practice": "[1]", "practice_exponent": "[1]", "lapse_rate": "[1/s]",
     "lapse_duration": "[s]", "trial_jitter": "[1]", "lapse_guard": "[m]",
-    "judge_accel": "[m/s²]", "slow_locality": "[1/stick unit]",
+    "judge_accel": "[m/s²]", "slow_locality": "[1/stick unit]", "surprise_gain": "[1/s]",
+    "surprise_memory": "[s]", "surprise_threshold": "[sd]",
 }  # fmt: skip
 
 

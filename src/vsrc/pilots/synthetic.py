@@ -25,7 +25,12 @@ Each 10 ms tick :meth:`SyntheticPilot.act`
    (both ``delay`` old). Under C they agree and ``g`` stays near 1; when a method slows
    the robot, ``g`` grows and the pilot pushes harder (up to the stick's stop), and
    when the scale jumps back (the hallway exit) the robot surges until the pilot sees
-   it and eases off;
+   it and eases off. With ``surprise_gain`` above 0 (the surprise push) it also
+   compares where it believed the robot was a delay ago with where it now sees it
+   was, and pushes ``1 + surprise_gain·L`` times harder, ``L`` [m] the largest recent
+   shortfall beyond ``surprise_threshold`` standard deviations of its own noise,
+   remembered over ``surprise_memory``: a robot braked unexpectedly is pushed harder,
+   and surges when the scale recovers;
 4. **moves the hand**: the intended stick saturates at ``|axis| = 1`` (direction kept),
    gets signal-dependent motor noise (standard deviation ``motor_noise·|stick| +
    tremor``), passes a first-order neuromuscular lag ``lag``, and drifts slowly
@@ -267,7 +272,8 @@ class SyntheticPilot:
             p.tremor, drift_rho, p.drift * math.sqrt(1.0 - drift_rho * drift_rho),
             p.expected_accel * DT, self._style(), p.windup, p.slow_gain * DT,
             DT / p.slow_memory, lapse_z, p.lapse_duration, 9 if lapse_z == math.inf else 10,
-            p.lapse_guard, p.judge_accel, p.slow_locality,
+            p.lapse_guard, p.judge_accel, p.slow_locality, p.surprise_gain,
+            DT / p.surprise_memory, p.surprise_threshold,
         ])  # fmt: skip
         f = np.zeros(_k.N_F)
         if self.state is not None:  # the slow adaptive process, as the last trial left it
@@ -283,7 +289,7 @@ class SyntheticPilot:
             f=f,
             i=np.zeros(_k.N_I, dtype=np.int64),
             c=const,
-            ring=np.zeros((n + 1, 10)),
+            ring=np.zeros((n + 1, 12)),
             frac=np.full(len(radii), p.press_fraction),
             z=np.zeros(_k.NOISE_BLOCK),
             lseg=lseg,
