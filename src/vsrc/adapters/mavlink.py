@@ -587,15 +587,20 @@ class Bridge:
         py = self.position[1] + self.velocity[1] * dt
         jump = math.hypot(state[0] - px, state[1] - py)
         if jump > self.max_jump and self._sectors:
-            self._sectors.clear()
-            self._spans.clear()
-            self._headings.clear()
-            self._heights.clear()
-            self._silent, self.unknown = frozenset(), []
-            self._jumped()
-            self._scan, self._points, self._scan_time = None, np.empty((0, 2)), None
-            self._jump = f"position jumped {jump:.2f} m; waiting for a new OBSTACLE_DISTANCE"
-            self.dropped = f"the held scan (the {self._jump})"
+            self._drop_all(f"position jumped {jump:.2f} m")
+
+    def _drop_all(self, why: str) -> None:
+        """Drop the held scan (every sector) until a new one arrives: ``why`` said in the
+        status (a position jump)."""
+        self._sectors.clear()
+        self._spans.clear()
+        self._headings.clear()
+        self._heights.clear()
+        self._silent, self.unknown = frozenset(), []
+        self._jumped()
+        self._scan, self._points, self._scan_time = None, np.empty((0, 2)), None
+        self._jump = f"{why}; waiting for a new OBSTACLE_DISTANCE"
+        self.dropped = f"the held scan (the {self._jump})"
 
     def _jumped(self) -> None:
         """What else a position jump drops (Bridge3D: its 3D points)."""
@@ -894,17 +899,6 @@ class Bridge3D(Bridge):
         Bridge.set_stick(self, forward, right, now)
         self.stick_z = min(max(up, -1.0), 1.0)
         self.stick_yaw = min(max(yaw, -1.0), 1.0)
-
-    def _drop_all(self, why: str) -> None:
-        self._sectors.clear()
-        self._spans.clear()
-        self._headings.clear()
-        self._heights.clear()
-        self._silent, self.unknown = frozenset(), []
-        self._jumped()
-        self._scan, self._points, self._scan_time = None, np.empty((0, 3)), None
-        self._jump = f"{why}; waiting for a new OBSTACLE_DISTANCE"
-        self.dropped = f"the held scan (the {self._jump})"
 
     def _jumped(self) -> None:
         self._points3.clear()

@@ -275,26 +275,9 @@ class Controller(abc.ABC):
         return self._now
 
     def _advance_clock(self, t: float | None) -> float:
-        """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s].
-
-        ``ValueError`` (the step is refused, the clock unchanged) for a ``t`` that
-        is not a finite number or is earlier than the latest step's.
-        """
-        if t is None:
-            self._now = 0.0 if self._now is None else self._now + self.dt
-            return self.dt
-        t = check_time("t", t)
-        if self._now is None:
-            self._now = t
-            return self.dt
-        if t < self._now:
-            raise ValueError(
-                f"t went backwards: {t!r} s is earlier than the latest step's {self._now!r} s "
-                "(call reset() after restarting the clock)"
-            )
-        elapsed = t - self._now
-        self._now = t
-        return elapsed
+        """Move the controller's clock to ``t`` (or by ``dt``); the time elapsed [s]
+        (:func:`advance_clock`)."""
+        return advance_clock(self, t)
 
     def _fail_safe(self, out: np.ndarray, status: Status, detail: str = "") -> Status:
         """Fill ``out`` with the fail-safe command; record ``detail``; return ``status``."""
@@ -794,6 +777,30 @@ class RateController(Controller):
 
     def __repr__(self) -> str:
         return f"RateController({self.method!r}, {self.params!r}, map of {len(self._index)} points)"
+
+
+def advance_clock(ctl, t: float | None) -> float:
+    """Move a controller's clock (its ``_now``, ``dt``) to ``t`` (or by ``dt``); the time
+    elapsed [s] (``dt`` for a first step).
+
+    ``ValueError`` (the step is refused, the clock unchanged) for a ``t`` that is not a
+    finite number or is earlier than the latest step's.
+    """
+    if t is None:
+        ctl._now = 0.0 if ctl._now is None else ctl._now + ctl.dt
+        return ctl.dt
+    t = check_time("t", t)
+    if ctl._now is None:
+        ctl._now = t
+        return ctl.dt
+    if t < ctl._now:
+        raise ValueError(
+            f"t went backwards: {t!r} s is earlier than the latest step's {ctl._now!r} s "
+            "(call reset() after restarting the clock)"
+        )
+    elapsed = t - ctl._now
+    ctl._now = t
+    return elapsed
 
 
 def configure_law(ctl, method, params, scale_rate, max_data_age, dt, shaper, region_speed,

@@ -19,7 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vsrc.core import _kernels3 as K3
-from vsrc.core.checks import check_scan_time, check_time
+from vsrc.core.checks import check_scan_time
 from vsrc.core.law import Command, kernel_params
 from vsrc.core.law3d import as_points3, as_vector3
 from vsrc.core.params import Params
@@ -233,22 +233,9 @@ class RateController3D:
             return self._fail(out, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
 
     def _advance_clock(self, t) -> float:
-        """The time since the last step [s] (``dt`` for the first); refuses a ``t``
-        that is not finite or goes backwards (the clock then stays)."""
-        if t is None:
-            self._now = 0.0 if self._now is None else self._now + self.dt
-            return self.dt
-        t = check_time("t", t)
-        if self._now is None:
-            self._now = t
-            return self.dt
-        if t < self._now:
-            raise ValueError(
-                f"t went backwards: {t!r} s is earlier than the latest step's {self._now!r} s "
-                "(call reset() after restarting the clock)"
-            )
-        elapsed, self._now = t - self._now, t
-        return elapsed
+        from vsrc.core.controller import advance_clock
+
+        return advance_clock(self, t)
 
     def _clock(self) -> float:
         return 0.0 if self._now is None else self._now

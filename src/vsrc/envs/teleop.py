@@ -107,6 +107,21 @@ RESET_OPTIONS: tuple[str, ...] = ()
 """The ``options`` keys :meth:`TeleopEnv.reset` knows: none."""
 
 
+def check_reset_options(options) -> None:
+    """``reset()``'s ``options``: None or a dict of :data:`RESET_OPTIONS` keys (there are
+    none); anything else is a ``ValueError`` naming it."""
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"reset options must be a dict or None, got {options!r}")
+    unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+    if unknown:
+        raise ValueError(
+            f"unknown reset option(s) {', '.join(map(repr, unknown))} "
+            f"(known options: {', '.join(RESET_OPTIONS) or 'none'})"
+        )
+
+
 class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
     """``step()`` before the first ``reset()``, or after the episode ended (terminated or
     truncated): call ``reset()``. Gymnasium's ``ResetNeeded``, and a ``RuntimeError``."""
@@ -227,15 +242,7 @@ class TeleopEnv(gym.Env):
         ``options`` must be None or a dict of :data:`RESET_OPTIONS` keys (there are none):
         an unknown key is a ``ValueError`` naming it.
         """
-        if options is not None:
-            if not isinstance(options, dict):
-                raise ValueError(f"reset options must be a dict or None, got {options!r}")
-            unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
-            if unknown:
-                raise ValueError(
-                    f"unknown reset option(s) {', '.join(map(repr, unknown))} "
-                    f"(known options: {', '.join(RESET_OPTIONS) or 'none'})"
-                )
+        check_reset_options(options)
         super().reset(seed=seed)
         self._controller.reset()
         sensor_rng = np.random.default_rng(int(self.np_random.integers(2**63)))

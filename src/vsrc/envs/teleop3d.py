@@ -55,10 +55,10 @@ from vsrc.engine.flight3d import CONTACT_TOLERANCE, Flight3D, Sticks
 from vsrc.envs.teleop import (
     CONTACT_PENALTY,
     MAX_STEPS,
-    RESET_OPTIONS,
     STOP_SPEED,
     TARGET_BONUS,
     ResetNeededError,
+    check_reset_options,
 )
 
 gym = require("gymnasium", "gym", "vsrc/Teleop3D-v0")
@@ -138,15 +138,7 @@ class Teleop3DEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode at the world's start, at rest, heading +x."""
-        if options is not None:
-            if not isinstance(options, dict):
-                raise ValueError(f"reset options must be a dict or None, got {options!r}")
-            unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
-            if unknown:
-                raise ValueError(
-                    f"unknown reset option(s) {', '.join(map(repr, unknown))} (known options: "
-                    f"{', '.join(RESET_OPTIONS) or 'none'})"
-                )
+        check_reset_options(options)
         super().reset(seed=seed)
         self.flight = Flight3D(self.world, self.method, self.params,
                                controller_options=self.controller_options)  # fmt: skip
