@@ -5,6 +5,7 @@ writes, no scan topic), in both storage formats; other topics are copied unchang
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -660,3 +661,281 @@ def test_minus_inf_is_an_obstacle_at_range_min_and_an_all_nan_scan_is_refused(tm
     assert summary.n_refused_scans == 4 and summary.statuses == {"stale-data": 1}
     (st,) = read_topic(tmp_path / "out", "/vsrc/status")
     assert "every range is NaN" in st[1].status[0].message
+
+
+# --- in 3D: a bag with a PointCloud2 ---------------------------------------------------------
+
+
+def cloud_msg(t, points, *, kind="<f4", extra=0, rows=1, row_pad=0, order="xyz", fields=None):
+    """A PointCloud2 of ``points`` (sensor frame): x, y, z in ``kind`` (``<f4``, ``>f8``, …)
+    at offsets in the order ``order`` after ``extra`` bytes of another field, ``rows`` rows
+    of ``row_pad`` bytes of padding each."""
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    size = np.dtype(kind).itemsize
+    step = extra + 3 * size + 4  # and 4 bytes of padding after the coordinates
+    offsets = {n: extra + size * order.index(n) for n in "xyz"}
+    width = len(pts) // rows
+    row = np.zeros((rows, width * step + row_pad), np.uint8)
+    for k, p in enumerate(pts):
+        r, c = divmod(k, width)
+        for i, n in enumerate("xyz"):
+            o = c * step + offsets[n]
+            row[r, o : o + size] = np.frombuffer(np.array(p[i], kind).tobytes(), np.uint8)
+    F = T["sensor_msgs/msg/PointField"]
+    dt = {4: 7, 8: 8}[size]
+    if fields is None:
+        fields = [F(name=n, offset=offsets[n], datatype=dt, count=1) for n in order]
+        if extra:
+            fields.insert(0, F(name="intensity", offset=0, datatype=7, count=1))
+    return T["sensor_msgs/msg/PointCloud2"](
+        header=header(t), height=rows, width=width, fields=fields,
+        is_bigendian=kind.startswith(">"), point_step=step, row_step=width * step + row_pad,
+        data=row.reshape(-1), is_dense=False,
+    )  # fmt: skip
+
+
+def quaternion(roll, pitch, yaw):
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return T["geometry_msgs/msg/Quaternion"](
+        x=sr * cp * cy - cr * sp * sy, y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy,
+    )  # fmt: skip
+
+
+def elementary(roll, pitch, yaw):
+    """Rz(yaw)·Ry(pitch)·Rx(roll) from the three elementary rotations."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))  # fmt: skip
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def odom3(t, p, rpy, v_body):
+    msg = odom(t, p[0], p[1], 0.0, v_body[0], v_body[1])
+    msg.pose.pose.position.z = p[2]
+    msg.pose.pose.orientation = quaternion(*rpy)
+    msg.twist.twist.linear.z = v_body[2]
+    return msg
+
+
+def joy3(t, axes):
+    return T["sensor_msgs/msg/Joy"](header=header(t), axes=np.array(axes, np.float32),
+                                    buttons=np.zeros(2, np.int32))  # fmt: skip
+
+
+CLOUD = [[1.2, 0.1, 0.3], [np.nan, 0.0, 0.0], [0.8, -0.4, -0.2], [2.0, 0.5, 1.0], [0.6, 0.0, 0.0],
+         [1.0, np.inf, 0.0]]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "layout",
+    [
+        dict(),
+        dict(kind="<f8", extra=4),
+        dict(kind=">f4", order="zxy"),
+        dict(rows=2, row_pad=8, kind=">f8", extra=2),
+    ],  # fmt: skip
+)
+def test_a_cloud_is_read_in_any_layout_and_its_nan_points_skipped(layout):
+    from vsrc.adapters.bag import cloud_xyz
+
+    pts = np.array(CLOUD, np.float64)
+    want = pts[np.isfinite(pts).all(axis=1)]
+    if layout.get("kind", "<f4")[-1] == "4":
+        want = want.astype(np.float32).astype(np.float64)
+    np.testing.assert_array_equal(cloud_xyz(cloud_msg(0, CLOUD, **layout)), want)
+
+
+def test_a_cloud_that_cannot_say_where_its_points_are_is_refused_in_one_line():
+    from vsrc.adapters.bag import cloud_xyz
+
+    F = T["sensor_msgs/msg/PointField"]
+
+    def fields(**change):
+        out = [F(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+        return [F(name=f.name, **{**dict(offset=f.offset, datatype=f.datatype, count=1),
+                                   **change.get(f.name, {})}) for f in out]  # fmt: skip
+
+    good = cloud_msg(0, [[1.0, 0.0, 0.0]] * 4)
+    cases = [
+        (dict(fields=fields()[:2]), "no field z (it has: x, y)"),
+        (dict(fields=fields(z=dict(datatype=3))), "the field z is INT16 (datatype 3), not FLOAT32"),
+        (dict(fields=fields(y=dict(offset=14))), "the field y (offset 14, 4 bytes) does not fit"),
+        (dict(fields=[*fields(), F(name="x", offset=0, datatype=7, count=1)]), "appears twice"),
+        (dict(fields=fields(x=dict(count=0))), "the field x has count 0"),
+        (dict(row_step=8), "row_step 8 is less than width 4"),
+        (dict(data=good.data[:-1]), "data holds 63 bytes, not row_step × height = 64 × 1"),
+        (dict(width=0, row_step=0, data=good.data[:0]), "no finite point (empty"),
+    ]
+    for change, text in cases:
+        bad = T["sensor_msgs/msg/PointCloud2"](**{**{k: getattr(good, k) for k in (
+            "header", "height", "width", "fields", "is_bigendian", "point_step", "row_step",
+            "data", "is_dense")}, **change})  # fmt: skip
+        with pytest.raises(ValueError, match=re.escape(text)):
+            cloud_xyz(bad)
+    with pytest.raises(ValueError, match="every point NaN"):
+        cloud_xyz(cloud_msg(0, [[np.nan, 0.0, 0.0]] * 3))
+
+
+ROBOT3 = ((1.0, 2.0, 1.5), (0.05, -0.1, 0.7), (1.0, -0.3, 0.2))  # position, rpy, body twist
+POINTS_POSE = (0.2, 0.0, 0.1, 0.0, 0.2, 0.3)
+
+
+def hand_points3(cloud, robot=ROBOT3, pose=POINTS_POSE):
+    """Each finite point placed by hand: sensor → body (its pose) → odom (the full attitude)."""
+    (p, rpy, _) = robot
+    pts = np.array(cloud, np.float32).astype(np.float64)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    body = pts @ elementary(*pose[3:]).T + pose[:3]
+    return body @ elementary(*rpy).T + p
+
+
+def expected_twist3(axes3, robot=ROBOT3, points=None, method="R3"):
+    """vsrc.command in 3D in odom: the stick (forward, left, up) turned by the yaw only, the
+    velocity by the full attitude; the command turned back by the yaw, z as it is."""
+    p, rpy, vb = robot
+    yaw = rpy[2]
+    c, s = math.cos(yaw), math.sin(yaw)
+    bx, by, bz = (float(np.float32(a)) for a in axes3)
+    stick = (bx * c - by * s, bx * s + by * c, bz)
+    vel = elementary(*rpy) @ np.array(vb)
+    v = command(method, stick, p, vel, points, Params())
+    return v[0] * c + v[1] * s, -v[0] * s + v[1] * c, v[2]
+
+
+def test_rotation_of_and_rpy_matrix_are_the_elementary_rotations():
+    from vsrc.adapters.bag import rotation_of, rpy_matrix, yaw_of
+
+    for rpy in ((0.0, 0.0, 0.0), (0.05, -0.1, 0.7), (-1.5708, 0.0, -1.5708), (0.3, 1.2, -2.9)):
+        np.testing.assert_allclose(rotation_of(quaternion(*rpy)), elementary(*rpy), atol=1e-12)
+        np.testing.assert_allclose(rpy_matrix(*rpy), elementary(*rpy), atol=1e-12)
+        assert yaw_of(quaternion(*rpy)) == pytest.approx(rpy[2])
+    zero = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=0.0)
+    assert (rotation_of(zero) == np.eye(3)).all()  # read as yaw 0, as yaw_of reads it
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_in_3d_every_twist_equals_the_3d_law_on_hand_transformed_inputs(tmp_path, storage):
+    """A bag with /points: the law runs in 3D. A tilted robot (roll 0.05, pitch −0.1, yaw
+    0.7 rad) at z 1.5 with a body twist that has a z; a sensor pitched and turned on the
+    body; Joy axes (forward, left, up) = (1, 0, 2). Each Twist (linear.x, y in the heading
+    frame, linear.z) equals vsrc.command in 3D on the inputs transformed by hand; the
+    status carries stick_z and cmd_z."""
+    p, rpy, vb = ROBOT3
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", 0, odom3(0, p, rpy, vb)),
+        ("/points", "sensor_msgs/msg/PointCloud2", int(0.05 * NS), cloud_msg(0, CLOUD)),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.10 * NS), joy3(0, [0.3, 0.8, 0.5])),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.20 * NS), joy3(0, [-0.2, 0.4, -0.6])),
+    ]
+    write_bag(tmp_path / "in", msgs, storage)
+    summary = filter_bag(tmp_path / "in", tmp_path / "out", joy_axes=(1, 0, 2),
+                         points_pose=POINTS_POSE)  # fmt: skip
+    assert summary.dims == 3 and summary.statuses == {"ok": 2} and summary.warnings == []
+    pts = hand_points3(CLOUD)
+    want = [expected_twist3((0.8, 0.3, 0.5), points=pts), expected_twist3((0.4, -0.2, -0.6),
+                                                                           points=pts)]  # fmt: skip
+    twists = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    for (_, tw, _), ex in zip(twists, want, strict=True):
+        np.testing.assert_allclose((tw.linear.x, tw.linear.y, tw.linear.z), ex, atol=1e-9)
+        assert (tw.angular.x, tw.angular.y, tw.angular.z) == (0, 0, 0)
+    free = expected_twist3((0.8, 0.3, 0.5), points=np.zeros((0, 3)))
+    assert np.linalg.norm(want[0]) < np.linalg.norm(free) - 0.1  # the cloud slowed it
+    assert abs(want[0][2]) > 0.1  # a real climb
+    _, status = read_filtered(tmp_path / "out")
+    assert status["cmd_z"].tolist() == pytest.approx([w[2] for w in want], abs=1e-9)
+    assert status["stick_z"].tolist() == pytest.approx([0.5, -0.6])
+    first = status.loc[0, ["cmd_x", "cmd_y", "cmd_z"]]
+    assert status["speed"].iloc[0] == pytest.approx(math.hypot(*first))
+
+
+def test_in_3d_a_scan_is_a_ring_at_the_robots_height_and_both_must_be_fresh(tmp_path):
+    """With /scan and /points the law sees both: the scan's returns at the robot's z; the
+    data is as old as the older of them (a scan 0.6 s old: stale, zero)."""
+    p, rpy, vb = (0.0, 0.0, 1.2), (0.0, 0.0, -1.2), (0.5, 0.0, 0.0)
+    cloud = [[0.0, 0.0, 0.9], [1.5, 0.2, 0.0]]
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", 0, odom3(0, p, rpy, vb)),
+        ("/scan", "sensor_msgs/msg/LaserScan", 0, laser(0, RANGES)),
+        ("/points", "sensor_msgs/msg/PointCloud2", 0, cloud_msg(0, cloud)),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.1 * NS), joy3(0, [0.3, 0.8, 0.5])),
+        ("/odom", "nav_msgs/msg/Odometry", int(0.55 * NS), odom3(0, p, rpy, vb)),
+        ("/points", "sensor_msgs/msg/PointCloud2", int(0.55 * NS), cloud_msg(0, cloud)),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.6 * NS), joy3(0, [0.3, 0.8, 0.5])),
+    ]
+    write_bag(tmp_path / "in", msgs, "mcap")
+    filter_bag(tmp_path / "in", tmp_path / "out", joy_axes=(1, 0, 2), scan_pose=SCAN_POSE)
+    ring = hand_points(RANGES, (p[0], p[1], rpy[2]))
+    pts = np.concatenate([hand_points3(cloud, (p, rpy, vb), (0.0,) * 6),
+                          np.column_stack([ring, np.full(len(ring), p[2])])])  # fmt: skip
+    (_, first, _), (_, late, _) = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    ex = expected_twist3((0.8, 0.3, 0.5), (p, rpy, vb), pts)
+    np.testing.assert_allclose((first.linear.x, first.linear.y, first.linear.z), ex, atol=1e-9)
+    assert (late.linear.x, late.linear.y, late.linear.z) == (0.0, 0.0, 0.0)
+    st = [s.status[0] for _, s, _ in read_topic(tmp_path / "out", "/vsrc/status")]
+    assert [s.message for s in st] == ["ok", "stale-data"] and st[1].level == 3
+
+
+def test_in_3d_refused_clouds_go_stale_never_free_space(tmp_path):
+    """A good cloud of a wall 1 m ahead, then clouds with no z field: refused, counted and
+    warned about; the law keeps the good one until it is older than --max-data-age, then
+    the twist is zero with the refusal named. Never the free-space 5 m/s."""
+    msgs = []
+    F = T["sensor_msgs/msg/PointField"]
+    for k in range(8):
+        t = k * NS // 10
+        msgs.append(("/odom", "nav_msgs/msg/Odometry", t, odom3(0, (0, 0, 1), (0, 0, 0),
+                                                                 (2.0, 0, 0))))  # fmt: skip
+        good = cloud_msg(0, [[1.0, y, z] for y in (-0.2, 0.0, 0.2) for z in (-0.2, 0.0, 0.2)])
+        if k:
+            good.fields = [F(name=n, offset=4 * i, datatype=7, count=1)
+                           for i, n in enumerate("xy")]  # fmt: skip
+        msgs.append(("/points", "sensor_msgs/msg/PointCloud2", t, good))
+    for t in (0.05, 0.25, 0.75):
+        msgs.append(("/joy", "sensor_msgs/msg/Joy", int(t * NS), joy3(0, [0.0, 1.0, 0.0])))
+    write_bag(tmp_path / "in", msgs, "sqlite3")
+    summary = filter_bag(tmp_path / "in", tmp_path / "out", joy_axes=(1, 0, 2))
+    assert summary.n_refused_clouds == 7
+    assert any("7 of 8 PointCloud2 messages on /points refused" in w and "no field z" in w
+               for w in summary.warnings)  # fmt: skip
+    twists = [tw.linear for _, tw, _ in read_topic(tmp_path / "out", "/cmd_vel_safe")]
+    assert all(math.hypot(v.x, v.y) < 4.0 for v in twists)
+    assert (twists[-1].x, twists[-1].y, twists[-1].z) == (0.0, 0.0, 0.0)
+    st = [s.status[0].message for _, s, _ in read_topic(tmp_path / "out", "/vsrc/status")]
+    assert st[-1] == "stale-data: the latest point cloud was refused (no field z (it has: x, y))"
+
+
+def test_in_3d_a_baseline_an_axis_and_an_output_topic_are_checked(tmp_path):
+    """A 2D-only method on a 3D bag is one line naming why; a bag with /points and two
+    Joy axes warns that the climb is 0; a bag without /points and three axes warns that
+    the third is unused; --cmd-vel may not be --points."""
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", 0, odom3(0, (0, 0, 1), (0, 0, 0), (0, 0, 0))),
+        ("/points", "sensor_msgs/msg/PointCloud2", 0, cloud_msg(0, [[2.0, 0.0, 0.0]])),
+        ("/joy", "sensor_msgs/msg/Joy", 1, joy3(0, [0.0, 1.0, 0.5])),
+    ]
+    write_bag(tmp_path / "in", msgs, "mcap")
+    with pytest.raises(BagError, match="has /points .*filtered in 3D: PX4-CP is 2D"):
+        filter_bag(tmp_path / "in", tmp_path / "o1", method="PX4-CP")
+    summary = filter_bag(tmp_path / "in", tmp_path / "o2")
+    assert summary.dims == 3 and any("no up axis" in w for w in summary.warnings)
+    summary = filter_bag(tmp_path / "in", tmp_path / "o3", points="/none", joy_axes=(1, 0, 2))
+    assert summary.dims == 2 and any("the up axis 2 of --joy-axes is not used" in w
+                                     for w in summary.warnings)  # fmt: skip
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
+                                    str(tmp_path / "o4"), "--cmd-vel", "/points"])  # fmt: skip
+    assert res.exit_code == 2 and "--cmd-vel /points is also the input topic --points" in res.output
+    for bad, text in (("1,0,2,3", "is not I,J or I,J,K"), ("1,x", "is not I,J or I,J,K")):
+        res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
+                                        str(tmp_path / "o5"), "--joy-axes", bad])  # fmt: skip
+        assert res.exit_code == 2 and text in res.output
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
+                                    str(tmp_path / "o6"), "--points-pose", "1,2,3"])  # fmt: skip
+    assert res.exit_code == 2 and "is not X,Y,Z,ROLL,PITCH,YAW" in res.output
+    res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
+                                    str(tmp_path / "o7"), "--joy-axes", "1,0,2"])  # fmt: skip
+    assert res.exit_code == 0 and "filtered in 3D (from /points)" in res.output, res.output

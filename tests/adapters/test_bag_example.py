@@ -17,8 +17,15 @@ pytest.importorskip("rosbags")
 from click.testing import CliRunner
 from rosbags.rosbag2 import Reader
 
-from vsrc.adapters.bag import read_filtered
-from vsrc.adapters.bag_example import DURATION, START_NS, WALL_X, write_example
+from vsrc.adapters.bag import read_filtered, typestore
+from vsrc.adapters.bag_example import (
+    CEILING,
+    DURATION,
+    START_NS,
+    WALL_X,
+    write_example,
+    write_example3d,
+)
 from vsrc.cli import main
 from vsrc.core.params import ROBOT_RADIUS
 
@@ -86,3 +93,52 @@ def test_the_docs_quick_start_runs_as_written(tmp_path, monkeypatch):
         res = CliRunner().invoke(main, shlex.split(line)[1:])
         assert res.exit_code == 0, (line, res.output)
     assert (tmp_path / "example-r3.png").stat().st_size > 10_000
+
+
+def test_the_3d_example_is_joy_odom_and_points_for_4_s(tmp_path):
+    """`vsrc bag example --dims 3`: /joy, /odom (with z), /points (PointCloud2, an organized
+    19 × 36 cloud); unfiltered, the robot reaches the ceiling at 1.69 s; the same bytes
+    for the same seed."""
+    made = write_example3d(tmp_path / "ex")
+    with Reader(tmp_path / "ex") as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+        conns = [c for c in r.connections if c.topic == "/points"]
+        _, _, raw = next(r.messages(conns))
+    assert types == {"/joy": "sensor_msgs/msg/Joy", "/odom": "nav_msgs/msg/Odometry",
+                     "/points": "sensor_msgs/msg/PointCloud2"}  # fmt: skip
+    assert made.messages == {"/joy": 81, "/odom": 201, "/points": 41}
+    cloud = typestore().deserialize_cdr(raw, "sensor_msgs/msg/PointCloud2")
+    assert (cloud.height, cloud.width, cloud.point_step) == (19, 36, 16)
+    assert [f.name for f in cloud.fields] == ["x", "y", "z", "intensity"]
+    assert made.contact_time == pytest.approx(1.69) and 400_000 < made.size < 900_000
+    write_example3d(tmp_path / "again" / "ex")
+    for name in ("ex.mcap", "metadata.yaml"):
+        assert (tmp_path / "ex" / name).read_bytes() == (tmp_path / "again/ex" / name).read_bytes()
+
+
+def test_the_3d_filter_stops_the_climb_short_of_the_ceiling_on_the_example(tmp_path):
+    """R3 in 3D on the 3D example (`--joy-axes 1,0,4`): the operator climbs at 1.5 m/s
+    (3.35 m/s in all) into the ceiling; the filtered climb is at most half of it within
+    1.1 m of the ceiling, ≤ 0.05 m/s within 0.1 m, and the whole twist ~0 once the
+    recorded robot is pressed on the ceiling, while the raw command stays at 3.35 m/s."""
+    runner = CliRunner()
+    res = runner.invoke(main, ["bag", "example", "--dims", "3", "--out", str(tmp_path / "ex")])
+    assert res.exit_code == 0, res.output
+    assert "driven up into a ceiling 2.5 m high and on at a wall 6 m ahead" in res.output
+    assert "--joy-axes 1,0,4" in res.output
+    res = runner.invoke(main, ["bag", "filter", str(tmp_path / "ex"), "--out",
+                               str(tmp_path / "r3"), "--joy-axes", "1,0,4"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "81 Joy messages filtered in 3D (from /points)" in res.output
+    _, status = read_filtered(tmp_path / "r3")
+    with Reader(tmp_path / "r3") as r:
+        conns = [c for c in r.connections if c.topic == "/odom"]
+        odom = [(t, typestore().deserialize_cdr(raw, c.msgtype).pose.pose.position.z)
+                for c, t, raw in r.messages(conns)]  # fmt: skip
+    t_odom = (np.array([t for t, _ in odom]) - START_NS) / 1e9
+    ceiling = CEILING - ROBOT_RADIUS - np.interp(status["t"], t_odom, [z for _, z in odom])
+    moving = status["operator_speed"] > 3.3
+    assert (status["cmd_z"][moving & (ceiling < 1.1)] <= 0.75).all()
+    assert (status["cmd_z"][moving & (ceiling < 0.1)] <= 0.05).all()
+    pressed = moving & (ceiling < 0.01)
+    assert pressed.sum() >= 40 and status["speed"][pressed].max() < 0.05

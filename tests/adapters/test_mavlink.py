@@ -30,7 +30,9 @@ from vsrc.adapters.mavlink import (
     LinkError,
     Setpoint,
     SimLink,
+    SimLink3D,
     SimVehicle,
+    SimVehicle3D,
     _allowed,
     _arcs,
     _minus,
@@ -39,8 +41,10 @@ from vsrc.adapters.mavlink import (
     check_url,
     obstacle_points,
     open_link,
+    world_to_ned,
 )
 from vsrc.sim.world import load_world
+from vsrc.sim.world3d import distance3, load_world3d
 
 
 def msg(kind, **fields):
@@ -1298,3 +1302,304 @@ def test_a_3d_flight_under_a_ceiling_and_at_a_wall_keeps_off_them(method):
         assert least < -1e-3
     else:
         assert least >= -1e-3, least
+
+
+# --- mavlink-sim in 3D -------------------------------------------------------------------
+
+
+def test_world_to_ned_is_a_rotation_and_turns_headings():
+    """NED = world (x, −y, −z): a rotation by 180° about x (determinant +1, its own
+    inverse); a world heading θ (counter-clockwise from +x, z up) is the NED yaw −θ."""
+    m = np.array([world_to_ned(e) for e in np.eye(3)]).T
+    assert np.linalg.det(m) == pytest.approx(1.0) and np.allclose(m @ m, np.eye(3))
+    theta = 0.6
+    n, e, d = world_to_ned([math.cos(theta), math.sin(theta), 0.0])
+    assert (math.atan2(e, n), d) == pytest.approx((-theta, 0.0))
+    assert world_to_ned([0.0, 0.0, 2.5]).tolist() == [0.0, 0.0, -2.5]  # up is −z in NED
+
+
+def test_the_3d_point_mass_and_its_heading_by_hand(room3d):
+    """|ΔV| ≤ a_max·dt toward the set-point, then p += v·dt; the yaw integrates the yaw
+    rate; a set-point older than the timeout is zero (the vehicle brakes); a non-finite
+    one is ignored."""
+    v = SimVehicle3D(load_world3d(room3d), yaw=0.2, setpoint_timeout=0.05)
+    assert v.position == (1.0, -1.5, -1.0)  # the world start (1, 1.5, 1) in NED
+    v.command(1.0, 0.0, -2.0, 0.5, 0.0)
+    v.step(0.01)
+    want = np.array([1.0, 0.0, -2.0]) * 0.35 / math.sqrt(5.0)  # 35 m/s² for 10 ms
+    assert v.velocity == pytest.approx(tuple(want), abs=1e-15)
+    assert v.position == pytest.approx((1.0 + 0.01 * want[0], -1.5, -1.0 + 0.01 * want[2]))
+    assert v.yaw == pytest.approx(0.205) and v.yaw_rate == 0.5
+    v.command(math.nan, 0.0, 0.0, 0.0, 0.01)  # ignored
+    assert v.setpoint == (1.0, 0.0, -2.0, 0.5) and v.setpoints == 1
+    for _ in range(20):  # past the 50 ms timeout: zero set-point, it brakes to rest
+        v.step(0.01)
+    assert v.velocity == (0.0, 0.0, 0.0) and v.yaw_rate == 0.0
+    assert v.min_clearance == pytest.approx(0.8) and not v.contact  # the floor 1 m below
+
+
+def test_the_3d_sensor_by_hand_one_nearest_point_per_bin_and_the_slices(room3d):
+    """Facing east (NED yaw 90°) at the start: the wall y = 0 (east, 1.5 m) is straight
+    ahead (body (1.5, 0, 0)), the wall x = 0 (south, 1 m) on the right (0, 1, 0), the
+    ceiling 1.5 m up (z −1.5: BODY_FRD's z is down), the floor 1 m down. Every point lies
+    on a surface, within range, one per 10° bin; five slices partition a revolution."""
+    world = load_world3d(room3d)
+    v = SimVehicle3D(world, yaw=math.pi / 2, max_range=2.5)
+    body, bins = v.points3()
+    for want in ([1.5, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.5], [0.0, 0.0, 1.0]):
+        assert np.min(np.linalg.norm(body - want, axis=1)) < 1e-9, want
+    assert len(np.unique(bins)) == len(bins) and np.all(np.linalg.norm(body, axis=1) <= 2.5)
+    ned = np.column_stack([-body[:, 1], body[:, 0], body[:, 2]])  # FRD → NED at yaw 90°
+    on = distance3(world, world_to_ned(ned) + v.world_position)
+    assert np.max(np.abs(on)) < 1e-9
+    slices = [v.points3(k, 5)[1] for k in range(5)]
+    assert sorted(np.concatenate(slices).tolist()) == sorted(bins.tolist())
+    columns = [set((s // v.n_el).tolist()) for s in slices]  # whole azimuth columns each
+    assert all(not (a & b) for i, a in enumerate(columns) for b in columns[i + 1 :])
+    ring = v.obstacle_distance()  # the horizontal ring: north (bin 0) 3 m off, beyond range
+    assert ring["angle_offset"] == 270.0 and ring["distances"][0] == 251
+    assert ring["distances"][18] == 150 and ring["distances"][36] == 100  # east, south
+
+
+class _Wire:
+    """A MAVLink connection without sockets: what SimLink3D sends is handed to a bridge
+    as messages (floats as float32, as on the wire)."""
+
+    def __init__(self, bridge):
+        self.bridge, self.now, self.sent = bridge, 0.0, []
+
+    def _put(self, kind, **fields):
+        self.sent.append(kind)
+        self.bridge.handle(msg(kind, **{k: float(np.float32(v)) if isinstance(v, float) else v
+                                        for k, v in fields.items()}), self.now)  # fmt: skip
+
+    def local_position_ned_send(self, ms, x, y, z, vx, vy, vz):
+        self._put("LOCAL_POSITION_NED", x=x, y=y, z=z, vx=vx, vy=vy, vz=vz)
+
+    def attitude_send(self, ms, roll, pitch, yaw, rr, pr, yr):
+        self._put("ATTITUDE", yaw=yaw)
+
+    def obstacle_distance_3d_send(self, ms, sensor, frame, oid, x, y, z, lo, hi):
+        self._put("OBSTACLE_DISTANCE_3D", time_boot_ms=ms, sensor_type=sensor, frame=frame,
+                  obstacle_id=oid, x=x, y=y, z=z, min_distance=lo, max_distance=hi)  # fmt: skip
+
+    def manual_control_send(self, target, x, y, z, r, buttons):
+        self._put("MANUAL_CONTROL", target=target, x=x, y=y, z=z, r=r)
+
+    def obstacle_distance_send(self, us, sensor, distances, inc, lo, hi, inc_f, offset, frame):
+        self._put("OBSTACLE_DISTANCE", distances=distances, increment=inc, increment_f=inc_f,
+                  angle_offset=offset, min_distance=lo, max_distance=hi, frame=frame)  # fmt: skip
+
+
+def fly3(world, method, seconds, *, stick=(1.0, 0.0, 1.0), bridge_hold=0.0, yaw=0.0,
+         ring=False):  # fmt: skip
+    """SimLink3D's messages to a Bridge3D in one loop, no sockets: physics at 100 Hz,
+    state, 3D slices and stick at 50 Hz (a revolution in 5 slices, 10 Hz), set-points at
+    50 Hz; the vehicle holds a set-point 0.5 s, the bridge is told ``bridge_hold``."""
+    vehicle = SimVehicle3D(load_world3d(world), yaw=yaw, setpoint_timeout=0.5)
+    link = SimLink3D("udpin:127.0.0.1:0", vehicle, stick=lambda t: stick, ring=ring)
+    bridge = Bridge3D(method, SENSOR_MARGIN, max_data_age=0.5, link_timeout=bridge_hold)
+    wire = _Wire(bridge)
+    for k in range(round(seconds / 0.01)):
+        t = k * 0.01
+        wire.now = t
+        if k % 2 == 0:
+            link._send_state(wire, t)
+            if ring and k % 10 == 0:
+                link._send_scan(wire, t)
+            sp = bridge.tick(t)
+            vehicle.command(sp.vx, sp.vy, sp.vz, sp.yaw_rate, t)
+        vehicle.step(0.01)
+    return vehicle, bridge, link, wire
+
+
+def test_what_the_3d_sim_sends_in_a_state_tick(room3d):
+    """Position (z, vz), attitude, one slice of OBSTACLE_DISTANCE_3D points (BODY_FRD,
+    min 0, max the range, time_boot_ms the slice's), then the stick: climb 0.5 is
+    MANUAL_CONTROL z = 750, yaw 0.25 is r = 250; a revolution covers every bin once."""
+    sent = []
+    mav = SimpleNamespace(
+        local_position_ned_send=lambda *a: sent.append(("pos", a)),
+        attitude_send=lambda *a: sent.append(("att", a)),
+        obstacle_distance_3d_send=lambda *a: sent.append(("o3", a)),
+        manual_control_send=lambda *a: sent.append(("stick", a)),
+    )
+    vehicle = SimVehicle3D(load_world3d(room3d), max_range=4.0)
+    link = SimLink3D("udpin:127.0.0.1:0", vehicle, stick=lambda t: (0.5, -0.2, 0.5, 0.25))
+    assert link.parts == 5
+    for k in range(5):
+        link._send_state(mav, 0.02 * k)
+    kinds = [kind for kind, _ in sent]
+    assert kinds[:2] == ["pos", "att"] and kinds[-1] == "stick"
+    assert sent[0][1] == (0, 1.0, -1.5, -1.0, 0.0, 0.0, 0.0)
+    points = [a for kind, a in sent if kind == "o3"]
+    assert {(a[1], a[2], a[7], a[8]) for a in points} == {(0, 12, 0.0, 4.0)}
+    assert sorted({a[0] for a in points}) == [0, 20, 40, 60, 80]  # one time per slice
+    assert sorted(a[3] for a in points) == sorted(vehicle.points3()[1].tolist())
+    assert [a for kind, a in sent if kind == "stick"][0] == (1, 500, -200, 750, 250, 0)
+
+
+def test_3d_closed_loop_r3_keeps_off_the_ceiling_and_the_wall_and_c_does_not(room3d):
+    """mavlink-sim's vehicle, its 3D points and Bridge3D in one loop (no sockets): full
+    stick forward and up in a room, the wall 3 m ahead, the ceiling 1.5 m up. R3's
+    set-points never bring the sphere within 1 mm of either (it ends in the corner's
+    reach); C (held only by the bridge's braking check, the bridge told a hold of 0)
+    goes in, so the test can fail."""
+    vehicle, bridge, link, wire = fly3(room3d, "R3", 3.0)
+    assert not vehicle.contact and vehicle.min_clearance > -1e-3, vehicle.min_clearance
+    x, _, z = vehicle.world_position
+    assert x > 3.0 and z > 1.9  # it flew most of the way to both
+    assert bridge.ignored == {} and link.points_sent > 1000
+    vehicle, *_ = fly3(room3d, "C", 3.0)
+    assert vehicle.contact and vehicle.min_clearance < -1e-3
+
+
+def test_3d_closed_loop_with_a_yaw_rate_and_the_ring(room3d):
+    """With a yaw stick the heading turns (0.3 · 150 °/s for 2 s = 90°) and the body
+    frame with it; the ring is sent and read too; R3 keeps off every surface."""
+    vehicle, bridge, _, wire = fly3(room3d, "R3", 2.0, stick=(0.6, 0.4, 0.6, 0.3), ring=True)
+    assert "OBSTACLE_DISTANCE" in wire.sent and bridge._sectors
+    assert vehicle.yaw == pytest.approx(math.radians(90.0) - math.radians(45) * 0.02, abs=0.02)
+    assert not vehicle.contact and vehicle.min_clearance > -1e-3
+
+
+def test_the_dialect_has_obstacle_distance_3d():
+    """The links use the ardupilotmega dialect: OBSTACLE_DISTANCE_3D (ArduPilot's; not in
+    common) is encoded and parsed back (with common, a socket saw no 3D points)."""
+    from vsrc.adapters.mavlink import mavlink
+
+    dialect = mavlink().mavlink
+    enc = dialect.MAVLink(None, srcSystem=1, srcComponent=1)
+    enc.robust_parsing = True
+    buf = enc.obstacle_distance_3d_encode(7, 0, 12, 3, 1.5, -0.25, 0.5, 0.0, 8.0).pack(enc)
+    dec = dialect.MAVLink(None)
+    (m,) = dec.parse_buffer(buf)
+    assert (m.get_type(), m.time_boot_ms, m.frame, m.x, m.y, m.z) == (
+        "OBSTACLE_DISTANCE_3D",
+        7,
+        12,
+        1.5,
+        -0.25,
+        0.5,
+    )
+
+
+@pytest.mark.slow
+def test_3d_loopback_r3_keeps_off_the_ceiling_and_the_wall_and_c_hits(room3d):
+    """Bridge3D (R3) and `mavlink-sim --dims 3`'s vehicle over loopback UDP in two
+    threads, 3 s of full stick forward and up in the room: no contact (clearance ≥ −1 mm);
+    C with the same stick (the bridge told a hold of 0) hits. Set-points carry type mask
+    1479; the 3D points come through the socket (the dialect)."""
+    for method, hits in (("R3", False), ("C", True)):
+        vehicle = SimVehicle3D(load_world3d(room3d), setpoint_timeout=0.5)
+        masks: set[int] = set()
+
+        def heard(m, t, masks=masks):
+            if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                masks.add(m.type_mask)
+
+        sim = SimLink3D("udpin:127.0.0.1:0", vehicle, stick=lambda t: (1.0, 0.0, 1.0),
+                        echo=lambda s: None, on_message=heard)  # fmt: skip
+        sim.connect()
+        bridge = Bridge3D(method, SENSOR_MARGIN, max_data_age=0.5, link_timeout=0.0)
+        bridge.warm_up()
+        link = BridgeLink(f"udpout:127.0.0.1:{sim.port}", bridge, echo=lambda s: None)
+        threads = [threading.Thread(target=sim.run, args=(3.0,)),
+                   threading.Thread(target=link.run, args=(3.0,))]  # fmt: skip
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join(timeout=15)
+            assert not th.is_alive()
+        assert vehicle.contact == hits, (method, vehicle.min_clearance)
+        assert masks == {1479}
+        assert sim.points_sent > 1000 and bridge.ignored == {}
+        if not hits:
+            assert vehicle.min_clearance >= -1e-3
+            x, _, z = vehicle.world_position
+            assert x > 3.0 and z > 1.9
+
+
+def test_mavlink_sim_3d_options_are_checked_in_one_line(room3d, tmp_path):
+    """A 3D world without --dims 3, a 2D vehicle or --a-max in 3D, a climb axis or --ring
+    in 2D, a bad stick or stick file: one line, exit 2; a 2D world with --dims 3 is
+    lifted and flies (0.2 s)."""
+    from click.testing import CliRunner
+
+    from vsrc.cli import main
+
+    base = ["mavlink-sim", "--listen", "udpin:127.0.0.1:0", "--duration", "0.2"]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y,z\n0,1,0,up\n")
+    cases = (
+        (["--world", "low-beam"], "low-beam is a 3D world (schema 2): fly it with --dims 3"),
+        (["--world", str(room3d)], "is a 3D world (schema 2): fly it with --dims 3"),
+        (["--world", "low-beam", "--dims", "3", "--vehicle", "lag"], "the other vehicles are 2D"),
+        (["--world", "low-beam", "--dims", "3", "--a-max", "9"], "'--a-max'"),
+        (["--stick", "1,0,1"], "has a climb or yaw axis: give X,Y, or fly --dims 3"),
+        (["--ring"], "is for --dims 3"),
+        (["--dims", "3", "--stick", "1,0,1,0,0"], "is not X,Y, X,Y,Z or X,Y,Z,R"),
+        (["--dims", "3", "--stick", "1,nan,0"], "must be finite numbers"),
+        (["--dims", "3", "--stick-file", str(bad)], "t,x,y,z must be finite numbers"),
+        (["--dims", "3", "--world", "nowhere"], "no built-in world 'nowhere'"),
+    )
+    for extra, text in cases:
+        out = CliRunner().invoke(main, base + extra)
+        assert out.exit_code == 2 and text in out.output, (extra, out.output)
+        errors = [s for s in out.output.splitlines() if s.startswith("Error")]
+        assert "Traceback" not in out.output and len(errors) == 1 and text in errors[0]
+    fly = ["--dims", "3", "--world", "hallway-1", "--ring", "--stick", "1,0,0.5,0.1",
+           "--vehicle", "point-mass:a_max=20"]  # fmt: skip
+    out = CliRunner().invoke(main, [*base, *fly])
+    assert out.exit_code == 0, out.output
+    assert "hallway-1 in 3D (NED = world x, -y, -z)" in out.output
+    assert "end: position 2.000,3.000,1.000 m (world, z up)" in out.output  # the lifted start
+
+
+def test_a_3d_stick_file_reads_z_and_r_when_present(tmp_path):
+    from vsrc.cli.adapters import _stick_file
+
+    path = tmp_path / "s.csv"
+    path.write_text("t,x,y,z\n0,1,0,0.5\n2,0,0.25,-1\n")
+    stick = _stick_file(path, 3)
+    assert stick(1.0) == (1.0, 0.0, 0.5, 0.0) and stick(2.0) == (0.0, 0.25, -1.0, 0.0)
+    assert stick(2.5) is None and _stick_file(path)(1.0) == (1.0, 0.0)  # 2D: t,x,y only
+
+
+@pytest.mark.slow
+def test_cli_mavlink_and_mavlink_sim_in_3d_as_processes(room3d, tmp_path):
+    """`vsrc mavlink-sim --dims 3 --stick-file` (forward and up) and `vsrc mavlink --dims
+    3` over loopback: R3 keeps the vehicle off the ceiling and the wall."""
+    import socket
+    import subprocess
+    import sys
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    script = tmp_path / "stick.csv"
+    script.write_text("t,x,y,z\n0,1.0,0.0,1.0\n30,1.0,0.0,1.0\n")
+    vsrc = [sys.executable, "-c", "from vsrc.cli import main; main()"]
+    sim = subprocess.Popen(
+        [*vsrc, "mavlink-sim", "--listen", f"udpin:127.0.0.1:{port}", "--world", str(room3d),
+         "--dims", "3", "--stick-file", str(script), "--duration", "6.5"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        bridge = subprocess.run(
+            [*vsrc, "mavlink", "--connect", f"udpout:127.0.0.1:{port}", "--dims", "3",
+             "--link-timeout", "0.5", "--duration", "4.5"],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        out, err = sim.communicate(timeout=60)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+    assert bridge.returncode == 0, bridge.stderr
+    assert "status: ok" in bridge.stdout
+    assert sim.returncode == 0, err
+    end = [s for s in out.splitlines() if s.startswith("end:")][0]
+    assert "contact no" in end, end
+    x, _, z = (float(v) for v in end.split("position ")[1].split(" m")[0].split(","))
+    assert x > 2.5 and z > 1.9, end  # flew up to the ceiling and on toward the wall

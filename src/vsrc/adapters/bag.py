@@ -1,7 +1,8 @@
 """Safety-filter a recorded ROS 2 bag (rosbag2, SQLite3 or MCAP) with a vsrc law.
 
 :func:`filter_bag` reads ``sensor_msgs/msg/Joy`` (the operator's stick),
-``nav_msgs/msg/Odometry`` and ``sensor_msgs/msg/LaserScan``; for every Joy message
+``nav_msgs/msg/Odometry``, ``sensor_msgs/msg/LaserScan`` and, in 3D,
+``sensor_msgs/msg/PointCloud2``; for every Joy message
 it writes the filtered ``geometry_msgs/msg/Twist`` and a
 ``diagnostic_msgs/msg/DiagnosticArray`` status, and copies every other message
 unchanged. :func:`read_filtered` reads a filtered bag back as a table and
@@ -46,6 +47,20 @@ Frames and rules (REP-103/REP-105)
 * Times: bag times are int64 nanoseconds; a Joy message at or after 2³¹ s (2038-01-19)
   is refused, since the status's ``header.stamp`` (``builtin_interfaces/msg/Time``,
   ``int32 sec``) cannot hold it (:data:`MAX_STAMP_NS`).
+* In 3D: a bag with the point-cloud topic (``points``, ``sensor_msgs/msg/PointCloud2``)
+  is filtered in 3D (``RateController(..., dims=3)``; a 2D-only method is refused). The
+  Odometry's position has its z; its twist (child frame) is rotated by the whole
+  attitude. A cloud (:func:`cloud_xyz`: x, y, z FLOAT32/FLOAT64 at any offsets, NaN
+  points skipped) is placed with the sensor's ``points_pose`` (x, y, z, roll, pitch,
+  yaw in the body frame) and the latest Odometry's position and whole attitude
+  (:func:`cloud_points`); a cloud that cannot say where its points are, or has no
+  finite point, is refused like a bad scan. A LaserScan, if the bag has the topic, is a
+  ring at the robot's z, and the law sees cloud and ring together, as old as the older
+  of them. The stick is (``axes[i]``, ``axes[j]``, ``axes[k]``) for ``joy_axes = (i, j,
+  k)`` (forward, left, up; without k the climb is 0), its horizontal part rotated by
+  ψ alone (the heading frame), and the Twist is the command in that frame: ``linear.x,
+  linear.y`` rotated back by −ψ, ``linear.z`` the climb (the body frame when the robot
+  is level). The status also has ``stick_z`` and ``cmd_z``.
 * Writing: the output bag is written in a temporary directory beside ``dst`` and
   renamed to ``dst`` at the end; on any error (a full disk, a damaged input, Ctrl-C)
   it is removed, so ``dst`` is either complete or absent. A damaged input, a full disk
@@ -76,10 +91,14 @@ __all__ = [
     "BagError",
     "FilterSummary",
     "check_outputs",
+    "cloud_points",
+    "cloud_xyz",
     "filter_bag",
     "new_bag",
     "plot_filtered",
     "read_filtered",
+    "rotation_of",
+    "rpy_matrix",
     "scan_points",
     "scan_problem",
     "yaw_of",
@@ -88,6 +107,7 @@ __all__ = [
 JOY = "sensor_msgs/msg/Joy"
 ODOM = "nav_msgs/msg/Odometry"
 SCAN = "sensor_msgs/msg/LaserScan"
+POINTS = "sensor_msgs/msg/PointCloud2"
 TWIST = "geometry_msgs/msg/Twist"
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
 LEVEL_OK, LEVEL_ERROR, LEVEL_STALE = 0, 2, 3
@@ -223,6 +243,153 @@ def scan_problem(n_beams, angle_min, angle_increment, range_min, range_max) -> s
     return None
 
 
+POINT_FIELD_TYPES = {1: "INT8", 2: "UINT8", 3: "INT16", 4: "UINT16", 5: "INT32", 6: "UINT32",
+                     7: "FLOAT32", 8: "FLOAT64"}  # fmt: skip
+"""``sensor_msgs/msg/PointField`` datatypes; x, y and z must be FLOAT32 (7) or FLOAT64 (8)."""
+
+_FLOATS = {7: "f4", 8: "f8"}
+
+
+def cloud_xyz(msg) -> np.ndarray:
+    """The finite x, y, z of a ``sensor_msgs/msg/PointCloud2``, in its own frame [m].
+
+    Any layout: the fields ``x``, ``y``, ``z`` at any offsets within ``point_step``, as
+    FLOAT32 or FLOAT64, either byte order, organized (``height`` > 1, rows of
+    ``row_step`` bytes, padding after ``width·point_step`` ignored) or not; other fields
+    are ignored. A point with a non-finite coordinate (NaN: no return) is skipped.
+
+    Parameters
+    ----------
+    msg : PointCloud2
+        Anything with its fields (``fields`` of ``name``, ``offset``, ``datatype``,
+        ``count``; ``height``, ``width``, ``point_step``, ``row_step``,
+        ``is_bigendian``, ``data``).
+
+    Returns
+    -------
+    ndarray, shape (M, 3)
+        float64.
+
+    Raises
+    ------
+    ValueError
+        A cloud that cannot say where its points are (one line): a missing, repeated or
+        non-float x, y or z field, one that does not fit in ``point_step``, ``row_step <
+        width·point_step``, ``data`` not ``row_step·height`` bytes, or no finite point at
+        all (empty, or every point NaN: no measurement is not free space).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as F
+    >>> fields = [F(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+    >>> data = np.array([[1, 2, 3], [np.nan, 0, 0]], np.float32).tobytes()
+    >>> cloud_xyz(F(fields=fields, height=1, width=2, point_step=12, row_step=24,
+    ...             is_bigendian=False, data=data))
+    array([[1., 2., 3.]])
+    """
+    fields = {}
+    for f in msg.fields:
+        if f.name in ("x", "y", "z"):
+            if f.name in fields:
+                raise ValueError(f"the field {f.name} appears twice")
+            fields[f.name] = f
+    missing = [n for n in "xyz" if n not in fields]
+    if missing:
+        have = ", ".join(f.name for f in msg.fields) or "none"
+        raise ValueError(f"no field {', '.join(missing)} (it has: {have})")
+    step, width, height = int(msg.point_step), int(msg.width), int(msg.height)
+    for n in "xyz":
+        f = fields[n]
+        kind = int(f.datatype)
+        if kind not in _FLOATS:
+            name = POINT_FIELD_TYPES.get(kind, "unknown")
+            raise ValueError(f"the field {n} is {name} (datatype {kind}), not FLOAT32 or FLOAT64")
+        size = 4 if kind == 7 else 8
+        if int(f.count) < 1:
+            raise ValueError(f"the field {n} has count {int(f.count)}")
+        if not 0 <= int(f.offset) <= step - size:
+            raise ValueError(f"the field {n} (offset {int(f.offset)}, {size} bytes) does not fit "
+                             f"in point_step {step}")  # fmt: skip
+    if int(msg.row_step) < width * step:
+        raise ValueError(f"row_step {int(msg.row_step)} is less than width {width} × point_step "
+                         f"{step}")  # fmt: skip
+    data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data,
+                         dtype=np.uint8)  # fmt: skip
+    if data.size != int(msg.row_step) * height:
+        raise ValueError(f"data holds {data.size} bytes, not row_step × height = "
+                         f"{int(msg.row_step)} × {height}")  # fmt: skip
+    order = ">" if msg.is_bigendian else "<"
+    layout = np.dtype({
+        "names": ["x", "y", "z"],
+        "formats": [order + _FLOATS[int(fields[n].datatype)] for n in "xyz"],
+        "offsets": [int(fields[n].offset) for n in "xyz"],
+        "itemsize": max(step, 1),
+    })  # fmt: skip
+    rows = data.reshape(height, int(msg.row_step))[:, : width * step] if height else data[:0]
+    points = np.ascontiguousarray(rows).reshape(-1).view(layout) if width * height else ()
+    xyz = np.column_stack([np.asarray(points[n], np.float64) for n in "xyz"]) if len(points) \
+        else np.empty((0, 3))  # fmt: skip
+    xyz = xyz[np.isfinite(xyz).all(axis=1)]
+    if not len(xyz):
+        raise ValueError("it has no finite point (empty, or every point NaN): no measurement "
+                         "is not free space")  # fmt: skip
+    return xyz
+
+
+def rotation_of(q) -> np.ndarray:
+    """The rotation matrix of a quaternion with fields x, y, z, w (normalised here; a zero
+    or non-finite one is the identity, as :func:`yaw_of` reads it as yaw 0)."""
+    x, y, z, w = (float(q.x), float(q.y), float(q.z), float(q.w))
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (math.isfinite(n) and n > 0):
+        return np.eye(3)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw)·Ry(pitch)·Rx(roll)``: a sensor's mounting as URDF and tf give it [rad]."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
+                              math.sin(pitch), math.cos(yaw), math.sin(yaw))  # fmt: skip
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])  # fmt: skip
+
+
+def cloud_points(xyz, points_pose, position, rotation) -> np.ndarray:
+    """A cloud's points (sensor frame) in odom [m], shape (M, 3).
+
+    Parameters
+    ----------
+    xyz : ndarray, shape (M, 3)
+        :func:`cloud_xyz`.
+    points_pose : (x, y, z, roll, pitch, yaw)
+        The sensor's pose in the body frame [m, rad] (:func:`rpy_matrix`).
+    position : (float, float, float)
+        The body's position in odom [m].
+    rotation : ndarray, shape (3, 3)
+        The body's attitude in odom (:func:`rotation_of` of the Odometry's orientation).
+
+    Examples
+    --------
+    A point 1 m ahead of a sensor 0.5 m ahead of a robot at (2, 0, 1) facing +y:
+
+    >>> R = rpy_matrix(0.0, 0.0, math.pi / 2)
+    >>> q = cloud_points(np.array([[1.0, 0.0, 0.0]]), (0.5, 0, 0, 0, 0, 0), (2, 0, 1), R)
+    >>> q.round(12) + 0.0
+    array([[2. , 1.5, 1. ]])
+    """
+    mount = rpy_matrix(*points_pose[3:])
+    body = np.asarray(xyz, np.float64) @ mount.T + np.asarray(points_pose[:3], np.float64)
+    return body @ np.asarray(rotation).T + np.asarray(position, np.float64)
+
+
 # --- filtering ---------------------------------------------------------------------------
 
 
@@ -239,6 +406,10 @@ class FilterSummary:
     statuses : dict of str to int
         How many Joy messages got each status.
     warnings : list of str
+    n_refused_clouds : int
+        PointCloud2 messages refused as unusable (:func:`cloud_xyz`).
+    dims : int
+        3 when the bag had the point-cloud topic (the law ran in 3D), else 2.
     """
 
     n_joy: int = 0
@@ -246,6 +417,8 @@ class FilterSummary:
     n_refused_scans: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    n_refused_clouds: int = 0
+    dims: int = 2
 
 
 def _connection(
@@ -284,12 +457,12 @@ def _one_line(exc: BaseException, limit: int = 300) -> str:
 
 def check_outputs(
     src, dst, *, joy="/joy", odom="/odom", scan="/scan", cmd_vel="/cmd_vel_safe",
-    status_topic="/vsrc/status",
+    status_topic="/vsrc/status", points="/points",
 ) -> None:  # fmt: skip
     """Refuse outputs that would mix with the inputs (:class:`BagError`, one line).
 
     The two output topics must differ from each other and from every input topic
-    (``--joy``, ``--odom``, ``--scan``, whether the bag has it or not), and the output
+    (``--joy``, ``--odom``, ``--scan``, ``--points``, whether the bag has it or not), and the output
     bag must not be inside the input bag's directory (``src`` itself, or the rosbag2
     directory holding a bare ``.mcap``/``.db3`` file ``src``: one with a metadata.yaml).
     """
@@ -299,7 +472,12 @@ def check_outputs(
             "need two topics"
         )
     for out_topic, out_option in ((cmd_vel, "--cmd-vel"), (status_topic, "--status-topic")):
-        for in_topic, in_option in ((joy, "--joy"), (odom, "--odom"), (scan, "--scan")):
+        for in_topic, in_option in (
+            (joy, "--joy"),
+            (odom, "--odom"),
+            (scan, "--scan"),
+            (points, "--points"),
+        ):
             if out_topic == in_topic:
                 raise BagError(
                     f"{out_option} {out_topic} is also the input topic {in_option}: "
@@ -329,6 +507,8 @@ def filter_bag(
     max_data_age: float = 0.5,
     storage: str | None = None,
     controller_options: dict | None = None,
+    points: str = "/points",
+    points_pose: tuple[float, ...] = (0.0,) * 6,
 ) -> FilterSummary:
     """Safety-filter bag ``src`` into a new bag ``dst`` (module docstring for the rules).
 
@@ -341,8 +521,8 @@ def filter_bag(
     params : Params, optional
     joy, odom, scan : str
         Input topics (Joy, Odometry, LaserScan).
-    joy_axes : (int, int)
-        Joy axes giving body x (forward) and body y (left).
+    joy_axes : (int, int) or (int, int, int)
+        Joy axes giving body x (forward), body y (left) and, in 3D, up (z).
     scan_pose : (float, float, float)
         The scanner's pose in the body frame: x [m], y [m], yaw [rad].
     cmd_vel, status_topic : str
@@ -353,6 +533,11 @@ def filter_bag(
         Output storage; default: the input's.
     controller_options : dict, optional
         The law's vehicle options (``shaper``, ``region_speed``; docs/vehicles.md).
+    points : str
+        Input ``sensor_msgs/msg/PointCloud2`` topic: when the bag has it, the law runs
+        in 3D (module docstring, "In 3D").
+    points_pose : (x, y, z, roll, pitch, yaw)
+        The point-cloud sensor's pose in the body frame [m, rad].
 
     Returns
     -------
@@ -372,13 +557,15 @@ def filter_bag(
         raise BagError(f"--max-data-age must be a finite number >= 0 [s], got {max_data_age!r}")
     if not all(math.isfinite(v) for v in scan_pose):
         raise BagError(f"--scan-pose must be three finite numbers, got {scan_pose!r}")
-    if min(joy_axes) < 0:
-        raise BagError(f"--joy-axes must be axis numbers >= 0, got {joy_axes!r}")
+    if len(points_pose) != 6 or not all(math.isfinite(v) for v in points_pose):
+        raise BagError(f"--points-pose must be six finite numbers, got {points_pose!r}")
+    if len(joy_axes) not in (2, 3) or min(joy_axes) < 0:
+        raise BagError(f"--joy-axes must be two or three axis numbers >= 0, got {joy_axes!r}")
     if storage not in (None, "sqlite3", "mcap"):
         raise BagError(f"--storage must be sqlite3 or mcap, got {storage!r}")
     src, dst = Path(src), Path(dst)
     check_outputs(src, dst, joy=joy, odom=odom, scan=scan, cmd_vel=cmd_vel,
-                  status_topic=status_topic)  # fmt: skip
+                  status_topic=status_topic, points=points)  # fmt: skip
     if dst.exists():
         raise BagError(f"{dst}: already exists; choose a new --out")
     summary = FilterSummary()
@@ -387,33 +574,54 @@ def filter_bag(
         joy_c = _connection(reader, joy, JOY, "--joy")
         odom_c = _connection(reader, odom, ODOM, "--odom")
         scan_c = _connection(reader, scan, SCAN, "--scan", required=False)
+        points_c = _connection(reader, points, POINTS, "--points", required=False)
+        three = points_c is not None
+        summary.dims = 3 if three else 2
         for topic, option in ((cmd_vel, "--cmd-vel"), (status_topic, "--status-topic")):
             if any(c.topic == topic for c in reader.connections):
                 raise BagError(f"{src}: already has topic {topic}; choose another {option}")
-        if scan_c is None:
+        if scan_c is None and not three:
             summary.warnings.append(
                 f"{src}: no topic {scan} (--scan): filtering with no obstacles "
                 "(the law's human scale only) and no scan-age check"
             )
+        if three and len(joy_axes) == 2:
+            summary.warnings.append(
+                f"{src}: filtering in 3D (the bag has {points}) with no up axis: the climb "
+                "stick is 0 (give --joy-axes I,J,K)"
+            )
+        elif not three and len(joy_axes) == 3:
+            summary.warnings.append(
+                f"{src}: no topic {points} (--points): filtering in 2D; the up axis "
+                f"{joy_axes[2]} of --joy-axes is not used"
+            )
+        extra = {"dims": 3} if three else {}
         try:
             controller = RateController(
-                method, params, max_data_age=max_data_age if scan_c is not None else None,
-                **(controller_options or {}),
+                method, params,
+                max_data_age=max_data_age if scan_c is not None or three else None,
+                **(controller_options or {}), **extra,
             )  # fmt: skip
         except ValueError as exc:
-            raise BagError(f"--method/law options: {exc}") from None
+            where = f"{src} has {points} (PointCloud2), so it is filtered in 3D: " if three else ""
+            raise BagError(f"--method/law options: {where}{exc}") from None
         if storage is None:
             storage = "mcap" if _is_mcap(reader) else "sqlite3"
         joy_ids = {c.id for c in joy_c}
         special = joy_ids | {c.id for c in odom_c}
         if scan_c is not None:
             special |= {c.id for c in scan_c}
+        if points_c is not None:
+            special |= {c.id for c in points_c}
         messages = _sorted_messages(reader, src, joy_ids)
         with new_bag(dst, storage) as writer:
             out_conns = {c.id: _copy_connection(writer, c, ts, src) for c in reader.connections}
             twist_c = writer.add_connection(cmd_vel, TWIST, typestore=ts)
             diag_c = writer.add_connection(status_topic, DIAG, typestore=ts)
-            state = _State(controller, params, method, joy_axes, scan_pose, max_data_age)
+            args = (controller, params, method, joy_axes if three else joy_axes[:2], scan_pose,
+                    max_data_age)  # fmt: skip
+            state = (_State3(*args, points_pose=points_pose, has_scan=scan_c is not None)
+                     if three else _State(*args))  # fmt: skip
             for t, _, c, raw in messages:
                 writer.write(out_conns[c.id], t, raw)
                 if c.id not in special:
@@ -430,6 +638,8 @@ def filter_bag(
                     state.odometry(msg, t)
                 elif c.msgtype == SCAN:
                     state.scan(msg, t)
+                elif c.msgtype == POINTS:
+                    state.cloud(msg, t)  # type: ignore[attr-defined]
                 else:
                     twist, diag, status = state.joy(msg, t, ts)
                     writer.write(twist_c, t, ts.serialize_cdr(twist, TWIST))
@@ -447,6 +657,15 @@ def filter_bag(
             f"unusable (the first at {(first_t - messages[0][0]) / NS:.3f} s: {why}); the "
             "filter kept the last usable scan, and its twist is zero once that is older than "
             "--max-data-age"
+        )
+    if isinstance(state, _State3) and state.clouds_refused:
+        first_t, why = state.first_cloud_refused
+        summary.n_refused_clouds = state.clouds_refused
+        summary.warnings.append(
+            f"{src}: {state.clouds_refused} of {state.clouds} PointCloud2 messages on {points} "
+            f"refused as unusable (the first at {(first_t - messages[0][0]) / NS:.3f} s: "
+            f"{why}); the filter kept the last usable cloud, and its twist is zero once that "
+            "is older than --max-data-age"
         )
     return summary
 
@@ -685,25 +904,131 @@ class _State:
         values.update(cmd_x=vx, cmd_y=vy)
         yaw = self.pose[2] if self.pose is not None else 0.0
         bvx, bvy = rotate((vx, vy), -yaw)
-        T = ts.types
-        V3 = T["geometry_msgs/msg/Vector3"]
-        twist = T[TWIST](linear=V3(x=bvx, y=bvy, z=0.0), angular=V3(x=0.0, y=0.0, z=0.0))
-        level = (
-            LEVEL_OK
-            if status == "ok"
-            else LEVEL_STALE
-            if status.startswith("stale-data")
-            else LEVEL_ERROR
-        )
-        kv = T["diagnostic_msgs/msg/KeyValue"]
-        st = T["diagnostic_msgs/msg/DiagnosticStatus"](
-            level=level, name="vsrc", message=str(status), hardware_id="",
-            values=[kv(key=k, value=_text(v)) for k, v in values.items()],
-        )  # fmt: skip
-        stamp = T["builtin_interfaces/msg/Time"](sec=t // NS, nanosec=t % NS)
-        header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom")
-        diag = T[DIAG](header=header, status=[st])
-        return twist, diag, str(status)
+        return _outputs(ts, t, str(status), values, (bvx, bvy, 0.0))
+
+
+class _State3(_State):
+    """:class:`_State` in 3D (a bag with the point-cloud topic): the Odometry's z and its
+    twist rotated by the whole attitude, the clouds placed in odom with it, a LaserScan
+    (if the bag has the topic) as a ring at the robot's height, the 3D law."""
+
+    def __init__(self, *args, points_pose, has_scan: bool):
+        super().__init__(*args)
+        self.points_pose = points_pose
+        self.position3: tuple[float, float, float] | None = None
+        self.rotation = np.eye(3)
+        self.velocity3 = (0.0, 0.0, 0.0)
+        self.parts: dict[str, tuple[np.ndarray, int]] = {}  # "points", "scan" → (points, t)
+        self.needed = ("points", "scan") if has_scan else ("points",)
+        self.changed = False  # a part is newer than what the controller has
+        self.clouds = 0  # PointCloud2 messages seen
+        self.clouds_refused = 0
+        self.first_cloud_refused: tuple[int, str] = (0, "")
+        self.latest_cloud_refused: str | None = None
+
+    def odometry(self, msg, t: int) -> None:
+        super().odometry(msg, t)
+        p = msg.pose.pose
+        self.position3 = (float(p.position.x), float(p.position.y), float(p.position.z))
+        self.rotation = rotation_of(p.orientation)
+        v = msg.twist.twist.linear
+        self.velocity3 = tuple((self.rotation @ [float(v.x), float(v.y), float(v.z)]).tolist())
+
+    def scan(self, msg, t: int) -> None:
+        super().scan(msg, t)
+        if self.new_scan is not None and self.position3 is not None:
+            ring = np.column_stack([self.new_scan, np.full(len(self.new_scan), self.position3[2])])
+            self.parts["scan"] = (ring, t)
+            self.changed = True
+        self.new_scan = None
+
+    def cloud(self, msg, t: int) -> None:
+        self.clouds += 1
+        try:
+            xyz = cloud_xyz(msg)
+        except ValueError as exc:  # refused: the last usable cloud ages, and goes stale
+            self.clouds_refused += 1
+            if self.clouds_refused == 1:
+                self.first_cloud_refused = (t, str(exc))
+            self.latest_cloud_refused = str(exc)
+            return
+        if self.position3 is None:
+            return  # cannot be placed in odom yet
+        self.latest_cloud_refused = None
+        self.parts["points"] = (cloud_points(xyz, self.points_pose, self.position3,
+                                             self.rotation), t)  # fmt: skip
+        self.changed = True
+
+    def joy(self, msg, t: int, ts):
+        axes = list(msg.axes)
+        index = self.joy_axes
+        short = max(index) >= len(axes)
+        bx, by, bz = ([0.0 if short else float(axes[i]) for i in index] + [0.0])[:3]
+        now = t / NS
+        values = {"method": self.method, "stick_x": bx, "stick_y": by, "stick_z": bz}
+        p = math.sqrt(sum(min(max(b, -1.0), 1.0) ** 2 for b in (bx, by, bz)))
+        values["operator_speed"] = self.params.S_c * min(1.0, p / self.params.P_c) * p
+        cmd = None
+        if short:
+            status = (f"invalid-input: Joy has {len(axes)} axes; --joy-axes "
+                      f"{','.join(map(str, index))} needs axis {max(index)}")  # fmt: skip
+        elif self.pose_time is None or self.position3 is None:
+            status = "stale-data: no odometry yet"
+        elif (t - self.pose_time) / NS > self.max_data_age:
+            status = f"stale-data: odometry {(t - self.pose_time) / NS:.3f} s old"
+        else:
+            yaw = self.pose[2]
+            stick = (*rotate((bx, by), yaw), bz)
+            scan, scan_time = None, None
+            if self.changed and all(k in self.parts for k in self.needed):
+                # the cloud and the ring together, as old as the older of them
+                scan = np.concatenate([self.parts[k][0] for k in self.needed])
+                scan_time = min(self.parts[k][1] for k in self.needed) / NS
+                self.changed = False
+            cmd = self.controller.step(stick, self.position3, self.velocity3, obstacles=scan,
+                                       t=now, scan_time=scan_time)  # fmt: skip
+            status = status_text(cmd.status)
+            if status == "stale-data":
+                why = self.latest_cloud_refused
+                if why is not None:
+                    status = f"stale-data: the latest point cloud was refused ({why})"
+                elif self.latest_refused is not None:
+                    status = f"stale-data: the latest scan was refused ({self.latest_refused})"
+        if cmd is None:
+            vx = vy = vz = 0.0
+            values.update(scale_x=0.0, scale_y=0.0, risk=1.0)
+        else:
+            vx, vy, vz = (float(v) for v in cmd.velocity)
+            values.update(scale_x=cmd.scale_x, scale_y=cmd.scale_y, risk=cmd.risk)
+        values.update(cmd_x=vx, cmd_y=vy, cmd_z=vz)
+        yaw = self.pose[2] if self.pose is not None else 0.0
+        bvx, bvy = rotate((vx, vy), -yaw)
+        return _outputs(ts, t, str(status), values, (bvx, bvy, vz))
+
+
+def _outputs(ts, t: int, status: str, values: dict, linear: tuple[float, float, float]):
+    """The Twist (``linear``, angular zero) and the status message of one Joy at bag time
+    ``t`` [ns], and the status."""
+    T = ts.types
+    V3 = T["geometry_msgs/msg/Vector3"]
+    twist = T[TWIST](linear=V3(x=linear[0], y=linear[1], z=linear[2]),
+                     angular=V3(x=0.0, y=0.0, z=0.0))  # fmt: skip
+    level = (
+        LEVEL_OK
+        if status == "ok"
+        else LEVEL_STALE
+        if status.startswith("stale-data")
+        else LEVEL_ERROR
+    )
+    kv = T["diagnostic_msgs/msg/KeyValue"]
+    st = T["diagnostic_msgs/msg/DiagnosticStatus"](
+        level=level, name="vsrc", message=str(status), hardware_id="",
+        values=[kv(key=k, value=_text(v)) for k, v in values.items()],
+    )  # fmt: skip
+    stamp = T["builtin_interfaces/msg/Time"](sec=t // NS, nanosec=t % NS)
+    header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom")
+    diag = T[DIAG](header=header, status=[st])
+    return twist, diag, str(status)
 
 
 def _text(v) -> str:
@@ -729,7 +1054,8 @@ def read_filtered(
         ``t`` [s from the bag's first message], ``x``, ``y`` [m, odom].
     status : DataFrame
         ``t`` [s], ``status``, ``level``, and the status values (module docstring),
-        with ``speed`` = |(cmd_x, cmd_y)| [m/s]; empty if the bag has no ``vsrc`` status.
+        with ``speed`` = |(cmd_x, cmd_y)| [m/s] (|(cmd_x, cmd_y, cmd_z)| for a 3D filter's);
+        empty if the bag has no ``vsrc`` status.
 
     Raises
     ------
@@ -774,7 +1100,10 @@ def read_filtered(
     path_df = pd.DataFrame(poses, columns=["t", "x", "y"]).sort_values("t", kind="stable")
     status_df = pd.DataFrame(rows).sort_values("t", kind="stable") if rows else pd.DataFrame()
     if rows:
-        status_df["speed"] = np.hypot(status_df["cmd_x"], status_df["cmd_y"])
+        speed = np.hypot(status_df["cmd_x"], status_df["cmd_y"])
+        if "cmd_z" in status_df:  # a 3D filter's
+            speed = np.hypot(speed, status_df["cmd_z"].fillna(0.0))
+        status_df["speed"] = speed
     return path_df.reset_index(drop=True), status_df.reset_index(drop=True)
 
 

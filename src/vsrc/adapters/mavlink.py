@@ -3,12 +3,13 @@
 Two layers:
 
 * **Pure** (no pymavlink, no sockets, the clock injected): :func:`body_to_ned`,
-  :func:`obstacle_points` (``OBSTACLE_DISTANCE`` → world points), :class:`Bridge`
-  (messages in → velocity set-points out) and :class:`SimVehicle` (the simulator's
-  robot as a MAVLink vehicle would report it).
-* **I/O** (pymavlink, MAVLink 2): :class:`BridgeLink` runs a :class:`Bridge` on a
-  connection (``vsrc mavlink``), :class:`SimLink` runs a :class:`SimVehicle` on one
-  (``vsrc mavlink-sim``).
+  :func:`obstacle_points` (``OBSTACLE_DISTANCE`` → world points), :class:`Bridge` and
+  :class:`Bridge3D` (messages in → velocity set-points out) and :class:`SimVehicle`,
+  :class:`SimVehicle3D` (the simulator's robot as a MAVLink vehicle would report it).
+* **I/O** (pymavlink, MAVLink 2, the ``ardupilotmega`` dialect: :func:`mavlink`):
+  :class:`BridgeLink` runs a bridge on a connection (``vsrc mavlink``),
+  :class:`SimLink` and :class:`SimLink3D` run a simulated vehicle on one
+  (``vsrc mavlink-sim``, ``--dims 3``).
 
 Frames
 ------
@@ -95,12 +96,16 @@ __all__ = [
     "FlightLog",
     "LinkError",
     "Setpoint",
+    "SIM_BIN3",
     "SimLink",
+    "SimLink3D",
     "SimVehicle",
+    "SimVehicle3D",
     "body_to_ned",
     "check_url",
     "mavlink",
     "obstacle_points",
+    "world_to_ned",
 ]
 
 FLOAT32_MAX = 3.4028234663852886e38
@@ -173,12 +178,15 @@ _NUMBER = re.compile(r"\d+(\.\d+)?")
 
 
 def mavlink() -> Any:
-    """Import pymavlink's MAVLink 2 ``mavutil`` (or say which extra to install)."""
+    """Import pymavlink's MAVLink 2 ``mavutil`` (or say which extra to install), with the
+    ``ardupilotmega`` dialect: every ``common`` message, and ArduPilot's, among them
+    ``OBSTACLE_DISTANCE_3D`` (:class:`Bridge3D`), which ``common`` does not define (with
+    ``common`` a link parsed none, and the 3D bridge over a socket saw no 3D points)."""
     os.environ["MAVLINK20"] = "1"  # before pymavlink loads its dialect
     from vsrc.adapters import require
 
     mavutil = require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
-    mavutil.set_dialect("common")
+    mavutil.set_dialect("ardupilotmega")
     return mavutil
 
 
@@ -1125,6 +1133,11 @@ def _onto(stick: tuple[float, float], arc: tuple[float, float]) -> tuple[float, 
     return (best[0] / top, best[1] / top) if top > 1.0 else best
 
 
+def _unit(value: float) -> float:
+    """A stick axis clipped to [-1, 1] (NaN: 0)."""
+    return min(max(float(value), -1.0), 1.0) if value == value else 0.0
+
+
 def _axis(value: int) -> float:
     """A MANUAL_CONTROL axis (±1000; INT16_MAX = unused) as a stick value in [-1, 1]."""
     if value == INT16_MAX:
@@ -1239,6 +1252,244 @@ class SimVehicle:
         r = self.lidar.ranges(self.position)
         max_cm = int(round(self.max_range * 100))
         # nothing within range is MAVLink's max_distance + 1 ("no obstacle")
+        d = np.where(np.isfinite(r), np.round(r * 100.0), max_cm + 1)
+        d = np.clip(d, 0, max_cm + 1).astype(int).tolist()
+        offset = 0.0 if self.frame == MAV_FRAME_LOCAL_NED else (-math.degrees(self.yaw)) % 360.0
+        return {
+            "distances": d,
+            "increment": int(self.INCREMENT),
+            "increment_f": self.INCREMENT,
+            "angle_offset": offset,
+            "min_distance": self.MIN_DISTANCE,
+            "max_distance": max_cm,
+            "frame": self.frame,
+        }
+
+
+SIM_BIN3 = 10.0
+"""The direction bins of :class:`SimVehicle3D`'s 3D sensor [deg of azimuth and of elevation,
+in the local NED frame]: 36 × 18 = 648 on the sphere, each the union of four of the
+bridge's :data:`BIN3` bins."""
+
+_ENU_FLIP = np.array([1.0, -1.0, -1.0])
+"""World (x, y, z up) ↔ NED: x, −y, −z (a rotation by 180° about x; its own inverse)."""
+
+
+def world_to_ned(v) -> np.ndarray:
+    """A world-frame vector or point (x, y horizontal, z up: :class:`~vsrc.sim.world3d.World3D`)
+    in NED as :class:`SimVehicle3D` flies it: north = x, east = −y, down = −z.
+
+    A rotation by 180° about the x axis (not a reflection), so it is its own inverse, a
+    right-handed frame stays right-handed, and a world heading θ (counter-clockwise from
+    +x seen from above) is the NED yaw −θ (clockwise from north).
+
+    Examples
+    --------
+    >>> world_to_ned([1.0, 2.0, 3.0]).tolist()
+    [1.0, -2.0, -3.0]
+    """
+    return np.asarray(v, dtype=np.float64) * _ENU_FLIP
+
+
+class SimVehicle3D:
+    """The 3D simulator's robot as a MAVLink vehicle (``vsrc mavlink-sim --dims 3``).
+
+    *Frames.* The world's x, y, z (z up) are NED's x, −y, −z (:func:`world_to_ned`):
+    north is the world's +x, east its −y, down its −z. ``position``, ``velocity`` and
+    ``yaw`` are NED (yaw clockwise from north; ``world_position`` is the world's).
+
+    *Dynamics.* The paper's point mass in space: every ``step`` the velocity moves
+    toward the last velocity set-point by at most ``a_max·dt`` (the change cut to that
+    length, direction kept), then the position moves with the new velocity
+    (semi-implicit Euler, as :class:`~vsrc.sim.plants.PointMass`); the heading integrates
+    the set-point's yaw rate. A set-point older than ``setpoint_timeout`` counts as zero
+    (velocity and yaw rate: the autopilot's offboard-loss fail-safe). The surfaces do
+    not stop it (ghost walls): how deep it goes is measured, with
+    :func:`~vsrc.sim.world3d.distance3` (``min_clearance`` = the least distance to a
+    surface less ``robot_radius``; a contact is one below ``−CONTACT_TOLERANCE``).
+
+    *3D sensor* (:meth:`points3`). The perfect map
+    (:func:`~vsrc.sim.world3d.obstacle_points3` within ``max_range``: every surface's
+    exact closest points to the vehicle and to the law's spine, and a 10 cm lattice),
+    reduced to the nearest point per direction bin of ``bin_deg`` × ``bin_deg``
+    (azimuth from north, elevation from the horizontal, in NED), relative to the
+    vehicle and rotated into ``MAV_FRAME_BODY_FRD`` (x forward, y right, z down). A
+    revolution is sent in ``parts`` slices of whole azimuth columns, each from the pose
+    it is sent with (:class:`SimLink3D`).
+
+    *Ring* (:meth:`obstacle_distance`). 72 horizontal rays at multiples of 5° from north,
+    from the vehicle's centre (:func:`~vsrc.sim.world3d.raycast`), as ``OBSTACLE_DISTANCE``
+    fields (``BODY_FRD`` with ``angle_offset = −yaw`` or ``LOCAL_NED``).
+
+    Parameters
+    ----------
+    world : World3D
+    params : Params, optional
+        ``robot_radius`` (contact, clearance) and the spine the map's exact points use;
+        no law runs in the vehicle.
+    yaw : float
+        Initial heading [rad, NED, clockwise from north].
+    frame : int
+        The ring's frame, ``MAV_FRAME_BODY_FRD`` or ``MAV_FRAME_LOCAL_NED``.
+    max_range : float
+        The sensors' range [m].
+    setpoint_timeout : float
+        [s].
+    a_max : float
+        The point mass's acceleration limit [m/s²] (the paper's 35).
+    bin_deg : float
+        The 3D sensor's direction bins [deg], dividing 180.
+    """
+
+    BINS = SimVehicle.BINS
+    INCREMENT = SimVehicle.INCREMENT
+    MIN_DISTANCE = SimVehicle.MIN_DISTANCE
+    dims = 3
+
+    def __init__(
+        self,
+        world,
+        params: Params | None = None,
+        *,
+        yaw: float = 0.0,
+        frame: int = MAV_FRAME_BODY_FRD,
+        max_range: float = 8.0,
+        setpoint_timeout: float = 0.5,
+        a_max: float = 35.0,
+        bin_deg: float = SIM_BIN3,
+    ):
+        from vsrc.sim.world3d import World3D
+
+        if not isinstance(world, World3D):
+            raise TypeError(f"SimVehicle3D flies a World3D, got {type(world).__name__}")
+        if frame not in (MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED):
+            raise ValueError(
+                f"frame must be MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED, got {frame}"
+            )
+        for name, value in (("max_range", max_range), ("a_max", a_max)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        n = 180.0 / bin_deg if bin_deg > 0 else math.nan
+        if not (math.isfinite(n) and abs(n - round(n)) < 1e-9 and n >= 1):
+            raise ValueError(f"bin_deg must divide 180 [deg], got {bin_deg!r}")
+        self.world = world
+        self.params = Params() if params is None else params
+        self.yaw = math.remainder(float(yaw), 2.0 * math.pi)
+        self.frame = frame
+        self.max_range = float(max_range)
+        self.setpoint_timeout = setpoint_timeout
+        self.a_max = float(a_max)
+        self.bin_deg = float(bin_deg)
+        self.n_el = int(round(n))
+        self.n_az = 2 * self.n_el
+        self.position = tuple(world_to_ned(world.start).tolist())
+        self.velocity = (0.0, 0.0, 0.0)
+        self.yaw_rate = 0.0
+        self.setpoint = (0.0, 0.0, 0.0, 0.0)  # vx, vy, vz [m/s, NED], yaw rate [rad/s]
+        self.setpoint_time: float | None = None
+        self.t = 0.0
+        self.min_clearance = math.inf
+        self.contact = False
+        self.setpoints = 0
+        self._measure()
+
+    @property
+    def world_position(self) -> np.ndarray:
+        """The position in the world's frame (z up) [m]."""
+        return world_to_ned(self.position)
+
+    def command(self, vx: float, vy: float, vz: float, yaw_rate: float, now: float) -> None:
+        """Take a set-point: velocity [m/s, NED] and yaw rate [rad/s, clockwise seen from
+        above] at sim time ``now`` [s]; a non-finite one is ignored."""
+        values = (float(vx), float(vy), float(vz), float(yaw_rate))
+        if all(math.isfinite(v) for v in values):
+            self.setpoint = values
+            self.setpoint_time = now
+            self.setpoints += 1
+
+    def step(self, dt: float = 0.01) -> None:
+        """Advance the point mass and the heading by one tick; update clearance and contact."""
+        sp = self.setpoint
+        if self.setpoint_time is None or self.t - self.setpoint_time > self.setpoint_timeout:
+            sp = (0.0, 0.0, 0.0, 0.0)
+        v = np.array(self.velocity)
+        dv = np.array(sp[:3]) - v
+        n = math.sqrt(float(dv @ dv))
+        limit = self.a_max * dt
+        if n > limit:
+            dv *= limit / n
+        v = v + dv
+        self.velocity = tuple(v.tolist())
+        self.position = tuple((np.array(self.position) + v * dt).tolist())
+        self.yaw_rate = sp[3]
+        self.yaw = math.remainder(self.yaw + sp[3] * dt, 2.0 * math.pi)
+        self.t += dt
+        self._measure()
+
+    def _measure(self) -> None:
+        from vsrc.sim.geometry import CONTACT_TOLERANCE
+        from vsrc.sim.world3d import distance3
+
+        d = float(distance3(self.world, self.world_position[None])[0])
+        self.clearance = d - self.params.robot_radius
+        self.min_clearance = min(self.min_clearance, self.clearance)
+        if self.clearance < -CONTACT_TOLERANCE:
+            self.contact = True
+
+    def points3(self, part: int = 0, parts: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """One slice of the 3D sensor's revolution (class notes), from the current pose.
+
+        Parameters
+        ----------
+        part, parts : int
+            This slice and how many make a revolution: slice ``part`` holds the
+            azimuth columns ``i`` (``i·bin_deg`` to ``(i+1)·bin_deg`` from north) with
+            ``i·parts // n_az == part``.
+
+        Returns
+        -------
+        points : ndarray, shape (M, 3)
+            The nearest surface point of each direction bin of the slice that has one
+            within ``max_range``, relative to the vehicle in ``BODY_FRD`` [m].
+        bins : ndarray of int, shape (M,)
+            Each point's bin, ``i_az·n_el + i_el`` (``OBSTACLE_DISTANCE_3D.obstacle_id``).
+        """
+        from vsrc.sim.world3d import obstacle_points3
+
+        if not (0 <= part < parts):
+            raise ValueError(f"part must be in [0, parts), got {part} of {parts}")
+        pw = self.world_position
+        q = obstacle_points3(self.world, pw, world_to_ned(self.velocity), params=self.params,
+                             reach=self.max_range)  # fmt: skip
+        rel = (q - pw) * _ENU_FLIP  # NED, from the vehicle
+        r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+        # within range, and still within it after MAVLink's float32 (the bridge checks)
+        keep = r <= self.max_range * (1.0 - 1e-6)
+        rel, r = rel[keep], r[keep]
+        b = self.bin_deg
+        az = np.degrees(np.arctan2(rel[:, 1], rel[:, 0])) % 360.0
+        el = np.degrees(np.arctan2(-rel[:, 2], np.hypot(rel[:, 0], rel[:, 1])))
+        i_az = (az // b).astype(np.int64) % self.n_az
+        i_el = np.clip(((el + 90.0) // b).astype(np.int64), 0, self.n_el - 1)
+        mine = (i_az * parts) // self.n_az == part
+        key = (i_az * self.n_el + i_el)[mine]
+        rel, r = rel[mine], r[mine]
+        order = np.lexsort((r, key))  # by bin, nearest first
+        _, first = np.unique(key[order], return_index=True)
+        chosen = order[first]
+        n, e, d = rel[chosen].T
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        body = np.column_stack([c * n + s * e, -s * n + c * e, d])  # NED → FRD: by −yaw
+        return body, key[chosen]
+
+    def obstacle_distance(self) -> dict:
+        """The horizontal ring as ``OBSTACLE_DISTANCE`` fields (as :class:`SimVehicle`'s)."""
+        from vsrc.sim.world3d import raycast
+
+        a = np.radians(np.arange(self.BINS) * self.INCREMENT)  # NED headings from north
+        dirs = np.column_stack([np.cos(a), -np.sin(a), np.zeros(self.BINS)])  # in the world
+        r, _ = raycast(self.world, self.world_position, dirs, self.max_range)
+        max_cm = int(round(self.max_range * 100))
         d = np.where(np.isfinite(r), np.round(r * 100.0), max_cm + 1)
         d = np.clip(d, 0, max_cm + 1).astype(int).tolist()
         offset = 0.0 if self.frame == MAV_FRAME_LOCAL_NED else (-math.degrees(self.yaw)) % 360.0
@@ -1823,33 +2074,12 @@ class SimLink:
                         MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC, 0, 0, MAV_STATE_ACTIVE
                     )
                     next_beat += 1.0
-                ms = int(t * 1000)
                 if now >= next_state:
-                    if self.send_state:
-                        (x, y), (vx, vy) = v.position, v.velocity
-                        mav.local_position_ned_send(ms, x, y, 0.0, vx, vy, 0.0)
-                        mav.attitude_send(ms, 0.0, 0.0, v.yaw, 0.0, 0.0, 0.0)
-                    if self.stick is not None and self.send_stick:
-                        s = self.stick(t)
-                        if s is not None:
-                            mav.manual_control_send(
-                                1, int(round(s[0] * 1000)), int(round(s[1] * 1000)), 500, 0, 0
-                            )
+                    self._send_state(mav, t)
                     next_state += self.state_period
                 if now >= next_scan:
                     if self.send_obstacles:
-                        f = v.obstacle_distance()
-                        mav.obstacle_distance_send(
-                            int(t * 1e6),
-                            MAV_DISTANCE_SENSOR_LASER,
-                            f["distances"],
-                            f["increment"],
-                            f["min_distance"],
-                            f["max_distance"],
-                            f["increment_f"],
-                            f["angle_offset"],
-                            f["frame"],
-                        )
+                        self._send_scan(mav, t)
                     next_scan += self.scan_period
                 wait = min(next_phys, next_state, next_scan) - self.clock()
                 if wait > 0:
@@ -1857,6 +2087,40 @@ class SimLink:
         finally:
             self.conn.close()
             self.conn = None
+
+    def _send_state(self, mav: Any, t: float) -> None:
+        """``LOCAL_POSITION_NED`` and ``ATTITUDE`` (unless cut), then ``MANUAL_CONTROL``."""
+        v = self.vehicle
+        ms = int(t * 1000)
+        if self.send_state:
+            (x, y), (vx, vy) = v.position, v.velocity
+            mav.local_position_ned_send(ms, x, y, 0.0, vx, vy, 0.0)
+            mav.attitude_send(ms, 0.0, 0.0, v.yaw, 0.0, 0.0, 0.0)
+        if self.stick is not None and self.send_stick:
+            s = self.stick(t)
+            if s is not None:
+                x, y = (_unit(v) for v in s[:2])  # MANUAL_CONTROL's axes are int16
+                mav.manual_control_send(1, int(round(x * 1000)), int(round(y * 1000)), 500, 0, 0)
+
+    def _send_scan(self, mav: Any, t: float) -> None:
+        """The LIDAR's ``OBSTACLE_DISTANCE``."""
+        f = self.vehicle.obstacle_distance()
+        mav.obstacle_distance_send(
+            int(t * 1e6),
+            MAV_DISTANCE_SENSOR_LASER,
+            f["distances"],
+            f["increment"],
+            f["min_distance"],
+            f["max_distance"],
+            f["increment_f"],
+            f["angle_offset"],
+            f["frame"],
+        )
+
+    def _setpoint(self, msg: Any) -> None:
+        """A velocity set-point (type mask 3527) to the vehicle."""
+        if msg.type_mask == TYPE_MASK_VELOCITY:
+            self.vehicle.command(msg.vx, msg.vy, self.vehicle.t)
 
     def _receive(self, t: float) -> None:
         while True:
@@ -1869,8 +2133,70 @@ class SimLink:
             kind = msg.get_type()
             if self.on_message is not None:
                 self.on_message(msg, self.clock())
-            if kind == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == TYPE_MASK_VELOCITY:
-                self.vehicle.command(msg.vx, msg.vy, self.vehicle.t)
+            if kind == "SET_POSITION_TARGET_LOCAL_NED":
+                self._setpoint(msg)
+
+
+class SimLink3D(SimLink):
+    """Run a :class:`SimVehicle3D` on a MAVLink connection (``vsrc mavlink-sim --dims 3``).
+
+    As :class:`SimLink`, with, at ``state_rate``: ``LOCAL_POSITION_NED`` with z and vz,
+    ``ATTITUDE`` with the yaw and the yaw rate, then one slice of the 3D sensor's
+    revolution as ``OBSTACLE_DISTANCE_3D`` messages (``MAV_FRAME_BODY_FRD``, one point
+    each, ``time_boot_ms`` the slice's time, ``obstacle_id`` its direction bin,
+    ``min_distance`` 0, ``max_distance`` the range): a revolution at ``points_rate`` in
+    ``round(state_rate / points_rate)`` slices, each sent right after the state it was
+    taken at, so the bridge places it with the pose it was seen from. Then
+    ``MANUAL_CONTROL`` (``stick(t)`` → (forward, right[, climb[, yaw]]) in [-1, 1]:
+    x, y ±1000, z = 500 + 500·climb, r = 1000·yaw). With ``ring``, the horizontal
+    ``OBSTACLE_DISTANCE`` at ``scan_rate`` too. A ``SET_POSITION_TARGET_LOCAL_NED`` with
+    type mask 1479 (:data:`TYPE_MASK_VELOCITY_YAW_RATE`) is taken as vx, vy, vz and the
+    yaw rate, one with 3527 as vx, vy, vz (yaw rate 0). ``send_obstacles`` cuts the 3D
+    points and the ring.
+    """
+
+    def __init__(self, url: str, vehicle: SimVehicle3D, *, points_rate: float = 10.0,
+                 ring: bool = False, **options):  # fmt: skip
+        super().__init__(url, vehicle, **options)  # type: ignore[arg-type]
+        if not (math.isfinite(points_rate) and points_rate > 0):
+            raise ValueError(f"points_rate must be a finite number > 0 [Hz], got {points_rate!r}")
+        self.parts = max(1, round(1.0 / (self.state_period * points_rate)))
+        self.ring = bool(ring)
+        self.points_sent = 0
+        self._part = 0
+
+    def _send_state(self, mav: Any, t: float) -> None:
+        v = self.vehicle
+        ms = int(t * 1000)
+        if self.send_state:
+            (x, y, z), (vx, vy, vz) = v.position, v.velocity
+            mav.local_position_ned_send(ms, x, y, z, vx, vy, vz)
+            mav.attitude_send(ms, 0.0, 0.0, v.yaw, 0.0, 0.0, v.yaw_rate)
+        if self.send_obstacles:
+            points, bins = v.points3(self._part, self.parts)
+            hi = float(v.max_range)
+            for (px, py, pz), k in zip(points.tolist(), bins.tolist(), strict=True):
+                mav.obstacle_distance_3d_send(ms, MAV_DISTANCE_SENSOR_LASER, MAV_FRAME_BODY_FRD,
+                                              int(k), px, py, pz, 0.0, hi)  # fmt: skip
+            self.points_sent += len(points)
+            self._part = (self._part + 1) % self.parts
+        if self.stick is not None and self.send_stick:
+            s = self.stick(t)
+            if s is not None:
+                f, r, up, yaw = (_unit(v) for v in (*s, 0.0, 0.0)[:4])
+                mav.manual_control_send(1, int(round(f * 1000)), int(round(r * 1000)),
+                                        int(round(500 + 500 * up)), int(round(yaw * 1000)),
+                                        0)  # fmt: skip
+
+    def _send_scan(self, mav: Any, t: float) -> None:
+        if self.ring:
+            super()._send_scan(mav, t)
+
+    def _setpoint(self, msg: Any) -> None:
+        if msg.type_mask == TYPE_MASK_VELOCITY_YAW_RATE:
+            self.vehicle.command(msg.vx, msg.vy, msg.vz, msg.yaw_rate, self.vehicle.t)
+        elif msg.type_mask == TYPE_MASK_VELOCITY:
+            self.vehicle.command(msg.vx, msg.vy, msg.vz, 0.0, self.vehicle.t)
 
 
 def local_stick(kind: str) -> Callable[[float], tuple[float, float]]:

@@ -15,7 +15,6 @@ from pathlib import Path
 import click
 
 from vsrc.cli.options import (
-    VECTOR2,
     config_from,
     filter_options,
     filter_options_from,
@@ -270,8 +269,9 @@ def mavlink_cmd(
 # --- vsrc mavlink-sim --------------------------------------------------------------------
 
 
-def _stick_file(path: Path):
-    """A CSV ``t,x,y`` (seconds, forward, right): piecewise-constant; None after the end."""
+def _stick_file(path: Path, dims: int = 2):
+    """A CSV ``t,x,y`` (seconds, forward, right), in 3D also ``z`` (climb) and ``r`` (yaw)
+    when present: piecewise-constant; None after the end."""
     import numpy as np
     import pandas as pd
 
@@ -287,20 +287,89 @@ def _stick_file(path: Path):
             f"{path}: missing column(s) {', '.join(missing)} (need t,x,y)",
             param_hint="'--stick-file'",
         )
-    data = table[["t", "x", "y"]].to_numpy(dtype=float)
+    columns = ["t", "x", "y"]
+    if dims == 3:
+        columns += [c for c in ("z", "r") if c in table.columns]
+    try:
+        data = table[columns].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        data = np.array([[math.nan]])
     if len(data) == 0 or not np.isfinite(data).all() or (np.diff(data[:, 0]) < 0).any():
         raise click.BadParameter(
-            f"{path}: t,x,y must be finite numbers with t increasing", param_hint="'--stick-file'"
+            f"{path}: {','.join(columns)} must be finite numbers with t increasing",
+            param_hint="'--stick-file'",
         )
     t_end = data[-1, 0]
+    axes = ["x", "y", "z", "r"] if dims == 3 else ["x", "y"]
+    where = [columns.index(a) if a in columns else None for a in axes]
 
     def stick(t: float):
         if t < data[0, 0] or t > t_end:
             return None
         k = int(np.searchsorted(data[:, 0], t, side="right")) - 1
-        return float(data[k, 1]), float(data[k, 2])
+        return tuple(0.0 if j is None else float(data[k, j]) for j in where)
 
     return stick
+
+
+class _Stick(click.ParamType):
+    """``X,Y`` or, with ``--dims 3``, ``X,Y,Z`` or ``X,Y,Z,R``: finite numbers."""
+
+    name = "X,Y[,Z[,R]]"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).split(",")
+        try:
+            numbers = tuple(float(part) for part in parts)
+        except ValueError:
+            numbers = ()
+        if not 2 <= len(numbers) <= 4:
+            self.fail(f"{value!r} is not X,Y, X,Y,Z or X,Y,Z,R (numbers separated by commas)",
+                      param, ctx)  # fmt: skip
+        if not all(math.isfinite(v) for v in numbers):
+            self.fail(f"{value!r} must be finite numbers", param, ctx)
+        return numbers
+
+
+def _world_for(value: str, dims: int):
+    """The ``--world`` for ``--dims``: a 2D world, or a 3D one (a 2D world lifted);
+    a 3D world without ``--dims 3`` is one line."""
+    from vsrc.sim.world import WorldError
+    from vsrc.sim.world3d import World3D, load_any_world, load_world3d
+
+    if dims == 3:
+        try:
+            return load_world3d(value)
+        except WorldError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--world'") from None
+    try:
+        return world_from(value)
+    except click.BadParameter:
+        try:
+            three = isinstance(load_any_world(value, check=False), World3D)
+        except WorldError:
+            three = False
+        if three:
+            raise click.BadParameter(
+                f"{value} is a 3D world (schema 2): fly it with --dims 3", param_hint="'--world'"
+            ) from None
+        raise
+
+
+def _point_mass_a_max(spec: str) -> float:
+    """The ``a_max`` of a ``--vehicle`` that is the point mass (the only 3D vehicle)."""
+    from vsrc.sim.plants import PointMass, make_vehicle
+
+    plant = make_vehicle(spec)
+    if type(plant) is not PointMass:
+        raise click.BadParameter(
+            f"{spec}: with --dims 3 the vehicle is the point mass in space "
+            "(point-mass or point-mass:a_max=A); the other vehicles are 2D",
+            param_hint="'--vehicle'",
+        )
+    return float(plant.params.a_max)  # type: ignore[attr-defined]
 
 
 @click.command("mavlink-sim")
@@ -316,7 +385,16 @@ def _stick_file(path: Path):
     "--world",
     default="hallway-1",
     show_default=True,
-    help="A built-in world name or a world TOML path; its x, y are NED x, y.",
+    help="A built-in world name or a world TOML path; its x, y are NED x, y (with --dims 3 "
+    "a 3D world or a 2D one lifted; NED = world x, -y, -z).",
+)
+@click.option(
+    "--dims",
+    type=click.Choice(["2", "3"]),
+    default="2",
+    show_default=True,
+    help="2: a 2D world and its LIDAR ring. 3: a 3D world, z and vz, the yaw rate, and "
+    "OBSTACLE_DISTANCE_3D points (docs/mavlink.md, 'In 3D').",
 )
 @click.option(
     "--yaw",
@@ -324,7 +402,8 @@ def _stick_file(path: Path):
     type=float,
     default=0.0,
     show_default=True,
-    help="The vehicle's constant heading [deg, clockwise from north].",
+    help="The vehicle's heading [deg, clockwise from north]: constant in 2D, the start's "
+    "in 3D (then it follows the yaw-rate set-points).",
 )
 @click.option(
     "--frame",
@@ -340,20 +419,28 @@ def _stick_file(path: Path):
     default=8.0,
     show_default=True,
     callback=_positive,
-    help="The LIDAR's range [m] (72 bins of 5°).",
+    help="The LIDAR's range [m] (72 bins of 5°; in 3D also the 3D points').",
+)
+@click.option(
+    "--ring/--no-ring",
+    default=False,
+    show_default=True,
+    help="With --dims 3: also send the horizontal OBSTACLE_DISTANCE ring (20 Hz).",
 )
 @click.option(
     "--stick",
-    type=VECTOR2,
+    type=_Stick(),
     default=None,
-    metavar="X,Y",
-    help="Also send MANUAL_CONTROL with this constant stick (x forward, y right).",
+    metavar="X,Y[,Z[,R]]",
+    help="Also send MANUAL_CONTROL with this constant stick (x forward, y right; with "
+    "--dims 3 also z climb and r yaw rate), each in [-1, 1].",
 )
 @click.option(
     "--stick-file",
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     default=None,
-    help="Or a CSV t,x,y [s, forward, right]; nothing after the last row.",
+    help="Or a CSV t,x,y [s, forward, right] (with --dims 3 also z, r when present); "
+    "nothing after the last row.",
 )
 @click.option(
     "--link-timeout",
@@ -373,15 +460,16 @@ def _stick_file(path: Path):
 @vehicle_option
 @param_options
 def mavlink_sim_cmd(
-    url, world, yaw_deg, frame, max_range, stick, stick_file, link_timeout, duration, vehicle,
-    **param_values,
+    url, world, dims, yaw_deg, frame, max_range, ring, stick, stick_file, link_timeout,
+    duration, vehicle, **param_values,
 ):  # fmt: skip
     """A simulated MAVLink vehicle for `vsrc mavlink`: the simulator's robot and LIDAR.
 
     Sends HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE, OBSTACLE_DISTANCE; follows
     SET_POSITION_TARGET_LOCAL_NED velocity set-points (zero --link-timeout after the
     last one) with the --vehicle's dynamics. No law runs here: of the law's options only
-    --robot-radius is read (for contact).
+    --robot-radius is read (for contact). With --dims 3: a 3D world, the point mass in
+    space, z, vz and the yaw rate, and OBSTACLE_DISTANCE_3D points (docs/mavlink.md).
     """
     params = params_from(param_values)
     if params.a_max != Params().a_max:
@@ -401,39 +489,60 @@ def mavlink_sim_cmd(
         )
     if stick is not None and stick_file is not None:
         raise click.UsageError("give --stick or --stick-file, not both")
-    w = world_from(world)
+    three = dims == "3"
+    if not three and stick is not None and len(stick) > 2:
+        given = ",".join(f"{v:g}" for v in stick)
+        raise click.BadParameter(f"{given} has a climb or yaw axis: give X,Y, or fly --dims 3",
+                                 param_hint="'--stick'")  # fmt: skip
+    if not three and ring:
+        raise click.BadParameter("is for --dims 3 (in 2D the LIDAR is the ring)",
+                                 param_hint="'--ring'")  # fmt: skip
+    a_max = _point_mass_a_max(vehicle) if three else None
+    w = _world_for(world, 3 if three else 2)
     _require("pymavlink.mavutil", "mavlink", "vsrc mavlink-sim")
     from vsrc.adapters.mavlink import (
         MAV_FRAME_BODY_FRD,
         MAV_FRAME_LOCAL_NED,
         LinkError,
         SimLink,
+        SimLink3D,
         SimVehicle,
+        SimVehicle3D,
     )
 
     script = None
     if stick is not None:
         script = lambda t: stick  # noqa: E731
     elif stick_file is not None:
-        script = _stick_file(stick_file)
-    plant = vehicle
-    vehicle = SimVehicle(
-        w,
-        params,
-        yaw=math.radians(yaw_deg),
-        max_range=max_range,
-        frame=MAV_FRAME_BODY_FRD if frame == "body" else MAV_FRAME_LOCAL_NED,
-        setpoint_timeout=link_timeout,
-        vehicle=plant,
-    )
-    sim = SimLink(url, vehicle, stick=script, echo=click.echo)
+        script = _stick_file(stick_file, 3 if three else 2)
+    mav_frame = MAV_FRAME_BODY_FRD if frame == "body" else MAV_FRAME_LOCAL_NED
+    sim: SimLink
+    if three:
+        vehicle = SimVehicle3D(w, params, yaw=math.radians(yaw_deg), frame=mav_frame,
+                               max_range=max_range, setpoint_timeout=link_timeout,
+                               a_max=a_max)  # fmt: skip
+        sim = SimLink3D(url, vehicle, stick=script, echo=click.echo, ring=ring)
+    else:
+        vehicle = SimVehicle(w, params, yaw=math.radians(yaw_deg), max_range=max_range,
+                             frame=mav_frame, setpoint_timeout=link_timeout,
+                             vehicle=vehicle)  # fmt: skip
+        sim = SimLink(url, vehicle, stick=script, echo=click.echo)
     try:
         sim.connect()
     except LinkError as exc:
         raise click.ClickException(str(exc)) from None
-    click.echo(f"vsrc mavlink-sim: {w.name} on {url} (port {sim.port}); Ctrl-C stops")
+    where = " in 3D (NED = world x, -y, -z)" if three else ""
+    click.echo(f"vsrc mavlink-sim: {w.name}{where} on {url} (port {sim.port}); Ctrl-C stops")
     with contextlib.suppress(KeyboardInterrupt):
         sim.run(duration)
+    if three:
+        x, y, z = vehicle.world_position
+        click.echo(
+            f"end: position {x:.3f},{y:.3f},{z:.3f} m (world, z up), min clearance "
+            f"{vehicle.min_clearance:.3f} m, contact {'yes' if vehicle.contact else 'no'}, "
+            f"{vehicle.setpoints} set-points, {sim.points_sent} 3D points sent"  # type: ignore[attr-defined]
+        )
+        return
     x, y = vehicle.position
     click.echo(
         f"end: position {x:.3f},{y:.3f} m, min clearance {vehicle.min_clearance:.3f} m, "
@@ -455,15 +564,30 @@ def _triple(ctx, param, value: str) -> tuple[float, float, float]:
     return x, y, yaw
 
 
-def _axes(ctx, param, value: str) -> tuple[int, int]:
+def _axes(ctx, param, value: str) -> tuple[int, ...]:
     parts = str(value).split(",")
     try:
-        i, j = (int(p) for p in parts)
+        axes = tuple(int(p) for p in parts)
     except ValueError:
-        raise click.BadParameter(f"{value!r} is not I,J (two axis numbers)") from None
-    if min(i, j) < 0:
+        axes = ()
+    if len(axes) not in (2, 3):
+        raise click.BadParameter(f"{value!r} is not I,J or I,J,K (two or three axis numbers)")
+    if min(axes) < 0:
         raise click.BadParameter(f"axis numbers must be >= 0, got {value!r}")
-    return i, j
+    return axes
+
+
+def _pose6(ctx, param, value: str) -> tuple[float, ...]:
+    parts = str(value).split(",")
+    try:
+        pose = tuple(float(p) for p in parts)
+    except ValueError:
+        pose = ()
+    if len(pose) != 6:
+        raise click.BadParameter(f"{value!r} is not X,Y,Z,ROLL,PITCH,YAW (six numbers)")
+    if not all(math.isfinite(v) for v in pose):
+        raise click.BadParameter(f"{value!r} must be six finite numbers")
+    return pose
 
 
 @click.group("bag")
@@ -487,8 +611,8 @@ def bag() -> None:
     default="1,0",
     show_default=True,
     callback=_axes,
-    metavar="I,J",
-    help="Joy axes for body x (forward) and body y (left).",
+    metavar="I,J[,K]",
+    help="Joy axes for body x (forward), body y (left) and, in 3D (--points), up.",
 )
 @click.option("--odom", default="/odom", show_default=True, help="nav_msgs/msg/Odometry topic.")
 @click.option(
@@ -504,6 +628,22 @@ def bag() -> None:
     callback=_triple,
     metavar="X,Y,YAW",
     help="The scanner's pose in the body frame [m, m, rad].",
+)
+@click.option(
+    "--points",
+    default="/points",
+    show_default=True,
+    help="sensor_msgs/msg/PointCloud2 topic (optional in the bag): when the bag has it, "
+    "the law runs in 3D on the clouds (and --scan as a ring at the robot's height).",
+)
+@click.option(
+    "--points-pose",
+    default="0,0,0,0,0,0",
+    show_default=True,
+    callback=_pose6,
+    metavar="X,Y,Z,ROLL,PITCH,YAW",
+    help="The point-cloud sensor's pose in the body frame [m, rad] (a camera's optical "
+    "frame: 0,0,0,-1.5708,0,-1.5708).",
 )
 @click.option(
     "--cmd-vel",
@@ -541,6 +681,8 @@ def bag_filter(
     odom,
     scan,
     scan_pose,
+    points,
+    points_pose,
     cmd_vel,
     status_topic,
     max_data_age,
@@ -549,8 +691,8 @@ def bag_filter(
 ):
     """Write IN with a filtered Twist and a status per Joy message to --out.
 
-    The law runs in the odom frame; every other topic is copied unchanged. See
-    docs/bag.md for the frames, pairing and fail-safe rules.
+    The law runs in the odom frame, in 3D when the bag has --points; every other topic
+    is copied unchanged. See docs/bag.md for the frames, pairing and fail-safe rules.
     """
     params = params_from(param_values)
     options = filter_options_from(param_values)
@@ -559,7 +701,7 @@ def bag_filter(
 
     try:  # outputs that would mix with the inputs: a usage error, before reading the bag
         check_outputs(src, dst, joy=joy, odom=odom, scan=scan, cmd_vel=cmd_vel,
-                      status_topic=status_topic)  # fmt: skip
+                      status_topic=status_topic, points=points)  # fmt: skip
     except BagError as exc:
         raise click.UsageError(str(exc)) from None
     try:
@@ -578,15 +720,18 @@ def bag_filter(
             max_data_age=max_data_age,
             storage=storage,
             controller_options=options,
+            points=points,
+            points_pose=points_pose,
         )
     except BagError as exc:
         raise click.ClickException(str(exc)) from None
     for text in summary.warnings:
         click.echo(f"warning: {text}", err=True)
     counts = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items())) or "none"
+    where = f" in 3D (from {points})" if summary.dims == 3 else ""
     click.echo(
-        f"{dst}: {summary.n_joy} Joy messages filtered onto {cmd_vel} and {status_topic} "
-        f"(status: {counts}); {summary.n_copied} other messages copied"
+        f"{dst}: {summary.n_joy} Joy messages filtered{where} onto {cmd_vel} and "
+        f"{status_topic} (status: {counts}); {summary.n_copied} other messages copied"
     )
 
 
@@ -631,27 +776,40 @@ def bag_plot(src, out, odom, status_topic, dpi):
     type=click.Path(path_type=Path),
     help="The bag to write (a new directory).",
 )
-def bag_example(dst):
+@click.option(
+    "--dims",
+    type=click.Choice(["2", "3"]),
+    default="2",
+    show_default=True,
+    help="2: /scan (LaserScan), a robot driven into a wall. 3: /points (PointCloud2) and "
+    "odometry with z, a robot driven up into a ceiling and on into a wall.",
+)
+def bag_example(dst, dims):
     """Write a small ROS 2 bag of a robot driven into a wall, to try `vsrc bag filter` on.
 
     /joy (sensor_msgs/Joy, 20 Hz), /odom (nav_msgs/Odometry, 50 Hz) and /scan
     (sensor_msgs/LaserScan, 10 Hz) for 4 s: the operator holds the stick forward and
     the robot, unfiltered, drives into the wall 6 m ahead (made with the simulator;
-    MCAP). See docs/bag.md.
+    MCAP). With --dims 3, /points (sensor_msgs/PointCloud2, 10 Hz) instead of /scan: the
+    robot climbs into a 2.5 m ceiling and slides on into the wall. See docs/bag.md.
     """
     _require("rosbags.rosbag2", "ros", "vsrc bag")
     from vsrc.adapters.bag import BagError
-    from vsrc.adapters.bag_example import WALL_X, write_example
+    from vsrc.adapters.bag_example import CEILING, WALL_X, write_example, write_example3d
 
     try:
-        made = write_example(dst)
+        made = write_example3d(dst) if dims == "3" else write_example(dst)
     except BagError as exc:
         raise click.ClickException(str(exc)) from None
     counts = ", ".join(f"{topic} {n}" for topic, n in made.messages.items())
+    what = (f"driven up into a ceiling {CEILING:g} m high and on at a wall {WALL_X:g} m ahead"
+            if dims == "3" else f"driven at a wall {WALL_X:g} m ahead")  # fmt: skip
     click.echo(
-        f"{dst}: {made.duration:g} s of a robot driven at a wall {WALL_X:g} m ahead "
-        f"({counts} messages; MCAP, {made.size / 1024:.0f} KiB)"
+        f"{dst}: {made.duration:g} s of a robot {what} ({counts} messages; MCAP, "
+        f"{made.size / 1024:.0f} KiB)"
     )
+    axes = " --joy-axes 1,0,4" if dims == "3" else ""
     click.echo(
-        f"try: vsrc bag filter {dst} --out {dst}-r3 && vsrc bag plot {dst}-r3 --out {dst}-r3.png"
+        f"try: vsrc bag filter {dst} --out {dst}-r3{axes} && vsrc bag plot {dst}-r3 --out "
+        f"{dst}-r3.png"
     )
