@@ -1468,12 +1468,12 @@ class SimVehicle3D:
         rel, r = rel[keep], r[keep]
         b = self.bin_deg
         az = np.degrees(np.arctan2(rel[:, 1], rel[:, 0])) % 360.0
-        el = np.degrees(np.arctan2(-rel[:, 2], np.hypot(rel[:, 0], rel[:, 1])))
         i_az = (az // b).astype(np.int64) % self.n_az
+        mine = (i_az * parts) // self.n_az == part  # this slice's columns
+        rel, r, i_az = rel[mine], r[mine], i_az[mine]
+        el = np.degrees(np.arctan2(-rel[:, 2], np.hypot(rel[:, 0], rel[:, 1])))
         i_el = np.clip(((el + 90.0) // b).astype(np.int64), 0, self.n_el - 1)
-        mine = (i_az * parts) // self.n_az == part
-        key = (i_az * self.n_el + i_el)[mine]
-        rel, r = rel[mine], r[mine]
+        key = i_az * self.n_el + i_el
         order = np.lexsort((r, key))  # by bin, nearest first
         _, first = np.unique(key[order], return_index=True)
         chosen = order[first]
