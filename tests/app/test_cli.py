@@ -244,7 +244,7 @@ def test_fly_a_3d_replay_with_its_log(tmp_path):
         (["hallway-1", "--axes", "3,4,0,1"], "a 2D world needs two axes"),
         (["window", "--axes", "0,1,2"], "give two axes X,Y (2D) or four"),
         (["window", "--sensor", "lidar"], "--sensor is for 2D worlds only"),
-        (["window", "--vehicle", "lag"], "--vehicle is for 2D worlds only"),
+        (["window", "--vehicle", "px4-like"], "a 3D flight flies the point mass or the lag"),
         (["window", "--lsl"], "--lsl is for 2D worlds only"),
         (["window", "--render-scale", "0"], "--render-scale"),
         (["window", "--fov", "200"], "--fov"),
@@ -310,3 +310,23 @@ def test_study_run_3d_errors_are_one_line(tmp_path, args, message):
     assert out.exit_code in (1, 2), out.output
     errors = [line for line in out.output.splitlines() if line.startswith("Error")]
     assert len(errors) == 1 and message in errors[0], out.output
+
+
+def test_fly_a_3d_world_on_the_lag_vehicle(tmp_path):
+    """--vehicle lag[:…] flies the 3D lag vehicle (vsrc.sim.lag3d.Lag3D) with its
+    parameters: at full forward stick its speed after 0.3 s is the lag's, not the point
+    mass's (which reaches 5 m/s in 0.15 s)."""
+    import pandas as pd
+
+    replay = tmp_path / "fwd.csv"
+    replay.write_text("stick_forward,stick_right,stick_climb,stick_yaw,button\n"
+                      + "1,0,0,0,0\n" * 30)  # fmt: skip
+    speeds = {}
+    for vehicle in ("point-mass", "lag:tau=0.3"):
+        out = CliRunner().invoke(fly, ["hallway-1-3d", "--view", "top", "--vehicle", vehicle,
+                                       "--input", f"replay:{replay}", "--headless", "--frames",
+                                       "40", "--log", str(tmp_path / vehicle)])  # fmt: skip
+        assert out.exit_code == 0, out.output
+        log = pd.read_parquet(tmp_path / vehicle / "log.parquet")
+        speeds[vehicle] = float(log["vx"].iloc[29])
+    assert speeds["point-mass"] > 4.5 and speeds["lag:tau=0.3"] < 0.8 * speeds["point-mass"]

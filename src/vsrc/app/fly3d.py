@@ -292,6 +292,7 @@ def fly3d(
     render_scale: float | None = None,
     on_frame: Callable[[Display, Screen], None] | None = None,
     controller_options: dict | None = None,
+    vehicle=None,
 ) -> FlyResult:
     """Fly one 3D trial in a window (``vsrc fly`` on a 3D world): the flight, its metrics.
 
@@ -314,6 +315,9 @@ def fly3d(
         The camera view's rendering scale, in (0, 1] (:data:`vsrc.app.fpv.DEFAULT_SCALE`).
     controller_options : dict, optional
         More keywords for the controller (``shaper``, …).
+    vehicle : "point-mass", "lag" or a vehicle, optional
+        What :class:`~vsrc.engine.flight3d.Flight3D` flies (the point mass by default;
+        :class:`~vsrc.sim.lag3d.Lag3D`).
 
     Returns
     -------
@@ -324,7 +328,8 @@ def fly3d(
 
     world = world if isinstance(world, World3D) else load_world3d(world)
     params = Params() if params is None else params
-    flight = AppFlight3D(world, method, params, controller_options=controller_options)
+    flight = AppFlight3D(world, method, params, controller_options=controller_options,
+                         vehicle=vehicle)  # fmt: skip
     warm_up3(world, method, params)
     display = Display(
         inputs,

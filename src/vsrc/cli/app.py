@@ -266,13 +266,22 @@ def fly(world_pos, world_arg, method, input_spec, axes, invert_x, invert_y, dead
 
         if sensor_spec not in (None, "map"):
             _not_in_3d("--sensor")
+        vehicle3 = None
         if vehicle != vehicle_spec(make_vehicle(DEFAULT_VEHICLE)):
-            _not_in_3d("--vehicle")
+            plant = make_vehicle(vehicle)
+            if plant.NAME != "lag":
+                raise click.UsageError(
+                    "--vehicle: a 3D flight flies the point mass or the lag vehicle "
+                    f"(lag[:tau=…,delay=…,a_max=…,j_max=…]), got {vehicle}"
+                )  # fmt: skip
+            from vsrc.sim.lag3d import Lag3D
+
+            vehicle3 = Lag3D(plant.params)
         if lsl_on:
             _not_in_3d("--lsl")
         _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
                hud, overlay, headless, frames, screenshot, log_dir, max_time, view, fov,
-               render_scale, params, options)  # fmt: skip
+               render_scale, params, options, vehicle3)  # fmt: skip
         return
     from vsrc.sim.lidar import parse_sensor_spec
 
@@ -328,7 +337,7 @@ def fly(world_pos, world_arg, method, input_spec, axes, invert_x, invert_y, dead
 
 def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,
            hud, overlay, headless, frames, screenshot, log_dir, max_time, view, fov, render_scale,
-           params, options) -> None:  # fmt: skip
+           params, options, vehicle=None) -> None:  # fmt: skip
     """``vsrc fly`` on a 3D world (:func:`vsrc.app.fly3d.fly3d`)."""
     from vsrc.core.controller import RateController
 
@@ -346,7 +355,7 @@ def _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, butto
                            overlay=overlay, headless=headless, frames=frames,
                            screenshot=screenshot, log_dir=log_dir, size=size, max_time=max_time,
                            fps=fps, fov=fov, render_scale=render_scale,
-                           controller_options=options)  # fmt: skip
+                           controller_options=options, vehicle=vehicle)  # fmt: skip
         except FpvError as exc:
             raise click.ClickException(f"{exc}; --view top needs no OpenGL") from None
     except ImportError as exc:
