@@ -37,6 +37,10 @@ def test_nothing_in_the_way_inside_or_behind():
     assert hold_speed((0, 0), (1, 0), np.empty((0, 2)), hold=3, a_max=35, radius=0.2) == math.inf
     assert hold_speed((0, 0), (1, 0), [[0.1, 0.05]], hold=3, a_max=35, radius=0.2) == 0.0
     assert hold_speed((0, 0), (1, 0), [[-0.1, 0.0]], hold=3, a_max=35, radius=0.2) == 0.0
+    # beside and behind, just outside the disc: moving on never reaches it (hypothesis
+    # found (0.21875, 0) with the direction at 2 rad; it used to give 0)
+    e = (math.cos(2.0), math.sin(2.0))
+    assert hold_speed((0, 0), e, [[0.21875, 0.0]], hold=0, a_max=1, radius=0.2) == math.inf
 
 
 @settings(max_examples=150, deadline=None)

@@ -50,11 +50,16 @@ def hold_speed(position, direction, points, *, hold: float, a_max: float, radius
         side = np.abs(rel[:, 0] * e[1] - rel[:, 1] * e[0])
     else:  # the distance from the line: |rel × e|
         side = np.linalg.norm(np.cross(rel, e), axis=1)
-    ahead = (side < radius) & (along > -radius)
+    # the disc's centre at s along e is within radius of a point for s in
+    # [along - h, along + h], h = sqrt(radius² - side²): a point counts if that interval
+    # reaches past s = 0 (a point beside and behind, whose interval lies before 0, is
+    # never reached: the disc moves away from it)
+    h = np.sqrt(np.maximum(radius * radius - side * side, 0.0))
+    ahead = (side < radius) & (along + h > 0.0)
     if not ahead.any():
         return math.inf
     # the centre may travel until the disc first touches the point
-    free = along[ahead] - np.sqrt(radius * radius - side[ahead] ** 2)
+    free = along[ahead] - h[ahead]
     room = float(free.min())
     if room <= 0.0:
         return 0.0
