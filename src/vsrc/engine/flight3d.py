@@ -64,6 +64,10 @@ four stick axes [-1, 1]; the law's command [m/s] and diagnostics; the clearance 
 (distance to the nearest surface less R); the current target; the button; the status."""
 
 
+_X = LOG3_COLUMNS.index("x")
+_CLEARANCE = LOG3_COLUMNS.index("clearance")
+
+
 class Sticks(NamedTuple):
     """Mode-2 sticks, each in [-1, 1]: right stick forward/right (body frame), left stick
     climb (up positive) and yaw (positive turns left, counter-clockwise seen from above)."""
@@ -249,8 +253,8 @@ class Flight3D:
         """This trial's metrics so far (module notes)."""
         if not self._rows:
             return Metrics3D(0.0, 0.0, 0.0, 0.0, self.completed, self.clearance)
-        rows = np.array([r[1:4] for r in self._rows] + [tuple(self.position)])
-        clear = np.array([r[20] for r in self._rows] + [self.clearance])
+        rows = np.array([r[_X : _X + 3] for r in self._rows] + [tuple(self.position)])
+        clear = np.array([r[_CLEARANCE] for r in self._rows] + [self.clearance])
         steps = np.linalg.norm(np.diff(rows, axis=0), axis=1)
         contact = float(np.sum(clear[1:] < -CONTACT_TOLERANCE)) * DT
         return Metrics3D(len(self._rows) * DT, float(steps.sum()), contact,
