@@ -191,7 +191,7 @@ def test_fly3d_headless_writes_the_screenshot_log_and_metrics(tmp_path, window_r
     log = pd.read_parquet(tmp_path / "log" / "log.parquet")
     assert tuple(log.columns) == LOG3_COLUMNS and len(log) == len(result.trial.log)
     metrics = json.loads((tmp_path / "log" / "metrics.json").read_text())
-    assert metrics["dims"] == 3 and metrics["t_trial"] == pytest.approx(len(log) * 0.01)
+    assert metrics["dims"] == 3 and metrics["t_trial"] == pytest.approx(log.t.iloc[-1])
     assert not metrics["completed"]
 
 

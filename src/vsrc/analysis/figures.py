@@ -365,7 +365,12 @@ def trajectories_figure(
         for c, method in enumerate(methods):
             ax = axes[r, c]
             if world is not None:
-                draw_world(ax, world)
+                if _is_3d(world):  # its plan: walls with heights, boxes, targets
+                    from vsrc.sim.graphics3d import draw_plan
+
+                    draw_plan(ax, world, label_boxes=False)
+                else:
+                    draw_world(ax, world)
             trials = [np.asarray(xy, dtype=float) for xy in paths.get((name, method), ())]
             trials = [xy for xy in trials if xy.ndim == 2 and xy.shape[1] == 2 and len(xy)]
             color = method_color(method, methods)
@@ -399,18 +404,34 @@ def trajectories_figure(
     return fig
 
 
+def _is_3d(world) -> bool:
+    """Whether ``world`` is a 3D world (its walls are :class:`~vsrc.sim.world3d.Wall3D`)."""
+    return hasattr(world, "geometry")
+
+
 def _view_box(
     world: World, paths: Sequence[np.ndarray], margin: float
 ) -> tuple[float, float, float, float]:
     """``(x0, x1, y0, y1)`` [m]: the box of the start, targets, exit, route and
-    ``paths``, ``margin`` wider each way, within the box of the walls."""
-    pts = [np.asarray(world.start, dtype=float).reshape(1, 2), np.asarray(world.exit, float)]
-    pts += [np.asarray(t.center, dtype=float).reshape(1, 2) for t in world.targets]
+    ``paths``, ``margin`` wider each way, within the box of the walls (a 3D world: its
+    plan, the walls' and the boxes' footprints)."""
+    flat = _is_3d(world)
+
+    def xy(a) -> np.ndarray:
+        a = np.asarray(a, dtype=float)
+        return (a.reshape(-1, 3) if flat else a.reshape(-1, 2))[:, :2]
+
+    pts = [xy(world.start), xy(world.exit)]
+    pts += [xy(t.center) for t in world.targets]
     if world.route is not None:
-        pts.append(np.asarray(world.route, dtype=float))
+        pts.append(xy(world.route))
     pts += [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths if len(p)]
     lo, hi = np.vstack(pts).min(axis=0) - margin, np.vstack(pts).max(axis=0) + margin
-    walls = np.vstack([np.asarray(w, dtype=float) for w in world.walls])
+    if flat:
+        outline = [w.points for w in world.walls] + [b.corners() for b in world.boxes]
+        walls = np.vstack(outline) if outline else np.vstack(pts)
+    else:
+        walls = np.vstack([np.asarray(w, dtype=float) for w in world.walls])
     lo, hi = np.maximum(lo, walls.min(axis=0)), np.minimum(hi, walls.max(axis=0))
     pad = 0.02 * float(np.max(hi - lo))  # the outer wall's line stays in view
     return (float(lo[0] - pad), float(hi[0] + pad), float(lo[1] - pad), float(hi[1] + pad))

@@ -201,12 +201,14 @@ def _candidates(name: str, study_dir: Path, source: dict | None) -> list[str | P
     """The built-in name or the files to try for a world, in order: the recorded
     entry and source (from the study directory, then as given), else ``name``."""
     from vsrc.sim.world import world_names
+    from vsrc.sim.world3d import world3d_names
 
+    builtin = (*world_names(), *world3d_names())
     tries: list[str | Path] = []
     for given in [source.get("entry"), source.get("source")] if source else [name]:
         if not isinstance(given, str) or not given:
             continue
-        if given in world_names():
+        if given in builtin:
             tries.append(given)
         elif Path(given).is_absolute():
             tries.append(Path(given))
@@ -232,12 +234,14 @@ def load_worlds(
 
     Returns
     -------
-    worlds : dict of str to World or None
-        None for a world that cannot be loaded.
+    worlds : dict of str to World, World3D or None
+        None for a world that cannot be loaded (a 3D world is a
+        :class:`~vsrc.sim.world3d.World3D`).
     notes : list of str
         One per world that could not be loaded, with the reason.
     """
-    from vsrc.sim.world import WorldError, load_world
+    from vsrc.sim.world import WorldError
+    from vsrc.sim.world3d import load_any_world
     from vsrc.study.storage import world_sha256
 
     worlds, notes = {}, []
@@ -246,7 +250,7 @@ def load_worlds(
         worlds[name], problem = None, ""
         for target in _candidates(name, Path(study_dir), source):
             try:
-                worlds[name] = load_world(target)
+                worlds[name] = load_any_world(target)
                 break
             except (WorldError, OSError) as e:
                 problem = problem or str(e)
@@ -344,7 +348,7 @@ def load_logs(
     study : Study
     worlds : dict of str to World or None, optional
         From :func:`load_worlds`; a trial gets an exit profile only when its world
-        is here and not None. None: paths only.
+        is here, not None and 2D. None: paths only.
     params : Params, optional
         The laws' parameters for the profile's risk scale (:func:`study_params`);
         Table I defaults if omitted.
@@ -357,6 +361,8 @@ def load_logs(
         Only the columns needed are read: ``x, y`` and, for a trial with a world,
         :data:`~vsrc.analysis.exitprofile.PROFILE_COLUMNS`.
     """
+    from vsrc.sim.world import World as World2D
+
     trials = study.trials
     if "log" not in trials.columns or "world" not in trials.columns:
         return TrialLogs({}, {}, ["no log column in trials.csv: no trajectories"])
@@ -374,6 +380,8 @@ def load_logs(
         path = study.directory / str(row.log)
         key = (str(row.world), str(row.method))
         world = worlds.get(key[0])
+        if world is not None and not isinstance(world, World2D):
+            world = None  # a 3D world: its plan path is drawn, no exit profile
         if not path.is_file():
             missing += 1
             continue

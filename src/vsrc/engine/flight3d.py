@@ -19,9 +19,12 @@ the next, the last one ends it. What is 3D:
   at its rate, its scan handed to the controller with its time (the stale-data stop).
 - **Vehicle.** The paper's point mass in space, ``|ΔV| ≤ a_max·dt`` (``a_max`` 35
   m/s², as :class:`~vsrc.sim.plants.PointMassParams`), or the ``lag`` vehicle in 3D
-  (:class:`~vsrc.sim.lag3d.Lag3D`). The surfaces do not stop it
-  (ghost walls): a contact is a tick whose centre is closer than ``R − 1 mm`` to a
-  surface (:func:`~vsrc.sim.world3d.distance3`), and its time is measured.
+  (:class:`~vsrc.sim.lag3d.Lag3D`).
+- **Surfaces.** Ghost surfaces (``walls="ghost"``, the default) do not stop it: a contact
+  is a tick whose centre is closer than ``R − 1 mm`` to a surface
+  (:func:`~vsrc.sim.world3d.distance3`), and its time is measured. Solid ones
+  (``walls="solid"``, as a study flies) hold the centre at ``R − 1 mm`` and slide it
+  along (:func:`~vsrc.sim.contact3d.resolve3`); a contact is then a tick touching one.
 - **Log and metrics.** :meth:`Flight3D.log` (:data:`LOG3_COLUMNS`) and
   :meth:`Flight3D.metrics`: time, 3D path length, contact time, and the overshoot along
   the exit's normal (the 2D rule in space: after the path first crosses the exit's
@@ -40,12 +43,10 @@ import numpy as np
 from vsrc.core.controller import RateController
 from vsrc.core.params import Params
 from vsrc.core.status import Status
-from vsrc.sim.dynamics import DT
+from vsrc.sim.dynamics import DT, MAX_YAW_RATE3
 
 __all__ = ["LOG3_COLUMNS", "MAX_YAW_RATE3", "Flight3D", "Metrics3D", "Sticks", "world_stick"]
 
-MAX_YAW_RATE3 = math.radians(90.0)
-"""The yaw rate of a full yaw stick [rad/s] (a gentle default for a simulated pilot)."""
 
 VEHICLE_ACCEL = 35.0
 """The point mass's acceleration limit [m/s²] (the paper's, as in 2D)."""
@@ -125,16 +126,25 @@ class Flight3D:
     vehicle : {"point-mass", "lag"} or a vehicle, optional
         The paper's point mass (default), or :class:`~vsrc.sim.lag3d.Lag3D` (``"lag"``:
         its default parameters) — any object with ``reset(position, velocity)`` and
-        ``step(command, dt) -> (position, velocity)``.
+        ``step(command, dt) -> (position, velocity)`` (and, for solid surfaces,
+        ``correct(position, velocity)``: the surfaces moved it).
+    walls : {"ghost", "solid"}
+        Ghost surfaces (default) let the robot pass and count the contact time; solid
+        ones stop its centre at ``R − 1 mm`` and slide it along
+        (:func:`vsrc.sim.contact3d.resolve3`).
     """
 
     def __init__(self, world, method: str, params: Params | None = None, *, sensor=None,
                  rng: np.random.Generator | None = None, max_yaw_rate: float = MAX_YAW_RATE3,
-                 controller_options: dict | None = None, vehicle=None):  # fmt: skip
+                 controller_options: dict | None = None, vehicle=None,
+                 walls: str = "ghost"):  # fmt: skip
         from vsrc.sim.world3d import distance3
 
         self.world = world
         self.method = method
+        if walls not in ("ghost", "solid"):
+            raise ValueError(f"walls must be 'ghost' or 'solid', got {walls!r}")
+        self.walls = walls
         self.params = Params() if params is None else params
         self.sensor = sensor
         self.rng = np.random.default_rng() if rng is None else rng
@@ -160,6 +170,11 @@ class Flight3D:
         self.vehicle = vehicle
         if vehicle is not None:
             vehicle.reset(self.position.copy(), np.zeros(3))
+        if walls == "solid" and vehicle is not None and not hasattr(vehicle, "correct"):
+            raise ValueError(
+                f"walls='solid' needs a vehicle with correct(position, velocity); "
+                f"{type(vehicle).__name__} has none"
+            )
         self.yaw = 0.0
         self.k = 0
         self.k0: int | None = None
@@ -240,6 +255,16 @@ class Flight3D:
                 dv *= VEHICLE_ACCEL * DT / n
             self.velocity = v + dv
             self.position = p + self.velocity * DT
+        if self.walls == "solid":
+            from vsrc.sim.contact3d import resolve3
+
+            r_s = self.params.robot_radius - CONTACT_TOLERANCE
+            position, velocity, touched = resolve3(self.world.geometry, self.position,
+                                                   self.velocity, r_s)  # fmt: skip
+            if touched:
+                self.position, self.velocity = position, velocity
+                if self.vehicle is not None:
+                    self.vehicle.correct(position.copy(), velocity.copy())
         self.clearance = (float(self._distance(self.world, self.position[None])[0])
                           - self.params.robot_radius)  # fmt: skip
 
@@ -250,16 +275,23 @@ class Flight3D:
         return pd.DataFrame(self._rows, columns=list(LOG3_COLUMNS))
 
     def metrics(self) -> Metrics3D:
-        """This trial's metrics so far (module notes)."""
+        """This trial's metrics so far, by the 2D rules (:func:`vsrc.sim.metrics.trial_metrics`)
+        on the log's rows: ``t_trial`` the last row's ``t``, ``d_total`` the path through
+        the rows, ``t_contact`` ``dt`` times the rows in contact, ``d_overshoot``
+        :func:`overshoot3` of the rows; ``least_clearance`` over the rows and the state
+        now. Before the first command: zeros."""
         if not self._rows:
             return Metrics3D(0.0, 0.0, 0.0, 0.0, self.completed, self.clearance)
-        rows = np.array([r[_X : _X + 3] for r in self._rows] + [tuple(self.position)])
-        clear = np.array([r[_CLEARANCE] for r in self._rows] + [self.clearance])
+        rows = np.array([r[_X : _X + 3] for r in self._rows])
+        clear = np.array([r[_CLEARANCE] for r in self._rows])
         steps = np.linalg.norm(np.diff(rows, axis=0), axis=1)
-        contact = float(np.sum(clear[1:] < -CONTACT_TOLERANCE)) * DT
-        return Metrics3D(len(self._rows) * DT, float(steps.sum()), contact,
+        if self.walls == "solid":  # touching: held at R − 1 mm (to rounding)
+            contact = float(np.sum(clear <= -CONTACT_TOLERANCE + 1e-9)) * DT
+        else:
+            contact = float(np.sum(clear < -CONTACT_TOLERANCE)) * DT
+        return Metrics3D(self._rows[-1][0], float(steps.sum()), contact,
                          overshoot3(rows, self.world), self.completed,
-                         float(clear.min()))  # fmt: skip
+                         min(float(clear.min()), self.clearance))  # fmt: skip
 
 
 def overshoot3(positions: np.ndarray, world) -> float:

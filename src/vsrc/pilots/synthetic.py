@@ -88,14 +88,15 @@ _PREVIEW = 1.0  # how far ahead along the route the pilot judges the clearance [
 class _Leg:
     """Precomputed geometry of one leg of the route: the polyline to one target."""
 
-    __slots__ = ("ax", "ay", "ux", "uy", "length", "s0", "last", "speed", "clear", "end")
+    __slots__ = ("a", "u", "ax", "ay", "ux", "uy", "length", "s0", "last", "speed", "clear", "end")
 
-    def __init__(self, path: np.ndarray, segs: np.ndarray, p: PilotParams) -> None:
+    def __init__(self, path: np.ndarray, distance, p: PilotParams) -> None:
         d = np.diff(path, axis=0)
-        length = np.hypot(d[:, 0], d[:, 1])
+        length = _norms(d)
         u = d / length[:, None]
         s0 = np.concatenate([[0.0], np.cumsum(length)])
         end = float(s0[-1])
+        self.a, self.u = path[:-1], u  # each segment's start and unit vector (D columns)
         self.ax, self.ay = path[:-1, 0].tolist(), path[:-1, 1].tolist()
         self.ux, self.uy = u[:, 0].tolist(), u[:, 1].tolist()
         self.length, self.s0 = length.tolist(), s0[:-1].tolist()
@@ -105,7 +106,7 @@ class _Leg:
         s = np.minimum(DS * np.arange(int(math.ceil(end / DS)) + 1), end)
         k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, self.last)
         pts = path[k] + u[k] * (s - s0[k])[:, None]
-        clear = distance_to_segments(pts, segs) - ROBOT_RADIUS + p.risk_acceptance
+        clear = distance(pts) - ROBOT_RADIUS + p.risk_acceptance
         cap = np.minimum(p.cruise_speed, np.maximum(clear, 0.0) / p.steer_time)
         cap = np.maximum(cap, CREEP)
         for i in range(1, len(length)):  # corners: slow by ((1 + cos θ)/2)²
@@ -126,18 +127,33 @@ class _Leg:
         self.clear = np.where(np.isfinite(ahead), ahead, 1e9).tolist()
 
 
+def _norms(d: np.ndarray) -> np.ndarray:
+    """The length of each row of ``d`` (K, 2) or (K, 3): ``hypot`` in the plane, so a
+    third component of 0 changes no bit."""
+    n = np.hypot(d[:, 0], d[:, 1])
+    return n if d.shape[1] == 2 else np.hypot(n, d[:, 2])
+
+
 def _legs(world: World, p: PilotParams) -> list[_Leg]:
     """Split the world's route (or a planned one) into one leg per target."""
     route = world.route if world.route is not None else plan_route(world)
-    route = np.asarray(route, dtype=float)
-    if np.hypot(*(route[0] - world.start)) > 1e-6:
-        route = np.vstack([world.start, route])
     segs = segments(world)
+    return split_legs(np.asarray(route, dtype=float), world.start, world.targets,
+                      lambda pts: distance_to_segments(pts, segs), p)  # fmt: skip
+
+
+def split_legs(route: np.ndarray, start, targets, distance, p: PilotParams) -> list[_Leg]:
+    """Split ``route`` (M, D) into one leg per target (``targets``' ``center`` and
+    ``radius``), from ``start``; ``distance(points)`` is each point's distance to the
+    nearest wall [m] (the speed profile's clearance). D is 2 or 3."""
+    start = np.asarray(start, dtype=float)
+    if _norms((route[0] - start)[None])[0] > 1e-6:
+        route = np.vstack([start, route])
     legs = []
     start_seg, start_t = 0, 0.0  # where on the route the last leg ended
     current = route[:1]  # the leg being built, beginning where the last one ended
-    for target in world.targets:
-        c = target.center
+    for target in targets:
+        c = np.asarray(target.center, dtype=float)
         a, b = route[start_seg:-1], route[start_seg + 1 :]
         if len(a) == 0:  # the route has ended: straight to the target
             k, q, t_k = start_seg, route[-1], 1.0
@@ -147,18 +163,57 @@ def _legs(world: World, p: PilotParams) -> list[_Leg]:
             t = np.clip(t, 0.0, 1.0)
             t[0] = max(t[0], start_t)
             near = a + t[:, None] * ab
-            i = int(np.argmin(np.hypot(*(near - c).T)))
+            i = int(np.argmin(_norms(near - c)))
             k, q, t_k = start_seg + i, near[i], float(t[i])
         path = np.vstack([current, route[start_seg + 1 : k + 1], q[None, :], c[None, :]])
         keep = np.ones(len(path), dtype=bool)
-        keep[1:] = np.hypot(*(np.diff(path, axis=0).T)) > 1e-6
+        keep[1:] = _norms(np.diff(path, axis=0)) > 1e-6
         path = path[keep]
         if len(path) < 2:  # the target is where the leg starts
-            path = np.vstack([path, path + [1e-3, 0.0]])
-        legs.append(_Leg(path, segs, p))
-        current = np.vstack([c[None, :], q[None, :]]) if np.hypot(*(q - c)) > 1e-6 else c[None, :]
+            path = np.vstack([path, path + 1e-3 * np.eye(path.shape[1])[0]])
+        legs.append(_Leg(path, distance, p))
+        far = _norms((q - c)[None])[0] > 1e-6
+        current = np.vstack([c[None, :], q[None, :]]) if far else c[None, :]
         start_seg, start_t = k, t_k
     return legs
+
+
+def trial_style(p: PilotParams, n: int, rng: np.random.Generator) -> float:
+    """Trial ``n``'s speed factor (1 for the session's first): practice (the power law
+    of practice) times the trial-to-trial variation (one normal from the trial's
+    generator ``rng``, drawn only when ``trial_jitter > 0``)."""
+    style = 1.0
+    if p.practice > 0.0:
+        style = 1.0 - p.practice * n ** (-p.practice_exponent)
+    if p.trial_jitter > 0.0:
+        z = float(rng.standard_normal())
+        z = -2.0 if z < -2.0 else 2.0 if z > 2.0 else z
+        style *= math.exp(p.trial_jitter * z)
+    return style
+
+
+def pilot_constants(p: PilotParams, style: float) -> np.ndarray:
+    """The kernel's per-trial constants (``PilotState.c``) of pilot ``p`` in a trial
+    flown at speed factor ``style``."""
+    n = int(round(p.delay / DT))
+    rate = p.lapse_rate * DT  # chance of a lapse starting in a tick
+    lapse_z = math.inf if rate <= 0.0 else float(ndtri(1.0 - min(rate, 0.5)))
+    rho = math.exp(-DT / _PERCEPT_TAU)
+    drift_rho = math.exp(-DT / _DRIFT_TAU)
+    alpha = 1.0 if p.lag <= DT else DT / p.lag  # lag ≤ one tick: none
+    kappa = math.sqrt((2.0 - alpha) / alpha)  # input noise giving the wanted sd after the lag
+    return np.array([
+        n + 1, rho, math.sqrt(1.0 - rho * rho), p.position_noise, p.speed_weber, p.delay,
+        max(p.homing_time, _LOOP_MARGIN * p.delay), math.sqrt(2.0 * p.brake_decel),
+        p.cruise_speed, p.steer_time, max(p.look_time, _LOOP_MARGIN * p.delay),
+        p.press_speed, p.press_duration, 1.0 / p.expected_scale, p.expected_scale,
+        p.correction_gain * DT, DT / p.correction_memory, alpha, kappa, p.motor_noise,
+        p.tremor, drift_rho, p.drift * math.sqrt(1.0 - drift_rho * drift_rho),
+        p.expected_accel * DT, style, p.windup, p.slow_gain * DT,
+        DT / p.slow_memory, lapse_z, p.lapse_duration, 9 if lapse_z == math.inf else 10,
+        p.lapse_guard, p.judge_accel, p.slow_locality, p.surprise_gain,
+        DT / p.surprise_memory, p.surprise_threshold,
+    ])  # fmt: skip
 
 
 class SyntheticPilot:
@@ -257,24 +312,7 @@ class SyntheticPilot:
         lseg, lmeta, lend, lprof, walls, centers, radii = cached[1]
         self._rng = np.random.default_rng() if rng is None else rng
         n = int(round(p.delay / DT))
-        rate = p.lapse_rate * DT  # chance of a lapse starting in a tick
-        lapse_z = math.inf if rate <= 0.0 else float(ndtri(1.0 - min(rate, 0.5)))
-        rho = math.exp(-DT / _PERCEPT_TAU)
-        drift_rho = math.exp(-DT / _DRIFT_TAU)
-        alpha = 1.0 if p.lag <= DT else DT / p.lag  # lag ≤ one tick: none
-        kappa = math.sqrt((2.0 - alpha) / alpha)  # input noise giving the wanted sd after the lag
-        const = np.array([
-            n + 1, rho, math.sqrt(1.0 - rho * rho), p.position_noise, p.speed_weber, p.delay,
-            max(p.homing_time, _LOOP_MARGIN * p.delay), math.sqrt(2.0 * p.brake_decel),
-            p.cruise_speed, p.steer_time, max(p.look_time, _LOOP_MARGIN * p.delay),
-            p.press_speed, p.press_duration, 1.0 / p.expected_scale, p.expected_scale,
-            p.correction_gain * DT, DT / p.correction_memory, alpha, kappa, p.motor_noise,
-            p.tremor, drift_rho, p.drift * math.sqrt(1.0 - drift_rho * drift_rho),
-            p.expected_accel * DT, self._style(), p.windup, p.slow_gain * DT,
-            DT / p.slow_memory, lapse_z, p.lapse_duration, 9 if lapse_z == math.inf else 10,
-            p.lapse_guard, p.judge_accel, p.slow_locality, p.surprise_gain,
-            DT / p.surprise_memory, p.surprise_threshold,
-        ])  # fmt: skip
+        const = pilot_constants(p, self._style())
         f = np.zeros(_k.N_F)
         if self.state is not None:  # the slow adaptive process, as the last trial left it
             f[_k.SLOW] = self.state.f[_k.SLOW]
@@ -302,19 +340,8 @@ class SyntheticPilot:
         )
 
     def _style(self) -> float:
-        """This trial's speed factor: practice (trial ``n`` of the session, the power law
-        of practice) times the trial-to-trial variation (one normal from the trial's
-        generator, drawn only when ``trial_jitter > 0``)."""
-        p = self.params
-        n = self.trials_flown + 1
-        style = 1.0
-        if p.practice > 0.0:
-            style = 1.0 - p.practice * n ** (-p.practice_exponent)
-        if p.trial_jitter > 0.0:
-            z = float(self._rng.standard_normal())
-            z = -2.0 if z < -2.0 else 2.0 if z > 2.0 else z
-            style *= math.exp(p.trial_jitter * z)
-        return style
+        """This trial's speed factor (:func:`trial_style`): the next trial of the session."""
+        return trial_style(self.params, self.trials_flown + 1, self._rng)
 
     def new_session(self) -> None:
         """Forget the past trials: the next is a novice's first (practice) and the slow

@@ -3,11 +3,13 @@
 
 from __future__ import annotations
 
+import math
+
 from vsrc.core.params import ROBOT_RADIUS
 from vsrc.sim.contact import solid_move
 from vsrc.sim.plants import point_mass_step
 
-__all__ = ["DT", "ROBOT_RADIUS", "WALLS", "check_walls", "step_robot"]
+__all__ = ["DT", "MAX_YAW_RATE3", "ROBOT_RADIUS", "WALLS", "check_walls", "step_robot"]
 
 WALLS: tuple[str, ...] = ("solid", "ghost")
 """The wall models: ``"solid"`` (default) stops the robot disk at the walls,
@@ -23,6 +25,10 @@ def check_walls(walls: object) -> str:
 
 DT: float = 0.01
 """Control and integration step [s] (100 Hz)."""
+
+MAX_YAW_RATE3: float = math.radians(90.0)
+"""The 3D vehicle's yaw rate at full yaw stick [rad/s] (a gentle default for a
+simulated pilot; :class:`vsrc.engine.flight3d.Flight3D`'s ``max_yaw_rate``)."""
 
 
 def step_robot(

@@ -49,6 +49,12 @@ class Lag3D:
         self._line.clear()
         self._dt = None
 
+    def correct(self, position, velocity) -> None:
+        """Solid surfaces moved the vehicle: its position and velocity are set; the
+        delay line and the acceleration stay (as the 2D plants' ``correct_twin``)."""
+        self.position = np.array(position, dtype=np.float64)
+        self.velocity = np.array(velocity, dtype=np.float64)
+
     def step(self, command, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """One tick of ``dt`` [s] under ``command`` [m/s]: the new position and velocity."""
         p = self.params

@@ -111,7 +111,9 @@ def trial_experience(columns: Mapping[str, Any], metrics: Any, world: Any) -> di
     ----------
     columns : mapping of str to numpy.ndarray
         The trial's log columns (:data:`vsrc.engine.trial.LOG_COLUMNS`; at least ``t, vx,
-        vy, stick_x, stick_y, target, button``), one entry per 100 Hz tick.
+        vy, stick_x, stick_y, target, button``), one entry per 100 Hz tick; or a 3D log's
+        (:data:`vsrc.engine.flight3d.LOG3_COLUMNS`: the stick is ``stick_forward,
+        stick_right, stick_climb``, the velocity ``vx, vy, vz``).
     metrics : TrialMetrics
         ``t_trial, d_total, t_collision, d_overshoot`` of the trial (anything with
         those attributes, or a mapping with those keys).
@@ -160,11 +162,14 @@ def trial_experience(columns: Mapping[str, Any], metrics: Any, world: Any) -> di
     >>> e["stop_share"], e["surprise"], e["completed"]
     (0.0, 0.0, 1.0)
     """
-    sx = np.asarray(columns["stick_x"], dtype=float)
-    sy = np.asarray(columns["stick_y"], dtype=float)
-    vx = np.asarray(columns["vx"], dtype=float)
-    vy = np.asarray(columns["vy"], dtype=float)
-    n = sx.size
+    if "stick_forward" in columns:  # a 3D log: the mode-2 sticks and the 3D speed
+        sticks = [np.asarray(columns[c], dtype=float)
+                  for c in ("stick_forward", "stick_right", "stick_climb")]  # fmt: skip
+        vel = [np.asarray(columns[c], dtype=float) for c in ("vx", "vy", "vz")]
+    else:
+        sticks = [np.asarray(columns[c], dtype=float) for c in ("stick_x", "stick_y")]
+        vel = [np.asarray(columns[c], dtype=float) for c in ("vx", "vy")]
+    n = sticks[0].size
     out = {
         name: _metric(metrics, name)
         for name in ("t_trial", "d_total", "t_collision", "d_overshoot")
@@ -175,8 +180,8 @@ def trial_experience(columns: Mapping[str, Any], metrics: Any, world: Any) -> di
     if n == 0:
         zeros = ("stop_share", "blocked_share", "near_share", "surprise", "completed")
         return out | dict.fromkeys(zeros, 0.0)
-    deflection = np.maximum(np.abs(sx), np.abs(sy))
-    speed = np.hypot(vx, vy)
+    deflection = np.max(np.abs(np.vstack(sticks)), axis=0)
+    speed = np.hypot(vel[0], vel[1]) if len(vel) == 2 else np.linalg.norm(np.vstack(vel), axis=0)
     out["stop_share"] = float(np.count_nonzero(deflection >= STOP_DEFLECTION)) / n
     blocked = (deflection > BLOCKED_DEFLECTION) & (speed < BLOCKED_SPEED)
     out["blocked_share"] = float(np.count_nonzero(blocked)) / n
@@ -225,8 +230,8 @@ def _completed(columns: Mapping[str, Any], world: Any) -> bool:
     if int(target[-1]) != last:
         return False
     center, radius = world.targets[last].center, world.targets[last].radius
-    x, y = float(columns["x"][-1]), float(columns["y"][-1])
-    return math.hypot(x - float(center[0]), y - float(center[1])) <= radius + 1e-9
+    here = [float(columns[c][-1]) for c in ("x", "y", "z") if c in columns][: len(center)]
+    return math.dist(here, [float(c) for c in center]) <= radius + 1e-9
 
 
 # --- the model ---------------------------------------------------------------------------

@@ -66,7 +66,7 @@ from vsrc.sim.dynamics import check_walls
 from vsrc.sim.lidar import parse_sensor_spec
 from vsrc.sim.plants import DEFAULT_VEHICLE, make_vehicle, vehicle_spec
 from vsrc.sim.sensors import sample_walls
-from vsrc.sim.world import World, check_world, load_world, world_names
+from vsrc.sim.world import World, check_world, world_names
 from vsrc.study.executors import (
     WORKER_TIMEOUT,
     ExecutionError,
@@ -384,13 +384,21 @@ class StudyWorld:
 
     name: str
     sha256: str
-    world: World = field(compare=False, repr=False)
+    world: Any = field(compare=False, repr=False)
 
     @classmethod
     def load(cls, name: str) -> StudyWorld:
-        """Load and hash one world (``WorldError`` naming the file if it cannot)."""
-        world = load_world(name)
+        """Load and hash one world, 2D or 3D (``WorldError`` naming the file if it
+        cannot)."""
+        from vsrc.sim.world3d import load_any_world
+
+        world = load_any_world(name)
         return cls(name, world_sha256(world), world)
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether this is a 3D world (:class:`~vsrc.sim.world3d.World3D`)."""
+        return not isinstance(self.world, World)
 
     def as_dict(self) -> dict:
         """The world's entry in ``protocol.json``: ``{"sha256": ..., "source": ...}``."""
@@ -468,8 +476,10 @@ def _interned(world: StudyWorld) -> World:
     return world.world
 
 
-def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world: StudyWorld):
+def _fly_one(spec: TrialSpec, pilot, config: StudyConfig, world: StudyWorld):
     """Fly one planned trial with this subject's pilot (which carries its session on)."""
+    if world.is_3d:
+        return _fly_one3d(spec, pilot, config, world)
     return run_trial(
         _interned(world),
         spec.method,
@@ -490,6 +500,65 @@ def _fly_one(spec: TrialSpec, pilot: SyntheticPilot, config: StudyConfig, world:
         walls=config.walls,
         vehicle=config.vehicle,
     )
+
+
+def _fly_one3d(spec: TrialSpec, pilot, config: StudyConfig, world: StudyWorld):
+    """Fly one planned trial in a 3D world (:func:`~vsrc.engine.trial3d.run_trial3d`):
+    the 3D pilot with mode-2 sticks, the perfect 3D map, the study's walls."""
+    from vsrc.engine.trial3d import run_trial3d
+
+    limited = spec.method in LIMITED_METHODS
+    options: dict[str, Any] = {"scale_rate": config.scale_rate} if limited else {}
+    if spec.method not in BASELINE_METHODS:
+        if config.shaper is not None:
+            options["shaper"] = config.shaper
+        if config.region_speed != "current":
+            options["region_speed"] = config.region_speed
+    return run_trial3d(
+        _interned(world), spec.method, pilot, params=config.params, seed=spec.seed,
+        max_time=config.max_time, vehicle=vehicle3d(config.vehicle), controller_options=options,
+        walls=config.walls,
+    )  # fmt: skip
+
+
+def vehicle3d(spec) -> str:
+    """The 3D flight's vehicle for a study's ``vehicle`` (a built-in's spec at its
+    defaults: ``point-mass:a_max=35.0`` flies Flight3D's point mass); ``ValueError``
+    naming the spec for one that has no 3D form here."""
+    name = str(spec).split(":", 1)[0]
+    if name in ("point-mass", "lag") and spec == vehicle_spec(make_vehicle(name)):
+        return name
+    raise ValueError(
+        f"vehicle: {spec!r} has no 3D form in a study; 3D studies fly 'point-mass' or 'lag' "
+        "at their default parameters"
+    )
+
+
+def check_study3d(config: StudyConfig, worlds: dict[str, StudyWorld]) -> None:
+    """``ValueError`` (one line naming the option) for a study that mixes 2D and 3D
+    worlds or asks a 3D study for what it does not fly: a LIDAR spec (2D), a vehicle
+    without a 3D form or a baseline without one."""
+    kinds = {w.is_3d for w in worlds.values()}
+    if kinds != {True}:
+        if len(kinds) > 1:
+            flat = [e for e, w in worlds.items() if not w.is_3d]
+            raise ValueError(
+                f"worlds: a study flies 2D or 3D worlds, not both ({', '.join(flat)} "
+                "2D, the others 3D)"
+            )
+        return
+    if config.sensor is not None:
+        raise ValueError(
+            f"sensor: {config.sensor!r} is a 2D LIDAR; a 3D study flies the perfect 3D map"
+        )
+    vehicle3d(config.vehicle)
+    from vsrc.core.controller import RateController
+
+    for method in config.methods:
+        try:
+            RateController(method, config.params, dims=3)
+        except ValueError as exc:
+            raise ValueError(f"methods: {exc}") from None
 
 
 def trial_row(spec: TrialSpec, trial) -> dict:
@@ -542,7 +611,7 @@ def fly_subject(task: SubjectTask):
     The public entry to a subject's trials for other runners (the calibration flies
     candidate populations with it); :func:`simulate_study` saves what it yields.
     """
-    pilot = SyntheticPilot(task.pilot)
+    pilot = _pilot(task)
     for spec in task.session:
         problem = None
         try:
@@ -553,6 +622,16 @@ def fly_subject(task: SubjectTask):
             rel = log_name(spec.subject, spec.block, spec.trial, spec.method, spec.world)
             raise RuntimeError(f"{rel}: {problem}")
         yield spec, trial, trial_row(spec, trial)
+
+
+def _pilot(task: SubjectTask):
+    """The subject's pilot for its session: the 2D pilot, or the 3D one (mode-2 sticks)
+    in a 3D study."""
+    if any(w.is_3d for w in task.worlds.values()):
+        from vsrc.pilots.synthetic3d import SyntheticPilot3D
+
+        return SyntheticPilot3D(task.pilot)
+    return SyntheticPilot(task.pilot)
 
 
 def _session(task: SubjectTask):
@@ -880,8 +959,14 @@ def simulate_study(
         except ExecutionError as exc:
             raise StudyDirError(str(exc)) from None  # (its cause is a plain connection error)
     loaded = {entry: StudyWorld.load(entry) for entry in config.worlds}
+    check_study3d(config, loaded)
     for world in loaded.values():  # the robot flown (cached for the default radius)
-        check_world(world.world, config.params.robot_radius)
+        if world.is_3d:
+            from vsrc.sim.world3d import check_world3d
+
+            check_world3d(world.world, config.params.robot_radius)
+        else:
+            check_world(world.world, config.params.robot_radius)
     study = Path(study_dir)
     labels = _recorded_labels(study, loaded) or world_labels(
         {e: w.world for e, w in loaded.items()}
@@ -1072,6 +1157,8 @@ def _warm_up(task: tuple, announce: bool) -> None:
             flush=True,
         )
     spec, pilot, config, world = task
+    if world.is_3d:
+        return
     run_trial(
         world.world, spec.method, SyntheticPilot(pilot), params=config.params, seed=0,
         max_time=0.05, sensor=parse_sensor_spec(config.sensor),
