@@ -56,6 +56,28 @@ def _commit() -> str:
     return head + ("+changes" if dirty else "")
 
 
+def _committed_candidate(path: Path) -> tuple[str, str] | None:
+    """``(path relative to the repository, the commit of its decision)`` for a candidate
+    population file that is committed and unchanged, beside a committed, unchanged
+    docs/calibration.md that names it (its decision); None, with one line, otherwise."""
+    rel = path.resolve().relative_to(ROOT) if path.resolve().is_relative_to(ROOT) else path
+    for f in (rel, DOC.relative_to(ROOT)):
+        tracked = subprocess.run(["git", "ls-files", "--error-unmatch", str(f)], cwd=ROOT,
+                                 capture_output=True, text=True).returncode == 0  # fmt: skip
+        clean = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", str(f)],
+                               cwd=ROOT).returncode == 0  # fmt: skip
+        if not (tracked and clean):
+            print(f"--candidate: {f} must be committed as it is (the decision comes first)")
+            return None
+    if rel.name not in DOC.read_text():
+        print(f"--candidate: docs/calibration.md does not name {rel.name}: record the decision "
+              "on it first")  # fmt: skip
+        return None
+    decided = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(DOC.relative_to(ROOT))],
+                             cwd=ROOT, capture_output=True, text=True).stdout.strip()  # fmt: skip
+    return str(rel), decided
+
+
 def _write(path: Path, doc) -> None:
     from vsrc.files import write_atomic
 
@@ -65,7 +87,8 @@ def _write(path: Path, doc) -> None:
 def _table() -> str:
     dev = json.loads(DEVELOPMENT.read_text()) if DEVELOPMENT.is_file() else None
     ledger = json.loads(LEDGER.read_text()) if LEDGER.is_file() else {"runs": []}
-    run = ledger["runs"][-1] if ledger["runs"] else None
+    releases = [r for r in ledger["runs"] if r.get("release", True)]
+    run = releases[-1] if releases else None
     sources = [("development", dev), ("lockbox", run)]
     keys: list[str] = []
     claims: dict[str, str] = {}
@@ -109,7 +132,56 @@ def _table() -> str:
             summary.append(f"{label}, {name}: {held} of {total}")
     lines += ["", "Findings that hold at ≥ 2 of 3 seeds (counted ones): " + "; ".join(summary)
               + "."]  # fmt: skip
+    lines += _candidate_lines(ledger, keys, claims, counted)
     return "\n".join(lines)
+
+
+def _overshooter_row(label: str, counts: dict) -> str:
+    cells = [f"{counts[m]['median']:g} ({counts[m]['min']:g}–{counts[m]['max']:g})"
+             if m in counts else "—" for m in ("C", "H", "R1", "R2", "R3")]  # fmt: skip
+    return f"| {label} | " + " | ".join(cells) + " |"
+
+
+def _candidate_lines(ledger: dict, keys: list, claims: dict, counted: dict) -> list[str]:
+    """The lockbox runs of candidates not released, each opened once for the record after
+    its decision was committed: shares, findings held and overshooters."""
+    runs = [r for r in ledger["runs"] if not r.get("release", True)]
+    if not runs:
+        return []
+    lines = ["", "**Candidates not released**, each opened once for the record after its "
+             "decision was committed (the run cannot change it):", ""]  # fmt: skip
+    for r in runs:
+        lines.append(f"- `{r['candidate']}` ({r['population_sha256'][:12]}): decided at commit "
+                     f"{r['decided_at']}, opened {r['date']} at commit {r['commit']}.")  # fmt: skip
+    releases = [r for r in ledger["runs"] if r.get("release", True)]
+    cols = [(f"lockbox, `{r['population']}`", r) for r in releases[-1:]]
+    cols += [(f"lockbox, `{Path(r['candidate']).stem}`", r) for r in runs]
+    scoring = next(iter(runs[-1]["scores"]))
+    lines += ["", f"Share of seeds at which each finding holds (`yes`; {scoring}):", "",
+              "| finding | " + " | ".join(c for c, _ in cols) + " |",
+              "|---|" + "---:|" * len(cols)]  # fmt: skip
+    for k in keys:
+        cells = []
+        for _, r in cols:
+            sh = r["scores"].get(scoring, {}).get("shares", {})
+            cells.append(f"{sh[k]['yes']:.0%}" if k in sh else "—")
+        mark = "" if counted[k] else " (by construction, not counted)"
+        lines.append(f"| {claims[k]}{mark} | " + " | ".join(cells) + " |")
+    held = []
+    for label, r in cols:
+        sc = r["scores"].get(scoring)
+        if sc:
+            sh, own = sc["shares"], sc["counted"]
+            n = sum(1 for k in sh if own.get(k, True) and sh[k]["yes"] >= 2 / 3)
+            held.append(f"{label}: {n} of {sum(1 for k in sh if own.get(k, True))}")
+    lines += ["", "Counted findings that hold at ≥ 2 of 3 seeds: " + "; ".join(held) + "."]
+    with_counts = [(label, r) for label, r in cols if "overshooters" in r]
+    if with_counts:
+        lines += ["", "Subjects of 15 who overshoot the last target, median over the seeds "
+                  "(range):", "", "| run | C | H | R1 | R2 | R3 |",
+                  "|---|---:|---:|---:|---:|---:|"]  # fmt: skip
+        lines += [_overshooter_row(label, r["overshooters"]) for label, r in with_counts]
+    return lines
 
 
 def _update_doc() -> None:
@@ -126,6 +198,10 @@ def main(argv=None) -> int:
     ap.add_argument("--dev", action="store_true", help="score the development set instead")
     ap.add_argument("--legacy-scoring", metavar="COMMIT", help="also score as at COMMIT")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--candidate", metavar="FILE.json", type=Path,
+                    help="open it once for a candidate NOT released, for the record: the "
+                    "file and docs/calibration.md (its decision) must be committed as they "
+                    "are")  # fmt: skip
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f"--jobs must be at least 1, got {args.jobs}")
@@ -134,14 +210,22 @@ def main(argv=None) -> int:
     from vsrc.pilots.population import load_population
     from vsrc.population.lockbox import DEVELOPMENT_SEEDS, RULE, lockbox_seeds, open_lockbox
 
-    population = load_population("paper")
+    candidate = None
+    if args.candidate is not None:
+        if args.dev:
+            ap.error("--candidate opens the lockbox; the development set is scored with "
+                     "experiments/candidates/evaluate_dev.py")  # fmt: skip
+        candidate = _committed_candidate(args.candidate)
+        if candidate is None:
+            return 1
+    population = load_population(str(args.candidate) if candidate else "paper")
     scorers = {SCORING: compare_with_paper}
     if args.legacy_scoring:
         scorers[f"legacy ({args.legacy_scoring})"] = legacy_scorer(args.legacy_scoring)
     if args.dev:
         seeds = list(DEVELOPMENT_SEEDS)
         result = open_lockbox(population, seeds, scorers, jobs=args.jobs)
-        _write(DEVELOPMENT, {"seeds": seeds, "commit": _commit(), "scores": result})
+        _write(DEVELOPMENT, {"seeds": seeds, "commit": _commit(), **result})
         _update_doc()
         print(f"scored the development set; wrote {DEVELOPMENT.relative_to(ROOT)}")
         return 0
@@ -159,11 +243,13 @@ def main(argv=None) -> int:
         )
         return 1
     result = open_lockbox(population, ledger["seeds"], scorers, jobs=args.jobs)
-    ledger["runs"].append({
+    run = {
         "date": datetime.date.today().isoformat(), "commit": _commit(),
-        "population": population.name, "population_sha256": population.sha256,
-        "scores": result,
-    })  # fmt: skip
+        "population": population.name, "population_sha256": population.sha256, **result,
+    }  # fmt: skip
+    if candidate:
+        run |= {"release": False, "candidate": candidate[0], "decided_at": candidate[1]}
+    ledger["runs"].append(run)
     _write(LEDGER, ledger)
     _update_doc()
     print(f"opened the lockbox; recorded in {LEDGER.relative_to(ROOT)}")

@@ -1210,6 +1210,30 @@ def test_3d_stick_axes_points_and_set_points_by_hand():
     assert b.type_mask == 1479
 
 
+def test_the_3d_flight_log_holds_the_vertical_parts(tmp_path):
+    """With --dims 3 the log has LOG3_COLUMNS: z, vz (NED), the stick's down part, the
+    vertical set-point and the law's, the yaw rate, one row per set-point."""
+    import pandas as pd
+
+    from vsrc.adapters.mavlink import LOG3_COLUMNS
+
+    b = Bridge3D("R3", max_data_age=0.5, stick_frame="ned", link_timeout=0.0)
+    _state3(b, 0.0, yaw=0.0)
+    b.handle(_o3(3.0, 0.0, -0.5), 0.0)
+    log = FlightLog(tmp_path / "f.parquet", dims=3)
+    for k, z in enumerate((1000, 500, 0)):
+        b.handle(msg("MANUAL_CONTROL", x=0, y=0, z=z, r=200), 0.01 * k)
+        sp = b.tick(0.01 * k)
+        log.write(sp, b, 0.01 * k, b.closest())
+    log.close()
+    table = pd.read_parquet(tmp_path / "f.parquet")
+    assert tuple(table.columns) == LOG3_COLUMNS and len(table) == 3
+    assert table["stick_z"].tolist() == pytest.approx([-1.0, 0.0, 1.0])  # climb is NED −z
+    assert table["cmd_z"].iloc[0] < 0 < table["cmd_z"].iloc[2]
+    assert (table["law_z"] == table["cmd_z"]).all() and (table["yaw_rate"] > 0).all()
+    assert (table["z"] == b.height).all() and (table["status"] == "ok").all()
+
+
 def test_3d_points_are_checked_binned_and_age_out():
     """Bad frames, ranges and values are ignored and counted; of one scan the nearest
     point in a direction bin (5° × 5°) is kept, a newer scan replaces it; the bins bound

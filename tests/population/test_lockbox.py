@@ -30,3 +30,16 @@ def test_only_shares_come_out():
     out = shares({"a": ["yes", "no", "yes", "partly"], "b": ["untestable"] * 2})
     assert out == {"a": {"yes": 0.5, "partly": 0.25, "no": 0.25, "untestable": 0.0},
                    "b": {"yes": 0.0, "partly": 0.0, "no": 0.0, "untestable": 1.0}}  # fmt: skip
+
+
+def test_overshooter_counts_are_aggregates_over_the_studies():
+    from types import SimpleNamespace as Ns
+
+    from vsrc.population.lockbox import overshooter_counts
+
+    def study(r1, r2):
+        return Ns(metrics={"d_overshoot": Ns(n_positive={"R1": r1, "R2": r2})})
+
+    out = overshooter_counts([study(14, 2), study(12, 9), study(15, 4)])
+    assert out == {"R1": {"median": 14.0, "min": 12.0, "max": 15.0},
+                   "R2": {"median": 4.0, "min": 2.0, "max": 9.0}}  # fmt: skip

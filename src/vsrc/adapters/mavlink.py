@@ -77,6 +77,7 @@ from vsrc.core.params import Params
 __all__ = [
     "HEARTBEAT_TIMEOUT",
     "LOG_COLUMNS",
+    "LOG3_COLUMNS",
     "LINK_TIMEOUT",
     "MAX_JUMP",
     "MAX_SECTORS",
@@ -344,6 +345,11 @@ class Setpoint:
         The largest speed [m/s] along the law's command that the vehicle could fly for
         the bridge's ``link_timeout`` and still brake short of every obstacle seen
         (``inf``: nothing in the way); the set-point is cut to it.
+    vz, yaw_rate : float
+        In 3D (:class:`Bridge3D`): the vertical velocity [m/s, NED down] and the yaw
+        rate [rad/s] sent; 0 in 2D.
+    stick_down : float
+        In 3D: the stick's vertical part in NED (down positive; climbing is negative).
     """
 
     t: float
@@ -355,6 +361,7 @@ class Setpoint:
     hold_limit: float = math.inf
     vz: float = 0.0
     yaw_rate: float = 0.0
+    stick_down: float = 0.0
 
 
 class Bridge:
@@ -1031,7 +1038,8 @@ class Bridge3D(Bridge):
         if speed > limit:
             vx, vy, vz = vx * limit / speed, vy * limit / speed, vz * limit / speed
         self._points = scan
-        return Setpoint(now, vx, vy, status, stick[:2], stick_ok, limit, vz, yaw_rate)
+        return Setpoint(now, vx, vy, status, stick[:2], stick_ok, limit, vz, yaw_rate,
+                        float(stick[2]))  # fmt: skip
 
     def closest(self) -> float:
         """The distance [m] from the vehicle to the nearest held obstacle point."""
@@ -1692,7 +1700,8 @@ class BridgeLink:
         self._window_start = self._boot
         self._ignored_said = 0
         self._closest = math.inf
-        self.log = None if log is None else FlightLog(log)
+        self.log = None if log is None else FlightLog(log, dims=3 if isinstance(bridge, Bridge3D)
+                                                           else 2)  # fmt: skip
 
     def connect(self) -> None:
         """Open the connection (raises :class:`LinkError`)."""
@@ -1920,12 +1929,23 @@ the cut; ``stick_ok``; ``scan_age`` [s] the oldest sector's age (NaN: none);
 the trial log's, so ``vsrc tune`` reads the file."""
 
 
-class FlightLog:
-    """The bridge's flight log (:data:`LOG_COLUMNS`): rows appended to
-    ``PATH.partial.csv`` as the bridge runs (flushed every second), converted to
-    ``PATH`` (Parquet, written atomically) by :meth:`close`."""
+LOG3_COLUMNS = (
+    "t", "x", "y", "z", "vx", "vy", "vz", "stick_x", "stick_y", "stick_z", "cmd_x", "cmd_y",
+    "cmd_z", "yaw_rate", "scale_x", "scale_y", "risk", "risk_x", "risk_y", "status",
+    "law_x", "law_y", "law_z", "hold_limit", "stick_ok", "position_age", "scan_age", "closest",
+)  # fmt: skip
+"""The 3D bridge's flight log (``vsrc mavlink --dims 3 --log``): :data:`LOG_COLUMNS` with
+the vertical parts, all NED (``z`` down [m], ``vz`` [m/s], ``stick_z`` the stick's down
+part, ``cmd_z`` and ``law_z`` the set-point's and the law's vertical velocity), and
+``yaw_rate`` [rad/s] the yaw rate sent."""
 
-    def __init__(self, path: str | os.PathLike):
+
+class FlightLog:
+    """The bridge's flight log (:data:`LOG_COLUMNS`, or :data:`LOG3_COLUMNS` with
+    ``dims=3``): rows appended to ``PATH.partial.csv`` as the bridge runs (flushed every
+    second), converted to ``PATH`` (Parquet, written atomically) by :meth:`close`."""
+
+    def __init__(self, path: str | os.PathLike, dims: int = 2):
         from pathlib import Path
 
         self.path = Path(path)
@@ -1938,7 +1958,8 @@ class FlightLog:
             self._file = open(self.partial, "w", encoding="utf-8", newline="")  # noqa: SIM115
         except OSError as exc:
             raise ValueError(f"--log {str(path)!r}: cannot write ({exc.strerror})") from None
-        self._file.write(",".join(LOG_COLUMNS) + "\n")
+        self.dims = dims
+        self._file.write(",".join(LOG3_COLUMNS if dims == 3 else LOG_COLUMNS) + "\n")
         self._flushed = time.monotonic()
         self.rows = 0
 
@@ -1946,16 +1967,22 @@ class FlightLog:
         cmd = bridge.last_command
         stale = cmd is None or not sp.status.startswith(("ok", "override"))
         nan = math.nan
-        law = (nan, nan) if stale else tuple(float(v) for v in cmd.velocity)
+        law = (nan,) * self.dims if stale else tuple(float(v) for v in cmd.velocity)
         diag = (nan,) * 5 if stale else (cmd.scale_x, cmd.scale_y, cmd.risk, cmd.risk_x,
                                           cmd.risk_y)  # fmt: skip
-        (x, y), (vx, vy) = bridge.position, bridge.velocity
+        (x, y), (vx, vy) = bridge.position[:2], bridge.velocity[:2]
         scan_age = nan if bridge.scan_time is None else sp.t - bridge.scan_time
         status = '"' + sp.status.replace('"', "'") + '"'
-        values = (
-            t, x, y, vx, vy, sp.stick[0], sp.stick[1], sp.vx, sp.vy, *diag, status, *law,
-            sp.hold_limit, int(sp.stick_ok), sp.t - bridge.position_time, scan_age, closest,
-        )  # fmt: skip
+        tail = (sp.hold_limit, int(sp.stick_ok), sp.t - bridge.position_time, scan_age, closest)
+        if self.dims == 3:
+            z, vz = bridge.height, getattr(bridge, "velocity_z", 0.0)
+            values = (
+                t, x, y, z, vx, vy, vz, sp.stick[0], sp.stick[1], sp.stick_down, sp.vx, sp.vy,
+                sp.vz, sp.yaw_rate, *diag, status, *law, *tail,
+            )  # fmt: skip
+        else:
+            values = (t, x, y, vx, vy, sp.stick[0], sp.stick[1], sp.vx, sp.vy, *diag, status,
+                      *law, *tail)  # fmt: skip
         self._file.write(",".join(v if isinstance(v, str) else repr(float(v)) for v in values))
         self._file.write("\n")
         self.rows += 1

@@ -220,9 +220,6 @@ def mavlink_cmd(
     options = filter_options_from(param_values)
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
-    if dims == "3" and log_path is not None:
-        raise click.BadParameter("records 2D flights only; drop --log, or fly --dims 2",
-                                 param_hint="'--log'")  # fmt: skip
     if dims == "3" and method in BASELINE_METHODS:
         raise click.BadParameter(f"{method} is 2D: with --dims 3 fly C, H, R1, R2 or R3",
                                  param_hint="'--method'")  # fmt: skip

@@ -22,7 +22,8 @@ import hashlib
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["DEVELOPMENT_SEEDS", "N_SEEDS", "RULE", "lockbox_seeds", "open_lockbox", "shares"]
+__all__ = ["DEVELOPMENT_SEEDS", "N_SEEDS", "RULE", "lockbox_seeds", "open_lockbox",
+           "overshooter_counts", "shares"]  # fmt: skip
 
 N_SEEDS = 20
 RULE = (
@@ -65,6 +66,20 @@ def shares(verdicts: dict[str, list[str]]) -> dict[str, dict[str, float]]:
     return out
 
 
+def overshooter_counts(stats: Sequence[Any]) -> dict[str, dict[str, float]]:
+    """Per method, how many subjects overshoot the last target (their mean
+    ``d_overshoot`` above 0, as the paper's counts are scored), aggregated over the
+    studies: ``{"median", "min", "max"}`` (nothing per seed)."""
+    from statistics import median
+
+    counts: dict[str, list[int]] = {}
+    for st in stats:
+        for method, k in st.metrics["d_overshoot"].n_positive.items():
+            counts.setdefault(method, []).append(int(k))
+    return {m: {"median": float(median(v)), "min": float(min(v)), "max": float(max(v))}
+            for m, v in counts.items()}  # fmt: skip
+
+
 def open_lockbox(
     population,
     seeds: Sequence[int],
@@ -73,9 +88,10 @@ def open_lockbox(
     jobs: int = 1,
 ) -> dict[str, Any]:
     """Fly ``population`` at ``seeds`` and score each study with every scorer
-    (``name → compare_with_paper``-like function); return, per scorer, the shares of
-    each verdict per finding, the claims, and which findings each counts. Nothing per
-    seed is returned."""
+    (``name → compare_with_paper``-like function); return ``{"scores": {scorer: {the
+    shares of each verdict per finding, the claims, which findings it counts}},
+    "overshooters": the subjects who overshoot per method}`` (:func:`overshooter_counts`).
+    Nothing per seed is returned."""
     from vsrc.population.calibrate import seed_stats
 
     stats = seed_stats(population, list(seeds), jobs=jobs)
@@ -90,4 +106,4 @@ def open_lockbox(
                 claims[c.key] = c.claim
                 counted[c.key] = bool(getattr(c, "counted", True))
         out[name] = {"shares": shares(verdicts), "claims": claims, "counted": counted}
-    return out
+    return {"scores": out, "overshooters": overshooter_counts(stats)}
