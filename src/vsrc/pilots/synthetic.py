@@ -192,6 +192,22 @@ def trial_style(p: PilotParams, n: int, rng: np.random.Generator) -> float:
     return style
 
 
+def trial_floats(size: int, previous: np.ndarray | None, p: PilotParams) -> np.ndarray:
+    """The kernel's float state (``PilotState.f``, ``size`` long) at a trial's start: the
+    slow adaptive process as the last trial of the session left it (``previous``; None
+    for the first), the push-harder gain at its resting value, nothing pending."""
+    f = np.zeros(size)
+    if previous is not None:  # the slow adaptive process, as the last trial left it
+        f[_k.SLOW] = previous[_k.SLOW]
+        f[_k.W0 : _k.N_F] = previous[_k.W0 : _k.N_F]
+    # how much harder than the internal model says it pushes, at rest (deflection 0)
+    slow = _k.slow_at(f, 0.0, p.slow_locality) if p.slow_locality > 0.0 else f[_k.SLOW]
+    f[_k.GAIN] = 1.0 + slow
+    f[_k.CHECK_T] = -1.0  # time to judge the last press; < 0: none pending
+    f[_k.ESCAPE_T] = -1.0  # end of the current escape from a wall [s]; < 0: none
+    return f
+
+
 def pilot_constants(p: PilotParams, style: float) -> np.ndarray:
     """The kernel's per-trial constants (``PilotState.c``) of pilot ``p`` in a trial
     flown at speed factor ``style``."""
@@ -313,16 +329,8 @@ class SyntheticPilot:
         self._rng = np.random.default_rng() if rng is None else rng
         n = int(round(p.delay / DT))
         const = pilot_constants(p, self._style())
-        f = np.zeros(_k.N_F)
-        if self.state is not None:  # the slow adaptive process, as the last trial left it
-            f[_k.SLOW] = self.state.f[_k.SLOW]
-            f[_k.W0 :] = self.state.f[_k.W0 :]
+        f = trial_floats(_k.N_F, None if self.state is None else self.state.f, p)
         self.trials_flown += 1
-        # how much harder than the internal model says it pushes, at rest (deflection 0)
-        slow = _k.slow_at(f, 0.0, p.slow_locality) if p.slow_locality > 0.0 else f[_k.SLOW]
-        f[_k.GAIN] = 1.0 + slow
-        f[_k.CHECK_T] = -1.0  # time to judge the last press; < 0: none pending
-        f[_k.ESCAPE_T] = -1.0  # end of the current escape from a wall [s]; < 0: none
         self.state = _k.PilotState(
             f=f,
             i=np.zeros(_k.N_I, dtype=np.int64),

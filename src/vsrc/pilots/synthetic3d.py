@@ -37,7 +37,7 @@ import numpy as np
 from vsrc.pilots import _kernel as _k
 from vsrc.pilots import _kernel3d as _k3
 from vsrc.pilots.params import PilotParams
-from vsrc.pilots.synthetic import pilot_constants, split_legs, trial_style
+from vsrc.pilots.synthetic import pilot_constants, split_legs, trial_floats, trial_style
 from vsrc.sim.dynamics import DT, MAX_YAW_RATE3
 
 __all__ = ["STICK_MODES", "Observation3", "SyntheticPilot3D"]
@@ -121,15 +121,8 @@ class SyntheticPilot3D:
             [1.0 if self.sticks == "mode2" else 0.0, 1.0 / (self.max_yaw_rate * look),
              self.max_yaw_rate],
         ])  # fmt: skip
-        f = np.zeros(_k3.N_F3)
-        if self.state is not None:  # the slow adaptive process, as the last trial left it
-            f[_k.SLOW] = self.state.f[_k.SLOW]
-            f[_k.W0 : _k.N_F] = self.state.f[_k.W0 : _k.N_F]
+        f = trial_floats(_k3.N_F3, None if self.state is None else self.state.f, p)
         self.trials_flown += 1
-        slow = _k.slow_at(f, 0.0, p.slow_locality) if p.slow_locality > 0.0 else f[_k.SLOW]
-        f[_k.GAIN] = 1.0 + slow
-        f[_k.CHECK_T] = -1.0
-        f[_k.ESCAPE_T] = -1.0
         self.state = _k3.PilotState3(
             f=f,
             i=np.zeros(_k3.N_I3, dtype=np.int64),
