@@ -462,7 +462,7 @@ def test_a_3d_session_flies_flight3d_and_writes_3d_trials(tmp_path, view):
     for row in trials.itertuples():
         log = pd.read_parquet(tmp_path / row.log)
         assert tuple(log.columns) == LOG3_COLUMNS and int(log["target"].iloc[-1]) == 2
-        assert row.t_trial == pytest.approx(len(log) * 0.01)
+        assert row.t_trial == pytest.approx(log["t"].iloc[-1])  # the 2D rule
         assert row.t_collision == pytest.approx((log["clearance"] < -1e-3).sum() * 0.01, abs=0.011)
     protocol = json.loads((tmp_path / "protocol.json").read_text())
     assert protocol["config"]["dims"] == 3 and protocol["config"]["view"] == view

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from vsrc.core.params import Params
@@ -69,12 +69,11 @@ def test_clear_of_every_surface_nothing_changes():
     st.tuples(*[st.floats(-5.0, 5.0)] * 3),
 )
 def test_after_the_rule_no_surface_is_closer_than_r_s(position, velocity):
-    """Anywhere in the room that is not deep in the box (where the nearest face is
-    ambiguous), the rule leaves the centre at least r_s from every surface, and never
-    speeds the robot up."""
+    """From anywhere a flight can be (outside the solid box: a centre that starts clear
+    cannot cross a surface in a tick), the rule leaves the centre at least r_s from
+    every surface, and never speeds the robot up."""
     world = _room()
-    if distance3(world, [position])[0] < -0.3:
-        return
+    assume(distance3(world, [position])[0] >= 0.0)
     p, v, _ = resolve3(world.geometry, position, velocity, R_S)
     assert distance3(world, [p])[0] >= R_S - 1e-9
     assert np.linalg.norm(v) <= np.linalg.norm(velocity) + 1e-12
