@@ -5,12 +5,19 @@ fed the perfect 3D map of the world (``vsrc.sim.world3d.obstacle_points3``) ever
 A trial is a contact when the centre comes closer than R − 1 mm to a surface
 (``distance3``).
 
+The baselines' 3D forms (docs/baselines.md, "In 3D": PX4-CP, AP-AVOID, SERVO, CBF,
+CBF-ECBF) fly the same programs through the same ``Flight3D``, each fed the perfect map
+within its sensor's range, :data:`BASELINE_RANGE` (8 m, the range of the 2D baselines'
+sensor), every tick (the laws' map stops at the law's reach, which is shorter than what
+PX4's and ArduPilot's braking reads), and with its own point-mass sizing (no vehicle
+options: those are the laws').
+
 Programs, from the world's start: full stick (each axis in [-1, 1]) toward each target
 for 6 s (straight at it, through whatever lies between); the 26 directions of a cube for
 3 s; level flight for 0.8 s then a turn up, down or into a diagonal; and three random
 programs (a new stick every 0.3 s). Run ``python experiments/attack3d.py [--worlds a,b]
-[--methods R1,R2,R3,C] [--jobs 2]``; it prints a table (contacts / trials, least
-clearance [mm]) and writes ``out/attack3d.csv``.
+[--methods R1,R2,R3,C,PX4-CP,...] [--jobs 2]``; it prints a table (contacts / trials,
+least clearance [mm]) and writes ``out/attack3d.csv``.
 """
 
 from __future__ import annotations
@@ -26,6 +33,29 @@ from pathlib import Path
 import numpy as np
 
 DT = 0.01
+
+BASELINE_RANGE = 8.0
+"""The perfect map's radius for a baseline [m]: its sensor's range (``PX4Params``,
+``APParams`` ``sensor_max_distance``; the others read less)."""
+
+
+class PerfectMap3D:
+    """The perfect 3D map as a sensor that a baseline's ``Flight3D`` reads every tick:
+    ``obstacle_points3`` within :data:`BASELINE_RANGE` of the robot (the exact closest
+    points and the 10 cm lattice), with the scan's time (so ``max_data_age``, three
+    periods, never stops it)."""
+
+    period = DT
+
+    def __init__(self, world):
+        self.world = world
+
+    def scan(self, position, rng=None, yaw=0.0, t=0.0):
+        from types import SimpleNamespace
+
+        from vsrc.sim.world3d import obstacle_points3
+
+        return SimpleNamespace(points=obstacle_points3(self.world, position, reach=BASELINE_RANGE))
 
 
 def programs(world, seed: int = 0) -> list[tuple[str, list]]:
@@ -52,15 +82,21 @@ def fly(world_name: str, method: str, program: list, vehicle: str = "point-mass"
     """The least clearance [m] (distance to a surface less R) over one program, flown by
     :class:`vsrc.engine.flight3d.Flight3D` (the stick given in the world frame, each
     axis in [-1, 1]: ``tick_world``) on ``vehicle`` with its recommended options
-    (docs/vehicles.md; the paper's for the point mass)."""
+    (docs/vehicles.md; the paper's for the point mass). A baseline (``vsrc.baselines.
+    FILTERS3``) flies with none of those options and reads :class:`PerfectMap3D`."""
+    from vsrc.baselines import FILTERS3
     from vsrc.engine.flight3d import Flight3D
     from vsrc.sim.vehicle_options import recommended
     from vsrc.sim.world3d import load_world3d
 
     world = load_world3d(world_name)
     options = recommended(vehicle)
-    flight = Flight3D(world, method, options.params(), vehicle=vehicle,
-                      controller_options=options.controller_options())  # fmt: skip
+    if method in FILTERS3:
+        flight = Flight3D(world, method, options.params(), vehicle=vehicle,
+                          sensor=PerfectMap3D(world))  # fmt: skip
+    else:
+        flight = Flight3D(world, method, options.params(), vehicle=vehicle,
+                          controller_options=options.controller_options())  # fmt: skip
     least = flight.clearance
     for seconds, stick in program:
         for _ in range(int(round(seconds / DT))):
@@ -79,7 +115,9 @@ def main() -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--worlds", default=",".join(world3d_names()))
-    ap.add_argument("--methods", default="R1,R2,R3,C")
+    ap.add_argument("--methods", default="R1,R2,R3,C",
+                    help="laws and/or baselines with a 3D form (PX4-CP, AP-AVOID, SERVO, "
+                         "CBF, CBF-ECBF)")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--vehicle", default="point-mass", choices=["point-mass", "lag"])
     ap.add_argument("--out", default="out/attack3d.csv")

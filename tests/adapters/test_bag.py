@@ -919,8 +919,8 @@ def test_in_3d_a_baseline_an_axis_and_an_output_topic_are_checked(tmp_path):
         ("/joy", "sensor_msgs/msg/Joy", 1, joy3(0, [0.0, 1.0, 0.5])),
     ]
     write_bag(tmp_path / "in", msgs, "mcap")
-    with pytest.raises(BagError, match="has /points .*filtered in 3D: PX4-CP is 2D"):
-        filter_bag(tmp_path / "in", tmp_path / "o1", method="PX4-CP")
+    with pytest.raises(BagError, match="has /points .*filtered in 3D: NAV2-CM has no 3D form"):
+        filter_bag(tmp_path / "in", tmp_path / "o1", method="NAV2-CM")
     summary = filter_bag(tmp_path / "in", tmp_path / "o2")
     assert summary.dims == 3 and any("no up axis" in w for w in summary.warnings)
     summary = filter_bag(tmp_path / "in", tmp_path / "o3", points="/none", joy_axes=(1, 0, 2))

@@ -249,7 +249,7 @@ def test_fly_a_3d_replay_with_its_log(tmp_path):
         (["window", "--render-scale", "0"], "--render-scale"),
         (["window", "--fov", "200"], "--fov"),
         (["nowhere-3d"], "no built-in world 'nowhere-3d'"),
-        (["window", "--method", "PX4-CP"], "PX4-CP is 2D: the baselines have no 3D form yet"),
+        (["window", "--method", "NAV2-CM"], "NAV2-CM has no 3D form: Nav2's Collision Monitor"),
     ],
 )  # fmt: skip
 def test_fly_3d_bad_options_are_one_line(args, message):

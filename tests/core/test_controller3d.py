@@ -25,8 +25,8 @@ def test_dims_and_a_3d_map_make_the_3d_controller():
     assert type(RateController("R3", obstacles=np.ones((4, 2)))).__name__ == "RateController"
     with pytest.raises(ValueError, match="dims must be 2 or 3, got 4"):
         RateController("R3", dims=4)
-    with pytest.raises(ValueError, match="PX4-CP is 2D"):
-        RateController("PX4-CP", dims=3)
+    with pytest.raises(ValueError, match="NAV2-CM has no 3D form"):
+        RateController("NAV2-CM", dims=3)
     with pytest.raises(ValueError, match=r"at row 1"):
         RateController("R3", obstacles=[(0.0, 0.0, 0.0), (math.nan, 0.0, 0.0)])
 

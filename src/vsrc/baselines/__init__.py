@@ -36,6 +36,15 @@ its steps. So they may be called from any number of threads.
 Through ``RateController(name, ...)`` they run behind the laws' API (static map or
 live scan, stale-data stop, override, status); see ``docs/baselines.md``.
 
+*In 3D* (docs/baselines.md, "In 3D"): :data:`FILTERS3` holds the 3D form of each
+baseline that has one (PX4-CP: its horizontal filter on a ±10° elevation band, the
+vertical passed; AP-AVOID: the 3D proximity boundary's layers, ``limit_velocity_3D``
+and ``adjust_velocity_z``; SERVO: its 3D scene distance; CBF: the barrier per point in
+ℝ³; CBF-ECBF: its QP in ℝ³), :func:`step3` runs one tick, and
+``RateController(name, dims=3)`` (or a static map of (N, 3) points) builds a
+:class:`~vsrc.baselines.controller_3d.BaselineController3D`. :data:`NO_3D_FORM` says why
+the others have none (NAV2-CM); asking for one raises ``ValueError`` with that reason.
+
 Examples
 --------
 >>> from vsrc.baselines import BASELINES, step
@@ -51,29 +60,52 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from vsrc.baselines import ardupilot, cbf, ecbf, nav2, px4, servo
+from vsrc.baselines import (
+    ardupilot,
+    ardupilot_3d,
+    cbf,
+    cbf_3d,
+    ecbf,
+    ecbf_3d,
+    nav2,
+    px4,
+    px4_3d,
+    servo,
+    servo_3d,
+)
 from vsrc.baselines._common import Diagnostics
 from vsrc.baselines.ardupilot import APParams
+from vsrc.baselines.ardupilot_3d import APParams3D
 from vsrc.baselines.cbf import CBFParams
 from vsrc.baselines.controller import BaselineController
 from vsrc.baselines.ecbf import ECBFParams
+from vsrc.baselines.ecbf_3d import ECBFParams3D
 from vsrc.baselines.nav2 import Nav2Params
 from vsrc.baselines.px4 import PX4Params
+from vsrc.baselines.px4_3d import PX4Params3D
 from vsrc.baselines.servo import ServoParams
 
 __all__ = [
     "BASELINES",
+    "BASELINES3",
     "FILTERS",
+    "FILTERS3",
+    "NO_3D_FORM",
     "PARAMS",
+    "PARAMS3",
     "APParams",
+    "APParams3D",
     "BaselineController",
     "CBFParams",
     "Diagnostics",
     "ECBFParams",
+    "ECBFParams3D",
     "Nav2Params",
     "PX4Params",
+    "PX4Params3D",
     "ServoParams",
     "step",
+    "step3",
 ]
 
 BASELINES: dict[str, Callable[..., tuple[Any, Diagnostics]]] = {
@@ -116,4 +148,61 @@ def step(name: str, stick, position, velocity, points=None, params=None):
         fn = BASELINES[name]
     except (KeyError, TypeError):
         raise ValueError(f"baseline must be one of {', '.join(BASELINES)}, got {name!r}") from None
+    return fn(stick, position, velocity, points, params)
+
+
+BASELINES3: dict[str, Callable[..., tuple[Any, Diagnostics]]] = {
+    "PX4-CP": px4_3d.step3,
+    "AP-AVOID": ardupilot_3d.step3,
+    "SERVO": servo_3d.step3,
+    "CBF": cbf_3d.step3,
+    "CBF-ECBF": ecbf_3d.step3,
+}
+"""Filter name -> the ``step3(stick, position, velocity, points, params=None)`` of its 3D
+form (3-vectors, (N, 3) points)."""
+
+FILTERS3 = {
+    "PX4-CP": px4_3d.Filter3D,
+    "AP-AVOID": ardupilot_3d.Filter3D,
+    "SERVO": servo_3d.Filter3D,
+    "CBF": cbf_3d.Filter3D,
+    "CBF-ECBF": ecbf_3d.Filter3D,
+}
+"""Filter name -> the class of its 3D form: ``FILTERS3[name](params)``; ``.run(stick,
+position, velocity, points, data_age=0.0)`` on checked inputs (3-tuples of floats, the
+stick clipped, a float64 (N, 3) array) returns ``(command 3-tuple, scale)``;
+``.diagnostics()``, ``.reset()``."""
+
+PARAMS3 = {
+    "PX4-CP": PX4Params3D,
+    "AP-AVOID": APParams3D,
+    "SERVO": ServoParams,
+    "CBF": CBFParams,
+    "CBF-ECBF": ECBFParams3D,
+}
+"""Filter name -> the parameter class of its 3D form (a subclass of the 2D one where the
+3D form adds parameters; the 2D class is taken too, the 3D parts at their defaults)."""
+
+NO_3D_FORM = {
+    "NAV2-CM": (
+        "NAV2-CM has no 3D form: Nav2's Collision Monitor is a ground robot's filter (it "
+        "keeps the points between min_height and max_height, 0.05-0.5 m above the base, "
+        "drops their height, checks its 2D polygons and footprint against them and scales "
+        "a planar twist); fly it in 2D"
+    ),
+}
+"""Baseline name -> why it has no 3D form (the ``ValueError`` of asking for one)."""
+
+
+def step3(name: str, stick, position, velocity, points=None, params=None):
+    """Run the 3D form of baseline ``name`` for one tick; ``ValueError`` for a name
+    without one (:data:`NO_3D_FORM`'s reason) or unknown."""
+    if isinstance(name, str) and name in NO_3D_FORM:
+        raise ValueError(NO_3D_FORM[name])
+    try:
+        fn = BASELINES3[name]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"baseline must be one of {', '.join(BASELINES3)} in 3D, got {name!r}"
+        ) from None
     return fn(stick, position, velocity, points, params)

@@ -18,7 +18,9 @@ __all__ = [
     "first_quadrant",
     "mirror_points",
     "prepare",
+    "prepare3",
     "quadrant_bin",
+    "speed_scale3",
 ]
 
 S_C_DEFAULT = 5.0
@@ -39,7 +41,8 @@ class Diagnostics:
         Distance [m] from the robot centre to the obstacle (bin, sector, point,
         polygon trigger) that set the limit; ``inf`` when nothing limited.
     limiting_direction : tuple of float
-        Unit vector (world frame) toward that obstacle; (0, 0) when none.
+        Unit vector (world frame) toward that obstacle; (0, 0) when none (three
+        components from a filter's 3D form, ``vsrc.baselines.FILTERS3``).
     reason : str
         The filter's own name for what happened (``"free"``, ``"braking"``,
         ``"no-data"``, ``"stop"``, ``"slowdown"``, ``"approach"``, ...).
@@ -49,7 +52,7 @@ class Diagnostics:
 
     scale: float
     limiting_distance: float = math.inf
-    limiting_direction: tuple[float, float] = (0.0, 0.0)
+    limiting_direction: tuple[float, ...] = (0.0, 0.0)
     reason: str = "free"
     extra: dict = field(default_factory=dict)
 
@@ -60,6 +63,40 @@ def speed_scale(cmd_x: float, cmd_y: float, vh_x: float, vh_y: float) -> float:
     if n == 0.0:
         return 1.0
     return min(1.0, max(0.0, math.hypot(cmd_x, cmd_y) / n))
+
+
+def speed_scale3(cmd, vh) -> float:
+    """``|cmd| / |V_H|`` of 3-vectors clipped to [0, 1] (1 when ``V_H`` is zero)."""
+    n = math.hypot(vh[0], vh[1], vh[2])
+    if n == 0.0:
+        return 1.0
+    return min(1.0, max(0.0, math.hypot(cmd[0], cmd[1], cmd[2]) / n))
+
+
+Vec3 = tuple[float, float, float]
+
+
+def prepare3(stick, position, velocity, points) -> tuple[Vec3, Vec3, Vec3, np.ndarray]:
+    """:func:`prepare` in 3D: the stick clipped per axis to [-1, 1] and the position and
+    velocity as float tuples of three, the points a C-contiguous float64 (N, 3) array
+    (non-finite points kept: the kernels skip them); ``ValueError`` naming the input."""
+    from vsrc.core.law3d import as_points3, as_vector3
+
+    s = as_vector3(stick, "stick")
+    p = as_vector3(position, "position")
+    v = as_vector3(velocity, "velocity")
+    stick3 = (_clip1(float(s[0])), _clip1(float(s[1])), _clip1(float(s[2])))
+    q = np.ascontiguousarray(as_points3(points, "points"), dtype=np.float64)
+    return (
+        stick3,
+        (float(p[0]), float(p[1]), float(p[2])),
+        (float(v[0]), float(v[1]), float(v[2])),
+        q,
+    )
+
+
+def _clip1(x: float) -> float:
+    return min(1.0, max(-1.0, x))
 
 
 def prepare(stick, position, velocity, points):

@@ -398,8 +398,11 @@ class RateController(Controller):
         # every dimension: dims=3, or a static map of (N, 3) points, gives the 3D
         # controller (vsrc.core.controller3d).
         if cls is RateController and isinstance(method, str) and method in BASELINE_METHODS:
-            if _wants_3d(args, kwargs):
-                raise ValueError(f"{method} is 2D: the baselines have no 3D form yet")
+            if _wants_3d(args, kwargs):  # the baseline's 3D form, or why it has none
+                from vsrc.baselines.controller_3d import BaselineController3D
+
+                kwargs.pop("dims", None)
+                return BaselineController3D(method, *args, **kwargs)
             return make_controller(method, *args, **kwargs)
         if cls is RateController and _wants_3d(args, kwargs):
             from vsrc.core.controller3d import RateController3D
