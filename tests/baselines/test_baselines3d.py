@@ -38,6 +38,7 @@ from vsrc.baselines.cbf import qp2
 
 TOL = 1e-12
 REDUCING = ("PX4-CP", "AP-AVOID", "SERVO", "CBF-ECBF")  # the 3D forms that reduce to 2D
+EXACT = ("PX4-CP", "AP-AVOID", "SERVO")  # ... with the same arithmetic: to the bit
 NO_ACCEL_LIMIT = APParams3D(AVOID_ACCEL_MAX=0.0)
 
 
@@ -56,7 +57,8 @@ def wall3(x, z, lo=-3.0, hi=3.0):
 # ------------------------------------------------------- the reduction to 2D (z equal)
 def _fly_both(name, params, scene, z, ticks):
     """Run the 2D filter and the 3D form (every z = ``z``, stick_z 0) over the same
-    ticks (the 2D command fed back as the velocity); the largest difference."""
+    ticks (the 2D command fed back as the velocity); the largest difference (0 required
+    of the commands of :data:`EXACT`)."""
     f2 = FILTERS[name](params)
     f3 = FILTERS3[name](params)
     pts, p, v, sticks = scene
@@ -67,6 +69,8 @@ def _fly_both(name, params, scene, z, ticks):
         sx, sy = min(1.0, max(-1.0, s[0])), min(1.0, max(-1.0, s[1]))
         cx, cy, sc2 = f2.run(sx, sy, p[0], p[1], v[0], v[1], q2)
         (dx, dy, dz), sc3 = f3.run((sx, sy, 0.0), (p[0], p[1], z), (v[0], v[1], 0.0), q3)
+        if name in EXACT:
+            assert (dx, dy, dz) == (cx, cy, 0.0)
         worst = max(worst, abs(cx - dx), abs(cy - dy), abs(dz), abs(sc2 - sc3))
         p = (p[0] + 0.01 * cx, p[1] + 0.01 * cy)
         v = (cx, cy)

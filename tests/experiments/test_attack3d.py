@@ -24,3 +24,15 @@ def test_r1_r3_reach_no_surface_and_c_does(world):
         least = [attack3d.fly(world, method, p) for p in chosen]
         assert min(least) >= -1e-3, (method, least)
     assert min(attack3d.fly(world, "C", p) for p in chosen) < -1e-3
+
+
+def test_the_baselines_fly_through_the_same_fly():
+    """A baseline's 3D form flies the same programs (on an 8 m perfect map): PX4-CP passes
+    a descent into the floor (it filters the horizontal set-point only), the CBF stops
+    above it."""
+    from vsrc.sim.world3d import load_world3d
+
+    progs = dict(attack3d.programs(load_world3d("window")))
+    down = progs["constant (0.0, 0.0, -1.0)"]
+    assert attack3d.fly("window", "PX4-CP", down) < -1e-3
+    assert attack3d.fly("window", "CBF", down) >= -1e-3
