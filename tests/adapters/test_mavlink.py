@@ -1286,13 +1286,15 @@ def test_the_3d_link_sends_vz_and_the_yaw_rate():
     assert sent[0][4] == 1479 and sent[0][8:11] == (1.0, 2.0, -3.0) and sent[0][15] == 0.25
 
 
-@pytest.mark.parametrize("method", ["R1", "R2", "R3", "C"])
+@pytest.mark.parametrize("method", ["R1", "R2", "R3", "C", "SERVO"])
 def test_a_3d_flight_under_a_ceiling_and_at_a_wall_keeps_off_them(method):
     """Closed loop in NED (the point mass, 100 Hz, yaw 0.4 rad so the body rotation is
     exercised): a ceiling 1.2 m above and a wall 2.5 m north, each sent as
     OBSTACLE_DISTANCE_3D points (10 cm grid, those within 3 m, one obstacle_id each);
     the pilot climbs and pushes north-up at full stick for 3 s. R1–R3 never bring the
-    sphere within R − 1 mm of them; C does (so the test can fail)."""
+    sphere within R − 1 mm of them; C does (so the test can fail). A baseline with a 3D
+    form flies the same loop through the bridge (SERVO keeps off; CBF, whose barriers
+    read only the points sent at 20 Hz, touched the ceiling by 88 mm: docs/mavlink.md)."""
     yaw = 0.4
     g = np.arange(-3.0, 3.0001, 0.1)
     a, c = np.meshgrid(g, g, indexing="ij")

@@ -221,8 +221,11 @@ def mavlink_cmd(
     if rate > 1000:
         raise click.BadParameter(f"must be at most 1000 [Hz], got {rate:g}", param_hint="'--rate'")
     if dims == "3" and method in BASELINE_METHODS:
-        raise click.BadParameter(f"{method} is 2D: with --dims 3 fly C, H, R1, R2 or R3",
-                                 param_hint="'--method'")  # fmt: skip
+        from vsrc.baselines import NO_3D_FORM
+
+        if method in NO_3D_FORM:
+            raise click.BadParameter(NO_3D_FORM[method],
+                                     param_hint="'--method'")  # fmt: skip
     _require("pymavlink.mavutil", "mavlink", "vsrc mavlink")
     from vsrc.adapters.mavlink import Bridge, Bridge3D, BridgeLink, LinkError, local_stick
 
