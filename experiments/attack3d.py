@@ -26,6 +26,9 @@ from pathlib import Path
 import numpy as np
 
 DT = 0.01
+VEHICLES = ("point-mass", "lag", "px4-like", "rotorpy:hummingbird")
+"""The vehicles flown (their 3D forms, ``vsrc.sim.vehicles3d``, at their default
+parameters, with their recommended 3D options)."""
 
 
 def programs(world, seed: int = 0) -> list[tuple[str, list]]:
@@ -58,7 +61,7 @@ def fly(world_name: str, method: str, program: list, vehicle: str = "point-mass"
     from vsrc.sim.world3d import load_world3d
 
     world = load_world3d(world_name)
-    options = recommended(vehicle)
+    options = recommended(vehicle, dims=3)
     flight = Flight3D(world, method, options.params(), vehicle=vehicle,
                       controller_options=options.controller_options())  # fmt: skip
     least = flight.clearance
@@ -81,7 +84,7 @@ def main() -> None:
     ap.add_argument("--worlds", default=",".join(world3d_names()))
     ap.add_argument("--methods", default="R1,R2,R3,C")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--vehicle", default="point-mass", choices=["point-mass", "lag"])
+    ap.add_argument("--vehicle", default="point-mass", choices=VEHICLES)
     ap.add_argument("--out", default="out/attack3d.csv")
     a = ap.parse_args()
     worlds = [w for w in a.worlds.split(",") if w]

@@ -24,3 +24,20 @@ def test_r1_r3_reach_no_surface_and_c_does(world):
         least = [attack3d.fly(world, method, p) for p in chosen]
         assert min(least) >= -1e-3, (method, least)
     assert min(attack3d.fly(world, "C", p) for p in chosen) < -1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", ["shaft", "window"])
+def test_r1_r3_keep_px4_like_off_the_surfaces_in_3d(world):
+    """On px4-like's 3D form (PX4's vertical chain, vsrc.sim.px4like3d) with its
+    recommended options (in 3D: recommended(vehicle, dims=3)), the programs that came
+    closest in the full table (straight at the far targets, and the dive to the floor)
+    touch nothing; C, flown the same way, goes through."""
+    from vsrc.sim.world3d import load_world3d
+
+    progs = dict(attack3d.programs(load_world3d(world)))
+    chosen = [progs[name] for name in ("at target 2", "at target 3", "constant (0.0, 0.0, -1.0)")]
+    for method in ("R1", "R2", "R3"):
+        least = [attack3d.fly(world, method, p, "px4-like") for p in chosen]
+        assert min(least) >= -1e-3, (method, least)
+    assert min(attack3d.fly(world, "C", p, "px4-like") for p in chosen) < -1e-3

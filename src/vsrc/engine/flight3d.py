@@ -18,8 +18,9 @@ the next, the last one ends it. What is 3D:
   (:class:`~vsrc.sim.sensors3d.Lidar3D`, :class:`~vsrc.sim.sensors3d.DepthCamera`)
   at its rate, its scan handed to the controller with its time (the stale-data stop).
 - **Vehicle.** The paper's point mass in space, ``|ΔV| ≤ a_max·dt`` (``a_max`` 35
-  m/s², as :class:`~vsrc.sim.plants.PointMassParams`), or the ``lag`` vehicle in 3D
-  (:class:`~vsrc.sim.lag3d.Lag3D`). The surfaces do not stop it
+  m/s², as :class:`~vsrc.sim.plants.PointMassParams`), or a built-in vehicle's 3D form
+  by its spec (:mod:`vsrc.sim.vehicles3d`: ``lag``, ``px4-like``, ``rotorpy:SET``). The
+  surfaces do not stop it
   (ghost walls): a contact is a tick whose centre is closer than ``R − 1 mm`` to a
   surface (:func:`~vsrc.sim.world3d.distance3`), and its time is measured.
 - **Log and metrics.** :meth:`Flight3D.log` (:data:`LOG3_COLUMNS`) and
@@ -122,10 +123,11 @@ class Flight3D:
         A full yaw stick's rate [rad/s].
     controller_options : dict, optional
         More keywords for the controller (``scale_rate``, ``shaper``, …).
-    vehicle : {"point-mass", "lag"} or a vehicle, optional
-        The paper's point mass (default), or :class:`~vsrc.sim.lag3d.Lag3D` (``"lag"``:
-        its default parameters) — any object with ``reset(position, velocity)`` and
-        ``step(command, dt) -> (position, velocity)``.
+    vehicle : str or a vehicle, optional
+        The paper's point mass (default), or a 3D vehicle by its spec
+        (:func:`~vsrc.sim.vehicles3d.make_vehicle3`: ``"lag[:tau=…]"``,
+        ``"px4-like[:…]"``, ``"rotorpy:SET[:…]"``), or any object with
+        ``reset(position, velocity)`` and ``step(command, dt) -> (position, velocity)``.
     """
 
     def __init__(self, world, method: str, params: Params | None = None, *, sensor=None,
@@ -146,16 +148,14 @@ class Flight3D:
         self._distance = distance3
         self.position = np.array(world.start, dtype=np.float64)
         self.velocity = np.zeros(3)
-        if vehicle == "lag":
-            from vsrc.sim.lag3d import Lag3D
+        if isinstance(vehicle, str):  # a spec: point-mass, lag, px4-like, rotorpy:SET[:…]
+            from vsrc.sim.vehicles3d import make_vehicle3
 
-            vehicle = Lag3D()
-        elif vehicle == "point-mass":
-            vehicle = None
+            vehicle = make_vehicle3(vehicle)  # None: the paper's point mass, flown here
         elif vehicle is not None and not (hasattr(vehicle, "reset") and hasattr(vehicle, "step")):
             raise ValueError(
-                f"vehicle must be 'point-mass', 'lag' or an object with reset() and step(), "
-                f"got {vehicle!r}"
+                "vehicle must be a 3D vehicle spec (point-mass, lag, px4-like, rotorpy:SET) or "
+                f"an object with reset() and step(), got {vehicle!r}"
             )
         self.vehicle = vehicle
         if vehicle is not None:

@@ -30,6 +30,25 @@ rotorpy's SE(3) attitude loop under it) with an altitude hold at the start's hei
 Constant wind (``wind_x``, ``wind_y`` [m/s], world frame) enters rotorpy's
 aerodynamics as the air's velocity.
 
+**In 3D** (:class:`Rotorpy3D`, for :class:`~vsrc.engine.flight3d.Flight3D`) the vehicle
+starts at the height it is reset at and flies a commanded vertical velocity ``cz``
+instead of holding :data:`ALTITUDE`, through the same loops:
+
+* ``loop="p"``: the altitude hold's velocity loop takes ``cz`` (``8·(vz_sp − vz)``);
+  while ``cz`` is 0 it holds the height where the climb rate fell below 0.1 m/s
+  (``vz_sp = 4·(z_lock − z)``, the 2D hold's P loop, and PX4's stick-centred altitude
+  lock), so that with ``cz = 0`` from a start at 1 m it flies as the 2D vehicle
+  (tested to 1e-12). The vertical thrust is kept at least 0.24 g (PX4's
+  ``MPC_THR_MIN``/``MPC_THR_HOVER``, 0.12/0.5): asked to stop a fast climb, the P
+  loop would otherwise ask for a thrust pointing down, and rotorpy's attitude loop
+  turns the vehicle over to give it;
+* ``loop="px4"``: PX4's vertical chain and thrust of the 3D ``px4-like``
+  (:func:`vsrc.sim.px4like3d.px4_3d_control`: ``ManualVelocitySmoothingZ``'s limits
+  ``MPC_ACC_UP_MAX``/``MPC_ACC_DOWN_MAX``/``MPC_Z_VEL_MAX_UP``/``MPC_Z_VEL_MAX_DN``,
+  the altitude lock, the vertical PID ``MPC_Z_VEL_*_ACC``, the tilt planned from
+  ``(−a_xy, g)`` and the thrust's saturation): rotorpy is given PX4's thrust vector;
+* ``loop="cmd_vel"``: rotorpy's own loop on ``(cx, cy, cz)``.
+
 Its steps take milliseconds (an ODE solve each), so it flies on the Python path.
 """
 
@@ -44,13 +63,15 @@ import numpy as np
 from vsrc.sim.multicopter import GRAVITY, N_PX4_STATE, Px4LikeParams, px4_control, px4_reset
 from vsrc.sim.vparams import check_number
 
-__all__ = ["ALTITUDE", "LOOPS", "RotorpyParams", "RotorpyVehicle", "rotorpy_sets"]
+__all__ = ["ALTITUDE", "LOOPS", "Rotorpy3D", "RotorpyParams", "RotorpyVehicle", "rotorpy_sets"]
 
 ALTITUDE = 1.0
 """[m]: the height the quadrotor holds (vsrc's worlds are 2D)."""
 
 _Z_P = 4.0  # [1/s] altitude: velocity from height error
 _Z_D = 8.0  # [1/s²] altitude: acceleration from vertical velocity error
+_Z_LOCK = 0.1  # [m/s] 3D: the height is locked once the climb rate is below this
+_F_MIN = 0.12 / 0.5 * GRAVITY  # [m/s²] 3D: the least vertical thrust (PX4's defaults)
 
 
 def rotorpy_sets() -> tuple[str, ...]:
@@ -229,3 +250,103 @@ class RotorpyVehicle:
         self.state = s = self._quad.step(s, control, dt)
         self._ctl[12:14] = (s["v"][:2] - before) / dt
         return s["x"][:2].copy(), s["v"][:2].copy()
+
+
+class Rotorpy3D(RotorpyVehicle):
+    """rotorpy's ``Multirotor`` of parameter set ``name`` in space (module notes, "In
+    3D"): positions and velocities of shape (3,), z up, the command's z the vertical
+    velocity.
+
+    Parameters
+    ----------
+    name : str
+        The parameter set (:func:`rotorpy_sets`).
+    params : RotorpyParams, optional
+        The loop and its parameters; the ``px4`` loop's vertical parameters are
+        :class:`~vsrc.sim.px4like3d.Px4Like3DParams`' defaults (PX4 v1.14's).
+    """
+
+    def __init__(self, name: str = "hummingbird", params: RotorpyParams | None = None):
+        from vsrc.sim.px4like3d import N_PX4_3D_STATE, Px4Like3DParams
+
+        p = RotorpyParams() if params is None else params
+        self._loop3 = Px4Like3DParams(p.vel_p, p.vel_i, p.vel_d, p.acc_hor, p.jerk,
+                                      p.tilt_max).kernel_params3()  # fmt: skip
+        self._ctl3 = np.zeros(N_PX4_3D_STATE)
+        self._z_lock: float | None = None
+        super().__init__(name, params)
+
+    def __repr__(self) -> str:
+        return f"Rotorpy3D({self.name!r}, {self.params!r})"
+
+    def reset(self, position, velocity) -> None:
+        """Hover at ``position`` [m] (a 2D position: at :data:`ALTITUDE`), level, moving
+        at ``velocity`` [m/s], the controller in steady flight there and the height
+        locked if it is not climbing."""
+        from vsrc.sim.px4like3d import _IZ, px4_3d_reset
+
+        p = [float(x) for x in position] + ([ALTITUDE] if len(position) == 2 else [])
+        v = [float(x) for x in velocity] + ([0.0] if len(velocity) == 2 else [])
+        self.state = {
+            "x": np.array(p),
+            "v": np.array(v),
+            "q": np.array([0.0, 0.0, 0.0, 1.0]),
+            "w": np.zeros(3),
+            "wind": self._wind.copy(),
+            "rotor_speeds": np.full(self._rotors, self._hover),
+        }
+        px4_3d_reset(self._loop3, self._ctl3, *p, *v)
+        self._ctl3[8:12] = 0.0  # rotorpy's drag is its own: no integrators, level
+        self._ctl3[_IZ] = 0.0
+        self._z_lock = p[2] if abs(v[2]) < _Z_LOCK else None
+
+    def correct(self, position, velocity) -> None:
+        """Something moved the vehicle: its position and velocity are set; its
+        attitude, rotors and controller stay."""
+        self.state["x"] = np.array([float(x) for x in position])
+        self.state["v"] = np.array([float(x) for x in velocity])
+
+    def step(self, command, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """One tick of ``dt`` [s] under ``command`` [m/s]: the new (position [m],
+        velocity [m/s]), both of shape (3,)."""
+        from vsrc.sim.px4like3d import _UZ, px4_3d_control
+
+        s = self.state
+        x, v = s["x"], s["v"]
+        cx, cy, cz = (float(c) for c in command)
+        loop = self.params.loop
+        if loop == "cmd_vel":
+            control = {"cmd_v": np.array([cx, cy, cz])}
+        elif loop == "px4":
+            ux, uy, fz, fxy, _ = px4_3d_control(self._loop3, self._ctl3, cx, cy, cz, float(v[0]),
+                                                float(v[1]), float(x[2]), float(v[2]),
+                                                float(dt))  # fmt: skip
+            un = math.hypot(ux, uy)
+            fx, fy = (fxy * ux / un, fxy * uy / un) if un > 0.0 else (0.0, 0.0)
+            control = {"cmd_acc": np.array([fx, fy, fz])}
+        else:
+            if cz != 0.0:
+                self._z_lock = None
+                vz_sp = cz
+            else:
+                if self._z_lock is None and abs(v[2]) < _Z_LOCK:
+                    self._z_lock = float(x[2])
+                vz_sp = 0.0 if self._z_lock is None else _Z_P * (self._z_lock - x[2])
+            # the vertical thrust at least MPC_THR_MIN/MPC_THR_HOVER of hover: never down
+            fz = max(GRAVITY + _Z_D * (vz_sp - v[2]), _F_MIN)
+            ux = self._k_v * (cx - v[0])
+            uy = self._k_v * (cy - v[1])
+            # the thrust's tilt from vertical at most tilt_max (ControlMath::limitTilt)
+            limit = fz * self._tan_tilt
+            n = math.hypot(ux, uy)
+            if n > limit:
+                ux *= limit / n
+                uy *= limit / n
+            control = {"cmd_acc": np.array([ux, uy, fz])}
+        s["wind"] = self._wind.copy()
+        before = v.copy()
+        self.state = s = self._quad.step(s, control, dt)
+        accel = (s["v"] - before) / dt
+        self._ctl3[12:14] = accel[:2]
+        self._ctl3[_UZ] = accel[2]
+        return s["x"].copy(), s["v"].copy()

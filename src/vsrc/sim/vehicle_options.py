@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from vsrc.core.params import Params
 from vsrc.core.shaper import REGION_SPEEDS, Shaper
 
-__all__ = ["PAPER", "RECOMMENDED", "VehicleOptions", "recommended"]
+__all__ = ["PAPER", "RECOMMENDED", "RECOMMENDED3", "VehicleOptions", "recommended"]
 
 
 @dataclass(frozen=True)
@@ -127,9 +127,20 @@ RECOMMENDED: dict[str, VehicleOptions] = {
 """Options for each built-in vehicle at its default parameters (docs/vehicles.md)."""
 
 
-def recommended(vehicle: str) -> VehicleOptions:
-    """:data:`RECOMMENDED`'s options for a built-in vehicle's name (``ValueError``
-    naming the vehicles it has)."""
+RECOMMENDED3: dict[str, VehicleOptions] = {}
+"""Options for a built-in vehicle's 3D form (:mod:`vsrc.sim.vehicles3d`) where the 2D
+ones do not keep it off the surfaces (docs/vehicles.md, "In 3D"); the others fly
+their 2D options."""
+
+
+def recommended(vehicle: str, dims: int = 2) -> VehicleOptions:
+    """The recommended options for a built-in vehicle's name: :data:`RECOMMENDED`'s, or
+    in 3D (``dims=3``) :data:`RECOMMENDED3`'s where it has some (``ValueError`` naming
+    the vehicles it has, or a bad ``dims``)."""
+    if dims not in (2, 3):
+        raise ValueError(f"dims must be 2 or 3, got {dims!r}")
+    if dims == 3 and vehicle in RECOMMENDED3:
+        return RECOMMENDED3[vehicle]
     try:
         return RECOMMENDED[vehicle]
     except KeyError:
