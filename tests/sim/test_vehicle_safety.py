@@ -122,3 +122,21 @@ def test_the_recommended_options_keep_the_hummingbird_off_the_walls():
     assert not hits, f"hummingbird, recommended options: {hits}"
     paper = _least("hallway-1", "rotorpy:hummingbird", PAPER, programs)
     assert sum(v < -0.001 for v in paper.values()) >= len(paper) // 2
+
+
+def test_in_3d_only_the_hummingbird_needs_other_options():
+    """recommended(v, dims=3): the 2D options unless RECOMMENDED3 has the vehicle's 3D
+    ones; the Hummingbird's differ from its 2D ones only by a 3 cm margin (found by
+    experiments/attack3d.py, docs/vehicles.md "In 3D"); the 2D table is untouched."""
+    from vsrc.sim.vehicle_options import RECOMMENDED, RECOMMENDED3
+
+    for name in ("point-mass", "lag", "px4-like"):
+        assert recommended(name, dims=3) is RECOMMENDED[name] is recommended(name)
+    three = recommended("rotorpy:hummingbird", dims=3)
+    assert three is RECOMMENDED3["rotorpy:hummingbird"]
+    assert three == dataclasses.replace(recommended("rotorpy:hummingbird"), margin=0.03)
+    assert recommended("rotorpy:hummingbird").margin == 0.0
+    with pytest.raises(ValueError, match="dims must be 2 or 3, got 4"):
+        recommended("lag", dims=4)
+    with pytest.raises(ValueError, match="no recommended options for vehicle 'jet'"):
+        recommended("jet", dims=3)

@@ -127,10 +127,13 @@ RECOMMENDED: dict[str, VehicleOptions] = {
 """Options for each built-in vehicle at its default parameters (docs/vehicles.md)."""
 
 
-RECOMMENDED3: dict[str, VehicleOptions] = {}
+RECOMMENDED3: dict[str, VehicleOptions] = {
+    "rotorpy:hummingbird": dataclasses.replace(RECOMMENDED["rotorpy:hummingbird"], margin=0.03),
+}
 """Options for a built-in vehicle's 3D form (:mod:`vsrc.sim.vehicles3d`) where the 2D
 ones do not keep it off the surfaces (docs/vehicles.md, "In 3D"); the others fly
-their 2D options."""
+their 2D options. The Hummingbird's 2D options let R1–R3 touch in 9 of 1,173 attack
+trials in the 3D worlds (to −9.2 mm); a 3 cm margin keeps it off."""
 
 
 def recommended(vehicle: str, dims: int = 2) -> VehicleOptions:

@@ -20,9 +20,12 @@ e.g. ``lag:tau=0.2``, ``px4-like:acc_up=2``, ``rotorpy:hummingbird:loop=px4``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from vsrc.sim.plants import PointMassParams, _options
+from vsrc.sim.plants import PointMassParams
+from vsrc.sim.plants import _options as _plant_options
 
 __all__ = ["VEHICLES3", "PointMass3D", "make_vehicle3"]
 
@@ -64,6 +67,11 @@ class PointMass3D:
         self.velocity = self.velocity + dv
         self.position = self.position + self.velocity * dt
         return self.position, self.velocity
+
+
+def _options(name: str, kind: type, text: str) -> dict[str, Any]:
+    """``key=value,…`` for the fields of ``kind`` (the 2D grammar's parser)."""
+    return _plant_options(name, kind, text)
 
 
 def make_vehicle3(spec: str):
