@@ -11,6 +11,11 @@ for 6 s (straight at it, through whatever lies between); the 26 directions of a 
 programs (a new stick every 0.3 s). Run ``python experiments/attack3d.py [--worlds a,b]
 [--methods R1,R2,R3,C] [--jobs 2]``; it prints a table (contacts / trials, least
 clearance [mm]) and writes ``out/attack3d.csv``.
+
+``--vehicle`` flies another vehicle's 3D form instead of the point mass
+(``vsrc.sim.vehicles3d``: ``lag``, ``px4-like``, ``rotorpy:hummingbird``, at their
+default parameters) with its recommended options in 3D (``recommended(vehicle,
+dims=3)``; docs/vehicles.md, "In 3D").
 """
 
 from __future__ import annotations
