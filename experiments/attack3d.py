@@ -18,6 +18,11 @@ for 6 s (straight at it, through whatever lies between); the 26 directions of a 
 programs (a new stick every 0.3 s). Run ``python experiments/attack3d.py [--worlds a,b]
 [--methods R1,R2,R3,C,PX4-CP,...] [--jobs 2]``; it prints a table (contacts / trials,
 least clearance [mm]) and writes ``out/attack3d.csv``.
+
+``--vehicle`` flies another vehicle's 3D form instead of the point mass
+(``vsrc.sim.vehicles3d``: ``lag``, ``px4-like``, ``rotorpy:hummingbird``, at their
+default parameters) with its recommended options in 3D (``recommended(vehicle,
+dims=3)``; docs/vehicles.md, "In 3D").
 """
 
 from __future__ import annotations
@@ -33,6 +38,9 @@ from pathlib import Path
 import numpy as np
 
 DT = 0.01
+VEHICLES = ("point-mass", "lag", "px4-like", "rotorpy:hummingbird")
+"""The vehicles flown (their 3D forms, ``vsrc.sim.vehicles3d``, at their default
+parameters, with their recommended 3D options)."""
 
 BASELINE_RANGE = 8.0
 """The perfect map's radius for a baseline [m]: its sensor's range (``PX4Params``,
@@ -90,7 +98,7 @@ def fly(world_name: str, method: str, program: list, vehicle: str = "point-mass"
     from vsrc.sim.world3d import load_world3d
 
     world = load_world3d(world_name)
-    options = recommended(vehicle)
+    options = recommended(vehicle, dims=3)
     if method in FILTERS3:
         flight = Flight3D(world, method, options.params(), vehicle=vehicle,
                           sensor=PerfectMap3D(world))  # fmt: skip
@@ -119,7 +127,7 @@ def main() -> None:
                     help="laws and/or baselines with a 3D form (PX4-CP, AP-AVOID, SERVO, "
                          "CBF, CBF-ECBF)")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--vehicle", default="point-mass", choices=["point-mass", "lag"])
+    ap.add_argument("--vehicle", default="point-mass", choices=VEHICLES)
     ap.add_argument("--out", default="out/attack3d.csv")
     a = ap.parse_args()
     worlds = [w for w in a.worlds.split(",") if w]

@@ -59,7 +59,10 @@ def test_the_report_of_a_3d_study_draws_the_paths_over_the_plans(study3d):
     [
         ({"worlds": ("window", "hallway-1")}, "worlds: a study flies 2D or 3D worlds, not both"),
         ({"sensor": "lidar"}, "sensor: 'lidar' is a 2D LIDAR"),
-        ({"vehicle": "px4-like"}, "vehicle: .* has no 3D form in a study"),
+        (
+            {"vehicle": "tests.engine.user_plants:FirstOrderLag"},
+            "vehicle: .* has no 3D form in a study",
+        ),
     ],
 )
 def test_what_a_3d_study_cannot_fly_is_refused_in_one_line(changes, message, tmp_path):
@@ -69,6 +72,23 @@ def test_what_a_3d_study_cannot_fly_is_refused_in_one_line(changes, message, tmp
     with pytest.raises(ValueError, match=message):
         simulate_study(tmp_path / "s", config, jobs=1, progress=False)
     assert not (tmp_path / "s" / "trials.csv").exists()
+
+
+def test_a_3d_study_flies_the_3d_form_of_a_built_in_vehicle(tmp_path):
+    import dataclasses
+
+    from vsrc.sim.vehicle_options import recommended
+
+    options = recommended("lag", dims=3)  # (the paper's options hit walls on it)
+    config = dataclasses.replace(SMALL3, subjects=1, worlds=("window",), vehicle="lag:tau=0.12",
+                                 params=options.params(), shaper=options.shaper,
+                                 region_speed=options.region_speed)  # fmt: skip
+    summary = simulate_study(tmp_path / "s", config, jobs=1, progress=False)
+    trials = read_trials(tmp_path / "s")
+    assert summary.n_trials == 2 and summary.n_completed == 2
+    assert (trials.loc[trials.method == "R3", "t_collision"] == 0).all()
+    protocol = json.loads((tmp_path / "s" / "protocol.json").read_text())
+    assert protocol["config"]["vehicle"].startswith("lag:tau=0.12,")
 
 
 def test_the_experience_of_a_3d_log_uses_the_three_stick_axes_and_the_3d_speed():

@@ -74,34 +74,10 @@ TOP_PANEL_WIDTH: int = 300
 """Width of the ``top`` view's side panel [px]."""
 
 
-class _Overridable:
-    """A controller whose ``step`` passes the flight's operator override."""
-
-    def __init__(self, controller, flight) -> None:
-        self._controller = controller
-        self._flight = flight
-
-    def step(self, *args, **kwargs):
-        kwargs.setdefault("override", bool(self._flight.override))
-        return self._controller.step(*args, **kwargs)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._controller, name)
-
-
-class AppFlight3D(Flight3D):
-    """A :class:`~vsrc.engine.flight3d.Flight3D` with the app's operator override: while
-    :attr:`override` is true the law's risk scaling is bypassed (the controller's
-    ``override``), and the log's ``status`` reads ``override``.
-
-    Flight3D has no ``override`` of its own (the 2D ``Flight`` has); this passes it to
-    the controller's ``step``.
-    """
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.override = False
-        self.controller = _Overridable(self.controller, self)
+AppFlight3D = Flight3D
+"""The app's 3D flight: :class:`~vsrc.engine.flight3d.Flight3D`, whose ``override`` (the
+operator's override: the law's risk scaling bypassed, the log's ``status`` reads
+``override``) the app sets while the override key is held."""
 
 
 @dataclass(frozen=True)

@@ -268,15 +268,12 @@ def fly(world_pos, world_arg, method, input_spec, axes, invert_x, invert_y, dead
             _not_in_3d("--sensor")
         vehicle3 = None
         if vehicle != vehicle_spec(make_vehicle(DEFAULT_VEHICLE)):
-            plant = make_vehicle(vehicle)
-            if plant.NAME != "lag":
-                raise click.UsageError(
-                    "--vehicle: a 3D flight flies the point mass or the lag vehicle "
-                    f"(lag[:tau=…,delay=…,a_max=…,j_max=…]), got {vehicle}"
-                )  # fmt: skip
-            from vsrc.sim.lag3d import Lag3D
+            from vsrc.sim.vehicles3d import make_vehicle3
 
-            vehicle3 = Lag3D(plant.params)
+            try:  # the vehicle's 3D form (lag, px4-like, rotorpy:SET, with its parameters)
+                vehicle3 = make_vehicle3(vehicle)
+            except (ValueError, ImportError) as exc:
+                raise click.BadParameter(f"a 3D flight: {exc}", param_hint="'--vehicle'") from None
         if lsl_on:
             _not_in_3d("--lsl")
         _fly3d(world, method, input_spec, axes, invert_x, invert_y, dead_zone, button, size, fps,

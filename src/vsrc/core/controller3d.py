@@ -138,7 +138,10 @@ class RateController3D:
     ):
         from vsrc.core.controller import configure_law
 
-        names = "C, H, R1, R2, R3, R1-RL, R2-RL, R3-RL in 3D (the baselines are 2D)"
+        names = (
+            "C, H, R1, R2, R3, R1-RL, R2-RL, R3-RL in 3D (a baseline's 3D form: "
+            "RateController(name, dims=3))"
+        )
         configure_law(self, method, params, scale_rate, max_data_age, dt, shaper, region_speed,
                       names)  # fmt: skip
         self._map = _map3(obstacles)

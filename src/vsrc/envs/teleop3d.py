@@ -67,7 +67,8 @@ spaces = require("gymnasium.spaces", "gym", "vsrc/Teleop3D-v0")
 __all__ = ["METHODS3", "Teleop3DEnv"]
 
 METHODS3 = ("C", "H", "R1", "R2", "R3", "R1-RL", "R2-RL", "R3-RL")
-"""The methods with a 3D form (the baselines are 2D)."""
+"""The laws this environment flies (the baselines' 3D forms fly in ``Flight3D``; here the
+action space is the laws' stick)."""
 
 
 class Teleop3DEnv(gym.Env):

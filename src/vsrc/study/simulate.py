@@ -522,16 +522,18 @@ def _fly_one3d(spec: TrialSpec, pilot, config: StudyConfig, world: StudyWorld):
 
 
 def vehicle3d(spec) -> str:
-    """The 3D flight's vehicle for a study's ``vehicle`` (a built-in's spec at its
-    defaults: ``point-mass:a_max=35.0`` flies Flight3D's point mass); ``ValueError``
-    naming the spec for one that has no 3D form here."""
-    name = str(spec).split(":", 1)[0]
-    if name in ("point-mass", "lag") and spec == vehicle_spec(make_vehicle(name)):
-        return name
-    raise ValueError(
-        f"vehicle: {spec!r} has no 3D form in a study; 3D studies fly 'point-mass' or 'lag' "
-        "at their default parameters"
-    )
+    """The 3D flight's vehicle for a study's ``vehicle``: its spec, which
+    :func:`~vsrc.sim.vehicles3d.make_vehicle3` builds in 3D (``point-mass``, ``lag``,
+    ``px4-like``, ``rotorpy:SET`` with their parameters); ``ValueError`` naming the spec
+    for one that has no 3D form (a user's plant)."""
+    from vsrc.sim.vehicles3d import make_vehicle3
+
+    text = str(spec)
+    try:
+        make_vehicle3(text)
+    except (ValueError, ImportError) as exc:
+        raise ValueError(f"vehicle: {text!r} has no 3D form in a study ({exc})") from None
+    return text
 
 
 def check_study3d(config: StudyConfig, worlds: dict[str, StudyWorld]) -> None:
