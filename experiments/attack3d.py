@@ -42,9 +42,7 @@ VEHICLES = ("point-mass", "lag", "px4-like", "rotorpy:hummingbird")
 """The vehicles flown (their 3D forms, ``vsrc.sim.vehicles3d``, at their default
 parameters, with their recommended 3D options)."""
 
-BASELINE_RANGE = 8.0
-"""The perfect map's radius for a baseline [m]: its sensor's range (``PX4Params``,
-``APParams`` ``sensor_max_distance``; the others read less)."""
+from vsrc.engine.flight3d import BASELINE_RANGE  # noqa: E402  (8 m: a baseline's sensor range)
 
 
 class PerfectMap3D:

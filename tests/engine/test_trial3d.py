@@ -48,3 +48,18 @@ def test_world_sticks_fly_without_a_heading():
 def test_a_bad_time_limit_is_refused(bad):
     with pytest.raises(ValueError, match="max_time"):
         run_trial3d("window", "C", SyntheticPilot3D(), max_time=bad)
+
+
+def test_a_baseline_flies_a_3d_trial_on_the_map_of_its_sensor_range():
+    """A baseline's 3D form flies a 3D trial (CBF through the window), fed the perfect map
+    within its sensor's 8 m (a law's map stops at the law's reach)."""
+    from vsrc.engine.flight3d import BASELINE_RANGE, Flight3D
+    from vsrc.sim.world3d import obstacle_points3
+
+    trial = run_trial3d("window", "CBF", SyntheticPilot3D(), seed=1, max_time=40)
+    assert trial.completed and trial.metrics.t_collision == 0.0
+    world = load_world3d("window")
+    assert Flight3D(world, "CBF")._reach == BASELINE_RANGE == 8.0
+    assert Flight3D(world, "R3")._reach is None  # obstacle_points3's own: the law's reach
+    at_rest = obstacle_points3(world, world.start, (0.0, 0.0, 0.0))
+    assert len(obstacle_points3(world, world.start, reach=BASELINE_RANGE)) > 10 * len(at_rest)

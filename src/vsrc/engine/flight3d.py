@@ -14,7 +14,8 @@ the next, the last one ends it. What is 3D:
   disc no axis leaves [-1, 1] after the rotation, so the law's per-axis clip never acts
   and the command turns with the heading: the law does not depend on yaw (tested).
 - **Obstacles.** The perfect map (:func:`~vsrc.sim.world3d.obstacle_points3`, the
-  exact closest points and a 10 cm lattice) every tick, or a 3D sensor
+  exact closest points and a 10 cm lattice, within the law's reach, or within
+  :data:`BASELINE_RANGE` for a baseline's 3D form) every tick, or a 3D sensor
   (:class:`~vsrc.sim.sensors3d.Lidar3D`, :class:`~vsrc.sim.sensors3d.DepthCamera`)
   at its rate, its scan handed to the controller with its time (the stale-data stop).
 - **Vehicle.** The paper's point mass in space, ``|ΔV| ≤ a_max·dt`` (``a_max`` 35
@@ -40,16 +41,25 @@ from typing import NamedTuple
 
 import numpy as np
 
-from vsrc.core.controller import RateController
+from vsrc.core.controller import BASELINE_METHODS, RateController
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 from vsrc.sim.dynamics import DT, MAX_YAW_RATE3
 
-__all__ = ["LOG3_COLUMNS", "MAX_YAW_RATE3", "Flight3D", "Metrics3D", "Sticks", "world_stick"]
+__all__ = [
+    "BASELINE_RANGE", "LOG3_COLUMNS", "MAX_YAW_RATE3", "Flight3D", "Metrics3D", "Sticks",
+    "world_stick",
+]  # fmt: skip
 
 
 VEHICLE_ACCEL = 35.0
 """The point mass's acceleration limit [m/s²] (the paper's, as in 2D)."""
+
+BASELINE_RANGE = 8.0
+"""The perfect map's radius [m] for a baseline's 3D form: its sensor's range (PX4's and
+ArduPilot's ``sensor_max_distance``, the range of the 2D baselines' sensor; the others
+read less). A law's map stops at the law's own reach (``obstacle_points3``), which is
+shorter than what PX4's and ArduPilot's braking reads."""
 
 CONTACT_TOLERANCE = 1e-3
 """A contact: the centre closer than ``R − CONTACT_TOLERANCE`` [m] to a surface."""
@@ -154,6 +164,8 @@ class Flight3D:
         if sensor is not None:
             options.setdefault("max_data_age", 3.0 * float(sensor.period))
         self.controller = RateController(method, self.params, dims=3, **options)
+        # the perfect map's radius: a law's own reach, a baseline's sensor range
+        self._reach = BASELINE_RANGE if method in BASELINE_METHODS else None
         self._distance = distance3
         self.position = np.array(world.start, dtype=np.float64)
         self.velocity = np.zeros(3)
@@ -223,7 +235,7 @@ class Flight3D:
         p, v = self.position, self.velocity
         scan, scan_time = None, None
         if self.sensor is None:
-            scan = obstacle_points3(self.world, p, v, params=self.params)
+            scan = obstacle_points3(self.world, p, v, params=self.params, reach=self._reach)
         elif t + 1e-9 >= self._next_scan:
             scan = self.sensor.scan(p, self.rng, yaw=self.yaw, t=t).points
             scan_time = t
