@@ -301,7 +301,7 @@ def test_study_run_in_3d_writes_3d_trials(tmp_path):
         (["--worlds", "window", "--practice-world", "hallway-2"], "needs a 3D practice world"),
         (["--worlds", "window", "--lsl"], "LSL streams carry 2D flights only"),
         (["--worlds", "window", "--axes", "0,1"], "a 3D world needs four axes"),
-        (["--worlds", "window", "--methods", "C,CBF"], "methods: CBF is 2D"),
+        (["--worlds", "window", "--methods", "C,NAV2-CM"], "methods: NAV2-CM has no 3D form"),
     ],
 )  # fmt: skip
 def test_study_run_3d_errors_are_one_line(tmp_path, args, message):
