@@ -23,9 +23,9 @@ import math
 import numpy as np
 
 from vsrc.core.checks import check_scan_time, map_points, optional_number
-from vsrc.core.controller3d import N_OUT3, OUT3, fail_safe3
+from vsrc.core.controller3d import N_OUT3, OUT3, _vector, fail_safe3
+from vsrc.core.controller3d import _points as _points3  # the same checks and messages
 from vsrc.core.law import Command
-from vsrc.core.law3d import as_points3, as_vector3
 from vsrc.core.params import Params
 from vsrc.core.status import Status
 
@@ -223,26 +223,3 @@ def _baseline_out3(out: np.ndarray, cmd, scale: float) -> None:
     out[OUT3.VX], out[OUT3.VY], out[OUT3.VZ] = cmd
     out[OUT3.SCALE_X] = out[OUT3.SCALE_Y] = scale
     out[OUT3.RISK] = out[OUT3.RISK_X] = out[OUT3.RISK_Y] = 1.0 - scale
-
-
-def _vector(value, name: str) -> np.ndarray:
-    """A finite 3-vector; a 2-vector is named as the controller's dimension."""
-    try:
-        return as_vector3(value, name)
-    except ValueError as exc:
-        if "is 2D" in str(exc):
-            raise ValueError(
-                f"{name} is 2D but this controller is 3D: give stick, position and velocity "
-                "as 3-vectors and scans as (M, 3) points"
-            ) from None
-        raise
-
-
-def _points3(obstacles, name: str) -> np.ndarray:
-    try:
-        return as_points3(obstacles, name)
-    except ValueError as exc:
-        if "(N, 2)" in str(exc) or "2D" in str(exc):
-            raise ValueError(f"{name} is 2D but this controller is 3D: give (M, 3) points [m]"
-                             ) from None  # fmt: skip
-        raise
