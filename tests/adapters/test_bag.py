@@ -929,7 +929,8 @@ def test_in_3d_a_baseline_an_axis_and_an_output_topic_are_checked(tmp_path):
     res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
                                     str(tmp_path / "o4"), "--cmd-vel", "/points"])  # fmt: skip
     assert res.exit_code == 2 and "--cmd-vel /points is also the input topic --points" in res.output
-    for bad, text in (("1,0,2,3", "is not I,J or I,J,K"), ("1,x", "is not I,J or I,J,K")):
+    for bad, text in (("1,0,2,3,4", "is not I,J, I,J,K or I,J,K,L"),
+                      ("1,x", "is not I,J, I,J,K or I,J,K,L")):  # fmt: skip
         res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
                                         str(tmp_path / "o5"), "--joy-axes", bad])  # fmt: skip
         assert res.exit_code == 2 and text in res.output
@@ -939,3 +940,34 @@ def test_in_3d_a_baseline_an_axis_and_an_output_topic_are_checked(tmp_path):
     res = CliRunner().invoke(main, ["bag", "filter", str(tmp_path / "in"), "--out",
                                     str(tmp_path / "o7"), "--joy-axes", "1,0,2"])  # fmt: skip
     assert res.exit_code == 0 and "filtered in 3D (from /points)" in res.output, res.output
+
+
+def test_in_3d_a_fourth_axis_is_the_yaw_rate_zero_when_the_law_does_not_fly(tmp_path):
+    """joy_axes = (forward, left, up, yaw): the Twist's angular.z is the yaw stick times
+    --max-yaw-rate (the law leaves the heading alone) beside the law's linear command,
+    and zero on a stale tick (the whole Twist zero); the status has stick_yaw and
+    cmd_yaw_rate. A 2D bag with four axes warns that the last two are unused."""
+    p, rpy, vb = (0.0, 0.0, 1.2), (0.0, 0.0, 0.4), (0.5, 0.0, 0.0)
+    msgs = [
+        ("/odom", "nav_msgs/msg/Odometry", 0, odom3(0, p, rpy, vb)),
+        ("/points", "sensor_msgs/msg/PointCloud2", 0, cloud_msg(0, [[3.0, 0.0, 0.0]])),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.1 * NS), joy3(0, [0.3, 0.8, 0.5, -0.5])),
+        ("/joy", "sensor_msgs/msg/Joy", int(0.9 * NS), joy3(0, [0.3, 0.8, 0.5, 1.0])),
+    ]
+    write_bag(tmp_path / "in", msgs, "mcap")
+    filter_bag(tmp_path / "in", tmp_path / "out", joy_axes=(1, 0, 2, 3),
+               max_yaw_rate=math.radians(60))  # fmt: skip
+    (_, fresh, _), (_, stale, _) = read_topic(tmp_path / "out", "/cmd_vel_safe")
+    pts = hand_points3([[3.0, 0.0, 0.0]], (p, rpy, vb), (0.0,) * 6)
+    ex = expected_twist3((0.8, 0.3, 0.5), (p, rpy, vb), pts)
+    np.testing.assert_allclose((fresh.linear.x, fresh.linear.y, fresh.linear.z), ex, atol=1e-9)
+    assert (fresh.angular.x, fresh.angular.y) == (0.0, 0.0)
+    assert fresh.angular.z == pytest.approx(-0.5 * math.radians(60))
+    assert (stale.linear.x, stale.linear.y, stale.linear.z, stale.angular.z) == (0, 0, 0, 0)
+    _, status = read_filtered(tmp_path / "out")
+    assert status["stick_yaw"].tolist() == pytest.approx([-0.5, 1.0])
+    assert status["cmd_yaw_rate"].tolist() == pytest.approx([-0.5 * math.radians(60), 0.0])
+    flat = filter_bag(tmp_path / "in", tmp_path / "o2", points="/none", joy_axes=(1, 0, 2, 3))
+    assert any("the up and yaw axes 2,3 of --joy-axes is not used" in w for w in flat.warnings)
+    with pytest.raises(BagError, match="--max-yaw-rate must be a finite number > 0"):
+        filter_bag(tmp_path / "in", tmp_path / "o3", joy_axes=(1, 0, 2, 3), max_yaw_rate=0.0)

@@ -60,7 +60,11 @@ Frames and rules (REP-103/REP-105)
   k)`` (forward, left, up; without k the climb is 0), its horizontal part rotated by
   ψ alone (the heading frame), and the Twist is the command in that frame: ``linear.x,
   linear.y`` rotated back by −ψ, ``linear.z`` the climb (the body frame when the robot
-  is level). The status also has ``stick_z`` and ``cmd_z``.
+  is level). A fourth axis ``l`` (``joy_axes = (i, j, k, l)``) is the yaw stick:
+  ``angular.z = axes[l]·max_yaw_rate`` (clipped to ±1 first; the law does not turn the
+  robot, so it passes), zero on a tick the law did not fly (stale or invalid input: the
+  whole Twist is zero). The status also has ``stick_z`` and ``cmd_z`` (and, with a yaw
+  axis, ``stick_yaw`` and ``cmd_yaw_rate``).
 * Writing: the output bag is written in a temporary directory beside ``dst`` and
   renamed to ``dst`` at the end; on any error (a full disk, a damaged input, Ctrl-C)
   it is removed, so ``dst`` is either complete or absent. A damaged input, a full disk
@@ -88,6 +92,7 @@ from vsrc.core.params import Params
 
 __all__ = [
     "MAX_STAMP_NS",
+    "MAX_YAW_RATE",
     "BagError",
     "FilterSummary",
     "check_outputs",
@@ -120,6 +125,9 @@ MAX_STAMP_NS = 2**31 * NS
 
 MAX_BAG_TIME_NS = 2**63
 """rosbag2 bag times are int64 nanoseconds: in ``[0, 2⁶³)``."""
+
+MAX_YAW_RATE = math.radians(90.0)
+"""The Twist's ``angular.z`` at full yaw stick [rad/s] in 3D (``--max-yaw-rate``)."""
 
 
 class BagError(ValueError):
@@ -509,6 +517,7 @@ def filter_bag(
     controller_options: dict | None = None,
     points: str = "/points",
     points_pose: tuple[float, ...] = (0.0,) * 6,
+    max_yaw_rate: float = MAX_YAW_RATE,
 ) -> FilterSummary:
     """Safety-filter bag ``src`` into a new bag ``dst`` (module docstring for the rules).
 
@@ -521,8 +530,9 @@ def filter_bag(
     params : Params, optional
     joy, odom, scan : str
         Input topics (Joy, Odometry, LaserScan).
-    joy_axes : (int, int) or (int, int, int)
-        Joy axes giving body x (forward), body y (left) and, in 3D, up (z).
+    joy_axes : (int, int), (int, int, int) or (int, int, int, int)
+        Joy axes giving body x (forward), body y (left) and, in 3D, up (z) and the yaw
+        rate (positive: counter-clockwise, REP-103).
     scan_pose : (float, float, float)
         The scanner's pose in the body frame: x [m], y [m], yaw [rad].
     cmd_vel, status_topic : str
@@ -538,6 +548,9 @@ def filter_bag(
         in 3D (module docstring, "In 3D").
     points_pose : (x, y, z, roll, pitch, yaw)
         The point-cloud sensor's pose in the body frame [m, rad].
+    max_yaw_rate : float
+        In 3D with a yaw axis: the Twist's ``angular.z`` at full yaw stick [rad/s],
+        ``> 0`` (default :data:`MAX_YAW_RATE`, 90°/s).
 
     Returns
     -------
@@ -559,8 +572,11 @@ def filter_bag(
         raise BagError(f"--scan-pose must be three finite numbers, got {scan_pose!r}")
     if len(points_pose) != 6 or not all(math.isfinite(v) for v in points_pose):
         raise BagError(f"--points-pose must be six finite numbers, got {points_pose!r}")
-    if len(joy_axes) not in (2, 3) or min(joy_axes) < 0:
-        raise BagError(f"--joy-axes must be two or three axis numbers >= 0, got {joy_axes!r}")
+    if len(joy_axes) not in (2, 3, 4) or min(joy_axes) < 0:
+        raise BagError(f"--joy-axes must be two to four axis numbers >= 0, got {joy_axes!r}")
+    if not (isinstance(max_yaw_rate, int | float) and math.isfinite(max_yaw_rate)
+            and max_yaw_rate > 0):  # fmt: skip
+        raise BagError(f"--max-yaw-rate must be a finite number > 0, got {max_yaw_rate!r}")
     if storage not in (None, "sqlite3", "mcap"):
         raise BagError(f"--storage must be sqlite3 or mcap, got {storage!r}")
     src, dst = Path(src), Path(dst)
@@ -590,10 +606,11 @@ def filter_bag(
                 f"{src}: filtering in 3D (the bag has {points}) with no up axis: the climb "
                 "stick is 0 (give --joy-axes I,J,K)"
             )
-        elif not three and len(joy_axes) == 3:
+        elif not three and len(joy_axes) > 2:
+            unused = "up axis" if len(joy_axes) == 3 else "up and yaw axes"
             summary.warnings.append(
-                f"{src}: no topic {points} (--points): filtering in 2D; the up axis "
-                f"{joy_axes[2]} of --joy-axes is not used"
+                f"{src}: no topic {points} (--points): filtering in 2D; the {unused} "
+                f"{','.join(map(str, joy_axes[2:]))} of --joy-axes is not used"
             )
         extra = {"dims": 3} if three else {}
         try:
@@ -620,7 +637,8 @@ def filter_bag(
             diag_c = writer.add_connection(status_topic, DIAG, typestore=ts)
             args = (controller, params, method, joy_axes if three else joy_axes[:2], scan_pose,
                     max_data_age)  # fmt: skip
-            state = (_State3(*args, points_pose=points_pose, has_scan=scan_c is not None)
+            state = (_State3(*args, points_pose=points_pose, has_scan=scan_c is not None,
+                             max_yaw_rate=float(max_yaw_rate))
                      if three else _State(*args))  # fmt: skip
             for t, _, c, raw in messages:
                 writer.write(out_conns[c.id], t, raw)
@@ -912,9 +930,10 @@ class _State3(_State):
     twist rotated by the whole attitude, the clouds placed in odom with it, a LaserScan
     (if the bag has the topic) as a ring at the robot's height, the 3D law."""
 
-    def __init__(self, *args, points_pose, has_scan: bool):
+    def __init__(self, *args, points_pose, has_scan: bool, max_yaw_rate: float = 0.0):
         super().__init__(*args)
         self.points_pose = points_pose
+        self.max_yaw_rate = max_yaw_rate
         self.position3: tuple[float, float, float] | None = None
         self.rotation = np.eye(3)
         self.velocity3 = (0.0, 0.0, 0.0)
@@ -963,9 +982,11 @@ class _State3(_State):
         axes = list(msg.axes)
         index = self.joy_axes
         short = max(index) >= len(axes)
-        bx, by, bz = ([0.0 if short else float(axes[i]) for i in index] + [0.0])[:3]
+        bx, by, bz, br = ([0.0 if short else float(axes[i]) for i in index] + [0.0, 0.0])[:4]
         now = t / NS
         values = {"method": self.method, "stick_x": bx, "stick_y": by, "stick_z": bz}
+        if len(index) == 4:
+            values["stick_yaw"] = br
         p = math.sqrt(sum(min(max(b, -1.0), 1.0) ** 2 for b in (bx, by, bz)))
         values["operator_speed"] = self.params.S_c * min(1.0, p / self.params.P_c) * p
         cmd = None
@@ -1001,18 +1022,25 @@ class _State3(_State):
             vx, vy, vz = (float(v) for v in cmd.velocity)
             values.update(scale_x=cmd.scale_x, scale_y=cmd.scale_y, risk=cmd.risk)
         values.update(cmd_x=vx, cmd_y=vy, cmd_z=vz)
+        # the yaw stick passes (the law does not turn the robot), but only beside a
+        # command the law made: a stale or invalid tick is a zero Twist, angular too
+        flying = cmd is not None and str(status).startswith(("ok", "override"))
+        yaw_rate = min(max(br, -1.0), 1.0) * self.max_yaw_rate if flying else 0.0
+        if len(index) == 4:
+            values["cmd_yaw_rate"] = yaw_rate
         yaw = self.pose[2] if self.pose is not None else 0.0
         bvx, bvy = rotate((vx, vy), -yaw)
-        return _outputs(ts, t, str(status), values, (bvx, bvy, vz))
+        return _outputs(ts, t, str(status), values, (bvx, bvy, vz), yaw_rate)
 
 
-def _outputs(ts, t: int, status: str, values: dict, linear: tuple[float, float, float]):
-    """The Twist (``linear``, angular zero) and the status message of one Joy at bag time
-    ``t`` [ns], and the status."""
+def _outputs(ts, t: int, status: str, values: dict, linear: tuple[float, float, float],
+             yaw_rate: float = 0.0):  # fmt: skip
+    """The Twist (``linear``; angular: the yaw rate about z, else zero) and the status
+    message of one Joy at bag time ``t`` [ns], and the status."""
     T = ts.types
     V3 = T["geometry_msgs/msg/Vector3"]
     twist = T[TWIST](linear=V3(x=linear[0], y=linear[1], z=linear[2]),
-                     angular=V3(x=0.0, y=0.0, z=0.0))  # fmt: skip
+                     angular=V3(x=0.0, y=0.0, z=float(yaw_rate)))  # fmt: skip
     level = (
         LEVEL_OK
         if status == "ok"

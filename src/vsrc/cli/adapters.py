@@ -570,8 +570,10 @@ def _axes(ctx, param, value: str) -> tuple[int, ...]:
         axes = tuple(int(p) for p in parts)
     except ValueError:
         axes = ()
-    if len(axes) not in (2, 3):
-        raise click.BadParameter(f"{value!r} is not I,J or I,J,K (two or three axis numbers)")
+    if len(axes) not in (2, 3, 4):
+        raise click.BadParameter(
+            f"{value!r} is not I,J, I,J,K or I,J,K,L (two to four axis numbers)"
+        )
     if min(axes) < 0:
         raise click.BadParameter(f"axis numbers must be >= 0, got {value!r}")
     return axes
@@ -611,8 +613,17 @@ def bag() -> None:
     default="1,0",
     show_default=True,
     callback=_axes,
-    metavar="I,J[,K]",
-    help="Joy axes for body x (forward), body y (left) and, in 3D (--points), up.",
+    metavar="I,J[,K[,L]]",
+    help="Joy axes for body x (forward), body y (left) and, in 3D (--points), up and the yaw rate.",
+)
+@click.option(
+    "--max-yaw-rate",
+    type=float,
+    default=90.0,
+    show_default=True,
+    callback=_positive,
+    help="In 3D with a yaw axis (the 4th of --joy-axes): the Twist's angular.z at full "
+    "yaw stick [deg/s].",
 )
 @click.option("--odom", default="/odom", show_default=True, help="nav_msgs/msg/Odometry topic.")
 @click.option(
@@ -687,6 +698,7 @@ def bag_filter(
     status_topic,
     max_data_age,
     storage,
+    max_yaw_rate,
     **param_values,
 ):
     """Write IN with a filtered Twist and a status per Joy message to --out.
@@ -718,6 +730,7 @@ def bag_filter(
             cmd_vel=cmd_vel,
             status_topic=status_topic,
             max_data_age=max_data_age,
+            max_yaw_rate=math.radians(max_yaw_rate),
             storage=storage,
             controller_options=options,
             points=points,
