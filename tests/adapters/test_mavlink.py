@@ -602,6 +602,32 @@ def test_local_keyboard_and_joystick_inputs(monkeypatch):
     pygame.quit()
 
 
+def test_local_inputs_in_3d_give_the_climb_and_the_yaw(monkeypatch):
+    """--dims 3 with --input keyboard: R climbs, Q yaws left (each ramping), W forward;
+    the link hands the four axes to the 3D bridge (set_stick3); a joystick with none
+    connected reads four zeros."""
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
+    import pygame
+
+    from vsrc.adapters.mavlink import local_stick
+
+    read = local_stick("keyboard", dims=3)
+    read(0.0)
+    for key in (pygame.K_w, pygame.K_r, pygame.K_q):
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key, mod=0))
+    forward, right, climb, yaw = read(0.15)
+    assert (forward, right, climb, yaw) == pytest.approx((0.5, 0.0, 0.5, 0.5))
+    assert local_stick("joystick", dims=3)(0.2) == (0.0, 0.0, 0.0, 0.0)
+    pygame.quit()
+    b = Bridge3D("C", stick_frame="ned")
+    b.set_stick3(forward, right, climb, yaw, 0.2)
+    assert (b.stick_z, b.stick_yaw) == (0.5, 0.5)
+    with pytest.raises(ValueError, match="dims must be 2 or 3"):
+        local_stick("keyboard", dims=4)
+
+
 def test_extreme_options_and_a_serial_url_are_one_line_or_safe(monkeypatch):
     """mavlink-sim --range beyond uint16 centimetres, a serial URL without pyserial: one
     line, no traceback; --yaw 1e300 is wrapped (ATTITUDE.yaw is a float32); a command

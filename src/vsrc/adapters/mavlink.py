@@ -1634,7 +1634,9 @@ class BridgeLink:
         Set-point rate [Hz].
     local_input : callable, optional
         ``local_input(now) -> (forward, right) or None``: a stick from a local device
-        instead of ``MANUAL_CONTROL`` (None: no reading this pass).
+        instead of ``MANUAL_CONTROL`` (None: no reading this pass); for a
+        :class:`Bridge3D`, ``(forward, right, climb, yaw)`` (:func:`local_stick` with
+        ``dims=3``).
     echo : callable
         Where status lines go.
     clock : callable
@@ -1662,7 +1664,7 @@ class BridgeLink:
         bridge: Bridge,
         *,
         rate: float = 50.0,
-        local_input: Callable[[float], tuple[float, float] | None] | None = None,
+        local_input: Callable[[float], tuple[float, ...] | None] | None = None,
         echo: Callable[[str], None] = print,
         clock: Callable[[], float] = time.monotonic,
         source_system: int = 1,
@@ -1751,7 +1753,9 @@ class BridgeLink:
                     now = self.clock()
                     if self.local_input is not None:
                         stick = self.local_input(now)
-                        if stick is not None:
+                        if stick is not None and len(stick) == 4:  # a 3D bridge's sticks
+                            self.bridge.set_stick3(*stick, now)  # type: ignore[attr-defined]
+                        elif stick is not None:
                             self.bridge.set_stick(stick[0], stick[1], now)
                     if now >= next_beat:
                         self.conn.mav.heartbeat_send(
@@ -2220,32 +2224,40 @@ class SimLink3D(SimLink):
             self.vehicle.command(msg.vx, msg.vy, msg.vz, 0.0, self.vehicle.t)
 
 
-def local_stick(kind: str) -> Callable[[float], tuple[float, float]]:
-    """A local joystick or keyboard (:mod:`vsrc.app.inputs`) as ``f(now) -> (forward, right)``.
+def local_stick(kind: str, dims: int = 2) -> Callable[[float], tuple[float, ...]]:
+    """A local joystick or keyboard (:mod:`vsrc.app.inputs`) as ``f(now) -> (forward,
+    right)``, or with ``dims=3`` ``f(now) -> (forward, right, climb, yaw)`` (mode 2: a
+    gamepad's two sticks, :data:`vsrc.app.inputs.AXES_3D`; the keyboard's WASD, R/F and
+    Q/E; yaw positive to the left).
 
     Opens pygame (a small window for the keyboard, which needs focus). The input's
     stick is (x right, y forward); a status other than ``"ok"`` (joystick unplugged)
     reads as zero.
     """
-    from vsrc.app.inputs import JoystickInput, KeyboardInput, require_pygame
+    from vsrc.app.inputs import AXES_3D, JoystickInput, KeyboardInput, require_pygame
 
+    if dims not in (2, 3):
+        raise ValueError(f"dims must be 2 or 3, got {dims!r}")
     pg = require_pygame()
     pg.init()
     if kind == "keyboard":
         pg.display.set_mode((360, 120))
-        pg.display.set_caption("vsrc mavlink: arrows/WASD move the stick")
-        device: Any = KeyboardInput()
+        pg.display.set_caption("vsrc mavlink: arrows/WASD move the stick"
+                               + (", R/F climb, Q/E yaw" if dims == 3 else ""))  # fmt: skip
+        device: Any = KeyboardInput(dims=dims)
     elif kind == "joystick":
-        device = JoystickInput()
+        device = JoystickInput(axes=AXES_3D) if dims == 3 else JoystickInput()
     else:
         raise ValueError(f"input must be mavlink, joystick or keyboard, got {kind!r}")
 
-    def read(now: float) -> tuple[float, float]:
+    def read(now: float) -> tuple[float, ...]:
         for event in pg.event.get():
             device.handle_event(event)
         state = device.read(now)
         if not state.ok:
-            return (0.0, 0.0)
+            return (0.0,) * (2 * dims - 2)
+        if dims == 3:
+            return (state.stick[1], state.stick[0], state.climb, state.yaw)
         return (state.stick[1], state.stick[0])
 
     return read

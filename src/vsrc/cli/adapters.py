@@ -239,7 +239,7 @@ def mavlink_cmd(
     local = None
     if input_kind != "mavlink":
         try:
-            local = local_stick(input_kind)
+            local = local_stick(input_kind, dims=int(dims))
         except (ImportError, ValueError) as exc:
             raise click.ClickException(str(exc)) from None
     bridge.warm_up()
