@@ -44,7 +44,9 @@ import numpy as np
 from vsrc.core.controller import BASELINE_METHODS, RateController
 from vsrc.core.params import Params
 from vsrc.core.status import Status
+from vsrc.sim.contact3d import resolve3
 from vsrc.sim.dynamics import DT, MAX_YAW_RATE3
+from vsrc.sim.world3d import distance3, obstacle_points3
 
 __all__ = [
     "BASELINE_RANGE", "LOG3_COLUMNS", "MAX_YAW_RATE3", "Flight3D", "Metrics3D", "Sticks",
@@ -149,8 +151,6 @@ class Flight3D:
                  rng: np.random.Generator | None = None, max_yaw_rate: float = MAX_YAW_RATE3,
                  controller_options: dict | None = None, vehicle=None,
                  walls: str = "ghost"):  # fmt: skip
-        from vsrc.sim.world3d import distance3
-
         self.world = world
         self.method = method
         if walls not in ("ghost", "solid"):
@@ -166,7 +166,6 @@ class Flight3D:
         self.controller = RateController(method, self.params, dims=3, **options)
         # the perfect map's radius: a law's own reach, a baseline's sensor range
         self._reach = BASELINE_RANGE if method in BASELINE_METHODS else None
-        self._distance = distance3
         self.position = np.array(world.start, dtype=np.float64)
         self.velocity = np.zeros(3)
         if isinstance(vehicle, str):  # a spec: point-mass, lag, px4-like, rotorpy:SET[:…]
@@ -221,8 +220,6 @@ class Flight3D:
         self._tick(s, Sticks(*s, 0.0), button)
 
     def _tick(self, stick, sticks: Sticks, button: bool) -> None:
-        from vsrc.sim.world3d import obstacle_points3
-
         k = self.k
         self.k += 1
         t = k * DT
@@ -269,8 +266,6 @@ class Flight3D:
             self.velocity = v + dv
             self.position = p + self.velocity * DT
         if self.walls == "solid":
-            from vsrc.sim.contact3d import resolve3
-
             r_s = self.params.robot_radius - CONTACT_TOLERANCE
             position, velocity, touched = resolve3(self.world.geometry, self.position,
                                                    self.velocity, r_s)  # fmt: skip
@@ -278,7 +273,7 @@ class Flight3D:
                 self.position, self.velocity = position, velocity
                 if self.vehicle is not None:
                     self.vehicle.correct(position.copy(), velocity.copy())
-        self.clearance = (float(self._distance(self.world, self.position[None])[0])
+        self.clearance = (float(distance3(self.world, self.position[None])[0])
                           - self.params.robot_radius)  # fmt: skip
 
     def log(self):

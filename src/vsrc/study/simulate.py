@@ -443,6 +443,18 @@ def _population_record(spec: str) -> dict:
     }
 
 
+def _filter_options(method: str, scale_rate, shaper, region_speed: str) -> dict[str, Any]:
+    """The controller's options for ``method`` in a study: the -RL methods' rate, and the
+    vehicle's options (``shaper``, ``region_speed``) for the laws only."""
+    options: dict[str, Any] = {"scale_rate": scale_rate} if method in LIMITED_METHODS else {}
+    if method not in BASELINE_METHODS:
+        if shaper is not None:
+            options["shaper"] = shaper
+        if region_speed != "current":
+            options["region_speed"] = region_speed
+    return options
+
+
 @lru_cache(maxsize=64)
 def _controller(
     world: StudyWorld,
@@ -456,12 +468,7 @@ def _controller(
     """One controller per world, method and parameters in each worker process (building
     the 1 cm wall map costs milliseconds); :func:`run_trial` resets it before every trial.
     The vehicle's options (``shaper``, ``region_speed``) go to the laws only."""
-    options: dict[str, Any] = {"scale_rate": scale_rate} if method in LIMITED_METHODS else {}
-    if method not in BASELINE_METHODS:
-        if shaper is not None:
-            options["shaper"] = shaper
-        if region_speed != "current":
-            options["region_speed"] = region_speed
+    options = _filter_options(method, scale_rate, shaper, region_speed)
     lidar = parse_sensor_spec(sensor)
     if lidar is not None:
         return make_controller(method, params, max_data_age=3.0 / lidar.rate, **options)
@@ -507,13 +514,7 @@ def _fly_one3d(spec: TrialSpec, pilot, config: StudyConfig, world: StudyWorld):
     the 3D pilot with mode-2 sticks, the perfect 3D map, the study's walls."""
     from vsrc.engine.trial3d import run_trial3d
 
-    limited = spec.method in LIMITED_METHODS
-    options: dict[str, Any] = {"scale_rate": config.scale_rate} if limited else {}
-    if spec.method not in BASELINE_METHODS:
-        if config.shaper is not None:
-            options["shaper"] = config.shaper
-        if config.region_speed != "current":
-            options["region_speed"] = config.region_speed
+    options = _filter_options(spec.method, config.scale_rate, config.shaper, config.region_speed)
     return run_trial3d(
         _interned(world), spec.method, pilot, params=config.params, seed=spec.seed,
         max_time=config.max_time, vehicle=vehicle3d(config.vehicle), controller_options=options,
